@@ -1,0 +1,1 @@
+"""The .lab language: grammar, parser, AST, diagnostics, formatter, linter, interop."""
