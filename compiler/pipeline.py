@@ -1,0 +1,190 @@
+"""The front end, end to end: text -> AST -> structural IR -> passes -> flat IR.
+
+``STRUCTURAL_PASSES`` is the one ordered tuple of tree passes; ``flatten`` and
+``validate`` follow. Everything here is pure Python (no numpy, no robotics).
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Protocol
+
+from laban.compiler import ir
+from laban.compiler import tree as t
+from laban.compiler.lower import lower_score
+from laban.compiler.passes.context import PassContext
+from laban.compiler.passes.flatten import flatten
+from laban.compiler.passes.resolve import resolve
+from laban.compiler.passes.structure import apply_mirror, expand_repeats
+from laban.compiler.passes.validate import validate
+from laban.compiler.passes.variation import apply_variation
+from laban.lang import ast
+from laban.lang.errors import Diagnostic, LabanError, Severity
+from laban.lang.parser import parse
+
+__all__ = [
+    "STRUCTURAL_PASSES", "ScoreSource", "BuildResult", "build", "check_document",
+    "score_from_document", "score_from_source", "load_score", "read_source",
+]
+
+STRUCTURAL_PASSES = (resolve, expand_repeats, apply_mirror, apply_variation)
+
+
+class ScoreSource(Protocol):
+    """Where ``use NAME`` finds scores outside the current file (the gesture library)."""
+
+    def find(self, name: str) -> tuple[str, str] | None: ...  # (text, filename)
+
+    def names(self) -> list[str]: ...
+
+
+@dataclass(frozen=True)
+class BuildResult:
+    score: ir.Score | None
+    diagnostics: list[Diagnostic]
+
+    @property
+    def ok(self) -> bool:
+        return self.score is not None and not any(d.is_error for d in self.diagnostics)
+
+
+def _default_library() -> ScoreSource | None:
+    try:
+        from laban.stdlib_gestures import library
+    except ImportError:
+        return None
+    return library()
+
+
+_USE_DEFAULT = object()
+
+
+@functools.lru_cache(maxsize=512)
+def _lowered_text(text: str, filename: str) -> tuple[dict[str, tuple[t.ScoreTree, tuple[Diagnostic, ...]]], str]:
+    doc = parse(text, filename)
+    return {s.name: (lambda r: (r[0], tuple(r[1])))(lower_score(s)) for s in doc.scores}, filename
+
+
+def _lowered_doc(doc: ast.Document) -> dict[str, tuple[t.ScoreTree, list[Diagnostic]]]:
+    out: dict[str, tuple[t.ScoreTree, list[Diagnostic]]] = {}
+    for s in doc.scores:
+        if s.name not in out:
+            out[s.name] = lower_score(s)
+    return out
+
+
+def _context(trees: dict, library, seed) -> PassContext:
+    def lookup(name: str) -> t.ScoreTree | None:
+        if name in trees:
+            return trees[name][0]
+        if library is not None:
+            found = library.find(name)
+            if found is not None:
+                lowered, _ = _lowered_text(*found)
+                if name in lowered:
+                    return lowered[name][0]
+        return None
+
+    def known() -> list[str]:
+        return list(trees) + (list(library.names()) if library is not None else [])
+
+    return PassContext(seed=seed, lookup=lookup, known_names=known)
+
+
+def build(doc: ast.Document, name: str | None = None, *, seed: int | None = 0, library=_USE_DEFAULT) -> BuildResult:
+    """Build one score of a parsed document into flat IR, collecting all findings."""
+    if library is _USE_DEFAULT:
+        library = _default_library()
+    if not doc.scores:
+        return BuildResult(None, [Diagnostic("LAB-E119", Severity.ERROR, f"{doc.filename}: no score in this file",
+                                             None, "a file holds one or more 'score NAME { ... }' blocks")])
+    trees = _lowered_doc(doc)
+    if name is None:
+        name = doc.scores[0].name
+    if name not in trees:
+        import difflib
+
+        close = difflib.get_close_matches(name, list(trees), n=3)
+        return BuildResult(None, [Diagnostic("LAB-E110", Severity.ERROR, f"no score '{name}' in {doc.filename}", None,
+                                             ("did you mean " + ", ".join(close) + "?") if close else "scores here: " + ", ".join(trees))])
+    tree, lower_diags = trees[name]
+    ctx = _context(trees, library, seed)
+    ctx.diagnostics.extend(lower_diags)
+    for p in STRUCTURAL_PASSES:
+        tree = p(tree, ctx)
+    score = flatten(tree, ctx)
+    diags = ctx.diagnostics + validate(score)
+    return BuildResult(score, _dedupe(diags))
+
+
+def _dedupe(diags: list[Diagnostic]) -> list[Diagnostic]:
+    seen, out = set(), []
+    for d in diags:
+        key = (d.code, d.message, d.span)
+        if key not in seen:
+            seen.add(key)
+            out.append(d)
+    return out
+
+
+def check_document(doc: ast.Document, *, library=_USE_DEFAULT) -> list[Diagnostic]:
+    """All findings of every score in a document (the score as written: seed None)."""
+    if library is _USE_DEFAULT:
+        library = _default_library()
+    diags: list[Diagnostic] = []
+    seen: dict[str, ast.Score] = {}
+    for s in doc.scores:
+        if s.name in seen:
+            diags.append(Diagnostic("LAB-E118", Severity.ERROR, f"score '{s.name}' is defined twice in this file", s.name_span))
+            continue
+        seen[s.name] = s
+        diags.extend(build(doc, s.name, seed=None, library=library).diagnostics)
+    if not doc.scores:
+        diags.append(Diagnostic("LAB-E119", Severity.ERROR, f"{doc.filename}: no score in this file", None,
+                                "a file holds one or more 'score NAME { ... }' blocks"))
+    return _dedupe(diags)
+
+
+def score_from_document(doc: ast.Document, name: str | None = None, *, seed: int | None = 0, library=_USE_DEFAULT) -> ir.Score:
+    r = build(doc, name, seed=seed, library=library)
+    errors = [d for d in r.diagnostics if d.is_error]
+    if errors or r.score is None:
+        raise LabanError(errors or r.diagnostics, {doc.filename: doc.source})
+    return r.score
+
+
+def score_from_source(text: str, filename: str = "<string>", name: str | None = None, *, seed: int | None = 0,
+                      library=_USE_DEFAULT) -> ir.Score:
+    """Parse and build one score; raises :class:`LabanError` on any error."""
+    return score_from_document(parse(text, filename), name, seed=seed, library=library)
+
+
+def read_source(path_or_name: str | Path) -> tuple[str, str, str | None]:
+    """(text, filename, score name or None) for a .lab path or a library gesture name."""
+    p = Path(path_or_name)
+    if p.suffix == ".lab" or p.exists() or "/" in str(path_or_name):
+        try:
+            return p.read_text(encoding="utf-8"), str(p), None
+        except FileNotFoundError:
+            raise LabanError(Diagnostic("LAB-E020", Severity.ERROR, f"no such file: {p}")) from None
+        except (OSError, UnicodeDecodeError) as e:
+            raise LabanError(Diagnostic("LAB-E021", Severity.ERROR, f"cannot read {p}: {e}")) from None
+    lib = _default_library()
+    found = lib.find(str(path_or_name)) if lib is not None else None
+    if found is None:
+        import difflib
+
+        names = lib.names() if lib is not None else []
+        close = difflib.get_close_matches(str(path_or_name), names, n=3)
+        hint = ("did you mean " + ", ".join(close) + "?") if close else "give a .lab file, or see `laban library` for gesture names"
+        raise LabanError(Diagnostic("LAB-E022", Severity.ERROR, f"'{path_or_name}' is neither a file nor a library gesture", None, hint))
+    text, filename = found
+    return text, filename, str(path_or_name)
+
+
+def load_score(path_or_name: str | Path, *, seed: int | None = 0, name: str | None = None) -> ir.Score:
+    """Build a score from a .lab path or a bundled library gesture name."""
+    text, filename, lib_name = read_source(path_or_name)
+    return score_from_source(text, filename, name or lib_name, seed=seed)

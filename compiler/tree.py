@@ -1,0 +1,129 @@
+"""The structural IR: a score as a small tree with exact time, before flattening.
+
+Lowering produces it from the AST; the structural passes (resolve, repeat, mirror,
+variation) rewrite it; ``flatten`` turns it into the flat :class:`laban.compiler.ir.Score`.
+Nodes are frozen; passes build new trees.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from fractions import Fraction
+from typing import Mapping, Union
+
+from laban.compiler.ir import Meta, Time, Timing, Value
+from laban.lang.spans import Span
+
+__all__ = [
+    "HOLD", "Hold", "Slot", "PoseNode", "RestNode", "StaffEntryNode", "StaffNode", "PlayNode",
+    "UseNode", "RepeatNode", "MirrorNode", "VaryNode", "ChooseNode", "Seq", "Node", "ScoreTree",
+]
+
+
+@dataclass(frozen=True)
+class Hold:
+    """The column keeps its current direction."""
+
+
+HOLD = Hold()
+
+
+@dataclass(frozen=True)
+class Slot:
+    """One column's symbol inside a pose."""
+
+    column: str
+    value: Value | Hold
+    span: Span | None = field(default=None, compare=False)
+
+
+@dataclass(frozen=True)
+class PoseNode:
+    duration: Time
+    slots: tuple[Slot, ...]
+    span: Span | None = field(default=None, compare=False)
+
+
+@dataclass(frozen=True)
+class RestNode:
+    duration: Time
+    span: Span | None = field(default=None, compare=False)
+
+
+@dataclass(frozen=True)
+class StaffEntryNode:
+    value: Value | Hold
+    duration: Time
+    at: Time | None = None
+    span: Span | None = field(default=None, compare=False)
+
+
+@dataclass(frozen=True)
+class StaffNode:
+    columns: tuple[tuple[str, tuple[StaffEntryNode, ...]], ...]
+    span: Span | None = field(default=None, compare=False)
+
+
+@dataclass(frozen=True)
+class PlayNode:
+    name: str
+    span: Span | None = field(default=None, compare=False)
+
+
+@dataclass(frozen=True)
+class UseNode:
+    name: str
+    span: Span | None = field(default=None, compare=False)
+
+
+@dataclass(frozen=True)
+class RepeatNode:
+    count: int
+    body: "Seq"
+    span: Span | None = field(default=None, compare=False)
+
+
+@dataclass(frozen=True)
+class MirrorNode:
+    body: "Seq"
+    span: Span | None = field(default=None, compare=False)
+
+
+@dataclass(frozen=True)
+class VaryNode:
+    """Seeded, bounded changes: durations scaled by up to +/- ``jitter`` (a fraction),
+    directions moved up to ``amplitude`` neighbour steps."""
+
+    jitter: Fraction
+    amplitude: int
+    body: "Seq"
+    span: Span | None = field(default=None, compare=False)
+
+
+@dataclass(frozen=True)
+class ChooseNode:
+    alternatives: tuple["Seq", ...]
+    span: Span | None = field(default=None, compare=False)
+
+
+Node = Union[PoseNode, RestNode, StaffNode, PlayNode, UseNode, RepeatNode, MirrorNode, VaryNode, ChooseNode, "Seq"]
+
+
+@dataclass(frozen=True)
+class Seq:
+    """Items played one after another."""
+
+    items: tuple[Node, ...] = ()
+    span: Span | None = field(default=None, compare=False)
+
+
+@dataclass(frozen=True)
+class ScoreTree:
+    name: str
+    meta: Meta
+    timing: Timing
+    initial: Mapping[str, Value]
+    phrases: Mapping[str, Seq]
+    body: Seq
+    span: Span | None = field(default=None, compare=False)
+    initial_spans: Mapping[str, Span] = field(default_factory=dict, compare=False)

@@ -1,0 +1,425 @@
+"""Motion capture -> Labanotation score.
+
+One verb, :func:`notate`, in five steps, each a small function:
+
+1. ``clean``: mask untracked / NaN samples and jumps (a joint far from the running
+   median of its neighbours), interpolate the gaps, resample to a uniform frame rate.
+2. ``smooth``: Gaussian filter on joint positions (sigma in seconds).
+3. ``body_frame``: per frame, the performer's own axes from the shoulders and spine
+   (x forward, y left, z up), so the subject may stand at any angle to the camera; each
+   segment (head, upper arms, forearms) becomes a unit vector in that frame.
+4. ``key_frames``: local minima of segment speed (brief stops), by one of three methods:
+   ``total`` (minima of the summed speed of all segments), ``parallel`` (minima of each
+   segment's own speed, merged), ``naive`` (every frame, like the reference tool's
+   baseline; only for comparison).
+5. ``quantize`` each segment at each key frame to the nearest of the 26 defined
+   directions and build the flat IR score: a symbol wherever a column's direction changes,
+   lasting from the previous key frame to this one (it *arrives* at the key frame).
+
+The head column is where the face points: the neck->head line tipped forward by 90
+degrees, so an upright head reads ``forward middle`` and a nod ``forward low`` (a depth
+camera skeleton cannot see the head turn).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+
+from laban.compiler.ir import Meta, Score, Symbol, Timing, Turn
+from laban.lang.directions import WELL_DEFINED_DIRECTIONS, Direction
+from laban.lang.errors import Diagnostic, LabanError, Severity
+
+from .capture import INFERRED, NOT_TRACKED, Capture
+
+__all__ = ["METHODS", "SEGMENT_COLUMNS", "Notation", "notate", "quantize"]
+
+METHODS: tuple[str, ...] = ("total", "parallel", "naive")
+
+SEGMENT_COLUMNS: tuple[str, ...] = ("head", "right_arm", "right_forearm", "left_arm", "left_forearm")
+"""The columns notation fills, in the order of :attr:`Notation.vectors`' second axis."""
+
+_SEGMENTS: dict[str, tuple[str, str]] = {
+    "head": ("neck", "head"),
+    "right_arm": ("shoulder_right", "elbow_right"),
+    "right_forearm": ("elbow_right", "wrist_right"),
+    "left_arm": ("shoulder_left", "elbow_left"),
+    "left_forearm": ("elbow_left", "wrist_left"),
+}
+# Joints a capture must provide, or one of the fallbacks (first present wins).
+_FALLBACKS: dict[str, tuple[tuple[str, ...], ...]] = {
+    "neck": (("neck",), ("spine_shoulder",), ("shoulder_left", "shoulder_right")),
+    "spine_shoulder": (("spine_shoulder",), ("neck",), ("shoulder_left", "shoulder_right")),
+    "spine_base": (("spine_base",), ("hip_left", "hip_right"), ("spine_mid",)),
+}
+_REQUIRED = ("head", "shoulder_left", "shoulder_right", "elbow_left", "elbow_right", "wrist_left", "wrist_right")
+
+_DIR_VECTORS = np.array([d.vector() for d in WELL_DEFINED_DIRECTIONS], dtype=float)  # (26, 3)
+
+
+@dataclass
+class Notation:
+    """The result of :func:`notate`: the score plus what it was made from (for
+    comparison, plotting and tests). Times in seconds from the first frame."""
+
+    score: Score
+    times: np.ndarray  # (T,) uniform frame times
+    vectors: np.ndarray  # (T, 5, 3) unit segment vectors in the body frame
+    speed: np.ndarray  # (T, 5) angular speed per segment [rad/s]
+    key_frames: list[int]  # frame indices, first = the start pose
+    key_poses: list[dict[str, Direction]]
+    turns: list[float]  # torso turn at each key frame [deg, + = left], quantized
+    diagnostics: list[Diagnostic] = field(default_factory=list)
+
+    @property
+    def key_times(self) -> list[float]:
+        return [float(self.times[i]) for i in self.key_frames]
+
+
+def quantize(vectors: np.ndarray) -> list[Direction]:
+    """Nearest of the 26 defined directions for each row of (N, 3) unit vectors; the same
+    as :func:`~laban.lang.directions.nearest_direction`, vectorized (largest dot product =
+    smallest geodesic angle)."""
+    idx = np.argmax(np.asarray(vectors, dtype=float).reshape(-1, 3) @ _DIR_VECTORS.T, axis=1)
+    return [WELL_DEFINED_DIRECTIONS[i] for i in idx]
+
+
+# ---------------------------------------------------------------------------- clean
+
+
+def _joint_series(cap: Capture, name: str, diags: list[Diagnostic]) -> tuple[np.ndarray, np.ndarray] | None:
+    """(T, 3) positions and a (T,) validity mask for one joint, with tracking states
+    applied; None when the capture lacks the joint."""
+    p = cap.joint(name)
+    if p is None:
+        return None
+    p = p.astype(float, copy=True)
+    valid = np.isfinite(p).all(axis=1)
+    if cap.state is not None:
+        st = cap.state[:, cap.joints.index(name)]
+        tracked = valid & (st > INFERRED)
+        # Inferred samples are the sensor's guess: use them only when the joint is
+        # (almost) never tracked, rather than losing the joint.
+        if tracked.sum() >= max(2, 0.2 * len(p)):
+            valid = tracked
+        else:
+            valid = valid & (st > NOT_TRACKED)
+    return p, valid
+
+
+def _resolve(cap: Capture, diags: list[Diagnostic]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    out: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    missing = []
+    for name in _REQUIRED:
+        s = _joint_series(cap, name, diags)
+        if s is None or not s[1].any():
+            missing.append(name)
+        else:
+            out[name] = s
+    for name, options in _FALLBACKS.items():
+        for opt in options:
+            series = [_joint_series(cap, j, diags) for j in opt]
+            if all(s is not None and s[1].any() for s in series):
+                if len(opt) == 1:
+                    out[name] = series[0]  # type: ignore[assignment]
+                else:
+                    p = np.mean([s[0] for s in series], axis=0)  # type: ignore[index]
+                    v = np.logical_and.reduce([s[1] for s in series])  # type: ignore[index]
+                    out[name] = (p, v)
+                break
+        else:
+            missing.append(name)
+    if missing:
+        raise LabanError(Diagnostic(
+            "LAB-I210", Severity.ERROR,
+            f"{cap.source}: capture has no usable samples of joint(s) {', '.join(missing)}",
+            hint="a mapping file must map at least: " + ", ".join(_REQUIRED) + ", spine_base (or hips), neck",
+        ))
+    return out
+
+
+def _running_median(p: np.ndarray, valid: np.ndarray, width: int = 7) -> np.ndarray:
+    q = np.where(valid[:, None], p, np.nan)
+    h = width // 2
+    padded = np.concatenate([np.repeat(q[:1], h, 0), q, np.repeat(q[-1:], h, 0)])
+    win = np.lib.stride_tricks.sliding_window_view(padded, width, axis=0)  # (T, 3, width)
+    with np.errstate(all="ignore"):
+        import warnings
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return np.nanmedian(win, axis=2)
+
+
+def clean(cap: Capture, *, jump: float = 0.25) -> tuple[np.ndarray, dict[str, np.ndarray], list[Diagnostic]]:
+    """Uniform frame times and (T, 3) positions per joint with gaps filled.
+
+    ``jump`` [capture units, m]: a sample farther than this from the running median of
+    its neighbours is a tracking glitch and is dropped."""
+    diags: list[Diagnostic] = []
+    if cap.n_frames < 3:
+        raise LabanError(Diagnostic("LAB-I211", Severity.ERROR,
+                                    f"{cap.source}: only {cap.n_frames} usable frame(s); need at least 3"))
+    series = _resolve(cap, diags)
+    t = np.asarray(cap.times, dtype=float)
+    n_untracked = 0
+    n_nan = 0
+    n_jump = 0
+    filled: dict[str, np.ndarray] = {}
+    for name, (p, valid) in series.items():
+        n_nan += int((~np.isfinite(p).all(axis=1)).sum())
+        n_untracked += int((~valid).sum())
+        if valid.sum() >= 5:
+            med = _running_median(p, valid)
+            dev = np.linalg.norm(np.nan_to_num(p - med, nan=0.0), axis=1)
+            bad = valid & (dev > jump)
+            if bad.any():
+                n_jump += int(bad.sum())
+                valid = valid & ~bad
+        idx = np.flatnonzero(valid)
+        if idx.size == 0:
+            raise LabanError(Diagnostic("LAB-I210", Severity.ERROR, f"{cap.source}: joint {name} is never tracked"))
+        q = np.empty_like(p)
+        for k in range(3):
+            q[:, k] = np.interp(t, t[idx], p[idx, k])
+        filled[name] = q
+    n_untracked -= n_nan
+    if n_nan:
+        diags.append(Diagnostic("LAB-I203", Severity.WARNING,
+                                f"{cap.source}: {n_nan} joint sample(s) with NaN/empty coordinates interpolated"))
+    if n_untracked:
+        diags.append(Diagnostic("LAB-I204", Severity.WARNING,
+                                f"{cap.source}: {n_untracked} joint sample(s) not tracked by the sensor interpolated"))
+    if n_jump:
+        diags.append(Diagnostic("LAB-I208", Severity.WARNING,
+                                f"{cap.source}: {n_jump} joint sample(s) jumping more than {jump:g} m dropped and interpolated"))
+    # Resample to a uniform grid at the median frame spacing (Kinect drops frames).
+    dt = float(np.median(np.diff(t)))
+    if not dt > 0:
+        raise LabanError(Diagnostic("LAB-I211", Severity.ERROR, f"{cap.source}: frame times do not advance"))
+    grid = np.arange(0.0, t[-1] + dt * 0.5, dt)
+    if grid.size != t.size or not np.allclose(grid, t, atol=dt * 0.05):
+        for name, q in filled.items():
+            filled[name] = np.stack([np.interp(grid, t, q[:, k]) for k in range(3)], axis=1)
+    return grid, filled, diags
+
+
+# --------------------------------------------------------------------------- smooth
+
+
+def smooth(x: np.ndarray, sigma_frames: float) -> np.ndarray:
+    """Gaussian filter along axis 0 (edges repeat the first/last sample)."""
+    if sigma_frames <= 0:
+        return x
+    r = max(1, int(math.ceil(3 * sigma_frames)))
+    k = np.exp(-0.5 * (np.arange(-r, r + 1) / sigma_frames) ** 2)
+    k /= k.sum()
+    flat = x.reshape(x.shape[0], -1)
+    padded = np.concatenate([np.repeat(flat[:1], r, 0), flat, np.repeat(flat[-1:], r, 0)])
+    win = np.lib.stride_tricks.sliding_window_view(padded, 2 * r + 1, axis=0)  # (T, C, K)
+    return (win @ k).reshape(x.shape)
+
+
+# ----------------------------------------------------------------------- body frame
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    return v / np.where(n > 1e-12, n, 1.0)
+
+
+def body_frame(j: dict[str, np.ndarray], left_handed: bool = False) -> np.ndarray:
+    """(T, 3, 3) rows = forward, left, up axes of the torso in capture coordinates."""
+    up = _unit(j["spine_shoulder"] - j["spine_base"])
+    left = j["shoulder_left"] - j["shoulder_right"]
+    left = _unit(left - (left * up).sum(-1, keepdims=True) * up)
+    fwd = np.cross(left, up)
+    if left_handed:
+        fwd = -fwd
+    return np.stack([fwd, left, up], axis=1)
+
+
+def segment_vectors(j: dict[str, np.ndarray], axes: np.ndarray) -> np.ndarray:
+    """(T, 5, 3) unit vectors of :data:`SEGMENT_COLUMNS` in the body frame."""
+    out = np.empty((axes.shape[0], len(SEGMENT_COLUMNS), 3))
+    for c, col in enumerate(SEGMENT_COLUMNS):
+        a, b = _SEGMENTS[col]
+        v = np.einsum("tij,tj->ti", axes, j[b] - j[a])
+        if col == "head":  # face direction: the neck->head line tipped forward 90 deg
+            v = np.stack([v[:, 2], v[:, 1], -v[:, 0]], axis=1)
+        out[:, c, :] = _unit(v)
+    return out
+
+
+def torso_turn(j: dict[str, np.ndarray], axes: np.ndarray, hips: tuple[np.ndarray, np.ndarray] | None) -> np.ndarray:
+    """Shoulders' rotation about the spine relative to the hips [deg, + = left]."""
+    if hips is None:
+        return np.zeros(axes.shape[0])
+    h = np.einsum("tij,tj->ti", axes, hips[0] - hips[1])  # hip_left - hip_right in body frame
+    # In the body frame the shoulder line is +y; the hip line's heading tells the twist.
+    return -np.degrees(np.arctan2(-h[:, 0], h[:, 1]))
+
+
+# ----------------------------------------------------------------------- key frames
+
+
+def _local_minima(s: np.ndarray) -> list[int]:
+    n = len(s)
+    out = []
+    i = 1
+    while i < n - 1:
+        if s[i] < s[i - 1]:
+            j = i
+            while j + 1 < n and s[j + 1] == s[i]:
+                j += 1  # a plateau: its middle
+            if j + 1 < n and s[j + 1] > s[i]:
+                out.append((i + j) // 2)
+            i = j + 1
+        else:
+            i += 1
+    return out
+
+
+def _prune(s: np.ndarray, mins: list[int], min_gap: int, prominence: float) -> list[int]:
+    """Drop minima too close to a lower neighbour, or not separated from one by a peak
+    at least ``prominence`` above the higher of the two."""
+    mins = sorted(set(mins))
+    changed = True
+    while changed and len(mins) > 1:
+        changed = False
+        for k in range(len(mins) - 1):
+            a, b = mins[k], mins[k + 1]
+            peak = float(s[a:b + 1].max())
+            if b - a < min_gap or peak - max(s[a], s[b]) < prominence:
+                mins.pop(k + 1 if s[b] >= s[a] else k)
+                changed = True
+                break
+    return mins
+
+
+def key_frames(times: np.ndarray, speed: np.ndarray, method: str = "total", *,
+               min_gap: float = 0.2, prominence: float = 0.15) -> list[int]:
+    """Key frame indices (frame 0, the start pose, first; the last frame last).
+
+    ``speed`` (T, S) [rad/s]; ``min_gap`` [s]; ``prominence``: fraction of the peak
+    summed speed a stop must lie below its neighbouring motion to count."""
+    n = len(times)
+    if method == "naive":
+        return list(range(n))
+    dt = float(times[1] - times[0]) if n > 1 else 1.0
+    gap = max(1, int(round(min_gap / dt)))
+    total = speed.sum(axis=1)
+    prom = prominence * float(total.max() or 1.0)
+    if method == "total":
+        mins = _prune(total, _local_minima(total), gap, prom)
+    elif method == "parallel":
+        mins = []
+        for c in range(speed.shape[1]):
+            sc = speed[:, c]
+            mins += _prune(sc, _local_minima(sc), gap, prominence * float(sc.max() or 1.0))
+        # Merge stops of different segments closer than the gap: keep the calmest frame.
+        mins = sorted(set(mins))
+        merged: list[int] = []
+        for m in mins:
+            if merged and m - merged[-1] < gap:
+                if total[m] < total[merged[-1]]:
+                    merged[-1] = m
+            else:
+                merged.append(m)
+        mins = merged
+    else:
+        raise LabanError(Diagnostic("LAB-I212", Severity.ERROR, f"unknown key-frame method {method!r}",
+                                    hint="choose one of: " + ", ".join(METHODS)))
+    frames = [0] + [m for m in mins if gap <= m <= n - 1 - gap] + [n - 1]
+    return frames
+
+
+# ----------------------------------------------------------------------------- score
+
+
+def _build_score(name: str, times: np.ndarray, frames: list[int], poses: list[dict[str, Direction]],
+                 turns: list[float], meta: Meta, grid_ms: int) -> Score:
+    def ms(i: int) -> int:
+        v = int(round(float(times[i]) * 1000.0 / grid_ms)) * grid_ms
+        return v
+
+    initial: dict = dict(poses[0])
+    cols: dict[str, list[Symbol]] = {c: [] for c in SEGMENT_COLUMNS}
+    prev = dict(poses[0])
+    prev_turn = turns[0] if turns else 0.0
+    has_turn = any(t != 0 for t in turns)
+    if has_turn:
+        initial["torso"] = Turn(prev_turn)
+        cols["torso"] = []
+    last_ms = ms(frames[0])
+    for k in range(1, len(frames)):
+        t = ms(frames[k])
+        if t <= last_ms:
+            continue
+        for c in SEGMENT_COLUMNS:
+            d = poses[k][c]
+            if d != prev[c]:
+                cols[c].append(Symbol(last_ms, t - last_ms, d))
+                prev[c] = d
+        if has_turn and turns[k] != prev_turn:
+            cols["torso"].append(Symbol(last_ms, t - last_ms, Turn(turns[k])))
+            prev_turn = turns[k]
+        last_ms = t
+    columns = {c: tuple(v) for c, v in cols.items() if v}
+    return Score(name, meta, Timing("ms"), initial, columns)
+
+
+def notate(cap: Capture, *, method: str = "total", name: str | None = None, sigma: float = 0.1,
+           min_gap: float = 0.2, prominence: float = 0.15, turn_step: float = 45.0, grid_ms: int = 10,
+           meta: Meta | None = None) -> Notation:
+    """Notate a capture. ``sigma`` [s] Gaussian smoothing; ``min_gap`` [s] between key
+    frames; ``prominence`` see :func:`key_frames`; ``turn_step`` [deg] torso turns are
+    rounded to; ``grid_ms`` [ms] key times are rounded to."""
+    if method not in METHODS:
+        raise LabanError(Diagnostic("LAB-I212", Severity.ERROR, f"unknown key-frame method {method!r}",
+                                    hint="choose one of: " + ", ".join(METHODS)))
+    diags = list(cap.diagnostics)
+    times, joints, d2 = clean(cap)
+    diags += d2
+    dt = float(times[1] - times[0])
+    sm = {k: smooth(v, sigma / dt) for k, v in joints.items()}
+    axes = body_frame(sm, cap.left_handed)
+    vec = segment_vectors(sm, axes)
+    # Angular speed by central differences of the unit vectors.
+    dv = np.gradient(vec, dt, axis=0)
+    speed = np.linalg.norm(dv, axis=2)
+    frames = key_frames(times, speed, method, min_gap=min_gap, prominence=prominence)
+    flat = quantize(vec[frames].reshape(-1, 3))
+    ns = len(SEGMENT_COLUMNS)
+    poses = [dict(zip(SEGMENT_COLUMNS, flat[k * ns:(k + 1) * ns])) for k in range(len(frames))]
+    hips = None
+    if cap.joint("hip_left") is not None and cap.joint("hip_right") is not None:
+        hl, hr = _joint_series(cap, "hip_left", diags), _joint_series(cap, "hip_right", diags)
+        if hl is not None and hr is not None and hl[1].sum() >= 2 and hr[1].sum() >= 2:
+            def fill(s):
+                idx = np.flatnonzero(s[1])
+                return np.stack([np.interp(times, cap.times[idx], s[0][idx, k]) for k in range(3)], axis=1)
+
+            hips = (smooth(fill(hl), sigma / dt), smooth(fill(hr), sigma / dt))
+    tw = torso_turn(sm, axes, hips)
+    turns = [float(round(tw[i] / turn_step) * turn_step) + 0.0 if turn_step else 0.0 for i in frames]
+    import os
+
+    nm = name or _score_name(os.path.basename(cap.source))
+    meta = meta or Meta(source=f"{os.path.basename(cap.source)} (skeleton capture)",
+                        description=f"notated by laban notate --method {method}")
+    score = _build_score(nm, times, frames, poses, turns, meta, grid_ms)
+    return Notation(score, times, vec, speed, frames, poses, turns, diags)
+
+
+def _score_name(stem: str) -> str:
+    import re
+
+    stem = stem.rsplit(".", 1)[0]
+    s = re.sub(r"[^0-9A-Za-z_]+", "_", stem).strip("_").lower() or "gesture"
+    if s[0].isdigit():
+        s = "g_" + s
+    return s

@@ -1,0 +1,453 @@
+"""Text -> AST. The grammar lives in ``laban.lark``; this module holds the one
+transformer that knows its rule names, the comment attacher, and the translation of
+lark's exceptions into diagnostics that say what was expected."""
+
+from __future__ import annotations
+
+import difflib
+import functools
+from fractions import Fraction
+from pathlib import Path
+
+from lark import Lark, Token, Transformer, v_args
+from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken, VisitError
+
+from laban.lang import ast
+from laban.lang.directions import Direction, Horizontal, Level
+from laban.lang.errors import Diagnostic, LabanError, Severity
+from laban.lang.spans import Span
+
+__all__ = ["parse", "parse_file", "GRAMMAR_PATH"]
+
+GRAMMAR_PATH = Path(__file__).with_name("laban.lark")
+
+
+@functools.lru_cache(maxsize=1)
+def _parser() -> Lark:
+    return Lark.open(str(GRAMMAR_PATH), parser="lalr", propagate_positions=True, maybe_placeholders=False,
+                     lexer_callbacks={"COMMENT": _COMMENT_SINK.append})
+
+
+# lexer_callbacks must be bound when the parser is built; the sink is swapped per parse.
+class _Sink(list):
+    pass
+
+
+_COMMENT_SINK: _Sink = _Sink()
+
+
+def parse(text: str, filename: str = "<string>") -> ast.Document:
+    """Parse .lab source. Raises :class:`LabanError` with a located diagnostic."""
+    _COMMENT_SINK.clear()
+    try:
+        tree = _parser().parse(text)
+    except UnexpectedInput as e:
+        raise LabanError(_syntax_diagnostic(e, text, filename), {filename: text}) from None
+    comments = list(_COMMENT_SINK)
+    _COMMENT_SINK.clear()
+    try:
+        doc = _ToAst(filename).transform(tree)
+    except VisitError as e:
+        if isinstance(e.orig_exc, LabanError):
+            e.orig_exc.sources[filename] = text
+            raise LabanError(e.orig_exc.diagnostics, {filename: text}) from None
+        raise
+    doc.filename = filename
+    doc.source = text
+    _attach_comments(doc, comments, text.splitlines())
+    return doc
+
+
+def parse_file(path: str | Path) -> ast.Document:
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise LabanError(Diagnostic("LAB-E020", Severity.ERROR, f"no such file: {p}")) from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise LabanError(Diagnostic("LAB-E021", Severity.ERROR, f"cannot read {p}: {e}")) from None
+    return parse(text, str(path))
+
+
+# --------------------------------------------------------------------------- transformer
+
+
+def _sp(filename: str, meta) -> Span | None:
+    if getattr(meta, "empty", True):
+        return None
+    return Span(filename, meta.line, meta.column, meta.end_line, meta.end_column)
+
+
+def _tok_span(filename: str, tok: Token) -> Span:
+    return Span(filename, tok.line, tok.column, tok.end_line or tok.line, tok.end_column or tok.column + len(tok))
+
+
+def _number(filename: str, tok: Token) -> ast.Number:
+    return ast.Number(Fraction(str(tok)), str(tok), _tok_span(filename, tok))
+
+
+class _ToAst(Transformer):
+    def __init__(self, filename: str):
+        super().__init__()
+        self.f = filename
+
+    def _num(self, tok: Token) -> ast.Number:
+        return _number(self.f, tok)
+
+    @v_args(meta=True)
+    def start(self, meta, scores):
+        return ast.Document(list(scores), span=_sp(self.f, meta))
+
+    @v_args(meta=True)
+    def score(self, meta, children):
+        name, *items = children
+        return ast.Score(str(name), list(items), span=_sp(self.f, meta), name_span=_tok_span(self.f, name))
+
+    @v_args(meta=True)
+    def meta(self, meta, children):
+        key, *vals = children
+        values: list[str | ast.Number] = []
+        for v in vals:
+            if v.type == "STRING":
+                values.append(_unquote(str(v)))
+            elif v.type == "NUMBER":
+                values.append(self._num(v))
+            else:
+                values.append(str(v))
+        return ast.Meta(str(key), values, span=_sp(self.f, meta))
+
+    @v_args(meta=True)
+    def timing(self, meta, children):
+        unit = str(children[0])
+        tempo = self._num(children[1]) if len(children) > 1 else None
+        return ast.TimingDecl(unit, tempo, span=_sp(self.f, meta))
+
+    @v_args(meta=True)
+    def start_pose(self, meta, assigns):
+        return ast.StartPose(list(assigns), span=_sp(self.f, meta))
+
+    @v_args(meta=True)
+    def phrase(self, meta, children):
+        name, body = children
+        return ast.Phrase(str(name), body, span=_sp(self.f, meta))
+
+    @v_args(meta=True)
+    def pose(self, meta, children):
+        dur, *assigns = children
+        return ast.Pose(self._num(dur), list(assigns), span=_sp(self.f, meta))
+
+    @v_args(meta=True)
+    def rest(self, meta, children):
+        return ast.Rest(self._num(children[0]), span=_sp(self.f, meta))
+
+    @v_args(meta=True)
+    def assign(self, meta, children):
+        col, sym = children
+        return ast.Assign(str(col), sym, span=_sp(self.f, meta))
+
+    @v_args(meta=True)
+    def direction(self, meta, children):
+        h, lvl = children
+        return ast.DirectionSym(Direction(Horizontal(str(h)), Level(str(lvl))), _sp(self.f, meta))
+
+    @v_args(meta=True)
+    def turn(self, meta, children):
+        if len(children) == 2:
+            side, deg = children
+            value = Fraction(str(deg))
+            value = value if str(side) == "left" else -value
+        else:
+            value = Fraction(str(children[0]))
+        return ast.TurnSym(value, _sp(self.f, meta))
+
+    @v_args(meta=True)
+    def hold(self, meta, children):
+        return ast.HoldSym(_sp(self.f, meta))
+
+    @v_args(meta=True)
+    def staff(self, meta, columns):
+        return ast.Staff(list(columns), span=_sp(self.f, meta))
+
+    @v_args(meta=True)
+    def staff_column(self, meta, children):
+        col, *entries = children
+        return ast.StaffColumn(str(col), list(entries), span=_sp(self.f, meta))
+
+    @v_args(meta=True)
+    def staff_entry(self, meta, children):
+        at = None
+        if isinstance(children[0], ast.Number):
+            at, children = children[0], children[1:]
+        sym, dur = children
+        return ast.StaffEntry(sym, self._num(dur), at, span=_sp(self.f, meta))
+
+    def at(self, children):
+        return self._num(children[0])
+
+    @v_args(meta=True)
+    def play(self, meta, children):
+        return ast.Play(str(children[0]), span=_sp(self.f, meta))
+
+    @v_args(meta=True)
+    def use(self, meta, children):
+        return ast.Use(str(children[0]), span=_sp(self.f, meta))
+
+    @v_args(meta=True)
+    def repeat(self, meta, children):
+        n, body = children
+        return ast.Repeat(self._num(n), body, span=_sp(self.f, meta))
+
+    @v_args(meta=True)
+    def mirror(self, meta, children):
+        return ast.Mirror(children[0], span=_sp(self.f, meta))
+
+    @v_args(meta=True)
+    def variation(self, meta, children):
+        *opts, body = children
+        jitter = amplitude = None
+        for kind, value in opts:
+            if kind == "jitter":
+                jitter = value
+            else:
+                amplitude = value
+        return ast.Variation(jitter, amplitude, body, span=_sp(self.f, meta))
+
+    def variation_option(self, children):
+        kind, value = children
+        if kind.type == "JITTER":
+            n = ast.Number(Fraction(str(value)[:-1]), str(value), _tok_span(self.f, value))
+            return ("jitter", n)
+        return ("amplitude", self._num(value))
+
+    @v_args(meta=True)
+    def choose(self, meta, blocks):
+        return ast.Choose(list(blocks), span=_sp(self.f, meta))
+
+    @v_args(meta=True)
+    def block(self, meta, items):
+        return ast.Block(list(items), span=_sp(self.f, meta))
+
+
+def _unquote(s: str) -> str:
+    body = s[1:-1]
+    out, i = [], 0
+    while i < len(body):
+        c = body[i]
+        if c == "\\" and i + 1 < len(body):
+            nxt = body[i + 1]
+            out.append({"n": "\n", "t": "\t"}.get(nxt, nxt))
+            i += 2
+        else:
+            out.append(c)
+            i += 1
+    return "".join(out)
+
+
+# --------------------------------------------------------------------------- comments
+
+
+def _children(node) -> list:
+    if isinstance(node, ast.Document):
+        return node.scores
+    if isinstance(node, ast.Score):
+        return node.items
+    if isinstance(node, ast.Block):
+        return node.items
+    if isinstance(node, ast.Staff):
+        return node.columns
+    if isinstance(node, ast.Phrase):
+        return _children(node.body)
+    if isinstance(node, (ast.Repeat, ast.Mirror, ast.Variation)):
+        return _children(node.body)
+    if isinstance(node, ast.Choose):
+        return [it for b in node.alternatives for it in b.items]
+    return []
+
+
+def _footer_owner(node):
+    if isinstance(node, (ast.Phrase, ast.Repeat, ast.Mirror, ast.Variation)):
+        return node.body
+    if isinstance(node, ast.Choose):
+        return node.alternatives[-1] if node.alternatives else None
+    if isinstance(node, (ast.Document, ast.Score, ast.Block, ast.Staff)):
+        return node
+    return None
+
+
+def _attach_comments(doc: ast.Document, comments: list[Token], lines: list[str]) -> None:
+    items = [(c.line, c.column, str(c).rstrip()) for c in comments]
+    _attach(doc, items, lines)
+    _mark_blanks(doc, lines)
+
+
+def _attach(node, comments: list[tuple[int, int, str]], lines: list[str]) -> None:
+    kids = [k for k in _children(node) if k.span is not None]
+    per_kid: dict[int, list] = {id(k): [] for k in kids}
+    for line, col, text in comments:
+        placed = False
+        for k in kids:
+            s = k.span
+            if s.end_line == line and col >= s.end_col:
+                if k.trailing is None:
+                    k.trailing = text
+                else:
+                    k.trailing += " " + text
+                placed = True
+                break
+            if s.line <= line <= s.end_line and _children(k) or (s.line < line < s.end_line and not _children(k) and _footer_owner(k) is not None):
+                per_kid[id(k)].append((line, col, text))
+                placed = True
+                break
+        if placed:
+            continue
+        following = [k for k in kids if k.span.line > line]
+        if following:
+            following[0].comments.append(text)
+        else:
+            owner = _footer_owner(node)
+            if owner is not None:
+                owner.footer.append(text)
+            elif kids:
+                kids[-1].comments.append(text)
+    for k in kids:
+        if per_kid[id(k)]:
+            _attach(k, per_kid[id(k)], lines)
+
+
+def _mark_blanks(node, lines: list[str]) -> None:
+    for k in _children(node):
+        if k.span is None:
+            continue
+        top = k.span.line - len(k.comments)
+        k.blank_before = top >= 2 and not lines[top - 2].strip()
+        _mark_blanks(k, lines)
+
+
+# --------------------------------------------------------------------------- syntax errors
+
+_TERMINAL_WORDS = {
+    "NAME": "a name",
+    "NUMBER": "a number",
+    "PERCENT": "a percentage such as 10%",
+    "STRING": 'a "string"',
+    "HORIZONTAL": "a direction (place, forward, backward, left, right, left_forward, ...)",
+    "LEVEL": "a level (high, middle or low)",
+    "SIDE": "left or right",
+    "TIMING_UNIT": "a timing unit (ms or beats)",
+    "LBRACE": "'{'",
+    "RBRACE": "'}'",
+    "COLON": "':'",
+    "COMMA": "','",
+    "AT": "'@'",
+    "JITTER": "jitter",
+    "AMPLITUDE": "amplitude",
+    "$END": "end of file",
+}
+_KEYWORDS = {"SCORE": "score", "POSE": "pose", "STAFF": "staff", "PHRASE": "phrase", "PLAY": "play",
+             "USE": "use", "REPEAT": "repeat", "MIRROR": "mirror", "VARIATION": "variation",
+             "CHOOSE": "choose", "START": "start", "TIMING": "timing", "HOLD": "hold", "TURN": "turn",
+             "OR": "or"}
+_LEVEL_WORDS = [lv.value for lv in Level]
+_DIRECTION_WORDS = [h.value for h in Horizontal]
+
+
+def _describe_expected(expected: set[str]) -> str:
+    words = []
+    for t in sorted(expected):
+        if t in _KEYWORDS:
+            continue
+        words.append(_TERMINAL_WORDS.get(t, t.lower()))
+    kws = sorted(_KEYWORDS[t] for t in expected if t in _KEYWORDS)
+    if kws:
+        words.append("a statement (" + ", ".join(kws) + ")" if len(kws) > 2 else " or ".join(kws))
+    words = list(dict.fromkeys(words))
+    if not words:
+        return "something else"
+    return words[0] if len(words) == 1 else ", ".join(words[:-1]) + " or " + words[-1]
+
+
+def _tok_text(tok: Token) -> str:
+    return "end of file" if tok.type == "$END" else f"'{tok}'"
+
+
+def _syntax_diagnostic(e: UnexpectedInput, text: str, filename: str) -> Diagnostic:
+    line = getattr(e, "line", None) or 1
+    col = getattr(e, "column", None) or 1
+    if isinstance(e, UnexpectedEOF) or (isinstance(e, UnexpectedToken) and e.token.type == "$END"):
+        lines = text.splitlines() or [""]
+        line, col = len(lines), len(lines[-1]) + 1
+        expected = set(getattr(e, "expected", ()) or ())
+        code, msg, hint = "LAB-E003", f"unexpected end of file; expected {_describe_expected(expected)}", None
+        if "RBRACE" in expected:
+            code, msg, hint = "LAB-E011", "unexpected end of file: a '{' is never closed", "add the missing '}'"
+        return Diagnostic(code, Severity.ERROR, msg, Span(filename, line, col, line, col + 1), hint)
+    if isinstance(e, UnexpectedCharacters):
+        ch = text[e.pos_in_stream] if e.pos_in_stream < len(text) else ""
+        allowed = set(e.allowed or ())
+        span = Span(filename, line, col, line, col + 1)
+        if ch == '"':
+            return Diagnostic("LAB-E007", Severity.ERROR, "unterminated string; expected a closing '\"' on the same line", span)
+        word = _word_at(text, e.pos_in_stream)
+        start = e.pos_in_stream
+        while start > 0 and (text[start - 1].isalnum() or text[start - 1] == "_"):
+            start -= 1
+        if start < e.pos_in_stream:  # glued to the previous word, e.g. "forwards"
+            whole = _word_at(text, start)
+            c0 = col - (e.pos_in_stream - start)
+            return _bad_direction(whole, Span(filename, line, c0, line, c0 + len(whole)))
+        if "LEVEL" in allowed and word:
+            return _bad_level(word, Span(filename, line, col, line, col + len(word)))
+        if "HORIZONTAL" in allowed and word:
+            return _bad_direction(word, Span(filename, line, col, line, col + len(word)))
+        if "PERCENT" in allowed:
+            return Diagnostic("LAB-E012", Severity.ERROR, f"expected a percentage such as 10% after 'jitter', found '{word or ch}'", span)
+        return Diagnostic("LAB-E002", Severity.ERROR, f"unexpected character '{ch}'; expected {_describe_expected(allowed)}", span)
+    assert isinstance(e, UnexpectedToken)
+    tok = e.token
+    expected = set(e.expected or ())
+    span = _tok_span(filename, tok)
+    if "LEVEL" in expected:
+        return _bad_level(str(tok), span)
+    if "HORIZONTAL" in expected and tok.type in ("NAME",) and "NAME" not in expected:
+        return _bad_direction(str(tok), span)
+    if tok.type == "LBRACE" and "NUMBER" in expected:
+        return Diagnostic("LAB-E005", Severity.ERROR, "a pose needs a duration before '{'", span,
+                          "write e.g. 'pose 500 { ... }' (milliseconds, or beats with 'timing beats')")
+    if "COLON" in expected and tok.type != "COLON":
+        return Diagnostic("LAB-E006", Severity.ERROR, f"expected ':' after the column name, found {_tok_text(tok)}", span,
+                          "write 'column: direction level', e.g. 'left_arm: left high'")
+    if "PERCENT" in expected:
+        return Diagnostic("LAB-E012", Severity.ERROR, f"expected a percentage such as 10% after 'jitter', found {_tok_text(tok)}", span)
+    if "COMMA" in expected and tok.type == "NAME" and "RBRACE" in expected:
+        return Diagnostic("LAB-E009", Severity.ERROR, f"expected ',' or '}}' before {_tok_text(tok)}", span,
+                          "separate the columns of a pose with commas")
+    if "SCORE" in expected and tok.type != "SCORE":
+        return Diagnostic("LAB-E010", Severity.ERROR, f"expected 'score NAME {{' at the top level, found {_tok_text(tok)}", span,
+                          "every pose, phrase and staff goes inside a score")
+    if "NUMBER" in expected and tok.type in ("HORIZONTAL", "NAME", "RBRACE", "COMMA", "HOLD") and "HORIZONTAL" not in expected:
+        return Diagnostic("LAB-E004", Severity.ERROR, f"expected a duration (a number), found {_tok_text(tok)}", span,
+                          "staff entries are 'direction level DURATION', e.g. 'left high 500'")
+    return Diagnostic("LAB-E001", Severity.ERROR, f"unexpected {_tok_text(tok)}; expected {_describe_expected(expected)}", span)
+
+
+def _word_at(text: str, pos: int) -> str:
+    end = pos
+    while end < len(text) and (text[end].isalnum() or text[end] in "_-"):
+        end += 1
+    return text[pos:end]
+
+
+def _bad_level(word: str, span: Span) -> Diagnostic:
+    hint = None
+    if word.lower() == "normal":
+        hint = "the published JSON's 'normal' is 'middle' here"
+    else:
+        close = difflib.get_close_matches(word.lower(), _LEVEL_WORDS, n=1)
+        hint = f"did you mean '{close[0]}'?" if close else None
+    return Diagnostic("LAB-E013", Severity.ERROR, f"'{word}' is not a level; expected high, middle or low", span, hint)
+
+
+def _bad_direction(word: str, span: Span) -> Diagnostic:
+    close = difflib.get_close_matches(word.lower().replace("-", "_").replace(" ", "_"), _DIRECTION_WORDS, n=1)
+    hint = f"did you mean '{close[0]}'?" if close else "directions: " + ", ".join(_DIRECTION_WORDS)
+    return Diagnostic("LAB-E008", Severity.ERROR, f"'{word}' is not a direction", span, hint)
