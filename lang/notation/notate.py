@@ -54,6 +54,7 @@ _FALLBACKS: dict[str, tuple[tuple[str, ...], ...]] = {
     "neck": (("neck",), ("spine_shoulder",), ("shoulder_left", "shoulder_right")),
     "spine_shoulder": (("spine_shoulder",), ("neck",), ("shoulder_left", "shoulder_right")),
     "spine_base": (("spine_base",), ("hip_left", "hip_right"), ("spine_mid",)),
+    "spine_mid": (("spine_mid",), ("spine_base", "spine_shoulder"), ("spine_base", "neck"), ("hip_left", "hip_right")),
 }
 _REQUIRED = ("head", "shoulder_left", "shoulder_right", "elbow_left", "elbow_right", "wrist_left", "wrist_right")
 
@@ -231,15 +232,32 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.where(n > 1e-12, n, 1.0)
 
 
-def body_frame(j: dict[str, np.ndarray], left_handed: bool = False) -> np.ndarray:
-    """(T, 3, 3) rows = forward, left, up axes of the torso in capture coordinates."""
-    up = _unit(j["spine_shoulder"] - j["spine_base"])
-    left = j["shoulder_left"] - j["shoulder_right"]
-    left = _unit(left - (left * up).sum(-1, keepdims=True) * up)
+def body_frame(j: dict[str, np.ndarray], left_handed: bool = False, lean: float = 5.0) -> np.ndarray:
+    """(T, 3, 3) rows = forward, left, up axes of the torso in capture coordinates.
+
+    Left is the shoulder line itself (right -> left shoulder) and up the spine
+    (spine_mid -> neck) made perpendicular to it, so the frame rolls with the shoulders,
+    as the reference tool's does. ``lean`` [deg] tips up forward about the left axis:
+    a depth camera's spine joints lie along the back, whose line leans back from the
+    torso's axis; 5 degrees matched the reference output best on the shared captures
+    (docs/notation.md has the figures)."""
+    left = _unit(j["shoulder_left"] - j["shoulder_right"])
+    up = j["neck"] - j["spine_mid"]
+    up = _unit(up - (up * left).sum(-1, keepdims=True) * left)
     fwd = np.cross(left, up)
     if left_handed:
         fwd = -fwd
+    if lean:
+        c, s = math.cos(math.radians(lean)), math.sin(math.radians(lean))
+        fwd, up = c * fwd - s * up, s * fwd + c * up
     return np.stack([fwd, left, up], axis=1)
+
+
+def _spine_frame(j: dict[str, np.ndarray], axes: np.ndarray) -> np.ndarray:
+    up = _unit(j["neck"] - j["spine_mid"])
+    left = axes[:, 1]
+    left = _unit(left - (left * up).sum(-1, keepdims=True) * up)
+    return np.stack([np.cross(left, up), left, up], axis=1)
 
 
 def segment_vectors(j: dict[str, np.ndarray], axes: np.ndarray) -> np.ndarray:
@@ -248,7 +266,10 @@ def segment_vectors(j: dict[str, np.ndarray], axes: np.ndarray) -> np.ndarray:
     for c, col in enumerate(SEGMENT_COLUMNS):
         a, b = _SEGMENTS[col]
         v = np.einsum("tij,tj->ti", axes, j[b] - j[a])
-        if col == "head":  # face direction: the neck->head line tipped forward 90 deg
+        if col == "head":
+            # Face direction: the neck->head line tipped forward 90 deg. Measured against
+            # the spine, not the shoulder line, so a raised shoulder does not tilt the head.
+            v = np.einsum("tij,tj->ti", _spine_frame(j, axes), j[b] - j[a])
             v = np.stack([v[:, 2], v[:, 1], -v[:, 0]], axis=1)
         out[:, c, :] = _unit(v)
     return out
@@ -373,10 +394,10 @@ def _build_score(name: str, times: np.ndarray, frames: list[int], poses: list[di
 
 
 def notate(cap: Capture, *, method: str = "total", name: str | None = None, sigma: float = 0.1,
-           min_gap: float = 0.2, prominence: float = 0.15, turn_step: float = 45.0, grid_ms: int = 10,
+           min_gap: float = 0.2, prominence: float = 0.15, lean: float = 5.0, turn_step: float = 45.0, grid_ms: int = 10,
            meta: Meta | None = None) -> Notation:
     """Notate a capture. ``sigma`` [s] Gaussian smoothing; ``min_gap`` [s] between key
-    frames; ``prominence`` see :func:`key_frames`; ``turn_step`` [deg] torso turns are
+    frames; ``prominence`` see :func:`key_frames`; ``lean`` see :func:`body_frame`; ``turn_step`` [deg] torso turns are
     rounded to; ``grid_ms`` [ms] key times are rounded to."""
     if method not in METHODS:
         raise LabanError(Diagnostic("LAB-I212", Severity.ERROR, f"unknown key-frame method {method!r}",
@@ -386,7 +407,7 @@ def notate(cap: Capture, *, method: str = "total", name: str | None = None, sigm
     diags += d2
     dt = float(times[1] - times[0])
     sm = {k: smooth(v, sigma / dt) for k, v in joints.items()}
-    axes = body_frame(sm, cap.left_handed)
+    axes = body_frame(sm, cap.left_handed, lean)
     vec = segment_vectors(sm, axes)
     # Angular speed by central differences of the unit vectors.
     dv = np.gradient(vec, dt, axis=0)
