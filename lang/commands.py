@@ -1,0 +1,214 @@
+"""CLI subcommands of the language layer: fmt, lint, check, import, export."""
+
+from __future__ import annotations
+
+import argparse
+import difflib
+import json
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+__all__ = ["register", "collect_lab_files", "write_atomic"]
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("fmt", help="format .lab scores (prints; --write to change files)")
+    p.add_argument("paths", nargs="+", metavar="FILE|DIR")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--check", action="store_true", help="exit 1 if any file is not formatted")
+    g.add_argument("--diff", action="store_true", help="print a unified diff of the changes")
+    g.add_argument("-w", "--write", action="store_true", help="rewrite the files in place (atomically)")
+    p.set_defaults(handler=cmd_fmt)
+
+    p = sub.add_parser("lint", help="check scores against the lint rules")
+    p.add_argument("paths", nargs="*", metavar="FILE|DIR")
+    p.add_argument("--format", choices=("text", "json"), default="text")
+    p.add_argument("--select", action="append", default=[], metavar="CODE", help="only these codes (prefixes ok; repeatable, or comma separated)")
+    p.add_argument("--ignore", action="append", default=[], metavar="CODE", help="skip these codes (prefixes ok)")
+    p.add_argument("--list-rules", action="store_true", help="print the rules with their rationale and exit")
+    p.set_defaults(handler=cmd_lint)
+
+    p = sub.add_parser("check", help="parse and validate scores (errors and warnings only)")
+    p.add_argument("paths", nargs="+", metavar="FILE|DIR")
+    p.set_defaults(handler=cmd_check)
+
+    p = sub.add_parser("import", help="convert a published Labanotation JSON score to .lab")
+    p.add_argument("path", metavar="FILE.json")
+    p.add_argument("-o", "--output", metavar="FILE.lab", help="write here (refuses to overwrite unless --force)")
+    p.add_argument("--name", help="score name (default: from the file)")
+    p.add_argument("--force", action="store_true", help="overwrite an existing output file")
+    p.set_defaults(handler=cmd_import)
+
+    p = sub.add_parser("export", help="convert a .lab score to the published JSON formats")
+    p.add_argument("path", metavar="FILE.lab|GESTURE")
+    p.add_argument("--to", choices=("labanotation-json", "labanotation-json-v1"), default="labanotation-json")
+    p.add_argument("--name", help="which score of the file (default: the first)")
+    p.add_argument("-o", "--output", metavar="FILE.json")
+    p.add_argument("--force", action="store_true", help="overwrite an existing output file")
+    p.set_defaults(handler=cmd_export)
+
+
+def collect_lab_files(paths: list[str]) -> list[Path]:
+    """Expand folders into their .lab files (sorted); a missing path is an error."""
+    from laban.lang.errors import Diagnostic, LabanError, Severity
+
+    out: list[Path] = []
+    for p in map(Path, paths):
+        if p.is_dir():
+            out.extend(sorted(p.rglob("*.lab")))
+        elif p.exists():
+            out.append(p)
+        else:
+            raise LabanError(Diagnostic("LAB-E020", Severity.ERROR, f"no such file or folder: {p}"))
+    return out
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """Write via a temporary file in the same folder and rename: never a half file."""
+    fd, tmp = tempfile.mkstemp(dir=str(path.parent), prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+        if path.exists():
+            os.chmod(tmp, path.stat().st_mode & 0o7777)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _refuse_overwrite(path: Path, force: bool) -> None:
+    from laban.lang.errors import Diagnostic, LabanError, Severity
+
+    if path.exists() and not force:
+        raise LabanError(Diagnostic("LAB-E023", Severity.ERROR, f"{path} exists; not overwriting it", None,
+                                    "pass --force to replace it, or choose another -o path"))
+
+
+def cmd_fmt(args) -> int:
+    from laban.lang.errors import LabanError, render_all
+    from laban.lang.formatter import format_source
+
+    files = collect_lab_files(args.paths)
+    changed, errors = [], 0
+    for f in files:
+        text = f.read_text(encoding="utf-8")
+        try:
+            out = format_source(text, str(f))
+        except LabanError as e:
+            print(render_all(e.diagnostics, {str(f): text}), file=sys.stderr)
+            errors += 1
+            continue
+        if out != text:
+            changed.append(f)
+        if args.check:
+            if out != text:
+                print(f"would reformat {f}", file=sys.stderr)
+        elif args.diff:
+            sys.stdout.writelines(difflib.unified_diff(text.splitlines(True), out.splitlines(True), f"{f}", f"{f} (formatted)"))
+        elif args.write:
+            if out != text:
+                write_atomic(f, out)
+                print(f"reformatted {f}", file=sys.stderr)
+        else:
+            sys.stdout.write(out)
+    if args.check or args.write:
+        verb = "would be reformatted" if args.check else "reformatted"
+        print(f"{len(changed)} file(s) {verb}, {len(files) - len(changed) - errors} unchanged"
+              + (f", {errors} with errors" if errors else ""), file=sys.stderr)
+    if errors:
+        return 2
+    return 1 if args.check and changed else 0
+
+
+def _codes(values: list[str]) -> list[str]:
+    return [c.strip() for v in values for c in v.split(",") if c.strip()]
+
+
+def cmd_lint(args) -> int:
+    from laban.lang.errors import render
+    from laban.lang.lint import RULES, lint_files
+
+    if args.list_rules:
+        for r in RULES:
+            print(f"{r.code}  {r.name:24s} {r.severity.value:8s} {r.rationale}")
+        return 0
+    if not args.paths:
+        print("laban lint: give a FILE or DIR (or --list-rules)", file=sys.stderr)
+        return 2
+    files = collect_lab_files(args.paths)
+    results = lint_files(files, select=_codes(args.select), ignore=_codes(args.ignore))
+    n_findings = sum(1 for ds in results.values() for d in ds if d.severity.value != "note")
+    syntax = any(d.code.startswith("LAB-E0") for ds in results.values() for d in ds)
+    if args.format == "json":
+        print(json.dumps([{"file": f, **d.to_json()} for f, ds in results.items() for d in ds], indent=2))
+    else:
+        for f, ds in results.items():
+            text = Path(f).read_text(encoding="utf-8") if ds else ""
+            for d in ds:
+                print(render(d, text))
+        print(f"{n_findings} finding(s) in {len(files)} file(s)", file=sys.stderr)
+    if syntax:
+        return 2
+    return 1 if n_findings else 0
+
+
+def cmd_check(args) -> int:
+    from laban.compiler.pipeline import check_document
+    from laban.lang.errors import LabanError, render_all
+    from laban.lang.parser import parse
+
+    status = 0
+    for f in collect_lab_files(args.paths):
+        text = f.read_text(encoding="utf-8")
+        try:
+            diags = check_document(parse(text, str(f)))
+        except LabanError as e:
+            print(render_all(e.diagnostics, {str(f): text}), file=sys.stderr)
+            status = 2
+            continue
+        if diags:
+            print(render_all(diags, {str(f): text}))
+        if any(d.is_error for d in diags):
+            status = max(status, 1)
+    return status
+
+
+def cmd_import(args) -> int:
+    from laban.compiler.emit import score_to_lab
+    from laban.lang.errors import render_all
+    from laban.lang.interop import import_json
+
+    path = Path(args.path)
+    score, diags = import_json(path, name=args.name)
+    if diags:
+        print(render_all(diags), file=sys.stderr)
+    text = score_to_lab(score, [f"Imported by `laban import` from {path.name}."])
+    if args.output:
+        out = Path(args.output)
+        _refuse_overwrite(out, args.force)
+        write_atomic(out, text)
+        print(f"wrote {out}", file=sys.stderr)
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
+def cmd_export(args) -> int:
+    from laban.compiler.pipeline import read_source, score_from_source
+    from laban.lang.interop import export_json
+
+    text, filename, lib_name = read_source(args.path)
+    score = score_from_source(text, filename, args.name or lib_name, seed=None)
+    out_text = export_json(score, fmt="v1" if args.to.endswith("v1") else "keyframes")
+    if args.output:
+        out = Path(args.output)
+        _refuse_overwrite(out, args.force)
+        write_atomic(out, out_text)
+        print(f"wrote {out}", file=sys.stderr)
+    else:
+        sys.stdout.write(out_text if out_text.endswith("\n") else out_text + "\n")
+    return 0
