@@ -1,0 +1,333 @@
+"""The default engine: lexicon first, word vectors only for words the lexicon lacks.
+
+Every part below can be switched off (:class:`LexicalOptions`) so its worth is measured
+(the ablation table in docs/engine.md):
+
+- **phrases**: exact multi-word phrases ("go ahead", "lie down", "would you") outrank
+  single words and consume their words.
+- **inflections**: "stopped", "hungrier", "went" match "stop", "hungry", "go".
+- **question cues**: a wh-word first, a final '?', an auxiliary verb first (are, is, do,
+  did, can, could, will, may...) add to ``question``; a wh-word elsewhere does not.
+- **deictic position**: me/you/this/that/here/there count fully only as the first word;
+  elsewhere they are nearly everywhere and count little.
+- **vector fallback** for content words the lexicon lacks, with
+  - **stop words** out,
+  - **per-word thresholds**: a pair (sentence word s, concept word w) counts only above
+    the similarity that w (and s: **hub weighting**) has with ordinary frequent words,
+    instead of one global cosine that, in GloVe 50d, nearly every pair passes.
+- below ``min_score``: ``beat``.
+"""
+
+from __future__ import annotations
+
+import random
+from dataclasses import dataclass, fields, replace
+from typing import Any, ClassVar
+
+from .base import Decision, Engine
+from .index import ConceptIndex
+from .text import AUX_WORDS, STOP_WORDS, WH_WORDS, forms, is_question_mark, words
+
+__all__ = ["LexicalEngine", "LexicalOptions", "ABLATIONS"]
+
+_PRONOUNS = frozenset("i you we they he she it there this that your my".split())
+# Words that may precede the first real word of a sentence ("So, where is it?").
+_LEADERS = frozenset("so and but well oh ok okay um uh hey then now excuse me".split())
+
+
+@dataclass(frozen=True)
+class LexicalOptions:
+    phrases: bool = True
+    inflections: bool = True
+    weak_words: bool = True
+    question_cues: bool = True
+    deictic_position: bool = True
+    vectors: bool = True
+    stop_words: bool = True
+    per_word_thresholds: bool = True
+    hub_weighting: bool = True
+    # weights (fixed defaults, tuned on tests/fixtures/engine only)
+    w_phrase: float = 1.5
+    w_phrase_extra: float = 0.25  # per word beyond two
+    w_word: float = 1.0
+    w_weak: float = 0.5
+    w_deictic_first: float = 0.8
+    w_deictic: float = 0.3
+    w_wh_first: float = 1.0
+    w_qmark: float = 0.4
+    w_aux_first: float = 0.4
+    w_vector: float = 0.6
+    min_score: float = 0.3
+    ratio: float = 0.95  # random mode: candidates within this share of the best
+    # vector fallback
+    tau0: float = 0.4  # global ramp when per-word thresholds are off (the published one)
+    tau1: float = 0.7
+    quantile: float = 0.995  # per-word threshold: this quantile of similarity to frequent words
+    margin: float = 0.15  # ramp width above a per-word threshold
+    n_frequent: int = 5000
+
+
+# name -> options change: one row of the ablation table each
+ABLATIONS: dict[str, dict[str, Any]] = {
+    "full": {},
+    "no phrases": {"phrases": False},
+    "no inflections": {"inflections": False},
+    "no weak words": {"weak_words": False},
+    "no question cues": {"question_cues": False},
+    "no deictic position": {"deictic_position": False},
+    "no vector fallback": {"vectors": False},
+    "no stop words (vectors on all words)": {"stop_words": False},
+    "no per-word thresholds (global 0.4/0.7)": {"per_word_thresholds": False, "hub_weighting": False},
+    "no hub weighting": {"hub_weighting": False},
+}
+
+
+@dataclass
+class _Hit:
+    concept: str
+    weight: float
+    rule: str
+    trigger: str
+    pos: int
+    detail: str = ""
+
+
+class LexicalEngine(Engine):
+    name: ClassVar[str] = "default"
+    description: ClassVar[str] = "lexicon + phrases + inflections + question cues, vectors for unknown words"
+
+    def __init__(self, index: ConceptIndex | None = None, vectors: Any = None,
+                 options: LexicalOptions | None = None, **overrides: Any) -> None:
+        super().__init__(index, vectors)
+        opts = options or LexicalOptions()
+        if overrides:
+            known = {f.name for f in fields(LexicalOptions)}
+            bad = sorted(set(overrides) - known)
+            if bad:
+                from .errors import engine_error
+
+                raise engine_error("ENG-E015", f"unknown option(s) {', '.join(bad)}",
+                                   hint=f"options are {', '.join(sorted(known))}")
+            opts = replace(opts, **overrides)
+        self.options = opts
+        self.question = "question" if "question" in self.index.concepts else None
+        self.beat = self.index.beat.name
+        self.order = {c: i for i, c in enumerate(self.index.names())}
+        self.word_table: dict[str, list[tuple[str, float, str]]] = {}
+        self.phrase_table: dict[str, list[tuple[tuple[str, ...], str]]] = {}
+        self.vocab: set[str] = set()
+        self._build_tables()
+        self._vec = None
+
+    # ------------------------------------------------------------------ tables
+    def _build_tables(self) -> None:
+        o = self.options
+        for c in self.index:
+            if c.kind == "beat":
+                continue
+            entries = [(w, o.w_word, "word") for w in c.words]
+            if o.weak_words:
+                entries += [(w, o.w_weak, "weak-word") for w in c.weak]
+            for w, weight, rule in entries:
+                if c.kind == "deictic":
+                    rule = "deictic-word"
+                self.word_table.setdefault(w, []).append((c.name, weight, rule))
+                self.vocab.add(w)
+            phrases = list(c.phrases)
+            if not o.phrases:  # without phrase matching a phrase is nothing but its words
+                phrases = []
+            for p in phrases:
+                self.phrase_table.setdefault(p[0], []).append((p, c.name))
+                self.vocab.update(p)
+        for lst in self.phrase_table.values():
+            lst.sort(key=lambda e: -len(e[0]))
+
+    def _forms(self, word: str) -> tuple[str, ...]:
+        if not self.options.inflections:
+            return (word,)
+        if word in self.vocab:
+            return (word,)
+        return forms(word)
+
+    # ------------------------------------------------------------------ vectors
+    def warm(self) -> None:
+        if self.options.vectors:
+            self._prepare_vectors()
+
+    def _prepare_vectors(self):
+        if self._vec is None:
+            import numpy as np
+
+            kv = self.kv
+            o = self.options
+            rows, owner, labels = [], [], []
+            names = [c.name for c in self.index if c.kind == "expressive"]
+            for ci, name in enumerate(names):
+                c = self.index.concepts[name]
+                for w in c.words + (c.weak if o.weak_words else ()):
+                    i = kv.key_to_index.get(w)
+                    if i is not None:
+                        rows.append(kv.vectors[i])
+                        owner.append(ci)
+                        labels.append(w)
+            m = np.asarray(rows, dtype=np.float32)
+            own = np.asarray(owner)
+            starts = np.flatnonzero(np.r_[True, own[1:] != own[:-1]])
+            freq = self._frequent_matrix(kv, o.n_frequent)
+            if o.per_word_thresholds:
+                thr = np.quantile(m @ freq.T, o.quantile, axis=1).astype(np.float32)
+            else:
+                thr = np.full(len(rows), o.tau0, dtype=np.float32)
+            self._vec = {
+                "m": m, "starts": starts, "concepts": [names[i] for i in own[starts]], "labels": labels,
+                "thr": thr, "freq": freq, "owner": own,
+            }
+        return self._vec
+
+    def _frequent_matrix(self, kv: Any, n: int):
+        import numpy as np
+
+        idx = []
+        for i, w in enumerate(kv.index_to_key):
+            if w.isalpha() and w not in STOP_WORDS:
+                idx.append(i)
+                if len(idx) >= n:
+                    break
+        return np.asarray(kv.vectors[idx], dtype=np.float32)
+
+    def _vector_hits(self, candidates: list[tuple[int, str]]) -> list[_Hit]:
+        import numpy as np
+
+        o = self.options
+        vec = self._prepare_vectors()
+        kv = self.kv
+        got = [(p, w, kv.key_to_index.get(w)) for p, w in candidates]
+        got = [(p, w, i) for p, w, i in got if i is not None]
+        if not got:
+            return []
+        s = np.asarray(kv.vectors[[i for _, _, i in got]], dtype=np.float32)
+        cos = s @ vec["m"].T  # sentence words x concept words
+        if o.per_word_thresholds:
+            thr = vec["thr"][None, :]
+            if o.hub_weighting:
+                hub = np.quantile(s @ vec["freq"].T, o.quantile, axis=1).astype(np.float32)
+                thr = np.maximum(thr, hub[:, None])
+            ramp = np.clip((cos - thr) / o.margin, 0.0, 1.0)
+        else:
+            ramp = np.clip((cos - o.tau0) / (o.tau1 - o.tau0), 0.0, 1.0)
+        best = np.maximum.reduceat(ramp, vec["starts"], axis=1)  # sentence words x concepts
+        hits = []
+        for r, (pos, w, _) in enumerate(got):
+            for ci in np.flatnonzero(best[r] > 0):
+                lo = vec["starts"][ci]
+                hi = vec["starts"][ci + 1] if ci + 1 < len(vec["starts"]) else ramp.shape[1]
+                j = lo + int(np.argmax(ramp[r, lo:hi]))
+                hits.append(_Hit(vec["concepts"][ci], o.w_vector * float(best[r, ci]), "vector", w, pos,
+                                 f"cos({w}, {vec['labels'][j]}) = {cos[r, j]:.2f}"))
+        return hits
+
+    # ------------------------------------------------------------------ decide
+    def analyse(self, sentence: str) -> tuple[list[_Hit], list[str]]:
+        """All evidence for ``sentence``: the hits and the words left for vectors."""
+        o = self.options
+        toks = words(sentence)
+        n = len(toks)
+        consumed = [False] * n
+        hits: list[_Hit] = []
+        tf = [self._forms(t) for t in toks]
+        # 1. phrases, longest first, non-overlapping
+        if o.phrases and self.phrase_table:
+            found = []
+            for i in range(n):
+                seen_first: set[str] = set()
+                for f0 in tf[i]:
+                    if f0 in seen_first:
+                        continue
+                    seen_first.add(f0)
+                    for phrase, concept in self.phrase_table.get(f0, ()):
+                        k = len(phrase)
+                        if i + k <= n and all(phrase[j] in tf[i + j] for j in range(1, k)):
+                            found.append((k, i, phrase, concept))
+            found.sort(key=lambda e: (-e[0], e[1]))
+            for k, i, phrase, concept in found:
+                if any(consumed[i:i + k]):
+                    continue
+                for j in range(i, i + k):
+                    consumed[j] = True
+                hits.append(_Hit(concept, o.w_phrase + o.w_phrase_extra * (k - 2), "phrase", " ".join(toks[i:i + k]), i,
+                                 f"phrase {' '.join(phrase)!r}"))
+        # the first word, skipping leaders like "so," "well," "oh,"
+        first = 0
+        while first < n - 1 and toks[first] in _LEADERS and not consumed[first]:
+            first += 1
+        # 2. single words
+        leftovers: list[tuple[int, str]] = []
+        seen: set[tuple[str, str]] = set()
+        for i, t in enumerate(toks):
+            if consumed[i]:
+                continue
+            entry = None
+            for f in tf[i]:
+                if f in self.word_table:
+                    entry = (f, self.word_table[f])
+                    break
+            if entry is None:
+                if o.vectors and t.isalpha() and len(t) > 2 and not (o.stop_words and t in STOP_WORDS):
+                    leftovers.append((i, t))
+                continue
+            base, owners = entry
+            for concept, weight, rule in owners:
+                if (concept, base) in seen:
+                    continue
+                seen.add((concept, base))
+                detail = f"word {base!r}" + (f" (from {t!r})" if base != t else "")
+                if rule == "deictic-word" and o.deictic_position:
+                    if i == first:
+                        weight, rule, detail = o.w_deictic_first, "deictic-first-word", detail + " first"
+                    else:
+                        weight = o.w_deictic
+                hits.append(_Hit(concept, weight, rule, t, i, detail))
+        # 3. question cues
+        if o.question_cues and self.question and n:
+            q = self.question
+            if toks[first] in WH_WORDS:
+                hits.append(_Hit(q, o.w_wh_first, "question-cue", toks[first], first, "wh-word first"))
+            elif toks[first] in AUX_WORDS and (is_question_mark(sentence)
+                                               or (first + 1 < n and toks[first + 1] in _PRONOUNS)):
+                hits.append(_Hit(q, o.w_aux_first, "question-cue", toks[first], first, "auxiliary verb first"))
+            if is_question_mark(sentence):
+                hits.append(_Hit(q, o.w_qmark, "question-cue", "?", n, "ends with '?'"))
+        elif not o.question_cues and self.question:
+            # without cues a wh-word is a plain question word anywhere, as in the tables
+            for i, t in enumerate(toks):
+                if t in WH_WORDS and not consumed[i]:
+                    hits.append(_Hit(self.question, o.w_word, "word", t, i, f"word {t!r}"))
+                    break
+        # 4. vectors for the content words the lexicon lacks
+        if o.vectors and leftovers:
+            hits.extend(self._vector_hits(leftovers))
+        return hits, toks
+
+    def decide(self, sentence: str, rng: random.Random | None = None) -> Decision:
+        o = self.options
+        hits, toks = self.analyse(sentence)
+        scores: dict[str, float] = {}
+        first_pos: dict[str, int] = {}
+        for h in hits:
+            scores[h.concept] = scores.get(h.concept, 0.0) + h.weight
+            first_pos[h.concept] = min(first_pos.get(h.concept, h.pos), h.pos)
+        reasons = [f"{h.concept}: +{h.weight:.2f} {h.rule} {h.trigger!r} ({h.detail})" for h in hits]
+        if not scores or max(scores.values()) < o.min_score:
+            best = max(scores.values(), default=0.0)
+            reasons.append(f"best score {best:.2f} < min_score {o.min_score}: beat")
+            return Decision(self.beat, None, "beat", scores, reasons)
+        # highest score; ties: the concept mentioned first, then index order
+        ranked = sorted(scores, key=lambda c: (-round(scores[c], 6), first_pos[c], self.order[c]))
+        best = scores[ranked[0]]
+        if rng is None:
+            concept = ranked[0]
+        else:
+            concept = rng.choice([c for c in ranked if scores[c] >= o.ratio * best])
+        top = max((h for h in hits if h.concept == concept), key=lambda h: (h.weight, -h.pos))
+        reasons.append(f"chose {concept} (score {scores[concept]:.2f}); trigger {top.trigger!r} by rule {top.rule}")
+        return Decision(concept, top.trigger, top.rule, dict(sorted(scores.items(), key=lambda kv: -kv[1])), reasons)
