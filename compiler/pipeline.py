@@ -115,7 +115,15 @@ def build(doc: ast.Document, name: str | None = None, *, seed: int | None = 0, l
     for p in STRUCTURAL_PASSES:
         tree = p(tree, ctx)
     score = flatten(tree, ctx)
-    diags = ctx.diagnostics + validate(score)
+    diags = list(ctx.diagnostics)
+    had_errors = any(d.is_error for d in diags)
+    reported = {d.code for d in diags}
+    for d in validate(score):
+        if had_errors and d.code == "LAB-W122":
+            continue  # "no movement" is only news when nothing else went wrong
+        if d.code in reported and d.code == "LAB-E104":
+            continue  # already reported at the literal by lowering
+        diags.append(d)
     return BuildResult(score, _dedupe(diags))
 
 

@@ -391,7 +391,7 @@ def _syntax_diagnostic(e: UnexpectedInput, text: str, filename: str) -> Diagnost
         start = e.pos_in_stream
         while start > 0 and (text[start - 1].isalnum() or text[start - 1] == "_"):
             start -= 1
-        if start < e.pos_in_stream:  # glued to the previous word, e.g. "forwards"
+        if start < e.pos_in_stream and (ch.isalnum() or ch == "_"):  # glued to the previous word: "forwards"
             whole = _word_at(text, start)
             c0 = col - (e.pos_in_stream - start)
             return _bad_direction(whole, Span(filename, line, c0, line, c0 + len(whole)))
@@ -406,7 +406,24 @@ def _syntax_diagnostic(e: UnexpectedInput, text: str, filename: str) -> Diagnost
     tok = e.token
     expected = set(e.expected or ())
     span = _tok_span(filename, tok)
+    pos = tok.start_pos or 0
+    if pos > 0 and (text[pos - 1].isalnum() or text[pos - 1] == "_") and str(tok)[:1].isalnum():
+        start = pos
+        while start > 0 and (text[start - 1].isalnum() or text[start - 1] == "_"):
+            start -= 1
+        whole = _word_at(text, start)
+        c0 = col - (pos - start)
+        return _bad_direction(whole, Span(filename, line, c0, line, c0 + len(whole)))
+    whole = _word_at(text, pos)
+    if tok.type in ("HORIZONTAL", "LEVEL", "SIDE") and len(whole) > len(str(tok)):
+        # the error-recovery lexer split a name like `left_arm`: report the whole word
+        tok = Token("NAME", whole, start_pos=pos, line=tok.line, column=tok.column, end_line=tok.line,
+                    end_column=tok.column + len(whole))
+        span = _tok_span(filename, tok)
     if "LEVEL" in expected:
+        if not str(tok)[:1].isalpha():
+            return Diagnostic("LAB-E013", Severity.ERROR, f"expected a level (high, middle or low), found {_tok_text(tok)}", span,
+                              "a direction symbol is a direction and a level, e.g. 'forward middle'")
         return _bad_level(str(tok), span)
     if "HORIZONTAL" in expected and tok.type in ("NAME",) and "NAME" not in expected:
         return _bad_direction(str(tok), span)
