@@ -26,7 +26,7 @@ __all__ = ["Concept", "ConceptIndex", "KINDS", "DEFAULT_INDEX_PATH", "parse_inde
 KINDS = ("deictic", "expressive", "beat")
 DEFAULT_INDEX_PATH = Path(__file__).resolve().parents[1] / "concepts.toml"
 _NAME = re.compile(r"^[a-z][a-z0-9_]*$")
-_LIST_KEYS = ("gestures", "words", "weak", "phrases", "aliases", "paper_words")
+_LIST_KEYS = ("gestures", "words", "weak", "phrases", "openers", "aliases", "paper_words")
 _KEYS = ("kind",) + _LIST_KEYS
 
 
@@ -42,6 +42,8 @@ class Concept:
     words: tuple[str, ...] = ()
     weak: tuple[str, ...] = ()
     phrases: tuple[tuple[str, ...], ...] = ()
+    weak_phrases: tuple[tuple[str, ...], ...] = ()
+    openers: tuple[tuple[str, ...], ...] = ()
     aliases: tuple[str, ...] = ()
     paper_words: tuple[str, ...] = ()
     span: Span | None = field(default=None, compare=False)
@@ -54,6 +56,8 @@ class Concept:
             "words": list(self.words),
             "weak": list(self.weak),
             "phrases": [" ".join(p) for p in self.phrases],
+            "weak_phrases": [" ".join(p) for p in self.weak_phrases],
+            "openers": [" ".join(p) for p in self.openers],
             "aliases": list(self.aliases),
             "paper_words": list(self.paper_words),
         }
@@ -197,18 +201,21 @@ def parse_index(text: str, filename: str = "<index>") -> ConceptIndex:
         words: list[str] = []
         weak: list[str] = []
         phrases: list[tuple[str, ...]] = []
-        for key, dest in (("words", words), ("weak", weak), ("phrases", phrases)):
+        weak_phrases: list[tuple[str, ...]] = []
+        openers: list[tuple[str, ...]] = []
+        for key, dest, pdest in (("words", words, phrases), ("weak", weak, weak_phrases),
+                                 ("phrases", None, phrases), ("openers", None, openers)):
             for entry in lists[key]:
                 norm = tuple(normalize(entry).split())
                 if not norm:
                     err("ENG-E003", f"concept {name!r}: {key} entry {entry!r} has no letters",
                         _key_span(text, filename, span, key))
-                elif key == "phrases" and len(norm) < 2:
+                elif dest is None and len(norm) < 2 and key == "phrases":
                     err("ENG-E003", f"concept {name!r}: phrase {entry!r} is a single word",
                         _key_span(text, filename, span, key), "move it to `words`")
-                elif len(norm) > 1:
-                    if norm not in phrases:
-                        phrases.append(norm)
+                elif len(norm) > 1 or dest is None:
+                    if norm not in pdest:
+                        pdest.append(norm)
                 elif norm[0] not in dest:
                     dest.append(norm[0])
         aliases = []
@@ -227,6 +234,7 @@ def parse_index(text: str, filename: str = "<index>") -> ConceptIndex:
         concepts[name] = Concept(
             name=name, kind=kind if kind in KINDS else "expressive", gestures=tuple(lists["gestures"]),
             words=tuple(words), weak=tuple(w for w in weak if w not in words), phrases=tuple(phrases),
+            weak_phrases=tuple(p for p in weak_phrases if p not in phrases), openers=tuple(openers),
             aliases=tuple(aliases), paper_words=tuple(lists["paper_words"]), span=span)
     beats = [c.name for c in concepts.values() if c.kind == "beat"]
     if concepts and len(beats) != 1:

@@ -32,7 +32,7 @@ __all__ = ["LexicalEngine", "LexicalOptions", "ABLATIONS"]
 
 _PRONOUNS = frozenset("i you we they he she it there this that your my".split())
 # Words that may precede the first real word of a sentence ("So, where is it?").
-_LEADERS = frozenset("so and but well oh ok okay um uh hey then now excuse me".split())
+_LEADERS = frozenset("so and but well oh ok okay um uh hey then now".split())
 
 
 @dataclass(frozen=True)
@@ -57,7 +57,7 @@ class LexicalOptions:
     w_qmark: float = 0.4
     w_aux_first: float = 0.4
     w_vector: float = 0.6
-    min_score: float = 0.3
+    min_score: float = 0.35
     ratio: float = 0.95  # random mode: candidates within this share of the best
     # vector fallback
     tau0: float = 0.4  # global ramp when per-word thresholds are off (the published one)
@@ -114,7 +114,8 @@ class LexicalEngine(Engine):
         self.beat = self.index.beat.name
         self.order = {c: i for i, c in enumerate(self.index.names())}
         self.word_table: dict[str, list[tuple[str, float, str]]] = {}
-        self.phrase_table: dict[str, list[tuple[tuple[str, ...], str]]] = {}
+        # first word -> [(phrase, concept, weight, opener only)], longest first
+        self.phrase_table: dict[str, list[tuple[tuple[str, ...], str, float, bool]]] = {}
         self.vocab: set[str] = set()
         self._build_tables()
         self._vec = None
@@ -133,11 +134,14 @@ class LexicalEngine(Engine):
                     rule = "deictic-word"
                 self.word_table.setdefault(w, []).append((c.name, weight, rule))
                 self.vocab.add(w)
-            phrases = list(c.phrases)
             if not o.phrases:  # without phrase matching a phrase is nothing but its words
-                phrases = []
-            for p in phrases:
-                self.phrase_table.setdefault(p[0], []).append((p, c.name))
+                continue
+            entries = [(p, 1.0, False) for p in c.phrases] + [(p, 1.0, True) for p in c.openers]
+            if o.weak_words:
+                entries += [(p, o.w_weak / o.w_word, False) for p in c.weak_phrases]
+            for p, factor, opener in entries:
+                weight = factor * (o.w_phrase + o.w_phrase_extra * (len(p) - 2))
+                self.phrase_table.setdefault(p[0], []).append((p, c.name, weight, opener))
                 self.vocab.update(p)
         for lst in self.phrase_table.values():
             lst.sort(key=lambda e: -len(e[0]))
@@ -235,6 +239,10 @@ class LexicalEngine(Engine):
         consumed = [False] * n
         hits: list[_Hit] = []
         tf = [self._forms(t) for t in toks]
+        # the first word, skipping leaders like "so," "well," "oh,"
+        first = 0
+        while first < n - 1 and toks[first] in _LEADERS:
+            first += 1
         # 1. phrases, longest first, non-overlapping
         if o.phrases and self.phrase_table:
             found = []
@@ -244,25 +252,24 @@ class LexicalEngine(Engine):
                     if f0 in seen_first:
                         continue
                     seen_first.add(f0)
-                    for phrase, concept in self.phrase_table.get(f0, ()):
+                    for phrase, concept, weight, opener in self.phrase_table.get(f0, ()):
                         k = len(phrase)
+                        if opener and i != first:
+                            continue
                         if i + k <= n and all(phrase[j] in tf[i + j] for j in range(1, k)):
-                            found.append((k, i, phrase, concept))
-            found.sort(key=lambda e: (-e[0], e[1]))
-            for k, i, phrase, concept in found:
+                            found.append((k, i, phrase, concept, weight, opener))
+            found.sort(key=lambda e: (-e[0], -e[4], e[1]))
+            for k, i, phrase, concept, weight, opener in found:
                 if any(consumed[i:i + k]):
                     continue
                 for j in range(i, i + k):
                     consumed[j] = True
-                hits.append(_Hit(concept, o.w_phrase + o.w_phrase_extra * (k - 2), "phrase", " ".join(toks[i:i + k]), i,
-                                 f"phrase {' '.join(phrase)!r}"))
-        # the first word, skipping leaders like "so," "well," "oh,"
-        first = 0
-        while first < n - 1 and toks[first] in _LEADERS and not consumed[first]:
-            first += 1
+                kind = "opening phrase" if opener else ("weak phrase" if weight < o.w_phrase else "phrase")
+                hits.append(_Hit(concept, weight, "phrase", " ".join(toks[i:i + k]), i, f"{kind} {' '.join(phrase)!r}"))
         # 2. single words
         leftovers: list[tuple[int, str]] = []
         seen: set[tuple[str, str]] = set()
+        deictic_seen: set[str] = set()  # a deictic concept counts once: "I ... my ..." is not two
         for i, t in enumerate(toks):
             if consumed[i]:
                 continue
@@ -281,6 +288,10 @@ class LexicalEngine(Engine):
                     continue
                 seen.add((concept, base))
                 detail = f"word {base!r}" + (f" (from {t!r})" if base != t else "")
+                if rule == "deictic-word":
+                    if concept in deictic_seen:
+                        continue
+                    deictic_seen.add(concept)
                 if rule == "deictic-word" and o.deictic_position:
                     if i == first:
                         weight, rule, detail = o.w_deictic_first, "deictic-first-word", detail + " first"
@@ -290,7 +301,10 @@ class LexicalEngine(Engine):
         # 3. question cues
         if o.question_cues and self.question and n:
             q = self.question
-            if toks[first] in WH_WORDS:
+            exclaim = (toks[first] == "what" and first + 1 < n and toks[first + 1] in ("a", "an")
+                       or toks[first] == "how" and not is_question_mark(sentence)
+                       and (first + 1 >= n or toks[first + 1] not in AUX_WORDS | {"much", "many", "long", "far", "old", "about"}))
+            if toks[first] in WH_WORDS and not exclaim:  # "What a mess!", "How nice!" are no questions
                 hits.append(_Hit(q, o.w_wh_first, "question-cue", toks[first], first, "wh-word first"))
             elif toks[first] in AUX_WORDS and (is_question_mark(sentence)
                                                or (first + 1 < n and toks[first + 1] in _PRONOUNS)):
