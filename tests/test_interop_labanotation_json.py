@@ -361,3 +361,32 @@ def test_text_track_roundtrip_and_meta():
     assert data[0]["text"] == {"dur": 0.8, "phrase": "hello world"}
     k, _ = import_json(json.dumps(data), name="t")
     assert k.meta.extra == s.meta.extra
+
+
+# --------------------------------------------------------------------------- .lab and CLI
+
+
+@pytest.mark.parametrize("fixture", sorted(p.name for p in FIX.glob("*.json")))
+def test_json_to_lab_to_ir_is_the_imported_ir(fixture):
+    from dataclasses import replace
+
+    from laban.compiler.pipeline import score_from_source
+    from laban.lang.interop import convert_file
+
+    s, _ = import_json(FIX / fixture)
+    lab = convert_file(FIX / fixture)
+    assert f'source "{fixture}"' in lab
+    back = score_from_source(lab, "converted.lab")
+    assert replace(back, meta=replace(back.meta, source=None)) == s
+
+
+def test_cli_import_export(tmp_path):
+    from laban.cli import main
+
+    lab = tmp_path / "hello.lab"
+    assert main(["import", str(FIX / "hello.v1.json"), "-o", str(lab)]) == 0
+    out = tmp_path / "hello.json"
+    assert main(["export", str(lab), "--to", "labanotation-json-v1", "-o", str(out)]) == 0
+    a, _ = import_json(FIX / "hello.v1.json")
+    b, _ = import_json(out)
+    assert a == b

@@ -75,3 +75,18 @@ def test_cross_format_same_key_poses():
             shifted += all(b - a == 450 for a, b in zip(ek, ev))
     assert {f.name for f in _files(KEYFRAMES)} - set(agree) == DIRTY
     assert shifted >= 86
+
+
+@pytest.mark.parametrize("folder", [KEYFRAMES, V1], ids=["keyframes", "v1"])
+def test_reference_scores_survive_lab(folder):
+    """JSON -> .lab text -> parse/lower/flatten gives the imported IR for every score."""
+    from dataclasses import replace
+
+    from laban.compiler.pipeline import score_from_source
+    from laban.lang.interop import convert_file
+
+    for f in _files(folder):
+        score, _ = import_json(f)
+        back = score_from_source(convert_file(f), f"{f.stem}.lab")
+        assert back.meta.source == f"LabanotationSuite {folder.name}/{f.name}" and back.meta.license == "MIT"
+        assert replace(back, meta=score.meta) == score, f.name

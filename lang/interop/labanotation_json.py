@@ -831,6 +831,10 @@ def _key_table(score: Score, notes: list[Diagnostic]):
     if held:
         notes.append(Diagnostic("LAB-I043", Severity.NOTE, "columns change at different times: a column that "
                                 "holds during a key pose is written as a move to where it already is"))
+    if initial is None and not rows:
+        # Nothing at all: both formats need one pose; write the rest pose as the start.
+        initial = {c: REST_POSE[c] for c in out_cols}
+        notes.append(Diagnostic("LAB-I044", Severity.NOTE, "the score is empty: written as the rest pose"))
     if rest_filled:
         notes.append(Diagnostic("LAB-I044", Severity.NOTE, f"{', '.join(sorted(rest_filled, key=COLUMNS.index))} "
                                 "had no value before its first symbol: written from the rest pose"))
