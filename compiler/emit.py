@@ -84,11 +84,18 @@ def score_to_ast(score: ir.Score, comments: list[str] | None = None) -> ast.Scor
     return ast.Score(score.name, items, comments=list(comments or []))
 
 
-def scores_to_lab(scores: list[ir.Score], header: list[str] | None = None) -> str:
-    """Several scores in one formatted file; ``header`` comment lines go on top."""
-    doc = ast.Document([score_to_ast(s) for s in scores])
+def _comment_lines(lines: list[str]) -> list[str]:
+    return [h if h.startswith("#") else f"# {h}" for h in lines]
+
+
+def scores_to_lab(scores: list[ir.Score], header: list[str] | None = None,
+                  comments: dict[str, list[str]] | None = None) -> str:
+    """Several scores in one formatted file; ``header`` comment lines go on top,
+    ``comments[name]`` just above score ``name``."""
+    comments = comments or {}
+    doc = ast.Document([score_to_ast(s, _comment_lines(comments.get(s.name, []))) for s in scores])
     if header and doc.scores:
-        doc.scores[0].comments = [h if h.startswith("#") else f"# {h}" for h in header]
+        doc.scores[0].comments = _comment_lines(header) + doc.scores[0].comments
     return format_document(doc)
 
 

@@ -117,7 +117,11 @@ def _no_concept(c: LintContext):
 @rule("LAB-L004", "missing-words", "the gesture engine matches a sentence against a score's words; a concept without words is only reachable by name")
 def _no_words(c: LintContext):
     if c.score is not None and c.score.meta.concept is not None and not c.score.meta.words:
-        yield f"score '{c.score_ast.name}' has a concept but no 'words'", c.score_ast.name_span
+        from laban.stdlib_gestures import concept_words
+
+        if c.score.meta.concept not in concept_words():
+            yield (f"score '{c.score_ast.name}' has concept '{c.score.meta.concept}' but no 'words', "
+                   "and the library's concept index does not know that concept"), c.score_ast.name_span
 
 
 @rule("LAB-L005", "duplicate-gesture-name", "two scores with one name make 'use NAME' and the library ambiguous")

@@ -11,7 +11,7 @@ import functools
 import re
 from pathlib import Path
 
-__all__ = ["LIBRARY_DIR", "Library", "library"]
+__all__ = ["LIBRARY_DIR", "Library", "library", "concept_words"]
 
 LIBRARY_DIR = Path(__file__).resolve().parent
 _SCORE_RE = re.compile(r"^\s*score\s+([A-Za-z_][A-Za-z0-9_]*)\s*\{", re.MULTILINE)
@@ -69,3 +69,15 @@ def _read(path: Path) -> str:
 def library() -> Library:
     """The bundled library (cached)."""
     return Library()
+
+
+@functools.lru_cache(maxsize=1)
+def concept_words() -> dict[str, tuple[str, ...]]:
+    """concept -> its words and phrases, from ``concepts.toml`` (plain TOML, no engine)."""
+    import tomllib
+
+    path = LIBRARY_DIR / "concepts.toml"
+    if not path.exists():
+        return {}
+    data = tomllib.loads(path.read_text(encoding="utf-8"))
+    return {name: tuple(c.get("words", [])) + tuple(c.get("phrases", [])) for name, c in data.get("concept", {}).items()}
