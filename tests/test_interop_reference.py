@@ -63,18 +63,22 @@ def _poses(score):
 def test_cross_format_same_key_poses():
     """The same gesture in both formats: identical key-pose sequences for 89 of 92 files
     (all but the three dirty ones). Timing differs: the keyframe files compress the first
-    move to 50 ms; the rotation exists only in v1."""
-    agree, shifted = [], 0
+    move from 500 ms to 50 ms, so in 86 files every arrival is 450 ms earlier; `away` and
+    `away4` are identical. The rotation exists only in v1."""
+    agree, shifted, identical = [], 0, set()
     for f in _files(KEYFRAMES):
         k, _ = import_json(f)
         v, _ = import_json(V1 / f.name)
+        if k == v:
+            identical.add(f.name)
         if _poses(k) == _poses(v):
             agree.append(f.name)
-            ek = [s.end for s in k.columns.get("head", ())][1:]
-            ev = [s.end for s in v.columns.get("head", ())][1:]
-            shifted += all(b - a == 450 for a, b in zip(ek, ev))
+            ek = [s.end for s in k.columns.get("head", ())]
+            ev = [s.end for s in v.columns.get("head", ())]
+            shifted += bool(ek) and all(b - a == 450 for a, b in zip(ek, ev))
     assert {f.name for f in _files(KEYFRAMES)} - set(agree) == DIRTY
-    assert shifted >= 86
+    assert shifted == 86
+    assert identical == {"away.json", "away4.json"}
 
 
 @pytest.mark.parametrize("folder", [KEYFRAMES, V1], ids=["keyframes", "v1"])

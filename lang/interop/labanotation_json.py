@@ -596,6 +596,7 @@ def _import_v1(ctx: _Ctx, data: dict, name: str | None, default_name: str) -> Sc
         if st is not None and st != [] and st != [""]:
             try:
                 t = _number(ctx, st, path + ["start time"], f"{k} start time [ms]")
+                t = float(_ms(ctx, t, 1, path + ["start time"], f"{k} start time"))
             except _Bad:
                 pass
         poses_list.append((k, t, values))
@@ -778,8 +779,12 @@ def _key_table(score: Score, notes: list[Diagnostic]):
         if lst:
             cols[col] = lst
     for col, v in score.initial.items():
+        if col not in REST_POSE:
+            notes.append(Diagnostic("LAB-I042", Severity.WARNING,
+                                    f"start pose column {col!r} has no counterpart in the JSON formats; dropped"))
+            continue
         want = Turn if col == "torso" else Direction
-        if col in REST_POSE and not isinstance(v, want):
+        if not isinstance(v, want):
             errs.append(Diagnostic("LAB-I041", Severity.ERROR, f"start pose {col}: {v} is not a "
                                    f"{'Turn' if col == 'torso' else 'direction'}"))
     if errs:
