@@ -172,14 +172,16 @@ def read_kinect_csv(path: str | Path, *, fps: float | None = None) -> Capture:
     rows: list[list[float]] = []
     lines: list[int] = []
     bad: list[int] = []
-    for lineno, line in enumerate(text.splitlines(), start=1):
+    all_lines = text.splitlines()
+    last = max((i for i, ln in enumerate(all_lines, start=1) if ln.strip()), default=0)
+    for lineno, line in enumerate(all_lines, start=1):
         line = line.strip()
         if not line or line.startswith("#"):
             continue
         parts = line.rstrip(",").split(",")
         if len(parts) < width:
             bad.append(lineno)
-            kind = "truncated" if lineno >= 1 else "short"
+            kind = "truncated last" if lineno == last else "short"
             diags.append(_diag("LAB-I202", Severity.WARNING,
                                f"{kind} row with {len(parts)} of {width} fields dropped", file, lineno))
             continue
@@ -213,7 +215,7 @@ def load_mapping(mapping: str | Path | Mapping) -> dict:
     ``fps``, ``time_column``, ``time_unit`` (s, ms, us, ticks), ``scale`` (to metres; only
     for jump detection), ``left_handed``."""
     if isinstance(mapping, Mapping):
-        return dict(mapping)
+        return _check_mapping(dict(mapping), "<mapping>")
     p = Path(mapping)
     try:
         text = p.read_text(encoding="utf-8")
@@ -228,6 +230,11 @@ def load_mapping(mapping: str | Path | Mapping) -> dict:
             data = json.loads(text)
     except Exception as e:  # json.JSONDecodeError / tomllib.TOMLDecodeError
         raise _error("LAB-I206", f"mapping file {p} is not valid {p.suffix.lstrip('.') or 'JSON'}: {e}", str(p)) from None
+    return _check_mapping(data, str(p))
+
+
+def _check_mapping(data, where: str) -> dict:
+    p = where
     if not isinstance(data, dict) or not isinstance(data.get("joints"), dict):
         raise _error("LAB-I206", f"mapping file {p} needs a `joints` table: laban joint -> capture joint", str(p),
                      hint="known laban joints: " + ", ".join(NOTATION_JOINTS))

@@ -59,7 +59,7 @@ def read_v1_json(path: str | Path) -> list[RefPose]:
             t = float(pos["start time"][0]) / 1000.0
             targets = {col: v1_direction(pos[part]) for part, col in _V1_PARTS.items() if part in pos}
             poses.append(RefPose(t, targets))
-    except (OSError, ValueError, KeyError, TypeError, IndexError) as e:
+    except (OSError, ValueError, KeyError, TypeError, IndexError, AttributeError) as e:
         raise LabanError(Diagnostic("LAB-I220", Severity.ERROR, f"{path}: not a v1 Labanotation JSON ({e})")) from None
     poses.sort(key=lambda p: p.time)
     return poses

@@ -36,7 +36,7 @@ import numpy as np
 from laban.compiler import ir
 from laban.lang.directions import Direction
 
-__all__ = ["DISTANCE_COLUMNS", "REST", "METHODS", "pose_samples", "key_pose_vectors", "distance", "distance_matrix"]
+__all__ = ["DISTANCE_COLUMNS", "REST", "METHODS", "pose_samples", "poses_at", "key_pose_vectors", "distance", "distance_matrix"]
 
 DISTANCE_COLUMNS: tuple[str, ...] = ir.LIMB_COLUMNS
 METHODS: tuple[str, ...] = ("resample", "dtw")
@@ -65,10 +65,17 @@ def _slerp(a, b, u: float):
 def pose_samples(score: ir.Score, n: int = DEFAULT_SAMPLES) -> np.ndarray:
     """(n, 5, 3) segment vectors of :data:`DISTANCE_COLUMNS` at n instants evenly spread
     over the score's duration (zero vectors for ``place middle``)."""
-    tm = score.timing
-    dur = tm.to_seconds(score.duration)
+    dur = score.timing.to_seconds(score.duration)
     ts = [dur * k / (n - 1) for k in range(n)] if n > 1 else [dur]
-    out = np.zeros((n, len(DISTANCE_COLUMNS), 3))
+    return poses_at(score, ts)
+
+
+def poses_at(score: ir.Score, ts: Sequence[float], ease=None) -> np.ndarray:
+    """(len(ts), 5, 3) segment vectors at the times ``ts`` [s] (sorted ascending). While a
+    symbol is in progress the segment is interpolated on the sphere by the elapsed
+    fraction u, or by ``ease(u)`` when given (e.g. smoothstep for natural motion)."""
+    tm = score.timing
+    out = np.zeros((len(ts), len(DISTANCE_COLUMNS), 3))
     for c, col in enumerate(DISTANCE_COLUMNS):
         start = _vec(score.initial.get(col, REST[col]))
         segs = []
@@ -87,7 +94,8 @@ def pose_samples(score: ir.Score, n: int = DEFAULT_SAMPLES) -> np.ndarray:
             v = cur
             if j < len(segs) and segs[j][0] < t - 1e-9:
                 a, b, frm, to = segs[j]
-                v = _slerp(frm, to, (t - a) / (b - a))
+                u = (t - a) / (b - a)
+                v = _slerp(frm, to, ease(u) if ease else u)
             out[k, c] = v
     return out
 

@@ -257,7 +257,9 @@ def _spine_frame(j: dict[str, np.ndarray], axes: np.ndarray) -> np.ndarray:
     up = _unit(j["neck"] - j["spine_mid"])
     left = axes[:, 1]
     left = _unit(left - (left * up).sum(-1, keepdims=True) * up)
-    return np.stack([np.cross(left, up), left, up], axis=1)
+    fwd = np.cross(left, up)
+    fwd *= np.where((fwd * axes[:, 0]).sum(-1, keepdims=True) < 0, -1.0, 1.0)  # left-handed captures
+    return np.stack([fwd, left, up], axis=1)
 
 
 def segment_vectors(j: dict[str, np.ndarray], axes: np.ndarray) -> np.ndarray:

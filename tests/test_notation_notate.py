@@ -1,0 +1,260 @@
+"""laban notate: capture readers, body frame, key frames, dirty input, reference agreement."""
+
+from __future__ import annotations
+
+import json
+import math
+import random
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from laban.cli import main
+from laban.compiler.emit import score_to_lab
+from laban.compiler.pipeline import load_score, score_from_source
+from laban.lang.directions import Direction, nearest_direction
+from laban.lang.errors import LabanError
+from laban.lang.notation.capture import KINECT_JOINTS, read_capture, read_generic, read_kinect_csv
+from laban.lang.notation.compare import agreement, read_v1_json, v1_direction
+from laban.lang.notation.notate import SEGMENT_COLUMNS, notate, quantize
+from laban.lang.notation.synth import capture_from_score, write_kinect_csv
+
+FIX = Path(__file__).parent / "fixtures" / "notation"
+SHARED = Path(__file__).resolve().parents[2] / "shared"
+KINECT = SHARED / "reference" / "labanotation-suite" / "kinect-capture"
+
+# The distinct key poses of fixtures/notation/held.lab (columns it moves).
+HELD_POSES = [
+    {"right_arm": "right middle", "right_forearm": "right middle"},
+    {"right_arm": "right high", "right_forearm": "place high", "left_arm": "forward middle", "left_forearm": "forward middle"},
+    {"left_arm": "left high", "left_forearm": "left high", "head": "forward low"},
+    {"right_arm": "place low", "right_forearm": "place low", "left_arm": "place low", "left_forearm": "place low",
+     "head": "forward middle"},
+]
+
+
+def _changes(score) -> list[dict[str, str]]:
+    """Symbols grouped by end time: what each key pose changes."""
+    by: dict = {}
+    for col, s in score.symbols():
+        by.setdefault(s.end, {})[col] = str(s.value)
+    return [by[t] for t in sorted(by)]
+
+
+@pytest.fixture(scope="module")
+def held():
+    return load_score(FIX / "held.lab")
+
+
+def test_quantize_matches_nearest_direction():
+    rng = random.Random(3)
+    vs = [(rng.gauss(0, 1), rng.gauss(0, 1), rng.gauss(0, 1)) for _ in range(300)]
+    got = quantize(np.array(vs) / np.linalg.norm(vs, axis=1, keepdims=True))
+    assert got == [nearest_direction(v) for v in vs]
+
+
+@pytest.mark.parametrize("yaw", [0.0, 35.0, -80.0, 180.0])
+def test_round_trip_any_facing(held, yaw):
+    """Score -> synthetic capture (performer turned by yaw) -> score gives the key poses back."""
+    n = notate(capture_from_score(held, yaw=yaw, noise=0.003, seed=2))
+    assert _changes(n.score) == HELD_POSES
+    assert n.score.initial["right_arm"] == Direction.parse("place low")
+    assert not [d for d in n.diagnostics if d.is_error]
+
+
+@pytest.mark.parametrize("method", ["total", "parallel"])
+def test_methods_find_the_stops(held, method):
+    n = notate(capture_from_score(held, yaw=10), method=method)
+    if method == "total":
+        assert _changes(n.score) == HELD_POSES
+    # parallel may add a key frame where one segment stops while another still moves;
+    # every held pose is still among the key poses.
+    for pose in HELD_POSES:
+        assert any(all(str(kp[c]) == d for c, d in pose.items()) for kp in n.key_poses), pose
+    # Key times lie near the arrivals (0.6, 1.5, 2.4) or inside the holds after them.
+    for t_arrive, pose in zip((0.6, 1.5, 2.4), HELD_POSES):
+        assert any(t_arrive - 0.15 <= t <= t_arrive + 0.45 for t in n.key_times)
+
+
+def test_naive_method_keeps_every_frame(held):
+    cap = capture_from_score(held)
+    n = notate(cap, method="naive")
+    assert len(n.key_frames) == cap.n_frames
+    assert {c: str(d) for c, d in n.key_poses[-1].items()} == {"head": "forward middle", **HELD_POSES[-1]}
+
+
+def test_notated_score_writes_and_reparses(held):
+    n = notate(capture_from_score(held, yaw=20))
+    text = score_to_lab(n.score)
+    again = score_from_source(text, "notated.lab")
+    assert again.columns == n.score.columns
+    assert dict(again.initial) == dict(n.score.initial)
+
+
+def test_kinect_csv_file_reads_like_the_capture(held, tmp_path):
+    cap = capture_from_score(held, yaw=-30)
+    p = write_kinect_csv(cap, tmp_path / "c.csv")
+    back = read_kinect_csv(p)
+    assert back.n_frames == cap.n_frames
+    assert np.allclose(back.times, cap.times, atol=1e-6)
+    assert np.allclose(back.positions, cap.positions, atol=1e-5)
+    assert _changes(notate(back).score) == HELD_POSES
+
+
+def test_dirty_kinect_capture_gives_diagnostics_not_a_crash():
+    n = notate(read_capture(FIX / "held_dirty.csv"))
+    codes = {d.code for d in n.diagnostics}
+    # truncated/short rows, NaN, untracked joint, jumps
+    assert {"LAB-I202", "LAB-I203", "LAB-I204", "LAB-I208"} <= codes
+    lines = sorted(d.span.line for d in n.diagnostics if d.code == "LAB-I202")
+    assert lines == [31, 120]
+    assert _changes(n.score) == HELD_POSES
+
+
+def test_clean_fixture_has_no_warnings():
+    n = notate(read_capture(FIX / "held_clean.csv"))
+    assert n.diagnostics == []
+    assert _changes(n.score) == HELD_POSES
+
+
+@pytest.mark.parametrize("text, code", [
+    ("", "LAB-I201"),
+    ("1,2,3\n4,5,6\n", "LAB-I201"),  # only short rows: nothing usable
+])
+def test_unusable_kinect_files_raise(tmp_path, text, code):
+    p = tmp_path / "bad.csv"
+    p.write_text(text)
+    with pytest.raises(LabanError) as e:
+        notate(read_capture(p))
+    assert code in {d.code for d in e.value.diagnostics}
+
+
+def test_missing_file_and_unknown_method(tmp_path, held):
+    with pytest.raises(LabanError) as e:
+        read_capture(tmp_path / "nope.csv")
+    assert e.value.diagnostics[0].code == "LAB-I201"
+    with pytest.raises(LabanError) as e:
+        notate(capture_from_score(held), method="fastest")
+    assert e.value.diagnostics[0].code == "LAB-I212"
+
+
+def test_never_tracked_joint_is_an_error(held):
+    cap = capture_from_score(held)
+    cap.state[:, KINECT_JOINTS.index("elbow_right")] = 0
+    with pytest.raises(LabanError) as e:
+        notate(cap)
+    assert e.value.diagnostics[0].code == "LAB-I210"
+    assert "elbow_right" in e.value.diagnostics[0].message
+
+
+# ------------------------------------------------------------- generic captures
+
+_MAP = {"shoulder_left": "LShoulder", "shoulder_right": "RShoulder", "elbow_left": "LElbow", "elbow_right": "RElbow",
+        "wrist_left": "LWrist", "wrist_right": "RWrist", "head": "Head", "neck": "Neck", "spine_base": "Pelvis",
+        "spine_mid": "Chest"}
+_KIN = {"LShoulder": "shoulder_left", "RShoulder": "shoulder_right", "LElbow": "elbow_left", "RElbow": "elbow_right",
+        "LWrist": "wrist_left", "RWrist": "wrist_right", "Head": "head", "Neck": "neck", "Pelvis": "spine_base",
+        "Chest": "spine_mid"}
+
+
+def test_generic_csv_with_mapping(held, tmp_path):
+    cap = capture_from_score(held, yaw=15)
+    names = list(_KIN)
+    header = ["time"] + [f"{n}_{a}" for n in names for a in "xyz"]
+    rows = [",".join(header)]
+    for t in range(cap.n_frames):
+        vals = [f"{cap.times[t]:.6f}"]
+        for n in names:
+            vals += [f"{v:.6f}" for v in cap.positions[t, KINECT_JOINTS.index(_KIN[n])]]
+        rows.append(",".join(vals))
+    rows.append(rows[-1][:15])  # truncated last line
+    (tmp_path / "cap.csv").write_text("\n".join(rows) + "\n")
+    (tmp_path / "map.json").write_text(json.dumps({"joints": _MAP}))
+    c = read_capture(tmp_path / "cap.csv", tmp_path / "map.json")
+    n = notate(c)
+    assert _changes(n.score) == HELD_POSES
+    assert [d.code for d in n.diagnostics] == ["LAB-I202"]
+
+
+def test_npy_with_mapping_toml(held, tmp_path):
+    cap = capture_from_score(held, yaw=-45)
+    names = list(_KIN)
+    arr = np.stack([cap.positions[:, KINECT_JOINTS.index(_KIN[n])] for n in names], axis=1)
+    np.save(tmp_path / "cap.npy", arr)
+    joints = "\n".join(f'{k} = "{v}"' for k, v in _MAP.items())
+    (tmp_path / "map.toml").write_text(f"fps = 30\nnames = {json.dumps(names)}\n[joints]\n{joints}\n")
+    n = notate(read_capture(tmp_path / "cap.npy", tmp_path / "map.toml"))
+    assert _changes(n.score) == HELD_POSES
+
+
+def test_left_handed_capture_is_mirrored_back(held, tmp_path):
+    cap = capture_from_score(held, yaw=0)
+    names = list(_KIN)
+    arr = np.stack([cap.positions[:, KINECT_JOINTS.index(_KIN[n])] for n in names], axis=1)
+    arr[:, :, 2] *= -1  # flip z: a left-handed camera frame
+    np.save(tmp_path / "cap.npy", arr)
+    m = {"joints": _MAP, "names": names, "fps": 30, "left_handed": True}
+    assert _changes(notate(read_generic(tmp_path / "cap.npy", m)).score) == HELD_POSES
+
+
+@pytest.mark.parametrize("mapping, code", [
+    ({"joints": {"elbow": "X"}}, "LAB-I206"),  # unknown laban joint
+    ({"nojoints": 1}, "LAB-I206"),
+    ({"joints": {"head": "Nope"}, "names": ["A"]}, "LAB-I206"),
+])
+def test_bad_mappings(tmp_path, mapping, code):
+    np.save(tmp_path / "c.npy", np.zeros((10, 1, 3)))
+    with pytest.raises(LabanError) as e:
+        read_capture(tmp_path / "c.npy", mapping)
+    assert e.value.diagnostics[0].code == code
+
+
+def test_generic_capture_without_needed_joints(tmp_path):
+    np.save(tmp_path / "c.npy", np.random.default_rng(0).normal(size=(10, 1, 3)))
+    with pytest.raises(LabanError) as e:
+        notate(read_capture(tmp_path / "c.npy", {"joints": {"head": 0}, "fps": 30}))
+    assert e.value.diagnostics[0].code == "LAB-I210"
+
+
+# ------------------------------------------------------------------------ CLI
+
+def test_cli_notate(tmp_path, capsys):
+    out = tmp_path / "held.lab"
+    assert main(["notate", str(FIX / "held_dirty.csv"), "-o", str(out), "--name", "waved"]) == 0
+    err = capsys.readouterr().err
+    assert "LAB-I208" in err and "key frames" in err
+    assert load_score(out).name == "waved"
+    assert main(["notate", str(FIX / "held_dirty.csv"), "-o", str(out)]) == 2  # exists: refuses
+    assert "--force" in capsys.readouterr().err
+    assert main(["notate", str(FIX / "held_clean.csv"), "--method", "parallel"]) == 0
+    assert capsys.readouterr().out.startswith("# notated from held_clean.csv")
+    assert main(["notate", str(tmp_path / "missing.csv")]) == 2
+
+
+# ------------------------------------------------------------ the v1 reference
+
+def test_v1_direction_words():
+    assert v1_direction(["Left Forward", "High"]) == Direction.parse("left_forward high")
+    assert v1_direction(["Place", "Normal"]) == Direction.parse("place middle")
+
+
+def test_read_v1_json_bad(tmp_path):
+    (tmp_path / "x.json").write_text("[1, 2]")
+    with pytest.raises(LabanError):
+        read_v1_json(tmp_path / "x.json")
+
+
+CAPTURES = sorted(KINECT.glob("*.csv")) if KINECT.is_dir() else []
+
+
+@pytest.mark.skipif(not CAPTURES, reason="../shared/reference kinect captures not present")
+@pytest.mark.parametrize("path", CAPTURES, ids=lambda p: p.stem)
+def test_agreement_with_reference_tool(path):
+    n = notate(read_capture(path))
+    res = {alg: agreement(n, read_v1_json(path.with_suffix(f".{alg}.json"))) for alg in ("total", "parallel", "naive")}
+    best = max(r["agreement"] for r in res.values())
+    assert best >= 0.8, res
+    # Key-frame counts in the range of the reference's total/parallel algorithms.
+    assert 0.5 * res["total"]["ref_key_frames"] <= len(n.key_frames) <= 1.5 * res["parallel"]["ref_key_frames"]
+    assert res["total"]["frame"] >= 0.85
