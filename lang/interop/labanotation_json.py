@@ -451,10 +451,12 @@ def _import_keyframes(ctx: _Ctx, data: list, name: str) -> Score:
                      "marker and ignored", [i], severity=Severity.NOTE)
             continue
         parts: dict[str, tuple[int, Value]] = {}
+        missing = [f"\"{p}\" ({c})" for p, c in KEYFRAME_PARTS.items() if p not in e]
+        if missing:
+            ctx.error("LAB-I005", f"entry {i}: missing part{'s' if len(missing) > 1 else ''} {', '.join(missing)}; "
+                      "every entry needs head, relbow, rwrist, lelbow and lwrist", [i])
         for part, col in KEYFRAME_PARTS.items():
             if part not in e:
-                ctx.error("LAB-I005", f"entry {i}: missing part \"{part}\" ({col}); every entry needs "
-                          "head, relbow, rwrist, lelbow and lwrist", [i])
                 continue
             pv = e[part]
             if not isinstance(pv, dict):
@@ -568,10 +570,12 @@ def _import_v1(ctx: _Ctx, data: dict, name: str | None, default_name: str) -> Sc
             ctx.error("LAB-I006", f"{k}: expected an object {{\"start time\": [ms], \"head\": [dir, lvl], ...}}", path)
             continue
         values: dict[str, Value] = {}
+        missing = [f"\"{q}\" ({c})" for q, c in V1_PARTS.items() if q not in p]
+        if missing:
+            ctx.error("LAB-I005", f"{k}: missing part{'s' if len(missing) > 1 else ''} {', '.join(missing)}; "
+                      "every position needs head, right elbow, right wrist, left elbow and left wrist", path)
         for part, col in V1_PARTS.items():
             if part not in p:
-                ctx.error("LAB-I005", f"{k}: missing part \"{part}\" ({col}); every position needs head, "
-                          "right elbow, right wrist, left elbow and left wrist", path)
                 continue
             pv = p[part]
             if not (isinstance(pv, list) and len(pv) == 2):
