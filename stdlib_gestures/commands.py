@@ -160,7 +160,7 @@ def _show(args: argparse.Namespace) -> int:
 
     from .engine.errors import engine_error
 
-    close = difflib.get_close_matches(name, list(index.labels) + names, n=4, cutoff=0.6)
+    close = list(dict.fromkeys(difflib.get_close_matches(name, sorted(set(index.labels) | set(names)), n=4, cutoff=0.6)))
     raise engine_error("ENG-E010", f"no concept or gesture {name!r}",
                        hint=f"did you mean {', '.join(close)}?" if close else "run `laban library` for the names")
 

@@ -139,3 +139,38 @@ def evaluate(engine: Engine, examples: list[Example], seeds: int = 5) -> Report:
     conf = Counter((ex.labels[0], p) for p, ex in zip(preds, examples) if p not in ex.labels)
     confusions = [(g, p, k) for (g, p), k in sorted(conf.items(), key=lambda kv: (-kv[1], kv[0]))]
     return Report(engine.name, n, acc, rand, maj_n / n, majority, per, confusions, list(zip(examples, preds)))
+
+
+def ablation(examples: list[Example], index: ConceptIndex | None = None, vectors=None,
+             rows: dict[str, dict] | None = None, seeds: int = 0) -> list[tuple[str, Report]]:
+    """The default engine with each part switched off in turn (rows of
+    :data:`laban.stdlib_gestures.engine.lexical.ABLATIONS`), plus the paper engine with its
+    first-word draws as published (p=0.5), always and never."""
+    from .lexical import ABLATIONS, LexicalEngine
+    from .paper import PaperEngine
+
+    shared = None
+    out = []
+    for name, change in (rows or ABLATIONS).items():
+        eng = LexicalEngine(index=index, vectors=vectors if shared is None else shared, **change)
+        out.append((f"default: {name}", evaluate(eng, examples, seeds=seeds)))
+        if shared is None and change.get("vector_fallback", True):
+            shared = eng.kv
+    for p in (0.5, 1.0, 0.0):
+        eng = PaperEngine(index=index, vectors=shared if shared is not None else vectors, first_word_p=p)
+        out.append((f"paper: first-word p={p:g}", evaluate(eng, examples, seeds=seeds if p not in (0.0, 1.0) else 0)))
+    return out
+
+
+def knock_out(index: ConceptIndex, share: float, seed: int) -> ConceptIndex:
+    """A copy of ``index`` with ``share`` of each concept's words removed at random (the
+    first word, usually the concept's own name, stays): sentences then hold words the
+    lexicon lacks, which is what the vector fallback is for."""
+    from dataclasses import replace
+
+    rng = random.Random(seed)
+    concepts = {}
+    for c in index:
+        words = tuple(w for i, w in enumerate(c.words) if i == 0 or rng.random() >= share)
+        concepts[c.name] = replace(c, words=words)
+    return ConceptIndex(concepts, source=f"{index.source} (knock-out {share:.0%}, seed {seed})")

@@ -42,7 +42,7 @@ class LexicalOptions:
     weak_words: bool = True
     question_cues: bool = True
     deictic_position: bool = True
-    vectors: bool = True
+    vector_fallback: bool = True
     stop_words: bool = True
     per_word_thresholds: bool = True
     hub_weighting: bool = True
@@ -64,6 +64,8 @@ class LexicalOptions:
     tau1: float = 0.7
     quantile: float = 0.995  # per-word threshold: this quantile of similarity to frequent words
     margin: float = 0.15  # ramp width above a per-word threshold
+    tau_floor: float = 0.6  # and never below this cosine (rare words have tiny thresholds)
+    vector_top1: bool = True  # a word the lexicon lacks votes for its nearest concept only
     n_frequent: int = 5000
 
 
@@ -75,10 +77,12 @@ ABLATIONS: dict[str, dict[str, Any]] = {
     "no weak words": {"weak_words": False},
     "no question cues": {"question_cues": False},
     "no deictic position": {"deictic_position": False},
-    "no vector fallback": {"vectors": False},
+    "no vector fallback": {"vector_fallback": False},
     "no stop words (vectors on all words)": {"stop_words": False},
     "no per-word thresholds (global 0.4/0.7)": {"per_word_thresholds": False, "hub_weighting": False},
     "no hub weighting": {"hub_weighting": False},
+    "no cosine floor": {"tau_floor": -1.0},
+    "vectors vote for every concept (not top-1)": {"vector_top1": False},
 }
 
 
@@ -155,7 +159,7 @@ class LexicalEngine(Engine):
 
     # ------------------------------------------------------------------ vectors
     def warm(self) -> None:
-        if self.options.vectors:
+        if self.options.vector_fallback:
             self._prepare_vectors()
 
     def _prepare_vectors(self):
@@ -212,7 +216,7 @@ class LexicalEngine(Engine):
         s = np.asarray(kv.vectors[[i for _, _, i in got]], dtype=np.float32)
         cos = s @ vec["m"].T  # sentence words x concept words
         if o.per_word_thresholds:
-            thr = vec["thr"][None, :]
+            thr = np.maximum(vec["thr"], o.tau_floor)[None, :]
             if o.hub_weighting:
                 hub = np.quantile(s @ vec["freq"].T, o.quantile, axis=1).astype(np.float32)
                 thr = np.maximum(thr, hub[:, None])
@@ -220,6 +224,11 @@ class LexicalEngine(Engine):
         else:
             ramp = np.clip((cos - o.tau0) / (o.tau1 - o.tau0), 0.0, 1.0)
         best = np.maximum.reduceat(ramp, vec["starts"], axis=1)  # sentence words x concepts
+        if o.vector_top1:
+            keep = np.zeros_like(best)
+            arg = np.argmax(best, axis=1)
+            keep[np.arange(len(arg)), arg] = best[np.arange(len(arg)), arg]
+            best = keep
         hits = []
         for r, (pos, w, _) in enumerate(got):
             for ci in np.flatnonzero(best[r] > 0):
@@ -279,7 +288,7 @@ class LexicalEngine(Engine):
                     entry = (f, self.word_table[f])
                     break
             if entry is None:
-                if o.vectors and t.isalpha() and len(t) > 2 and not (o.stop_words and t in STOP_WORDS):
+                if o.vector_fallback and t.isalpha() and len(t) > 2 and not (o.stop_words and t in STOP_WORDS):
                     leftovers.append((i, t))
                 continue
             base, owners = entry
@@ -318,7 +327,7 @@ class LexicalEngine(Engine):
                     hits.append(_Hit(self.question, o.w_word, "word", t, i, f"word {t!r}"))
                     break
         # 4. vectors for the content words the lexicon lacks
-        if o.vectors and leftovers:
+        if o.vector_fallback and leftovers:
             hits.extend(self._vector_hits(leftovers))
         return hits, toks
 
