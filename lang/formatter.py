@@ -11,7 +11,7 @@ nothing.
 
 from __future__ import annotations
 
-import copy
+from dataclasses import replace
 from fractions import Fraction
 
 from laban.compiler.ir import COLUMNS
@@ -122,33 +122,28 @@ _HEADER = (ast.Meta, ast.TimingDecl, ast.StartPose)
 def canonicalize(doc: ast.Document) -> ast.Document:
     """The document in canonical order (header first, columns in staff order). The
     formatter prints this; "same AST after reparsing" means equal to this."""
-    doc = copy.deepcopy(doc)
-    for s in doc.scores:
-        header = sorted((it for it in s.items if isinstance(it, _HEADER)), key=_header_key)
-        s.items = header + [it for it in s.items if not isinstance(it, _HEADER)]
-        _sort_columns(s)
-    return doc
+    # Copy only the nodes whose child lists change order; leaves are shared, unchanged.
+    return replace(doc, scores=[_canon_score(s) for s in doc.scores], comments=list(doc.comments))
 
 
-def _sort_columns(node) -> None:
+def _canon_score(s: ast.Score) -> ast.Score:
+    header = sorted((it for it in s.items if isinstance(it, _HEADER)), key=_header_key)
+    items = header + [it for it in s.items if not isinstance(it, _HEADER)]
+    return replace(s, items=[_canon(it) for it in items])
+
+
+def _canon(node):
     if isinstance(node, (ast.Pose, ast.StartPose)):
-        node.assigns.sort(key=lambda a: _col_key(a.column))
-    elif isinstance(node, ast.Staff):
-        node.columns.sort(key=lambda c: _col_key(c.column))
-    for child in _child_nodes(node):
-        _sort_columns(child)
-
-
-def _child_nodes(node) -> list:
-    if isinstance(node, ast.Score):
-        return node.items
+        return replace(node, assigns=sorted(node.assigns, key=lambda a: _col_key(a.column)))
+    if isinstance(node, ast.Staff):
+        return replace(node, columns=sorted(node.columns, key=lambda c: _col_key(c.column)))
     if isinstance(node, ast.Block):
-        return node.items
+        return replace(node, items=[_canon(it) for it in node.items])
     if isinstance(node, (ast.Phrase, ast.Repeat, ast.Mirror, ast.Variation)):
-        return [node.body]
+        return replace(node, body=_canon(node.body))
     if isinstance(node, ast.Choose):
-        return list(node.alternatives)
-    return []
+        return replace(node, alternatives=[_canon(b) for b in node.alternatives])
+    return node
 
 
 def _score(w: _Writer, s: ast.Score) -> None:

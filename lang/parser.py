@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import difflib
 import functools
+import threading
 from fractions import Fraction
 from pathlib import Path
 
@@ -22,36 +23,38 @@ __all__ = ["parse", "parse_file", "GRAMMAR_PATH"]
 GRAMMAR_PATH = Path(__file__).with_name("laban.lark")
 
 
+# The transformer runs inside the LALR parser (no intermediate tree; spans come from the
+# tokens, hence keep_all_tokens) and comments are collected by a lexer callback. Both are
+# bound when the parser is built, so one parse runs at a time (the lock) with the file
+# name and the comment sink swapped in.
+_COMMENT_SINK: list = []
+_LOCK = threading.Lock()
+
+
 @functools.lru_cache(maxsize=1)
-def _parser() -> Lark:
-    return Lark.open(str(GRAMMAR_PATH), parser="lalr", propagate_positions=True, maybe_placeholders=False,
-                     lexer_callbacks={"COMMENT": _COMMENT_SINK.append})
-
-
-# lexer_callbacks must be bound when the parser is built; the sink is swapped per parse.
-class _Sink(list):
-    pass
-
-
-_COMMENT_SINK: _Sink = _Sink()
+def _parser() -> tuple[Lark, "_ToAst"]:
+    transformer = _ToAst("<string>")
+    lark = Lark.open(str(GRAMMAR_PATH), parser="lalr", keep_all_tokens=True, maybe_placeholders=False,
+                     transformer=transformer, lexer_callbacks={"COMMENT": _COMMENT_SINK.append})
+    return lark, transformer
 
 
 def parse(text: str, filename: str = "<string>") -> ast.Document:
     """Parse .lab source. Raises :class:`LabanError` with a located diagnostic."""
-    _COMMENT_SINK.clear()
-    try:
-        tree = _parser().parse(text)
-    except UnexpectedInput as e:
-        raise LabanError(_syntax_diagnostic(e, text, filename), {filename: text}) from None
-    comments = list(_COMMENT_SINK)
-    _COMMENT_SINK.clear()
-    try:
-        doc = _ToAst(filename).transform(tree)
-    except VisitError as e:
-        if isinstance(e.orig_exc, LabanError):
-            e.orig_exc.sources[filename] = text
-            raise LabanError(e.orig_exc.diagnostics, {filename: text}) from None
-        raise
+    lark, transformer = _parser()
+    with _LOCK:
+        _COMMENT_SINK.clear()
+        transformer.f = filename
+        try:
+            doc = lark.parse(text)
+        except UnexpectedInput as e:
+            raise LabanError(_syntax_diagnostic(e, text, filename), {filename: text}) from None
+        except VisitError as e:
+            if isinstance(e.orig_exc, LabanError):
+                raise LabanError(e.orig_exc.diagnostics, {filename: text}) from None
+            raise
+        comments = list(_COMMENT_SINK)
+        _COMMENT_SINK.clear()
     doc.filename = filename
     doc.source = text
     _attach_comments(doc, comments, text.splitlines())
@@ -72,10 +75,26 @@ def parse_file(path: str | Path) -> ast.Document:
 # --------------------------------------------------------------------------- transformer
 
 
-def _sp(filename: str, meta) -> Span | None:
-    if getattr(meta, "empty", True):
-        return None
-    return Span(filename, meta.line, meta.column, meta.end_line, meta.end_column)
+_VALUE_TOKENS = frozenset({"NAME", "NUMBER", "STRING", "PERCENT", "HORIZONTAL", "LEVEL", "SIDE", "TIMING_UNIT",
+                           "JITTER", "AMPLITUDE"})
+
+
+def _start_of(x) -> tuple[int, int] | None:
+    if isinstance(x, Token):
+        return (x.line, x.column)
+    if isinstance(x, tuple):
+        return _start_of(x[0])
+    s = getattr(x, "span", None)
+    return (s.line, s.col) if s else None
+
+
+def _end_of(x) -> tuple[int, int] | None:
+    if isinstance(x, Token):
+        return (x.end_line, x.end_column)
+    if isinstance(x, tuple):
+        return _end_of(x[-1])
+    s = getattr(x, "span", None)
+    return (s.end_line, s.end_col) if s else None
 
 
 def _tok_span(filename: str, tok: Token) -> Span:
@@ -94,17 +113,23 @@ class _ToAst(Transformer):
     def _num(self, tok: Token) -> ast.Number:
         return _number(self.f, tok)
 
-    @v_args(meta=True)
-    def start(self, meta, scores):
-        return ast.Document(list(scores), span=_sp(self.f, meta))
+    def _split(self, raw: list) -> tuple[Span | None, list]:
+        """(span from the first to the last token, children without punctuation)."""
+        first, last = _start_of(raw[0]) if raw else None, _end_of(raw[-1]) if raw else None
+        sp = Span(self.f, first[0], first[1], last[0], last[1]) if first and last else None
+        return sp, [c for c in raw if not (isinstance(c, Token) and c.type not in _VALUE_TOKENS)]
 
-    @v_args(meta=True)
-    def score(self, meta, children):
+    def start(self, raw):
+        sp, scores = self._split(raw)
+        return ast.Document(list(scores), span=sp)
+
+    def score(self, raw):
+        sp, children = self._split(raw)
         name, *items = children
-        return ast.Score(str(name), list(items), span=_sp(self.f, meta), name_span=_tok_span(self.f, name))
+        return ast.Score(str(name), list(items), span=sp, name_span=_tok_span(self.f, name))
 
-    @v_args(meta=True)
-    def meta(self, meta, children):
+    def meta(self, raw):
+        sp, children = self._split(raw)
         key, *vals = children
         values: list[str | ast.Number] = []
         for v in vals:
@@ -114,95 +139,97 @@ class _ToAst(Transformer):
                 values.append(self._num(v))
             else:
                 values.append(str(v))
-        return ast.Meta(str(key), values, span=_sp(self.f, meta))
+        return ast.Meta(str(key), values, span=sp)
 
-    @v_args(meta=True)
-    def timing(self, meta, children):
+    def timing(self, raw):
+        sp, children = self._split(raw)
         unit = str(children[0])
         tempo = self._num(children[1]) if len(children) > 1 else None
-        return ast.TimingDecl(unit, tempo, span=_sp(self.f, meta))
+        return ast.TimingDecl(unit, tempo, span=sp)
 
-    @v_args(meta=True)
-    def start_pose(self, meta, assigns):
-        return ast.StartPose(list(assigns), span=_sp(self.f, meta))
+    def start_pose(self, raw):
+        sp, assigns = self._split(raw)
+        return ast.StartPose(list(assigns), span=sp)
 
-    @v_args(meta=True)
-    def phrase(self, meta, children):
+    def phrase(self, raw):
+        sp, children = self._split(raw)
         name, body = children
-        return ast.Phrase(str(name), body, span=_sp(self.f, meta))
+        return ast.Phrase(str(name), body, span=sp)
 
-    @v_args(meta=True)
-    def pose(self, meta, children):
+    def pose(self, raw):
+        sp, children = self._split(raw)
         dur, *assigns = children
-        return ast.Pose(self._num(dur), list(assigns), span=_sp(self.f, meta))
+        return ast.Pose(self._num(dur), list(assigns), span=sp)
 
-    @v_args(meta=True)
-    def rest(self, meta, children):
-        return ast.Rest(self._num(children[0]), span=_sp(self.f, meta))
+    def rest(self, raw):
+        sp, children = self._split(raw)
+        return ast.Rest(self._num(children[0]), span=sp)
 
-    @v_args(meta=True)
-    def assign(self, meta, children):
+    def assign(self, raw):
+        sp, children = self._split(raw)
         col, sym = children
-        return ast.Assign(str(col), sym, span=_sp(self.f, meta))
+        return ast.Assign(str(col), sym, span=sp)
 
-    @v_args(meta=True)
-    def direction(self, meta, children):
+    def direction(self, raw):
+        sp, children = self._split(raw)
         h, lvl = children
-        return ast.DirectionSym(Direction(Horizontal(str(h)), Level(str(lvl))), _sp(self.f, meta))
+        return ast.DirectionSym(Direction(Horizontal(str(h)), Level(str(lvl))), sp)
 
-    @v_args(meta=True)
-    def turn(self, meta, children):
+    def turn(self, raw):
+        sp, children = self._split(raw)
         if len(children) == 2:
             side, deg = children
             value = Fraction(str(deg))
             value = value if str(side) == "left" else -value
         else:
             value = Fraction(str(children[0]))
-        return ast.TurnSym(value, _sp(self.f, meta))
+        return ast.TurnSym(value, sp)
 
-    @v_args(meta=True)
-    def hold(self, meta, children):
-        return ast.HoldSym(_sp(self.f, meta))
+    def hold(self, raw):
+        sp, children = self._split(raw)
+        return ast.HoldSym(sp)
 
-    @v_args(meta=True)
-    def staff(self, meta, columns):
-        return ast.Staff(list(columns), span=_sp(self.f, meta))
+    def staff(self, raw):
+        sp, columns = self._split(raw)
+        return ast.Staff(list(columns), span=sp)
 
-    @v_args(meta=True)
-    def staff_column(self, meta, children):
+    def staff_column(self, raw):
+        sp, children = self._split(raw)
         col, *entries = children
-        return ast.StaffColumn(str(col), list(entries), span=_sp(self.f, meta))
+        return ast.StaffColumn(str(col), list(entries), span=sp)
 
-    @v_args(meta=True)
-    def staff_entry(self, meta, children):
+    def staff_entry(self, raw):
+        sp, children = self._split(raw)
         at = None
         if isinstance(children[0], ast.Number):
             at, children = children[0], children[1:]
         sym, dur = children
-        return ast.StaffEntry(sym, self._num(dur), at, span=_sp(self.f, meta))
+        return ast.StaffEntry(sym, self._num(dur), at, span=sp)
 
-    def at(self, children):
-        return self._num(children[0])
+    def at(self, raw):
+        sp, kids = self._split(raw)
+        n = self._num(kids[0])
+        return ast.Number(n.value, n.text, sp)
 
-    @v_args(meta=True)
-    def play(self, meta, children):
-        return ast.Play(str(children[0]), span=_sp(self.f, meta))
+    def play(self, raw):
+        sp, children = self._split(raw)
+        return ast.Play(str(children[0]), span=sp)
 
-    @v_args(meta=True)
-    def use(self, meta, children):
-        return ast.Use(str(children[0]), span=_sp(self.f, meta))
+    def use(self, raw):
+        sp, children = self._split(raw)
+        return ast.Use(str(children[0]), span=sp)
 
-    @v_args(meta=True)
-    def repeat(self, meta, children):
+    def repeat(self, raw):
+        sp, children = self._split(raw)
         n, body = children
-        return ast.Repeat(self._num(n), body, span=_sp(self.f, meta))
+        return ast.Repeat(self._num(n), body, span=sp)
 
-    @v_args(meta=True)
-    def mirror(self, meta, children):
-        return ast.Mirror(children[0], span=_sp(self.f, meta))
+    def mirror(self, raw):
+        sp, children = self._split(raw)
+        return ast.Mirror(children[0], span=sp)
 
-    @v_args(meta=True)
-    def variation(self, meta, children):
+    def variation(self, raw):
+        sp, children = self._split(raw)
         *opts, body = children
         jitter = amplitude = None
         for kind, value in opts:
@@ -210,22 +237,22 @@ class _ToAst(Transformer):
                 jitter = value
             else:
                 amplitude = value
-        return ast.Variation(jitter, amplitude, body, span=_sp(self.f, meta))
+        return ast.Variation(jitter, amplitude, body, span=sp)
 
-    def variation_option(self, children):
-        kind, value = children
+    def variation_option(self, raw):
+        kind, value = self._split(raw)[1]
         if kind.type == "JITTER":
             n = ast.Number(Fraction(str(value)[:-1]), str(value), _tok_span(self.f, value))
             return ("jitter", n)
         return ("amplitude", self._num(value))
 
-    @v_args(meta=True)
-    def choose(self, meta, blocks):
-        return ast.Choose(list(blocks), span=_sp(self.f, meta))
+    def choose(self, raw):
+        sp, blocks = self._split(raw)
+        return ast.Choose(list(blocks), span=sp)
 
-    @v_args(meta=True)
-    def block(self, meta, items):
-        return ast.Block(list(items), span=_sp(self.f, meta))
+    def block(self, raw):
+        sp, items = self._split(raw)
+        return ast.Block(list(items), span=sp)
 
 
 def _unquote(s: str) -> str:
