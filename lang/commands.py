@@ -178,15 +178,16 @@ def cmd_check(args) -> int:
 
 
 def cmd_import(args) -> int:
-    from laban.compiler.emit import score_to_lab
     from laban.lang.errors import render_all
-    from laban.lang.interop import import_json
+    from laban.lang.interop import convert_file
 
     path = Path(args.path)
-    score, diags = import_json(path, name=args.name)
+    diags: list = []
+    text = convert_file(path, name=args.name, diagnostics=diags)
     if diags:
-        print(render_all(diags), file=sys.stderr)
-    text = score_to_lab(score, [f"Imported by `laban import` from {path.name}."])
+        src = path.read_text(encoding="utf-8", errors="replace")
+        print(render_all(diags, {str(path): src, path.name: src}), file=sys.stderr)
+    text = f"# Imported by `laban import` from {path.name}.\n" + text
     if args.output:
         out = Path(args.output)
         _refuse_overwrite(out, args.force)

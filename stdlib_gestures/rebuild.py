@@ -154,15 +154,23 @@ def rebuild(source: Path = DEFAULT_SOURCE, target: Path = HERE) -> int:
             warnings += len(diags)
             print(render_all(diags), file=sys.stderr)
         concept = primary.get(name)
-        meta = replace(score.meta, source=f"LabanotationSuite gesture-library/{path.name}", license="MIT",
-                       author="Microsoft (gestureBotDesignKit)")
+        meta_source = f"LabanotationSuite gesture-library/{path.name}"
         v1 = source.parent / "gesture-library-v1" / path.name
         if v1.exists():
-            v1_score, _ = import_json(v1, name=name)
-            score, problem = transplant_torso(score, v1_score)
-            if problem:
-                print(f"{path.name}: {problem}", file=sys.stderr)
+            v1_score, v1_diags = import_json(v1, name=name)
+            if diags:
+                # The dirty keyframe files were made by sorting the older file's poses by
+                # their broken start times; the older file, with derived times, is right.
+                print(f"{path.name}: using the older-format file (keyframe file is dirty)", file=sys.stderr)
+                print(render_all(v1_diags), file=sys.stderr)
+                score = v1_score
+                meta_source = f"LabanotationSuite gesture-library-v1/{path.name}"
+            else:
+                score, problem = transplant_torso(score, v1_score)
+                if problem:
+                    print(f"{path.name}: {problem}", file=sys.stderr)
         score = drop_restatements(absorb_short_moves(performable_lead_in(score)))
+        meta = replace(score.meta, source=meta_source, license="MIT", author="Microsoft (gestureBotDesignKit)")
         if not score.columns:
             notes.setdefault(name, []).append(
                 "# Published without any movement (every key pose repeats the start pose).")
