@@ -54,6 +54,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(handler=cmd_cluster)
 
+    if "plot" in sub.choices:  # the robot backend registered its own
+        return
     p = sub.add_parser("plot", help="plot a compiled gesture's joint trajectories against time (.png/.svg)")
     p.add_argument("score", metavar="FILE.lab|GESTURE")
     p.add_argument("--robot", default="pepper", help="robot to compile for (default pepper)")
@@ -203,5 +205,7 @@ def cmd_plot(args) -> int:
 
     score = _load(args.score, args.name)
     p = plot_gesture(score, args.robot, args.output)
+    # compile diagnostics (slowed moves, unreachable poses) are the backend's to report
+    # with `laban compile`; the plot shows their effect.
     print(f"wrote {p}", file=sys.stderr)
     return 0
