@@ -51,7 +51,7 @@ class LexicalOptions:
     w_phrase_extra: float = 0.25  # per word beyond two
     w_word: float = 1.0
     w_weak: float = 0.5
-    w_deictic_first: float = 0.8
+    w_deictic_first: float = 0.55
     w_deictic: float = 0.3
     w_wh_first: float = 1.0
     w_qmark: float = 0.4

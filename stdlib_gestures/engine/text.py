@@ -41,6 +41,9 @@ STOP_WORDS = frozenset(
     yourself yourselves us let would shall may might must one ones also oh well yes ok okay
     please thing things something anything everything really lot get got go going gonna want
     like know see make made take say tell think come back way today tomorrow now there here
+    feel need seem try use find give keep put become start show hear play live work time day
+    year people man woman still even ever again always sometimes usually often tonight
+    yesterday morning night week much many every another same sure right left new old
     """.split()
 )
 
