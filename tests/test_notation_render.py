@@ -84,7 +84,7 @@ def test_fixture_picture_has_everything(tmp_path):
     assert len(polys) == n_syms + len(score.initial)
     texts = [t.text for t in root.iter("{http://www.w3.org/2000/svg}text")]
     assert "wave" in texts and "concept: hello" in texts
-    assert "45\u00b0" in texts  # the torso turn
+    assert "45L" in texts  # the torso turn
     assert any(t == "2" for t in texts)  # a bar number
 
 

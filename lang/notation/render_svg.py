@@ -103,21 +103,26 @@ def _direction_svg(d: Direction, x: float, y: float, w: float, h: float, side: s
     return out + f'<circle cx="{cx:.1f}" cy="{y + h / 2:.1f}" r="{r:.1f}" fill="#000"/>'
 
 
-def _turn_svg(t: ir.Turn, x: float, y: float, w: float, h: float) -> str:
+def _turn_svg(t: ir.Turn, x: float, y: float, w: float, h: float, prev: float = 0.0) -> str:
+    """The turn sign: ends slanting down toward the turning side. Which way it turns is
+    the change from the previous facing; the label is the facing reached (``60 R``,
+    ``45 L``, ``0`` = front), as the score writes it."""
     s = min(w * 0.6, h * 0.35)
-    if t.degrees >= 0:  # turn left: ends slant down to the left
+    delta = t.degrees - prev
+    if delta >= 0:  # turn left (counter-clockwise): ends slant down to the left
         pts = [(x, y + s), (x + w, y), (x + w, y + h - s), (x, y + h)]
     else:
         pts = [(x, y), (x + w, y + s), (x + w, y + h), (x, y + h - s)]
-    label = f"{abs(t.degrees):g}\u00b0"
+    deg = abs(t.degrees)
+    label = "0" if deg == 0 else f"{deg:g}{'L' if t.degrees > 0 else 'R'}"
     return (_poly(pts, "#fff")
-            + f'<text x="{x + w / 2:.1f}" y="{y + h / 2 + 3:.1f}" font-size="7" text-anchor="middle" '
+            + f'<text x="{x + w / 2:.1f}" y="{y + h / 2 + 3:.1f}" font-size="6.5" text-anchor="middle" '
               f'font-family="sans-serif">{label}</text>')
 
 
-def _value_svg(col: str, v: ir.Value, x: float, y: float, w: float, h: float) -> str:
+def _value_svg(col: str, v: ir.Value, x: float, y: float, w: float, h: float, prev: ir.Value | None = None) -> str:
     if isinstance(v, ir.Turn):
-        return _turn_svg(v, x, y, w, h)
+        return _turn_svg(v, x, y, w, h, prev.degrees if isinstance(prev, ir.Turn) else 0.0)
     return _direction_svg(v, x, y, w, h, "left" if col.startswith("left") else "right")
 
 
@@ -207,12 +212,14 @@ def score_to_svg(score: ir.Score, layout: Layout = Layout()) -> str:
     for c, syms in score.columns.items():
         if c not in xs:
             continue
+        prev = score.initial.get(c)
         for s in syms:
             a, b = tm.to_seconds(s.start), tm.to_seconds(s.end)
             ytop, ybot = ty(b) + 1, ty(a) - 1
             if ybot - ytop < 4:
                 ytop = ybot - 4
-            out.append(_value_svg(c, s.value, xs[c] + pad, ytop, L.sym, ybot - ytop))
+            out.append(_value_svg(c, s.value, xs[c] + pad, ytop, L.sym, ybot - ytop, prev))
+            prev = s.value
     # Column labels under the staff (staggered so neighbours never overlap).
     for i, (c, cx) in enumerate(xs.items()):
         lbl = escape(_LABELS.get(c, c))
