@@ -32,6 +32,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser("check", help="parse and validate scores (errors and warnings only)")
     p.add_argument("paths", nargs="+", metavar="FILE|DIR")
+    p.add_argument("--ir", action="store_true", help="also print the flat IR of each score (exact times)")
+    p.add_argument("--seed", type=int, default=None, help="with --ir: apply variation with this seed")
     p.set_defaults(handler=cmd_check)
 
     p = sub.add_parser("import", help="convert a published Labanotation JSON score to .lab")
@@ -174,6 +176,13 @@ def cmd_check(args) -> int:
             print(render_all(diags, {str(f): text}))
         if any(d.is_error for d in diags):
             status = max(status, 1)
+        elif args.ir:
+            from laban.compiler.dump import dump_score
+            from laban.compiler.pipeline import score_from_document
+
+            doc = parse(text, str(f))
+            for s in doc.scores:
+                sys.stdout.write(dump_score(score_from_document(doc, s.name, seed=args.seed)))
     return status
 
 
