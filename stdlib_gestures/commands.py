@@ -148,7 +148,7 @@ def _show(args: argparse.Namespace) -> int:
         duration = _duration(to_seconds(score))
         if as_json:
             print(json.dumps({"gesture": name, "concepts": concepts, "file": str(path), "duration_s": duration,
-                              "meta": {k: (list(v) if isinstance(v, tuple) else v) for k, v in dict(score.meta).items()}},
+                              "meta": _meta_json(score.meta)},
                              indent=2, default=str))
             return 0
         print(f"gesture {name}  ({path.name}, {duration:.2f} s)")
@@ -163,6 +163,16 @@ def _show(args: argparse.Namespace) -> int:
     close = list(dict.fromkeys(difflib.get_close_matches(name, sorted(set(index.labels) | set(names)), n=4, cutoff=0.6)))
     raise engine_error("ENG-E010", f"no concept or gesture {name!r}",
                        hint=f"did you mean {', '.join(close)}?" if close else "run `laban library` for the names")
+
+
+def _meta_json(meta) -> dict:
+    import dataclasses
+
+    out = {}
+    for f in dataclasses.fields(meta):
+        v = getattr(meta, f.name)
+        out[f.name] = [list(x) if isinstance(x, tuple) else x for x in v] if isinstance(v, tuple) else v
+    return out
 
 
 def _duration(timed) -> float:

@@ -80,7 +80,7 @@ def _save_atomically(kv: Any, target: Path) -> None:
     target.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
     try:
-        kv.save(str(tmp / _KV_FILE))
+        kv.save(str(tmp / _KV_FILE), separately=["vectors"])  # always its own .npy: mmap-able
         try:
             os.rename(tmp, target)
         except OSError:

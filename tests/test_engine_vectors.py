@@ -1,0 +1,91 @@
+"""Word vectors: the embedded GloVe converted once into a gensim cache, loaded memory-mapped;
+user word2vec/GloVe files; clear errors."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from laban.lang.errors import LabanError
+from laban.stdlib_gestures.engine import LexicalEngine, PaperEngine
+from laban.stdlib_gestures.engine.vectors import cache_dir, cached_path, load_vectors
+
+WORDS = {"hello": [1.0, 0.0, 0.0], "hi": [0.9, 0.1, 0.0], "thanks": [0.0, 1.0, 0.0], "grateful": [0.1, 0.9, 0.1]}
+
+
+@pytest.fixture()
+def cache(tmp_path, monkeypatch):
+    d = tmp_path / "cache"
+    monkeypatch.setenv("LABAN_CACHE_DIR", str(d))
+    return d
+
+
+def _write_glove(path, header: bool):
+    lines = [f"{len(WORDS)} 3"] if header else []
+    lines += [w + " " + " ".join(str(x) for x in v) for w, v in WORDS.items()]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def test_cache_dir_follows_xdg(monkeypatch, tmp_path):
+    monkeypatch.delenv("LABAN_CACHE_DIR", raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    assert cache_dir() == tmp_path / "laban"
+
+
+def test_embedded_glove_converts_once_then_memory_maps(cache):
+    kv = load_vectors()
+    assert kv.vectors.shape == (400000, 50)
+    assert isinstance(kv.vectors, np.memmap)
+    assert np.allclose(np.linalg.norm(kv.vectors[kv.key_to_index["robot"]]), 1.0, atol=1e-5)
+    target = cached_path()
+    stamp = (target / "vectors.kv").stat().st_mtime_ns
+    kv2 = load_vectors()
+    assert (target / "vectors.kv").stat().st_mtime_ns == stamp  # not converted again
+    assert kv2.key_to_index["robot"] == kv.key_to_index["robot"]
+    assert [p.name for p in cache.iterdir()] == [target.name]  # no temporary folders left
+
+
+@pytest.mark.parametrize("header", [True, False], ids=["word2vec-text", "glove-text"])
+def test_user_text_vectors(cache, tmp_path, header):
+    src = tmp_path / ("w2v.txt" if header else "glove.txt")
+    _write_glove(src, header)
+    kv = load_vectors(src)
+    assert set(kv.index_to_key) == set(WORDS)
+    assert isinstance(kv.vectors, np.memmap)
+    assert kv.vectors @ kv.vectors[kv.key_to_index["hello"]] == pytest.approx(
+        [1.0, 0.9 / np.sqrt(0.82), 0.0, 0.1 / np.sqrt(0.83)], abs=1e-5)
+
+
+def test_user_binary_word2vec(cache, tmp_path):
+    from gensim.models import KeyedVectors
+
+    kv = KeyedVectors(3)
+    kv.add_vectors(list(WORDS), np.asarray(list(WORDS.values()), dtype=np.float32))
+    src = tmp_path / "small.bin"
+    kv.save_word2vec_format(str(src), binary=True)
+    loaded = load_vectors(src)
+    assert loaded.index_to_key == list(WORDS)
+
+
+def test_engines_take_a_vectors_path(cache, tmp_path):
+    src = tmp_path / "glove.txt"
+    _write_glove(src, header=False)
+    e = PaperEngine(vectors=str(src), first_word_p=0.0)
+    assert e.decide("hi").concept == "hello"
+    d = LexicalEngine(vectors=str(src)).decide("grateful")  # in the lexicon: vectors unused
+    assert d.concept == "thanks"
+
+
+@pytest.mark.parametrize("content", [b"", b"not vectors at all\nreally\n", b"\x00\x01\x02garbage"])
+def test_bad_vector_files_are_clear_errors(cache, tmp_path, content):
+    src = tmp_path / "bad.txt"
+    src.write_bytes(content)
+    with pytest.raises(LabanError) as e:
+        load_vectors(src)
+    assert e.value.diagnostics[0].code == "ENG-E013"
+
+
+def test_missing_vector_file(cache, tmp_path):
+    with pytest.raises(LabanError) as e:
+        load_vectors(tmp_path / "nope.bin")
+    assert "does not exist" in str(e.value)
