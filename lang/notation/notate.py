@@ -435,6 +435,9 @@ def notate(cap: Capture, *, method: str = "total", name: str | None = None, sigm
     meta = meta or Meta(source=f"{os.path.basename(cap.source)} (skeleton capture)",
                         description=f"notated by laban notate --method {method}")
     score = _build_score(nm, times, frames, poses, turns, meta, grid_ms)
+    if not score.columns:
+        diags.append(Diagnostic("LAB-I213", Severity.NOTE,
+                                f"{cap.source}: no movement between key frames: the score is only a start pose"))
     return Notation(score, times, vec, speed, frames, poses, turns, diags)
 
 
