@@ -1,0 +1,94 @@
+"""`laban robots` and `laban compile`: thin handlers over the robot backends.
+
+Nothing heavy at module level: placo, pinocchio and numpy load inside the handlers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+__all__ = ["register"]
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("robots", help="list the bundled robots with their DOF and rewrite rules")
+    p.add_argument("name", nargs="?", metavar="ROBOT", help="show one robot (name or robot.toml path)")
+    p.add_argument("--json", action="store_true", help="print JSON")
+    p.set_defaults(handler=cmd_robots)
+
+    p = sub.add_parser("compile", help="compile a gesture (.lab file or library name) into a joint trajectory")
+    p.add_argument("source", metavar="FILE|NAME", help="a .lab file, '-' for stdin, or a library gesture name")
+    p.add_argument("--robot", "-r", default="pepper", metavar="R", help="bundled robot name or robot.toml path (default pepper)")
+    p.add_argument("-o", "--output", metavar="OUT", help="write the trajectory here (default: stdout)")
+    p.add_argument("--format", "-f", choices=("json", "csv", "naoqi"), default="json", help="output format (default json)")
+    p.add_argument("--rate", type=float, default=None, metavar="HZ", help="sampling rate [Hz] (default 50)")
+    p.add_argument("--seed", type=int, default=0, metavar="N", help="seed of the score's variation blocks (default 0)")
+    p.add_argument("--duration", type=float, default=None, metavar="S", help="retime the score to S seconds first")
+    p.add_argument("--summary", action="store_true",
+                   help="print only the summary (duration, joints, fidelity, diagnostics), no trajectory")
+    p.add_argument("--quiet", "-q", action="store_true", help="do not print diagnostics on stderr")
+    p.set_defaults(handler=cmd_compile)
+
+
+def cmd_robots(args: argparse.Namespace) -> int:
+    from laban.backends.robots import get_robot, list_robots
+
+    robots = [get_robot(args.name)] if args.name else [get_robot(n) for n in list_robots()]
+    if args.json:
+        print(json.dumps([r.summary() for r in robots] if not args.name else robots[0].summary(), indent=2))
+        return 0
+    if args.name:
+        r = robots[0]
+        print(f"{r.name}: {r.description}")
+        print(f"  model      {r.urdf_path}")
+        print(f"  DOF        {r.dof} (output joints: {', '.join(r.joints)})")
+        for col, seg in r.segments.items():
+            how = f"{seg.frame} axis {list(seg.facing)}" if seg.is_axis else f"{seg.origin} -> {seg.end}"
+            print(f"  {col:<14} {how}")
+        print(f"  torso yaw  {r.torso_yaw_joint or 'none'}")
+        print(f"  rewrite    {', '.join(r.rewrite) or 'none'}")
+        if r.attribution:
+            print(f"  source     {r.attribution}")
+        return 0
+    print(f"{'robot':<12} {'DOF':>4} {'out':>4}  {'torso yaw':<16} rewrite rules")
+    for r in robots:
+        print(f"{r.name:<12} {r.dof:>4} {len(r.joints):>4}  {(r.torso_yaw_joint or '-'):<16} {', '.join(r.rewrite)}")
+    return 0
+
+
+def cmd_compile(args: argparse.Namespace) -> int:
+    from laban.backends.compile import DEFAULT_RATE, compile_gesture
+    from laban.lang.errors import render
+
+    source = args.source
+    if source == "-":
+        source = sys.stdin.read()
+    traj = compile_gesture(source, args.robot, rate=args.rate or DEFAULT_RATE, seed=args.seed,
+                           target_duration=args.duration)
+    if args.summary:
+        print(traj.summary())
+    else:
+        text = traj.format(args.format)
+        if args.output:
+            with open(args.output, "w", encoding="utf-8") as f:
+                f.write(text if text.endswith("\n") else text + "\n")
+            if not args.quiet:
+                print(traj.summary(), file=sys.stderr)
+        else:
+            sys.stdout.write(text if text.endswith("\n") else text + "\n")
+    if not args.quiet:
+        sources: dict[str, str | None] = {}
+        for d in traj.diagnostics:
+            src = None
+            if d.span and d.span.file:
+                if d.span.file not in sources:
+                    try:
+                        with open(d.span.file, encoding="utf-8") as f:
+                            sources[d.span.file] = f.read()
+                    except OSError:
+                        sources[d.span.file] = None
+                src = sources[d.span.file]
+            print(render(d, src), file=sys.stderr)
+    return 0

@@ -1,0 +1,273 @@
+"""The placo model of a robot: forward kinematics of segments and the axis-align IK solve.
+
+One :class:`Kinematics` per robot (cached by :func:`kinematics_for`). The floating base is
+masked at identity, so world = the model root; segment targets are given in the Laban frame
+of the torso and turned into world vectors through the torso frame's current pose.
+
+Design notes (see ``docs/backends.md`` and the measurements in ROBOTICS_NOTES):
+- a segment is aligned with ``add_axisalign_task(carrier, axis_local, target_world)``; the
+  carrier is the deepest frame that rigidly holds both end points of the segment (found from
+  the model tree); when no frame does (Unitree G1's offset shoulder axes), ``axis_local`` is
+  re-measured before each QP step;
+- every joint is clamped into its limits before solving (an out-of-limit joint makes the QP
+  infeasible) and a target exactly parallel or antiparallel to the current axis is nudged
+  (the task's Jacobian is singular there);
+- the forearm task is weighted below the upper arm (0.05 vs 1): the upper arm symbol is met
+  first, the elbow then does what it can for the forearm.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Iterable, Mapping, Sequence
+
+import numpy as np
+import placo
+
+from laban.backends.robots.description import SEGMENT_COLUMNS, Robot
+
+__all__ = ["Kinematics", "kinematics_for", "COLUMN_WEIGHTS", "POSTURE_WEIGHT", "UNREACHABLE_FOREARM_WEIGHT"]
+
+COLUMN_WEIGHTS: Mapping[str, float] = {
+    "head": 1.0, "right_arm": 1.0, "left_arm": 1.0, "right_forearm": 0.05, "left_forearm": 0.05,
+}
+UNREACHABLE_FOREARM_WEIGHT = 0.002
+"""Forearm weight when the (upper arm, forearm) pair is out of reach: the forearm still
+gets as close as it can, without dragging the upper arm off its symbol."""
+POSTURE_WEIGHT = 1e-5
+"""Weak tie-breaker toward the previous key pose (the notes: >= 1e-3 visibly moves optima)."""
+
+
+@dataclass
+class _SegmentModel:
+    column: str
+    carrier: str
+    axis_local: np.ndarray
+    dynamic: bool  # re-measure axis_local before each step (no rigid carrier)
+    origin: str | None
+    end: str | None
+    facing: np.ndarray | None
+
+
+class Kinematics:
+    """placo robot + solver for one :class:`Robot`; not thread-safe (one per thread)."""
+
+    def __init__(self, robot: Robot):
+        self.robot = robot
+        self.wrapper = placo.RobotWrapper("", placo.Flags.ignore_collisions, robot.urdf_text())
+        self.model = self.wrapper.model
+        names = list(self.wrapper.joint_names())
+        self.joint_names = names
+        self.offset = {j: self.wrapper.get_joint_offset(j) for j in names}
+        self.lower = np.array([robot.limits[j].lower if j in robot.limits else -math.pi for j in names])
+        self.upper = np.array([robot.limits[j].upper if j in robot.limits else math.pi for j in names])
+        self.index = {j: i for i, j in enumerate(names)}
+        self.idx = np.array([self.offset[j] for j in names])
+        self.rest = np.array([robot.rest.get(j, 0.0) for j in names])
+        self.rest = np.clip(self.rest, self.lower, self.upper)
+        # Laban -> torso rotation: columns are forward, left, up expressed in the torso frame.
+        self.R_tl = np.array(robot.laban_axes, dtype=float).T
+        self.driven = [j for j in names if j in set(robot.driven_joints)]
+        self.solver = placo.KinematicsSolver(self.wrapper)
+        self.solver.mask_fbase(True)
+        self.solver.enable_joint_limits(True)
+        self.solver.enable_velocity_limits(False)  # timing, not IK, enforces velocities
+        self._masked: set[str] = set()
+        self._movable: frozenset[str] | None = None
+        self._weights: dict[str, float] = {}
+        self.last_iterations = 0
+        for j in names:
+            if j not in self.driven:
+                self.solver.mask_dof(j)
+                self._masked.add(j)
+        self.set_q(self.rest)
+        self.segments: dict[str, _SegmentModel] = {}
+        self.tasks: dict[str, object] = {}
+        for col in SEGMENT_COLUMNS:
+            seg = robot.segments.get(col)
+            if seg is None:
+                continue
+            sm = self._segment_model(seg)
+            self.segments[col] = sm
+            task = self.solver.add_axisalign_task(sm.carrier, sm.axis_local.copy(), self._current_axis(sm))
+            task.configure(f"align_{col}", "soft", 0.0)
+            self.tasks[col] = task
+        self.posture = self.solver.add_joints_task()
+        self.posture.configure("posture", "soft", POSTURE_WEIGHT)
+
+    # -- configuration ------------------------------------------------------------------
+    def set_q(self, q: np.ndarray) -> None:
+        """Set the actuated joints (model order of ``joint_names``), clamped into limits."""
+        full = self.wrapper.state.q.copy()
+        full[:7] = (0, 0, 0, 0, 0, 0, 1)
+        full[self.idx] = np.clip(q, self.lower, self.upper)
+        self.wrapper.state.q = full
+        self.wrapper.update_kinematics()
+
+    def get_q(self) -> np.ndarray:
+        return np.array(self.wrapper.state.q[self.idx])
+
+    # -- frames -------------------------------------------------------------------------
+    def torso_rotation(self) -> np.ndarray:
+        """World <- Laban rotation at the current configuration."""
+        T = self.wrapper.get_T_world_frame(self.robot.torso_frame)
+        return T[:3, :3] @ self.R_tl
+
+    def segment_vector(self, column: str) -> np.ndarray:
+        """Current direction of a segment, unit vector in the Laban frame."""
+        sm = self.segments[column]
+        v = self._current_axis(sm)
+        return self.torso_rotation().T @ v
+
+    def _current_axis(self, sm: _SegmentModel) -> np.ndarray:
+        if sm.facing is not None:
+            T = self.wrapper.get_T_world_frame(sm.carrier)
+            v = T[:3, :3] @ sm.facing
+        else:
+            a = self.wrapper.get_T_world_frame(sm.origin)[:3, 3]
+            b = self.wrapper.get_T_world_frame(sm.end)[:3, 3]
+            v = b - a
+        return v / math.sqrt(float(v @ v))
+
+    def _segment_model(self, seg) -> _SegmentModel:
+        if seg.is_axis:
+            return _SegmentModel(seg.column, seg.frame, np.asarray(seg.facing, float), False, None, None,
+                                 np.asarray(seg.facing, float))
+        m = self.model
+        f = m.frames[m.getFrameId(seg.end)]
+        jid = f.parentJoint
+        # The end point is fixed in its parent joint's frame; when it is that joint's origin it
+        # does not move with that joint, so the carrier is one joint up the tree.
+        if np.linalg.norm(f.placement.translation) < 1e-9:
+            jid = m.parents[jid]
+        carrier = m.names[jid]
+        sm = _SegmentModel(seg.column, carrier, np.zeros(3), False, seg.origin, seg.end, None)
+        sm.axis_local = self._measure_axis(sm)
+        # Rigid check: the local axis must not change with the chain's joints.
+        q0 = self.get_q()
+        rng = np.random.default_rng(0)
+        ok = True
+        for _ in range(3):
+            q = self.lower + (self.upper - self.lower) * rng.random(len(q0))
+            self.set_q(q)
+            if np.linalg.norm(self._measure_axis(sm) - sm.axis_local) > 1e-6:
+                ok = False
+                break
+        self.set_q(q0)
+        sm.axis_local = self._measure_axis(sm)
+        sm.dynamic = not ok
+        return sm
+
+    def _measure_axis(self, sm: _SegmentModel) -> np.ndarray:
+        R = self.wrapper.get_T_world_frame(sm.carrier)[:3, :3]
+        return R.T @ self._current_axis(sm)
+
+    # -- IK -----------------------------------------------------------------------------
+    def solve(
+        self,
+        q_seed: np.ndarray,
+        targets: Mapping[str, np.ndarray],
+        *,
+        fixed: Iterable[str] = (),
+        posture: np.ndarray | None = None,
+        iterations: int = 12,
+        tol: float = 1e-5,
+        weights: Mapping[str, float] | None = None,
+    ) -> np.ndarray:
+        """Refine ``q_seed`` so each column's segment points at ``targets[column]`` (unit
+        vectors in the Laban frame). Joints in ``fixed`` and joints of groups without a
+        target keep their seed value. Returns the new joint vector (model order)."""
+        self.set_q(q_seed)
+        Rwl = self.torso_rotation()
+        active_groups = {self.robot.group_of_column(c) for c in targets}
+        movable = {j for g in active_groups for j in self.robot.groups.get(g, ())} - set(fixed)
+        self._mask_only(movable)
+        for col, task in self.tasks.items():
+            w = (weights.get(col, COLUMN_WEIGHTS[col]) if weights else COLUMN_WEIGHTS[col]) if col in targets else 0.0
+            if col in targets:
+                tw = Rwl @ np.asarray(targets[col], float)
+                task.targetAxis_world = tw / math.sqrt(float(tw @ tw))
+            if self._weights.get(col) != w:  # configure() only when the weight changes
+                task.configure(f"align_{col}", "soft", w)
+                self._weights[col] = w
+        ref = posture if posture is not None else q_seed
+        self.posture.set_joints({j: float(ref[self.index[j]]) for j in movable})
+        q_prev = self.get_q()
+        self.last_iterations = 0
+        for it in range(iterations):
+            self.last_iterations = it + 1
+            self._prepare_tasks(targets, first=it == 0)
+            try:
+                self.solver.solve(True)
+            except RuntimeError:
+                break  # infeasible QP: keep the last good configuration
+            self.wrapper.update_kinematics()
+            q = self.get_q()
+            if not np.all(np.isfinite(q)):
+                self.set_q(q_prev)
+                break
+            step = float(np.max(np.abs(q - q_prev))) if len(q) else 0.0
+            q_prev = q
+            if step < tol:
+                break
+        return np.clip(self.get_q(), self.lower, self.upper)
+
+    def _prepare_tasks(self, targets: Mapping[str, np.ndarray], first: bool) -> None:
+        for col in targets:
+            sm = self.segments[col]
+            task = self.tasks[col]
+            if sm.dynamic:
+                task.axis_frame = self._measure_axis(sm)
+            if not first:
+                continue
+            cur = self._current_axis(sm)
+            tw = np.asarray(task.targetAxis_world)
+            if _cross_norm(cur, tw) < 1e-7:
+                # exactly (anti)parallel: the task's Jacobian is singular; nudge the target
+                perp = np.cross(tw, [0.0, 0.0, 1.0] if abs(tw[2]) < 0.9 else [1.0, 0.0, 0.0])
+                perp /= np.linalg.norm(perp)
+                nudged = tw + 1e-4 * perp if np.dot(cur, tw) > 0 else tw + 1e-2 * perp
+                task.targetAxis_world = nudged / np.linalg.norm(nudged)
+
+    def _mask_only(self, movable: set[str]) -> None:
+        key = frozenset(movable)
+        if key == self._movable:
+            return
+        self._movable = key
+        for j in self.joint_names:
+            want_masked = j not in movable
+            if want_masked and j not in self._masked:
+                self.solver.mask_dof(j)
+                self._masked.add(j)
+            elif not want_masked and j in self._masked:
+                self.solver.unmask_dof(j)
+                self._masked.discard(j)
+
+    def errors_deg(self, targets: Mapping[str, Sequence[float]]) -> dict[str, float]:
+        """Angle [deg] between each segment's current direction and its Laban-frame target."""
+        out = {}
+        for col, t in targets.items():
+            v = self.segment_vector(col)
+            t = np.asarray(t, float)
+            out[col] = math.degrees(math.atan2(_cross_norm(v, t), float(np.dot(v, t))))
+        return out
+
+
+def _cross_norm(a: np.ndarray, b: np.ndarray) -> float:
+    """|a x b| for 3-vectors (np.cross costs ~20 us per call)."""
+    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
+    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
+    return math.sqrt((a1 * b2 - a2 * b1) ** 2 + (a2 * b0 - a0 * b2) ** 2 + (a0 * b1 - a1 * b0) ** 2)
+
+
+_CACHE: dict[int, tuple[Robot, Kinematics]] = {}
+
+
+def kinematics_for(robot: Robot) -> Kinematics:
+    """The cached :class:`Kinematics` of a robot (built once per process and Robot)."""
+    hit = _CACHE.get(id(robot))
+    if hit is None or hit[0] is not robot:
+        hit = (robot, Kinematics(robot))
+        _CACHE[id(robot)] = hit  # holding the robot keeps its id unique
+    return hit[1]

@@ -1,0 +1,130 @@
+"""Joint key frames -> a smooth timed trajectory (minimum jerk), retimed to the limits.
+
+Each joint group (head, each arm, torso) moves from key frame to key frame with a
+minimum-jerk profile (zero velocity and acceleration at both ends), during the time the
+score's symbols move it, and holds in between. Minimum jerk between two in-limit
+positions never leaves the interval between them, so position limits hold by
+construction; its peak velocity is 1.875 |dq| / T and peak acceleration 5.7735 |dq| / T^2,
+so a move too fast for a joint is detected exactly and the timeline is *slowed* (a
+piecewise-linear time warp that stretches the intervals the move spans, so every group
+stays in sync) with a ROB-W002 diagnostic.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["Move", "plan_timing", "sample", "PEAK_VEL", "PEAK_ACC"]
+
+PEAK_VEL = 1.875
+PEAK_ACC = 5.773502691896258  # 10 / sqrt(3)
+_MARGIN = 0.995  # retime to 99.5 % of a limit: sampled values stay strictly inside
+
+
+@dataclass
+class Move:
+    """Group ``group`` goes from ``q0`` to ``q1`` (values of joint indices ``idx``) during
+    [t0, t1] [s]; ``cause`` is the symbol info used by the diagnostic."""
+
+    group: str
+    idx: np.ndarray
+    t0: float
+    t1: float
+    q0: np.ndarray
+    q1: np.ndarray
+    cause: object = None
+    w0: float = 0.0  # warped times
+    w1: float = 0.0
+    slowed_from: float | None = None
+    limit_joint: int | None = field(default=None)
+
+
+def required_duration(m: Move, vmax: np.ndarray, amax: np.ndarray) -> tuple[float, int | None]:
+    dq = np.abs(m.q1 - m.q0)
+    if not len(dq) or float(dq.max()) < 1e-12:
+        return 0.0, None
+    tv = PEAK_VEL * dq / (vmax[m.idx] * _MARGIN)
+    ta = np.sqrt(PEAK_ACC * dq / (amax[m.idx] * _MARGIN))
+    t = np.maximum(tv, ta)
+    j = int(np.argmax(t))
+    return float(t[j]), int(m.idx[j])
+
+
+def plan_timing(moves: list[Move], end: float, vmax: np.ndarray, amax: np.ndarray) -> tuple[callable, float]:
+    """Compute warped times (``w0``/``w1``) for every move; returns (warp function, new end)."""
+    events = sorted({0.0, end, *(m.t0 for m in moves), *(m.t1 for m in moves)})
+    ev = np.array(events)
+    d = np.diff(ev)
+    scale = np.ones(len(d))
+    ranges = []
+    reqs = []
+    for m in moves:
+        a = int(np.searchsorted(ev, m.t0 - 1e-12))
+        b = int(np.searchsorted(ev, m.t1 - 1e-12))
+        ranges.append((a, b))
+        req, j = required_duration(m, vmax, amax)
+        reqs.append(req)
+        m.limit_joint = j
+    for _ in range(60):
+        changed = False
+        for m, (a, b), req in zip(moves, ranges, reqs):
+            have = float(np.sum(d[a:b] * scale[a:b]))
+            if req > have * (1 + 1e-12) and b > a:
+                base = float(np.sum(d[a:b]))
+                if base <= 0:
+                    continue
+                if m.slowed_from is None:
+                    m.slowed_from = have
+                scale[a:b] *= req / have * (1 + 1e-9)
+                changed = True
+        if not changed:
+            break
+    cum = np.concatenate([[0.0], np.cumsum(d * scale)])
+
+    def warp(t: float) -> float:
+        return float(np.interp(t, ev, cum))
+
+    for m in moves:
+        m.w0, m.w1 = warp(m.t0), warp(m.t1)
+    return warp, float(cum[-1])
+
+
+def _minjerk(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    u = np.clip(u, 0.0, 1.0)
+    s = u * u * u * (10 - 15 * u + 6 * u * u)
+    ds = 30 * u * u * (1 - u) * (1 - u)
+    return s, ds
+
+
+def sample(moves: list[Move], q_start: np.ndarray, end: float, rate: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Sample every joint at ``rate`` [Hz] from 0 to ``end`` (warped seconds). Returns
+    (times [n], positions [n, joints], velocities [n, joints])."""
+    n = int(math.floor(end * rate + 1e-9)) + 1
+    times = np.arange(n) / rate
+    if end - times[-1] > 1e-6:
+        times = np.append(times, end)
+    Q = np.tile(q_start, (len(times), 1))
+    V = np.zeros_like(Q)
+    by_group: dict[str, list[Move]] = {}
+    for m in moves:
+        by_group.setdefault(m.group, []).append(m)
+    for ms in by_group.values():
+        ms.sort(key=lambda m: m.w0)
+        for m in ms:
+            T = m.w1 - m.w0
+            after = times >= m.w1 - 1e-12
+            Q[np.ix_(after, m.idx)] = m.q1
+            if T <= 1e-12:
+                continue
+            inside = (times > m.w0) & (times < m.w1)
+            if not inside.any():
+                continue
+            u = (times[inside] - m.w0) / T
+            s, ds = _minjerk(u)
+            dq = m.q1 - m.q0
+            Q[np.ix_(inside, m.idx)] = m.q0 + np.outer(s, dq)
+            V[np.ix_(inside, m.idx)] = np.outer(ds / T, dq)
+    return times, Q, V

@@ -1,0 +1,432 @@
+"""A robot is data: a kinematic model (URDF) plus a small TOML description.
+
+The description names the torso frame and the Laban axes in it, the frames that define
+each body segment, the joint groups driven by the score's columns, the rest posture,
+velocity/acceleration limits, the output joints and the DOF rewrite rules. Adding a robot
+needs no compiler code: write a ``robot.toml`` (see ``docs/robots.md``) and pass its path
+as ``--robot``.
+
+Pure Python (stdlib ``tomllib`` and ``xml.etree``) on purpose: ``laban robots`` and the
+validation of a description never import placo or pinocchio.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.metadata
+import math
+import re
+import tomllib
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+from laban.lang.errors import Diagnostic, LabanError, Severity
+
+__all__ = [
+    "Robot",
+    "Segment",
+    "JointLimits",
+    "load_robot",
+    "REWRITE_RULES",
+    "SEGMENT_COLUMNS",
+    "ARM_COLUMNS",
+    "example_robot_data_dir",
+]
+
+SEGMENT_COLUMNS: tuple[str, ...] = ("head", "right_arm", "right_forearm", "left_arm", "left_forearm")
+ARM_COLUMNS: tuple[str, ...] = ("right_arm", "right_forearm", "left_arm", "left_forearm")
+GROUPS: tuple[str, ...] = ("head", "right_arm", "left_arm", "torso")
+"""Joint groups: a column drives the group of its limb (forearm columns drive the arm group)."""
+
+REWRITE_RULES: dict[str, str] = {
+    "forearm_follows_upper_arm": "no elbow DOF: forearm symbols are dropped, the forearm follows the upper arm",
+    "head_yaw_only": "no head pitch: head directions keep only their horizontal part",
+    "head_pitch_only": "no head yaw: head directions keep only their forward/up/down part",
+    "no_head": "no head DOF: head symbols are dropped",
+    "torso_turn_to_head": "no torso rotation joint (or not enough range): the turn goes to head yaw",
+    "nearest_reachable": "a direction out of the robot's reach becomes the nearest reachable one",
+}
+"""Every rewrite rule a description may declare, with what it does (docs/robots.md)."""
+
+_ERD_PREFIX = "example-robot-data:"
+_DEFAULT_ACCEL = 40.0  # [rad/s^2] when neither the description nor the URDF gives one
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """Limits of one joint: position [rad], velocity [rad/s], acceleration [rad/s^2]."""
+
+    lower: float
+    upper: float
+    velocity: float
+    acceleration: float
+
+
+@dataclass(frozen=True)
+class Segment:
+    """How the robot realises one score column.
+
+    Limb segments are the unit vector from the origin of frame ``origin`` to the origin of
+    frame ``end`` (shoulder -> elbow, elbow -> wrist); the head is the axis ``facing``
+    (expressed in frame ``frame``) that points where the face points at q = 0."""
+
+    column: str
+    origin: str | None = None
+    end: str | None = None
+    frame: str | None = None
+    facing: tuple[float, float, float] | None = None
+
+    @property
+    def is_axis(self) -> bool:
+        return self.frame is not None
+
+
+@dataclass(frozen=True)
+class Robot:
+    """A bundled or user robot, loaded from its description. Immutable and pure data.
+
+    ``joints`` are the output joints in output order (the columns of a trajectory);
+    ``limits`` covers every actuated joint of the model; ``groups`` maps the joint groups
+    (head, right_arm, left_arm, torso) to the joints IK may move for them."""
+
+    name: str
+    description: str
+    path: Path
+    urdf_path: Path
+    attribution: str
+    torso_frame: str
+    laban_axes: tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]
+    segments: Mapping[str, Segment]
+    groups: Mapping[str, tuple[str, ...]]
+    joints: tuple[str, ...]
+    model_joints: tuple[str, ...]
+    limits: Mapping[str, JointLimits]
+    rest: Mapping[str, float]
+    rewrite: tuple[str, ...]
+    torso_yaw_joint: str | None = None
+    torso_yaw_sign: float = 1.0
+    reach_threshold_deg: float = 10.0
+    output_format: str = "json"
+    strip_meshes: bool = False
+    mimic: Mapping[str, tuple[str, float, float]] = field(default_factory=dict)
+
+    # -- derived, cheap -------------------------------------------------------------
+    @property
+    def dof(self) -> int:
+        """Actuated degrees of freedom of the model (mimic joints excluded)."""
+        return len(self.model_joints) - len(self.mimic)
+
+    @property
+    def driven_joints(self) -> tuple[str, ...]:
+        """Joints the compiler moves (union of the groups), in model order."""
+        used = {j for js in self.groups.values() for j in js}
+        return tuple(j for j in self.model_joints if j in used)
+
+    def has_rule(self, rule: str) -> bool:
+        return rule in self.rewrite
+
+    def group_of_column(self, column: str) -> str:
+        return {"right_forearm": "right_arm", "left_forearm": "left_arm"}.get(column, column)
+
+    def fingerprint(self) -> str:
+        """Hash of everything the IK seed table depends on (model + segments + groups)."""
+        h = hashlib.sha256()
+        h.update(self.urdf_path.read_bytes())
+        h.update(repr((self.torso_frame, self.laban_axes, sorted(self.segments.items()),
+                       sorted(self.groups.items()), sorted(self.rest.items()))).encode())
+        return h.hexdigest()[:16]
+
+    def urdf_text(self) -> str:
+        """The URDF, with ``package://`` meshes removed when the description asks (models
+        from example-robot-data): placo and MuJoCo then load it in milliseconds."""
+        text = self.urdf_path.read_text()
+        return strip_meshes(text) if self.strip_meshes else text
+
+    def summary(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "dof": self.dof,
+            "output_joints": len(self.joints),
+            "columns": [c for c in SEGMENT_COLUMNS if c in self.segments],
+            "torso_yaw": self.torso_yaw_joint,
+            "rewrite": list(self.rewrite),
+            "description": self.description,
+        }
+
+
+_MESH_RE = re.compile(r"<(visual|collision)\b[^>]*>.*?</\1>", re.S)
+
+
+def strip_meshes(urdf: str) -> str:
+    """Remove every visual/collision element that uses a mesh (keeps primitive shapes)."""
+    return _MESH_RE.sub(lambda m: "" if "<mesh" in m.group(0) else m.group(0), urdf)
+
+
+def example_robot_data_dir() -> Path:
+    """The ``robots/`` folder of the installed example-robot-data package."""
+    try:
+        dist = importlib.metadata.distribution("example-robot-data")
+    except importlib.metadata.PackageNotFoundError:
+        raise LabanError(_err("ROB-E010", "the example-robot-data package is not installed",
+                              hint="pip install example-robot-data==6.0.0")) from None
+    return Path(str(dist.locate_file("cmeel.prefix/share/example-robot-data/robots")))
+
+
+def _err(code: str, msg: str, hint: str | None = None) -> Diagnostic:
+    return Diagnostic(code, Severity.ERROR, msg, hint=hint)
+
+
+class _Reader:
+    """Typed access to the TOML tables, with errors that name the file and key."""
+
+    def __init__(self, path: Path, data: dict):
+        self.path, self.data = path, data
+
+    def fail(self, key: str, msg: str, hint: str | None = None) -> LabanError:
+        return LabanError(_err("ROB-E002", f"{self.path}: `{key}`: {msg}", hint))
+
+    def get(self, table: Mapping, key: str, typ: type | tuple, where: str, default: Any = ...) -> Any:
+        if key not in table:
+            if default is ...:
+                raise self.fail(f"{where}{key}", "missing required key")
+            return default
+        v = table[key]
+        if typ is float and isinstance(v, int) and not isinstance(v, bool):
+            v = float(v)
+        if not isinstance(v, typ):
+            tname = typ.__name__ if isinstance(typ, type) else " or ".join(t.__name__ for t in typ)
+            raise self.fail(f"{where}{key}", f"expected {tname}, got {type(v).__name__} {v!r}")
+        return v
+
+    def vec3(self, table: Mapping, key: str, where: str, default: Any = ...) -> tuple[float, float, float]:
+        v = self.get(table, key, list, where, default)
+        if v is default and default is not ...:
+            return default
+        if len(v) != 3 or not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v):
+            raise self.fail(f"{where}{key}", f"expected 3 numbers, got {v!r}")
+        n = math.sqrt(sum(float(x) ** 2 for x in v))
+        if n < 1e-9:
+            raise self.fail(f"{where}{key}", "zero vector")
+        return (float(v[0]) / n, float(v[1]) / n, float(v[2]) / n)
+
+    def check_keys(self, table: Mapping, allowed: set[str], where: str) -> None:
+        for k in table:
+            if k not in allowed:
+                raise self.fail(f"{where}{k}", "unknown key",
+                                hint=f"valid keys here: {', '.join(sorted(allowed))}")
+
+
+@dataclass(frozen=True)
+class _UrdfInfo:
+    joints: tuple[str, ...]
+    limits: dict[str, tuple[float, float, float]]
+    frames: frozenset[str]
+    mimic: dict[str, tuple[str, float, float]]
+
+
+def _read_urdf(path: Path) -> _UrdfInfo:
+    try:
+        root = ET.parse(path).getroot()
+    except (OSError, ET.ParseError) as e:
+        raise LabanError(_err("ROB-E003", f"cannot read the robot model {path}: {e}")) from None
+    joints: list[str] = []
+    limits: dict[str, tuple[float, float, float]] = {}
+    mimic: dict[str, tuple[str, float, float]] = {}
+    frames = {ln.get("name", "") for ln in root.findall("link")}
+    for j in root.findall("joint"):
+        name = j.get("name", "")
+        frames.add(name)
+        typ = j.get("type")
+        if typ not in ("revolute", "continuous", "prismatic"):
+            continue
+        lim = j.find("limit")
+        if typ == "continuous":
+            lo, hi = -math.pi, math.pi
+        else:
+            lo = float(lim.get("lower", "0")) if lim is not None else 0.0
+            hi = float(lim.get("upper", "0")) if lim is not None else 0.0
+        vel = float(lim.get("velocity", "0")) if lim is not None else 0.0
+        joints.append(name)
+        limits[name] = (lo, hi, vel)
+        m = j.find("mimic")
+        if m is not None:
+            mimic[name] = (m.get("joint", ""), float(m.get("multiplier", "1")), float(m.get("offset", "0")))
+    return _UrdfInfo(tuple(joints), limits, frozenset(frames), mimic)
+
+
+_TOP_KEYS = {"name", "description", "urdf", "attribution", "rewrite", "output_format", "strip_meshes",
+             "frames", "segments", "groups", "torso", "joints", "reach"}
+
+
+def load_robot(path: str | Path) -> Robot:
+    """Load and validate a robot description (``robot.toml``).
+
+    Raises LabanError (code ROB-E002) naming the file, the key and the valid choices."""
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except OSError as e:
+        raise LabanError(_err("ROB-E001", f"cannot read robot description {path}: {e.strerror}")) from None
+    except tomllib.TOMLDecodeError as e:
+        raise LabanError(_err("ROB-E002", f"{path}: invalid TOML: {e}")) from None
+    r = _Reader(path, data)
+    r.check_keys(data, _TOP_KEYS, "")
+    name = r.get(data, "name", str, "")
+    urdf_ref = r.get(data, "urdf", str, "")
+    if urdf_ref.startswith(_ERD_PREFIX):
+        urdf_path = example_robot_data_dir() / urdf_ref[len(_ERD_PREFIX):]
+        strip_default = True
+    else:
+        urdf_path = (path.parent / urdf_ref).resolve()
+        strip_default = False
+    if not urdf_path.is_file():
+        raise r.fail("urdf", f"model file not found: {urdf_path}",
+                     hint=f"a path relative to {path.name}, or '{_ERD_PREFIX}<path under robots/>'")
+    info = _read_urdf(urdf_path)
+
+    def frame(where: str, v: str) -> str:
+        if v not in info.frames:
+            close = sorted(f for f in info.frames if v.lower()[:4] in f.lower())[:8]
+            raise r.fail(where, f"no frame {v!r} in {urdf_path.name}",
+                         hint=f"close frame names: {', '.join(close)}" if close else None)
+        return v
+
+    def joint(where: str, v: str) -> str:
+        if v not in info.limits:
+            raise r.fail(where, f"no actuated joint {v!r} in {urdf_path.name}",
+                         hint=f"joints: {', '.join(info.joints)}")
+        return v
+
+    frames_t = r.get(data, "frames", dict, "")
+    r.check_keys(frames_t, {"torso", "forward", "left", "up"}, "frames.")
+    torso = frame("frames.torso", r.get(frames_t, "torso", str, "frames."))
+    fwd = r.vec3(frames_t, "forward", "frames.", (1.0, 0.0, 0.0))
+    left = r.vec3(frames_t, "left", "frames.", (0.0, 1.0, 0.0))
+    up = r.vec3(frames_t, "up", "frames.", (0.0, 0.0, 1.0))
+    dots = (sum(a * b for a, b in zip(fwd, left)), sum(a * b for a, b in zip(fwd, up)),
+            sum(a * b for a, b in zip(left, up)))
+    if max(abs(d) for d in dots) > 1e-6:
+        raise r.fail("frames", "forward, left and up must be orthogonal")
+
+    seg_t = r.get(data, "segments", dict, "")
+    r.check_keys(seg_t, set(SEGMENT_COLUMNS), "segments.")
+    segments: dict[str, Segment] = {}
+    for col, st in seg_t.items():
+        where = f"segments.{col}."
+        if not isinstance(st, dict):
+            raise r.fail(f"segments.{col}", "expected a table")
+        if col == "head":
+            r.check_keys(st, {"frame", "facing"}, where)
+            segments[col] = Segment(col, frame=frame(where + "frame", r.get(st, "frame", str, where)),
+                                    facing=r.vec3(st, "facing", where, (1.0, 0.0, 0.0)))
+        else:
+            r.check_keys(st, {"from", "to"}, where)
+            segments[col] = Segment(col, origin=frame(where + "from", r.get(st, "from", str, where)),
+                                    end=frame(where + "to", r.get(st, "to", str, where)))
+
+    groups_t = r.get(data, "groups", dict, "")
+    r.check_keys(groups_t, set(GROUPS), "groups.")
+    groups: dict[str, tuple[str, ...]] = {}
+    for g, js in groups_t.items():
+        if not isinstance(js, list) or not all(isinstance(j, str) for j in js):
+            raise r.fail(f"groups.{g}", "expected a list of joint names")
+        groups[g] = tuple(joint(f"groups.{g}", j) for j in js)
+    for col in segments:
+        g = {"right_forearm": "right_arm", "left_forearm": "left_arm"}.get(col, col)
+        if not groups.get(g):
+            raise r.fail(f"groups.{g}", f"segment {col!r} is declared but group {g!r} has no joints")
+
+    rewrite = r.get(data, "rewrite", list, "", [])
+    for rule in rewrite:
+        if rule not in REWRITE_RULES:
+            raise r.fail("rewrite", f"unknown rewrite rule {rule!r}",
+                         hint=f"valid rules: {', '.join(REWRITE_RULES)}")
+    rewrite = tuple(rewrite)
+    # Every column needs a segment or a rule that says what happens to it.
+    for col, rule in (("right_forearm", "forearm_follows_upper_arm"), ("left_forearm", "forearm_follows_upper_arm"),
+                      ("head", "no_head")):
+        if col not in segments and rule not in rewrite:
+            raise r.fail("segments", f"no segment for column {col!r}",
+                         hint=f"declare segments.{col}, or add the rewrite rule {rule!r}")
+    for col in ("right_arm", "left_arm"):
+        if col not in segments:
+            raise r.fail("segments", f"no segment for column {col!r} (every robot needs two arms)")
+
+    torso_t = r.get(data, "torso", dict, "", {})
+    r.check_keys(torso_t, {"yaw_joint", "yaw_sign"}, "torso.")
+    yaw_joint = torso_t.get("yaw_joint")
+    if yaw_joint is not None:
+        yaw_joint = joint("torso.yaw_joint", r.get(torso_t, "yaw_joint", str, "torso."))
+        groups.setdefault("torso", (yaw_joint,))
+    yaw_sign = r.get(torso_t, "yaw_sign", float, "torso.", 1.0)
+    if yaw_joint is None and "torso_turn_to_head" not in rewrite:
+        raise r.fail("torso", "no torso yaw joint and no rule for torso turns",
+                     hint="set torso.yaw_joint, or add the rewrite rule 'torso_turn_to_head'")
+
+    joints_t = r.get(data, "joints", dict, "")
+    r.check_keys(joints_t, {"output", "rest", "velocity", "velocity_max", "acceleration", "velocity_scale"}, "joints.")
+    output = r.get(joints_t, "output", list, "joints.")
+    output = tuple(joint("joints.output", j) for j in output)
+    if len(set(output)) != len(output):
+        raise r.fail("joints.output", "a joint is listed twice")
+    rest_t = r.get(joints_t, "rest", dict, "joints.", {})
+    vel_t = r.get(joints_t, "velocity", dict, "joints.", {})
+    acc = joints_t.get("acceleration", _DEFAULT_ACCEL)
+    vscale = r.get(joints_t, "velocity_scale", float, "joints.", 1.0)
+    vmax_cap = r.get(joints_t, "velocity_max", float, "joints.", math.inf)
+    if not 0 < vscale <= 1:
+        raise r.fail("joints.velocity_scale", "must be in (0, 1]")
+    limits: dict[str, JointLimits] = {}
+    for j in info.joints:
+        lo, hi, v = info.limits[j]
+        if j in vel_t:
+            v = float(vel_t[j])
+        elif "default" in vel_t and v <= 0:
+            v = float(vel_t["default"])
+        a = float(acc.get(j, acc.get("default", _DEFAULT_ACCEL))) if isinstance(acc, dict) else float(acc)
+        if v <= 0:
+            v = float(vel_t.get("default", 2.0))
+        limits[j] = JointLimits(lo, hi, min(v, vmax_cap) * vscale, a)
+    for k in vel_t:
+        if k != "default":
+            joint("joints.velocity", k)
+    rest: dict[str, float] = {}
+    for j in info.joints:
+        lo, hi = limits[j].lower, limits[j].upper
+        v = float(rest_t.get(j, 0.0))
+        rest[j] = min(max(v, lo), hi)  # pitfall: a joint outside its limits makes the QP infeasible
+    for k, v in rest_t.items():
+        joint("joints.rest", k)
+        lim = limits[k]
+        if not lim.lower - 1e-9 <= float(v) <= lim.upper + 1e-9:
+            raise r.fail(f"joints.rest.{k}", f"{v} is outside the joint limits [{lim.lower:.4g}, {lim.upper:.4g}]")
+
+    reach_t = r.get(data, "reach", dict, "", {})
+    r.check_keys(reach_t, {"threshold_deg"}, "reach.")
+    fmt = r.get(data, "output_format", str, "", "json")
+    if fmt not in ("json", "csv", "naoqi"):
+        raise r.fail("output_format", f"unknown format {fmt!r}", hint="valid formats: json, csv, naoqi")
+    return Robot(
+        name=name,
+        description=r.get(data, "description", str, "", ""),
+        path=path.resolve(),
+        urdf_path=urdf_path,
+        attribution=r.get(data, "attribution", str, "", ""),
+        torso_frame=torso,
+        laban_axes=(fwd, left, up),
+        segments=segments,
+        groups=groups,
+        joints=output,
+        model_joints=info.joints,
+        limits=limits,
+        rest=rest,
+        rewrite=rewrite,
+        torso_yaw_joint=yaw_joint,
+        torso_yaw_sign=yaw_sign,
+        reach_threshold_deg=r.get(reach_t, "threshold_deg", float, "reach.", 10.0),
+        output_format=fmt,
+        strip_meshes=r.get(data, "strip_meshes", bool, "", strip_default),
+        mimic=info.mimic,
+    )

@@ -1,0 +1,332 @@
+"""Per-robot seed tables: the best joint solutions for every discrete direction.
+
+Directions are discrete (26 per segment), so the robust and fast design (ROBOTICS_NOTES,
+pitfall 3) is a table, built once per robot by multi-start IK, of the best joints for each
+head direction and each (upper arm, forearm) direction pair, per arm. The compiler seeds
+each key pose from it and refines with a few QP steps. The table also gives each
+direction's *geometric floor* (the best error the robot can achieve), used by the
+``nearest_reachable`` rule and the fidelity report.
+
+Tables of the bundled robots ship as package data (``robots/<name>/seeds.json``); a user
+robot's table is built on first use and cached in ``$LABAN_CACHE_DIR`` (default
+``~/.cache/laban``). Both are keyed by :meth:`Robot.fingerprint`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from laban.backends.robots.description import Robot
+from laban.lang.directions import WELL_DEFINED_DIRECTIONS, Direction
+
+__all__ = ["SeedTable", "ArmTable", "HeadTable", "seed_table", "build_seed_table", "DIRECTIONS", "FORMAT_VERSION"]
+
+FORMAT_VERSION = 3
+DIRECTIONS: tuple[Direction, ...] = WELL_DEFINED_DIRECTIONS
+DIR_INDEX: dict[Direction, int] = {d: i for i, d in enumerate(DIRECTIONS)}
+VECTORS = np.array([d.vector() for d in DIRECTIONS], dtype=float)
+_TIE_DEG = 0.5  # solutions within this of the best are "equally good" (tie-break candidates)
+
+
+@dataclass
+class ArmTable:
+    """One arm: ``upper_floor[u]`` best upper-arm error [deg] for direction u;
+    ``upper[u]`` candidate joint vectors (group order) for the upper arm alone; for a
+    robot with forearm DOF, ``pair_err[u, f]`` = (upper, forearm) errors [deg] of the best
+    solution of the pair and ``pair_q[(u, f)]`` its candidate joint vectors."""
+
+    joints: list[str]
+    upper_floor: np.ndarray
+    upper: list[list[list[float]]]
+    pair_err: np.ndarray | None = None
+    pair_q: dict[tuple[int, int], list[list[float]]] = field(default_factory=dict)
+
+    def to_json(self) -> dict:
+        d = {"joints": self.joints, "upper_floor": _r(self.upper_floor.tolist()), "upper": _r(self.upper)}
+        if self.pair_err is not None:
+            d["pair_err"] = _r(self.pair_err.tolist())
+            d["pair_q"] = {f"{u},{f}": _r(q) for (u, f), q in self.pair_q.items()}
+        return d
+
+    @classmethod
+    def from_json(cls, d: dict) -> "ArmTable":
+        pe = np.array(d["pair_err"]) if "pair_err" in d else None
+        pq = {tuple(int(x) for x in k.split(",")): v for k, v in d.get("pair_q", {}).items()}
+        return cls(d["joints"], np.array(d["upper_floor"]), d["upper"], pe, pq)  # type: ignore[arg-type]
+
+    def forearm_floor(self, u: int, f: int) -> float:
+        assert self.pair_err is not None
+        return float(self.pair_err[u, f, 1])
+
+
+@dataclass
+class HeadTable:
+    joints: list[str]
+    floor: np.ndarray
+    q: list[list[list[float]]]
+
+    def to_json(self) -> dict:
+        return {"joints": self.joints, "floor": _r(self.floor.tolist()), "q": _r(self.q)}
+
+    @classmethod
+    def from_json(cls, d: dict) -> "HeadTable":
+        return cls(d["joints"], np.array(d["floor"]), d["q"])
+
+
+@dataclass
+class SeedTable:
+    robot: str
+    fingerprint: str
+    arms: dict[str, ArmTable]  # "right_arm", "left_arm"
+    head: HeadTable | None
+    build_seconds: float = 0.0
+
+    def to_json(self) -> dict:
+        return {
+            "format": FORMAT_VERSION,
+            "robot": self.robot,
+            "fingerprint": self.fingerprint,
+            "directions": [str(d) for d in DIRECTIONS],
+            "build_seconds": round(self.build_seconds, 2),
+            "arms": {k: v.to_json() for k, v in self.arms.items()},
+            "head": self.head.to_json() if self.head else None,
+        }
+
+    @classmethod
+    def from_json(cls, d: dict) -> "SeedTable":
+        return cls(d["robot"], d["fingerprint"], {k: ArmTable.from_json(v) for k, v in d["arms"].items()},
+                   HeadTable.from_json(d["head"]) if d.get("head") else None, d.get("build_seconds", 0.0))
+
+
+def _r(x):
+    if isinstance(x, float):
+        return round(x, 5)
+    if isinstance(x, list):
+        return [_r(v) for v in x]
+    return x
+
+
+# -- building -----------------------------------------------------------------------------
+
+
+def _halton(n: int, dim: int) -> np.ndarray:
+    primes = [2, 3, 5, 7, 11, 13, 17, 19, 23, 29][:dim]
+    out = np.zeros((n, dim))
+    for j, p in enumerate(primes):
+        for i in range(n):
+            f, r, k = 1.0, 0.0, i + 1
+            while k > 0:
+                f /= p
+                r += f * (k % p)
+                k //= p
+            out[i, j] = r
+    return out
+
+
+def _starts(kin, joints: list[str], n: int) -> list[np.ndarray]:
+    """Rest, plus a quasi-random spread of the group's joints inside their limits."""
+    idx = [kin.index[j] for j in joints]
+    lo, hi = kin.lower[idx], kin.upper[idx]
+    pts = [kin.rest.copy()]
+    for h in _halton(n, len(joints)):
+        q = kin.rest.copy()
+        q[idx] = lo + (hi - lo) * (0.1 + 0.8 * h)
+        pts.append(q)
+    return pts
+
+
+def _distinct(cands: list[tuple[float, np.ndarray]], best: float, idx: list[int], keep: int = 3,
+              min_dist: float = 0.25) -> list[list[float]]:
+    out: list[np.ndarray] = []
+    for err, q in sorted(cands, key=lambda c: c[0]):
+        if err > best + _TIE_DEG:
+            break
+        g = q[idx]
+        if all(np.max(np.abs(g - o)) > min_dist for o in out):
+            out.append(g)
+        if len(out) >= keep:
+            break
+    return [o.tolist() for o in out]
+
+
+def _build_arm(kin, side: str) -> ArmTable:
+    from laban.backends.kinematics import UNREACHABLE_FOREARM_WEIGHT
+
+    upper_col, fore_col = f"{side}_arm", f"{side}_forearm"
+    joints = list(kin.robot.groups[upper_col])
+    idx = [kin.index[j] for j in joints]
+    has_fore = fore_col in kin.segments
+    n = len(DIRECTIONS)
+    upper_floor = np.zeros(n)
+    upper: list[list[list[float]]] = []
+    starts = _starts(kin, joints, 10)
+    upper_sols: list[list[np.ndarray]] = []
+    for u in range(n):
+        tgt = {upper_col: VECTORS[u]}
+        cands = []
+        for s in starts:
+            q = kin.solve(s, tgt, iterations=40, tol=1e-6)
+            kin.set_q(q)
+            cands.append((kin.errors_deg(tgt)[upper_col], q))
+        best = min(c[0] for c in cands)
+        upper_floor[u] = best
+        upper.append(_distinct(cands, best, idx))
+        upper_sols.append([q for e, q in sorted(cands, key=lambda c: c[0]) if e <= best + _TIE_DEG][:4])
+    table = ArmTable(joints, upper_floor, upper)
+    if not has_fore:
+        return table
+    pair_err = np.zeros((n, n, 2))
+    elbow_starts = _starts(kin, joints, 3)
+    for u in range(n):
+        bases = []
+        for qb in upper_sols[u][:3]:
+            bases.append(qb)
+            for es in elbow_starts[1:]:
+                q = qb.copy()
+                for j in joints[2:]:  # vary the elbow, keep the shoulder solution
+                    q[kin.index[j]] = es[kin.index[j]]
+                bases.append(q)
+        for f in range(n):
+            tgt = {upper_col: VECTORS[u], fore_col: VECTORS[f]}
+            cands = []
+            for s in bases:
+                q = kin.solve(s, tgt, iterations=30, tol=1e-6)
+                kin.set_q(q)
+                e = kin.errors_deg(tgt)
+                cands.append((e[upper_col], e[fore_col], q))
+            if min(c[1] for c in cands) > kin.robot.reach_threshold_deg:
+                # Out of reach: the compiler then weights the forearm down (see
+                # UNREACHABLE_FOREARM_WEIGHT); store solutions made the same way.
+                low = {fore_col: UNREACHABLE_FOREARM_WEIGHT}
+                again = []
+                for _, _, q0 in cands:
+                    q = kin.solve(q0, tgt, iterations=40, tol=1e-6, weights=low)
+                    kin.set_q(q)
+                    e = kin.errors_deg(tgt)
+                    again.append((e[upper_col], e[fore_col], q))
+                cands = again
+            ok = [c for c in cands if c[0] <= upper_floor[u] + _TIE_DEG] or cands
+            best_f = min(c[1] for c in ok)
+            win = min((c for c in ok if c[1] <= best_f + 1e-9), key=lambda c: c[0])
+            pair_err[u, f] = (win[0], win[1])
+            table.pair_q[(u, f)] = _distinct([(c[1], c[2]) for c in ok], best_f, idx, keep=2, min_dist=0.4)
+    table.pair_err = pair_err
+    return table
+
+
+def _build_head(kin) -> HeadTable | None:
+    if "head" not in kin.segments:
+        return None
+    joints = list(kin.robot.groups["head"])
+    idx = [kin.index[j] for j in joints]
+    n = len(DIRECTIONS)
+    floor = np.zeros(n)
+    qs = []
+    starts = _starts(kin, joints, 6)
+    for d in range(n):
+        tgt = {"head": VECTORS[d]}
+        cands = []
+        for s in starts:
+            q = kin.solve(s, tgt, iterations=40, tol=1e-6)
+            kin.set_q(q)
+            cands.append((kin.errors_deg(tgt)["head"], q))
+        best = min(c[0] for c in cands)
+        floor[d] = best
+        qs.append(_distinct(cands, best, idx, keep=2))
+    return HeadTable(joints, floor, qs)
+
+
+def build_seed_table(robot: Robot) -> SeedTable:
+    """Multi-start IK over every discrete direction (a few seconds per robot)."""
+    from laban.backends.kinematics import kinematics_for
+
+    t0 = time.perf_counter()
+    kin = kinematics_for(robot)
+    arms = {f"{side}_arm": _build_arm(kin, side) for side in ("right", "left")}
+    head = _build_head(kin)
+    kin.set_q(kin.rest)
+    return SeedTable(robot.name, robot.fingerprint(), arms, head, time.perf_counter() - t0)
+
+
+# -- loading ------------------------------------------------------------------------------
+
+_TABLES: dict[str, SeedTable] = {}
+
+
+def _cache_dir() -> Path:
+    return Path(os.environ.get("LABAN_CACHE_DIR") or Path.home() / ".cache" / "laban")
+
+
+def table_paths(robot: Robot) -> list[Path]:
+    """Where a table may be: beside the description (shipped), then the user cache."""
+    return [robot.path.parent / "seeds.json", _cache_dir() / "seeds" / f"{robot.name}-{robot.fingerprint()}.json"]
+
+
+def seed_table(robot: Robot, *, build: bool = True) -> SeedTable:
+    """The robot's seed table: memory, shipped file, user cache, else built and cached."""
+    fp = robot.fingerprint()
+    hit = _TABLES.get(fp)
+    if hit is not None:
+        return hit
+    for p in table_paths(robot):
+        try:
+            d = json.loads(p.read_text())
+        except (OSError, ValueError):
+            continue
+        if d.get("format") == FORMAT_VERSION and d.get("fingerprint") == fp:
+            t = SeedTable.from_json(d)
+            _TABLES[fp] = t
+            return t
+    if not build:
+        raise LookupError(f"no seed table for {robot.name}")
+    t = build_seed_table(robot)
+    out = table_paths(robot)[1]
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = out.with_suffix(".tmp")
+        tmp.write_text(json.dumps(t.to_json(), separators=(",", ":")))
+        tmp.replace(out)
+    except OSError:
+        pass  # a read-only home: keep the table in memory only
+    _TABLES[fp] = t
+    return t
+
+
+def nearest_index(v: "np.ndarray | tuple[float, float, float]") -> int:
+    """Index of the discrete direction closest to a unit vector."""
+    return int(np.argmax(VECTORS @ np.asarray(v, float)))
+
+
+def angle_deg(a, b) -> float:
+    """Angle [deg] between two 3-vectors."""
+    from laban.backends.kinematics import _cross_norm
+
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return math.degrees(math.atan2(_cross_norm(a, b), float(np.dot(a, b))))
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m laban.backends.seeds [NAME...]``: rebuild the shipped tables."""
+    import sys
+
+    from laban.backends.robots import get_robot, list_robots
+
+    names = (argv if argv is not None else sys.argv[1:]) or list_robots()
+    for name in names:
+        robot = get_robot(name)
+        t = build_seed_table(robot)
+        out = robot.path.parent / "seeds.json"
+        out.write_text(json.dumps(t.to_json(), separators=(",", ":")))
+        print(f"{name}: {t.build_seconds:.1f} s -> {out} ({out.stat().st_size // 1024} KiB)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
