@@ -258,3 +258,41 @@ def test_agreement_with_reference_tool(path):
     # Key-frame counts in the range of the reference's total/parallel algorithms.
     assert 0.5 * res["total"]["ref_key_frames"] <= len(n.key_frames) <= 1.5 * res["parallel"]["ref_key_frames"]
     assert res["total"]["frame"] >= 0.85
+
+
+def test_random_damage_never_crashes(tmp_path):
+    """Cut, garble and shuffle rows of a clean capture: a score or a LabanError, nothing else."""
+    rng = random.Random(11)
+    lines = (FIX / "held_clean.csv").read_text().splitlines()
+    for trial in range(25):
+        ls = list(lines)
+        for _ in range(rng.randint(1, 12)):
+            i = rng.randrange(len(ls))
+            op = rng.choice(["cut", "nan", "garble", "swap", "dup", "zero_state", "drop"])
+            if op == "cut":
+                ls[i] = ls[i][: rng.randrange(len(ls[i]) + 1)]
+            elif op == "nan":
+                f = ls[i].split(",")
+                f[rng.randrange(len(f))] = rng.choice(["nan", "", "inf", "-1e308"])
+                ls[i] = ",".join(f)
+            elif op == "garble":
+                ls[i] = "".join(rng.choice("0123456789,.-eX ") for _ in range(rng.randint(0, 80)))
+            elif op == "swap":
+                j = rng.randrange(len(ls))
+                ls[i], ls[j] = ls[j], ls[i]
+            elif op == "dup":
+                ls.insert(i, ls[i])
+            elif op == "zero_state":
+                f = ls[i].split(",")
+                for k in range(4, len(f), 4):
+                    f[k] = "0"
+                ls[i] = ",".join(f)
+            else:
+                del ls[i: i + rng.randint(1, 30)]
+        p = tmp_path / f"t{trial}.csv"
+        p.write_text("\n".join(ls))
+        try:
+            n = notate(read_capture(p))
+        except LabanError:
+            continue
+        score_from_source(score_to_lab(n.score), "x.lab")  # what it writes is a valid score

@@ -201,7 +201,8 @@ def read_kinect_csv(path: str | Path, *, fps: float | None = None) -> Capture:
     a = np.asarray(rows, dtype=float)
     body = a[:, 1:].reshape(len(a), len(KINECT_JOINTS), 4)
     pos = body[:, :, :3].copy()
-    state = np.nan_to_num(body[:, :, 3], nan=NOT_TRACKED).astype(np.int8)
+    st = body[:, :, 3]
+    state = np.where(np.isfinite(st), np.clip(np.nan_to_num(st), NOT_TRACKED, TRACKED), NOT_TRACKED).astype(np.int8)
     t, keep = _times_from_raw(a[:, 0], len(a), fps, file, diags)
     cap = Capture(t, pos[keep], KINECT_JOINTS, file, state[keep], False, diags)
     return cap
