@@ -296,3 +296,16 @@ def test_random_damage_never_crashes(tmp_path):
         except LabanError:
             continue
         score_from_source(score_to_lab(n.score), "x.lab")  # what it writes is a valid score
+
+
+@pytest.mark.parametrize("yaw", [0.0, 60.0])
+def test_torso_turn_is_notated(yaw):
+    """Shoulders turning against the hips (arms carried along) become torso turns, and a
+    turn alone makes key frames."""
+    score = load_score(FIX / "turn.lab")
+    n = notate(capture_from_score(score, yaw=yaw, noise=0.002, seed=4))
+    torso = [(s.value.degrees, s.end) for s in n.score.columns["torso"]]
+    assert [d for d, _ in torso] == [45.0, -45.0, 0.0]
+    assert n.score.initial["torso"].degrees == 0.0
+    assert [str(s.value) for s in n.score.columns["left_arm"]] == ["left middle", "place low"]
+    assert "right_arm" not in n.score.columns  # held forward relative to the turning torso

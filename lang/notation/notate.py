@@ -277,6 +277,22 @@ def segment_vectors(j: dict[str, np.ndarray], axes: np.ndarray) -> np.ndarray:
     return out
 
 
+def _hips(cap: Capture, times: np.ndarray, sigma_frames: float, diags: list[Diagnostic]):
+    """Smoothed (hip_left, hip_right) on the frame times, or None when the capture
+    has no usable hips (then no torso turn is notated)."""
+    if cap.joint("hip_left") is None or cap.joint("hip_right") is None:
+        return None
+    hl, hr = _joint_series(cap, "hip_left", diags), _joint_series(cap, "hip_right", diags)
+    if hl is None or hr is None or hl[1].sum() < 2 or hr[1].sum() < 2:
+        return None
+
+    def fill(s):
+        idx = np.flatnonzero(s[1])
+        return np.stack([np.interp(times, cap.times[idx], s[0][idx, k]) for k in range(3)], axis=1)
+
+    return smooth(fill(hl), sigma_frames), smooth(fill(hr), sigma_frames)
+
+
 def torso_turn(j: dict[str, np.ndarray], axes: np.ndarray, hips: tuple[np.ndarray, np.ndarray] | None) -> np.ndarray:
     """Shoulders' rotation about the spine relative to the hips [deg, + = left]."""
     if hips is None:
@@ -414,20 +430,15 @@ def notate(cap: Capture, *, method: str = "total", name: str | None = None, sigm
     # Angular speed by central differences of the unit vectors.
     dv = np.gradient(vec, dt, axis=0)
     speed = np.linalg.norm(dv, axis=2)
-    frames = key_frames(times, speed, method, min_gap=min_gap, prominence=prominence)
+    hips = _hips(cap, times, sigma / dt, diags)
+    tw = torso_turn(sm, axes, hips)
+    # The torso turn's speed [rad/s] joins the segments' for key frames: a turn with the
+    # arms still relative to the torso is a movement too.
+    turn_speed = np.abs(np.gradient(np.radians(np.unwrap(tw, period=360.0)), dt))
+    frames = key_frames(times, np.column_stack([speed, turn_speed]), method, min_gap=min_gap, prominence=prominence)
     flat = quantize(vec[frames].reshape(-1, 3))
     ns = len(SEGMENT_COLUMNS)
     poses = [dict(zip(SEGMENT_COLUMNS, flat[k * ns:(k + 1) * ns])) for k in range(len(frames))]
-    hips = None
-    if cap.joint("hip_left") is not None and cap.joint("hip_right") is not None:
-        hl, hr = _joint_series(cap, "hip_left", diags), _joint_series(cap, "hip_right", diags)
-        if hl is not None and hr is not None and hl[1].sum() >= 2 and hr[1].sum() >= 2:
-            def fill(s):
-                idx = np.flatnonzero(s[1])
-                return np.stack([np.interp(times, cap.times[idx], s[0][idx, k]) for k in range(3)], axis=1)
-
-            hips = (smooth(fill(hl), sigma / dt), smooth(fill(hr), sigma / dt))
-    tw = torso_turn(sm, axes, hips)
     turns = [float(round(tw[i] / turn_step) * turn_step) + 0.0 if turn_step else 0.0 for i in frames]
     import os
 

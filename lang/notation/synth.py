@@ -5,7 +5,8 @@ The performer stands ``distance`` m in front of the camera (Kinect camera space:
 the subject's right, y up, the subject faces -z), turned ``yaw`` degrees about the
 vertical; each segment follows
 the score, easing in and out of every symbol (smoothstep), so it stops at key poses as
-a person does.
+a person does. A torso turn carries the chest, shoulders, arms and head about the spine
+(the hips stay).
 """
 
 from __future__ import annotations
@@ -38,6 +39,22 @@ def _smoothstep(u: float) -> float:
     return u * u * (3.0 - 2.0 * u)
 
 
+def _torso_turn(score: ir.Score, ts: np.ndarray) -> np.ndarray:
+    tm = score.timing
+    init = score.initial.get("torso")
+    prev = init.degrees if isinstance(init, ir.Turn) else 0.0
+    out = np.full(len(ts), prev)
+    for s in score.columns.get("torso", ()):
+        if not isinstance(s.value, ir.Turn):
+            continue
+        a, b = tm.to_seconds(s.start), tm.to_seconds(s.end)
+        u = np.clip((ts - a) / (b - a), 0.0, 1.0)
+        step = np.where(ts >= a, prev + (s.value.degrees - prev) * np.vectorize(_smoothstep)(u), out)
+        out = np.where(ts >= a, step, out)
+        prev = s.value.degrees
+    return out
+
+
 def capture_from_score(score: ir.Score, *, fps: float = 30.0, yaw: float = 0.0, distance: float = 2.5,
                        tail: float = 0.5, noise: float = 0.0, seed: int = 0) -> Capture:
     """A Kinect-like capture of a performer following ``score``. ``yaw`` [deg] turns the
@@ -52,6 +69,7 @@ def capture_from_score(score: ir.Score, *, fps: float = 30.0, yaw: float = 0.0, 
         V[z, c] = REST[col].vector()
     cols = {col: V[:, c] for c, col in enumerate(DISTANCE_COLUMNS)}
     J = {k: np.tile(np.array(v), (n, 1)) for k, v in _BODY.items()}
+    turn = _torso_turn(score, ts)  # [deg] chest against hips, + = left
     f = cols["head"]  # face direction -> neck->head line (inverse of notate's tip)
     J["head"] = J["neck"] + _HEAD * np.stack([-f[:, 2], f[:, 1], f[:, 0]], axis=1)
     for side in ("left", "right"):
@@ -60,6 +78,14 @@ def capture_from_score(score: ir.Score, *, fps: float = 30.0, yaw: float = 0.0, 
         J[f"hand_{side}"] = J[f"wrist_{side}"] + _HAND * cols[f"{side}_forearm"]
         J[f"hand_tip_{side}"] = J[f"wrist_{side}"] + 1.6 * _HAND * cols[f"{side}_forearm"]
         J[f"thumb_{side}"] = J[f"hand_{side}"]
+    # The torso turn carries the chest, shoulders, arms and head about the spine.
+    c, sn = np.cos(np.radians(turn)), np.sin(np.radians(turn))
+    for name in ("spine_shoulder", "neck", "head", "shoulder_left", "shoulder_right", "elbow_left", "elbow_right",
+                 "wrist_left", "wrist_right", "hand_left", "hand_right", "hand_tip_left", "hand_tip_right",
+                 "thumb_left", "thumb_right"):
+        x, y = J[name][:, 0].copy(), J[name][:, 1].copy()
+        J[name][:, 0] = c * x - sn * y
+        J[name][:, 1] = sn * x + c * y
     # Laban (forward, left, up) -> camera: forward = -z, left = -x, up = +y; then yaw.
     M = np.array([[0.0, -1.0, 0.0], [0.0, 0.0, 1.0], [-1.0, 0.0, 0.0]])  # rows: camera x, y, z
     a = math.radians(yaw)
