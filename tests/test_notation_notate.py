@@ -309,3 +309,16 @@ def test_torso_turn_is_notated(yaw):
     assert n.score.initial["torso"].degrees == 0.0
     assert [str(s.value) for s in n.score.columns["left_arm"]] == ["left middle", "place low"]
     assert "right_arm" not in n.score.columns  # held forward relative to the turning torso
+
+
+@pytest.mark.skipif(not CAPTURES, reason="../shared/reference kinect captures not present")
+def test_cli_compare_reports_each_reference_algorithm(capsys):
+    assert main(["notate", str(CAPTURES[0]), "--compare"]) == 0
+    err = capsys.readouterr().err
+    for alg in ("total", "parallel", "naive"):
+        assert any(line.startswith(alg) and "agreement" in line for line in err.splitlines())
+
+
+def test_cli_compare_without_reference(capsys):
+    assert main(["notate", str(FIX / "held_clean.csv"), "--compare"]) == 0
+    assert "no reference output" in capsys.readouterr().err
