@@ -21,6 +21,7 @@ Every part below can be switched off (:class:`LexicalOptions`) so its worth is m
 from __future__ import annotations
 
 import random
+import re
 from dataclasses import dataclass, fields, replace
 from typing import Any, ClassVar
 
@@ -66,6 +67,7 @@ class LexicalOptions:
     margin: float = 0.15  # ramp width above a per-word threshold
     tau_floor: float = 0.6  # and never below this cosine (rare words have tiny thresholds)
     vector_top1: bool = True  # a word the lexicon lacks votes for its nearest concept only
+    skip_names: bool = True  # capitalised words inside a sentence ("My name is Pepper") are names
     n_frequent: int = 5000
 
 
@@ -82,6 +84,7 @@ ABLATIONS: dict[str, dict[str, Any]] = {
     "no per-word thresholds (global 0.4/0.7)": {"per_word_thresholds": False, "hub_weighting": False},
     "no hub weighting": {"hub_weighting": False},
     "no cosine floor": {"tau_floor": -1.0},
+    "names mid-sentence get vectors too": {"skip_names": False},
     "vectors vote for every concept (not top-1)": {"vector_top1": False},
 }
 
@@ -123,6 +126,7 @@ class LexicalEngine(Engine):
         self.vocab: set[str] = set()
         self._build_tables()
         self._vec = None
+        self._hubs: dict[int, float] = {}
 
     # ------------------------------------------------------------------ tables
     def _build_tables(self) -> None:
@@ -218,7 +222,7 @@ class LexicalEngine(Engine):
         if o.per_word_thresholds:
             thr = np.maximum(vec["thr"], o.tau_floor)[None, :]
             if o.hub_weighting:
-                hub = np.quantile(s @ vec["freq"].T, o.quantile, axis=1).astype(np.float32)
+                hub = np.asarray([self._hub(i, s[r]) for r, (_, _, i) in enumerate(got)], dtype=np.float32)
                 thr = np.maximum(thr, hub[:, None])
             ramp = np.clip((cos - thr) / o.margin, 0.0, 1.0)
         else:
@@ -239,11 +243,23 @@ class LexicalEngine(Engine):
                                  f"cos({w}, {vec['labels'][j]}) = {cos[r, j]:.2f}"))
         return hits
 
+    def _hub(self, i: int, v) -> float:
+        """How similar word ``i`` is to ordinary frequent words (cached per word)."""
+        h = self._hubs.get(i)
+        if h is None:
+            import numpy as np
+
+            sims = self._vec["freq"] @ v
+            k = max(1, int(round((1.0 - self.options.quantile) * len(sims))))
+            h = self._hubs[i] = float(np.partition(sims, -k)[-k])
+        return h
+
     # ------------------------------------------------------------------ decide
     def analyse(self, sentence: str) -> tuple[list[_Hit], list[str]]:
         """All evidence for ``sentence``: the hits and the words left for vectors."""
         o = self.options
         toks = words(sentence)
+        names = _names(sentence) if o.skip_names else frozenset()
         n = len(toks)
         consumed = [False] * n
         hits: list[_Hit] = []
@@ -288,7 +304,8 @@ class LexicalEngine(Engine):
                     entry = (f, self.word_table[f])
                     break
             if entry is None:
-                if o.vector_fallback and t.isalpha() and len(t) > 2 and not (o.stop_words and t in STOP_WORDS):
+                if (o.vector_fallback and t.isalpha() and len(t) > 2 and t not in names
+                        and not (o.stop_words and t in STOP_WORDS)):
                     leftovers.append((i, t))
                 continue
             base, owners = entry
@@ -354,3 +371,20 @@ class LexicalEngine(Engine):
         top = max((h for h in hits if h.concept == concept), key=lambda h: (h.weight, -h.pos))
         reasons.append(f"chose {concept} (score {scores[concept]:.2f}); trigger {top.trigger!r} by rule {top.rule}")
         return Decision(concept, top.trigger, top.rule, dict(sorted(scores.items(), key=lambda kv: -kv[1])), reasons)
+
+
+_RAW_WORD = re.compile(r"[A-Za-z]+")
+
+
+def _names(sentence: str) -> frozenset[str]:
+    """Lowercased words written with a capital inside a sentence (not after . ! ?)."""
+    out = set()
+    prev_end = None
+    for m in _RAW_WORD.finditer(sentence):
+        w = m.group()
+        if prev_end is not None and w[0].isupper() and w != "I" and not w.isupper():
+            gap = sentence[prev_end:m.start()]
+            if not any(ch in gap for ch in ".!?"):
+                out.add(w.lower())
+        prev_end = m.end()
+    return frozenset(out)
