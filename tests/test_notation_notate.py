@@ -322,3 +322,21 @@ def test_cli_compare_reports_each_reference_algorithm(capsys):
 def test_cli_compare_without_reference(capsys):
     assert main(["notate", str(FIX / "held_clean.csv"), "--compare"]) == 0
     assert "no reference output" in capsys.readouterr().err
+
+
+GOLDEN = sorted((FIX / "golden").glob("*.lab"))
+
+
+@pytest.mark.parametrize("golden", GOLDEN, ids=lambda p: p.stem)
+def test_golden_notations_build(golden):
+    score = load_score(golden)
+    assert score.columns and score.timing.unit == "ms"
+
+
+@pytest.mark.skipif(not CAPTURES, reason="../shared/reference kinect captures not present")
+@pytest.mark.parametrize("golden", GOLDEN, ids=lambda p: p.stem)
+def test_golden_notation_of_shared_capture(golden):
+    """`laban notate` of each shared capture is unchanged (update the golden file on purpose)."""
+    n = notate(read_capture(KINECT / f"{golden.stem}.csv"))
+    header = golden.read_text().splitlines()[:2]
+    assert score_to_lab(n.score, header=[h.lstrip("# ") for h in header]) == golden.read_text()
