@@ -148,8 +148,12 @@ class Kinematics:
         q0 = self.get_q()
         rng = np.random.default_rng(0)
         ok = True
+        # Only the joints IK moves for this segment matter: the others stay where they are.
+        group = self.robot.groups.get(self.robot.group_of_column(seg.column), ())
+        gi = np.array([self.index[j] for j in group], dtype=int)
         for _ in range(3):
-            q = self.lower + (self.upper - self.lower) * rng.random(len(q0))
+            q = q0.copy()
+            q[gi] = self.lower[gi] + (self.upper[gi] - self.lower[gi]) * rng.random(len(gi))
             self.set_q(q)
             if np.linalg.norm(self._measure_axis(sm) - sm.axis_local) > 1e-6:
                 ok = False
@@ -194,6 +198,9 @@ class Kinematics:
         ref = posture if posture is not None else q_seed
         self.posture.set_joints({j: float(ref[self.index[j]]) for j in movable})
         q_prev = self.get_q()
+        wts = {c: (weights.get(c, COLUMN_WEIGHTS[c]) if weights else COLUMN_WEIGHTS[c]) for c in targets}
+        Rlw = Rwl.T  # the torso does not move during a solve (its joints are fixed or masked)
+        best_q, best_cost = q_prev, self._cost(targets, wts, Rlw)
         self.last_iterations = 0
         for it in range(iterations):
             self.last_iterations = it + 1
@@ -201,17 +208,30 @@ class Kinematics:
             try:
                 self.solver.solve(True)
             except RuntimeError:
-                break  # infeasible QP: keep the last good configuration
+                break  # infeasible QP: keep the best configuration so far
             self.wrapper.update_kinematics()
             q = self.get_q()
             if not np.all(np.isfinite(q)):
-                self.set_q(q_prev)
                 break
+            cost = self._cost(targets, wts, Rlw)
+            if cost < best_cost:
+                best_q, best_cost = q, cost
             step = float(np.max(np.abs(q - q_prev))) if len(q) else 0.0
             q_prev = q
             if step < tol:
                 break
-        return np.clip(self.get_q(), self.lower, self.upper)
+        # Keep the best iterate: with a re-measured (non-rigid) axis the task's Jacobian is
+        # only approximate, and a step from an optimum can make things worse.
+        self.set_q(best_q)
+        return np.clip(best_q, self.lower, self.upper)
+
+    def _cost(self, targets: Mapping[str, np.ndarray], wts: Mapping[str, float], Rlw: np.ndarray) -> float:
+        c = 0.0
+        for col, t in targets.items():
+            v = Rlw @ self._current_axis(self.segments[col])
+            d = float(v @ np.asarray(t, float))
+            c += wts[col] * (1.0 - max(-1.0, min(1.0, d)))
+        return c
 
     def _prepare_tasks(self, targets: Mapping[str, np.ndarray], first: bool) -> None:
         for col in targets:

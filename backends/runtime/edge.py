@@ -1,0 +1,385 @@
+"""The edge runtime: text in, a timed robot performance out.
+
+    >>> from laban.backends.runtime import EdgeRuntime
+    >>> rt = EdgeRuntime(robot="pepper")                       # doctest: +SKIP
+    >>> p = rt.perform("Hello, nice to meet you")              # doctest: +SKIP
+    >>> p.gesture, round(p.schedule.stroke_time, 2)            # doctest: +SKIP
+    ('hello', 1.1)
+
+Stages of :meth:`EdgeRuntime.perform`, each a small function:
+
+    choose (local engine, or the server with a local fallback) -> score (cached by
+    gesture and seed, or by the hash of the server's text) -> compile (LRU keyed by score
+    hash, robot, seed and rate) -> time (open-loop from words per minute, or synchronized
+    on word marks) -> scale the trajectory, never past a velocity limit -> check_limits.
+
+Only the edge knows the robot: whatever the server sends is recompiled here, and every
+trajectory is checked against the robot's limits again right before a driver gets it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+from laban.lang.errors import Diagnostic, LabanError, Severity
+
+from .cache import LRUCache
+from .timing import (
+    DEFAULT_WPM,
+    WordMark,
+    estimate_utterance,
+    find_trigger,
+    min_scale,
+    parse_word_marks,
+    scale_trajectory,
+    stroke_keyframe,
+    stroke_pose,
+    utterance_end,
+)
+
+__all__ = ["EdgeRuntime", "Performance", "Schedule", "CompiledGesture", "score_hash"]
+
+
+def score_hash(lab_text: str) -> str:
+    return hashlib.sha256(lab_text.encode()).hexdigest()[:32]
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """When things happen [s] on the performance clock (0 = the moment ``play`` starts).
+
+    ``stroke_time``: when the key pose of greatest extent is reached; ``trigger_time``:
+    when the trigger word is spoken (synchronized mode; None in open-loop mode).
+    ``scale``: the gesture's time scale relative to its compiled timing (> 1 slower)."""
+
+    mode: str
+    speech_start: float
+    motion_start: float
+    stroke_time: float
+    speech_duration: float
+    motion_duration: float
+    scale: float
+    trigger_word: str | None = None
+    trigger_time: float | None = None
+
+    @property
+    def end(self) -> float:
+        return max(self.speech_start + self.speech_duration, self.motion_start + self.motion_duration)
+
+    def to_json(self) -> dict[str, Any]:
+        r = lambda v: None if v is None else round(v, 4)  # noqa: E731
+        return {"mode": self.mode, "speech_start": r(self.speech_start), "motion_start": r(self.motion_start),
+                "stroke_time": r(self.stroke_time), "speech_duration": r(self.speech_duration),
+                "motion_duration": r(self.motion_duration), "scale": r(self.scale),
+                "trigger_word": self.trigger_word, "trigger_time": r(self.trigger_time)}
+
+
+@dataclass
+class Performance:
+    """One sentence, ready for a driver."""
+
+    text: str
+    concept: str
+    gesture: str
+    trigger_word: str | None
+    rule: str
+    trajectory: Any  # laban.backends.trajectory.Trajectory
+    schedule: Schedule
+    word_marks: list[WordMark] = field(default_factory=list)
+    diagnostics: list[Diagnostic] = field(default_factory=list)
+    source: str = "local"  # "local" engine or "server"
+    cache_hit: bool = False
+    timings_ms: dict[str, float] = field(default_factory=dict)
+
+    def to_json(self, *, trajectory: bool = False) -> dict[str, Any]:
+        d: dict[str, Any] = {
+            "text": self.text, "concept": self.concept, "gesture": self.gesture,
+            "trigger_word": self.trigger_word, "rule": self.rule, "robot": self.trajectory.robot,
+            "schedule": self.schedule.to_json(), "source": self.source, "cache_hit": self.cache_hit,
+            "diagnostics": [{"code": x.code, "severity": x.severity.value, "message": x.message} for x in self.diagnostics],
+            "timings_ms": {k: round(v, 3) for k, v in self.timings_ms.items()},
+        }
+        if trajectory:
+            d["trajectory"] = self.trajectory.to_dict()
+        return d
+
+
+@dataclass(frozen=True)
+class CompiledGesture:
+    """A compiled trajectory at its own timing plus what retiming needs (numpy samples,
+    the fastest allowed scale, the stroke key frame)."""
+
+    trajectory: Any
+    T: Any
+    Q: Any
+    V: Any
+    k_min: float
+    k_min_joint: str | None
+    stroke_index: int  # key frame index in the trajectory
+    stroke_time: float  # [s] in the trajectory's own timing
+    compile_ms: float
+
+
+def _diag(code: str, sev: Severity, msg: str, hint: str | None = None) -> Diagnostic:
+    return Diagnostic(code, sev, msg, None, hint)
+
+
+class EdgeRuntime:
+    """The compiler embedded beside one robot.
+
+    robot: bundled name, robot.toml path or Robot. engine: ``default`` or ``paper``.
+    seed: None = deterministic choices, else reproducible draws (also the seed of the
+    scores' variation blocks). wpm: [words/min] for open-loop timing. rate: [Hz] of the
+    trajectories. cache_size: compiled gestures kept (LRU). precompile: compile the whole
+    library at start-up (True) or lazily (False). server: URL of `laban serve` to ask
+    first; server_timeout [s] before falling back to the local engine. max_stretch: cap on
+    how much slower than compiled a gesture may be stretched (None = fit the utterance).
+    """
+
+    def __init__(self, robot: Any = "pepper", *, engine: str = "default", seed: int | None = None,
+                 wpm: float = DEFAULT_WPM, rate: float = 50.0, cache_size: int = 256,
+                 precompile: bool | Sequence[str] = False, server: str | None = None,
+                 server_timeout: float = 0.3, max_stretch: float | None = None, warm: bool = True) -> None:
+        from laban.backends.robots import get_robot
+
+        if not (wpm > 0 and wpm < 2000):
+            raise LabanError(_diag("RUN-E003", Severity.ERROR, f"wpm must be in (0, 2000), got {wpm}"))
+        if max_stretch is not None and max_stretch < 1:
+            raise LabanError(_diag("RUN-E003", Severity.ERROR, f"max_stretch must be >= 1, got {max_stretch}"))
+        self.robot = get_robot(robot)
+        self.engine_name, self.seed, self.wpm, self.rate = engine, seed, float(wpm), float(rate)
+        self.variation_seed = 0 if seed is None else int(seed)
+        self.max_stretch = max_stretch
+        self.cache: LRUCache[CompiledGesture] = LRUCache(cache_size)
+        self._scores: LRUCache[tuple[Any, str]] = LRUCache(max(cache_size, 128))
+        self._lock = threading.RLock()  # the engine's history and the IK solver are not thread-safe
+        self._gesturer = None
+        self.client = None
+        if server:
+            from .client import GestureClient
+
+            self.client = GestureClient(server, timeout=server_timeout)
+        import numpy as np
+
+        names = list(self.robot.joints)
+        self._vmax = np.array([self.robot.limits[j].velocity for j in names])
+        self._amax = np.array([self.robot.limits[j].acceleration for j in names])
+        if warm:
+            self.gesturer.engine.warm()
+        if precompile:
+            self.precompile(None if precompile is True else list(precompile))
+
+    # -- parts --------------------------------------------------------------------------
+    @property
+    def gesturer(self):
+        if self._gesturer is None:
+            from laban.stdlib_gestures.engine import Gesturer, get_engine
+
+            self._gesturer = Gesturer(get_engine(self.engine_name), seed=self.seed)
+        return self._gesturer
+
+    def library_score(self, gesture: str) -> tuple[Any, str]:
+        """(flat IR score, hash) of a library gesture at the runtime's variation seed."""
+        def make():
+            from laban.compiler.emit import score_to_lab
+            from laban.stdlib_gestures import library
+
+            score = library().get(gesture, seed=self.variation_seed)
+            return score, score_hash(score_to_lab(score))
+
+        return self._scores.get_or_make(("lib", gesture, self.variation_seed), make)[0]
+
+    def text_score(self, lab: str, filename: str = "<server>") -> tuple[Any, str]:
+        """(flat IR score, hash) of .lab text (what a server sends)."""
+        h = score_hash(lab)
+
+        def make():
+            from laban.compiler.pipeline import score_from_source
+
+            return score_from_source(lab, filename, seed=self.variation_seed), h
+
+        return self._scores.get_or_make(("text", h), make)[0]
+
+    def compiled(self, score: Any, h: str) -> tuple[CompiledGesture, bool]:
+        """The compiled gesture for ``score`` from the cache, or compiled now. (value, hit)"""
+        key = (h, self.robot.name, self.variation_seed, self.rate)
+        return self.cache.get_or_make(key, lambda: self._compile(score))
+
+    def _compile(self, score: Any) -> CompiledGesture:
+        import numpy as np
+
+        from laban.backends.compile import compile_score
+
+        t0 = time.perf_counter()
+        with self._lock:
+            traj = compile_score(score, self.robot, rate=self.rate)
+        T, Q, V = (np.asarray(traj.times, float), np.asarray(traj.positions, float), np.asarray(traj.velocities, float))
+        k_min, j = min_scale(T, V, self._vmax, self._amax)
+        idx, t_pose, _, arriving = stroke_pose(score)
+        kf = stroke_keyframe(traj, idx, t_pose, arriving, score.timing.to_seconds(score.duration))
+        stroke_t = traj.keyframes[kf].time if traj.keyframes else 0.0
+        return CompiledGesture(traj, T, Q, V, k_min, None if j is None else traj.joints[j], kf, stroke_t,
+                               (time.perf_counter() - t0) * 1000)
+
+    def precompile(self, names: Sequence[str] | None = None) -> int:
+        """Compile library gestures (all of them by default) into the cache; returns how
+        many. The cache keeps at most ``cache_size`` of them."""
+        from laban.stdlib_gestures import library
+
+        names = list(names) if names is not None else library().names()
+        for n in names:
+            self.compiled(*self.library_score(n))
+        return len(names)
+
+    # -- choose ---------------------------------------------------------------------------
+    def choose(self, text: str) -> tuple[dict[str, Any], Any, str, str, list[Diagnostic]]:
+        """(selection dict, score, hash, source, diagnostics): the server's answer when a
+        server is set and answers in time with a score that builds, else the local engine."""
+        diags: list[Diagnostic] = []
+        if self.client is not None:
+            from .client import ServerUnavailable
+
+            try:
+                reply = self.client.gesture(text, self.seed)
+                score, h = self.text_score(reply["score_lab"])
+                sel = {k: reply.get(k) for k in ("concept", "gesture", "trigger_word")}
+                sel["rule"] = str(reply.get("rule") or "server")
+                return sel, score, h, "server", diags
+            except ServerUnavailable as e:
+                diags.append(_diag("RUN-W003", Severity.WARNING, f"{e}: the local engine chose the gesture"))
+            except LabanError as e:
+                first = e.diagnostics[0] if e.diagnostics else None
+                diags.append(_diag("RUN-W004", Severity.WARNING,
+                                   f"the server's score does not build ({first.code if first else '?'}: "
+                                   f"{first.message if first else e}): the local engine chose the gesture"))
+        with self._lock:
+            s = self.gesturer.say(text)
+        score, h = self.library_score(s.gesture)
+        return ({"concept": s.concept, "gesture": s.gesture, "trigger_word": s.trigger_word, "rule": s.rule},
+                score, h, "local", diags)
+
+    # -- perform ---------------------------------------------------------------------------
+    def perform(self, text: str, *, word_times: Any = None) -> Performance:
+        """Choose, compile and time the gesture for ``text``.
+
+        word_times: None (open-loop: speech and motion start together, the gesture
+        retimed to the estimated utterance length at ``wpm``) or the utterance's word
+        marks ``[(word, start[, end]), ...]`` [s] from the TTS (synchronized: the key pose
+        of greatest extent lands on the trigger word)."""
+        if not isinstance(text, str):
+            raise LabanError(_diag("RUN-E001", Severity.ERROR, f"text must be a string, got {type(text).__name__}"))
+        try:
+            marks = parse_word_marks(word_times)
+        except ValueError as e:
+            raise LabanError(_diag("RUN-E002", Severity.ERROR, str(e),
+                                   "word_times: [(word, start_s), ...] or [{'word', 'start', 'end'}], starts increasing"))
+        t0 = time.perf_counter()
+        sel, score, h, source, diags = self.choose(text)
+        t1 = time.perf_counter()
+        cg, hit = self.compiled(score, h)
+        t2 = time.perf_counter()
+        schedule, k = self._schedule(text, sel, cg, marks, diags)
+        traj = scale_trajectory(cg.trajectory, k, T=cg.T, Q=cg.Q, V=cg.V)
+        traj = self._checked(traj, score, k, diags)
+        t3 = time.perf_counter()
+        timings = {"choose": (t1 - t0) * 1000, "compile": (t2 - t1) * 1000, "time": (t3 - t2) * 1000,
+                   "total": (t3 - t0) * 1000}
+        return Performance(text, sel["concept"], sel["gesture"], sel["trigger_word"], sel["rule"], traj, schedule,
+                           marks, diags, source, hit, timings)
+
+    def _schedule(self, text: str, sel: dict, cg: CompiledGesture, marks: list[WordMark],
+                  diags: list[Diagnostic]) -> tuple[Schedule, float]:
+        d0 = cg.trajectory.duration
+        s0 = cg.stroke_time
+        if d0 <= 0:
+            return Schedule("open-loop" if not marks else "synchronized", 0.0, 0.0, 0.0,
+                            utterance_end(marks, self.wpm) if marks else estimate_utterance(text, self.wpm), 0.0, 1.0), 1.0
+        if not marks:
+            speech = estimate_utterance(text, self.wpm)
+            k = self._limit_scale(speech / d0, cg, speech, diags)
+            return Schedule("open-loop", 0.0, 0.0, k * s0, speech, k * d0, k), k
+        speech = utterance_end(marks, self.wpm)
+        i = find_trigger(marks, sel.get("trigger_word"))
+        if i is None:
+            i = 0
+            why = f"trigger {sel['trigger_word']!r} is not among the word marks" if sel.get("trigger_word") else "no trigger word"
+            diags.append(_diag("RUN-N002", Severity.NOTE, f"{why}: the stroke lands on the first word"))
+        t_trig = marks[i].start
+        k = speech / d0  # the gesture spans the utterance...
+        if s0 > 1e-6 and k * s0 > t_trig:
+            k = t_trig / s0  # ...unless its stroke would come after the trigger: faster, then
+        k = self._limit_scale(k, cg, speech, diags)
+        motion_start = t_trig - k * s0
+        speech_start = 0.0
+        if motion_start < 0:  # the robot cannot get there in time: the speech waits for it
+            speech_start, motion_start = -motion_start, 0.0
+            diags.append(_diag("RUN-N003", Severity.NOTE,
+                               f"speech starts {speech_start:.2f} s after the motion so the stroke lands on "
+                               f"{marks[i].word!r}"))
+        return Schedule("synchronized", speech_start, motion_start, motion_start + k * s0, speech, k * d0, k,
+                        marks[i].word, speech_start + t_trig), k
+
+    def _limit_scale(self, k: float, cg: CompiledGesture, speech: float, diags: list[Diagnostic]) -> float:
+        if self.max_stretch is not None and k > self.max_stretch:
+            k = self.max_stretch
+        if k < cg.k_min:
+            d0 = cg.trajectory.duration
+            lim = self.robot.limits.get(cg.k_min_joint) if cg.k_min_joint else None
+            why = f" ({cg.k_min_joint}: {lim.velocity:.2f} rad/s, {lim.acceleration:.1f} rad/s^2)" if lim else ""
+            if k * d0 < cg.k_min * d0 - 0.01:
+                diags.append(_diag(
+                    "RUN-W001", Severity.WARNING,
+                    f"{cg.trajectory.gesture} would need {k * d0:.2f} s to fit the utterance ({speech:.2f} s); "
+                    f"{self.robot.name} performs it in {cg.k_min * d0:.2f} s at the fastest{why}: slowed down",
+                    "speak slower (wpm) or pick a shorter gesture"))
+            k = cg.k_min
+        return max(k, 1e-3)
+
+    def _checked(self, traj: Any, score: Any, k: float, diags: list[Diagnostic]) -> Any:
+        from laban.backends.trajectory import check_limits
+
+        if not check_limits(traj, self.robot):
+            traj.diagnostics = list(traj.diagnostics) + diags
+            return traj
+        # interpolation grazed a limit: recompile the retimed score (the compiler slows
+        # down move by move and checks its own output)
+        from laban.backends.compile import compile_gesture
+
+        diags.append(_diag("RUN-N004", Severity.NOTE, "scaled trajectory grazed a limit: recompiled at the new timing"))
+        with self._lock:
+            traj = compile_gesture(score, self.robot, rate=self.rate,
+                                   target_duration=max(score.timing.to_seconds(score.duration) * k, 1e-3))
+        self.validate(traj)
+        traj.diagnostics = list(traj.diagnostics) + diags
+        return traj
+
+    # -- play ---------------------------------------------------------------------------------
+    def validate(self, traj: Any) -> None:
+        """Raise LabanError RUN-E005 unless ``traj`` is for this robot and within its limits."""
+        from laban.backends.trajectory import check_limits
+
+        if getattr(traj, "robot", None) != self.robot.name:
+            raise LabanError(_diag("RUN-E005", Severity.ERROR,
+                                   f"trajectory is for {getattr(traj, 'robot', '?')!r}, this edge drives {self.robot.name!r}"))
+        bad = check_limits(traj, self.robot)
+        if bad:
+            raise LabanError(_diag("RUN-E005", Severity.ERROR,
+                                   f"refusing a trajectory beyond {self.robot.name}'s limits: "
+                                   + "; ".join(str(b) for b in bad[:3])))
+
+    def play(self, performance: Performance, driver: Any, **kw: Any) -> None:
+        """Re-check the trajectory, then hand the performance to ``driver`` (blocking)."""
+        self.validate(performance.trajectory)
+        driver.play(performance, **kw)
+
+    def say(self, text: str, driver: Any, *, word_times: Any = None) -> Performance:
+        p = self.perform(text, word_times=word_times)
+        self.play(p, driver)
+        return p
+
+    def stats(self) -> dict[str, Any]:
+        return {"robot": self.robot.name, "cache": self.cache.stats(), "scores": self._scores.stats()}

@@ -1,0 +1,341 @@
+"""The MuJoCo model of a robot, built from the same description the compiler used.
+
+:func:`build_model` turns a :class:`~laban.backends.robots.Robot` into a :class:`SimModel`:
+
+- the robot's URDF (``Robot.urdf_text()``: the project model, or the example-robot-data
+  model with its ``package://`` meshes stripped), loaded by ``mujoco.MjSpec``; the root link
+  is welded to the world (base fixed for the wheeled and the legged robots);
+- every joint the trajectory does not drive (legs of the fixed-base humanoids, fingers,
+  mimic joints) is *frozen*: deleted, its body welded at the rest angle. Equality
+  constraints of mimic joints go with them (Pepper's 28 finger joints made stepping 4x
+  slower);
+- collision shapes: the URDF's primitives where the model has them (the project's Pepper,
+  NAO and gestureBot), otherwise capsules generated along the kinematic tree (each link to
+  each child, ends pulled back so capsules of consecutive links do not touch at the joint)
+  plus a trunk capsule, sized from the shoulder width;
+- armature and damping on each driven joint (URDF has neither), scaled with the robot's
+  mass;
+- one position actuator per driven joint, with ``kp = (M_ii + armature) * omega^2`` and
+  critical damping ``kv = 2 sqrt(kp (M_ii + armature))`` at the rest pose (``omega`` =
+  2 pi 8 Hz), forces limited by the URDF effort; gravity compensation on every body,
+  routed through the actuators (``actgravcomp``) so it counts against the effort limit;
+- contacts between *adjacent* links (a link and its nearest ancestor that has geometry)
+  are excluded, and so are pairs already touching at the rest pose (listed in
+  ``SimModel.excluded_pairs``); every other contact is a self-collision.
+
+``mujoco`` is imported lazily inside the functions: importing this module is cheap.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from laban.backends.robots import Robot
+
+__all__ = ["SimModel", "ControllerConfig", "build_model", "DEFAULT_CONTROLLER"]
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """The documented controller (docs/verify.md).
+
+    ``bandwidth_hz`` [Hz]: natural frequency of each joint's PD loop at the rest pose.
+    ``damping_ratio``: of that loop. ``timestep`` [s]: MuJoCo step.
+    ``armature_per_kg`` [kg m^2 / kg] and ``damping_per_kg`` [N m s / rad / kg]: joint
+    armature and viscous damping, times the robot's total mass.
+    ``velocity_feedforward``, ``gravity_compensation``: the two feed-forward terms."""
+
+    bandwidth_hz: float = 8.0
+    damping_ratio: float = 1.0
+    timestep: float = 0.002
+    armature_per_kg: float = 5e-4
+    damping_per_kg: float = 2e-3
+    velocity_feedforward: bool = True
+    gravity_compensation: bool = True
+
+
+DEFAULT_CONTROLLER = ControllerConfig()
+
+
+@dataclass
+class SimModel:
+    """A compiled MuJoCo model of one robot, with the maps playback and checks need.
+
+    ``joints``: driven joints (the trajectory's joints) in actuator order; ``qpos_adr`` /
+    ``dof_adr``: their addresses; ``kp``/``kv`` [N m/rad, N m s/rad]; ``effort`` [N m]
+    (inf when the URDF gives none); ``geom_body``: body name of each geom;
+    ``excluded_pairs``: body pairs whose contacts are ignored."""
+
+    robot: Robot
+    model: Any
+    joints: list[str]
+    qpos_adr: np.ndarray
+    dof_adr: np.ndarray
+    kp: np.ndarray
+    kv: np.ndarray
+    damping: np.ndarray
+    effort: np.ndarray
+    frozen: list[str]
+    geom_body: list[str]
+    excluded_pairs: list[tuple[str, str]] = field(default_factory=list)
+    generated_geometry: bool = False
+    controller: ControllerConfig = DEFAULT_CONTROLLER
+    spec_xml: str | None = None
+
+    @property
+    def timestep(self) -> float:
+        return float(self.model.opt.timestep)
+
+
+# -- helpers -------------------------------------------------------------------------------
+
+
+def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    w1, x1, y1, z1 = a
+    w2, x2, y2, z2 = b
+    return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
+
+
+def _axis_angle_quat(axis: np.ndarray, angle: float) -> np.ndarray:
+    axis = np.asarray(axis, float)
+    axis = axis / (np.linalg.norm(axis) or 1.0)
+    s = math.sin(angle / 2)
+    return np.array([math.cos(angle / 2), *(axis * s)])
+
+
+def _body_parent(b) -> Any:
+    p = b.parent
+    return p if p is not None and p.name != "world" else None
+
+
+def _load_spec(robot: Robot):
+    import mujoco
+
+    text = robot.urdf_text()
+    # Fixed links stay bodies: segment frames (wrists, elbows) are often fixed links.
+    spec = mujoco.MjSpec.from_string(text)
+    spec.compiler.fusestatic = False
+    spec.compiler.discardvisual = True
+    spec.compiler.balanceinertia = True  # romeo/icub inertias violate the triangle inequality
+    spec.compiler.boundmass = 1e-4
+    spec.compiler.boundinertia = 1e-7
+    return spec
+
+
+def _freeze(spec, robot: Robot, keep: set[str]) -> list[str]:
+    """Delete every joint not in ``keep`` (welding its body at the rest angle)."""
+    import mujoco
+
+    frozen = []
+    for eq in list(spec.equalities):  # mimic joints: joint-coupling equalities
+        spec.delete(eq)
+    for j in list(spec.joints):
+        if j.name in keep:
+            continue
+        rest = float(robot.rest.get(j.name, 0.0))
+        lo, hi = (float(j.range[0]), float(j.range[1])) if j.limited == mujoco.mjtLimited.mjLIMITED_TRUE else (-math.inf, math.inf)
+        rest = min(max(rest, lo), hi)
+        body = j.parent
+        if abs(rest) > 1e-12 and j.type == mujoco.mjtJoint.mjJNT_HINGE:
+            body.quat = _quat_mul(np.asarray(body.quat, float), _axis_angle_quat(j.axis, rest))
+        frozen.append(j.name)
+        spec.delete(j)
+    return frozen
+
+
+def _shoulder_width(robot: Robot, kin) -> float:
+    """Distance between the shoulders [m] (scale of generated collision capsules)."""
+    kin.set_q(kin.rest)
+    w = kin.wrapper
+    a = w.get_T_world_frame(robot.segments["left_arm"].origin)[:3, 3]
+    b = w.get_T_world_frame(robot.segments["right_arm"].origin)[:3, 3]
+    return max(float(np.linalg.norm(a - b)), 0.05)
+
+
+def _generate_capsules(spec, robot: Robot, kin, width: float) -> None:
+    """Capsules along the tree for links that have no collision geometry."""
+    import mujoco
+
+    r_limb = 0.11 * width
+    bodies = [b for b in spec.bodies if b.name != "world"]
+    has_geom = {b.name for b in bodies if len(b.geoms)}
+    for b in bodies:
+        if b.name in has_geom:
+            continue
+        kids = [c for c in bodies if c.parent is not None and c.parent.name == b.name]
+        for c in kids:
+            p = np.asarray(c.pos, float)
+            L = float(np.linalg.norm(p))
+            pull = 1.5 * r_limb
+            if L < 2 * pull + 0.2 * r_limb:
+                continue
+            u = p / L
+            g = b.add_geom()
+            g.type = mujoco.mjtGeom.mjGEOM_CAPSULE
+            g.fromto = np.concatenate([u * pull, p - u * pull])
+            g.size = np.array([r_limb, 0.0, 0.0])
+            g.name = f"cap_{b.name}_{c.name}"
+        if not kids and b.mass > 1e-3:  # hands, feet, sensors with mass: a small sphere
+            g = b.add_geom()
+            g.type = mujoco.mjtGeom.mjGEOM_SPHERE
+            g.size = np.array([0.8 * r_limb, 0.0, 0.0])
+            g.name = f"cap_{b.name}"
+    # The trunk: from the torso origin up the Laban up axis to below the shoulders.
+    torso = spec.body(robot.torso_frame)
+    if torso is None:
+        return
+    kin.set_q(kin.rest)
+    wr = kin.wrapper
+    T_t = wr.get_T_world_frame(robot.torso_frame)
+    mid = 0.5 * (wr.get_T_world_frame(robot.segments["left_arm"].origin)[:3, 3]
+                 + wr.get_T_world_frame(robot.segments["right_arm"].origin)[:3, 3])
+    mid_local = T_t[:3, :3].T @ (mid - T_t[:3, 3])
+    up_local = np.asarray(robot.laban_axes[2], float)
+    r_trunk = 0.28 * width
+    top = mid_local - up_local * (r_trunk + 0.5 * r_limb)
+    bottom = top - up_local * max(1.2 * width, 0.1)
+    g = torso.add_geom()
+    g.type = mujoco.mjtGeom.mjGEOM_CAPSULE
+    g.fromto = np.concatenate([bottom, top])
+    g.size = np.array([r_trunk, 0.0, 0.0])
+    g.name = "cap_trunk"
+
+
+def _geom_parent_pairs(spec) -> list[tuple[str, str]]:
+    """(link, nearest ancestor with geometry) for every link with geometry."""
+    out = []
+    bodies = [b for b in spec.bodies if b.name != "world"]
+    has_geom = {b.name for b in bodies if len(b.geoms)}
+    for b in bodies:
+        if b.name not in has_geom:
+            continue
+        p = _body_parent(b)
+        while p is not None and p.name not in has_geom:
+            p = _body_parent(p)
+        if p is not None and p.name != (b.parent.name if b.parent is not None else None):
+            out.append((p.name, b.name))
+    return out
+
+
+# -- the builder ---------------------------------------------------------------------------
+
+
+def build_model(robot: Robot, controller: ControllerConfig = DEFAULT_CONTROLLER) -> SimModel:
+    """Build the MuJoCo model of ``robot`` (see the module docstring). ~5-20 ms."""
+    import mujoco
+
+    from laban.backends.kinematics import kinematics_for
+
+    kin = kinematics_for(robot)
+    spec = _load_spec(robot)
+    driven = [j for j in robot.joints if j not in robot.mimic]
+    frozen = _freeze(spec, robot, set(driven))
+    bodies = [b for b in spec.bodies if b.name != "world"]
+    n_geom_bodies = sum(1 for b in bodies if len(b.geoms))
+    n_mass_bodies = sum(1 for b in bodies if b.mass > 1e-3)
+    generated = n_geom_bodies < 0.5 * max(n_mass_bodies, 1)
+    if generated:
+        _generate_capsules(spec, robot, kin, _shoulder_width(robot, kin))
+    for g in spec.geoms:
+        g.margin = 0.0
+        g.contype, g.conaffinity = 1, 1
+        g.condim = 1  # frictionless: contacts are a finding, not something to simulate finely
+    for b in bodies:
+        b.gravcomp = 1.0 if controller.gravity_compensation else 0.0
+
+    m0 = spec.compile()
+    mass = float(m0.body_subtreemass[0])
+    armature = controller.armature_per_kg * mass
+    damping = controller.damping_per_kg * mass
+    by_name = {j.name: j for j in spec.joints}
+    missing = [j for j in driven if j not in by_name]
+    if missing:
+        from laban.lang.errors import Diagnostic, LabanError, Severity
+
+        raise LabanError(Diagnostic("VER-E001", Severity.ERROR,
+                                    f"{robot.name}: the MuJoCo model has no joint {missing[0]!r}"))
+    for name in driven:
+        j = by_name[name]
+        j.armature = armature
+        j.damping = np.array([damping, 0.0, 0.0]) if np.ndim(j.damping) else damping
+        j.actgravcomp = controller.gravity_compensation
+
+    # Effective inertia at rest for the gains.
+    m1 = spec.compile()
+    d1 = mujoco.MjData(m1)
+    qadr = np.array([m1.jnt_qposadr[m1.joint(n).id] for n in driven], int)
+    dadr = np.array([m1.jnt_dofadr[m1.joint(n).id] for n in driven], int)
+    d1.qpos[qadr] = [robot.rest.get(n, 0.0) for n in driven]
+    mujoco.mj_forward(m1, d1)
+    M = np.zeros((m1.nv, m1.nv))
+    mujoco.mj_fullM(m1, d1, M)
+    inertia = np.maximum(np.diag(M)[dadr], 1e-6)  # includes armature
+    w = 2 * math.pi * controller.bandwidth_hz
+    kp = inertia * w * w
+    kv = 2 * controller.damping_ratio * np.sqrt(kp * inertia)
+    effort = np.array([float(by_name[n].actfrcrange[1]) if by_name[n].actfrclimited != mujoco.mjtLimited.mjLIMITED_FALSE
+                       and by_name[n].actfrcrange[1] > 0 else math.inf for n in driven])
+    for i, name in enumerate(driven):
+        a = spec.add_actuator()
+        a.name = f"act_{name}"
+        a.target = name
+        a.trntype = mujoco.mjtTrn.mjTRN_JOINT
+        a.set_to_position(kp=float(kp[i]), kv=float(kv[i]))
+        j = by_name[name]
+        if math.isfinite(effort[i]):
+            j.actfrclimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            j.actfrcrange = np.array([-effort[i], effort[i]])
+        else:
+            j.actfrclimited = mujoco.mjtLimited.mjLIMITED_FALSE
+    for kind, t in (("pos", mujoco.mjtSensor.mjSENS_JOINTPOS), ("vel", mujoco.mjtSensor.mjSENS_JOINTVEL),
+                    ("frc", mujoco.mjtSensor.mjSENS_JOINTACTFRC)):
+        for name in driven:
+            s = spec.add_sensor()
+            s.name = f"{kind}_{name}"
+            s.type = t
+            s.objtype = mujoco.mjtObj.mjOBJ_JOINT
+            s.objname = name
+    spec.option.timestep = controller.timestep
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+
+    excluded = _geom_parent_pairs(spec)
+    for a_name, b_name in excluded:
+        e = spec.add_exclude()
+        e.bodyname1, e.bodyname2 = a_name, b_name
+    m2 = spec.compile()
+    # Pairs already touching at the rest pose are part of the robot's shape, not findings.
+    d2 = mujoco.MjData(m2)
+    d2.qpos[qadr] = [robot.rest.get(n, 0.0) for n in driven]
+    mujoco.mj_forward(m2, d2)
+    touching = set()
+    for c in d2.contact[: d2.ncon]:
+        b1 = m2.body(m2.geom_bodyid[c.geom1]).name
+        b2 = m2.body(m2.geom_bodyid[c.geom2]).name
+        touching.add(tuple(sorted((b1, b2))))
+    for a_name, b_name in sorted(touching):
+        e = spec.add_exclude()
+        e.bodyname1, e.bodyname2 = a_name, b_name
+    model = spec.compile() if touching else m2
+    geom_body = [model.body(model.geom_bodyid[g]).name for g in range(model.ngeom)]
+    return SimModel(robot=robot, model=model, joints=driven, qpos_adr=qadr, dof_adr=dadr, kp=kp, kv=kv,
+                    damping=np.full(len(driven), damping), effort=effort, frozen=frozen, geom_body=geom_body,
+                    excluded_pairs=sorted({tuple(sorted(p)) for p in excluded} | touching),
+                    generated_geometry=generated, controller=controller, spec_xml=None)
+
+
+_CACHE: dict[tuple[int, ControllerConfig], tuple[Robot, SimModel]] = {}
+
+
+def sim_model_for(robot: Robot, controller: ControllerConfig = DEFAULT_CONTROLLER) -> SimModel:
+    """The cached :class:`SimModel` of a robot (built once per process, Robot and controller)."""
+    key = (id(robot), controller)
+    hit = _CACHE.get(key)
+    if hit is None or hit[0] is not robot:
+        hit = (robot, build_model(robot, controller))
+        _CACHE[key] = hit
+    return hit[1]

@@ -1,0 +1,108 @@
+"""Play a compiled trajectory on the MuJoCo model: the documented controller.
+
+Per driven joint, a position actuator (``kp``, ``kv``) receives
+
+    ctrl = q_ref + (kv / kp) * qdot_ref        (velocity feed-forward)
+
+so its force is ``kp (q_ref - q) + kv (qdot_ref - qdot)``; gravity compensation is added
+through the actuator (and clipped with it at the URDF effort). ``q_ref``/``qdot_ref`` are
+the trajectory's samples, interpolated at every MuJoCo step with cubic Hermite splines
+(positions and velocities of the trajectory: exact for its minimum-jerk segments up to
+the sampling). The whole run is one ``mujoco.rollout`` call (the stepping loop in C).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from laban.backends.trajectory import Trajectory
+from laban.backends.verify.model import SimModel
+
+__all__ = ["SimResult", "simulate", "reference"]
+
+
+@dataclass
+class SimResult:
+    """Samples at every MuJoCo step: ``times`` [s] (n,), ``q_ref``/``q`` [rad],
+    ``qd_ref``/``qd`` [rad/s], ``tau`` [N m] actuator force at each joint (n, joints),
+    in the order of ``SimModel.joints``; ``wall`` [s] spent stepping."""
+
+    times: np.ndarray
+    q_ref: np.ndarray
+    qd_ref: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    tau: np.ndarray
+    wall: float
+
+    def q_at(self, t: float) -> np.ndarray:
+        i = int(np.clip(np.searchsorted(self.times, t), 0, len(self.times) - 1))
+        if i > 0 and abs(self.times[i - 1] - t) < abs(self.times[i] - t):
+            i -= 1
+        return self.q[i]
+
+    @property
+    def realtime_factor(self) -> float:
+        return float(self.times[-1] / self.wall) if self.wall > 0 and len(self.times) else float("inf")
+
+
+def _columns(sm: SimModel, traj: Trajectory) -> np.ndarray:
+    pos = {j: i for i, j in enumerate(traj.joints)}
+    missing = [j for j in sm.joints if j not in pos]
+    if missing:
+        from laban.lang.errors import Diagnostic, LabanError, Severity
+
+        raise LabanError(Diagnostic("VER-E002", Severity.ERROR,
+                                    f"trajectory for {traj.robot} has no joint {missing[0]!r} of the model"))
+    return np.array([pos[j] for j in sm.joints], int)
+
+
+def reference(sm: SimModel, traj: Trajectory, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """q_ref, qdot_ref at ``times`` (cubic Hermite on the trajectory's samples)."""
+    cols = _columns(sm, traj)
+    T = np.asarray(traj.times, float)
+    P = np.asarray(traj.positions, float)[:, cols]
+    V = np.asarray(traj.velocities, float)[:, cols]
+    if len(T) < 2:
+        return np.repeat(P[:1], len(times), 0), np.zeros((len(times), len(cols)))
+    t = np.clip(times, T[0], T[-1])
+    i = np.clip(np.searchsorted(T, t, side="right") - 1, 0, len(T) - 2)
+    h = (T[i + 1] - T[i])[:, None]
+    s = ((t - T[i])[:, None]) / h
+    p0, p1, v0, v1 = P[i], P[i + 1], V[i] * h, V[i + 1] * h
+    s2, s3 = s * s, s * s * s
+    q = (2 * s3 - 3 * s2 + 1) * p0 + (s3 - 2 * s2 + s) * v0 + (-2 * s3 + 3 * s2) * p1 + (s3 - s2) * v1
+    qd = ((6 * s2 - 6 * s) * p0 + (3 * s2 - 4 * s + 1) * v0 + (-6 * s2 + 6 * s) * p1 + (3 * s2 - 2 * s) * v1) / h
+    return q, qd
+
+
+def simulate(sm: SimModel, traj: Trajectory, *, settle: float = 0.3) -> SimResult:
+    """Play ``traj`` from its first sample (at rest) and ``settle`` [s] beyond its end."""
+    import mujoco
+    import mujoco.rollout
+
+    m = sm.model
+    dt = sm.timestep
+    n = int(np.ceil((traj.duration + settle) / dt))
+    times = (np.arange(n) + 1) * dt  # state after each step
+    # The control during step k is computed at the step's start time.
+    q_ref_c, qd_ref_c = reference(sm, traj, np.arange(n) * dt)
+    ctrl = q_ref_c + (sm.kv / sm.kp) * qd_ref_c if sm.controller.velocity_feedforward else q_ref_c
+    ctrl = ctrl + (sm.damping / sm.kp) * qd_ref_c if sm.controller.velocity_feedforward else ctrl
+    d = mujoco.MjData(m)
+    d.qpos[sm.qpos_adr] = q_ref_c[0]
+    mujoco.mj_forward(m, d)
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    state0 = np.empty(mujoco.mj_stateSize(m, spec))
+    mujoco.mj_getState(m, d, state0, spec)
+    t0 = time.perf_counter()
+    _, sens = mujoco.rollout.rollout(m, d, state0[None, :], ctrl[None, :, :])
+    wall = time.perf_counter() - t0
+    sens = sens[0]
+    k = len(sm.joints)
+    q, qd, tau = sens[:, :k], sens[:, k:2 * k], sens[:, 2 * k:3 * k]
+    q_ref, qd_ref = reference(sm, traj, times)
+    return SimResult(times, q_ref, qd_ref, q, qd, tau, wall)

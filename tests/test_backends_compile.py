@@ -1,0 +1,260 @@
+"""compile_gesture on real placo runs: IK accuracy, rewrite rules, timing, output formats."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from laban.backends.compile import compile_gesture
+from laban.backends.robots import get_robot
+from laban.backends.trajectory import Trajectory, assert_within_limits, check_limits
+from laban.compiler.ir import Score, Symbol, Turn
+from laban.lang.directions import Direction
+from laban.lang.errors import LabanError
+from laban.lang.spans import Span
+
+ROOT = Path(__file__).resolve().parents[1]
+FIXTURES = ROOT / "tests" / "fixtures" / "backends"
+D = Direction.parse
+
+
+def sym(start, dur, value, line=1, col=1):
+    v = D(value) if isinstance(value, str) else value
+    return Symbol(start, dur, v, Span("t.lab", line, col, line, col + 5))
+
+
+def score(**columns) -> Score:
+    return Score("t", columns={c: tuple(v) for c, v in columns.items()})
+
+
+def codes(traj: Trajectory) -> list[str]:
+    return [d.code for d in traj.diagnostics]
+
+
+def per_symbol(traj, column):
+    return [e for e in traj.fidelity["per_symbol"] if e["column"] == column]
+
+
+# -- IK accuracy ----------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("robot,column,direction", [
+    ("pepper", "left_arm", "left high"),
+    ("pepper", "right_arm", "right_forward middle"),
+    ("pepper", "head", "left_forward middle"),
+    ("nao", "left_arm", "forward middle"),
+    ("gesturebot", "right_arm", "right low"),
+    ("romeo", "left_arm", "left_forward middle"),
+    ("talos", "right_arm", "forward high"),
+    ("icub", "left_arm", "left_forward middle"),
+    ("g1", "right_arm", "forward middle"),
+])
+def test_reachable_direction_is_met(robot, column, direction):
+    t = compile_gesture(score(**{column: [sym(0, 800, direction)]}), robot)
+    (e,) = per_symbol(t, column)
+    assert e["status"] == "ok"
+    assert e["error_deg"] <= e["floor_deg"] + 1.0
+    assert e["error_deg"] < 6.0
+    assert check_limits(t, get_robot(robot)) == []
+
+
+def test_forearm_pair_on_pepper():
+    t = compile_gesture(score(left_arm=[sym(0, 1000, "left middle")], left_forearm=[sym(0, 1000, "left_forward high")]),
+                        "pepper")
+    for col in ("left_arm", "left_forearm"):
+        (e,) = per_symbol(t, col)
+        assert e["error_deg"] <= e["floor_deg"] + 1.0
+
+
+def test_tie_break_keeps_redundant_joints_still():
+    """Holding the same direction in consecutive key poses must not move Pepper's elbow yaw."""
+    s = score(left_arm=[sym(0, 500, "forward middle"), sym(500, 500, "forward middle"), sym(1000, 500, "forward middle")],
+              head=[sym(0, 300, "left middle"), sym(300, 400, "right middle"), sym(700, 800, "forward middle")])
+    t = compile_gesture(s, "pepper")
+    j = t.joints.index("LElbowYaw")
+    vals = [k.positions[j] for k in t.keyframes[1:]]
+    assert max(vals) - min(vals) < 1e-3
+
+
+# -- rewrite rules, each on a robot that needs it ------------------------------------------
+
+
+def test_forearm_follows_upper_arm_on_gesturebot():
+    t = compile_gesture(score(left_arm=[sym(0, 600, "left high", 3, 7)], left_forearm=[sym(0, 600, "forward high", 3, 30)]),
+                        "gesturebot")
+    notes = [d for d in t.diagnostics if d.code == "ROB-N001"]
+    assert len(notes) == 1 and (notes[0].span.line, notes[0].span.col) == (3, 30)
+    (e,) = per_symbol(t, "left_forearm")
+    assert e["status"] == "dropped"
+    (u,) = per_symbol(t, "left_arm")
+    assert u["error_deg"] < 1.0
+
+
+def test_head_yaw_only_on_a_user_robot(tmp_path, monkeypatch):
+    monkeypatch.setenv("LABAN_CACHE_DIR", str(tmp_path))  # its seed table is built on first use
+    t = compile_gesture(score(head=[sym(0, 600, "left high", 2, 9)]), FIXTURES / "yawbot" / "robot.toml")
+    d = [d for d in t.diagnostics if d.code == "ROB-N002"]
+    assert d and "left middle" in d[0].message and d[0].span.line == 2
+    assert t.joints == ["HeadYaw", "LShoulderPitch", "LShoulderRoll", "RShoulderPitch", "RShoulderRoll"]
+    assert t.keyframes[-1].positions[0] == pytest.approx(math.pi / 2, abs=0.02)
+    (e,) = per_symbol(t, "head")
+    assert e["status"] == "unreachable"  # the pitch part cannot be performed
+    assert list(tmp_path.glob("seeds/yawbot-*.json"))  # cached for the next process
+
+
+def test_no_head_on_g1():
+    t = compile_gesture(score(head=[sym(0, 500, "left middle")], right_arm=[sym(0, 500, "right middle")]), "g1")
+    assert "ROB-N004" in codes(t)
+    (e,) = per_symbol(t, "head")
+    assert e["status"] == "dropped"
+
+
+def test_torso_turn_goes_to_head_yaw_on_pepper():
+    t = compile_gesture(score(torso=[sym(0, 1000, Turn(45.0), 4, 3)]), "pepper")
+    assert "ROB-N005" in codes(t)
+    j = t.joints.index("HeadYaw")
+    assert t.keyframes[-1].positions[j] == pytest.approx(math.radians(45), abs=math.radians(1))
+
+
+def test_torso_turn_drives_the_yaw_joint_on_talos():
+    t = compile_gesture(score(torso=[sym(0, 1000, Turn(-30.0))], right_arm=[sym(0, 1000, "forward middle")]), "talos")
+    assert "ROB-N005" not in codes(t)
+    j = t.joints.index("torso_1_joint")
+    assert t.keyframes[-1].positions[j] == pytest.approx(math.radians(-30), abs=1e-6)
+    (e,) = per_symbol(t, "right_arm")  # the arm direction stays relative to the turned torso
+    assert e["error_deg"] < 2.0
+
+
+def test_torso_turn_beyond_range_is_clamped_then_spread_on_icub():
+    lim = get_robot("icub").limits["torso_yaw"]
+    big = math.degrees(lim.upper) + 30
+    t = compile_gesture(score(torso=[sym(0, 1500, Turn(big))]), "icub")
+    j = t.joints.index("torso_yaw")
+    assert abs(t.keyframes[-1].positions[j]) == pytest.approx(lim.upper, abs=1e-6)
+    neck = t.joints.index("neck_yaw")
+    assert abs(t.keyframes[-1].positions[neck]) > math.radians(20)  # the remainder went to the head
+
+
+def test_nearest_reachable_on_pepper():
+    """Pepper's right upper arm cannot cross the body: the diagnostic names the substitute."""
+    t = compile_gesture(score(right_arm=[sym(0, 800, "left_backward high", 5, 12)]), "pepper")
+    d = [d for d in t.diagnostics if d.code == "ROB-W001"]
+    assert len(d) == 1 and d[0].span.line == 5 and d[0].span.col == 12
+    assert "nearest reachable direction" in d[0].message and d[0].extra["nearest"] == "place high"
+    (e,) = per_symbol(t, "right_arm")
+    assert e["status"] == "unreachable" and e["floor_deg"] > 10
+    assert check_limits(t, get_robot("pepper")) == []
+
+
+def test_place_middle_holds():
+    t = compile_gesture(score(left_arm=[sym(0, 500, "left middle"), sym(500, 500, Direction.parse("place middle"))]),
+                        "pepper")
+    assert "ROB-W003" in codes(t)
+    assert t.keyframes[-1].positions == t.keyframes[-2].positions
+
+
+# -- timing ---------------------------------------------------------------------------------
+
+
+def test_too_fast_move_is_slowed_with_a_diagnostic():
+    s = score(right_arm=[sym(0, 60, "right high", 7, 5)], left_arm=[sym(0, 60, "left high")])
+    t = compile_gesture(s, "pepper")
+    slowed = [d for d in t.diagnostics if d.code == "ROB-W002"]
+    assert slowed and slowed[0].span.line in (1, 7)
+    assert t.duration > 0.2
+    assert check_limits(t, get_robot("pepper")) == []
+
+
+def test_holds_and_min_jerk_profile():
+    s = score(left_arm=[sym(500, 1000, "left middle")])  # holds still for 0.5 s first
+    t = compile_gesture(s, "pepper", rate=100)
+    assert t.duration == pytest.approx(1.5)
+    j = t.joints.index("LShoulderRoll")
+    early = [p[j] for tt, p in zip(t.times, t.positions) if tt <= 0.5]
+    assert max(early) - min(early) < 1e-9
+    assert t.velocities[0][j] == 0 and t.velocities[-1][j] == pytest.approx(0, abs=1e-9)
+    assert t.times[1] - t.times[0] == pytest.approx(0.01)
+
+
+def test_target_duration_and_rate():
+    s = score(left_arm=[sym(0, 1000, "left middle")])
+    t = compile_gesture(s, "nao", target_duration=2.0, rate=20)
+    assert t.duration == pytest.approx(2.0, abs=1e-6)
+    assert len(t.times) == 41
+
+
+@pytest.mark.parametrize("kwargs", [{"rate": 0}, {"rate": 1e6}, {"target_duration": -1}])
+def test_bad_options(kwargs):
+    with pytest.raises(LabanError):
+        compile_gesture(score(left_arm=[sym(0, 500, "left middle")]), "pepper", **kwargs)
+
+
+# -- outputs and the limit gate ---------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def traj() -> Trajectory:
+    s = score(left_arm=[sym(0, 500, "left high"), sym(500, 500, "forward middle")],
+              head=[sym(0, 1000, "right_forward middle")], right_forearm=[sym(0, 700, "forward middle")])
+    return compile_gesture(s, "pepper")
+
+
+def test_json_schema(traj):
+    d = json.loads(traj.to_json())
+    assert set(d) >= {"robot", "gesture", "joints", "times", "positions", "velocities", "keyframes", "diagnostics", "fidelity"}
+    assert d["robot"] == "pepper" and len(d["joints"]) == 17
+    assert len(d["positions"]) == len(d["times"]) == len(d["velocities"])
+    assert all(len(r) == 17 for r in d["positions"])
+    k = d["keyframes"][-1]
+    assert set(k) == {"time", "positions", "symbols"} and k["symbols"]
+    assert {"column", "value", "line", "col"} <= set(k["symbols"][0])
+    f = d["fidelity"]
+    assert {"mean_deg", "max_deg", "per_symbol"} <= set(f)
+    assert {"code", "severity", "message", "line", "col"} <= set(d["diagnostics"][0]) if d["diagnostics"] else True
+    assert Trajectory.from_dict(d).joints == traj.joints
+
+
+def test_csv(traj):
+    rows = list(csv.reader(io.StringIO(traj.to_csv())))
+    assert rows[0] == ["time", *traj.joints]
+    assert len(rows) == len(traj.times) + 1
+
+
+def test_naoqi(traj):
+    n = traj.to_naoqi()
+    assert n["names"] == traj.joints
+    assert len(n["angleLists"]) == len(n["timeLists"]) == len(traj.joints)
+    for a, tl in zip(n["angleLists"], n["timeLists"]):
+        assert len(a) == len(tl) and tl[0] > 0 and all(x < y for x, y in zip(tl, tl[1:]))
+
+
+def test_check_limits_catches_violations(traj):
+    robot = get_robot("pepper")
+    assert check_limits(traj, robot) == []
+    bad = Trajectory.from_dict(json.loads(traj.to_json()))
+    j = bad.joints.index("HeadPitch")
+    bad.positions[3][j] = 2.0
+    bad.velocities[4][j] = 50.0
+    kinds = {v.kind for v in check_limits(bad, robot)}
+    assert kinds == {"position", "velocity"}
+    with pytest.raises(LabanError) as e:
+        assert_within_limits(bad, "pepper")
+    assert e.value.diagnostics[0].code == "ROB-E005"
+    bad.times[2] = bad.times[1]
+    assert check_limits(bad, robot)[0].kind == "time"
+
+
+def test_unknown_robot_in_compile():
+    with pytest.raises(LabanError) as e:
+        compile_gesture(score(), "robbie")
+    assert "pepper" in e.value.diagnostics[0].hint
+
+
+def test_empty_score():
+    t = compile_gesture(score(), "pepper")
+    assert t.times == [0.0] and check_limits(t, get_robot("pepper")) == []
