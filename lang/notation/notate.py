@@ -358,7 +358,10 @@ def key_frames(times: np.ndarray, speed: np.ndarray, method: str = "total", *,
         mins = []
         for c in range(speed.shape[1]):
             sc = speed[:, c]
-            mins += _prune(sc, _local_minima(sc), gap, prominence * float(sc.max() or 1.0))
+            # Prominence against at least a quarter of the peak summed speed: a segment
+            # that barely moves (sensor noise) adds no key frames.
+            floor = max(float(sc.max()), 0.25 * float(total.max()))
+            mins += _prune(sc, _local_minima(sc), gap, prominence * floor or 1.0)
         # Merge stops of different segments closer than the gap: keep the calmest frame.
         mins = sorted(set(mins))
         merged: list[int] = []
