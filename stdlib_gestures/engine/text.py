@@ -71,7 +71,7 @@ _CONTRACTIONS: tuple[tuple[re.Pattern[str], str], ...] = tuple(
         (r"\b(wanna)\b", "want to"),
     )
 )
-_WORD = re.compile(r"[a-z0-9]+")
+_WORD = re.compile(r"[^\W_]+")
 _PAPER_TOKEN = re.compile(r"n't|[A-Za-z0-9]+(?:'[A-Za-z]+)?|[?!.,;:]")
 
 
