@@ -31,7 +31,6 @@ def _best_ms(fn, repeat: int = 20) -> float:
 
 
 def bench_notate() -> None:
-    from laban.compiler.ir import Score
     from laban.compiler.pipeline import load_score
     from laban.lang.notation.capture import read_capture
     from laban.lang.notation.compare import agreement, read_v1_json

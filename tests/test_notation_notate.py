@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import math
 import random
 from pathlib import Path
 
@@ -17,7 +16,7 @@ from laban.lang.directions import Direction, nearest_direction
 from laban.lang.errors import LabanError
 from laban.lang.notation.capture import KINECT_JOINTS, read_capture, read_generic, read_kinect_csv
 from laban.lang.notation.compare import agreement, read_v1_json, v1_direction
-from laban.lang.notation.notate import SEGMENT_COLUMNS, notate, quantize
+from laban.lang.notation.notate import notate, quantize
 from laban.lang.notation.synth import capture_from_score, write_kinect_csv
 
 FIX = Path(__file__).parent / "fixtures" / "notation"

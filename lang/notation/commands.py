@@ -198,7 +198,7 @@ def cmd_cluster(args) -> int:
 
 def cmd_plot(args) -> int:
     try:
-        from laban.backends.compile import compile_gesture  # noqa: F401
+        import laban.backends.compile  # noqa: F401  (the robot compiler is built)
     except ImportError:
         raise _usage_error("LAB-I250", "`laban plot` needs the robot compiler (laban.backends.compile), which is not installed yet") from None
     from laban.lang.notation.plot import plot_gesture
