@@ -65,7 +65,7 @@ def cmd_compile(args: argparse.Namespace) -> int:
     source = args.source
     if source == "-":
         source = sys.stdin.read()
-    traj = compile_gesture(source, args.robot, rate=args.rate or DEFAULT_RATE, seed=args.seed,
+    traj = compile_gesture(source, args.robot, rate=args.rate if args.rate is not None else DEFAULT_RATE, seed=args.seed,
                            target_duration=args.duration)
     if args.summary:
         print(traj.summary())

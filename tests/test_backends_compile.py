@@ -96,7 +96,10 @@ def test_forearm_follows_upper_arm_on_gesturebot():
 
 
 def test_head_yaw_only_on_a_user_robot(tmp_path, monkeypatch):
+    import laban.backends.seeds as seeds
+
     monkeypatch.setenv("LABAN_CACHE_DIR", str(tmp_path))  # its seed table is built on first use
+    monkeypatch.setattr(seeds, "_TABLES", {})
     t = compile_gesture(score(head=[sym(0, 600, "left high", 2, 9)]), FIXTURES / "yawbot" / "robot.toml")
     d = [d for d in t.diagnostics if d.code == "ROB-N002"]
     assert d and "left middle" in d[0].message and d[0].span.line == 2
