@@ -1,0 +1,110 @@
+"""The result of verifying one gesture on one robot, and its JSON form (issue 5)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from laban.lang.errors import Diagnostic, Severity
+
+__all__ = ["VerifyReport", "Finding", "summary_table"]
+
+
+@dataclass(frozen=True)
+class Finding:
+    """One failed check at one time: ``kind`` is ``tracking``, ``position``, ``velocity``,
+    ``force``, ``collision`` or ``legibility``."""
+
+    kind: str
+    time: float
+    message: str
+    joint: str | None = None
+    links: tuple[str, str] | None = None
+    value: float | None = None
+    limit: float | None = None
+
+    def to_json(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"kind": self.kind, "time": round(self.time, 4), "message": self.message}
+        if self.joint is not None:
+            out["joint"] = self.joint
+        if self.links is not None:
+            out["links"] = list(self.links)
+        if self.value is not None:
+            out["value"] = round(self.value, 6)
+        if self.limit is not None:
+            out["limit"] = round(self.limit, 6)
+        return out
+
+
+@dataclass
+class VerifyReport:
+    """Everything ``laban verify`` measured for one gesture on one robot.
+
+    ``tracking``: ``rms_deg`` is the worst joint's RMS error [deg] over the run,
+    ``max_deg`` the largest error of any joint at any step, ``per_joint`` the RMS and max of
+    each driven joint. ``legibility``: ``match_rate`` over the symbols the robot can
+    reach (``reachable``), ``distance_rad`` the score distance D, ``per_symbol`` detail.
+    ``sim``: duration [s], wall time [s] and real-time factor of the MuJoCo run."""
+
+    robot: str
+    gesture: str
+    tracking: dict[str, Any]
+    limit_violations: list[Finding]
+    collisions: list[Finding]
+    legibility: dict[str, Any]
+    diagnostics: list[Diagnostic]
+    sim: dict[str, Any] = field(default_factory=dict)
+    file: str | None = None
+
+    @property
+    def passed(self) -> bool:
+        return not any(d.severity is Severity.ERROR for d in self.diagnostics)
+
+    def worst(self) -> str:
+        """One line: the first error (or warning), for the summary table."""
+        for sev in (Severity.ERROR, Severity.WARNING):
+            for d in self.diagnostics:
+                if d.severity is sev:
+                    return f"{d.code} {d.message}"
+        return ""
+
+    def to_json(self, detail: bool = False) -> dict[str, Any]:
+        leg = {"match_rate": self.legibility.get("match_rate"), "distance_rad": self.legibility.get("distance_rad")}
+        trk = {"rms_deg": self.tracking.get("rms_deg"), "max_deg": self.tracking.get("max_deg")}
+        if detail:
+            leg.update({k: v for k, v in self.legibility.items() if k not in leg})
+            trk.update({k: v for k, v in self.tracking.items() if k not in trk})
+        out = {
+            "robot": self.robot,
+            "gesture": self.gesture,
+            "passed": self.passed,
+            "tracking": trk,
+            "limit_violations": [f.to_json() for f in self.limit_violations],
+            "collisions": [f.to_json() for f in self.collisions],
+            "legibility": leg,
+            "diagnostics": [d.to_json() for d in self.diagnostics],
+        }
+        if detail:
+            out["sim"] = self.sim
+        return out
+
+
+def summary_table(reports: list[VerifyReport], width: int = 100) -> str:
+    """gesture x robot: pass/fail, tracking, match rate and the worst finding."""
+    rows = [("gesture", "robot", "result", "rms", "match", "worst finding")]
+    for r in reports:
+        mr = r.legibility.get("match_rate")
+        rows.append((r.gesture, r.robot, "pass" if r.passed else "FAIL", f"{r.tracking.get('rms_deg', 0):.2f}",
+                     "-" if mr is None else f"{mr:.2f}", r.worst()))
+    w = [max(len(row[i]) for row in rows) for i in range(5)]
+    lines = []
+    for row in rows:
+        head = "  ".join(c.ljust(w[i]) for i, c in enumerate(row[:5]))
+        tail = row[5]
+        room = max(20, width - len(head) - 2)
+        if len(tail) > room:
+            tail = tail[: room - 3] + "..."
+        lines.append(f"{head}  {tail}".rstrip())
+    n_fail = sum(1 for r in reports if not r.passed)
+    lines.append(f"{len(reports)} runs: {len(reports) - n_fail} passed, {n_fail} failed")
+    return "\n".join(lines)
