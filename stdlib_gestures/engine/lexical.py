@@ -31,7 +31,6 @@ from .text import AUX_WORDS, STOP_WORDS, WH_WORDS, forms, is_question_mark, word
 
 __all__ = ["LexicalEngine", "LexicalOptions", "ABLATIONS"]
 
-_NEGATORS = frozenset(("not", "never", "no"))
 _PRONOUNS = frozenset("i you we they he she it there this that your my".split())
 # Words that may precede the first real word of a sentence ("So, where is it?").
 _LEADERS = frozenset("so and but well oh ok okay um uh hey then now".split())
@@ -67,8 +66,6 @@ class LexicalOptions:
     quantile: float = 0.995  # per-word threshold: this quantile of similarity to frequent words
     margin: float = 0.15  # ramp width above a per-word threshold
     tau_floor: float = 0.6  # and never below this cosine (rare words have tiny thresholds)
-    vector_top1: bool = True  # a word the lexicon lacks votes for its nearest concept only
-    negation: bool = False  # on: a concept word right after not/never counts half (measured: no gain)
     w_opener: float = 1.0  # factor for `openers` phrases ("would you ...")
     skip_names: bool = True  # capitalised words inside a sentence ("My name is Pepper") are names
     n_frequent: int = 5000
@@ -88,8 +85,6 @@ ABLATIONS: dict[str, dict[str, Any]] = {
     "no hub weighting": {"hub_weighting": False},
     "no cosine floor": {"tau_floor": -1.0},
     "names mid-sentence get vectors too": {"skip_names": False},
-    "with negation (off by default)": {"negation": True},
-    "vectors vote for every concept (not top-1)": {"vector_top1": False},
 }
 
 
@@ -232,11 +227,6 @@ class LexicalEngine(Engine):
         else:
             ramp = np.clip((cos - o.tau0) / (o.tau1 - o.tau0), 0.0, 1.0)
         best = np.maximum.reduceat(ramp, vec["starts"], axis=1)  # sentence words x concepts
-        if o.vector_top1:
-            keep = np.zeros_like(best)
-            arg = np.argmax(best, axis=1)
-            keep[np.arange(len(arg)), arg] = best[np.arange(len(arg)), arg]
-            best = keep
         hits = []
         for r, (pos, w, _) in enumerate(got):
             for ci in np.flatnonzero(best[r] > 0):
@@ -318,9 +308,6 @@ class LexicalEngine(Engine):
                     continue
                 seen.add((concept, base))
                 detail = f"word {base!r}" + (f" (from {t!r})" if base != t else "")
-                if (o.negation and rule in ("word", "weak-word") and concept != "shake_head"
-                        and any(toks[j] in _NEGATORS for j in range(max(0, i - 2), i))):
-                    weight, detail = weight * 0.5, detail + " negated"
                 if rule == "deictic-word":
                     if concept in deictic_seen:
                         continue
