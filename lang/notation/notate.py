@@ -321,9 +321,13 @@ def _local_minima(s: np.ndarray) -> list[int]:
     return out
 
 
-def _prune(s: np.ndarray, mins: list[int], min_gap: int, prominence: float) -> list[int]:
-    """Drop minima too close to a lower neighbour, or not separated from one by a peak
-    at least ``prominence`` above the higher of the two."""
+def _prune(s: np.ndarray, mins: list[int], min_gap: int, prominence: float, min_speed: float) -> list[int]:
+    """Keep the minima that are real stops: two neighbouring minima must be ``min_gap``
+    frames apart and separated by motion, a peak that rises above the higher of the two
+    by at least ``prominence`` times the peak and ``min_speed`` [rad/s]; otherwise the
+    higher minimum goes. Relative to the local peak, so a small movement of one
+    segment between two stops counts as much as a big one of both arms; the absolute
+    floor keeps sensor jitter out."""
     mins = sorted(set(mins))
     changed = True
     while changed and len(mins) > 1:
@@ -331,7 +335,8 @@ def _prune(s: np.ndarray, mins: list[int], min_gap: int, prominence: float) -> l
         for k in range(len(mins) - 1):
             a, b = mins[k], mins[k + 1]
             peak = float(s[a:b + 1].max())
-            if b - a < min_gap or peak - max(s[a], s[b]) < prominence:
+            rise = peak - max(s[a], s[b])
+            if b - a < min_gap or rise < max(min_speed, prominence * peak):
                 mins.pop(k + 1 if s[b] >= s[a] else k)
                 changed = True
                 break
@@ -339,28 +344,25 @@ def _prune(s: np.ndarray, mins: list[int], min_gap: int, prominence: float) -> l
 
 
 def key_frames(times: np.ndarray, speed: np.ndarray, method: str = "total", *,
-               min_gap: float = 0.2, prominence: float = 0.15) -> list[int]:
+               min_gap: float = 0.2, prominence: float = 0.4, min_speed: float = 0.3) -> list[int]:
     """Key frame indices (frame 0, the start pose, first; the last frame last).
 
-    ``speed`` (T, S) [rad/s]; ``min_gap`` [s]; ``prominence``: fraction of the peak
-    summed speed a stop must lie below its neighbouring motion to count."""
+    ``speed`` (T, S) [rad/s] per segment; ``min_gap`` [s] between key frames; a stop
+    counts when the motion on both sides of it rises above it by ``prominence`` of that
+    motion's peak and by ``min_speed`` [rad/s] (see :func:`_prune`)."""
     n = len(times)
     if method == "naive":
         return list(range(n))
     dt = float(times[1] - times[0]) if n > 1 else 1.0
     gap = max(1, int(round(min_gap / dt)))
     total = speed.sum(axis=1)
-    prom = prominence * float(total.max() or 1.0)
     if method == "total":
-        mins = _prune(total, _local_minima(total), gap, prom)
+        mins = _prune(total, _local_minima(total), gap, prominence, min_speed)
     elif method == "parallel":
         mins = []
         for c in range(speed.shape[1]):
             sc = speed[:, c]
-            # Prominence against at least a quarter of the peak summed speed: a segment
-            # that barely moves (sensor noise) adds no key frames.
-            floor = max(float(sc.max()), 0.25 * float(total.max()))
-            mins += _prune(sc, _local_minima(sc), gap, prominence * floor or 1.0)
+            mins += _prune(sc, _local_minima(sc), gap, prominence, min_speed)
         # Merge stops of different segments closer than the gap: keep the calmest frame.
         mins = sorted(set(mins))
         merged: list[int] = []
@@ -414,10 +416,10 @@ def _build_score(name: str, times: np.ndarray, frames: list[int], poses: list[di
 
 
 def notate(cap: Capture, *, method: str = "total", name: str | None = None, sigma: float = 0.1,
-           min_gap: float = 0.2, prominence: float = 0.15, lean: float = 5.0, turn_step: float = 45.0, grid_ms: int = 10,
+           min_gap: float = 0.2, prominence: float = 0.4, min_speed: float = 0.3, lean: float = 5.0, turn_step: float = 45.0, grid_ms: int = 10,
            meta: Meta | None = None) -> Notation:
     """Notate a capture. ``sigma`` [s] Gaussian smoothing; ``min_gap`` [s] between key
-    frames; ``prominence`` see :func:`key_frames`; ``lean`` see :func:`body_frame`; ``turn_step`` [deg] torso turns are
+    frames; ``prominence`` and ``min_speed`` [rad/s] see :func:`key_frames`; ``lean`` see :func:`body_frame`; ``turn_step`` [deg] torso turns are
     rounded to; ``grid_ms`` [ms] key times are rounded to."""
     if method not in METHODS:
         raise LabanError(Diagnostic("LAB-I212", Severity.ERROR, f"unknown key-frame method {method!r}",
@@ -437,7 +439,8 @@ def notate(cap: Capture, *, method: str = "total", name: str | None = None, sigm
     # The torso turn's speed [rad/s] joins the segments' for key frames: a turn with the
     # arms still relative to the torso is a movement too.
     turn_speed = np.abs(np.gradient(np.radians(np.unwrap(tw, period=360.0)), dt))
-    frames = key_frames(times, np.column_stack([speed, turn_speed]), method, min_gap=min_gap, prominence=prominence)
+    frames = key_frames(times, np.column_stack([speed, turn_speed]), method, min_gap=min_gap, prominence=prominence,
+                        min_speed=min_speed)
     flat = quantize(vec[frames].reshape(-1, 3))
     ns = len(SEGMENT_COLUMNS)
     poses = [dict(zip(SEGMENT_COLUMNS, flat[k * ns:(k + 1) * ns])) for k in range(len(frames))]
