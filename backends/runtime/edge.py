@@ -168,8 +168,15 @@ class EdgeRuntime:
         names = list(self.robot.joints)
         self._vmax = np.array([self.robot.limits[j].velocity for j in names])
         self._amax = np.array([self.robot.limits[j].acceleration for j in names])
-        if warm:
+        if warm:  # the first sentence should not pay for loading the engine and the IK model
             self.gesturer.engine.warm()
+            from laban.backends.compile import compile_score
+            from laban.stdlib_gestures import library
+
+            names = library().names()
+            if names:
+                with self._lock:
+                    compile_score(self.library_score(names[0])[0], self.robot, rate=self.rate)
         if precompile:
             self.precompile(None if precompile is True else list(precompile))
 

@@ -24,7 +24,7 @@ __all__ = [
 
 DEFAULT_WPM = 150.0  # [words/min] a typical conversational TTS rate
 VELOCITY_MARGIN = 0.995  # scaled velocities stay at most 99.5 % of a limit (as the compiler)
-ACCELERATION_MARGIN = 0.95  # accelerations are estimated from samples: a wider margin
+ACCELERATION_MARGIN = 0.995  # peak acceleration estimated from the samples (finite differences)
 
 _WORD = re.compile(r"[A-Za-z0-9\u00C0-\uFFFF]+(?:['\u2019][A-Za-z]+)?")
 
@@ -215,6 +215,8 @@ def scale_trajectory(traj: Any, k: float, *, T=None, Q=None, V=None) -> Any:
 
     from laban.backends.trajectory import Keyframe, Trajectory
 
+    if not (k > 0 and math.isfinite(k)):
+        raise ValueError(f"time scale must be > 0, got {k}")
     if abs(k - 1.0) < 1e-9:
         return traj
     T = np.asarray(traj.times, float) if T is None else T
@@ -238,6 +240,10 @@ def scale_trajectory(traj: Any, k: float, *, T=None, Q=None, V=None) -> Any:
         Qn = (2 * u3 - 3 * u2 + 1) * q0 + (u3 - 2 * u2 + u) * h * v0 + (-2 * u3 + 3 * u2) * q1 + (u3 - u2) * h * v1
         dq = ((6 * u2 - 6 * u) * q0 + (3 * u2 - 4 * u + 1) * h * v0 + (-6 * u2 + 6 * u) * q1 + (3 * u2 - 2 * u) * h * v1) / h
         Vn = dq / k
+        # Minimum-jerk moves are monotone between samples: clamping to the neighbouring
+        # samples removes the Hermite overshoot, so positions never leave the samples'
+        # range (and hence the limits the compiler checked them against).
+        Qn = np.clip(Qn, np.minimum(q0, q1), np.maximum(q0, q1))
         # a hold stays exactly a hold (no interpolation noise where nothing moves)
         still = (np.abs(v0) < 1e-12) & (np.abs(v1) < 1e-12) & (np.abs(q1 - q0) < 1e-12)
         Qn = np.where(still, q0, Qn)

@@ -1,0 +1,301 @@
+"""Drivers: where a :class:`~laban.backends.runtime.Performance` goes.
+
+One small interface, :class:`Driver`: ``play(performance)`` blocks until the gesture and
+the speech are done; ``close()``. Three drivers:
+
+- ``mujoco`` (the embedded default): the trajectory on the simulated robot, stepped in
+  real time with the verification model and controller of ``laban.backends.verify``
+  (position actuators, velocity feed-forward, gravity compensation); optional video.
+- ``naoqi``: ``ALMotion.angleInterpolation`` and ``ALTextToSpeech.say`` through the
+  ``qi`` SDK (imported only when the driver is created).
+- ``jsonl``: one JSON object a line (header, ``say``, one ``sample`` per trajectory
+  sample, ``end``) to stdout or a file, for any other robot stack.
+
+The runtime re-checks every trajectory against the robot's limits before ``play``.
+"""
+
+from __future__ import annotations
+
+import difflib
+import json
+import sys
+import time
+from typing import IO, Any, Callable
+
+from laban.lang.errors import Diagnostic, LabanError, Severity
+
+from .speech import NullSpeech, Speech
+
+__all__ = ["Driver", "JsonlDriver", "NaoqiDriver", "MujocoDriver", "DRIVERS", "get_driver"]
+
+
+def _err(code: str, msg: str, hint: str | None = None) -> LabanError:
+    return LabanError(Diagnostic(code, Severity.ERROR, msg, None, hint))
+
+
+class Driver:
+    """``play(performance)`` blocks until done. ``realtime=False`` runs as fast as it
+    can (tests, files)."""
+
+    name = "?"
+
+    def play(self, performance: Any, **kw: Any) -> None:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def close(self) -> None:
+        pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def _sleep_until(t0: float, t: float, clock: Callable[[], float] = time.perf_counter) -> None:
+    dt = t0 + t - clock()
+    if dt > 0:
+        time.sleep(dt)
+
+
+# -- JSON lines ----------------------------------------------------------------------------------
+
+
+class JsonlDriver(Driver):
+    """Lines, in time order on the performance clock [s]::
+
+        {"type": "performance", "text", "robot", "gesture", "concept", "joints", "rate", "schedule"}
+        {"type": "say", "t", "text"}
+        {"type": "sample", "t", "positions": [rad, ...]}      (one per trajectory sample)
+        {"type": "end", "t"}
+
+    ``out``: a path, a text stream, or None for stdout. ``realtime``: write each line at
+    its time (a live stream) instead of all at once."""
+
+    name = "jsonl"
+
+    def __init__(self, out: "str | IO[str] | None" = None, *, realtime: bool = False, speech: Speech | None = None) -> None:
+        self._own = isinstance(out, str)
+        self.out: IO[str] = open(out, "w", encoding="utf-8") if isinstance(out, str) else (out or sys.stdout)
+        self.realtime = realtime
+        self.speech = speech or NullSpeech()
+
+    def lines(self, p: Any) -> list[tuple[float, dict]]:
+        tr, sc = p.trajectory, p.schedule
+        head = {"type": "performance", "text": p.text, "robot": tr.robot, "gesture": p.gesture, "concept": p.concept,
+                "joints": list(tr.joints), "rate": tr.rate, "schedule": sc.to_json()}
+        events: list[tuple[float, int, dict]] = [(-1.0, 0, head), (sc.speech_start, 1, {"type": "say", "t": round(sc.speech_start, 6), "text": p.text})]
+        for t, q in zip(tr.times, tr.positions):
+            at = sc.motion_start + t
+            events.append((at, 2, {"type": "sample", "t": round(at, 6), "positions": [round(x, 6) for x in q]}))
+        events.append((sc.end, 3, {"type": "end", "t": round(sc.end, 6)}))
+        events.sort(key=lambda e: (e[0], e[1]))
+        return [(max(t, 0.0), d) for t, _, d in events]
+
+    def play(self, performance: Any, *, realtime: bool | None = None) -> None:
+        rt = self.realtime if realtime is None else realtime
+        t0 = time.perf_counter()
+        for t, d in self.lines(performance):
+            if rt:
+                _sleep_until(t0, t)
+            if d["type"] == "say":
+                self.speech.start(d["text"])
+            self.out.write(json.dumps(d, separators=(",", ":")) + "\n")
+            if rt:
+                self.out.flush()
+        self.out.flush()
+        if rt:
+            self.speech.wait()
+
+    def close(self) -> None:
+        if self._own:
+            self.out.close()
+
+
+# -- NAOqi ------------------------------------------------------------------------------------
+
+
+class NaoqiDriver(Driver):
+    """The robot's own motion and speech services through the ``qi`` SDK.
+
+    ``url``: ``tcp://ROBOT:9559``. ``qi_module``/``session``: inject the SDK or a
+    connected session (tests pass a recorded-call fake). Calls, per performance::
+
+        ALMotion.angleInterpolation(names, angleLists, [0.5]*, True)   # go to the start pose
+        ALMotion.angleInterpolation(names, angleLists, timeLists, True, _async=True)
+        ALTextToSpeech.say(text, _async=True)
+        (future.value() on both)
+
+    The one that starts later is issued after a sleep; the other's start is folded into
+    the call (motion: times shifted by ``motion_start``)."""
+
+    name = "naoqi"
+    START_POSE_TIME = 0.5  # [s] to reach the gesture's first pose before the clock starts
+
+    def __init__(self, url: str = "tcp://127.0.0.1:9559", *, qi_module: Any = None, session: Any = None) -> None:
+        if session is None:
+            if qi_module is None:
+                try:
+                    import qi as qi_module  # type: ignore[import-not-found]
+                except ImportError:
+                    raise _err("RUN-E010", "the naoqi driver needs the NAOqi Python SDK (module `qi`)",
+                               "pip install qi (on the robot's network), or use --driver jsonl / mujoco") from None
+            session = qi_module.Session()
+            try:
+                session.connect(url)
+            except Exception as e:  # the SDK raises RuntimeError for an unreachable robot
+                raise _err("RUN-E011", f"cannot connect to NAOqi at {url}: {e}") from None
+        self.session = session
+        self.motion = session.service("ALMotion")
+        self.tts = session.service("ALTextToSpeech")
+
+    def calls(self, p: Any) -> dict[str, Any]:
+        nq = p.trajectory.to_naoqi()
+        shift = p.schedule.motion_start
+        times = [[round(t + shift, 6) for t in ts] for ts in nq["timeLists"]]
+        start = [[float(nq["start"][n])] for n in nq["names"]]
+        return {"names": nq["names"], "angleLists": nq["angleLists"], "timeLists": times, "start": start}
+
+    def play(self, performance: Any, **_: Any) -> None:
+        c = self.calls(performance)
+        sc = performance.schedule
+        self.motion.angleInterpolation(c["names"], c["start"], [[self.START_POSE_TIME]] * len(c["names"]), True)
+        t0 = time.perf_counter()
+        if sc.speech_start > 0:
+            motion = self.motion.angleInterpolation(c["names"], c["angleLists"], c["timeLists"], True, _async=True)
+            _sleep_until(t0, sc.speech_start)
+            speech = self.tts.say(performance.text, _async=True)
+        else:
+            speech = self.tts.say(performance.text, _async=True)
+            motion = self.motion.angleInterpolation(c["names"], c["angleLists"], c["timeLists"], True, _async=True)
+        for fut in (motion, speech):
+            if hasattr(fut, "value"):
+                fut.value()
+
+    def close(self) -> None:
+        close = getattr(self.session, "close", None)
+        if callable(close):
+            close()
+
+
+# -- MuJoCo ----------------------------------------------------------------------------------
+
+
+class MujocoDriver(Driver):
+    """The trajectory on the MuJoCo model of the robot, stepped in real time.
+
+    Reuses ``laban.backends.verify`` (model building, controller, reference
+    interpolation). ``realtime``: pace the stepping to the wall clock (False: as fast as
+    possible). ``render``: an .mp4/.gif path to record (offscreen, EGL). After ``play``,
+    ``last`` holds ``{"times", "q", "q_ref", "joints", "realtime_lag_max"}``."""
+
+    name = "mujoco"
+    FRAME = 0.02  # [s] stepping chunk between wall-clock checks
+
+    def __init__(self, robot: Any, *, realtime: bool = True, speech: Speech | None = None, render: str | None = None,
+                 size: tuple[int, int] = (480, 640), fps: int = 25) -> None:
+        from laban.backends.robots import get_robot
+
+        self.robot = get_robot(robot)
+        self.realtime, self.render_path, self.size, self.fps = realtime, render, size, fps
+        self.speech = speech or NullSpeech()
+        if render:
+            import os
+
+            os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen: no display on a server
+        try:
+            from laban.backends.verify.model import sim_model_for
+        except ImportError as e:
+            raise _err("RUN-E012", f"the mujoco driver needs laban.backends.verify: {e}") from None
+        self.sm = sim_model_for(self.robot)
+        self.last: dict[str, Any] = {}
+
+    def play(self, performance: Any, *, realtime: bool | None = None) -> None:
+        import mujoco
+        import numpy as np
+
+        from laban.backends.verify.playback import reference
+
+        rt = self.realtime if realtime is None else realtime
+        sm, tr, sc = self.sm, performance.trajectory, performance.schedule
+        m = sm.model
+        d = mujoco.MjData(m)
+        dt = sm.timestep
+        end = sc.end
+        n = int(np.ceil(end / dt))
+        # reference on the performance clock: hold the first pose until motion_start
+        t_motion = np.clip(np.arange(n) * dt - sc.motion_start, 0.0, None)
+        q_ref, qd_ref = reference(sm, tr, t_motion)
+        ff = sm.controller.velocity_feedforward
+        ctrl = q_ref + ((sm.kv + sm.damping) / sm.kp) * qd_ref if ff else q_ref
+        d.qpos[sm.qpos_adr] = q_ref[0]
+        mujoco.mj_forward(m, d)
+        per = max(1, int(round(self.FRAME / dt)))
+        frames, times, qs, lag = [], [], [], 0.0
+        renderer = cam = None
+        if self.render_path:
+            renderer = mujoco.Renderer(m, *self.size)
+            cam = mujoco.MjvCamera()
+            mujoco.mjv_defaultFreeCamera(m, cam)
+            cam.azimuth, cam.elevation = 180.0, -10.0  # facing the robot (it looks along +x)
+        next_frame = 0.0
+        speech_started = False
+        t0 = time.perf_counter()
+        for k0 in range(0, n, per):
+            now = k0 * dt
+            if not speech_started and now >= sc.speech_start:
+                self.speech.start(performance.text)
+                speech_started = True
+            for k in range(k0, min(n, k0 + per)):
+                d.ctrl[:] = ctrl[k]
+                mujoco.mj_step(m, d)
+            times.append(d.time)
+            qs.append(d.qpos[sm.qpos_adr].copy())
+            if renderer is not None and d.time >= next_frame:
+                renderer.update_scene(d, cam)
+                frames.append(renderer.render().copy())
+                next_frame += 1.0 / self.fps
+            if rt:
+                lag = max(lag, time.perf_counter() - t0 - d.time)
+                _sleep_until(t0, d.time)
+        if not speech_started:
+            self.speech.start(performance.text)
+        if rt:
+            self.speech.wait()
+        q_ref_at, _ = reference(sm, tr, np.clip(np.asarray(times) - sc.motion_start, 0.0, None))
+        self.last = {"times": np.asarray(times), "q": np.asarray(qs), "q_ref": q_ref_at, "joints": list(sm.joints),
+                     "realtime_lag_max": lag, "wall": time.perf_counter() - t0}
+        if renderer is not None:
+            renderer.close()
+            self._write_video(frames)
+
+    def _write_video(self, frames: list) -> None:
+        try:
+            import imageio.v2 as imageio
+        except ImportError:
+            raise _err("RUN-E013", "--render needs imageio and imageio-ffmpeg", "pip install 'laban[media]'") from None
+        if self.render_path.endswith(".gif"):
+            imageio.mimsave(self.render_path, frames, duration=1.0 / self.fps)
+            return
+        with imageio.get_writer(self.render_path, fps=self.fps, macro_block_size=1) as w:
+            for f in frames:
+                w.append_data(f)
+
+
+DRIVERS: dict[str, type[Driver]] = {"mujoco": MujocoDriver, "naoqi": NaoqiDriver, "jsonl": JsonlDriver}
+
+
+def get_driver(name: str, robot: Any = "pepper", **options: Any) -> Driver:
+    """The driver called ``name``; LabanError listing the drivers otherwise.
+
+    Options: mujoco ``realtime, speech, render``; naoqi ``url, qi_module, session``;
+    jsonl ``out, realtime, speech``."""
+    if name == "mujoco":
+        return MujocoDriver(robot, **options)
+    if name == "naoqi":
+        return NaoqiDriver(**options)
+    if name == "jsonl":
+        return JsonlDriver(**options)
+    close = difflib.get_close_matches(name, list(DRIVERS), n=1)
+    raise _err("RUN-E009", f"unknown driver {name!r}; drivers are {', '.join(DRIVERS)}",
+               f"did you mean {close[0]!r}?" if close else None)
