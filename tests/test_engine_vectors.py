@@ -89,3 +89,15 @@ def test_missing_vector_file(cache, tmp_path):
     with pytest.raises(LabanError) as e:
         load_vectors(tmp_path / "nope.bin")
     assert "does not exist" in str(e.value)
+
+
+def test_unwritable_cache_still_works(tmp_path, monkeypatch):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    (ro / "laban").write_text("a file where the cache folder should be")
+    monkeypatch.setenv("LABAN_CACHE_DIR", str(ro / "laban" / "sub"))
+    src = tmp_path / "glove.txt"
+    _write_glove(src, header=False)
+    with pytest.warns(UserWarning, match="LABAN_CACHE_DIR"):
+        kv = load_vectors(src)
+    assert set(kv.index_to_key) == set(WORDS)

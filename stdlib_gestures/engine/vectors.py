@@ -64,7 +64,14 @@ def load_vectors(source: str | os.PathLike | None = None) -> Any:
     kv_path = target / _KV_FILE
     if not kv_path.is_file():
         kv = _convert(source)
-        _save_atomically(kv, target)
+        try:
+            _save_atomically(kv, target)
+        except OSError as e:  # a read-only home: work from memory, say how to cache
+            import warnings
+
+            warnings.warn(f"laban: cannot cache word vectors in {str(target.parent)!r} ({e.strerror}); "
+                          "set LABAN_CACHE_DIR to a writable folder to load them fast next time", stacklevel=2)
+            return kv
     from gensim.models import KeyedVectors
 
     try:
