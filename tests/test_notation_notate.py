@@ -372,3 +372,14 @@ def test_random_scores_round_trip(seed):
         if not got or got[-1] != kp:
             got.append(dict(kp))
     assert got[1:] == expected
+
+
+def test_durations_and_holds_follow_the_movement(held):
+    """Symbols last while the segments move; the stops become holds."""
+    n = notate(capture_from_score(held, yaw=-20, noise=0.003, seed=9))
+    for col, syms in held.columns.items():
+        got = n.score.columns[col]
+        assert len(got) == len(syms)
+        for want, have in zip(syms, got):
+            assert abs(have.start - want.start) <= 100, (col, want, have)
+            assert abs(have.duration - want.duration) <= 120, (col, want, have)

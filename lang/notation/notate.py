@@ -383,11 +383,33 @@ def key_frames(times: np.ndarray, speed: np.ndarray, method: str = "total", *,
 # ----------------------------------------------------------------------------- score
 
 
+def _motion_span(s: np.ndarray, a: int, b: int, rest: float = 0.2) -> tuple[int, int]:
+    """Frames [start, end] of the movement between two key frames a < b: where the speed
+    ``s`` rises above, and falls back under, ``rest`` of its rise toward the peak between
+    them. Before and after lie holds. 0.2 undoes the spread of the smoothing: on random
+    synthetic scores the notated durations are then off by -6 ms on average (40 ms
+    mean absolute error; 0.1 gives +89 ms, 0.3 gives -72 ms)."""
+    if b - a < 2:
+        return a, b
+    p = a + int(np.argmax(s[a:b + 1]))
+    thr_a = s[a] + rest * (s[p] - s[a])
+    thr_b = s[b] + rest * (s[p] - s[b])
+    i = p
+    while i > a and s[i - 1] > thr_a:
+        i -= 1
+    j = p
+    while j < b and s[j + 1] > thr_b:
+        j += 1
+    return max(a, i - 1), min(b, j + 1)
+
+
 def _build_score(name: str, times: np.ndarray, frames: list[int], poses: list[dict[str, Direction]],
-                 turns: list[float], meta: Meta, grid_ms: int) -> Score:
+                 turns: list[float], meta: Meta, grid_ms: int, speed: np.ndarray | None = None) -> Score:
+    """Symbols where a column's direction changes. With ``speed`` (T, 6: the five
+    segments then the torso turn) a symbol lasts while the columns that change move
+    (the rest of the interval is a hold); without, from key frame to key frame."""
     def ms(i: int) -> int:
-        v = int(round(float(times[i]) * 1000.0 / grid_ms)) * grid_ms
-        return v
+        return int(round(float(times[i]) * 1000.0 / grid_ms)) * grid_ms
 
     initial: dict = dict(poses[0])
     cols: dict[str, list[Symbol]] = {c: [] for c in SEGMENT_COLUMNS}
@@ -402,13 +424,20 @@ def _build_score(name: str, times: np.ndarray, frames: list[int], poses: list[di
         t = ms(frames[k])
         if t <= last_ms:
             continue
-        for c in SEGMENT_COLUMNS:
-            d = poses[k][c]
-            if d != prev[c]:
-                cols[c].append(Symbol(last_ms, t - last_ms, d))
-                prev[c] = d
-        if has_turn and turns[k] != prev_turn:
-            cols["torso"].append(Symbol(last_ms, t - last_ms, Turn(turns[k])))
+        changed = [c for c in SEGMENT_COLUMNS if poses[k][c] != prev[c]]
+        turned = has_turn and turns[k] != prev_turn
+        a_ms, b_ms = last_ms, t
+        if speed is not None and (changed or turned):
+            idx = [SEGMENT_COLUMNS.index(c) for c in changed] + ([speed.shape[1] - 1] if turned else [])
+            i, j = _motion_span(speed[:, idx].sum(axis=1), frames[k - 1], frames[k])
+            a_ms, b_ms = max(last_ms, ms(i)), min(t, ms(j))
+            if b_ms <= a_ms:
+                a_ms, b_ms = last_ms, t
+        for c in changed:
+            cols[c].append(Symbol(a_ms, b_ms - a_ms, poses[k][c]))
+            prev[c] = poses[k][c]
+        if turned:
+            cols["torso"].append(Symbol(a_ms, b_ms - a_ms, Turn(turns[k])))
             prev_turn = turns[k]
         last_ms = t
     columns = {c: tuple(v) for c, v in cols.items() if v}
@@ -450,7 +479,8 @@ def notate(cap: Capture, *, method: str = "total", name: str | None = None, sigm
     nm = name or _score_name(os.path.basename(cap.source))
     meta = meta or Meta(source=f"{os.path.basename(cap.source)} (skeleton capture)",
                         description=f"notated by laban notate --method {method}")
-    score = _build_score(nm, times, frames, poses, turns, meta, grid_ms)
+    score = _build_score(nm, times, frames, poses, turns, meta, grid_ms,
+                         None if method == "naive" else np.column_stack([speed, turn_speed]))
     if not score.columns:
         diags.append(Diagnostic("LAB-I213", Severity.NOTE,
                                 f"{cap.source}: no movement between key frames: the score is only a start pose"))
