@@ -200,6 +200,7 @@ class Kinematics:
         q_prev = self.get_q()
         wts = {c: (weights.get(c, COLUMN_WEIGHTS[c]) if weights else COLUMN_WEIGHTS[c]) for c in targets}
         Rlw = Rwl.T  # the torso does not move during a solve (its joints are fixed or masked)
+        dynamic = any(self.segments[c].dynamic for c in targets)
         best_q, best_cost = q_prev, self._cost(targets, wts, Rlw)
         self.last_iterations = 0
         for it in range(iterations):
@@ -213,11 +214,13 @@ class Kinematics:
             q = self.get_q()
             if not np.all(np.isfinite(q)):
                 break
-            cost = self._cost(targets, wts, Rlw)
-            if cost < best_cost:
-                best_q, best_cost = q, cost
             step = float(np.max(np.abs(q - q_prev))) if len(q) else 0.0
             q_prev = q
+            if dynamic or step < tol or it == iterations - 1:
+                # rigid carriers: a proper Gauss-Newton step, check the last iterate only
+                cost = self._cost(targets, wts, Rlw)
+                if cost < best_cost:
+                    best_q, best_cost = q, cost
             if step < tol:
                 break
         # Keep the best iterate: with a re-measured (non-rigid) axis the task's Jacobian is
