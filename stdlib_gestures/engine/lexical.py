@@ -31,6 +31,7 @@ from .text import AUX_WORDS, STOP_WORDS, WH_WORDS, forms, is_question_mark, word
 
 __all__ = ["LexicalEngine", "LexicalOptions", "ABLATIONS"]
 
+_POINTING = frozenset(("this", "that", "here", "there"))
 _PRONOUNS = frozenset("i you we they he she it there this that your my".split())
 # Words that may precede the first real word of a sentence ("So, where is it?").
 _LEADERS = frozenset("so and but well oh ok okay um uh hey then now".split())
@@ -52,8 +53,9 @@ class LexicalOptions:
     w_phrase_extra: float = 0.25  # per word beyond two
     w_word: float = 1.0
     w_weak: float = 0.5
-    w_deictic_first: float = 0.55
+    w_deictic_first: float = 0.45
     w_deictic: float = 0.3
+    w_pointing: float = 0.4  # this/that/here/there not first ("look at this photo")
     w_wh_first: float = 1.0
     w_qmark: float = 0.4
     w_aux_first: float = 0.4
@@ -316,7 +318,7 @@ class LexicalEngine(Engine):
                     if i == first:
                         weight, rule, detail = o.w_deictic_first, "deictic-first-word", detail + " first"
                     else:
-                        weight = o.w_deictic
+                        weight = o.w_pointing if concept in _POINTING else o.w_deictic
                 hits.append(_Hit(concept, weight, rule, t, i, detail))
         # 3. question cues
         if o.question_cues and self.question and n:
