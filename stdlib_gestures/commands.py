@@ -96,7 +96,7 @@ def cmd_library(args: argparse.Namespace) -> int:
             continue
         print(f"{title} concepts ({len(group)}):")
         for c in group:
-            vocab = list(c.words) + [" ".join(p) for p in c.phrases + c.openers]
+            vocab = list(c.words) + [" ".join(p) for p in c.compounds + c.phrases + c.openers]
             vocab_s = ", ".join(vocab[:8]) + (f", ... (+{len(vocab) - 8})" if len(vocab) > 8 else "")
             print(f"  {c.name:12} gestures: {', '.join(c.gestures)}")
             if vocab:
@@ -130,7 +130,7 @@ def _show(args: argparse.Namespace) -> int:
         if c.aliases:
             print(f"  aliases:  {', '.join(c.aliases)}")
         print(f"  gestures: {', '.join(c.gestures)}")
-        for label, items in (("words", c.words), ("weak", c.weak), ("phrases", [" ".join(p) for p in c.phrases]),
+        for label, items in (("words", c.words + tuple(" ".join(p) for p in c.compounds)), ("weak", c.weak), ("phrases", [" ".join(p) for p in c.phrases]),
                              ("weak phrases", [" ".join(p) for p in c.weak_phrases]),
                              ("openers", [" ".join(p) for p in c.openers]), ("paper words", c.paper_words)):
             if items:

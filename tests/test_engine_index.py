@@ -75,7 +75,7 @@ def test_phrases_are_normalised(index):
     assert ("lie", "down") in index["tired"].phrases
     assert ("take", "care") in index["please"].phrases
     assert ("would", "you") in index["please"].openers
-    assert ("can", "not") in index["shake_head"].phrases  # "cannot" is two words after normalising
+    assert ("can", "not") in index["shake_head"].compounds  # "cannot" is two words after normalising
 
 
 BAD = [
@@ -118,7 +118,7 @@ _PAIRS_TO_CONCEPT = {"disgust": "disgust", "lets go": "lets_go", "shakehead": "s
 
 def _vocabulary(c) -> set[tuple[str, ...]]:
     out = {(w,) for w in c.words + c.weak}
-    out |= set(c.phrases) | set(c.weak_phrases) | set(c.openers)
+    out |= set(c.phrases) | set(c.weak_phrases) | set(c.openers) | set(c.compounds)
     out |= {tuple(normalize(w).split()) for w in c.paper_words}
     return out
 

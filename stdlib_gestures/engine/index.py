@@ -44,6 +44,7 @@ class Concept:
     phrases: tuple[tuple[str, ...], ...] = ()
     weak_phrases: tuple[tuple[str, ...], ...] = ()
     openers: tuple[tuple[str, ...], ...] = ()
+    compounds: tuple[tuple[str, ...], ...] = ()  # `words` entries that normalise to several words
     aliases: tuple[str, ...] = ()
     paper_words: tuple[str, ...] = ()
     span: Span | None = field(default=None, compare=False)
@@ -58,6 +59,7 @@ class Concept:
             "phrases": [" ".join(p) for p in self.phrases],
             "weak_phrases": [" ".join(p) for p in self.weak_phrases],
             "openers": [" ".join(p) for p in self.openers],
+            "compounds": [" ".join(p) for p in self.compounds],
             "aliases": list(self.aliases),
             "paper_words": list(self.paper_words),
         }
@@ -203,7 +205,8 @@ def parse_index(text: str, filename: str = "<index>") -> ConceptIndex:
         phrases: list[tuple[str, ...]] = []
         weak_phrases: list[tuple[str, ...]] = []
         openers: list[tuple[str, ...]] = []
-        for key, dest, pdest in (("words", words, phrases), ("weak", weak, weak_phrases),
+        compounds: list[tuple[str, ...]] = []
+        for key, dest, pdest in (("words", words, compounds), ("weak", weak, weak_phrases),
                                  ("phrases", None, phrases), ("openers", None, openers)):
             for entry in lists[key]:
                 norm = tuple(normalize(entry).split())
@@ -233,7 +236,7 @@ def parse_index(text: str, filename: str = "<index>") -> ConceptIndex:
             owner.setdefault(label, name)
         concepts[name] = Concept(
             name=name, kind=kind if kind in KINDS else "expressive", gestures=tuple(lists["gestures"]),
-            words=tuple(words), weak=tuple(w for w in weak if w not in words), phrases=tuple(phrases),
+            words=tuple(words), weak=tuple(w for w in weak if w not in words), phrases=tuple(phrases), compounds=tuple(p for p in compounds if p not in phrases),
             weak_phrases=tuple(p for p in weak_phrases if p not in phrases), openers=tuple(openers),
             aliases=tuple(aliases), paper_words=tuple(lists["paper_words"]), span=span)
     beats = [c.name for c in concepts.values() if c.kind == "beat"]

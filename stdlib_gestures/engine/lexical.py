@@ -122,8 +122,8 @@ class LexicalEngine(Engine):
         self.beat = self.index.beat.name
         self.order = {c: i for i, c in enumerate(self.index.names())}
         self.word_table: dict[str, list[tuple[str, float, str]]] = {}
-        # first word -> [(phrase, concept, weight, opener only)], longest first
-        self.phrase_table: dict[str, list[tuple[tuple[str, ...], str, float, bool]]] = {}
+        # first word -> [(phrase, concept, weight, opener only, kind)], longest first
+        self.phrase_table: dict[str, list[tuple[tuple[str, ...], str, float, bool, str]]] = {}
         self.vocab: set[str] = set()
         self._build_tables()
         self._vec = None
@@ -145,12 +145,17 @@ class LexicalEngine(Engine):
                 self.vocab.add(w)
             if not o.phrases:  # without phrase matching a phrase is nothing but its words
                 continue
-            entries = [(p, 1.0, False) for p in c.phrases] + [(p, o.w_opener, True) for p in c.openers]
+            def pw(p: tuple[str, ...]) -> float:
+                return o.w_phrase + o.w_phrase_extra * (len(p) - 2)
+
+            entries = [(p, pw(p), False, "phrase") for p in c.phrases]
+            entries += [(p, o.w_opener * pw(p), True, "opening phrase") for p in c.openers]
+            # "cannot" is a word of the table even though it normalises to "can not"
+            entries += [(p, o.w_word, False, "word") for p in c.compounds]
             if o.weak_words:
-                entries += [(p, o.w_weak / o.w_word, False) for p in c.weak_phrases]
-            for p, factor, opener in entries:
-                weight = factor * (o.w_phrase + o.w_phrase_extra * (len(p) - 2))
-                self.phrase_table.setdefault(p[0], []).append((p, c.name, weight, opener))
+                entries += [(p, o.w_weak / o.w_word * pw(p), False, "weak phrase") for p in c.weak_phrases]
+            for p, weight, opener, kind in entries:
+                self.phrase_table.setdefault(p[0], []).append((p, c.name, weight, opener, kind))
                 self.vocab.update(p)
         for lst in self.phrase_table.values():
             lst.sort(key=lambda e: -len(e[0]))
@@ -273,20 +278,20 @@ class LexicalEngine(Engine):
                     if f0 in seen_first:
                         continue
                     seen_first.add(f0)
-                    for phrase, concept, weight, opener in self.phrase_table.get(f0, ()):
+                    for phrase, concept, weight, opener, kind in self.phrase_table.get(f0, ()):
                         k = len(phrase)
                         if opener and i != first:
                             continue
                         if i + k <= n and all(phrase[j] in tf[i + j] for j in range(1, k)):
-                            found.append((k, i, phrase, concept, weight, opener))
+                            found.append((k, i, phrase, concept, weight, kind))
             found.sort(key=lambda e: (-e[0], -e[4], e[1]))
-            for k, i, phrase, concept, weight, opener in found:
+            for k, i, phrase, concept, weight, kind in found:
                 if any(consumed[i:i + k]):
                     continue
                 for j in range(i, i + k):
                     consumed[j] = True
-                kind = "opening phrase" if opener else ("weak phrase" if weight < o.w_phrase else "phrase")
-                hits.append(_Hit(concept, weight, "phrase", " ".join(toks[i:i + k]), i, f"{kind} {' '.join(phrase)!r}"))
+                hits.append(_Hit(concept, weight, "word" if kind == "word" else "phrase", " ".join(toks[i:i + k]), i,
+                                 f"{kind} {' '.join(phrase)!r}"))
         # 2. single words
         leftovers: list[tuple[int, str]] = []
         seen: set[tuple[str, str]] = set()
