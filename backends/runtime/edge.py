@@ -156,6 +156,7 @@ class EdgeRuntime:
         self.max_stretch = max_stretch
         self.cache: LRUCache[CompiledGesture] = LRUCache(cache_size)
         self._scores: LRUCache[tuple[Any, str]] = LRUCache(max(cache_size, 128))
+        self._strokes: LRUCache[float] = LRUCache(max(cache_size, 128))
         self._lock = threading.RLock()  # the engine's history and the IK solver are not thread-safe
         self._gesturer = None
         self.client = None
@@ -216,7 +217,9 @@ class EdgeRuntime:
         key = (h, self.robot.name, self.variation_seed, self.rate)
         return self.cache.get_or_make(key, lambda: self._compile(score))
 
-    def _compile(self, score: Any) -> CompiledGesture:
+    RETIME_STEP = 0.05  # [s] granularity of retimed compiles (so they cache)
+
+    def _compile(self, score: Any, base: Any = None) -> CompiledGesture:
         import numpy as np
 
         from laban.backends.compile import compile_score
@@ -226,7 +229,9 @@ class EdgeRuntime:
             traj = compile_score(score, self.robot, rate=self.rate)
         T, Q, V = (np.asarray(traj.times, float), np.asarray(traj.positions, float), np.asarray(traj.velocities, float))
         k_min, j = min_scale(T, V, self._vmax, self._amax)
-        idx, t_pose, _, arriving = stroke_pose(score)
+        idx, t_pose, _, arriving = stroke_pose(base if base is not None else score)
+        if base is not None and base.duration:  # the stroke pose's time in the retimed score
+            t_pose *= score.timing.to_seconds(score.duration) / base.timing.to_seconds(base.duration)
         kf = stroke_keyframe(traj, idx, t_pose, arriving, score.timing.to_seconds(score.duration))
         stroke_t = traj.keyframes[kf].time if traj.keyframes else 0.0
         return CompiledGesture(traj, T, Q, V, k_min, None if j is None else traj.joints[j], kf, stroke_t,
@@ -287,48 +292,73 @@ class EdgeRuntime:
         t0 = time.perf_counter()
         sel, score, h, source, diags = self.choose(text)
         t1 = time.perf_counter()
-        cg, hit = self.compiled(score, h)
+        d_score = score.timing.to_seconds(score.duration)
+        trig = self._trigger(sel, marks, diags)
+        want = self._wanted_scale(text, d_score, self.score_stroke(score, h), marks, trig)
+        if want < 0.99 and d_score > 0:
+            # Faster than written: retime the score and let the compiler compress move by
+            # move (only moves that would break a limit keep their speed, ROB-W002).
+            cg, hit = self.compiled_at(score, h, want * d_score)
+        else:  # as written or slower: the cached compile, scaled uniformly (exact)
+            cg, hit = self.compiled(score, h)
         t2 = time.perf_counter()
-        schedule, k = self._schedule(text, sel, cg, marks, diags)
+        schedule, k = self._schedule(text, cg, marks, trig, diags)
         traj = scale_trajectory(cg.trajectory, k, T=cg.T, Q=cg.Q, V=cg.V)
-        traj = self._checked(traj, score, k, diags)
+        traj = self._checked(traj, score, diags)
         t3 = time.perf_counter()
         timings = {"choose": (t1 - t0) * 1000, "compile": (t2 - t1) * 1000, "time": (t3 - t2) * 1000,
                    "total": (t3 - t0) * 1000}
         return Performance(text, sel["concept"], sel["gesture"], sel["trigger_word"], sel["rule"], traj, schedule,
                            marks, diags, source, hit, timings)
 
-    def _schedule(self, text: str, sel: dict, cg: CompiledGesture, marks: list[WordMark],
-                  diags: list[Diagnostic]) -> tuple[Schedule, float]:
-        d0 = cg.trajectory.duration
-        s0 = cg.stroke_time
-        if d0 <= 0:
-            return Schedule("open-loop" if not marks else "synchronized", 0.0, 0.0, 0.0,
-                            utterance_end(marks, self.wpm) if marks else estimate_utterance(text, self.wpm), 0.0, 1.0), 1.0
+    def score_stroke(self, score: Any, h: str) -> float:
+        """Time [s] of the stroke (key pose of greatest extent) in the score's own timing."""
+        return self._strokes.get_or_make(h, lambda: stroke_pose(score)[1])[0]
+
+    def _trigger(self, sel: dict, marks: list[WordMark], diags: list[Diagnostic]) -> int | None:
         if not marks:
-            speech = estimate_utterance(text, self.wpm)
-            k = self._limit_scale(speech / d0, cg, speech, diags)
-            return Schedule("open-loop", 0.0, 0.0, k * s0, speech, k * d0, k), k
-        speech = utterance_end(marks, self.wpm)
+            return None
         i = find_trigger(marks, sel.get("trigger_word"))
         if i is None:
-            i = 0
             why = f"trigger {sel['trigger_word']!r} is not among the word marks" if sel.get("trigger_word") else "no trigger word"
             diags.append(_diag("RUN-N002", Severity.NOTE, f"{why}: the stroke lands on the first word"))
-        t_trig = marks[i].start
-        k = speech / d0  # the gesture spans the utterance...
-        if s0 > 1e-6 and k * s0 > t_trig:
-            k = t_trig / s0  # ...unless its stroke would come after the trigger: faster, then
-        k = self._limit_scale(k, cg, speech, diags)
+            i = 0
+        return i
+
+    def _wanted_scale(self, text: str, d: float, s: float, marks: list[WordMark], trig: int | None) -> float:
+        """The time scale that fits a gesture of duration ``d`` with its stroke at ``s``
+        [s] to the speech, before the robot's limits have their say."""
+        if d <= 0:
+            return 1.0
+        if not marks:
+            return estimate_utterance(text, self.wpm) / d  # open loop: span the estimate
+        want = utterance_end(marks, self.wpm) / d  # the gesture spans the utterance...
+        t_trig = marks[trig or 0].start
+        if s > 1e-6 and want * s > t_trig:
+            want = t_trig / s  # ...unless its stroke would come after the trigger: faster, then
+        return want
+
+    def _schedule(self, text: str, cg: CompiledGesture, marks: list[WordMark], trig: int | None,
+                  diags: list[Diagnostic]) -> tuple[Schedule, float]:
+        """(schedule, time scale of ``cg``'s trajectory)."""
+        d0, s0 = cg.trajectory.duration, cg.stroke_time
+        mode = "synchronized" if marks else "open-loop"
+        speech = utterance_end(marks, self.wpm) if marks else estimate_utterance(text, self.wpm)
+        if d0 <= 0:
+            return Schedule(mode, 0.0, 0.0, 0.0, speech, 0.0, 1.0), 1.0
+        k = self._limit_scale(self._wanted_scale(text, d0, s0, marks, trig), cg, speech, diags)
+        if not marks:
+            return Schedule(mode, 0.0, 0.0, k * s0, speech, k * d0, k), k
+        t_trig = marks[trig or 0].start
         motion_start = t_trig - k * s0
         speech_start = 0.0
         if motion_start < 0:  # the robot cannot get there in time: the speech waits for it
             speech_start, motion_start = -motion_start, 0.0
             diags.append(_diag("RUN-N003", Severity.NOTE,
                                f"speech starts {speech_start:.2f} s after the motion so the stroke lands on "
-                               f"{marks[i].word!r}"))
-        return Schedule("synchronized", speech_start, motion_start, motion_start + k * s0, speech, k * d0, k,
-                        marks[i].word, speech_start + t_trig), k
+                               f"{marks[trig or 0].word!r}"))
+        return (Schedule(mode, speech_start, motion_start, motion_start + k * s0, speech, k * d0, k,
+                         marks[trig or 0].word, speech_start + t_trig), k)
 
     def _limit_scale(self, k: float, cg: CompiledGesture, speech: float, diags: list[Diagnostic]) -> float:
         if self.max_stretch is not None and k > self.max_stretch:
@@ -346,7 +376,18 @@ class EdgeRuntime:
             k = cg.k_min
         return max(k, 1e-3)
 
-    def _checked(self, traj: Any, score: Any, k: float, diags: list[Diagnostic]) -> Any:
+    def compiled_at(self, score: Any, h: str, duration: float) -> tuple[CompiledGesture, bool]:
+        """The gesture compiled from the score retimed to ``duration`` [s] (rounded to
+        RETIME_STEP): the compiler then compresses every move that can go faster and
+        slows only those that would break a limit (ROB-W002)."""
+        from laban.compiler.passes.retime import retime
+
+        step = self.RETIME_STEP
+        d = max(step, round(duration / step) * step)
+        key = (h, self.robot.name, self.variation_seed, self.rate, round(d, 6))
+        return self.cache.get_or_make(key, lambda: self._compile(retime(score, d), base=score))
+
+    def _checked(self, traj: Any, score: Any, diags: list[Diagnostic]) -> Any:
         from laban.backends.trajectory import check_limits
 
         if not check_limits(traj, self.robot):
@@ -358,8 +399,7 @@ class EdgeRuntime:
 
         diags.append(_diag("RUN-N004", Severity.NOTE, "scaled trajectory grazed a limit: recompiled at the new timing"))
         with self._lock:
-            traj = compile_gesture(score, self.robot, rate=self.rate,
-                                   target_duration=max(score.timing.to_seconds(score.duration) * k, 1e-3))
+            traj = compile_gesture(score, self.robot, rate=self.rate, target_duration=max(traj.duration, 1e-3))
         self.validate(traj)
         traj.diagnostics = list(traj.diagnostics) + diags
         return traj

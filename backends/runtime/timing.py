@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Iterable, Sequence
 
 __all__ = [
@@ -218,7 +218,7 @@ def scale_trajectory(traj: Any, k: float, *, T=None, Q=None, V=None) -> Any:
     if not (k > 0 and math.isfinite(k)):
         raise ValueError(f"time scale must be > 0, got {k}")
     if abs(k - 1.0) < 1e-9:
-        return traj
+        return replace(traj, diagnostics=list(traj.diagnostics))  # a copy: callers add diagnostics
     T = np.asarray(traj.times, float) if T is None else T
     Q = np.asarray(traj.positions, float) if Q is None else Q
     V = np.asarray(traj.velocities, float) if V is None else V

@@ -1,0 +1,183 @@
+"""`laban serve`, `laban edge`, `laban perform`: thin handlers over laban.backends.runtime.
+
+Nothing heavy at module level: FastAPI, uvicorn, numpy, placo and MuJoCo load inside the
+handlers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+__all__ = ["register"]
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("serve", help="run the gesture service (sentences -> scores, scores -> trajectories)")
+    p.add_argument("--host", default="127.0.0.1", help="bind address (default 127.0.0.1)")
+    p.add_argument("--port", type=int, default=8700, help="port (default 8700)")
+    p.add_argument("--workers", type=int, default=1, metavar="N", help="worker processes (default 1)")
+    p.add_argument("--timeout", type=float, default=10.0, metavar="S", help="request timeout [s] (default 10)")
+    p.add_argument("--max-body", type=int, default=64 * 1024, metavar="BYTES", help="request body limit (default 65536)")
+    p.add_argument("--engine", default="default", help="gesture engine: default or paper")
+    p.add_argument("--access-log", action="store_true", help="log every request")
+    p.set_defaults(handler=cmd_serve)
+
+    p = sub.add_parser("edge", help="perform sentences on a robot (stdin lines, or POST /v1/say with --listen)")
+    _runtime_args(p)
+    p.add_argument("--listen", type=int, default=None, metavar="PORT",
+                   help="accept POST /v1/say {text, word_times?} on 127.0.0.1:PORT instead of reading stdin")
+    p.set_defaults(handler=cmd_edge)
+
+    p = sub.add_parser("perform", help="perform one sentence end to end (gesture, compile, drive)")
+    p.add_argument("text", metavar="TEXT", help="the sentence")
+    _runtime_args(p)
+    p.add_argument("--render", metavar="OUT.mp4", help="record a video of the MuJoCo playback (.mp4 or .gif)")
+    p.add_argument("--word-times", metavar="JSON|FILE",
+                   help='word marks [["word", start_s, end_s?], ...] (inline JSON or a file): synchronized mode')
+    p.add_argument("--json", action="store_true", help="print the performance as JSON")
+    p.set_defaults(handler=cmd_perform)
+
+
+def _runtime_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--robot", "-r", default="pepper", help="bundled robot name or robot.toml path (default pepper)")
+    p.add_argument("--server", metavar="URL", help="ask this `laban serve` for the gesture (fallback: local engine)")
+    p.add_argument("--server-timeout", type=float, default=0.3, metavar="S",
+                   help="seconds to wait for the server before using the local engine (default 0.3)")
+    p.add_argument("--driver", choices=("mujoco", "naoqi", "jsonl"), default="mujoco", help="where to perform (default mujoco)")
+    p.add_argument("--output", "-o", metavar="FILE", help="jsonl driver: write here instead of stdout")
+    p.add_argument("--naoqi-url", default="tcp://127.0.0.1:9559", metavar="URL", help="naoqi driver: the robot")
+    p.add_argument("--wpm", type=float, default=150.0, help="speech rate for open-loop timing [words/min] (default 150)")
+    p.add_argument("--seed", type=int, default=None, help="random choices with this seed (default deterministic)")
+    p.add_argument("--engine", default="default", help="local gesture engine: default or paper")
+    p.add_argument("--no-speech", action="store_true", help="do not speak with espeak-ng even when it is installed")
+    p.add_argument("--no-realtime", action="store_true", help="run the driver as fast as possible (tests, files)")
+
+
+def cmd_serve(args: argparse.Namespace) -> int:
+    import os
+
+    import uvicorn
+
+    from laban.lang.errors import Diagnostic, LabanError, Severity
+
+    if args.workers < 1 or not (0 < args.port < 65536) or args.timeout <= 0 or args.max_body < 1:
+        raise LabanError(Diagnostic("RUN-E003", Severity.ERROR, "--workers >= 1, --port 1..65535, --timeout > 0, --max-body > 0"))
+    common = dict(host=args.host, port=args.port, log_level="info", access_log=args.access_log,
+                  timeout_keep_alive=30)
+    if args.workers > 1:  # processes: each builds its own app from the environment
+        os.environ.update(LABAN_MAX_BODY=str(args.max_body), LABAN_TIMEOUT=str(args.timeout), LABAN_ENGINE=args.engine)
+        uvicorn.run("laban.backends.runtime.server:app_factory", factory=True, workers=args.workers, **common)
+        return 0
+    from .server import ServiceConfig, create_app
+
+    app = create_app(ServiceConfig(max_body=args.max_body, timeout=args.timeout, engine=args.engine))
+    uvicorn.run(app, **common)
+    return 0
+
+
+def _runtime(args: argparse.Namespace):
+    from . import EdgeRuntime
+
+    return EdgeRuntime(args.robot, engine=args.engine, seed=args.seed, wpm=args.wpm, server=args.server,
+                       server_timeout=args.server_timeout)
+
+
+def _driver(args: argparse.Namespace, robot, render: str | None = None):
+    from .drivers import get_driver
+    from .speech import default_speech
+
+    realtime = not args.no_realtime
+    if args.driver == "mujoco":
+        return get_driver("mujoco", robot, realtime=realtime and not render,
+                          speech=default_speech(args.wpm, not args.no_speech and realtime), render=render)
+    if args.driver == "naoqi":
+        return get_driver("naoqi", robot, url=args.naoqi_url)
+    return get_driver("jsonl", robot, out=args.output, realtime=realtime and args.output is None,
+                      speech=default_speech(args.wpm, not args.no_speech and realtime))
+
+
+def _report(p, *, as_json: bool = False, file=sys.stderr) -> None:
+    if as_json:
+        print(json.dumps(p.to_json()), file=file)
+        return
+    s = p.schedule
+    trig = f", trigger {p.trigger_word!r}" if p.trigger_word else ""
+    print(f"{p.text!r} -> {p.concept}/{p.gesture}{trig} ({p.source}{', cached' if p.cache_hit else ''}, "
+          f"{p.timings_ms.get('total', 0):.1f} ms): speech at {s.speech_start:.2f} s, motion at {s.motion_start:.2f} s "
+          f"for {s.motion_duration:.2f} s, stroke at {s.stroke_time:.2f} s", file=file)
+    for d in p.diagnostics:
+        print(f"  {d.code} {d.severity.value}: {d.message}", file=file)
+
+
+def _word_times(arg: str | None):
+    if arg is None:
+        return None
+    from pathlib import Path
+
+    from laban.lang.errors import Diagnostic, LabanError, Severity
+
+    text = Path(arg).read_text(encoding="utf-8") if not arg.lstrip().startswith("[") and Path(arg).is_file() else arg
+    try:
+        return json.loads(text)
+    except ValueError as e:
+        raise LabanError(Diagnostic("RUN-E002", Severity.ERROR, f"--word-times is not JSON: {e}",
+                                    hint='[["Hello", 0.0, 0.4], ["nice", 0.5], ...]')) from None
+
+
+def cmd_perform(args: argparse.Namespace) -> int:
+    rt = _runtime(args)
+    marks = _word_times(args.word_times)
+    if args.render and args.driver != "mujoco":
+        from laban.lang.errors import Diagnostic, LabanError, Severity
+
+        raise LabanError(Diagnostic("RUN-E003", Severity.ERROR, "--render needs --driver mujoco"))
+    p = rt.perform(args.text, word_times=marks)
+    driver = _driver(args, rt.robot, render=args.render)
+    with driver:
+        rt.play(p, driver)
+    to_stdout = args.json and not (args.driver == "jsonl" and args.output is None)
+    _report(p, as_json=args.json, file=sys.stdout if to_stdout else sys.stderr)
+    if args.render:
+        print(f"wrote {args.render}", file=sys.stderr)
+    return 0
+
+
+def cmd_edge(args: argparse.Namespace) -> int:
+    from laban.lang.errors import LabanError, render_all
+
+    rt = _runtime(args)
+    driver = _driver(args, rt.robot)
+    quiet_stdout = args.driver == "jsonl" and args.output is None
+    with driver:
+        if args.listen is not None:
+            from .say_server import SayServer
+
+            def log(p):
+                if isinstance(p, LabanError):
+                    print(render_all(p.diagnostics), file=sys.stderr)
+                else:
+                    _report(p)
+
+            srv = SayServer(rt, driver, port=args.listen, on_performance=log)
+            print(f"laban edge: {rt.robot.name} via {args.driver}, POST http://127.0.0.1:{srv.port}/v1/say", file=sys.stderr)
+            try:
+                srv.serve_forever()
+            finally:
+                srv.shutdown()
+            return 0
+        status = 0
+        for line in sys.stdin:
+            text = line.strip()
+            if not text:
+                continue
+            try:
+                p = rt.perform(text)
+                rt.play(p, driver)
+            except LabanError as e:  # one bad sentence does not stop the robot
+                print(render_all(e.diagnostics), file=sys.stderr)
+                status = 1
+                continue
+            _report(p, file=sys.stderr if quiet_stdout else sys.stdout)
+        return status
