@@ -55,6 +55,7 @@ class LexicalOptions:
     w_weak: float = 0.5
     w_deictic_first: float = 0.45
     w_deictic: float = 0.3
+    w_person_first: float = 0.45  # me/you as the first word
     w_pointing: float = 0.4  # this/that/here/there not first ("look at this photo")
     w_wh_first: float = 1.0
     w_qmark: float = 0.4
@@ -321,7 +322,8 @@ class LexicalEngine(Engine):
                     deictic_seen.add(concept)
                 if rule == "deictic-word" and o.deictic_position:
                     if i == first:
-                        weight, rule, detail = o.w_deictic_first, "deictic-first-word", detail + " first"
+                        weight = o.w_deictic_first if concept in _POINTING else o.w_person_first
+                        rule, detail = "deictic-first-word", detail + " first"
                     else:
                         weight = o.w_pointing if concept in _POINTING else o.w_deictic
                 hits.append(_Hit(concept, weight, rule, t, i, detail))

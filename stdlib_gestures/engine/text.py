@@ -44,6 +44,9 @@ STOP_WORDS = frozenset(
     feel need seem try use find give keep put become start show hear play live work time day
     year people man woman still even ever again always sometimes usually often tonight
     yesterday morning night week much many every another same sure right left new old
+    two three four five six seven eight nine ten eleven twelve fifteen twenty thirty forty
+    fifty sixty seventy eighty ninety first second third half minute minutes hour hours
+    dollar dollars cent cents percent monday tuesday wednesday thursday friday saturday sunday
     """.split()
 )
 
