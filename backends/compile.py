@@ -286,6 +286,25 @@ def _seed_from_table(kin: Kinematics, table: SeedTable, targets: dict[str, np.nd
             q_seed[idx] = min(cands, key=lambda c: float(np.sum((np.asarray(c) - prev) ** 2)))
 
 
+def _collision_diagnostics(robot: Robot, kin: Kinematics, poses: list[_Pose], diags: list[Diagnostic]) -> None:
+    """ROB-W005 for key poses whose links touch (models with collision shapes only)."""
+    from laban.backends.collision import self_collision_for
+
+    sc = self_collision_for(robot, kin.joint_names)
+    if not sc.active:
+        return
+    for p in poses:
+        if not p.arriving or not sc.collides(p.q):
+            continue
+        pairs = sc.pairs(p.q)
+        what = ", ".join(f"{a} touches {b}" for a, b in pairs[:3])
+        cause = next((p.arriving[c] for c in ("right_forearm", "left_forearm", "right_arm", "left_arm", "head", "torso")
+                      if c in p.arriving), None)
+        diags.append(Diagnostic("ROB-W005", Severity.WARNING,
+                                f"self-collision in the key pose at {p.time:.2f} s on {robot.name}: {what}",
+                                getattr(cause, "span", None), extra={"pairs": len(pairs)}))
+
+
 # -- key frames -> moves ---------------------------------------------------------------------
 
 
@@ -433,6 +452,7 @@ def compile_score(score: ir.Score, robot: Robot, *, rate: float = DEFAULT_RATE) 
                  if isinstance(r.symbol.value, Direction) and r.symbol.value.is_defined}
     diags = ctx.diagnostics
     poses = _solve_poses(robot, kin, table, kps, originals, diags, reach)
+    _collision_diagnostics(robot, kin, poses, diags)
     q_start = poses[0].q if poses and poses[0].time <= 1e-12 else kin.rest.copy()
     moves = _moves(robot, kin, timed, poses, q_start)
     end = max([timed.duration] + [p.time for p in poses])

@@ -32,6 +32,7 @@ CODES: dict[str, str] = {
     "ROB-W002": "movement slowed to respect a joint velocity or acceleration limit",
     "ROB-W003": "`place middle` has no direction: the segment holds its previous pose",
     "ROB-W004": "torso turn beyond the robot's range: clamped",
+    "ROB-W005": "self-collision in a key pose (models with collision shapes)",
 }
 """Permanent diagnostic codes of the robot backends (docs/backends.md)."""
 

@@ -28,11 +28,12 @@ from laban.lang.directions import WELL_DEFINED_DIRECTIONS, Direction
 
 __all__ = ["SeedTable", "ArmTable", "HeadTable", "seed_table", "build_seed_table", "DIRECTIONS", "FORMAT_VERSION"]
 
-FORMAT_VERSION = 3
+FORMAT_VERSION = 4
 DIRECTIONS: tuple[Direction, ...] = WELL_DEFINED_DIRECTIONS
 DIR_INDEX: dict[Direction, int] = {d: i for i, d in enumerate(DIRECTIONS)}
 VECTORS = np.array([d.vector() for d in DIRECTIONS], dtype=float)
 _TIE_DEG = 0.5  # solutions within this of the best are "equally good" (tie-break candidates)
+_COLLISION_PENALTY = 30.0  # [deg] handicap of a self-colliding solution when choosing
 
 
 @dataclass
@@ -47,9 +48,11 @@ class ArmTable:
     upper: list[list[list[float]]]
     pair_err: np.ndarray | None = None
     pair_q: dict[tuple[int, int], list[list[float]]] = field(default_factory=dict)
+    colliding: list[tuple[int, int]] = field(default_factory=list)  # pairs with no collision-free solution
 
     def to_json(self) -> dict:
-        d = {"joints": self.joints, "upper_floor": _r(self.upper_floor.tolist()), "upper": _r(self.upper)}
+        d = {"joints": self.joints, "upper_floor": _r(self.upper_floor.tolist()), "upper": _r(self.upper),
+             "colliding": [list(p) for p in self.colliding]}
         if self.pair_err is not None:
             d["pair_err"] = _r(self.pair_err.tolist())
             d["pair_q"] = {f"{u},{f}": _r(q) for (u, f), q in self.pair_q.items()}
@@ -59,7 +62,8 @@ class ArmTable:
     def from_json(cls, d: dict) -> "ArmTable":
         pe = np.array(d["pair_err"]) if "pair_err" in d else None
         pq = {tuple(int(x) for x in k.split(",")): v for k, v in d.get("pair_q", {}).items()}
-        return cls(d["joints"], np.array(d["upper_floor"]), d["upper"], pe, pq)  # type: ignore[arg-type]
+        return cls(d["joints"], np.array(d["upper_floor"]), d["upper"], pe, pq,  # type: ignore[arg-type]
+                   [tuple(p) for p in d.get("colliding", [])])
 
     def forearm_floor(self, u: int, f: int) -> float:
         assert self.pair_err is not None
@@ -184,6 +188,9 @@ def _build_arm(kin, side: str) -> ArmTable:
         return table
     pair_err = np.zeros((n, n, 2))
     elbow_starts = _starts(kin, joints, 3)
+    from laban.backends.collision import self_collision_for
+
+    sc = self_collision_for(kin.robot, kin.joint_names)
     for u in range(n):
         bases = []
         for qb in upper_sols[u][:3]:
@@ -213,10 +220,15 @@ def _build_arm(kin, side: str) -> ArmTable:
                     again.append((e[upper_col], e[fore_col], q))
                 cands = again
             ok = [c for c in cands if c[0] <= upper_floor[u] + _TIE_DEG] or cands
-            best_f = min(c[1] for c in ok)
-            win = min((c for c in ok if c[1] <= best_f + 1e-9), key=lambda c: c[0])
+            # Prefer solutions free of self-collision (models with collision shapes): a
+            # colliding one competes as if it were _COLLISION_PENALTY degrees worse.
+            pen = [(c[1] + (_COLLISION_PENALTY if sc.collides(c[2]) else 0.0), c) for c in ok]
+            best_f = min(p for p, _ in pen)
+            win = min((c for p, c in pen if p <= best_f + 1e-9), key=lambda c: c[0])
             pair_err[u, f] = (win[0], win[1])
-            table.pair_q[(u, f)] = _distinct([(c[1], c[2]) for c in ok], best_f, idx, keep=2, min_dist=0.4)
+            if best_f >= _COLLISION_PENALTY:
+                table.colliding.append((u, f))
+            table.pair_q[(u, f)] = _distinct([(p, c[2]) for p, c in pen], best_f, idx, keep=2, min_dist=0.4)
     table.pair_err = pair_err
     return table
 

@@ -261,3 +261,27 @@ def test_unknown_robot_in_compile():
 def test_empty_score():
     t = compile_gesture(score(), "pepper")
     assert t.times == [0.0] and check_limits(t, get_robot("pepper")) == []
+
+
+# -- self-collision (models with collision shapes) --------------------------------------------
+
+
+def test_self_collision_warned_for_a_hand_in_the_belly():
+    t = compile_gesture(score(right_arm=[sym(0, 300, "forward low")], right_forearm=[sym(0, 300, "left low", 9, 40)]),
+                        "pepper")
+    w = [d for d in t.diagnostics if d.code == "ROB-W005"]
+    assert w and "torso" in w[0].message and w[0].span.line == 9
+    assert check_limits(t, get_robot("pepper")) == []
+
+
+@pytest.mark.parametrize("robot", ["pepper", "nao", "gesturebot"])
+def test_rest_and_open_arms_do_not_collide(robot):
+    from laban.backends.collision import self_collision_for
+    from laban.backends.kinematics import kinematics_for
+
+    r = get_robot(robot)
+    k = kinematics_for(r)
+    sc = self_collision_for(r, k.joint_names)
+    assert sc.active and not sc.collides(k.rest)
+    t = compile_gesture(score(right_arm=[sym(0, 800, "right middle")], left_arm=[sym(0, 800, "left middle")]), robot)
+    assert "ROB-W005" not in codes(t)

@@ -224,9 +224,13 @@ class _Service:
             json.dumps(text), json.dumps(sel.concept), json.dumps(sel.gesture), json.dumps(sel.trigger_word), lab, sj)).encode()
 
     # /v1/compile: on the compile thread
+    @staticmethod
+    def compile_key(req: CompileRequest) -> tuple:
+        return (req.score_lab if req.score_lab is not None else "\0" + str(req.gesture), req.robot, req.format, req.seed,
+                req.rate, req.duration)
+
     def compile_body(self, req: CompileRequest) -> tuple[bytes, str]:
-        key = (req.score_lab if req.score_lab is not None else "\0" + str(req.gesture), req.robot, req.format, req.seed,
-               req.rate, req.duration)
+        key = self.compile_key(req)
         hit = self.compiled.get(key)
         if hit is not None:
             return hit
@@ -379,9 +383,11 @@ def create_app(config: ServiceConfig | None = None) -> Any:
             close = difflib.get_close_matches(req.robot, svc.robot_names, n=1)
             raise _FieldError("robot", code="ROB-E001", message=f"unknown robot {req.robot!r}; robots are "
                               + ", ".join(svc.robot_names), hint=f"did you mean {close[0]!r}?" if close else None)
-        loop = asyncio.get_running_loop()
-        body, media = await loop.run_in_executor(svc.pool, svc.compile_body, req)
-        return Response(body, media_type=media)
+        hit = svc.compiled.get(svc.compile_key(req))
+        if hit is None:  # compile on the one compile thread; the loop keeps serving
+            loop = asyncio.get_running_loop()
+            hit = await loop.run_in_executor(svc.pool, svc.compile_body, req)
+        return Response(hit[0], media_type=hit[1])
 
     @api.get("/v1/gestures", response_model=GesturesResponse, summary="the gesture library and its concepts")
     async def gestures() -> Response:

@@ -42,14 +42,15 @@ __all__ = ["Tolerances", "Timeline", "check_tracking", "check_limits_sim", "chec
 @dataclass(frozen=True)
 class Tolerances:
     """Pass/fail thresholds. Angles [deg], velocity as a fraction over the limit,
-    ``collision_depth`` [m] of penetration ignored, ``collision_dt`` [s] between checks."""
+    ``collision_depth`` [m] of penetration ignored (primitive shapes approximate the
+    real links to about a centimetre), ``collision_dt`` [s] between checks."""
 
     tracking_rms_deg: float = 1.0
     tracking_max_deg: float = 3.0
     position_deg: float = 0.5
     velocity_frac: float = 0.10
     saturation_error_deg: float = 2.0
-    collision_depth: float = 0.002
+    collision_depth: float = 0.01
     collision_dt: float = 0.01
     turn_deg: float = 22.5
 
@@ -238,6 +239,29 @@ def check_collisions(sm: SimModel, sim: SimResult, tl: Timeline, tol: Tolerances
     m = sm.model
     d = mujoco.MjData(m)
     step = max(1, int(round(tol.collision_dt / sm.timestep)))
+    flags = int(m.opt.disableflags)
+    m.opt.disableflags = flags & ~int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+    try:
+        hits = _contacts(sm, m, d, sim, step, tol)
+    finally:
+        m.opt.disableflags = flags
+    first, worst = hits
+    findings, diags = [], []
+    for pair, (t, _) in sorted(first.items(), key=lambda kv: kv[1][0]):
+        depth = worst[pair]
+        msg = f"self-collision between {pair[0]} and {pair[1]} (penetration up to {depth * 1000:.0f} mm)"
+        findings.append(Finding("collision", t, msg, links=pair, value=depth))
+        joints = _body_joints(m, m.body(pair[0]).id) + _body_joints(m, m.body(pair[1]).id)
+        cols: set[str] = set()
+        for j in joints:
+            cols |= set(tl.columns_of_joint(j) or ())
+        diags.append(_diag("VER-E105", Severity.ERROR, msg, tl, t, cols or None, links=f"{pair[0]}/{pair[1]}"))
+    return findings, diags
+
+
+def _contacts(sm, m, d, sim, step, tol):
+    import mujoco
+
     first: dict[tuple[str, str], tuple[float, float]] = {}
     worst: dict[tuple[str, str], float] = {}
     for k in range(0, len(sim.times), step):
@@ -251,17 +275,7 @@ def check_collisions(sm: SimModel, sim: SimResult, tl: Timeline, tol: Tolerances
             if pair not in first:
                 first[pair] = (float(sim.times[k]), -float(c.dist))
             worst[pair] = max(worst.get(pair, 0.0), -float(c.dist))
-    findings, diags = [], []
-    for pair, (t, _) in sorted(first.items(), key=lambda kv: kv[1][0]):
-        depth = worst[pair]
-        msg = f"self-collision between {pair[0]} and {pair[1]} (penetration up to {depth * 1000:.0f} mm)"
-        findings.append(Finding("collision", t, msg, links=pair, value=depth))
-        joints = _body_joints(m, m.body(pair[0]).id) + _body_joints(m, m.body(pair[1]).id)
-        cols: set[str] = set()
-        for j in joints:
-            cols |= set(tl.columns_of_joint(j) or ())
-        diags.append(_diag("VER-E105", Severity.ERROR, msg, tl, t, cols or None, links=f"{pair[0]}/{pair[1]}"))
-    return findings, diags
+    return first, worst
 
 
 # -- legibility -----------------------------------------------------------------------------------

@@ -19,9 +19,10 @@
   critical damping ``kv = 2 sqrt(kp (M_ii + armature))`` at the rest pose (``omega`` =
   2 pi 8 Hz), forces limited by the URDF effort; gravity compensation on every body,
   routed through the actuators (``actgravcomp``) so it counts against the effort limit;
-- contacts between *adjacent* links (a link and its nearest ancestor that has geometry)
-  are excluded, and so are pairs already touching at the rest pose (listed in
-  ``SimModel.excluded_pairs``); every other contact is a self-collision.
+- contacts between *adjacent* links (a link and its nearest ancestor that has geometry,
+  and links at most two joints apart) are excluded, and so are pairs already touching at the rest pose (listed in
+  ``SimModel.excluded_pairs``); every other contact is a self-collision. Contacts are
+  detected on the simulated motion, not simulated (contact forces are off).
 
 ``mujoco`` is imported lazily inside the functions: importing this module is cheap.
 """
@@ -206,20 +207,26 @@ def _generate_capsules(spec, robot: Robot, kin, width: float) -> None:
     g.name = "cap_trunk"
 
 
-def _geom_parent_pairs(spec) -> list[tuple[str, str]]:
-    """(link, nearest ancestor with geometry) for every link with geometry."""
-    out = []
+def _adjacent_pairs(spec) -> list[tuple[str, str]]:
+    """Links that touch by construction: a link and its nearest ancestor with geometry,
+    and any two links at most two joints apart along the tree (a shoulder's pitch and
+    roll links meet at one point; their shapes overlap there)."""
+    out: set[tuple[str, str]] = set()
     bodies = [b for b in spec.bodies if b.name != "world"]
     has_geom = {b.name for b in bodies if len(b.geoms)}
     for b in bodies:
         if b.name not in has_geom:
             continue
+        joints = len(b.joints)  # joints between b and the ancestor p
+        found_geom_parent = False
         p = _body_parent(b)
-        while p is not None and p.name not in has_geom:
+        while p is not None and (joints <= 2 or not found_geom_parent):
+            if p.name in has_geom:
+                out.add(tuple(sorted((p.name, b.name))))
+                found_geom_parent = True
+            joints += len(p.joints)
             p = _body_parent(p)
-        if p is not None and p.name != (b.parent.name if b.parent is not None else None):
-            out.append((p.name, b.name))
-    return out
+    return sorted(out)
 
 
 # -- the builder ---------------------------------------------------------------------------
@@ -302,8 +309,11 @@ def build_model(robot: Robot, controller: ControllerConfig = DEFAULT_CONTROLLER)
             s.objname = name
     spec.option.timestep = controller.timestep
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    # Contacts are detected (checks.check_collisions), not simulated: a collision is a
+    # finding in itself, and contact forces would turn it into tracking errors too.
+    spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
 
-    excluded = _geom_parent_pairs(spec)
+    excluded = _adjacent_pairs(spec)
     for a_name, b_name in excluded:
         e = spec.add_exclude()
         e.bodyname1, e.bodyname2 = a_name, b_name
@@ -311,7 +321,9 @@ def build_model(robot: Robot, controller: ControllerConfig = DEFAULT_CONTROLLER)
     # Pairs already touching at the rest pose are part of the robot's shape, not findings.
     d2 = mujoco.MjData(m2)
     d2.qpos[qadr] = [robot.rest.get(n, 0.0) for n in driven]
+    m2.opt.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
     mujoco.mj_forward(m2, d2)
+    m2.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
     touching = set()
     for c in d2.contact[: d2.ncon]:
         b1 = m2.body(m2.geom_bodyid[c.geom1]).name

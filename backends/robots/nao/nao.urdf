@@ -45,15 +45,15 @@
     </inertial>
     <collision>
       <origin xyz="0 0 -0.05" rpy="0 3.14159 0"/>
-      <geometry><cylinder radius="0.03" length="0.1"/></geometry>
+      <geometry><cylinder radius="0.022" length="0.1"/></geometry>
     </collision>
     <collision>
       <origin xyz="0 0 0" rpy="0 0 0"/>
-      <geometry><sphere radius="0.03"/></geometry>
+      <geometry><sphere radius="0.022"/></geometry>
     </collision>
     <collision>
       <origin xyz="0 0 -0.1" rpy="0 0 0"/>
-      <geometry><sphere radius="0.03"/></geometry>
+      <geometry><sphere radius="0.022"/></geometry>
     </collision>
   </link>
   <link name="LTibia">
@@ -64,15 +64,15 @@
     </inertial>
     <collision>
       <origin xyz="0 0 -0.05145" rpy="0 3.14159 0"/>
-      <geometry><cylinder radius="0.028" length="0.1029"/></geometry>
+      <geometry><cylinder radius="0.022" length="0.1029"/></geometry>
     </collision>
     <collision>
       <origin xyz="0 0 0" rpy="0 0 0"/>
-      <geometry><sphere radius="0.028"/></geometry>
+      <geometry><sphere radius="0.022"/></geometry>
     </collision>
     <collision>
       <origin xyz="0 0 -0.1029" rpy="0 0 0"/>
-      <geometry><sphere radius="0.028"/></geometry>
+      <geometry><sphere radius="0.022"/></geometry>
     </collision>
   </link>
   <link name="LAnklePitch">
@@ -117,15 +117,15 @@
     </inertial>
     <collision>
       <origin xyz="0 0 -0.05" rpy="0 3.14159 0"/>
-      <geometry><cylinder radius="0.03" length="0.1"/></geometry>
+      <geometry><cylinder radius="0.022" length="0.1"/></geometry>
     </collision>
     <collision>
       <origin xyz="0 0 0" rpy="0 0 0"/>
-      <geometry><sphere radius="0.03"/></geometry>
+      <geometry><sphere radius="0.022"/></geometry>
     </collision>
     <collision>
       <origin xyz="0 0 -0.1" rpy="0 0 0"/>
-      <geometry><sphere radius="0.03"/></geometry>
+      <geometry><sphere radius="0.022"/></geometry>
     </collision>
   </link>
   <link name="RTibia">
@@ -136,15 +136,15 @@
     </inertial>
     <collision>
       <origin xyz="0 0 -0.05145" rpy="0 3.14159 0"/>
-      <geometry><cylinder radius="0.028" length="0.1029"/></geometry>
+      <geometry><cylinder radius="0.022" length="0.1029"/></geometry>
     </collision>
     <collision>
       <origin xyz="0 0 0" rpy="0 0 0"/>
-      <geometry><sphere radius="0.028"/></geometry>
+      <geometry><sphere radius="0.022"/></geometry>
     </collision>
     <collision>
       <origin xyz="0 0 -0.1029" rpy="0 0 0"/>
-      <geometry><sphere radius="0.028"/></geometry>
+      <geometry><sphere radius="0.022"/></geometry>
     </collision>
   </link>
   <link name="RAnklePitch">
@@ -240,15 +240,15 @@
     </inertial>
     <collision>
       <origin xyz="0.029 0 -0.00795" rpy="0 1.83836 0"/>
-      <geometry><cylinder radius="0.025" length="0.0601399"/></geometry>
+      <geometry><cylinder radius="0.02" length="0.0601399"/></geometry>
     </collision>
     <collision>
       <origin xyz="0 0 0" rpy="0 0 0"/>
-      <geometry><sphere radius="0.025"/></geometry>
+      <geometry><sphere radius="0.02"/></geometry>
     </collision>
     <collision>
       <origin xyz="0.058 0 -0.0159" rpy="0 0 0"/>
-      <geometry><sphere radius="0.025"/></geometry>
+      <geometry><sphere radius="0.02"/></geometry>
     </collision>
   </link>
   <link name="l_gripper">
@@ -318,15 +318,15 @@
     </inertial>
     <collision>
       <origin xyz="0.029 0 -0.00795" rpy="0 1.83836 0"/>
-      <geometry><cylinder radius="0.025" length="0.0601399"/></geometry>
+      <geometry><cylinder radius="0.02" length="0.0601399"/></geometry>
     </collision>
     <collision>
       <origin xyz="0 0 0" rpy="0 0 0"/>
-      <geometry><sphere radius="0.025"/></geometry>
+      <geometry><sphere radius="0.02"/></geometry>
     </collision>
     <collision>
       <origin xyz="0.058 0 -0.0159" rpy="0 0 0"/>
-      <geometry><sphere radius="0.025"/></geometry>
+      <geometry><sphere radius="0.02"/></geometry>
     </collision>
   </link>
   <link name="r_gripper">

@@ -70,7 +70,7 @@
     </inertial>
     <collision>
       <origin xyz="-0.02 0 0" rpy="0 0 0"/>
-      <geometry><box size="0.16 0.22 0.26"/></geometry>
+      <geometry><box size="0.16 0.18 0.26"/></geometry>
     </collision>
   </link>
   <link name="LShoulder">
