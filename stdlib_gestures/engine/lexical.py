@@ -70,6 +70,7 @@ class LexicalOptions:
     margin: float = 0.15  # ramp width above a per-word threshold
     tau_floor: float = 0.6  # and never below this cosine (rare words have tiny thresholds)
     w_opener: float = 1.0  # factor for `openers` phrases ("would you ...")
+    question_mutes: tuple[str, ...] = ("nod",)  # "Is it okay?" asks; it does not agree
     skip_names: bool = True  # capitalised words inside a sentence ("My name is Pepper") are names
     n_frequent: int = 5000
 
@@ -88,6 +89,7 @@ ABLATIONS: dict[str, dict[str, Any]] = {
     "no hub weighting": {"hub_weighting": False},
     "no cosine floor": {"tau_floor": -1.0},
     "names mid-sentence get vectors too": {"skip_names": False},
+    "agreement words count fully in questions": {"question_mutes": ()},
 }
 
 
@@ -346,6 +348,12 @@ class LexicalEngine(Engine):
                 if t in WH_WORDS and not consumed[i]:
                     hits.append(_Hit(self.question, o.w_word, "word", t, i, f"word {t!r}"))
                     break
+        if o.question_cues and o.question_mutes and any(h.rule == "question-cue" and h.trigger != "?" for h in hits):
+            if is_question_mark(sentence):
+                for h in hits:
+                    if h.concept in o.question_mutes:
+                        h.weight *= 0.5
+                        h.detail += ", halved in a question"
         # 4. vectors for the content words the lexicon lacks
         if o.vector_fallback and leftovers:
             hits.extend(self._vector_hits(leftovers))
