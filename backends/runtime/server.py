@@ -404,6 +404,9 @@ def create_app(config: ServiceConfig | None = None) -> Any:
                                     "robots": len(svc.robot_names)}), media_type="application/json")
 
     svc.warm()
+    import gc
+
+    gc.freeze()  # start-up objects (engine, library, vectors' index) leave the GC's scans
     app = _guard(api, config.max_body, config.timeout)
     app.api = api  # type: ignore[attr-defined]  # tests reach the FastAPI object (OpenAPI)
     return app
