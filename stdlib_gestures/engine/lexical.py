@@ -71,6 +71,7 @@ class LexicalOptions:
     tau_floor: float = 0.6  # and never below this cosine (rare words have tiny thresholds)
     w_opener: float = 1.0  # factor for `openers` phrases ("would you ...")
     question_mutes: tuple[str, ...] = ("nod",)  # "Is it okay?" asks; it does not agree
+    vector_max: bool = True  # vector evidence per concept: its best word, not a sum over words
     skip_names: bool = True  # capitalised words inside a sentence ("My name is Pepper") are names
     n_frequent: int = 5000
 
@@ -90,6 +91,7 @@ ABLATIONS: dict[str, dict[str, Any]] = {
     "no cosine floor": {"tau_floor": -1.0},
     "names mid-sentence get vectors too": {"skip_names": False},
     "agreement words count fully in questions": {"question_mutes": ()},
+    "vector evidence summed over words (not the best word)": {"vector_max": False},
 }
 
 
@@ -356,7 +358,14 @@ class LexicalEngine(Engine):
                         h.detail += ", halved in a question"
         # 4. vectors for the content words the lexicon lacks
         if o.vector_fallback and leftovers:
-            hits.extend(self._vector_hits(leftovers))
+            vhits = self._vector_hits(leftovers)
+            if o.vector_max:
+                best: dict[str, _Hit] = {}
+                for h in vhits:
+                    if h.concept not in best or h.weight > best[h.concept].weight:
+                        best[h.concept] = h
+                vhits = sorted(best.values(), key=lambda h: h.pos)
+            hits.extend(vhits)
         return hits, toks
 
     def decide(self, sentence: str, rng: random.Random | None = None) -> Decision:
