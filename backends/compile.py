@@ -217,7 +217,9 @@ def _solve_poses(robot: Robot, kin: Kinematics, table: SeedTable, kps: list[ir.K
         _seed_from_table(kin, table, targets, q_seed, q_prev)
         weights = _forearm_weights(robot, table, targets)
         q = kin.solve(q_seed, targets, fixed=fixed, posture=q_prev, iterations=8, tol=1e-5, weights=weights)
-        achieved = {c: kin.segment_vector(c) for c in kin.segments}
+        need = {c for c in arriving if c in kin.segments}
+        need |= {c.replace("forearm", "arm") for c in arriving if c.endswith("forearm")} & set(kin.segments)
+        achieved = {c: kin.segment_vector(c) for c in need}
         poses.append(_Pose(kp.time, q, targets, intended, achieved, arriving, turn_to_head))
         q_prev = q
     return poses

@@ -202,6 +202,7 @@ class Kinematics:
         Rlw = Rwl.T  # the torso does not move during a solve (its joints are fixed or masked)
         dynamic = any(self.segments[c].dynamic for c in targets)
         best_q, best_cost = q_prev, self._cost(targets, wts, Rlw)
+        state_q = q_prev
         self.last_iterations = 0
         for it in range(iterations):
             self.last_iterations = it + 1
@@ -212,6 +213,7 @@ class Kinematics:
                 break  # infeasible QP: keep the best configuration so far
             self.wrapper.update_kinematics()
             q = self.get_q()
+            state_q = q
             if not np.all(np.isfinite(q)):
                 break
             step = float(np.max(np.abs(q - q_prev))) if len(q) else 0.0
@@ -225,7 +227,8 @@ class Kinematics:
                 break
         # Keep the best iterate: with a re-measured (non-rigid) axis the task's Jacobian is
         # only approximate, and a step from an optimum can make things worse.
-        self.set_q(best_q)
+        if best_q is not state_q:
+            self.set_q(best_q)
         return np.clip(best_q, self.lower, self.upper)
 
     def _cost(self, targets: Mapping[str, np.ndarray], wts: Mapping[str, float], Rlw: np.ndarray) -> float:

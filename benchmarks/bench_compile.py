@@ -5,8 +5,9 @@
 Targets (issue 4): a typical library gesture (<= 10 key poses) compiles for Pepper in
 <= 5 ms in-process warm; a fresh `laban compile` process <= 2 s; on Pepper every
 reachable symbol within 1 degree of the robot's floor and a mean error <= 6 degrees.
-Warm time per gesture is the best of ``--repeat`` runs (the machine is shared; the best
-run is the least disturbed one); the table reports median and p95 over gestures.
+Warm time per gesture is the best of ``--repeat`` runs, as wall time and as CPU time of
+the compiling thread (the machine is shared with other jobs: CPU time is what the compiler
+itself costs); the table reports median and p95 over gestures.
 """
 
 from __future__ import annotations
@@ -46,22 +47,25 @@ def main() -> int:
     robots = args.robots.split(",") if args.robots else list_robots()
 
     print()
-    print(f"{'robot':<11} {'first':>7} {'median':>7} {'p95':>7} {'max':>7} {'typ.med':>7} {'typ.p95':>7}   (ms; typ. = <= 10 key poses)")
+    print(f"{'robot':<11} {'first':>7} {'median':>7} {'p95':>7} {'max':>7} {'cpu.med':>7} {'cpu.p95':>7} "
+          f"{'typ.med':>7} {'typ.p95':>7}   (ms; typ. = <= 10 key poses, wall)")
     fid_rows = []
     for rn in robots:
         robot = get_robot(rn)
         t = time.perf_counter()
         compile_score(scores[0], robot)  # loads the model and the seed table
         first = (time.perf_counter() - t) * 1e3
-        times, typ = [], []
+        times, typ, cpus = [], [], []
         errs, within, reach, unreach, dropped, worst = [], 0, 0, 0, 0, 0.0
         for s in scores:
-            best = float("inf")
+            best = best_cpu = float("inf")
             for _ in range(args.repeat):
-                t = time.perf_counter()
+                t, c = time.perf_counter(), time.thread_time()
                 traj = compile_score(s, robot)
                 best = min(best, (time.perf_counter() - t) * 1e3)
+                best_cpu = min(best_cpu, (time.thread_time() - c) * 1e3)
             times.append(best)
+            cpus.append(best_cpu)
             if n_kp[s.name] <= 10:
                 typ.append(best)
             for e in traj.fidelity["per_symbol"]:
@@ -77,6 +81,7 @@ def main() -> int:
                 elif e["status"] == "dropped":
                     dropped += 1
         print(f"{rn:<11} {first:7.1f} {statistics.median(times):7.2f} {_pct(times, 95):7.2f} {max(times):7.2f} "
+              f"{statistics.median(cpus):7.2f} {_pct(cpus, 95):7.2f} "
               f"{statistics.median(typ) if typ else float('nan'):7.2f} {_pct(typ, 95) if typ else float('nan'):7.2f}")
         fid_rows.append((rn, reach, statistics.mean(errs) if errs else 0.0, max(errs) if errs else 0.0, within, worst,
                          unreach, dropped))
@@ -88,6 +93,11 @@ def main() -> int:
         print(f"{rn:<11} {reach:>9} {mean:6.2f} {mx:6.2f} {within:>9}/{reach:<6} {worst:18.2f} {unreach:>11} {dropped:>8}")
 
     print()
+    try:
+        with open("/proc/loadavg") as f:
+            print(f"load average during the run: {f.read().split()[0]} (2 vCPU)")
+    except OSError:
+        pass
     walls = []
     for _ in range(args.fresh_runs):
         t = time.perf_counter()

@@ -111,6 +111,7 @@ class Robot:
     output_format: str = "json"
     strip_meshes: bool = False
     mimic: Mapping[str, tuple[str, float, float]] = field(default_factory=dict)
+    _fp: list = field(default_factory=list, compare=False, repr=False)  # fingerprint cache
 
     # -- derived, cheap -------------------------------------------------------------
     @property
@@ -132,11 +133,14 @@ class Robot:
 
     def fingerprint(self) -> str:
         """Hash of everything the IK seed table depends on (model + segments + groups)."""
+        if self._fp:
+            return self._fp[0]
         h = hashlib.sha256()
         h.update(self.urdf_path.read_bytes())
         h.update(repr((self.torso_frame, self.laban_axes, sorted(self.segments.items()),
                        sorted(self.groups.items()), sorted(self.rest.items()))).encode())
-        return h.hexdigest()[:16]
+        self._fp.append(h.hexdigest()[:16])
+        return self._fp[0]
 
     def urdf_text(self) -> str:
         """The URDF, with ``package://`` meshes removed when the description asks (models

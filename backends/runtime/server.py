@@ -60,7 +60,7 @@ class ServiceConfig:
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+    model_config = ConfigDict(extra="forbid", strict=True)  # no coercion: `false` is not a seed
 
 
 class GestureRequest(_Strict):
@@ -358,6 +358,8 @@ def create_app(config: ServiceConfig | None = None) -> Any:
 
     @api.exception_handler(StarletteHTTPException)
     async def _http(request: Request, exc: StarletteHTTPException) -> Response:
+        if exc.status_code == 400:  # a body FastAPI cannot decode (not UTF-8, not JSON): a bad field like any other
+            return _error_response(422, error_body("RUN-E100", f"request body: {exc.detail}", "body"))
         return _error_response(exc.status_code, error_body(f"RUN-H{exc.status_code}", str(exc.detail), None))
 
     @api.exception_handler(Exception)

@@ -33,13 +33,17 @@ def select_gl() -> str:
     return os.environ["MUJOCO_GL"]
 
 
+APT_EGL = "apt-get install -y --no-install-recommends libegl1 libegl-mesa0 libopengl0 libgl1-mesa-dri libgbm1"
+
+
 def _no_gl(e: BaseException) -> LabanError:
     gl = os.environ.get("MUJOCO_GL", "?")
+    why = str(e).splitlines()[0] if str(e) else type(e).__name__
+    # One line, no traceback: what failed, why, and what to install.
     err = LabanError(Diagnostic(
         "VER-E201", Severity.ERROR,
-        f"no OpenGL backend for offscreen rendering (MUJOCO_GL={gl}): {str(e).splitlines()[0] if str(e) else type(e).__name__}",
-        hint="install Mesa's EGL (apt-get install libegl1 libgl1 libegl-mesa0 libgbm1) or OSMesa "
-             "(libosmesa6, then MUJOCO_GL=osmesa)"))
+        f"no OpenGL backend for offscreen rendering (MUJOCO_GL={gl}: {why[:160]}); "
+        f"install Mesa's EGL ({APT_EGL}) and use MUJOCO_GL=egl"))
     err.exit_code = 1
     return err
 
@@ -47,8 +51,12 @@ def _no_gl(e: BaseException) -> LabanError:
 def _renderer(model, width: int, height: int):
     import mujoco
 
+    import warnings
+
     try:
-        return mujoco.Renderer(model, height=height, width=width)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # glfw warns before it fails
+            return mujoco.Renderer(model, height=height, width=width)
     except Exception as e:  # no EGL/OSMesa/display: one line, no traceback
         raise _no_gl(e) from None
 
@@ -187,7 +195,11 @@ def render_motion(source: Any, robot: str = "pepper", output: "str | Path" = "mo
                                     hint="the output must end in .png, .gif or .mp4"))
     select_gl()
     try:
-        import mujoco  # noqa: F401
+        import warnings
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            import mujoco  # noqa: F401
     except Exception as e:  # MUJOCO_GL=osmesa without libosmesa6 fails at import
         raise _no_gl(e) from None
     from laban.backends.compile import DEFAULT_RATE, compile_score, load_score
@@ -240,22 +252,23 @@ def _write_png(path: Path, img: np.ndarray) -> None:
 
 def _write_video(path: Path, frames: list[np.ndarray], fps: float) -> None:
     try:
-        import imageio.v2 as iio2
-        import imageio_ffmpeg  # noqa: F401
+        import imageio_ffmpeg
     except ImportError:
-        raise LabanError(Diagnostic("VER-E203", Severity.ERROR, "writing .gif/.mp4 needs imageio and imageio-ffmpeg",
+        raise LabanError(Diagnostic("VER-E203", Severity.ERROR, "writing .gif/.mp4 needs imageio-ffmpeg",
                                     hint="pip install 'laban[media]'")) from None
     h, w, _ = frames[0].shape
     h2, w2 = h - h % 2, w - w % 2
     if path.suffix.lower() == ".mp4":
-        wr = iio2.get_writer(path, format="FFMPEG", fps=fps, codec="libx264", pixelformat="yuv420p", macro_block_size=1)
+        gen = imageio_ffmpeg.write_frames(str(path), (w2, h2), fps=fps, codec="libx264", pix_fmt_out="yuv420p",
+                                          macro_block_size=1, quality=7, ffmpeg_log_level="error")
     else:
         # ffmpeg's palettegen/paletteuse: imageio's own GIF quantizer shifts colours
-        wr = iio2.get_writer(path, format="FFMPEG", fps=fps, codec="gif", macro_block_size=1,
-                             output_params=["-filter_complex", "[0:v]split[a][b];[a]palettegen[p];[b][p]paletteuse",
-                                            "-loop", "0"])
+        gen = imageio_ffmpeg.write_frames(
+            str(path), (w2, h2), fps=fps, codec="gif", pix_fmt_out="pal8", macro_block_size=1, quality=None, ffmpeg_log_level="error",
+            output_params=["-filter_complex", "split[a][b];[a]palettegen=stats_mode=diff[p];[b][p]paletteuse", "-loop", "0"])
+    gen.send(None)
     try:
         for f in frames:
-            wr.append_data(np.ascontiguousarray(f[:h2, :w2]))
+            gen.send(np.ascontiguousarray(f[:h2, :w2]))
     finally:
-        wr.close()
+        gen.close()
