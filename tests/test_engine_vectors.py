@@ -101,3 +101,12 @@ def test_unwritable_cache_still_works(tmp_path, monkeypatch):
     with pytest.warns(UserWarning, match="LABAN_CACHE_DIR"):
         kv = load_vectors(src)
     assert set(kv.index_to_key) == set(WORDS)
+
+
+@pytest.mark.parametrize("engine", [LexicalEngine, PaperEngine])
+def test_vectors_without_concept_words_are_a_clear_error(cache, tmp_path, engine):
+    src = tmp_path / "fruit.txt"
+    src.write_text("xylophone 0.5 0.5 0\nbanana 0 1 0\n")
+    with pytest.raises(LabanError) as e:
+        engine(vectors=str(src)).decide("xylophone banana")
+    assert e.value.diagnostics[0].code == "ENG-E013" and "none of the concept words" in str(e.value)

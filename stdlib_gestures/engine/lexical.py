@@ -193,10 +193,17 @@ class LexicalEngine(Engine):
                         rows.append(kv.vectors[i])
                         owner.append(ci)
                         labels.append(w)
+            if not rows:
+                from .errors import engine_error
+
+                raise engine_error("ENG-E013", "the word vectors know none of the concept words",
+                                   hint="use English word vectors (word2vec or GloVe), or the embedded default")
             m = np.asarray(rows, dtype=np.float32)
             own = np.asarray(owner)
             starts = np.flatnonzero(np.r_[True, own[1:] != own[:-1]])
             freq = self._frequent_matrix(kv, o.n_frequent)
+            if len(freq) == 0:
+                freq = m
             if o.per_word_thresholds:
                 thr = np.quantile(m @ freq.T, o.quantile, axis=1).astype(np.float32)
             else:

@@ -68,6 +68,9 @@ class PaperEngine(Engine):
                     if v is not None:
                         rows.append(v)
                         owner.append(ci)
+            if not rows:
+                raise engine_error("ENG-E013", "the word vectors know none of the concept words",
+                                   hint="use English word vectors (word2vec or GloVe), or the embedded default")
             order = np.argsort(np.asarray(owner), kind="stable")
             m = np.asarray(rows, dtype=np.float32)[order]
             own = np.asarray(owner)[order]
