@@ -285,3 +285,16 @@ def test_rest_and_open_arms_do_not_collide(robot):
     assert sc.active and not sc.collides(k.rest)
     t = compile_gesture(score(right_arm=[sym(0, 800, "right middle")], left_arm=[sym(0, 800, "left middle")]), robot)
     assert "ROB-W005" not in codes(t)
+
+
+def test_head_pitch_only_on_a_user_robot(tmp_path, monkeypatch):
+    import laban.backends.seeds as seeds
+
+    monkeypatch.setenv("LABAN_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(seeds, "_TABLES", {})
+    t = compile_gesture(score(head=[sym(0, 600, "left_forward low", 4, 9)]), FIXTURES / "nodbot" / "robot.toml")
+    d = [d for d in t.diagnostics if d.code == "ROB-N003"]
+    assert d and "`forward low`" in d[0].message and d[0].span.line == 4
+    j = t.joints.index("HeadPitch")
+    assert t.keyframes[-1].positions[j] > 0.4  # nods down (pitch limit 0.61 rad)
+    assert t.keyframes[-1].positions[t.joints.index("HeadYaw")] == 0.0
