@@ -79,7 +79,8 @@ class GestureResponse(BaseModel):
 
 
 class CompileRequest(_Strict):
-    score_lab: str | None = Field(None, max_length=60_000, description=".lab text of the score (or give `gesture`)")
+    # No maxLength: the body limit bounds it (413), and limits.check_source bounds what it expands to.
+    score_lab: str | None = Field(None, description=".lab text of the score (or give `gesture`)")
     gesture: str | None = Field(None, max_length=200, description="a library gesture name (or give `score_lab`)")
     robot: str = Field("pepper", max_length=100, description="a bundled robot (GET /v1/robots)")
     format: Literal["json", "csv", "naoqi"] = "json"
@@ -278,9 +279,6 @@ def _guard(app: Any, max_body: int, timeout: float):
                     "headers": [(b"content-type", b"application/json"), (b"content-length", str(len(data)).encode())]})
         await send({"type": "http.response.body", "body": data})
 
-    class _TooLarge(Exception):
-        pass
-
     async def guarded(scope, receive, send):
         if scope["type"] != "http":
             return await app(scope, receive, send)
@@ -293,17 +291,31 @@ def _guard(app: Any, max_body: int, timeout: float):
                 if n < 0 or n > max_body:
                     return await send_error(send, 413, error_body(
                         "RUN-E101", f"request body is {v.decode(errors='replace')} bytes; the limit is {max_body}", "body"))
-        seen = 0
-        started = False
-
-        async def limited_receive():
-            nonlocal seen
+        # Read the whole body first (at most max_body bytes, chunked or not), then replay it:
+        # the app never sees a body over the limit.
+        chunks, seen = [], 0
+        while True:
             msg = await receive()
-            if msg["type"] == "http.request":
-                seen += len(msg.get("body", b""))
-                if seen > max_body:
-                    raise _TooLarge()
-            return msg
+            if msg["type"] != "http.request":
+                return  # the client went away
+            chunks.append(msg.get("body", b""))
+            seen += len(chunks[-1])
+            if seen > max_body:
+                return await send_error(send, 413, error_body(
+                    "RUN-E101", f"request body over the limit of {max_body} bytes", "body"))
+            if not msg.get("more_body", False):
+                break
+        body = b"".join(chunks)
+        replayed = False
+
+        async def replay_receive():
+            nonlocal replayed
+            if not replayed:
+                replayed = True
+                return {"type": "http.request", "body": body, "more_body": False}
+            return await receive()
+
+        started = False
 
         async def tracking_send(msg):
             nonlocal started
@@ -312,10 +324,7 @@ def _guard(app: Any, max_body: int, timeout: float):
             await send(msg)
 
         try:
-            await asyncio.wait_for(app(scope, limited_receive, tracking_send), timeout)
-        except _TooLarge:
-            if not started:
-                await send_error(send, 413, error_body("RUN-E101", f"request body over the limit of {max_body} bytes", "body"))
+            await asyncio.wait_for(app(scope, replay_receive, tracking_send), timeout)
         except asyncio.TimeoutError:
             if not started:
                 await send_error(send, 504, error_body("RUN-E102", f"request took longer than {timeout:g} s", None))

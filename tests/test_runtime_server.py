@@ -1,0 +1,168 @@
+"""`laban serve`: endpoints, JSON errors naming the field (with line/col for scores),
+body limit, timeout. The real app (engine, library, compiler) through Starlette's
+TestClient; no network."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+pytest.importorskip("fastapi")
+
+import warnings  # noqa: E402
+
+with warnings.catch_warnings():
+    warnings.simplefilter("ignore")
+    from fastapi.testclient import TestClient  # noqa: E402
+
+BAD_LAB = "score x {\n  pose 500 { left_arm: lefty high }\n}\n"
+BOMB = "score x {\n  phrase w { pose 1 { left_arm: left high } }\n  repeat 1000000000 { play w }\n}\n"
+LONG = "score x {\n  pose 99999999 { left_arm: left high }\n}\n"
+WAVE = "score wave {\n  timing ms\n  pose 500 { left_arm: left high }\n  pose 500 { left_arm: place low }\n}\n"
+
+
+@pytest.fixture(scope="module")
+def client():
+    from laban.backends.runtime.server import ServiceConfig, create_app
+
+    with TestClient(create_app(ServiceConfig(max_body=16 * 1024))) as c:
+        yield c
+
+
+# (path, body, status, error code, field, line, col)
+ERRORS = [
+    ("/v1/gesture", {}, 422, "RUN-E100", "text", None, None),
+    ("/v1/gesture", {"text": 3}, 422, "RUN-E100", "text", None, None),
+    ("/v1/gesture", {"text": "hi", "seed": -1}, 422, "RUN-E100", "seed", None, None),
+    ("/v1/gesture", {"text": "hi", "seed": True}, 422, "RUN-E100", "seed", None, None),
+    ("/v1/gesture", {"text": "hi", "seed": "3"}, 422, "RUN-E100", "seed", None, None),
+    ("/v1/gesture", {"text": "hi", "colour": "red"}, 422, "RUN-E100", "colour", None, None),
+    ("/v1/gesture", {"text": "x" * 5000}, 422, "RUN-E100", "text", None, None),
+    ("/v1/gesture", b"{not json", 422, "RUN-E100", "body", None, None),
+    ("/v1/gesture", b"\xff\xfe", 422, "RUN-E100", "body", None, None),
+    ("/v1/gesture", b"[1, 2]", 422, "RUN-E100", "body", None, None),
+    ("/v1/compile", {"robot": "pepper"}, 422, "RUN-E103", "score_lab", None, None),
+    ("/v1/compile", {"gesture": "hello4", "score_lab": WAVE}, 422, "RUN-E103", "gesture", None, None),
+    ("/v1/compile", {"gesture": "helo4"}, 422, "LAB-E022", "gesture", None, None),
+    ("/v1/compile", {"gesture": "hello4", "robot": "peper"}, 422, "ROB-E001", "robot", None, None),
+    ("/v1/compile", {"gesture": "hello4", "robot": "../robots/pepper/robot.toml"}, 422, "ROB-E001", "robot", None, None),
+    ("/v1/compile", {"gesture": "hello4", "format": "xml"}, 422, "RUN-E100", "format", None, None),
+    ("/v1/compile", {"gesture": "hello4", "rate": 0}, 422, "RUN-E100", "rate", None, None),
+    ("/v1/compile", {"gesture": "hello4", "duration": -1}, 422, "RUN-E100", "duration", None, None),
+    ("/v1/compile", {"score_lab": BAD_LAB}, 422, "LAB-E008", "score_lab", 2, 24),
+    ("/v1/compile", {"score_lab": "score x {\n  pose 500 { left_arm: left high }\n"}, 422, "LAB-E011", "score_lab", 2, 35),
+    ("/v1/compile", {"score_lab": BOMB}, 422, "RUN-E020", "score_lab", 3, 3),
+    ("/v1/compile", {"score_lab": LONG}, 422, "RUN-E021", "score_lab", None, None),
+]
+
+
+@pytest.mark.parametrize("path,body,status,code,field,line,col", ERRORS)
+def test_errors_name_the_field(client, path, body, status, code, field, line, col):
+    if isinstance(body, bytes):
+        r = client.post(path, content=body, headers={"content-type": "application/json"})
+    else:
+        r = client.post(path, json=body)
+    assert r.status_code == status, r.text
+    assert r.headers["content-type"].startswith("application/json")
+    err = r.json()["error"]
+    assert (err["code"], err["field"]) == (code, field), err
+    assert err["message"]
+    if line is not None:
+        assert (err["line"], err["col"]) == (line, col), err
+        assert err["diagnostics"][0]["line"] == line
+
+
+def test_unknown_path_and_method_are_json(client):
+    for r, status in ((client.get("/v1/nothing"), 404), (client.get("/v1/gesture"), 405)):
+        assert r.status_code == status
+        assert r.json()["error"]["code"] == f"RUN-H{status}"
+
+
+def test_body_limit_by_header_and_by_stream(client):
+    r = client.post("/v1/gesture", content=json.dumps({"text": "x" * 20000}), headers={"content-type": "application/json"})
+    assert r.status_code == 413 and r.json()["error"]["field"] == "body"
+
+    def chunks():  # no Content-Length: the guard counts the bytes as they arrive
+        yield b'{"text": "'
+        for _ in range(40):
+            yield b"y" * 1000
+        yield b'"}'
+
+    r = client.post("/v1/gesture", content=chunks(), headers={"content-type": "application/json"})
+    assert r.status_code == 413 and r.json()["error"]["code"] == "RUN-E101"
+    assert client.get("/healthz").json()["status"] == "ok"  # still serving
+
+
+def test_gesture(client):
+    from laban.compiler.pipeline import score_from_source
+    from laban.stdlib_gestures import library
+
+    r = client.post("/v1/gesture", json={"text": "Hello, nice to meet you"})
+    assert r.status_code == 200
+    d = r.json()
+    assert list(d) == ["text", "concept", "gesture", "trigger_word", "score_lab", "score_json"]
+    assert (d["text"], d["concept"], d["trigger_word"]) == ("Hello, nice to meet you", "hello", "nice to meet you")
+    built = score_from_source(d["score_lab"])
+    assert built.name == d["gesture"] == d["score_json"]["name"]
+    assert dict(built.columns) == dict(library().get(d["gesture"]).columns)  # the text is the library's score
+    cols = d["score_json"]["columns"]
+    assert cols and all({"start", "duration", "value", "line", "col"} <= set(s) for c in cols.values() for s in c)
+    again = client.post("/v1/gesture", json={"text": "Hello, nice to meet you"}).json()
+    assert again == d  # stateless: no history between requests
+
+
+def test_gesture_seed_is_reproducible(client):
+    a = [client.post("/v1/gesture", json={"text": "hello there", "seed": s}).json()["gesture"] for s in range(6)]
+    b = [client.post("/v1/gesture", json={"text": "hello there", "seed": s}).json()["gesture"] for s in range(6)]
+    assert a == b
+
+
+def test_empty_text_is_a_beat(client):
+    d = client.post("/v1/gesture", json={"text": ""}).json()
+    assert d["concept"] == "beat" and d["trigger_word"] is None
+
+
+def test_compile_matches_laban_compile(client):
+    from laban.backends.compile import compile_gesture
+
+    r = client.post("/v1/compile", json={"gesture": "hello4", "robot": "nao"})
+    assert r.status_code == 200
+    assert r.json() == json.loads(compile_gesture("hello4", "nao").to_json())
+    r = client.post("/v1/compile", json={"score_lab": WAVE, "robot": "pepper", "duration": 2.0, "rate": 25})
+    d = r.json()
+    assert d["gesture"] == "wave" and d["rate"] == 25 and d["duration"] >= 2.0 - 1e-6
+    from laban.backends.trajectory import Trajectory, check_limits
+
+    assert check_limits(Trajectory.from_dict(d), "pepper") == []
+
+
+def test_compile_formats(client):
+    r = client.post("/v1/compile", json={"gesture": "hello4", "format": "csv"})
+    assert r.headers["content-type"].startswith("text/csv") and r.text.startswith("time,HeadYaw")
+    d = client.post("/v1/compile", json={"gesture": "hello4", "format": "naoqi"}).json()
+    assert set(d) >= {"names", "angleLists", "timeLists", "isAbsolute"}
+
+
+def test_listings(client):
+    g = client.get("/v1/gestures").json()
+    names = {x["name"] for x in g["gestures"]}
+    assert "hello4" in names and any(c["name"] == "hello" for c in g["concepts"])
+    robots = {r["name"] for r in client.get("/v1/robots").json()["robots"]}
+    assert {"pepper", "nao"} <= robots
+    h = client.get("/healthz").json()
+    assert h["status"] == "ok" and h["gestures"] == len(names)
+    doc = client.get("/openapi.json").json()
+    assert set(doc["paths"]) == {"/v1/gesture", "/v1/compile", "/v1/gestures", "/v1/robots", "/healthz"}
+    assert "ErrorResponse" in doc["components"]["schemas"]
+
+
+def test_request_timeout_then_still_serving():
+    from laban.backends.runtime.server import ServiceConfig, create_app
+
+    slow = "score slow {\n  timing ms\n  phrase w { pose 50 { left_arm: left high } pose 50 { left_arm: place low } }\n" \
+           "  repeat 400 { play w }\n}\n"  # 800 symbols: about a second of IK
+    with TestClient(create_app(ServiceConfig(timeout=0.05))) as c:
+        r = c.post("/v1/compile", json={"score_lab": slow})
+        assert r.status_code == 504 and r.json()["error"]["code"] == "RUN-E102"
+        assert c.get("/healthz").status_code == 200
