@@ -72,6 +72,7 @@ class LexicalOptions:
     w_opener: float = 1.0  # factor for `openers` phrases ("would you ...")
     question_mutes: tuple[str, ...] = ("nod",)  # "Is it okay?" asks; it does not agree
     vector_max: bool = True  # vector evidence per concept: its best word, not a sum over words
+    vector_if_unmatched: bool = True  # vectors only when no lexicon word or phrase matched
     skip_names: bool = True  # capitalised words inside a sentence ("My name is Pepper") are names
     n_frequent: int = 5000
 
@@ -92,6 +93,7 @@ ABLATIONS: dict[str, dict[str, Any]] = {
     "names mid-sentence get vectors too": {"skip_names": False},
     "agreement words count fully in questions": {"question_mutes": ()},
     "vector evidence summed over words (not the best word)": {"vector_max": False},
+    "vectors also beside lexicon matches": {"vector_if_unmatched": False},
 }
 
 
@@ -364,7 +366,8 @@ class LexicalEngine(Engine):
                         h.weight *= 0.5
                         h.detail += ", halved in a question"
         # 4. vectors for the content words the lexicon lacks
-        if o.vector_fallback and leftovers:
+        lexical = any(h.rule in ("word", "weak-word", "phrase") for h in hits)
+        if o.vector_fallback and leftovers and not (o.vector_if_unmatched and lexical):
             vhits = self._vector_hits(leftovers)
             if o.vector_max:
                 best: dict[str, _Hit] = {}
