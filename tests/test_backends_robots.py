@@ -177,3 +177,27 @@ def test_robot_modules_import_nothing_heavy():
             "print(sorted(m for m in ('numpy', 'placo', 'pinocchio', 'mujoco') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
+
+
+def test_pepper_floors_are_real_minima():
+    """The table's geometric floors are what the fidelity report compares against: an
+    independent random multi-start must not beat them."""
+    import numpy as np
+
+    from laban.backends.kinematics import kinematics_for
+    from laban.backends.seeds import DIRECTIONS, VECTORS, seed_table
+
+    robot = get_robot("pepper")
+    kin = kinematics_for(robot)
+    arm = seed_table(robot).arms["left_arm"]
+    idx = [kin.index[j] for j in arm.joints]
+    rng = np.random.default_rng(7)
+    for u in range(len(DIRECTIONS)):
+        best = 180.0
+        for _ in range(12):
+            q = kin.rest.copy()
+            q[idx] = kin.lower[idx] + (kin.upper[idx] - kin.lower[idx]) * rng.random(len(idx))
+            q = kin.solve(q, {"left_arm": VECTORS[u]}, iterations=40, tol=1e-7)
+            kin.set_q(q)
+            best = min(best, kin.errors_deg({"left_arm": VECTORS[u]})["left_arm"])
+        assert best >= arm.upper_floor[u] - 0.3, (str(DIRECTIONS[u]), best, arm.upper_floor[u])
