@@ -23,6 +23,9 @@ __all__ = ["SelfCollision", "self_collision_for"]
 class SelfCollision:
     def __init__(self, robot: Robot, joint_names: list[str]):
         xml = robot.urdf_text()
+        self.active = "<collision" in xml
+        if not self.active:  # no shapes (meshes stripped): nothing to check, skip the parse
+            return
         self.model = pin.buildModelFromXML(xml)
         self.geom = pin.buildGeomFromUrdfString(self.model, xml, pin.GeometryType.COLLISION)
         self.active = self.geom.ngeoms > 1
