@@ -3,15 +3,17 @@
 Every part below can be switched off (:class:`LexicalOptions`) so its worth is measured
 (the ablation table in docs/engine.md):
 
-- **phrases**: exact multi-word phrases ("go ahead", "lie down", "would you") outrank
-  single words and consume their words.
+- **phrases**: exact multi-word phrases ("go ahead", "lie down") outrank single words
+  and consume their words; **openers** ("would you ...") count only at the start.
 - **inflections**: "stopped", "hungrier", "went" match "stop", "hungry", "go".
+- **weak words**: generic words of the published tables ("get", "so", "like") count half.
 - **question cues**: a wh-word first, a final '?', an auxiliary verb first (are, is, do,
-  did, can, could, will, may...) add to ``question``; a wh-word elsewhere does not.
-- **deictic position**: me/you/this/that/here/there count fully only as the first word;
+  did, can, could, will, may...) add to ``question``; a wh-word elsewhere does not, and
+  agreement words inside a question count half.
+- **deictic position**: me/you/this/that/here/there count most as the first word;
   elsewhere they are nearly everywhere and count little.
-- **vector fallback** for content words the lexicon lacks, with
-  - **stop words** out,
+- **vector fallback** for content words, only when no lexicon word matched, with
+  - **stop words** (and names, numbers) out,
   - **per-word thresholds**: a pair (sentence word s, concept word w) counts only above
     the similarity that w (and s: **hub weighting**) has with ordinary frequent words,
     instead of one global cosine that, in GloVe 50d, nearly every pair passes.
@@ -53,7 +55,7 @@ class LexicalOptions:
     w_phrase_extra: float = 0.25  # per word beyond two
     w_word: float = 1.0
     w_weak: float = 0.5
-    w_deictic_first: float = 0.45
+    w_deictic_first: float = 0.45  # this/that/here/there as the first word
     w_deictic: float = 0.3
     w_person_first: float = 0.45  # me/you as the first word
     w_pointing: float = 0.4  # this/that/here/there not first ("look at this photo")
