@@ -457,7 +457,7 @@ def compile_score(score: ir.Score, robot: Robot, *, rate: float = DEFAULT_RATE) 
     _collision_diagnostics(robot, kin, poses, diags)
     q_start = poses[0].q if poses and poses[0].time <= 1e-12 else kin.rest.copy()
     moves = _moves(robot, kin, timed, poses, q_start)
-    end = max([timed.duration] + [p.time for p in poses])
+    end = max([timed.duration, score.timing.to_seconds(score.duration)] + [p.time for p in poses])  # dropped columns keep their time
     vmax = np.array([robot.limits[j].velocity for j in kin.joint_names])
     amax = np.array([robot.limits[j].acceleration for j in kin.joint_names])
     warp, new_end = plan_timing(moves, end, vmax, amax)
