@@ -35,6 +35,13 @@ CASES = [
     ("You look tired.", "tired", "word", "tired"),
     ("I don't like spicy food.", "disgust", "phrase", "do not like"),
     ("No.", "shake_head", "word", "no"),
+    ("Is it okay to take pictures here?", "question", "question-cue", None),  # asks, does not agree
+    ("Sorry I'm late, the traffic was terrible.", "sorry", "word", "sorry"),  # no vector tie-breaker
+    ("My name is Pepper.", "me", "deictic-first-word", "my"),  # a name gets no vector
+    ("I won't.", "shake_head", "word", "will not"),  # a compound word weighs as a word
+    ("Here you go.", "here", "phrase", "here you go"),
+    ("Look at this photo.", "this", "deictic-word", "this"),
+    ("Thank you, call me later.", "thanks", "phrase", "thank you"),
     ("The meeting starts at three.", "beat", "beat", None),
     ("", "beat", "beat", None),
 ]
