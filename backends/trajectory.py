@@ -133,6 +133,10 @@ class Trajectory:
         return cls(d["robot"], d["gesture"], list(d["joints"]), list(d["times"]), [list(r) for r in d["positions"]],
                    [list(r) for r in d["velocities"]], kfs, diags, d.get("fidelity", {}), d.get("rate", 50.0))
 
+    def check_limits(self, robot: Any) -> list["LimitViolation"]:
+        """Same as the module's :func:`check_limits` (empty list = within limits)."""
+        return check_limits(self, robot)
+
     def summary(self) -> str:
         f = self.fidelity or {}
         counts: dict[str, int] = {}
