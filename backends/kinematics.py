@@ -250,7 +250,15 @@ class Kinematics:
             cur = self._current_axis(sm)
             tw = np.asarray(task.targetAxis_world)
             if _cross_norm(cur, tw) < 1e-7:
-                # exactly (anti)parallel: the task's Jacobian is singular; nudge the target
+                # exactly (anti)parallel: the task's Jacobian is singular (NaN, infeasible QP)
+                group = self.robot.group_of_column(col)
+                alone = not any(c != col and self.robot.group_of_column(c) == group for c in targets)
+                if np.dot(cur, tw) > 0 and alone:
+                    # already there and nothing else moves this group: hold it exactly
+                    task.configure(f"align_{col}", "soft", 0.0)
+                    self._weights[col] = 0.0
+                    continue
+                # otherwise nudge the target off the singularity
                 perp = np.cross(tw, [0.0, 0.0, 1.0] if abs(tw[2]) < 0.9 else [1.0, 0.0, 0.0])
                 perp /= np.linalg.norm(perp)
                 nudged = tw + 1e-4 * perp if np.dot(cur, tw) > 0 else tw + 1e-2 * perp
