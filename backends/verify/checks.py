@@ -333,6 +333,7 @@ def check_legibility(sm: SimModel, traj: Trajectory, sim: SimResult, tl: Timelin
     D = 0.0
     D_reach = 0.0
     n_reach = n_match = 0
+    n_all = n_all_match = 0
     yaw_i = sm.joints.index(robot.torso_yaw_joint) if robot.torso_yaw_joint in sm.joints else None
     for kf in traj.keyframes:
         for s in kf.symbols:
@@ -380,6 +381,8 @@ def check_legibility(sm: SimModel, traj: Trajectory, sim: SimResult, tl: Timelin
             per.append({"column": col, "score": str(want), "performed": str(got_d), "time": round(kf.time, 4),
                         "line": s.get("line"), "col": s.get("col"), "match": ok, "reachable": reach,
                         "status": st, "angle_rad": round(ang, 4)})
+            n_all += 1
+            n_all_match += ok
             if reach:
                 n_reach += 1
                 n_match += ok
@@ -404,6 +407,7 @@ def check_legibility(sm: SimModel, traj: Trajectory, sim: SimResult, tl: Timelin
     kin.set_q(kin.rest)
     out = {"match_rate": round(n_match / n_reach, 4) if n_reach else None,
            "matched": n_match, "reachable": n_reach,
+           "match_rate_all": round(n_all_match / n_all, 4) if n_all else None,
            "symbols": len(per),
            "distance_rad": round(D, 4),
            "distance_reachable_rad": round(D_reach, 4),

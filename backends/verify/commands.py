@@ -97,8 +97,10 @@ def cmd_verify(args: argparse.Namespace) -> int:
 
         robots = list_robots() if args.all_robots else [args.robot or "pepper"]
         reports = verify_many(library().names(), robots, progress=_Progress(), seed=args.seed)
-        if args.json:
+        if args.json:  # JSON on stdout, the table for people on stderr
             print(json.dumps([r.to_json(detail=args.detail) for r in reports], indent=1))
+            if not args.quiet:
+                print(summary_table(reports), file=sys.stderr)
         else:
             print(summary_table(reports))
         return 0 if all(r.passed for r in reports) else 1
