@@ -114,3 +114,10 @@ def test_render_without_gl_says_so_in_one_line(tmp_path):
 def test_render_bad_suffix(tmp_path, capsys):
     assert main(["render-motion", "hello", "-o", str(tmp_path / "x.bmp")]) == 2
     assert "VER-E202" in capsys.readouterr().err
+
+
+def test_command_module_imports_nothing_heavy():
+    code = ("import sys, laban.backends.verify.commands, laban.backends.verify; "
+            "print([m for m in ('numpy', 'mujoco', 'placo', 'pinocchio') if m in sys.modules])")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert r.stdout.strip() == "[]", r.stdout + r.stderr
