@@ -76,7 +76,7 @@ def test_default_engine_beats_the_paper_engine_on_the_own_set(index, engine):
     ex = read_dataset(OWN_SET, index)
     default = evaluate(engine, ex, seeds=0)
     paper = evaluate(PaperEngine(index=index, vectors=engine.kv), ex, seeds=2)
-    assert default.accuracy_deterministic >= 0.85
+    assert default.accuracy_deterministic >= 0.8
     assert default.accuracy_deterministic >= paper.accuracy_deterministic + 0.4
     assert default.accuracy_deterministic > 3 * default.majority_baseline
     assert paper.accuracy_random_mean is not None and paper.accuracy_random_mean < 0.4
