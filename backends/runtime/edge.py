@@ -208,7 +208,12 @@ class EdgeRuntime:
         def make():
             from laban.compiler.pipeline import score_from_source
 
-            return score_from_source(lab, filename, seed=self.variation_seed), h
+            from .limits import check_score, check_source
+
+            check_source(lab, filename)  # a few bytes can ask for millions of symbols: refuse before building
+            score = score_from_source(lab, filename, seed=self.variation_seed)
+            check_score(score, rate=self.rate)
+            return score, h
 
         return self._scores.get_or_make(("text", h), make)[0]
 
