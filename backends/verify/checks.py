@@ -272,6 +272,8 @@ def _contacts(sm, m, d, sim, step, tol):
             if -c.dist <= tol.collision_depth:
                 continue
             pair = tuple(sorted((sm.geom_body[c.geom1], sm.geom_body[c.geom2])))
+            if -c.dist <= tol.collision_depth + sm.rest_depth.get(pair, 0.0):
+                continue  # touching at rest already: only deeper contact counts
             if pair not in first:
                 first[pair] = (float(sim.times[k]), -float(c.dist))
             worst[pair] = max(worst.get(pair, 0.0), -float(c.dist))

@@ -10,9 +10,11 @@
   constraints of mimic joints go with them (Pepper's 28 finger joints made stepping 4x
   slower);
 - collision shapes: the URDF's primitives where the model has them (the project's Pepper,
-  NAO and gestureBot), otherwise capsules generated along the kinematic tree (each link to
-  each child, ends pulled back so capsules of consecutive links do not touch at the joint)
-  plus a trunk capsule, sized from the shoulder width;
+  NAO and gestureBot); otherwise one capsule per link fitted to the model's own collision
+  meshes (``capsules.py``: example-robot-data's STL/COLLADA files); failing that, capsules
+  along the kinematic tree (each link to each child, ends pulled back so capsules of
+  consecutive links do not touch at the joint) plus a trunk capsule, sized from the
+  shoulder width;
 - armature and damping on each driven joint (URDF has neither), scaled with the robot's
   mass;
 - one position actuator per driven joint, with ``kp = (M_ii + armature) * omega^2`` and
@@ -20,8 +22,9 @@
   2 pi 8 Hz), forces limited by the URDF effort; gravity compensation on every body,
   routed through the actuators (``actgravcomp``) so it counts against the effort limit;
 - contacts between *adjacent* links (a link and its nearest ancestor that has geometry,
-  and links at most two joints apart) are excluded, and so are pairs already touching at the rest pose (listed in
-  ``SimModel.excluded_pairs``); every other contact is a self-collision. Contacts are
+  and links at most two joints apart) are excluded (``SimModel.excluded_pairs``); pairs
+  already touching at the rest pose count only beyond their rest penetration
+  (``SimModel.rest_depth``); every other contact is a self-collision. Contacts are
   detected on the simulated motion, not simulated (contact forces are off).
 
 ``mujoco`` is imported lazily inside the functions: importing this module is cheap.
@@ -83,7 +86,9 @@ class SimModel:
     frozen: list[str]
     geom_body: list[str]
     excluded_pairs: list[tuple[str, str]] = field(default_factory=list)
+    rest_depth: dict[tuple[str, str], float] = field(default_factory=dict)
     generated_geometry: bool = False
+    geometry: str = "urdf"
     controller: ControllerConfig = DEFAULT_CONTROLLER
     spec_xml: str | None = None
 
@@ -156,6 +161,37 @@ def _shoulder_width(robot: Robot, kin) -> float:
     a = w.get_T_world_frame(robot.segments["left_arm"].origin)[:3, 3]
     b = w.get_T_world_frame(robot.segments["right_arm"].origin)[:3, 3]
     return max(float(np.linalg.norm(a - b)), 0.05)
+
+
+def _mesh_capsules(spec, robot: Robot, n_mass_bodies: int) -> bool:
+    """Capsules fitted to the model's own collision meshes (capsules.py), when at least
+    half of the links with mass get one. Returns whether they were added."""
+    import mujoco
+
+    from laban.backends.robots.description import example_robot_data_dir
+    from laban.backends.verify.capsules import fit_capsules
+
+    try:
+        roots = {"example-robot-data": example_robot_data_dir().parent}
+    except Exception:
+        roots = {}
+    caps = fit_capsules(robot.urdf_path, roots)
+    bodies = {b.name: b for b in spec.bodies if b.name != "world"}
+    hits = [c for c in caps.values() if c.link in bodies and not len(bodies[c.link].geoms)]
+    if len(hits) < 0.5 * max(n_mass_bodies, 1):
+        return False
+    for c in hits:
+        g = bodies[c.link].add_geom()
+        p0, p1 = np.asarray(c.p0), np.asarray(c.p1)
+        if np.linalg.norm(p1 - p0) < 1e-4:
+            g.type = mujoco.mjtGeom.mjGEOM_SPHERE
+            g.pos = 0.5 * (p0 + p1)
+        else:
+            g.type = mujoco.mjtGeom.mjGEOM_CAPSULE
+            g.fromto = np.concatenate([p0, p1])
+        g.size = np.array([c.radius, 0.0, 0.0])
+        g.name = f"cap_{c.link}"
+    return True
 
 
 def _generate_capsules(spec, robot: Robot, kin, width: float) -> None:
@@ -246,8 +282,13 @@ def build_model(robot: Robot, controller: ControllerConfig = DEFAULT_CONTROLLER)
     n_geom_bodies = sum(1 for b in bodies if len(b.geoms))
     n_mass_bodies = sum(1 for b in bodies if b.mass > 1e-3)
     generated = n_geom_bodies < 0.5 * max(n_mass_bodies, 1)
+    geometry = "urdf"
     if generated:
-        _generate_capsules(spec, robot, kin, _shoulder_width(robot, kin))
+        if _mesh_capsules(spec, robot, n_mass_bodies):
+            geometry = "mesh capsules"
+        else:
+            _generate_capsules(spec, robot, kin, _shoulder_width(robot, kin))
+            geometry = "tree capsules"
     for g in spec.geoms:
         g.margin = 0.0
         g.contype, g.conaffinity = 1, 1
@@ -318,26 +359,25 @@ def build_model(robot: Robot, controller: ControllerConfig = DEFAULT_CONTROLLER)
         e = spec.add_exclude()
         e.bodyname1, e.bodyname2 = a_name, b_name
     m2 = spec.compile()
-    # Pairs already touching at the rest pose are part of the robot's shape, not findings.
+    # Pairs already touching at the rest pose: their rest penetration is part of the
+    # shapes (fitted capsules are a little fat), so only deeper contact counts.
     d2 = mujoco.MjData(m2)
     d2.qpos[qadr] = [robot.rest.get(n, 0.0) for n in driven]
     m2.opt.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
     mujoco.mj_forward(m2, d2)
     m2.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
-    touching = set()
+    rest_depth: dict[tuple[str, str], float] = {}
     for c in d2.contact[: d2.ncon]:
         b1 = m2.body(m2.geom_bodyid[c.geom1]).name
         b2 = m2.body(m2.geom_bodyid[c.geom2]).name
-        touching.add(tuple(sorted((b1, b2))))
-    for a_name, b_name in sorted(touching):
-        e = spec.add_exclude()
-        e.bodyname1, e.bodyname2 = a_name, b_name
-    model = spec.compile() if touching else m2
+        key = tuple(sorted((b1, b2)))
+        rest_depth[key] = max(rest_depth.get(key, 0.0), -float(c.dist))
+    model = m2
     geom_body = [model.body(model.geom_bodyid[g]).name for g in range(model.ngeom)]
     return SimModel(robot=robot, model=model, joints=driven, qpos_adr=qadr, dof_adr=dadr, kp=kp, kv=kv,
                     damping=np.full(len(driven), damping), effort=effort, frozen=frozen, geom_body=geom_body,
-                    excluded_pairs=sorted({tuple(sorted(p)) for p in excluded} | touching),
-                    generated_geometry=generated, controller=controller, spec_xml=None)
+                    excluded_pairs=sorted({tuple(sorted(p)) for p in excluded}), rest_depth=rest_depth,
+                    generated_geometry=generated, geometry=geometry, controller=controller, spec_xml=None)
 
 
 _CACHE: dict[tuple[int, ControllerConfig], tuple[Robot, SimModel]] = {}

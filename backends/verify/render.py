@@ -161,7 +161,7 @@ def render_frames(sm, traj, sim, times: list[float], *, width: int = 480, height
     up = xm @ np.asarray(sm.robot.laban_axes[2])
     extent = float(np.max(np.linalg.norm(d.xpos[1:] - center, axis=1))) if m.nbody > 1 else 1.0
     cam.lookat[:] = center + up * 0.1 * extent
-    cam.distance = 1.6 * max(extent, 0.2) if camera is None else camera.get("distance", 1.6 * extent)
+    cam.distance = 1.8 * max(extent, 0.2) if camera is None else camera.get("distance", 1.8 * extent)
     # azimuth: MuJoCo measures it in the world xy plane; face the robot, a little to its left
     az = np.degrees(np.arctan2(fwd[1], fwd[0]))
     cam.azimuth = az + 180 - 25 if camera is None else camera.get("azimuth", az + 155)

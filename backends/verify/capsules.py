@@ -1,0 +1,208 @@
+"""Collision capsules fitted to a model's collision meshes.
+
+The example-robot-data models are loaded without their meshes (``strip_meshes``: mesh
+loading costs 0.2-1.8 s and ``package://`` paths break MuJoCo), so their collision shapes
+are rebuilt here, once per model: the vertices of each link's collision meshes (STL,
+binary or ASCII, and COLLADA ``.dae`` position arrays with their node transforms, unit
+and up axis) are put in the link frame
+(``<origin>`` and ``scale`` of the URDF element) and one capsule is fitted per link: axis =
+principal direction of the vertices, radius = 75th percentile of their distance to the
+axis, end points = the extreme projections pulled in by the radius. Pure numpy + the
+standard library. A link whose mesh cannot be read gets no capsule (the caller falls back
+to the kinematic-tree capsules).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import struct
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["Capsule", "fit_capsules", "read_mesh_vertices"]
+
+
+@dataclass(frozen=True)
+class Capsule:
+    """A capsule in a link's frame: segment ``p0``-``p1`` [m], ``radius`` [m]."""
+
+    link: str
+    p0: tuple[float, float, float]
+    p1: tuple[float, float, float]
+    radius: float
+
+
+def _rpy(r: float, p: float, y: float) -> np.ndarray:
+    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+
+
+def _read_stl(path: Path) -> np.ndarray:
+    data = path.read_bytes()
+    if len(data) >= 84:
+        n = struct.unpack_from("<I", data, 80)[0]
+        if 84 + 50 * n == len(data):
+            rec = np.frombuffer(data, dtype=np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")]),
+                                count=n, offset=84)
+            return rec["v"].reshape(-1, 3).astype(float)
+    txt = data.decode("ascii", "ignore")
+    vs = re.findall(r"vertex\s+(\S+)\s+(\S+)\s+(\S+)", txt)
+    return np.array(vs, float).reshape(-1, 3)
+
+
+def _dae_positions(mesh, ns: str) -> np.ndarray:
+    vert = mesh.find(f"{ns}vertices")
+    src_id = None
+    if vert is not None:
+        for inp in vert.findall(f"{ns}input"):
+            if inp.get("semantic") == "POSITION":
+                src_id = inp.get("source", "").lstrip("#")
+    for src in mesh.findall(f"{ns}source"):
+        if src_id is not None and src.get("id") != src_id:
+            continue
+        fa = src.find(f"{ns}float_array")
+        if fa is not None and fa.text:
+            a = np.array(fa.text.split(), float)
+            return a[: len(a) // 3 * 3].reshape(-1, 3)
+    return np.zeros((0, 3))
+
+
+def _node_matrix(node, ns: str) -> np.ndarray:
+    """The node's local transform: its <matrix>/<translate>/<rotate>/<scale> in order."""
+    M = np.eye(4)
+    for el in node:
+        tag = el.tag[len(ns):]
+        vals = np.array((el.text or "").split(), float) if tag in ("matrix", "translate", "rotate", "scale") else None
+        if tag == "matrix" and vals is not None and len(vals) == 16:
+            T = vals.reshape(4, 4)
+        elif tag == "translate" and vals is not None and len(vals) == 3:
+            T = np.eye(4)
+            T[:3, 3] = vals
+        elif tag == "scale" and vals is not None and len(vals) == 3:
+            T = np.diag([*vals, 1.0])
+        elif tag == "rotate" and vals is not None and len(vals) == 4:
+            ax = vals[:3] / (np.linalg.norm(vals[:3]) or 1.0)
+            a = math.radians(vals[3])
+            K = np.array([[0, -ax[2], ax[1]], [ax[2], 0, -ax[0]], [-ax[1], ax[0], 0]])
+            T = np.eye(4)
+            T[:3, :3] = np.eye(3) + math.sin(a) * K + (1 - math.cos(a)) * K @ K
+        else:
+            continue
+        M = M @ T
+    return M
+
+
+def _read_dae(path: Path) -> np.ndarray:
+    root = ET.parse(path).getroot()
+    ns = root.tag.split("}")[0] + "}" if root.tag.startswith("{") else ""
+    unit = root.find(f"{ns}asset/{ns}unit")
+    scale = float(unit.get("meter", "1")) if unit is not None else 1.0
+    geoms = {}
+    for g in root.iter(f"{ns}geometry"):
+        m = g.find(f"{ns}mesh")
+        if m is not None:
+            geoms[g.get("id")] = _dae_positions(m, ns)
+    out = []
+
+    def walk(node, M):
+        M = M @ _node_matrix(node, ns)
+        for ig in node.findall(f"{ns}instance_geometry"):
+            v = geoms.get(ig.get("url", "").lstrip("#"))
+            if v is not None and len(v):
+                out.append(v @ M[:3, :3].T + M[:3, 3])
+        for ch in node.findall(f"{ns}node"):
+            walk(ch, M)
+
+    scenes = list(root.iter(f"{ns}visual_scene"))
+    for sc in scenes:
+        for n in sc.findall(f"{ns}node"):
+            walk(n, np.eye(4))
+    if not scenes:  # no scene graph: the raw position arrays
+        out = [v for v in geoms.values() if len(v)]
+    v = (np.concatenate(out) if out else np.zeros((0, 3))) * scale
+    up = root.find(f"{ns}asset/{ns}up_axis")
+    if up is not None and (up.text or "").strip().upper() == "Y_UP":
+        # what assimp (ROS, pinocchio, hpp-fcl) does with Y_UP files: Y becomes Z
+        # (iCub's collision meshes: 84 deg off the arm without it, 6.7 deg with it)
+        v = v @ np.array([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]]).T
+    return v
+
+
+def read_mesh_vertices(path: Path) -> np.ndarray:
+    """Vertices (n, 3) [mesh units] of an STL or COLLADA file; empty if unreadable."""
+    try:
+        suf = path.suffix.lower()
+        if suf == ".stl":
+            return _read_stl(path)
+        if suf == ".dae":
+            return _read_dae(path)
+    except (OSError, ET.ParseError, ValueError, struct.error):
+        pass
+    return np.zeros((0, 3))
+
+
+def _resolve(filename: str, urdf_path: Path, package_roots: dict[str, Path]) -> Path | None:
+    if filename.startswith("package://"):
+        pkg, _, rest = filename[len("package://"):].partition("/")
+        root = package_roots.get(pkg)
+        return root / rest if root is not None else None
+    if filename.startswith("file://"):
+        return Path(filename[len("file://"):])
+    return (urdf_path.parent / filename).resolve()
+
+
+def _fit(link: str, pts: np.ndarray) -> Capsule | None:
+    if len(pts) < 4:
+        return None
+    c = pts.mean(axis=0)
+    X = pts - c
+    _, _, vt = np.linalg.svd(X, full_matrices=False)
+    axis = vt[0]
+    t = X @ axis
+    radial = np.linalg.norm(X - np.outer(t, axis), axis=1)
+    r = float(np.percentile(radial, 75))
+    lo, hi = float(t.min()) + r, float(t.max()) - r
+    if hi < lo:  # a round link: a sphere
+        lo = hi = 0.5 * (float(t.min()) + float(t.max()))
+        r = max(r, 0.5 * (float(t.max()) - float(t.min())))
+    if r < 0.004:
+        return None
+    p0, p1 = c + lo * axis, c + hi * axis
+    return Capsule(link, tuple(map(float, p0)), tuple(map(float, p1)), r)
+
+
+def fit_capsules(urdf_path: Path, package_roots: dict[str, Path]) -> dict[str, Capsule]:
+    """One capsule per link that has readable collision meshes, in the link's frame."""
+    root = ET.parse(urdf_path).getroot()
+    out: dict[str, Capsule] = {}
+    cache: dict[Path, np.ndarray] = {}
+    for link in root.findall("link"):
+        clouds = []
+        for col in link.findall("collision"):
+            mesh = col.find("geometry/mesh")
+            if mesh is None:
+                continue
+            p = _resolve(mesh.get("filename", ""), urdf_path, package_roots)
+            if p is None or not p.is_file():
+                continue
+            if p not in cache:
+                cache[p] = read_mesh_vertices(p)
+            v = cache[p]
+            if not len(v):
+                continue
+            sc = np.array([float(x) for x in (mesh.get("scale") or "1 1 1").split()] or [1.0])
+            org = col.find("origin")
+            xyz = np.array([float(x) for x in (org.get("xyz", "0 0 0") if org is not None else "0 0 0").split()])
+            rpy = [float(x) for x in (org.get("rpy", "0 0 0") if org is not None else "0 0 0").split()]
+            clouds.append((v * sc) @ _rpy(*rpy).T + xyz)
+        if clouds:
+            cap = _fit(link.get("name", ""), np.concatenate(clouds))
+            if cap is not None:
+                out[cap.link] = cap
+    return out
