@@ -1,0 +1,70 @@
+"""Capsules fitted to collision meshes: readers and the fit on known shapes."""
+
+from __future__ import annotations
+
+import struct
+
+import numpy as np
+import pytest
+
+from laban.backends.verify.capsules import _fit, fit_capsules, read_mesh_vertices
+
+
+def _cylinder(r=0.04, h=0.2, n=400, seed=0):
+    rng = np.random.default_rng(seed)
+    a = rng.uniform(0, 2 * np.pi, n)
+    z = rng.uniform(0, h, n)
+    return np.c_[r * np.cos(a), r * np.sin(a), z]
+
+
+def test_fit_recovers_a_cylinder_along_z():
+    cap = _fit("arm", _cylinder())
+    p0, p1 = np.array(cap.p0), np.array(cap.p1)
+    axis = (p1 - p0) / np.linalg.norm(p1 - p0)
+    assert abs(abs(axis[2]) - 1) < 1e-3
+    assert cap.radius == pytest.approx(0.04, rel=0.06)
+    assert sorted([p0[2], p1[2]]) == pytest.approx([0.04, 0.16], abs=0.01)  # ends pulled in by r
+
+
+def test_binary_stl_and_urdf_origin(tmp_path):
+    tri = _cylinder(n=300).reshape(-1, 3, 3)
+    stl = tmp_path / "arm.STL"
+    with open(stl, "wb") as f:
+        f.write(b"\0" * 80 + struct.pack("<I", len(tri)))
+        for t in tri:
+            f.write(struct.pack("<3f", 0, 0, 0) + struct.pack("<9f", *t.ravel()) + b"\0\0")
+    assert read_mesh_vertices(stl).shape == (300, 3)
+    urdf = tmp_path / "r.urdf"
+    urdf.write_text('<robot name="r"><link name="arm"><collision><origin xyz="0 0 -0.1" rpy="1.5707963 0 0"/>'
+                    '<geometry><mesh filename="arm.STL" scale="2 2 2"/></geometry></collision></link></robot>')
+    cap = fit_capsules(urdf, {})["arm"]
+    axis = np.subtract(cap.p1, cap.p0)
+    assert abs(axis[2]) < 0.05 * np.linalg.norm(axis)  # rolled 90 deg about x: along y now
+    assert cap.radius == pytest.approx(0.08, rel=0.1)  # scaled x2
+
+
+def test_collada_unit_node_scale_and_y_up(tmp_path):
+    pts = _cylinder(n=120)
+    dae = tmp_path / "a.dae"
+    arr = " ".join(f"{x:.6f}" for x in pts.ravel())
+    dae.write_text(f"""<?xml version="1.0"?>
+<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
+ <asset><unit meter="0.5"/><up_axis>Y_UP</up_axis></asset>
+ <library_geometries><geometry id="g"><mesh>
+  <source id="g-pos"><float_array id="g-arr" count="{pts.size}">{arr}</float_array></source>
+  <vertices id="g-v"><input semantic="POSITION" source="#g-pos"/></vertices>
+ </mesh></geometry></library_geometries>
+ <library_visual_scenes><visual_scene id="s"><node id="n"><scale>2 2 2</scale>
+  <instance_geometry url="#g"/></node></visual_scene></library_visual_scenes>
+</COLLADA>""")
+    v = read_mesh_vertices(dae)
+    assert v.shape == (120, 3)
+    # unit 0.5 x node scale 2 = 1; Y_UP: the file's z axis becomes -y
+    assert np.allclose(v[:, 1], -pts[:, 2], atol=1e-5) and np.allclose(v[:, 2], pts[:, 1], atol=1e-5)
+
+
+def test_unreadable_mesh_gives_nothing(tmp_path):
+    bad = tmp_path / "x.stl"
+    bad.write_bytes(b"garbage")
+    assert read_mesh_vertices(bad).shape == (0, 3)
+    assert read_mesh_vertices(tmp_path / "missing.dae").shape == (0, 3)
