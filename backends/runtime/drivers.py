@@ -199,10 +199,11 @@ class MujocoDriver(Driver):
         self.robot = get_robot(robot)
         self.realtime, self.render_path, self.size, self.fps = realtime, render, size, fps
         self.speech = speech or NullSpeech()
-        if render:
-            import os
+        import os
 
-            os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen: no display on a server
+        # Offscreen rendering needs EGL, chosen when mujoco is first imported: set it
+        # before any import of mujoco (a desktop can still override with MUJOCO_GL).
+        os.environ.setdefault("MUJOCO_GL", "egl")
         try:
             from laban.backends.verify.model import sim_model_for
         except ImportError as e:
