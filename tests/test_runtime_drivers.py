@@ -25,6 +25,14 @@ def rt():
 
 
 @pytest.fixture(scope="module")
+def short():
+    """A short performance (fast speech: the gesture compressed to the robot's limits)."""
+    p = EdgeRuntime("pepper", wpm=600, warm=False).perform("I cannot do that")
+    assert 0.3 < p.schedule.end < 2.5
+    return p
+
+
+@pytest.fixture(scope="module")
 def perf(rt):
     return rt.perform("Thank you very much")
 
@@ -63,8 +71,8 @@ def test_jsonl_puts_delayed_speech_in_time_order(rt, delayed):
     assert lines[1]["type"] == "sample" and lines[i - 1]["t"] <= lines[i]["t"]
 
 
-def test_jsonl_realtime_paces_the_lines(rt):
-    p = rt.perform("Go away!")
+def test_jsonl_realtime_paces_the_lines(rt, short):
+    p = short
     out = io.StringIO()
     t0 = time.perf_counter()
     rt.play(p, JsonlDriver(out, realtime=True))
@@ -174,8 +182,8 @@ def test_mujoco_plays_and_tracks(rt, perf):
     assert err < 0.1, err  # the verification controller tracks within 0.1 rad
 
 
-def test_mujoco_realtime(rt):
-    p = rt.perform("Go away!")
+def test_mujoco_realtime(rt, short):
+    p = short
     d = get_driver("mujoco", rt.robot, realtime=True)
     t0 = time.perf_counter()
     rt.play(p, d)
@@ -184,9 +192,9 @@ def test_mujoco_realtime(rt):
     assert d.last["realtime_lag_max"] < 0.1
 
 
-def test_mujoco_render(rt, tmp_path):
+def test_mujoco_render(rt, short, tmp_path):
     pytest.importorskip("imageio")
-    p = rt.perform("Go away!")
+    p = short
     out = tmp_path / "go.gif"
     d = get_driver("mujoco", rt.robot, realtime=False, render=str(out), size=(96, 128), fps=10)
     try:
