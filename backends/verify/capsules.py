@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Capsule", "fit_capsules", "read_mesh_vertices"]
+__all__ = ["Capsule", "fit_capsules", "link_clouds", "read_mesh_vertices"]
 
 
 @dataclass(frozen=True)
@@ -177,10 +177,10 @@ def _fit(link: str, pts: np.ndarray) -> Capsule | None:
     return Capsule(link, tuple(map(float, p0)), tuple(map(float, p1)), r)
 
 
-def fit_capsules(urdf_path: Path, package_roots: dict[str, Path]) -> dict[str, Capsule]:
-    """One capsule per link that has readable collision meshes, in the link's frame."""
+def link_clouds(urdf_path: Path, package_roots: dict[str, Path]) -> dict[str, np.ndarray]:
+    """Vertices (n, 3) [m] of each link's readable collision meshes, in the link frame."""
     root = ET.parse(urdf_path).getroot()
-    out: dict[str, Capsule] = {}
+    out: dict[str, np.ndarray] = {}
     cache: dict[Path, np.ndarray] = {}
     for link in root.findall("link"):
         clouds = []
@@ -202,7 +202,15 @@ def fit_capsules(urdf_path: Path, package_roots: dict[str, Path]) -> dict[str, C
             rpy = [float(x) for x in (org.get("rpy", "0 0 0") if org is not None else "0 0 0").split()]
             clouds.append((v * sc) @ _rpy(*rpy).T + xyz)
         if clouds:
-            cap = _fit(link.get("name", ""), np.concatenate(clouds))
-            if cap is not None:
-                out[cap.link] = cap
+            out[link.get("name", "")] = np.concatenate(clouds)
+    return out
+
+
+def fit_capsules(urdf_path: Path, package_roots: dict[str, Path]) -> dict[str, Capsule]:
+    """One capsule per link that has readable collision meshes, in the link's frame."""
+    out: dict[str, Capsule] = {}
+    for name, pts in link_clouds(urdf_path, package_roots).items():
+        cap = _fit(name, pts)
+        if cap is not None:
+            out[name] = cap
     return out

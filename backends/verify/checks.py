@@ -242,7 +242,17 @@ def check_collisions(sm: SimModel, sim: SimResult, tl: Timeline, tol: Tolerances
     flags = int(m.opt.disableflags)
     m.opt.disableflags = flags & ~int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
     try:
-        hits = _contacts(sm, m, d, sim, step, tol)
+        # Penetration already present at the rest pose or at the gesture's start pose
+        # belongs to the shapes (convex hulls fill the concavity under a shoulder, fitted
+        # capsules are round): only contact deeper than that counts.
+        base = dict(sm.rest_depth)
+        d.qpos[sm.qpos_adr] = sim.q_ref[0]
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_collision(m, d)
+        for c in d.contact[: d.ncon]:
+            pair = tuple(sorted((sm.geom_body[c.geom1], sm.geom_body[c.geom2])))
+            base[pair] = max(base.get(pair, 0.0), -float(c.dist))
+        hits = _contacts(sm, m, d, sim, step, tol, base)
     finally:
         m.opt.disableflags = flags
     first, worst = hits
@@ -259,7 +269,7 @@ def check_collisions(sm: SimModel, sim: SimResult, tl: Timeline, tol: Tolerances
     return findings, diags
 
 
-def _contacts(sm, m, d, sim, step, tol):
+def _contacts(sm, m, d, sim, step, tol, base):
     import mujoco
 
     first: dict[tuple[str, str], tuple[float, float]] = {}
@@ -272,8 +282,8 @@ def _contacts(sm, m, d, sim, step, tol):
             if -c.dist <= tol.collision_depth:
                 continue
             pair = tuple(sorted((sm.geom_body[c.geom1], sm.geom_body[c.geom2])))
-            if -c.dist <= tol.collision_depth + sm.rest_depth.get(pair, 0.0):
-                continue  # touching at rest already: only deeper contact counts
+            if -c.dist <= tol.collision_depth + base.get(pair, 0.0):
+                continue  # touching at rest / at the start already: only deeper contact counts
             if pair not in first:
                 first[pair] = (float(sim.times[k]), -float(c.dist))
             worst[pair] = max(worst.get(pair, 0.0), -float(c.dist))

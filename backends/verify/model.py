@@ -163,6 +163,42 @@ def _shoulder_width(robot: Robot, kin) -> float:
     return max(float(np.linalg.norm(a - b)), 0.05)
 
 
+def _package_roots() -> dict:
+    from laban.backends.robots.description import example_robot_data_dir
+
+    try:
+        return {"example-robot-data": example_robot_data_dir().parent}
+    except Exception:
+        return {}
+
+
+def _mesh_hulls(spec, robot: Robot, n_mass_bodies: int, max_points: int = 2000) -> bool:
+    """Convex hulls of the model's own collision meshes (MuJoCo computes the hull of the
+    vertices), when at least half of the links with mass get one."""
+    import mujoco
+
+    from laban.backends.verify.capsules import link_clouds
+
+    clouds = link_clouds(robot.urdf_path, _package_roots())
+    bodies = {b.name: b for b in spec.bodies if b.name != "world"}
+    hits = [(n, v) for n, v in clouds.items() if n in bodies and not len(bodies[n].geoms) and len(v) >= 4]
+    if len(hits) < 0.5 * max(n_mass_bodies, 1):
+        return False
+    for name, v in hits:
+        if len(v) > max_points:  # the hull only needs the extreme points; thin big clouds evenly
+            v = v[np.linspace(0, len(v) - 1, max_points).astype(int)]
+        mesh = spec.add_mesh()
+        mesh.name = f"hull_{name}"
+        mesh.uservert = np.ascontiguousarray(v, dtype=np.float32).ravel()
+        mesh.maxhullvert = 64
+        g = bodies[name].add_geom()
+        g.type = mujoco.mjtGeom.mjGEOM_MESH
+        g.meshname = mesh.name
+        g.density = 0.0
+        g.name = f"hull_{name}"
+    return True
+
+
 def _mesh_capsules(spec, robot: Robot, n_mass_bodies: int) -> bool:
     """Capsules fitted to the model's own collision meshes (capsules.py), when at least
     half of the links with mass get one. Returns whether they were added."""
@@ -268,7 +304,7 @@ def _adjacent_pairs(spec) -> list[tuple[str, str]]:
 # -- the builder ---------------------------------------------------------------------------
 
 
-def build_model(robot: Robot, controller: ControllerConfig = DEFAULT_CONTROLLER) -> SimModel:
+def build_model(robot: Robot, controller: ControllerConfig = DEFAULT_CONTROLLER, collision: str = "hulls") -> SimModel:
     """Build the MuJoCo model of ``robot`` (see the module docstring). ~5-20 ms."""
     import mujoco
 
@@ -284,7 +320,9 @@ def build_model(robot: Robot, controller: ControllerConfig = DEFAULT_CONTROLLER)
     generated = n_geom_bodies < 0.5 * max(n_mass_bodies, 1)
     geometry = "urdf"
     if generated:
-        if _mesh_capsules(spec, robot, n_mass_bodies):
+        if collision == "hulls" and _mesh_hulls(spec, robot, n_mass_bodies):
+            geometry = "mesh hulls"
+        elif _mesh_capsules(spec, robot, n_mass_bodies):
             geometry = "mesh capsules"
         else:
             _generate_capsules(spec, robot, kin, _shoulder_width(robot, kin))
