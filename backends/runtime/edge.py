@@ -375,7 +375,7 @@ class EdgeRuntime:
             if k * d0 < cg.k_min * d0 - 0.01:
                 diags.append(_diag(
                     "RUN-W001", Severity.WARNING,
-                    f"{cg.trajectory.gesture} would need {k * d0:.2f} s to fit the utterance ({speech:.2f} s); "
+                    f"{cg.trajectory.gesture} would have to last {k * d0:.2f} s to fit the speech ({speech:.2f} s); "
                     f"{self.robot.name} performs it in {cg.k_min * d0:.2f} s at the fastest{why}: slowed down",
                     "speak slower (wpm) or pick a shorter gesture"))
             k = cg.k_min
