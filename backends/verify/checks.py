@@ -274,19 +274,28 @@ def _contacts(sm, m, d, sim, step, tol, base):
 
     first: dict[tuple[str, str], tuple[float, float]] = {}
     worst: dict[tuple[str, str], float] = {}
+    qpos = sim.q
     for k in range(0, len(sim.times), step):
-        d.qpos[sm.qpos_adr] = sim.q[k]
+        d.qpos[sm.qpos_adr] = qpos[k]
         mujoco.mj_kinematics(m, d)
         mujoco.mj_collision(m, d)
-        for c in d.contact[: d.ncon]:
-            if -c.dist <= tol.collision_depth:
-                continue
-            pair = tuple(sorted((sm.geom_body[c.geom1], sm.geom_body[c.geom2])))
-            if -c.dist <= tol.collision_depth + base.get(pair, 0.0):
+        n = d.ncon
+        if not n:
+            continue
+        depth = -d.contact.dist[:n]  # struct-of-arrays views: no Python object per contact
+        deep = np.nonzero(depth > tol.collision_depth)[0]
+        if not len(deep):
+            continue
+        geoms = d.contact.geom[:n]
+        for c in deep:
+            b1, b2 = sm.geom_body[geoms[c, 0]], sm.geom_body[geoms[c, 1]]
+            pair = (b1, b2) if b1 <= b2 else (b2, b1)
+            dc = float(depth[c])
+            if dc <= tol.collision_depth + base.get(pair, 0.0):
                 continue  # touching at rest / at the start already: only deeper contact counts
             if pair not in first:
-                first[pair] = (float(sim.times[k]), -float(c.dist))
-            worst[pair] = max(worst.get(pair, 0.0), -float(c.dist))
+                first[pair] = (float(sim.times[k]), dc)
+            worst[pair] = max(worst.get(pair, 0.0), dc)
     return first, worst
 
 

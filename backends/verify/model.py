@@ -10,11 +10,11 @@
   constraints of mimic joints go with them (Pepper's 28 finger joints made stepping 4x
   slower);
 - collision shapes: the URDF's primitives where the model has them (the project's Pepper,
-  NAO and gestureBot); otherwise one capsule per link fitted to the model's own collision
-  meshes (``capsules.py``: example-robot-data's STL/COLLADA files); failing that, capsules
-  along the kinematic tree (each link to each child, ends pulled back so capsules of
-  consecutive links do not touch at the joint) plus a trunk capsule, sized from the
-  shoulder width;
+  NAO and gestureBot); otherwise one convex hull per link of the model's own collision
+  meshes (example-robot-data's STL/COLLADA files, read by ``capsules.py``), or with
+  ``collision="capsules"`` one capsule fitted per link; failing both, capsules along the
+  kinematic tree (each link to each child, ends pulled back so capsules of consecutive
+  links do not touch at the joint) plus a trunk capsule, sized from the shoulder width;
 - armature and damping on each driven joint (URDF has neither), scaled with the robot's
   mass;
 - one position actuator per driven joint, with ``kp = (M_ii + armature) * omega^2`` and
