@@ -206,7 +206,8 @@ def test_mujoco_render(rt, short, tmp_path):
     import imageio.v2 as imageio
 
     frames = imageio.mimread(out)
-    assert abs(len(frames) - round(p.schedule.end * 10)) <= 2 and frames[0].shape[:2] == (96, 128)
+    assert abs(len(frames) - round(p.schedule.end * 10)) <= 2
+    assert frames[0].shape[1] == 128 and frames[0].shape[0] >= 96  # the renderer adds a caption band
 
 
 # -- registry, speech ---------------------------------------------------------------------------------

@@ -199,12 +199,10 @@ class MujocoDriver(Driver):
         self.robot = get_robot(robot)
         self.realtime, self.render_path, self.size, self.fps = realtime, render, size, fps
         self.speech = speech or NullSpeech()
-        import os
-
-        # Offscreen rendering needs EGL, chosen when mujoco is first imported: set it
-        # before any import of mujoco (a desktop can still override with MUJOCO_GL).
-        os.environ.setdefault("MUJOCO_GL", "egl")
         try:
+            from laban.backends.verify.render import select_gl
+
+            select_gl()  # offscreen GL is chosen when mujoco is first imported: EGL unless set
             from laban.backends.verify.model import sim_model_for
         except ImportError as e:
             raise _err("RUN-E012", f"the mujoco driver needs laban.backends.verify: {e}") from None
@@ -232,19 +230,11 @@ class MujocoDriver(Driver):
         d.qpos[sm.qpos_adr] = q_ref[0]
         mujoco.mj_forward(m, d)
         per = max(1, int(round(self.FRAME / dt)))
-        frames, times, qs, lag = [], [], [], 0.0
-        renderer = cam = None
-        if self.render_path:
-            renderer = mujoco.Renderer(m, *self.size)
-            cam = mujoco.MjvCamera()
-            mujoco.mjv_defaultFreeCamera(m, cam)
-            cam.azimuth, cam.elevation = 180.0, -10.0  # facing the robot (it looks along +x)
-        next_frame = 0.0
+        times, qs, lag = [0.0], [d.qpos[sm.qpos_adr].copy()], 0.0
         speech_started = False
         t0 = time.perf_counter()
         for k0 in range(0, n, per):
-            now = k0 * dt
-            if not speech_started and now >= sc.speech_start:
+            if not speech_started and k0 * dt >= sc.speech_start:
                 self.speech.start(performance.text)
                 speech_started = True
             for k in range(k0, min(n, k0 + per)):
@@ -252,10 +242,6 @@ class MujocoDriver(Driver):
                 mujoco.mj_step(m, d)
             times.append(d.time)
             qs.append(d.qpos[sm.qpos_adr].copy())
-            if renderer is not None and d.time >= next_frame:
-                renderer.update_scene(d, cam)
-                frames.append(renderer.render().copy())
-                next_frame += 1.0 / self.fps
             if rt:
                 lag = max(lag, time.perf_counter() - t0 - d.time)
                 _sleep_until(t0, d.time)
@@ -263,12 +249,33 @@ class MujocoDriver(Driver):
             self.speech.start(performance.text)
         if rt:
             self.speech.wait()
-        q_ref_at, _ = reference(sm, tr, np.clip(np.asarray(times) - sc.motion_start, 0.0, None))
-        self.last = {"times": np.asarray(times), "q": np.asarray(qs), "q_ref": q_ref_at, "joints": list(sm.joints),
+        T, Qs = np.asarray(times), np.asarray(qs)
+        q_ref_at, _ = reference(sm, tr, np.clip(T - sc.motion_start, 0.0, None))
+        self.last = {"times": T, "q": Qs, "q_ref": q_ref_at, "joints": list(sm.joints),
                      "realtime_lag_max": lag, "wall": time.perf_counter() - t0}
-        if renderer is not None:
-            renderer.close()
-            self._write_video(frames)
+        if self.render_path:
+            self._render(performance, T, Qs, q_ref_at)
+
+    def _render(self, p: Any, T: Any, Q: Any, Q_ref: Any) -> None:
+        """The recorded states through the verification renderer (its camera, colours and
+        symbol captions), on the performance clock."""
+        from dataclasses import replace
+
+        import numpy as np
+
+        from laban.backends.trajectory import Keyframe
+        from laban.backends.verify.playback import SimResult
+        from laban.backends.verify.render import render_frames
+
+        shift = p.schedule.motion_start
+        tr = p.trajectory
+        if shift:
+            tr = replace(tr, keyframes=[Keyframe(k.time + shift, k.positions, k.symbols) for k in tr.keyframes])
+        zeros = np.zeros_like(Q)
+        sim = SimResult(T, Q_ref, zeros, Q, zeros, zeros, 0.0)
+        h, w = self.size
+        frames = render_frames(self.sm, tr, sim, list(np.arange(0.0, float(T[-1]), 1.0 / self.fps)), width=w, height=h)
+        self._write_video(frames)
 
     def _write_video(self, frames: list) -> None:
         try:
