@@ -35,6 +35,8 @@ from laban.lang.errors import Diagnostic, LabanError, Severity
 __all__ = ["compile_gesture", "compile_score", "DEFAULT_RATE"]
 
 DEFAULT_RATE = 50.0  # [Hz]
+MAX_DURATION = 3600.0  # [s] a gesture longer than an hour is a mistake (and gigabytes of samples)
+MAX_KEY_POSES = 20000
 WITHIN_FLOOR_DEG = 1.0
 _COL_GROUP = {"head": "head", "right_arm": "right_arm", "right_forearm": "right_arm",
               "left_arm": "left_arm", "left_forearm": "left_arm", "torso": "torso"}
@@ -97,6 +99,15 @@ def _retime(score: ir.Score, target_duration: float) -> ir.Score:
     cols = {c: tuple(replace(s, start=sc(s.start), duration=sc(s.duration)) for s in syms)
             for c, syms in score.columns.items()}
     return replace(score, columns=cols)
+
+
+def _check_size(score: ir.Score, timed: ir.TimedScore, rate: float) -> None:
+    dur = timed.duration
+    if not math.isfinite(dur) or dur > MAX_DURATION:
+        raise LabanError(Diagnostic(
+            "ROB-E008", Severity.ERROR,
+            f"{score.name} lasts {dur:.0f} s; gestures are limited to {MAX_DURATION:.0f} s ({dur * rate:.3g} samples at {rate:g} Hz)",
+            score.span, hint="check the durations (ms, or beats at the score's tempo)"))
 
 
 # -- reach queries (used by the nearest_reachable rule and the fidelity report) ------------
@@ -448,7 +459,11 @@ def compile_score(score: ir.Score, robot: Robot, *, rate: float = DEFAULT_RATE) 
         if col not in ir.COLUMNS:
             ctx.note("ROB-N006", Severity.NOTE, f"column {col!r} is not performed by robots", None)
     timed = _to_seconds(rewritten)
+    _check_size(score, timed, rate)
     kps = ir.key_poses(timed)
+    if len(kps) > MAX_KEY_POSES:
+        raise LabanError(Diagnostic("ROB-E008", Severity.ERROR,
+                                    f"{score.name}: {len(kps)} key poses; the limit is {MAX_KEY_POSES}", score.span))
     tm = score.timing
     originals = {(col, round(tm.to_seconds(r.symbol.end), 9)): r.symbol.value for (col, _), r in ctx.records.items()
                  if isinstance(r.symbol.value, Direction) and r.symbol.value.is_defined}
@@ -469,6 +484,10 @@ def compile_score(score: ir.Score, robot: Robot, *, rate: float = DEFAULT_RATE) 
                 f"{m.group} movement slowed from {m.slowed_from:.2f} s to {m.w1 - m.w0:.2f} s to respect "
                 f"{kin.joint_names[m.limit_joint]}'s limits ({robot.limits[kin.joint_names[m.limit_joint]].velocity:.2f} rad/s)",
                 getattr(s, "span", None), extra={"joint": kin.joint_names[m.limit_joint]}))
+    if new_end > MAX_DURATION * 4:  # slowing down for the limits may stretch a score, within reason
+        raise LabanError(Diagnostic("ROB-E008", Severity.ERROR,
+                                    f"{score.name}: {new_end:.0f} s after slowing down for {robot.name}'s limits",
+                                    score.span))
     times, Q, V = sample(moves, q_start, new_end, rate)
     out_idx = [kin.index[j] for j in robot.joints]
     keyframes = []

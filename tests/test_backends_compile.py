@@ -298,3 +298,9 @@ def test_head_pitch_only_on_a_user_robot(tmp_path, monkeypatch):
     j = t.joints.index("HeadPitch")
     assert t.keyframes[-1].positions[j] > 0.4  # nods down (pitch limit 0.61 rad)
     assert t.keyframes[-1].positions[t.joints.index("HeadYaw")] == 0.0
+
+
+def test_absurdly_long_gesture_is_an_error_not_gigabytes():
+    with pytest.raises(LabanError) as e:
+        compile_gesture(score(left_arm=[sym(0, 10**10, "left middle")]), "pepper")
+    assert e.value.diagnostics[0].code == "ROB-E008"
