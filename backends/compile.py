@@ -37,6 +37,7 @@ __all__ = ["compile_gesture", "compile_score", "DEFAULT_RATE"]
 DEFAULT_RATE = 50.0  # [Hz]
 MAX_DURATION = 3600.0  # [s] a gesture longer than an hour is a mistake (and gigabytes of samples)
 MAX_KEY_POSES = 20000
+MAX_SAMPLES = 1_000_000  # ~130 MB of positions + velocities for 17 joints
 WITHIN_FLOOR_DEG = 1.0
 _COL_GROUP = {"head": "head", "right_arm": "right_arm", "right_forearm": "right_arm",
               "left_arm": "left_arm", "left_forearm": "left_arm", "torso": "torso"}
@@ -103,10 +104,11 @@ def _retime(score: ir.Score, target_duration: float) -> ir.Score:
 
 def _check_size(score: ir.Score, timed: ir.TimedScore, rate: float) -> None:
     dur = timed.duration
-    if not math.isfinite(dur) or dur > MAX_DURATION:
+    if not math.isfinite(dur) or dur > MAX_DURATION or dur * rate > MAX_SAMPLES:
         raise LabanError(Diagnostic(
             "ROB-E008", Severity.ERROR,
-            f"{score.name} lasts {dur:.0f} s; gestures are limited to {MAX_DURATION:.0f} s ({dur * rate:.3g} samples at {rate:g} Hz)",
+            f"{score.name} lasts {dur:.0f} s ({dur * rate:.3g} samples at {rate:g} Hz); the limits are "
+            f"{MAX_DURATION:.0f} s and {MAX_SAMPLES:.0e} samples",
             score.span, hint="check the durations (ms, or beats at the score's tempo)"))
 
 
@@ -484,7 +486,7 @@ def compile_score(score: ir.Score, robot: Robot, *, rate: float = DEFAULT_RATE) 
                 f"{m.group} movement slowed from {m.slowed_from:.2f} s to {m.w1 - m.w0:.2f} s to respect "
                 f"{kin.joint_names[m.limit_joint]}'s limits ({robot.limits[kin.joint_names[m.limit_joint]].velocity:.2f} rad/s)",
                 getattr(s, "span", None), extra={"joint": kin.joint_names[m.limit_joint]}))
-    if new_end > MAX_DURATION * 4:  # slowing down for the limits may stretch a score, within reason
+    if new_end > MAX_DURATION * 4 or new_end * rate > 4 * MAX_SAMPLES:  # slowing down may stretch a score
         raise LabanError(Diagnostic("ROB-E008", Severity.ERROR,
                                     f"{score.name}: {new_end:.0f} s after slowing down for {robot.name}'s limits",
                                     score.span))
