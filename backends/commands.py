@@ -82,7 +82,7 @@ def cmd_compile(args: argparse.Namespace) -> int:
         sources: dict[str, str | None] = {}
         for d in traj.diagnostics:
             src = None
-            if d.span and d.span.file:
+            if d.span and d.span.file and not args.summary:  # --summary: one line per diagnostic
                 if d.span.file not in sources:
                     try:
                         with open(d.span.file, encoding="utf-8") as f:
