@@ -159,7 +159,6 @@ def test_naoqi_call_shape(rt, perf, delayed, case):
 
 
 def test_naoqi_without_the_sdk_is_a_clear_error():
-    pytest.importorskip("qi", reason=None) if False else None
     try:
         import qi  # noqa: F401
     except ImportError:

@@ -18,8 +18,9 @@ from dataclasses import dataclass, replace
 from typing import Any, Iterable, Sequence
 
 __all__ = [
-    "WordMark", "parse_word_marks", "estimate_utterance", "count_words", "find_trigger",
-    "stroke_pose", "min_scale", "scale_trajectory", "DEFAULT_WPM", "VELOCITY_MARGIN",
+    "WordMark", "parse_word_marks", "estimate_utterance", "utterance_end", "count_words", "find_trigger",
+    "stroke_pose", "stroke_keyframe", "min_scale", "scale_trajectory", "DEFAULT_WPM", "VELOCITY_MARGIN",
+    "ACCELERATION_MARGIN",
 ]
 
 DEFAULT_WPM = 150.0  # [words/min] a typical conversational TTS rate
