@@ -233,6 +233,23 @@ def test_no_server_listening_falls_back():
     assert p.source == "local" and "RUN-W003" in codes(p)
 
 
+def test_a_slow_server_costs_one_timeout_then_is_retried_later():
+    srv = _Scripted(_reply(WAVE), 200, 0.6)
+    try:
+        edge = EdgeRuntime("pepper", server=srv.url, server_timeout=0.2, server_retry=0.5, warm=False)
+        t0 = time.perf_counter()
+        for _ in range(3):
+            assert edge.perform("Thank you very much").source == "local"
+        assert time.perf_counter() - t0 < 0.6  # one timeout, then straight to the local engine
+        assert srv.requests <= 1 or time.perf_counter() - t0 > 0.5
+        time.sleep(0.6)
+        edge.client.timeout = 2.0
+        edge.client.close()
+        assert edge.perform("Thank you very much").source == "server"
+    finally:
+        srv.close()
+
+
 def test_with_the_real_service():
     uvicorn = pytest.importorskip("uvicorn")
     from laban.backends.runtime.server import create_app

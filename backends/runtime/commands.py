@@ -53,6 +53,7 @@ def _runtime_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--engine", default="default", help="local gesture engine: default or paper")
     p.add_argument("--no-speech", action="store_true", help="do not speak with espeak-ng even when it is installed")
     p.add_argument("--no-realtime", action="store_true", help="run the driver as fast as possible (tests, files)")
+    p.add_argument("--precompile", action="store_true", help="compile the whole gesture library at start-up")
 
 
 def cmd_serve(args: argparse.Namespace) -> int:
@@ -81,7 +82,7 @@ def _runtime(args: argparse.Namespace):
     from . import EdgeRuntime
 
     return EdgeRuntime(args.robot, engine=args.engine, seed=args.seed, wpm=args.wpm, server=args.server,
-                       server_timeout=args.server_timeout)
+                       server_timeout=args.server_timeout, precompile=args.precompile)
 
 
 def _driver(args: argparse.Namespace, robot, render: str | None = None):

@@ -136,14 +136,17 @@ class EdgeRuntime:
     scores' variation blocks). wpm: [words/min] for open-loop timing. rate: [Hz] of the
     trajectories. cache_size: compiled gestures kept (LRU). precompile: compile the whole
     library at start-up (True) or lazily (False). server: URL of `laban serve` to ask
-    first; server_timeout [s] before falling back to the local engine. max_stretch: cap on
+    first; server_timeout [s] before falling back to the local engine; server_retry [s]:
+    after a failure, how long the edge uses its local engine before asking again (so a
+    dead server costs one timeout, not one per sentence). max_stretch: cap on
     how much slower than compiled a gesture may be stretched (None = fit the utterance).
     """
 
     def __init__(self, robot: Any = "pepper", *, engine: str = "default", seed: int | None = None,
                  wpm: float = DEFAULT_WPM, rate: float = 50.0, cache_size: int = 256,
                  precompile: bool | Sequence[str] = False, server: str | None = None,
-                 server_timeout: float = 0.3, max_stretch: float | None = None, warm: bool = True) -> None:
+                 server_timeout: float = 0.3, server_retry: float = 5.0, max_stretch: float | None = None,
+                 warm: bool = True) -> None:
         from laban.backends.robots import get_robot
 
         if not (wpm > 0 and wpm < 2000):
@@ -160,6 +163,8 @@ class EdgeRuntime:
         self._lock = threading.RLock()  # the engine's history and the IK solver are not thread-safe
         self._gesturer = None
         self.client = None
+        self.server_retry = float(server_retry)
+        self._server_down_until = 0.0
         if server:
             from .client import GestureClient
 
@@ -257,7 +262,10 @@ class EdgeRuntime:
         """(selection dict, score, hash, source, diagnostics): the server's answer when a
         server is set and answers in time with a score that builds, else the local engine."""
         diags: list[Diagnostic] = []
-        if self.client is not None:
+        if self.client is not None and time.monotonic() < self._server_down_until:
+            diags.append(_diag("RUN-W003", Severity.WARNING,
+                               f"{self.client.url} failed recently: the local engine chose the gesture"))
+        elif self.client is not None:
             from .client import ServerUnavailable
 
             try:
@@ -267,6 +275,7 @@ class EdgeRuntime:
                 sel["rule"] = str(reply.get("rule") or "server")
                 return sel, score, h, "server", diags
             except ServerUnavailable as e:
+                self._server_down_until = time.monotonic() + self.server_retry
                 diags.append(_diag("RUN-W003", Severity.WARNING, f"{e}: the local engine chose the gesture"))
             except LabanError as e:
                 first = e.diagnostics[0] if e.diagnostics else None
