@@ -144,6 +144,8 @@ def test_every_robot_builds_a_model_at_rest_without_new_contacts(name):
     assert m.neq == 0 and m.nq == len(sm.joints)  # everything else frozen
     assert m.ngeom > 0
     assert np.all(sm.kp > 0) and np.all(sm.kv > 0)
+    # the project models keep their primitives; example-robot-data ones get hulls of their meshes
+    assert sm.geometry == ("urdf" if name in ("pepper", "nao", "gesturebot") else "mesh hulls")
     d = mujoco.MjData(m)
     d.qpos[sm.qpos_adr] = [robot.rest.get(j, 0.0) for j in sm.joints]
     flags = m.opt.disableflags
