@@ -153,6 +153,15 @@ def test_serve_and_edge_processes(tmp_path):
                 assert srv.poll() is None and time.time() < deadline, srv.stderr.read().decode()
                 time.sleep(0.2)
         assert health["status"] == "ok"
+        for junk in (b"\x00\xff garbage\r\n\r\n", b"POST /v1/gesture HTTP/1.1\r\nContent-Length: 99999999\r\n\r\n{",
+                     b"GET /" + b"a" * 70000 + b" HTTP/1.1\r\n\r\n"):  # not HTTP, a lying length, a huge line
+            with socket.create_connection(("127.0.0.1", port), timeout=5) as s:
+                s.sendall(junk)
+                try:
+                    s.recv(4096)
+                except OSError:
+                    pass
+        assert json.loads(urllib.request.urlopen(f"http://127.0.0.1:{port}/healthz", timeout=5).read())["status"] == "ok"
         out = tmp_path / "edge.jsonl"
         edge = subprocess.run([sys.executable, "-m", "laban.cli", "edge", "--server", f"http://127.0.0.1:{port}",
                                "--server-timeout", "5", "--driver", "jsonl", "-o", str(out), "--no-realtime"],
