@@ -12,7 +12,7 @@ import pytest
 from laban.stdlib_gestures import library
 from laban.stdlib_gestures.engine import check_gestures, load_index
 
-NOT_CHOSEN = {"dummy", "test", "initialize", "relax_hand", "look_at"}  # utilities, played by name
+NOT_CHOSEN = {"dummy", "test", "initialize", "relax_hand", "look_at", "away4"}  # utilities (away4: no movement), played by name
 
 
 @pytest.fixture(scope="module")
