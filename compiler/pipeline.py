@@ -17,6 +17,7 @@ from laban.compiler.lower import lower_score
 from laban.compiler.passes.context import PassContext
 from laban.compiler.passes.flatten import flatten
 from laban.compiler.passes.resolve import resolve
+from laban.compiler.passes.size import check_size
 from laban.compiler.passes.structure import apply_mirror, expand_repeats
 from laban.compiler.passes.validate import validate
 from laban.compiler.passes.variation import apply_variation
@@ -29,7 +30,7 @@ __all__ = [
     "score_from_document", "score_from_source", "load_score", "read_source",
 ]
 
-STRUCTURAL_PASSES = (resolve, expand_repeats, apply_mirror, apply_variation)
+STRUCTURAL_PASSES = (check_size, resolve, expand_repeats, apply_mirror, apply_variation)
 
 
 class ScoreSource(Protocol):
