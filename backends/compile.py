@@ -188,8 +188,8 @@ def _split_turn(robot: Robot, kin: Kinematics, deg: float) -> tuple[float | None
 def _solve_poses(robot: Robot, kin: Kinematics, table: SeedTable, kps: list[ir.KeyPose],
                  originals: dict[tuple[str, float], Direction], diags: list[Diagnostic],
                  reach: "_Reach | None" = None) -> list[_Pose]:
-    poses: list[_Pose] = []
-    q_prev = kin.rest.copy()
+    # Pass 1: targets of every key pose (turns applied, held pairs kept reachable).
+    plans = []
     clamped_reported = False
     for kp in kps:
         targets: dict[str, np.ndarray] = {}
@@ -222,12 +222,23 @@ def _solve_poses(robot: Robot, kin: Kinematics, table: SeedTable, kps: list[ir.K
             base = targets.get("head", np.array([1.0, 0.0, 0.0]))
             targets["head"] = _rot_z(base, head_deg)
             intended["head"] = _rot_z(intended.get("head", base), head_deg)
+        plans.append((kp, targets, intended, arriving, yaw, turn_to_head))
+    # Pass 2: per arm, the sequence of table solutions that moves the joints least.
+    arm_seeds = {side: _plan_arm(kin, table, side, [p[1] for p in plans]) for side in ("right", "left")}
+    # Pass 3: refine each key pose with placo, seeded by the plan.
+    poses: list[_Pose] = []
+    q_prev = kin.rest.copy()
+    for k, (kp, targets, intended, arriving, yaw, turn_to_head) in enumerate(plans):
         q_seed = q_prev.copy()
         fixed: list[str] = []
         if yaw is not None:
             q_seed[kin.index[robot.torso_yaw_joint]] = yaw
             fixed.append(robot.torso_yaw_joint)
-        _seed_from_table(kin, table, targets, q_seed, q_prev)
+        for side, seeds in arm_seeds.items():
+            if seeds[k] is not None:
+                idx, vals = seeds[k]
+                q_seed[idx] = np.where(np.isnan(vals), q_prev[idx], vals)
+        _seed_head(kin, table, targets, q_seed, q_prev)
         weights = _forearm_weights(robot, table, targets)
         q = kin.solve(q_seed, targets, fixed=fixed, posture=q_prev, iterations=8, tol=1e-5, weights=weights)
         need = {c for c in arriving if c in kin.segments}
@@ -236,6 +247,70 @@ def _solve_poses(robot: Robot, kin: Kinematics, table: SeedTable, kps: list[ir.K
         poses.append(_Pose(kp.time, q, targets, intended, achieved, arriving, turn_to_head))
         q_prev = q
     return poses
+
+
+def _plan_arm(kin: Kinematics, table: SeedTable, side: str,
+              targets_seq: list[dict[str, np.ndarray]]) -> list[tuple[list[int], np.ndarray] | None]:
+    """Choose, for every key pose, one of the table's equally good solutions of the arm
+    so that the whole gesture moves the joints least (a Viterbi pass; cost = the time the
+    largest joint change needs at its velocity limit). Pitfall 4 of the notes, solved over
+    the sequence rather than greedily: Pepper's elbow yaw is free on a straight arm, and a
+    greedy choice at the start pose could force a 3 rad swing at the next one.
+
+    Joints marked NaN (the elbow when only the upper arm has a target) keep the value
+    they have along the chosen path."""
+    up, fo = f"{side}_arm", f"{side}_forearm"
+    arm = table.arms.get(up)
+    n = len(targets_seq)
+    if arm is None:
+        return [None] * n
+    idx = [kin.index[j] for j in arm.joints]
+    vmax = np.array([kin.robot.limits[j].velocity for j in arm.joints])
+    layers: list[list[np.ndarray] | None] = []
+    for tg in targets_seq:
+        if up not in tg:
+            layers.append(None)
+            continue
+        u = nearest_index(tg[up])
+        if fo in tg and arm.pair_err is not None:
+            cands = [np.asarray(c, float) for c in (arm.pair_q.get((u, nearest_index(tg[fo]))) or arm.upper[u])]
+        else:
+            cands = []
+            for c in arm.upper[u]:
+                c = np.asarray(c, float).copy()
+                c[2:] = np.nan  # the forearm has no target: it keeps its bend
+                cands.append(c)
+        layers.append(cands or None)
+    # Viterbi over layers; states carry their resolved joint values (NaN filled on the path).
+    start = kin.rest[idx].copy()
+    states: list[tuple[float, np.ndarray, list]] = [(0.0, start, [])]
+    for layer in layers:
+        if layer is None:
+            states = [(c, v, path + [None]) for c, v, path in states]
+            continue
+        new_states = []
+        for cand in layer:
+            best = None
+            for cost, vals, path in states:
+                resolved = np.where(np.isnan(cand), vals, cand)
+                step = float(np.max(np.abs(resolved - vals) / vmax))
+                total = cost + step
+                if best is None or total < best[0]:
+                    best = (total, resolved, path + [resolved])
+            new_states.append(best)
+        states = new_states
+    _, _, path = min(states, key=lambda s: s[0])
+    return [None if v is None else (idx, v) for v in path]
+
+
+def _seed_head(kin: Kinematics, table: SeedTable, targets: dict[str, np.ndarray],
+               q_seed: np.ndarray, q_prev: np.ndarray) -> None:
+    if "head" in targets and table.head is not None:
+        idx = [kin.index[j] for j in table.head.joints]
+        cands = table.head.q[nearest_index(targets["head"])]
+        if cands:
+            prev = q_prev[idx]
+            q_seed[idx] = min(cands, key=lambda c: float(np.sum((np.asarray(c) - prev) ** 2)))
 
 
 def _forearm_weights(robot: Robot, table: SeedTable, targets: dict[str, np.ndarray]) -> dict[str, float] | None:
@@ -266,39 +341,6 @@ def _reachable_holds(reach: "_Reach", kp: ir.KeyPose, targets: dict[str, np.ndar
         new, f_old, f_new = reach.nearest(fo, st.value, upper)
         if new != st.value and f_old > angle_deg(VECTORS[DIR_INDEX[st.value]], VECTORS[DIR_INDEX[new]]) + f_new:
             targets[fo] = VECTORS[DIR_INDEX[new]].copy()
-
-
-def _seed_from_table(kin: Kinematics, table: SeedTable, targets: dict[str, np.ndarray],
-                     q_seed: np.ndarray, q_prev: np.ndarray) -> None:
-    """Write into ``q_seed`` the table solution nearest to the previous pose (pitfall 4:
-    redundant joints would otherwise jump between equally good solutions)."""
-    for side in ("right", "left"):
-        up, fo = f"{side}_arm", f"{side}_forearm"
-        if up not in targets:
-            continue
-        arm = table.arms[up]
-        idx = [kin.index[j] for j in arm.joints]
-        u = nearest_index(targets[up])
-        if fo in targets and arm.pair_err is not None:
-            cands = arm.pair_q.get((u, nearest_index(targets[fo]))) or arm.upper[u]
-            keep_elbow = False
-        else:
-            cands = arm.upper[u]
-            keep_elbow = True
-        if not cands:
-            continue
-        prev = q_prev[idx]
-        best = min(cands, key=lambda c: float(np.sum((np.asarray(c) - prev) ** 2)))
-        best = np.asarray(best, float)
-        if keep_elbow:
-            best[2:] = prev[2:]  # the forearm has no target: it keeps its previous bend
-        q_seed[idx] = best
-    if "head" in targets and table.head is not None:
-        idx = [kin.index[j] for j in table.head.joints]
-        cands = table.head.q[nearest_index(targets["head"])]
-        if cands:
-            prev = q_prev[idx]
-            q_seed[idx] = min(cands, key=lambda c: float(np.sum((np.asarray(c) - prev) ** 2)))
 
 
 def _collision_diagnostics(robot: Robot, kin: Kinematics, poses: list[_Pose], diags: list[Diagnostic]) -> None:

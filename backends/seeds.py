@@ -228,7 +228,7 @@ def _build_arm(kin, side: str) -> ArmTable:
             pair_err[u, f] = (win[0], win[1])
             if best_f >= _COLLISION_PENALTY:
                 table.colliding.append((u, f))
-            table.pair_q[(u, f)] = _distinct([(p, c[2]) for p, c in pen], best_f, idx, keep=2, min_dist=0.4)
+            table.pair_q[(u, f)] = _distinct([(p, c[2]) for p, c in pen], best_f, idx, keep=4, min_dist=0.3)
     table.pair_err = pair_err
     return table
 
