@@ -12,6 +12,8 @@ in front of the chest).
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 import pinocchio as pin
 
@@ -97,12 +99,14 @@ class SelfCollision:
         return out
 
 
-_CACHE: dict[int, tuple[Robot, SelfCollision]] = {}
+_CACHE: dict[tuple[int, int], tuple[Robot, SelfCollision]] = {}
 
 
 def self_collision_for(robot: Robot, joint_names: list[str]) -> SelfCollision:
-    hit = _CACHE.get(id(robot))
+    """Cached per robot and thread (pinocchio's data objects are scratch space)."""
+    key = (id(robot), threading.get_ident())
+    hit = _CACHE.get(key)
     if hit is None or hit[0] is not robot:
         hit = (robot, SelfCollision(robot, joint_names))
-        _CACHE[id(robot)] = hit
+        _CACHE[key] = hit
     return hit[1]

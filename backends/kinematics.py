@@ -19,6 +19,7 @@ Design notes (see ``docs/backends.md`` and the measurements in ROBOTICS_NOTES):
 from __future__ import annotations
 
 import math
+import threading
 from dataclasses import dataclass
 from typing import Iterable, Mapping, Sequence
 
@@ -51,7 +52,8 @@ class _SegmentModel:
 
 
 class Kinematics:
-    """placo robot + solver for one :class:`Robot`; not thread-safe (one per thread)."""
+    """placo robot + solver for one :class:`Robot`; not thread-safe: use
+    :func:`kinematics_for`, which keeps one per thread."""
 
     def __init__(self, robot: Robot):
         self.robot = robot
@@ -295,13 +297,15 @@ def _cross_norm(a: np.ndarray, b: np.ndarray) -> float:
     return math.sqrt((a1 * b2 - a2 * b1) ** 2 + (a2 * b0 - a0 * b2) ** 2 + (a0 * b1 - a1 * b0) ** 2)
 
 
-_CACHE: dict[int, tuple[Robot, Kinematics]] = {}
+_CACHE: dict[tuple[int, int], tuple[Robot, Kinematics]] = {}
 
 
 def kinematics_for(robot: Robot) -> Kinematics:
-    """The cached :class:`Kinematics` of a robot (built once per process and Robot)."""
-    hit = _CACHE.get(id(robot))
+    """The cached :class:`Kinematics` of a robot, one per thread (a placo solver holds
+    state: concurrent compiles, e.g. in the gesture service, must not share one)."""
+    key = (id(robot), threading.get_ident())
+    hit = _CACHE.get(key)
     if hit is None or hit[0] is not robot:
         hit = (robot, Kinematics(robot))
-        _CACHE[id(robot)] = hit  # holding the robot keeps its id unique
+        _CACHE[key] = hit  # holding the robot keeps its id unique
     return hit[1]

@@ -6,6 +6,7 @@ import csv
 import io
 import json
 import math
+import sys
 from pathlib import Path
 
 import pytest
@@ -304,3 +305,21 @@ def test_absurdly_long_gesture_is_an_error_not_gigabytes():
     with pytest.raises(LabanError) as e:
         compile_gesture(score(left_arm=[sym(0, 10**10, "left middle")]), "pepper")
     assert e.value.diagnostics[0].code == "ROB-E008"
+
+
+def test_concurrent_compiles_agree():
+    """The gesture service compiles from several threads: each gets its own solver."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    scores = [score(left_arm=[sym(0, 500, d)], head=[sym(0, 500, "right_forward middle")])
+              for d in ("left high", "forward middle", "left_forward low", "place high")] * 3
+    serial = [compile_gesture(s, "pepper").keyframes[-1].positions for s in scores]
+    old = sys.getswitchinterval()
+    sys.setswitchinterval(1e-6)  # switch threads often: a shared solver then visibly corrupts poses
+    try:
+        with ThreadPoolExecutor(4) as ex:
+            parallel = list(ex.map(lambda s: compile_gesture(s, "pepper").keyframes[-1].positions, scores))
+    finally:
+        sys.setswitchinterval(old)
+    for a, b in zip(serial, parallel):
+        assert a == pytest.approx(b, abs=1e-6)
