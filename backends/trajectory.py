@@ -12,9 +12,8 @@ from __future__ import annotations
 import csv
 import io
 import json
-import math
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any
 
 from laban.lang.errors import Diagnostic, LabanError, Severity
 
