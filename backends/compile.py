@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 
 from laban.backends.kinematics import UNREACHABLE_FOREARM_WEIGHT, Kinematics, kinematics_for
-from laban.backends.motion import Move, plan_timing, sample
+from laban.backends.motion import Move, evaluate, plan_timing, sample
 from laban.backends.rewrite import RewriteContext, SymbolRecord, apply_rules
 from laban.backends.robots import Robot, get_robot
 from laban.backends.seeds import DIRECTIONS, DIR_INDEX, VECTORS, SeedTable, angle_deg, nearest_index, seed_table
@@ -535,10 +535,14 @@ def compile_score(score: ir.Score, robot: Robot, *, rate: float = DEFAULT_RATE) 
     times, Q, V = sample(moves, q_start, new_end, rate)
     out_idx = [kin.index[j] for j in robot.joints]
     keyframes = []
-    for p in poses:
+    # Key frame positions are the trajectory's own values at those times: a group that
+    # does not move at a key pose shows where it holds, not a re-solved equivalent.
+    kf_times = np.array([warp(p.time) for p in poses])
+    kf_q, _ = evaluate(moves, q_start, kf_times)
+    for p, t_kf, q_kf in zip(poses, kf_times, kf_q):
         syms = tuple({"column": c, "value": str(s.value), "line": s.span.line if s.span else None,
                       "col": s.span.col if s.span else None} for c, s in p.arriving.items())
-        keyframes.append(Keyframe(warp(p.time), tuple(float(x) for x in p.q[out_idx]), syms))
+        keyframes.append(Keyframe(float(t_kf), tuple(float(x) for x in q_kf[out_idx]), syms))
     if not keyframes or keyframes[0].time > 1e-12:
         keyframes.insert(0, Keyframe(0.0, tuple(float(x) for x in q_start[out_idx]), ()))
     fidelity = _fidelity(robot, reach, ctx.records, score, poses, warp)

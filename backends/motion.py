@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["Move", "plan_timing", "sample", "PEAK_VEL", "PEAK_ACC"]
+__all__ = ["Move", "plan_timing", "sample", "evaluate", "PEAK_VEL", "PEAK_ACC"]
 
 PEAK_VEL = 1.875
 PEAK_ACC = 5.773502691896258  # 10 / sqrt(3)
@@ -106,6 +106,13 @@ def sample(moves: list[Move], q_start: np.ndarray, end: float, rate: float) -> t
     times = np.arange(n) / rate
     if end - times[-1] > 1e-6:
         times = np.append(times, end)
+    Q, V = evaluate(moves, q_start, times)
+    return times, Q, V
+
+
+def evaluate(moves: list[Move], q_start: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Positions and velocities of every joint at the given (warped) times [s]."""
+    times = np.asarray(times, dtype=float)
     Q = np.tile(q_start, (len(times), 1))
     V = np.zeros_like(Q)
     by_group: dict[str, list[Move]] = {}
@@ -127,4 +134,4 @@ def sample(moves: list[Move], q_start: np.ndarray, end: float, rate: float) -> t
             dq = m.q1 - m.q0
             Q[np.ix_(inside, m.idx)] = m.q0 + np.outer(s, dq)
             V[np.ix_(inside, m.idx)] = np.outer(ds / T, dq)
-    return times, Q, V
+    return Q, V
