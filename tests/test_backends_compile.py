@@ -323,3 +323,15 @@ def test_concurrent_compiles_agree():
         sys.setswitchinterval(old)
     for a, b in zip(serial, parallel):
         assert a == pytest.approx(b, abs=1e-6)
+
+
+def test_keyframes_lie_on_the_trajectory(traj):
+    import numpy as np
+
+    t = compile_gesture(score(left_arm=[sym(0, 500, "left high"), sym(500, 500, "forward middle")],
+                              right_forearm=[sym(0, 700, "forward middle")]), "pepper", rate=1000)
+    times = np.array(t.times)
+    for k in t.keyframes:
+        i = int(np.argmin(np.abs(times - k.time)))
+        assert abs(times[i] - k.time) <= 0.0005 + 1e-9
+        assert np.allclose(t.positions[i], k.positions, atol=5e-3)
