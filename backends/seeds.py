@@ -222,11 +222,12 @@ def _build_arm(kin, side: str) -> ArmTable:
             ok = [c for c in cands if c[0] <= upper_floor[u] + _TIE_DEG] or cands
             # Prefer solutions free of self-collision (models with collision shapes): a
             # colliding one competes as if it were _COLLISION_PENALTY degrees worse.
-            pen = [(c[1] + (_COLLISION_PENALTY if sc.collides(c[2]) else 0.0), c) for c in ok]
+            hits = [sc.collides(c[2]) for c in ok]
+            pen = [(c[1] + (_COLLISION_PENALTY if hit else 0.0), c) for c, hit in zip(ok, hits)]
             best_f = min(p for p, _ in pen)
             win = min((c for p, c in pen if p <= best_f + 1e-9), key=lambda c: c[0])
             pair_err[u, f] = (win[0], win[1])
-            if best_f >= _COLLISION_PENALTY:
+            if all(hits):
                 table.colliding.append((u, f))
             table.pair_q[(u, f)] = _distinct([(p, c[2]) for p, c in pen], best_f, idx, keep=4, min_dist=0.3)
     table.pair_err = pair_err
