@@ -60,7 +60,7 @@ def cmd_robots(args: argparse.Namespace) -> int:
 
 def cmd_compile(args: argparse.Namespace) -> int:
     from laban.backends.compile import DEFAULT_RATE, compile_gesture
-    from laban.lang.errors import render
+    from laban.lang.errors import render_from_files
 
     source = args.source
     if source == "-":
@@ -78,17 +78,7 @@ def cmd_compile(args: argparse.Namespace) -> int:
                 print(traj.summary(), file=sys.stderr)
         else:
             sys.stdout.write(text if text.endswith("\n") else text + "\n")
-    if not args.quiet:
-        sources: dict[str, str | None] = {}
-        for d in traj.diagnostics:
-            src = None
-            if d.span and d.span.file and not args.summary:  # --summary: one line per diagnostic
-                if d.span.file not in sources:
-                    try:
-                        with open(d.span.file, encoding="utf-8") as f:
-                            sources[d.span.file] = f.read()
-                    except OSError:
-                        sources[d.span.file] = None
-                src = sources[d.span.file]
-            print(render(d, src), file=sys.stderr)
+    if not args.quiet and traj.diagnostics:
+        # --summary: one line per diagnostic, no excerpts
+        print(render_from_files(traj.diagnostics, excerpts=not args.summary), file=sys.stderr)
     return 0

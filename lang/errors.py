@@ -20,7 +20,7 @@ from typing import Iterable
 
 from laban.lang.spans import Span
 
-__all__ = ["Severity", "Diagnostic", "LabanError", "render", "render_all", "excerpt"]
+__all__ = ["Severity", "Diagnostic", "LabanError", "render", "render_all", "render_from_files", "excerpt"]
 
 
 class Severity(str, Enum):
@@ -99,3 +99,19 @@ def render(d: Diagnostic, source: str | None = None) -> str:
 def render_all(diags: Iterable[Diagnostic], sources: dict[str, str] | None = None) -> str:
     sources = sources or {}
     return "\n".join(render(d, sources.get(d.span.file) if d.span else None) for d in diags)
+
+
+def render_from_files(diags: Iterable[Diagnostic], *, excerpts: bool = True) -> str:
+    """Render diagnostics, reading each named source file once for the caret excerpt
+    (a file that cannot be read just loses its excerpt)."""
+    sources: dict[str, str] = {}
+    if excerpts:
+        for d in diags:
+            f = d.span.file if d.span else None
+            if f and f not in sources:
+                try:
+                    with open(f, encoding="utf-8") as fh:
+                        sources[f] = fh.read()
+                except (OSError, UnicodeDecodeError):
+                    sources[f] = None  # type: ignore[assignment]
+    return render_all(diags, {k: v for k, v in sources.items() if v is not None})

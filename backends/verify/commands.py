@@ -62,20 +62,10 @@ class _Progress:
 
 
 def _print_diags(rep) -> None:
-    from laban.lang.errors import render
+    from laban.lang.errors import render_from_files
 
-    sources: dict[str, str | None] = {}
-    for d in rep.diagnostics:
-        src = None
-        if d.span and d.span.file:
-            if d.span.file not in sources:
-                try:
-                    with open(d.span.file, encoding="utf-8") as f:
-                        sources[d.span.file] = f.read()
-                except OSError:
-                    sources[d.span.file] = None
-            src = sources[d.span.file]
-        print(render(d, src), file=sys.stderr)
+    if rep.diagnostics:
+        print(render_from_files(rep.diagnostics), file=sys.stderr)
 
 
 def cmd_verify(args: argparse.Namespace) -> int:
