@@ -16,7 +16,8 @@ from laban.lang.spans import Span
 
 __all__ = [
     "HOLD", "Hold", "Slot", "PoseNode", "RestNode", "StaffEntryNode", "StaffNode", "PlayNode",
-    "UseNode", "RepeatNode", "MirrorNode", "VaryNode", "ChooseNode", "Seq", "Node", "ScoreTree",
+    "UseNode", "RepeatNode", "MirrorNode", "VaryNode", "ChooseNode", "Seq", "Node", "ScoreTree", "map_bodies",
+    "with_body",
 ]
 
 
@@ -127,3 +128,25 @@ class ScoreTree:
     body: Seq
     span: Span | None = field(default=None, compare=False)
     initial_spans: Mapping[str, Span] = field(default_factory=dict, compare=False)
+
+
+def map_bodies(n: Node, fn) -> Node:
+    """``n`` with ``fn`` applied to each body it contains (a Seq's items are not bodies:
+    a Seq maps to itself with ``fn`` applied to it). Leaves are returned unchanged. The
+    one place that knows which nodes hold bodies, for passes that rewrite one kind of
+    node and pass the rest through."""
+    if isinstance(n, Seq):
+        return fn(n)
+    if isinstance(n, RepeatNode):
+        return RepeatNode(n.count, fn(n.body), n.span)
+    if isinstance(n, MirrorNode):
+        return MirrorNode(fn(n.body), n.span)
+    if isinstance(n, VaryNode):
+        return VaryNode(n.jitter, n.amplitude, fn(n.body), n.span)
+    if isinstance(n, ChooseNode):
+        return ChooseNode(tuple(fn(a) for a in n.alternatives), n.span)
+    return n
+
+
+def with_body(tree: "ScoreTree", body: Seq) -> "ScoreTree":
+    return ScoreTree(tree.name, tree.meta, tree.timing, tree.initial, tree.phrases, body, tree.span, tree.initial_spans)

@@ -16,8 +16,7 @@ __all__ = ["resolve", "convert_units"]
 
 
 def resolve(tree: t.ScoreTree, ctx: PassContext) -> t.ScoreTree:
-    body = _resolve_seq(tree.body, tree, ctx, (("score", tree.name),))
-    return t.ScoreTree(tree.name, tree.meta, tree.timing, tree.initial, tree.phrases, body, tree.span, tree.initial_spans)
+    return t.with_body(tree, _resolve_seq(tree.body, tree, ctx, (("score", tree.name),)))
 
 
 def _resolve_seq(seq: t.Seq, owner: t.ScoreTree, ctx: PassContext, stack: tuple) -> t.Seq:
@@ -56,17 +55,7 @@ def _resolve(n: t.Node, owner: t.ScoreTree, ctx: PassContext, stack: tuple) -> t
         except ValueError as e:
             ctx.diagnostics.append(Diagnostic("LAB-E113", Severity.ERROR, f"cannot use '{n.name}': {e}", n.span))
             return t.Seq((), n.span)
-    if isinstance(n, t.Seq):
-        return _resolve_seq(n, owner, ctx, stack)
-    if isinstance(n, t.RepeatNode):
-        return t.RepeatNode(n.count, _resolve_seq(n.body, owner, ctx, stack), n.span)
-    if isinstance(n, t.MirrorNode):
-        return t.MirrorNode(_resolve_seq(n.body, owner, ctx, stack), n.span)
-    if isinstance(n, t.VaryNode):
-        return t.VaryNode(n.jitter, n.amplitude, _resolve_seq(n.body, owner, ctx, stack), n.span)
-    if isinstance(n, t.ChooseNode):
-        return t.ChooseNode(tuple(_resolve_seq(a, owner, ctx, stack) for a in n.alternatives), n.span)
-    return n
+    return t.map_bodies(n, lambda s: _resolve_seq(s, owner, ctx, stack))
 
 
 def _cycle(stack: tuple, key: tuple) -> str:
@@ -99,15 +88,5 @@ def map_durations(seq: t.Seq, fn) -> t.Seq:
         if isinstance(n, t.StaffNode):
             cols = tuple((c, tuple(t.StaffEntryNode(e.value, fn(e.duration), None if e.at is None else (fn(e.at) if e.at else e.at), e.span) for e in es)) for c, es in n.columns)
             return t.StaffNode(cols, n.span)
-        if isinstance(n, t.Seq):
-            return map_durations(n, fn)
-        if isinstance(n, t.RepeatNode):
-            return t.RepeatNode(n.count, map_durations(n.body, fn), n.span)
-        if isinstance(n, t.MirrorNode):
-            return t.MirrorNode(map_durations(n.body, fn), n.span)
-        if isinstance(n, t.VaryNode):
-            return t.VaryNode(n.jitter, n.amplitude, map_durations(n.body, fn), n.span)
-        if isinstance(n, t.ChooseNode):
-            return t.ChooseNode(tuple(map_durations(a, fn) for a in n.alternatives), n.span)
-        return n
+        return t.map_bodies(n, lambda s: map_durations(s, fn))
     return t.Seq(tuple(m(n) for n in seq.items), seq.span)

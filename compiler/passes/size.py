@@ -73,5 +73,4 @@ def check_size(tree: t.ScoreTree, ctx: PassContext) -> t.ScoreTree:
         f"score '{tree.name}' expands to {total:,} symbols (the limit is {MAX_SYMBOLS:,})",
         getattr(culprit, "span", None) or tree.span,
         "a gesture has tens of symbols; check the repeat counts and phrases that play each other"))
-    return t.ScoreTree(tree.name, tree.meta, tree.timing, tree.initial, tree.phrases, t.Seq((), tree.body.span),
-                       tree.span, tree.initial_spans)
+    return t.with_body(tree, t.Seq((), tree.body.span))

@@ -10,10 +10,6 @@ from laban.lang.directions import Direction
 __all__ = ["expand_repeats", "apply_mirror", "mirror_value", "mirror_seq"]
 
 
-def _rebuild(tree: t.ScoreTree, body: t.Seq) -> t.ScoreTree:
-    return t.ScoreTree(tree.name, tree.meta, tree.timing, tree.initial, tree.phrases, body, tree.span, tree.initial_spans)
-
-
 def expand_repeats(tree: t.ScoreTree, ctx: PassContext) -> t.ScoreTree:
     """``repeat N { body }`` -> body, N times."""
 
@@ -24,21 +20,10 @@ def expand_repeats(tree: t.ScoreTree, ctx: PassContext) -> t.ScoreTree:
                 inner = seq(n.body)
                 out.extend(inner for _ in range(n.count))
             else:
-                out.append(node(n))
+                out.append(t.map_bodies(n, seq))
         return t.Seq(tuple(out), s.span)
 
-    def node(n):
-        if isinstance(n, t.Seq):
-            return seq(n)
-        if isinstance(n, t.MirrorNode):
-            return t.MirrorNode(seq(n.body), n.span)
-        if isinstance(n, t.VaryNode):
-            return t.VaryNode(n.jitter, n.amplitude, seq(n.body), n.span)
-        if isinstance(n, t.ChooseNode):
-            return t.ChooseNode(tuple(seq(a) for a in n.alternatives), n.span)
-        return n
-
-    return _rebuild(tree, seq(tree.body))
+    return t.with_body(tree, seq(tree.body))
 
 
 def mirror_value(v):
@@ -56,17 +41,9 @@ def mirror_seq(s: t.Seq) -> t.Seq:
         if isinstance(n, t.StaffNode):
             cols = tuple((MIRROR_COLUMN.get(c, c), tuple(t.StaffEntryNode(mirror_value(e.value), e.duration, e.at, e.span) for e in es)) for c, es in n.columns)
             return t.StaffNode(cols, n.span)
-        if isinstance(n, t.Seq):
-            return mirror_seq(n)
         if isinstance(n, t.MirrorNode):
             return n.body  # mirror of a mirror is the original
-        if isinstance(n, t.RepeatNode):
-            return t.RepeatNode(n.count, mirror_seq(n.body), n.span)
-        if isinstance(n, t.VaryNode):
-            return t.VaryNode(n.jitter, n.amplitude, mirror_seq(n.body), n.span)
-        if isinstance(n, t.ChooseNode):
-            return t.ChooseNode(tuple(mirror_seq(a) for a in n.alternatives), n.span)
-        return n
+        return t.map_bodies(n, mirror_seq)
 
     return t.Seq(tuple(node(n) for n in s.items), s.span)
 
@@ -74,20 +51,8 @@ def mirror_seq(s: t.Seq) -> t.Seq:
 def apply_mirror(tree: t.ScoreTree, ctx: PassContext) -> t.ScoreTree:
     """Replace every ``mirror { body }`` by the reflected body."""
 
-    def node(n):
-        if isinstance(n, t.MirrorNode):
-            return seq(mirror_seq(n.body))
-        if isinstance(n, t.Seq):
-            return seq(n)
-        if isinstance(n, t.RepeatNode):
-            return t.RepeatNode(n.count, seq(n.body), n.span)
-        if isinstance(n, t.VaryNode):
-            return t.VaryNode(n.jitter, n.amplitude, seq(n.body), n.span)
-        if isinstance(n, t.ChooseNode):
-            return t.ChooseNode(tuple(seq(a) for a in n.alternatives), n.span)
-        return n
-
     def seq(s: t.Seq) -> t.Seq:
-        return t.Seq(tuple(node(n) for n in s.items), s.span)
+        return t.Seq(tuple(seq(mirror_seq(n.body)) if isinstance(n, t.MirrorNode) else t.map_bodies(n, seq)
+                           for n in s.items), s.span)
 
-    return _rebuild(tree, seq(tree.body))
+    return t.with_body(tree, seq(tree.body))

@@ -90,5 +90,4 @@ def apply_variation(tree: t.ScoreTree, ctx: PassContext) -> t.ScoreTree:
     def top_seq(s: t.Seq) -> t.Seq:
         return t.Seq(tuple(top(n) for n in s.items), s.span)
 
-    body = top_seq(tree.body)
-    return t.ScoreTree(tree.name, tree.meta, tree.timing, tree.initial, tree.phrases, body, tree.span, tree.initial_spans)
+    return t.with_body(tree, top_seq(tree.body))
