@@ -90,6 +90,19 @@ def _refuse_overwrite(path: Path, force: bool) -> None:
                                     "pass --force to replace it, or choose another -o path"))
 
 
+def _emit(text: str, output: str | None, force: bool) -> None:
+    """Write ``text`` to ``output`` (atomically, never over an existing file unless
+    ``force``), or to stdout."""
+    text = text if text.endswith("\n") else text + "\n"
+    if output:
+        out = Path(output)
+        _refuse_overwrite(out, force)
+        write_atomic(out, text)
+        print(f"wrote {out}", file=sys.stderr)
+    else:
+        sys.stdout.write(text)
+
+
 def cmd_fmt(args) -> int:
     from laban.lang.errors import LabanError, render_all
     from laban.lang.formatter import format_source
@@ -196,14 +209,7 @@ def cmd_import(args) -> int:
     if diags:
         src = path.read_text(encoding="utf-8", errors="replace")
         print(render_all(diags, {str(path): src, path.name: src}), file=sys.stderr)
-    text = f"# Imported by `laban import` from {path.name}.\n" + text
-    if args.output:
-        out = Path(args.output)
-        _refuse_overwrite(out, args.force)
-        write_atomic(out, text)
-        print(f"wrote {out}", file=sys.stderr)
-    else:
-        sys.stdout.write(text)
+    _emit(f"# Imported by `laban import` from {path.name}.\n" + text, args.output, args.force)
     return 0
 
 
@@ -213,12 +219,5 @@ def cmd_export(args) -> int:
 
     text, filename, lib_name = read_source(args.path)
     score = score_from_source(text, filename, args.name or lib_name, seed=None)
-    out_text = export_json(score, fmt="v1" if args.to.endswith("v1") else "keyframes")
-    if args.output:
-        out = Path(args.output)
-        _refuse_overwrite(out, args.force)
-        write_atomic(out, out_text)
-        print(f"wrote {out}", file=sys.stderr)
-    else:
-        sys.stdout.write(out_text if out_text.endswith("\n") else out_text + "\n")
+    _emit(export_json(score, fmt="v1" if args.to.endswith("v1") else "keyframes"), args.output, args.force)
     return 0
