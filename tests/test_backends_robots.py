@@ -54,7 +54,10 @@ def test_own_urdfs_are_mesh_free_and_attributed(name):
 def test_example_robot_data_models_are_referenced_and_stripped(name):
     r = get_robot(name)
     assert "example-robot-data" in str(r.urdf_path)
-    assert not str(r.urdf_path).startswith(str(ROOT))  # referenced in place, not copied
+    # referenced in place in the installed package (which may sit in a venv inside the
+    # repository), never copied into the project's own robot folders
+    assert "site-packages" in r.urdf_path.parts or "dist-packages" in r.urdf_path.parts
+    assert not list((ROOT / "backends" / "robots").rglob(r.urdf_path.name))
     assert "package://" not in r.urdf_text() or "<mesh" not in r.urdf_text()
     assert "<mesh" not in r.urdf_text()
 
