@@ -23,7 +23,8 @@ from typing import Any
 import numpy as np
 
 from laban.backends.kinematics import UNREACHABLE_FOREARM_WEIGHT, Kinematics, kinematics_for
-from laban.backends.motion import Move, evaluate, plan_timing, sample
+from laban.backends.motion import Move, evaluate, sample
+from laban.backends.paths import avoid_collisions
 from laban.backends.rewrite import RewriteContext, SymbolRecord, apply_rules
 from laban.backends.robots import Robot, get_robot
 from laban.backends.seeds import DIRECTIONS, DIR_INDEX, VECTORS, SeedTable, angle_deg, nearest_index, seed_table
@@ -403,6 +404,24 @@ def _moves(robot: Robot, kin: Kinematics, timed: ir.TimedScore, poses: list[_Pos
     return moves
 
 
+def _staging_diagnostics(robot: Robot, staged: list, diags: list[Diagnostic]) -> None:
+    """ROB-W006: a move staged to avoid self-collision took longer; ROB-W007: the motion
+    between two key poses still collides (no staged variant is free)."""
+    for m, name, excess, before, after in staged:
+        span = getattr(m.cause, "span", None)
+        if name is not None and after > before + 1e-3:
+            diags.append(Diagnostic(
+                "ROB-W006", Severity.WARNING,
+                f"{m.group} movement staged ({name}) to avoid self-collision on {robot.name}: "
+                f"{before:.2f} s -> {after:.2f} s", span, extra={"strategy": name}))
+        if excess > 0:
+            diags.append(Diagnostic(
+                "ROB-W007", Severity.WARNING,
+                f"{m.group} movement sweeps through the body on {robot.name} (about {excess * 1000 + 4:.0f} mm deep)"
+                + (f" even staged ({name})" if name else "") + "; no collision-free staging found",
+                span, extra={"depth_m": round(excess, 4)}))
+
+
 # -- fidelity ----------------------------------------------------------------------------------
 
 
@@ -519,14 +538,16 @@ def compile_score(score: ir.Score, robot: Robot, *, rate: float = DEFAULT_RATE) 
     end = max([timed.duration, score.timing.to_seconds(score.duration)] + [p.time for p in poses])  # dropped columns keep their time
     vmax = np.array([robot.limits[j].velocity for j in kin.joint_names])
     amax = np.array([robot.limits[j].acceleration for j in kin.joint_names])
-    warp, new_end = plan_timing(moves, end, vmax, amax)
+    moves, warp, new_end, staged = avoid_collisions(robot, kin, moves, q_start, end, vmax, amax)
+    _staging_diagnostics(robot, staged, diags)
     for m in moves:
-        if m.slowed_from is not None and m.limit_joint is not None:
+        if m.slowed_from is not None and m.limit_joint is not None and m.staged is None:
             s = m.cause
             diags.append(Diagnostic(
                 "ROB-W002", Severity.WARNING,
                 f"{m.group} movement slowed from {m.slowed_from:.2f} s to {m.w1 - m.w0:.2f} s to respect "
-                f"{kin.joint_names[m.limit_joint]}'s limits ({robot.limits[kin.joint_names[m.limit_joint]].velocity:.2f} rad/s)",
+                f"{kin.joint_names[m.limit_joint]}'s limits ({robot.limits[kin.joint_names[m.limit_joint]].velocity:.2f} rad/s, "
+                f"{robot.limits[kin.joint_names[m.limit_joint]].acceleration:.0f} rad/s^2)",
                 getattr(s, "span", None), extra={"joint": kin.joint_names[m.limit_joint]}))
     if new_end > MAX_DURATION * 4 or new_end * rate > 4 * MAX_SAMPLES:  # slowing down may stretch a score
         raise LabanError(Diagnostic("ROB-E008", Severity.ERROR,

@@ -40,6 +40,7 @@ class Move:
     w1: float = 0.0
     slowed_from: float | None = None
     limit_joint: int | None = field(default=None)
+    staged: str | None = None  # a stage of a move split to avoid self-collision (backends.paths)
 
 
 def required_duration(m: Move, vmax: np.ndarray, amax: np.ndarray) -> tuple[float, int | None]:

@@ -1,0 +1,276 @@
+"""Self-collision-free motion between key poses: check the sampled arm moves, stage them.
+
+The key poses are solved (and checked, ROB-W005) one by one; the minimum-jerk motion
+*between* two of them is a straight line in joint space, and on a humanoid arm that line
+can sweep the hand through the body: going from a hanging arm to a bent one, the elbow
+flexes (and the elbow yaw turns the forearm inward) while the upper arm still hangs, so
+the hand passes through the hip.
+
+This module checks every arm move that changes the arm's joints noticeably against the
+same collision model ``laban verify`` uses (the MuJoCo model of the robot description:
+the URDF's primitive shapes, or one convex hull per link for the example-robot-data
+models; 2-6 microseconds per configuration), on the *whole* timed trajectory (other
+groups move meanwhile), at a coarse sampling of the move. When the move collides, it
+tries staged versions of it, in this order, and keeps the first that is free (or the
+least deep):
+
+1. the upper arm leads: shoulder joints during the first 60 % of the move, the joints
+   that move the forearm (elbow, elbow yaw, shoulder yaw about the upper arm) during the
+   last 60 % (overlapping, no stop);
+2. the same, fully sequential (a via-point with the upper arm at its target and the
+   forearm still where it was);
+3. the forearm leads (60 / 60 %, then sequential): for moves back to a hanging arm;
+4. through the rest pose's forearm joints (the forearm first folds to its rest values,
+   the upper arm moves, the forearm unfolds to its target);
+5. the upper arm overshoots its target (half as far again) while the forearm turns, then
+   comes back; or it first moves away from its target (lifts) and comes back.
+
+Each stage is itself a minimum-jerk move with zero velocity and acceleration at both
+ends, inside the original move's time span, so position limits hold by construction and
+the retimer (``motion.plan_timing``) sees the staged moves' real velocity and
+acceleration needs: when staging needs more time, the timeline stretches and the
+compiler says so (ROB-W006 at the symbol).
+
+Which joints move the upper arm is measured, not declared: a joint of the arm group
+whose small rotation changes the upper arm's direction (forward kinematics of the
+compiler's own model) is a shoulder joint; the others move the forearm.
+"""
+
+from __future__ import annotations
+
+import copy
+import threading
+from dataclasses import replace
+
+import numpy as np
+
+from laban.backends.motion import Move, evaluate, plan_timing
+from laban.backends.robots import Robot
+
+__all__ = ["PathChecker", "path_checker_for", "avoid_collisions", "MIN_MOVE_RAD", "DEPTH_TOL"]
+
+MIN_MOVE_RAD = 0.25  # [rad] moves whose largest joint change is smaller are not checked
+DEPTH_TOL = 0.004  # [m] penetration tolerated (verify tolerates 0.01: margin for tracking)
+SAMPLE_DT = 0.03  # [s] between checked configurations of a move
+MAX_SAMPLES = 16  # per move
+# Staged variants: per stage (part, f0, f1, via) with part "S" (shoulder joints) or "E"
+# (forearm joints), f0/f1 fractions of the move's time span, via: where the part goes
+# ("target"; "rest": the rest pose's values of those joints; "over"/"lift": see OVERSHOOT).
+STRATEGIES: tuple[tuple[str, tuple[tuple[str, float, float, str], ...]], ...] = (
+    ("upper arm leads", (("S", 0.0, 0.75, "target"), ("E", 0.25, 1.0, "target"))),
+    ("upper arm leads", (("S", 0.0, 0.6, "target"), ("E", 0.4, 1.0, "target"))),
+    ("upper arm first", (("S", 0.0, 0.5, "target"), ("E", 0.5, 1.0, "target"))),
+    ("forearm leads", (("E", 0.0, 0.75, "target"), ("S", 0.25, 1.0, "target"))),
+    ("forearm leads", (("E", 0.0, 0.6, "target"), ("S", 0.4, 1.0, "target"))),
+    ("forearm first", (("E", 0.0, 0.5, "target"), ("S", 0.5, 1.0, "target"))),
+    ("through the rest forearm", (("E", 0.0, 0.35, "rest"), ("S", 0.2, 0.8, "target"), ("E", 0.65, 1.0, "target"))),
+    ("upper arm overshoots", (("S", 0.0, 0.4, "over"), ("E", 0.25, 0.75, "target"), ("S", 0.6, 1.0, "target"))),
+    ("upper arm lifts first", (("S", 0.0, 0.4, "lift"), ("E", 0.25, 0.75, "target"), ("S", 0.6, 1.0, "target"))),
+)
+OVERSHOOT = 0.5  # "over": target + 0.5 x the shoulder change; "lift": start - 0.5 x (clipped to the limits)
+
+
+class PathChecker:
+    """Collision queries on the verifier's MuJoCo model, in the compiler's joint order."""
+
+    def __init__(self, robot: Robot, kin):
+        import mujoco
+
+        from laban.backends.verify.model import sim_model_for
+
+        self._mj = mujoco
+        sm = sim_model_for(robot)
+        m = copy.copy(sm.model)  # our own copy: contacts enabled, the verifier's left as is
+        m.opt.disableflags = int(m.opt.disableflags) & ~int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+        self.m, self.d = m, mujoco.MjData(m)
+        self.qpos_adr = np.asarray(sm.qpos_adr)
+        self.kin_idx = np.array([kin.index[j] for j in sm.joints])
+        self.geom_body = list(sm.geom_body)
+        self.rest_depth = dict(sm.rest_depth)
+        self.active = m.ngeom > 1
+        # bodies moved by each group's joints
+        jname = {m.jnt_bodyid[j]: m.joint(j).name for j in range(m.njnt)}
+        self.body_groups: dict[str, set[str]] = {}
+        gj = {g: set(js) for g, js in robot.groups.items()}
+        for b in range(m.nbody):
+            name = m.body(b).name
+            anc, k = set(), b
+            while k > 0:
+                for j in range(m.body_jntnum[k]):
+                    anc.add(m.joint(m.body_jntadr[k] + j).name)
+                k = m.body_parentid[k]
+            self.body_groups[name] = {g for g, js in gj.items() if js & anc}
+        del jname
+        self.split = _split_arm_joints(robot, kin)
+        self.rest = kin.rest.copy()
+        self.lower, self.upper = np.asarray(kin.lower, float).copy(), np.asarray(kin.upper, float).copy()
+
+    def contacts(self, q_kin: np.ndarray) -> list[tuple[tuple[str, str], float]]:
+        mj, m, d = self._mj, self.m, self.d
+        d.qpos[self.qpos_adr] = q_kin[self.kin_idx]
+        mj.mj_kinematics(m, d)
+        mj.mj_collision(m, d)
+        n = d.ncon
+        if not n:
+            return []
+        depth = -d.contact.dist[:n]
+        geoms = d.contact.geom[:n]
+        out = []
+        for c in np.nonzero(depth > 0)[0]:
+            b1, b2 = self.geom_body[geoms[c, 0]], self.geom_body[geoms[c, 1]]
+            out.append(((b1, b2) if b1 <= b2 else (b2, b1), float(depth[c])))
+        return out
+
+    def base(self, q_start: np.ndarray) -> dict[tuple[str, str], float]:
+        """Penetration present at rest or at the gesture's start: only deeper counts (as in verify)."""
+        base = dict(self.rest_depth)
+        for pair, dc in self.contacts(q_start):
+            base[pair] = max(base.get(pair, 0.0), dc)
+        return base
+
+    def excess(self, Q: np.ndarray, base: dict, group: str | None = None) -> float:
+        """Largest penetration beyond ``base`` + DEPTH_TOL over the configurations ``Q``,
+        counting only contacts that involve a body moved by ``group`` (None: any)."""
+        worst = 0.0
+        for q in Q:
+            for pair, dc in self.contacts(q):
+                e = dc - DEPTH_TOL - base.get(pair, 0.0)
+                if e <= worst:
+                    continue
+                if group is not None and group not in self.body_groups.get(pair[0], ()) \
+                        and group not in self.body_groups.get(pair[1], ()):
+                    continue
+                worst = e
+        return worst
+
+
+def _split_arm_joints(robot: Robot, kin) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Per arm group: (positions in the group of the joints that move the upper arm, the others)."""
+    out = {}
+    for g, col in (("right_arm", "right_arm"), ("left_arm", "left_arm")):
+        joints = robot.groups.get(g, ())
+        if not joints or col not in kin.segments:
+            continue
+        kin.set_q(kin.rest)
+        v0 = kin.segment_vector(col)
+        s, e = [], []
+        for k, j in enumerate(joints):
+            q = kin.rest.copy()
+            i = kin.index[j]
+            lo, hi = kin.lower[i], kin.upper[i]
+            q[i] = q[i] + 0.05 if q[i] + 0.05 <= hi else q[i] - 0.05
+            kin.set_q(q)
+            moved = float(np.linalg.norm(kin.segment_vector(col) - v0)) > 1e-4
+            (s if moved else e).append(k)
+        kin.set_q(kin.rest)
+        if s and e:
+            out[g] = (np.array(s, int), np.array(e, int))
+    return out
+
+
+_CACHE: dict[tuple[int, int], tuple[Robot, "PathChecker | None"]] = {}
+_LOCK = threading.Lock()
+
+
+def path_checker_for(robot: Robot, kin) -> "PathChecker | None":
+    """Cached per robot and thread (MjData is scratch space); None when the model has no shapes."""
+    key = (id(robot), threading.get_ident())
+    hit = _CACHE.get(key)
+    if hit is None or hit[0] is not robot:
+        with _LOCK:  # building the shared MuJoCo model is not re-entrant
+            pc = PathChecker(robot, kin)
+        hit = (robot, pc if pc.active and pc.split else None)
+        _CACHE[key] = hit
+    return hit[1]
+
+
+def _staged(m: Move, name: str, stages, split, rest: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> list[Move]:
+    S, E = split
+    parts = {"S": S, "E": E}
+    cur = m.q0.copy()
+    out = []
+    T = m.t1 - m.t0
+    for part, f0, f1, via in stages:
+        sel = parts[part]
+        q_from = cur[sel].copy()
+        if via == "target":
+            q_to = m.q1[sel]
+        elif via == "rest":
+            q_to = rest[m.idx[sel]]
+        else:
+            dq = m.q1[sel] - m.q0[sel]
+            q_to = m.q1[sel] + OVERSHOOT * dq if via == "over" else m.q0[sel] - OVERSHOOT * dq
+            q_to = np.clip(q_to, lower[m.idx[sel]], upper[m.idx[sel]])
+        if float(np.max(np.abs(q_to - q_from), initial=0.0)) < 1e-9:
+            continue
+        out.append(Move(m.group, m.idx[sel], m.t0 + f0 * T, m.t0 + f1 * T, q_from.copy(), np.array(q_to, float),
+                        m.cause, staged=name))
+        cur[sel] = q_to
+    return out
+
+
+def _window(moves: list[Move]) -> tuple[float, float]:
+    return min(x.w0 for x in moves), max(x.w1 for x in moves)
+
+
+def _times(w0: float, w1: float) -> np.ndarray:
+    n = int(min(MAX_SAMPLES, max(3, round((w1 - w0) / SAMPLE_DT))))
+    return w0 + (w1 - w0) * (np.arange(1, n + 1) / (n + 1))
+
+
+def _replan(moves: list[Move], end: float, vmax: np.ndarray, amax: np.ndarray):
+    for x in moves:
+        x.slowed_from = None
+        x.limit_joint = None
+    return plan_timing(moves, end, vmax, amax)
+
+
+def avoid_collisions(robot: Robot, kin, moves: list[Move], q_start: np.ndarray, end: float,
+                     vmax: np.ndarray, amax: np.ndarray):
+    """Replace colliding arm moves by staged ones (in place of ``moves``' items).
+
+    Returns (moves, warp, new_end, report) where ``report`` lists, per colliding move,
+    (original move, strategy name or None when no variant helped, residual excess depth
+    [m] (0 = free), warped duration before, warped duration after [s])."""
+    warp, new_end = _replan(moves, end, vmax, amax)
+    pc = path_checker_for(robot, kin)
+    if pc is None:
+        return moves, warp, new_end, []
+    base = None
+    report = []
+    for m in sorted(moves, key=lambda x: x.t0):
+        if m.group not in pc.split or m.w1 - m.w0 <= 1e-9:
+            continue
+        if float(np.max(np.abs(m.q1 - m.q0), initial=0.0)) < MIN_MOVE_RAD:
+            continue
+        if base is None:
+            base = pc.base(q_start)
+        Q, _ = evaluate(moves, q_start, _times(m.w0, m.w1))
+        e0 = pc.excess(Q, base, m.group)
+        if e0 <= 0:
+            continue
+        before = m.w1 - m.w0
+        best = None
+        for name, stages in STRATEGIES:
+            sub = _staged(m, name, stages, pc.split[m.group], pc.rest, pc.lower, pc.upper)
+            if not sub:
+                continue
+            trial = [x for x in moves if x is not m] + sub
+            _, trial_end = _replan(trial, end, vmax, amax)
+            Q, _ = evaluate(trial, q_start, _times(*_window(sub)))
+            e = pc.excess(Q, base, m.group)
+            key = (e > 0, trial_end, e)
+            if best is None or key < best[0]:
+                best = (key, name, sub, e)
+            if e <= 0 and trial_end <= new_end + 1e-9:
+                break
+        if best is not None and best[3] < e0 - 1e-4:
+            _, name, sub, e = best
+            moves = [x for x in moves if x is not m] + sub
+            warp, new_end = _replan(moves, end, vmax, amax)
+            w0, w1 = _window(sub)
+            report.append((m, name, e, before, w1 - w0))
+            continue
+        warp, new_end = _replan(moves, end, vmax, amax)  # the trials moved the shared moves' times
+        report.append((m, None, e0, before, before))
+    return moves, warp, new_end, report
