@@ -22,7 +22,9 @@ least deep):
 3. the forearm leads (60 / 60 %, then sequential): for moves back to a hanging arm;
 4. through the rest pose's forearm joints (the forearm first folds to its rest values,
    the upper arm moves, the forearm unfolds to its target);
-5. the upper arm overshoots its target (half as far again) while the forearm turns, then
+5. the forearm's joints one at a time around the upper arm's move (elbow yaw first,
+   elbow flexion last, or the other way round);
+6. the upper arm overshoots its target (half as far again) while the forearm turns, then
    comes back; or it first moves away from its target (lifts) and comes back.
 
 Each stage is itself a minimum-jerk move with zero velocity and acceleration at both
@@ -64,6 +66,8 @@ STRATEGIES: tuple[tuple[str, tuple[tuple[str, float, float, str], ...]], ...] = 
     ("forearm leads", (("E", 0.0, 0.6, "target"), ("S", 0.4, 1.0, "target"))),
     ("forearm first", (("E", 0.0, 0.5, "target"), ("S", 0.5, 1.0, "target"))),
     ("through the rest forearm", (("E", 0.0, 0.35, "rest"), ("S", 0.2, 0.8, "target"), ("E", 0.65, 1.0, "target"))),
+    ("the forearm's joints in turn", (("E0", 0.0, 0.4, "target"), ("S", 0.2, 0.8, "target"), ("E1", 0.6, 1.0, "target"))),
+    ("the forearm's joints in reverse turn", (("E1", 0.0, 0.4, "target"), ("S", 0.2, 0.8, "target"), ("E0", 0.6, 1.0, "target"))),
     ("upper arm overshoots", (("S", 0.0, 0.4, "over"), ("E", 0.25, 0.75, "target"), ("S", 0.6, 1.0, "target"))),
     ("upper arm lifts first", (("S", 0.0, 0.4, "lift"), ("E", 0.25, 0.75, "target"), ("S", 0.6, 1.0, "target"))),
 )
@@ -186,7 +190,7 @@ def path_checker_for(robot: Robot, kin) -> "PathChecker | None":
 
 def _staged(m: Move, name: str, stages, split, rest: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> list[Move]:
     S, E = split
-    parts = {"S": S, "E": E}
+    parts = {"S": S, "E": E, "E0": E[:1], "E1": E[1:]}
     cur = m.q0.copy()
     out = []
     T = m.t1 - m.t0
@@ -245,8 +249,15 @@ def avoid_collisions(robot: Robot, kin, moves: list[Move], q_start: np.ndarray, 
             continue
         if base is None:
             base = pc.base(q_start)
+        # contact already present at either end (a key pose that collides, ROB-W005) is the
+        # key pose's: only deeper contact on the way counts against the move
+        ends, _ = evaluate(moves, q_start, np.array([m.w0, m.w1]))
+        mbase = dict(base)
+        for q in ends:
+            for pair, dc in pc.contacts(q):
+                mbase[pair] = max(mbase.get(pair, 0.0), dc)
         Q, _ = evaluate(moves, q_start, _times(m.w0, m.w1))
-        e0 = pc.excess(Q, base, m.group)
+        e0 = pc.excess(Q, mbase, m.group)
         if e0 <= 0:
             continue
         before = m.w1 - m.w0
@@ -258,7 +269,7 @@ def avoid_collisions(robot: Robot, kin, moves: list[Move], q_start: np.ndarray, 
             trial = [x for x in moves if x is not m] + sub
             _, trial_end = _replan(trial, end, vmax, amax)
             Q, _ = evaluate(trial, q_start, _times(*_window(sub)))
-            e = pc.excess(Q, base, m.group)
+            e = pc.excess(Q, mbase, m.group)
             key = (e > 0, trial_end, e)
             if best is None or key < best[0]:
                 best = (key, name, sub, e)
