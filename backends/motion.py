@@ -44,6 +44,16 @@ class Move:
 
 
 def required_duration(m: Move, vmax: np.ndarray, amax: np.ndarray) -> tuple[float, int | None]:
+    key = (id(vmax), id(amax))
+    hit = m.__dict__.get("_req")
+    if hit is not None and hit[0] == key:
+        return hit[1]
+    out = _required_duration(m, vmax, amax)
+    m.__dict__["_req"] = (key, out)
+    return out
+
+
+def _required_duration(m: Move, vmax: np.ndarray, amax: np.ndarray) -> tuple[float, int | None]:
     dq = np.abs(m.q1 - m.q0)
     if not len(dq) or float(dq.max()) < 1e-12:
         return 0.0, None
@@ -116,6 +126,33 @@ def evaluate(moves: list[Move], q_start: np.ndarray, times: np.ndarray) -> tuple
     times = np.asarray(times, dtype=float)
     Q = np.tile(q_start, (len(times), 1))
     V = np.zeros_like(Q)
+    if len(times) > 1 and not np.all(np.diff(times) >= 0):
+        return _evaluate_unsorted(moves, Q, V, times)
+    by_group: dict[str, list[Move]] = {}
+    for m in moves:
+        by_group.setdefault(m.group, []).append(m)
+    for ms in by_group.values():
+        ms.sort(key=lambda m: m.w0)
+        for m in ms:
+            T = m.w1 - m.w0
+            a = int(np.searchsorted(times, m.w1 - 1e-12, "left"))  # times >= w1 - 1e-12
+            if a < len(times):
+                Q[a:, m.idx] = m.q1
+            if T <= 1e-12:
+                continue
+            i0 = int(np.searchsorted(times, m.w0, "right"))  # times > w0
+            i1 = int(np.searchsorted(times, m.w1, "left"))  # times < w1
+            if i1 <= i0:
+                continue
+            u = (times[i0:i1] - m.w0) / T
+            s, ds = _minjerk(u)
+            dq = m.q1 - m.q0
+            Q[i0:i1, m.idx] = m.q0 + np.outer(s, dq)
+            V[i0:i1, m.idx] = np.outer(ds / T, dq)
+    return Q, V
+
+
+def _evaluate_unsorted(moves: list[Move], Q: np.ndarray, V: np.ndarray, times: np.ndarray):
     by_group: dict[str, list[Move]] = {}
     for m in moves:
         by_group.setdefault(m.group, []).append(m)

@@ -132,20 +132,25 @@ class PathChecker:
             base[pair] = max(base.get(pair, 0.0), dc)
         return base
 
-    def excess(self, Q: np.ndarray, base: dict, group: str | None = None) -> float:
+    def excess(self, Q: np.ndarray, base: dict, group: str | None = None, stop: float = np.inf,
+               first: int | None = None) -> tuple[float, int]:
         """Largest penetration beyond ``base`` + DEPTH_TOL over the configurations ``Q``,
-        counting only contacts that involve a body moved by ``group`` (None: any)."""
-        worst = 0.0
-        for q in Q:
-            for pair, dc in self.contacts(q):
+        counting only contacts that involve a body moved by ``group`` (None: any), and the
+        row where it is. Stops early once it reaches ``stop``; row ``first`` is checked first."""
+        worst, at = 0.0, -1
+        order = range(len(Q)) if first is None else [first, *(k for k in range(len(Q)) if k != first)]
+        for k in order:
+            for pair, dc in self.contacts(Q[k]):
                 e = dc - DEPTH_TOL - base.get(pair, 0.0)
                 if e <= worst:
                     continue
                 if group is not None and group not in self.body_groups.get(pair[0], ()) \
                         and group not in self.body_groups.get(pair[1], ()):
                     continue
-                worst = e
-        return worst
+                worst, at = e, k
+            if worst >= stop:
+                break
+        return worst, at
 
 
 def _split_arm_joints(robot: Robot, kin) -> dict[str, tuple[np.ndarray, np.ndarray]]:
@@ -251,37 +256,52 @@ def avoid_collisions(robot: Robot, kin, moves: list[Move], q_start: np.ndarray, 
             base = pc.base(q_start)
         # contact already present at either end (a key pose that collides, ROB-W005) is the
         # key pose's: only deeper contact on the way counts against the move
-        ends, _ = evaluate(moves, q_start, np.array([m.w0, m.w1]))
+        Q, _ = evaluate(moves, q_start, np.concatenate([[m.w0], _times(m.w0, m.w1), [m.w1]]))
         mbase = dict(base)
-        for q in ends:
+        for q in (Q[0], Q[-1]):
             for pair, dc in pc.contacts(q):
                 mbase[pair] = max(mbase.get(pair, 0.0), dc)
-        Q, _ = evaluate(moves, q_start, _times(m.w0, m.w1))
-        e0 = pc.excess(Q, mbase, m.group)
+        e0, k0 = pc.excess(Q[1:-1], mbase, m.group)
         if e0 <= 0:
             continue
         before = m.w1 - m.w0
         best = None
+        others = [x for x in moves if x is not m]
+        best = None  # (excess, name, stages)
+        accepted = None
         for name, stages in STRATEGIES:
             sub = _staged(m, name, stages, pc.split[m.group], pc.rest, pc.lower, pc.upper)
             if not sub:
                 continue
-            trial = [x for x in moves if x is not m] + sub
-            _, trial_end = _replan(trial, end, vmax, amax)
-            Q, _ = evaluate(trial, q_start, _times(*_window(sub)))
-            e = pc.excess(Q, mbase, m.group)
-            key = (e > 0, trial_end, e)
-            if best is None or key < best[0]:
-                best = (key, name, sub, e)
-            if e <= 0 and trial_end <= new_end + 1e-9:
-                break
-        if best is not None and best[3] < e0 - 1e-4:
-            _, name, sub, e = best
-            moves = [x for x in moves if x is not m] + sub
-            warp, new_end = _replan(moves, end, vmax, amax)
+            # screen the variant on the current timeline (the stages inside the move's
+            # warped span); only a variant that passes is retimed and checked again
+            for x in sub:
+                x.w0, x.w1 = warp(x.t0), warp(x.t1)
+            Q, _ = evaluate(others + sub, q_start, _times(m.w0, m.w1))  # the same rows as the check
+            e, _ = pc.excess(Q, mbase, m.group, stop=best[0] if best else np.inf, first=k0)
+            if e <= 0:
+                trial = others + sub
+                t_warp, t_end = _replan(trial, end, vmax, amax)
+                Q, _ = evaluate(trial, q_start, _times(*_window(sub)))
+                e, _ = pc.excess(Q, mbase, m.group)
+                if e <= 0:
+                    accepted = (name, sub, trial, t_warp, t_end)
+                    break
+                warp, new_end = _replan(moves, end, vmax, amax)  # restore the current times
+            if best is None or e < best[0]:
+                best = (e, name, stages)
+        if accepted is None and best is not None and best[0] < e0 - 1e-4:
+            e, name, stages = best
+            sub = _staged(m, name, stages, pc.split[m.group], pc.rest, pc.lower, pc.upper)
+            trial = others + sub
+            t_warp, t_end = _replan(trial, end, vmax, amax)
+            accepted = (name, sub, trial, t_warp, t_end)
+        if accepted is not None:
+            name, sub, moves, warp, new_end = accepted
             w0, w1 = _window(sub)
+            Q, _ = evaluate(moves, q_start, _times(w0, w1))
+            e, _ = pc.excess(Q, mbase, m.group)  # after retiming
             report.append((m, name, e, before, w1 - w0))
-            continue
-        warp, new_end = _replan(moves, end, vmax, amax)  # the trials moved the shared moves' times
-        report.append((m, None, e0, before, before))
+        else:
+            report.append((m, None, e0, before, before))
     return moves, warp, new_end, report
