@@ -344,17 +344,38 @@ def _reachable_holds(reach: "_Reach", kp: ir.KeyPose, targets: dict[str, np.ndar
             targets[fo] = VECTORS[DIR_INDEX[new]].copy()
 
 
-def _collision_diagnostics(robot: Robot, kin: Kinematics, poses: list[_Pose], diags: list[Diagnostic]) -> None:
-    """ROB-W005 for key poses whose links touch (models with collision shapes only)."""
-    from laban.backends.collision import self_collision_for
+def _collision_diagnostics(robot: Robot, kin: Kinematics, poses: list[_Pose], diags: list[Diagnostic],
+                           q_start: np.ndarray | None = None) -> None:
+    """ROB-W005 for key poses whose links touch: on the verifier's collision model (the
+    same shapes and tolerated start/rest contact as ``laban verify``) when it is
+    available, else on the URDF's primitive shapes (pinocchio)."""
+    from laban.backends.paths import DEPTH_TOL, path_checker_for
 
-    sc = self_collision_for(robot, kin.joint_names)
-    if not sc.active:
-        return
+    pc = path_checker_for(robot, kin)
+    if pc is not None:
+        base = pc.base(q_start if q_start is not None else kin.rest)
+
+        def touching(q):
+            out = []
+            for pair, dc in pc.contacts(q):
+                if dc - DEPTH_TOL - base.get(pair, 0.0) > 0 and pair not in out:
+                    out.append(pair)
+            return out
+    else:
+        from laban.backends.collision import self_collision_for
+
+        sc = self_collision_for(robot, kin.joint_names)
+        if not sc.active:
+            return
+
+        def touching(q):
+            return sc.pairs(q) if sc.collides(q) else []
     for p in poses:
-        if not p.arriving or not sc.collides(p.q):
+        if not p.arriving:
             continue
-        pairs = sc.pairs(p.q)
+        pairs = touching(p.q)
+        if not pairs:
+            continue
         what = ", ".join(f"{a} touches {b}" for a, b in pairs[:3])
         cause = next((p.arriving[c] for c in ("right_forearm", "left_forearm", "right_arm", "left_arm", "head", "torso")
                       if c in p.arriving), None)
@@ -532,8 +553,8 @@ def compile_score(score: ir.Score, robot: Robot, *, rate: float = DEFAULT_RATE) 
                  if isinstance(r.symbol.value, Direction) and r.symbol.value.is_defined}
     diags = ctx.diagnostics
     poses = _solve_poses(robot, kin, table, kps, originals, diags, reach)
-    _collision_diagnostics(robot, kin, poses, diags)
     q_start = poses[0].q if poses and poses[0].time <= 1e-12 else kin.rest.copy()
+    _collision_diagnostics(robot, kin, poses, diags, q_start)
     moves = _moves(robot, kin, timed, poses, q_start)
     end = max([timed.duration, score.timing.to_seconds(score.duration)] + [p.time for p in poses])  # dropped columns keep their time
     vmax = np.array([robot.limits[j].velocity for j in kin.joint_names])
