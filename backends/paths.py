@@ -78,6 +78,9 @@ class PathChecker:
     """Collision queries on the verifier's MuJoCo model, in the compiler's joint order."""
 
     def __init__(self, robot: Robot, kin):
+        from laban.backends.verify.render import select_gl
+
+        select_gl()  # MUJOCO_GL is fixed when mujoco is imported: keep offscreen rendering possible later
         import mujoco
 
         from laban.backends.verify.model import sim_model_for
