@@ -24,7 +24,9 @@ least deep):
    the upper arm moves, the forearm unfolds to its target);
 5. the forearm's joints one at a time around the upper arm's move (elbow yaw first,
    elbow flexion last, or the other way round);
-6. the upper arm overshoots its target (half as far again) while the forearm turns, then
+6. through the side: the upper arm first points sideways down (`left low` / `right low`,
+   the seed table's solution), the forearm turns, the upper arm goes to its target;
+7. the upper arm overshoots its target (half as far again) while the forearm turns, then
    comes back; or it first moves away from its target (lifts) and comes back.
 
 Each stage is itself a minimum-jerk move with zero velocity and acceleration at both
@@ -68,6 +70,7 @@ STRATEGIES: tuple[tuple[str, tuple[tuple[str, float, float, str], ...]], ...] = 
     ("through the rest forearm", (("E", 0.0, 0.35, "rest"), ("S", 0.2, 0.8, "target"), ("E", 0.65, 1.0, "target"))),
     ("the forearm's joints in turn", (("E0", 0.0, 0.4, "target"), ("S", 0.2, 0.8, "target"), ("E1", 0.6, 1.0, "target"))),
     ("the forearm's joints in reverse turn", (("E1", 0.0, 0.4, "target"), ("S", 0.2, 0.8, "target"), ("E0", 0.6, 1.0, "target"))),
+    ("through the side", (("S", 0.0, 0.45, "side"), ("E", 0.25, 0.75, "target"), ("S", 0.55, 1.0, "target"))),
     ("upper arm overshoots", (("S", 0.0, 0.4, "over"), ("E", 0.25, 0.75, "target"), ("S", 0.6, 1.0, "target"))),
     ("upper arm lifts first", (("S", 0.0, 0.4, "lift"), ("E", 0.25, 0.75, "target"), ("S", 0.6, 1.0, "target"))),
 )
@@ -111,6 +114,7 @@ class PathChecker:
         self.split = _split_arm_joints(robot, kin)
         self.rest = kin.rest.copy()
         self.lower, self.upper = np.asarray(kin.lower, float).copy(), np.asarray(kin.upper, float).copy()
+        self.side = _side_poses(robot, self.split)
 
     def contacts(self, q_kin: np.ndarray) -> list[tuple[tuple[str, str], float]]:
         mj, m, d = self._mj, self.m, self.d
@@ -180,6 +184,26 @@ def _split_arm_joints(robot: Robot, kin) -> dict[str, tuple[np.ndarray, np.ndarr
     return out
 
 
+def _side_poses(robot: Robot, split) -> dict[str, list[np.ndarray]]:
+    """Per arm group: the seed table's shoulder solutions for the upper arm pointing
+    `left low` / `right low` (away from the body), the via-point of "through the side"."""
+    from laban.backends.seeds import DIR_INDEX, seed_table
+    from laban.lang.directions import Direction
+
+    table = seed_table(robot)
+    out = {}
+    for g, (S, _) in split.items():
+        arm = table.arms.get(g)
+        if arm is None or tuple(arm.joints) != tuple(robot.groups[g]):
+            continue
+        d = Direction.parse("left low" if g.startswith("left") else "right low")
+        cands = [np.asarray(c, float)[S] for c in arm.upper[DIR_INDEX[d]]]
+        cands = [c for c in cands if np.all(np.isfinite(c))]
+        if cands:
+            out[g] = cands
+    return out
+
+
 _CACHE: dict[tuple[int, int], tuple[Robot, "PathChecker | None"]] = {}
 _LOCK = threading.Lock()
 
@@ -199,7 +223,9 @@ def path_checker_for(robot: Robot, kin) -> "PathChecker | None":
     return hit[1]
 
 
-def _staged(m: Move, name: str, stages, split, rest: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> list[Move]:
+def _staged(m: Move, name: str, stages, split, rest: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+            side: dict | None = None) -> list[Move]:
+    side = side or {}
     S, E = split
     parts = {"S": S, "E": E, "E0": E[:1], "E1": E[1:]}
     cur = m.q0.copy()
@@ -212,6 +238,12 @@ def _staged(m: Move, name: str, stages, split, rest: np.ndarray, lower: np.ndarr
             q_to = m.q1[sel]
         elif via == "rest":
             q_to = rest[m.idx[sel]]
+        elif via == "side":
+            cands = side.get(m.group) if part == "S" else None
+            if not cands:
+                return []
+            q_to = min(cands, key=lambda c: float(np.sum((c - q_from) ** 2)))
+            q_to = np.clip(q_to, lower[m.idx[sel]], upper[m.idx[sel]])  # the table's values are rounded
         else:
             dq = m.q1[sel] - m.q0[sel]
             q_to = m.q1[sel] + OVERSHOOT * dq if via == "over" else m.q0[sel] - OVERSHOOT * dq
@@ -276,7 +308,7 @@ def avoid_collisions(robot: Robot, kin, moves: list[Move], q_start: np.ndarray, 
         best = None  # (excess, name, stages)
         accepted = None
         for name, stages in STRATEGIES:
-            sub = _staged(m, name, stages, pc.split[m.group], pc.rest, pc.lower, pc.upper)
+            sub = _staged(m, name, stages, pc.split[m.group], pc.rest, pc.lower, pc.upper, pc.side)
             if not sub:
                 continue
             # screen the variant on the current timeline (the stages inside the move's
@@ -298,7 +330,7 @@ def avoid_collisions(robot: Robot, kin, moves: list[Move], q_start: np.ndarray, 
                 best = (e, name, stages)
         if accepted is None and best is not None and best[0] < e0 - 1e-4:
             e, name, stages = best
-            sub = _staged(m, name, stages, pc.split[m.group], pc.rest, pc.lower, pc.upper)
+            sub = _staged(m, name, stages, pc.split[m.group], pc.rest, pc.lower, pc.upper, pc.side)
             trial = others + sub
             t_warp, t_end = _replan(trial, end, vmax, amax)
             accepted = (name, sub, trial, t_warp, t_end)
