@@ -43,6 +43,7 @@ compiler's own model) is a shoulder joint; the others move the forearm.
 from __future__ import annotations
 
 import copy
+import math
 import threading
 from dataclasses import replace
 
@@ -55,8 +56,9 @@ __all__ = ["PathChecker", "path_checker_for", "avoid_collisions", "MIN_MOVE_RAD"
 
 MIN_MOVE_RAD = 0.25  # [rad] moves whose largest joint change is smaller are not checked
 DEPTH_TOL = 0.004  # [m] penetration tolerated (verify tolerates 0.01: margin for tracking)
-SAMPLE_DT = 0.03  # [s] between checked configurations of a move
-MAX_SAMPLES = 16  # per move
+SAMPLE_DT = 0.04  # [s] between checked configurations of a move, at most
+SAMPLE_RAD = 0.1  # [rad] of the move's largest joint change between them, at most
+MAX_SAMPLES = 40  # per move
 # Staged variants: per stage (part, f0, f1, via) with part "S" (shoulder joints) or "E"
 # (forearm joints), f0/f1 fractions of the move's time span, via: where the part goes
 # ("target"; "rest": the rest pose's values of those joints; "over"/"lift": see OVERSHOOT).
@@ -260,9 +262,15 @@ def _window(moves: list[Move]) -> tuple[float, float]:
     return min(x.w0 for x in moves), max(x.w1 for x in moves)
 
 
-def _times(w0: float, w1: float) -> np.ndarray:
-    n = int(min(MAX_SAMPLES, max(3, round((w1 - w0) / SAMPLE_DT))))
+def _times(w0: float, w1: float, n: int) -> np.ndarray:
     return w0 + (w1 - w0) * (np.arange(1, n + 1) / (n + 1))
+
+
+def _n_samples(m: Move) -> int:
+    """Configurations checked on a move: one per SAMPLE_RAD of its largest joint change
+    and per SAMPLE_DT, within [4, MAX_SAMPLES]."""
+    dq = float(np.max(np.abs(m.q1 - m.q0), initial=0.0))
+    return int(min(MAX_SAMPLES, max(4, math.ceil(dq / SAMPLE_RAD), round((m.w1 - m.w0) / SAMPLE_DT))))
 
 
 def _replan(moves: list[Move], end: float, vmax: np.ndarray, amax: np.ndarray):
@@ -294,7 +302,8 @@ def avoid_collisions(robot: Robot, kin, moves: list[Move], q_start: np.ndarray, 
             base = pc.base(q_start)
         # contact already present at either end (a key pose that collides, ROB-W005) is the
         # key pose's: only deeper contact on the way counts against the move
-        Q, _ = evaluate(moves, q_start, np.concatenate([[m.w0], _times(m.w0, m.w1), [m.w1]]))
+        n = _n_samples(m)
+        Q, _ = evaluate(moves, q_start, np.concatenate([[m.w0], _times(m.w0, m.w1, n), [m.w1]]))
         mbase = dict(base)
         for q in (Q[0], Q[-1]):
             for pair, dc in pc.contacts(q):
@@ -315,12 +324,12 @@ def avoid_collisions(robot: Robot, kin, moves: list[Move], q_start: np.ndarray, 
             # warped span); only a variant that passes is retimed and checked again
             for x in sub:
                 x.w0, x.w1 = warp(x.t0), warp(x.t1)
-            Q, _ = evaluate(others + sub, q_start, _times(m.w0, m.w1))  # the same rows as the check
+            Q, _ = evaluate(others + sub, q_start, _times(m.w0, m.w1, n))  # the same rows as the check
             e, _ = pc.excess(Q, mbase, m.group, stop=best[0] if best else np.inf, first=k0)
             if e <= 0:
                 trial = others + sub
                 t_warp, t_end = _replan(trial, end, vmax, amax)
-                Q, _ = evaluate(trial, q_start, _times(*_window(sub)))
+                Q, _ = evaluate(trial, q_start, _times(*_window(sub), n))
                 e, _ = pc.excess(Q, mbase, m.group)
                 if e <= 0:
                     accepted = (name, sub, trial, t_warp, t_end)
@@ -337,7 +346,7 @@ def avoid_collisions(robot: Robot, kin, moves: list[Move], q_start: np.ndarray, 
         if accepted is not None:
             name, sub, moves, warp, new_end = accepted
             w0, w1 = _window(sub)
-            Q, _ = evaluate(moves, q_start, _times(w0, w1))
+            Q, _ = evaluate(moves, q_start, _times(w0, w1, n))
             e, _ = pc.excess(Q, mbase, m.group)  # after retiming
             report.append((m, name, e, before, w1 - w0))
         else:

@@ -43,3 +43,17 @@ def test_pepper_shoulder_roll_acceleration_is_torque_aware():
     rep = verify_gesture("dummy", r)
     assert not [d for d in rep.diagnostics if d.code == "VER-E104"]
 
+
+
+def test_mesh_hull_robot_is_staged_too():
+    """Romeo (example-robot-data meshes, one convex hull per link): raising the arm to
+    `place high` in `hello` passed the wrist through the hip's hull; staged through the
+    side, the verifier finds no self-collision."""
+    from laban.backends.verify import verify_gesture
+
+    r = get_robot("romeo")
+    traj = compile_gesture("hello", r)
+    assert check_limits(traj, r) == []
+    assert not [d for d in traj.diagnostics if d.code == "ROB-W007"]
+    rep = verify_gesture("hello", r)
+    assert rep.collisions == [], [c.message for c in rep.collisions]
