@@ -312,7 +312,6 @@ def avoid_collisions(robot: Robot, kin, moves: list[Move], q_start: np.ndarray, 
         if e0 <= 0:
             continue
         before = m.w1 - m.w0
-        best = None
         others = [x for x in moves if x is not m]
         best = None  # (excess, name, stages)
         accepted = None
