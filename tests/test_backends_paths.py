@@ -57,3 +57,11 @@ def test_mesh_hull_robot_is_staged_too():
     assert not [d for d in traj.diagnostics if d.code == "ROB-W007"]
     rep = verify_gesture("hello", r)
     assert rep.collisions == [], [c.message for c in rep.collisions]
+
+
+def test_summary_table_with_a_gesture_that_did_not_compile():
+    from laban.backends.verify.report import VerifyReport, summary_table
+
+    r = VerifyReport(robot="pepper", gesture="x", tracking={"rms_deg": None, "max_deg": None}, limit_violations=[],
+                     collisions=[], legibility={}, diagnostics=[])
+    assert "x" in summary_table([r])

@@ -94,7 +94,8 @@ def summary_table(reports: list[VerifyReport], width: int = 100) -> str:
     rows = [("gesture", "robot", "result", "rms", "match", "worst finding")]
     for r in reports:
         mr = r.legibility.get("match_rate")
-        rows.append((r.gesture, r.robot, "pass" if r.passed else "FAIL", f"{r.tracking.get('rms_deg', 0):.2f}",
+        rms = r.tracking.get("rms_deg")  # None when the gesture did not compile for the robot
+        rows.append((r.gesture, r.robot, "pass" if r.passed else "FAIL", "-" if rms is None else f"{rms:.2f}",
                      "-" if mr is None else f"{mr:.2f}", r.worst()))
     w = [max(len(row[i]) for row in rows) for i in range(5)]
     lines = []
