@@ -439,7 +439,8 @@ def _staging_diagnostics(robot: Robot, staged: list, diags: list[Diagnostic]) ->
             diags.append(Diagnostic(
                 "ROB-W007", Severity.WARNING,
                 f"{m.group} movement sweeps through the body on {robot.name} (about {excess * 1000 + 4:.0f} mm deep)"
-                + (f" even staged ({name})" if name else "") + "; no collision-free staging found",
+                + (f" even staged ({name})" if name else "")
+                + ("; no collision-free staging found" if m.group.endswith("arm") else " (torso movements are not staged)"),
                 span, extra={"depth_m": round(excess, 4)}))
 
 

@@ -294,8 +294,8 @@ def avoid_collisions(robot: Robot, kin, moves: list[Move], q_start: np.ndarray, 
     base = None
     report = []
     for m in sorted(moves, key=lambda x: x.t0):
-        if m.group not in pc.split or m.w1 - m.w0 <= 1e-9:
-            continue
+        if (m.group not in pc.split and m.group != "torso") or m.w1 - m.w0 <= 1e-9:
+            continue  # torso turns are checked (and reported), not staged
         if float(np.max(np.abs(m.q1 - m.q0), initial=0.0)) < MIN_MOVE_RAD:
             continue
         if base is None:
@@ -312,6 +312,9 @@ def avoid_collisions(robot: Robot, kin, moves: list[Move], q_start: np.ndarray, 
         if e0 <= 0:
             continue
         before = m.w1 - m.w0
+        if m.group not in pc.split:
+            report.append((m, None, e0, before, before))
+            continue
         others = [x for x in moves if x is not m]
         best = None  # (excess, name, stages)
         accepted = None
