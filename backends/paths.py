@@ -59,6 +59,7 @@ DEPTH_TOL = 0.004  # [m] penetration tolerated (verify tolerates 0.01: margin fo
 SAMPLE_DT = 0.04  # [s] between checked configurations of a move, at most
 SAMPLE_RAD = 0.1  # [rad] of the move's largest joint change between them, at most
 MAX_SAMPLES = 40  # per move
+FREE_VARIANTS = 3  # free variants retimed before taking the one that lengthens the gesture least
 # Staged variants: per stage (part, f0, f1, via) with part "S" (shoulder joints) or "E"
 # (forearm joints), f0/f1 fractions of the move's time span, via: where the part goes
 # ("target"; "rest": the rest pose's values of those joints; "over"/"lift": see OVERSHOOT).
@@ -318,6 +319,7 @@ def avoid_collisions(robot: Robot, kin, moves: list[Move], q_start: np.ndarray, 
         others = [x for x in moves if x is not m]
         best = None  # (excess, name, stages)
         accepted = None
+        n_free = 0
         for name, stages in STRATEGIES:
             sub = _staged(m, name, stages, pc.split[m.group], pc.rest, pc.lower, pc.upper, pc.side)
             if not sub:
@@ -334,9 +336,13 @@ def avoid_collisions(robot: Robot, kin, moves: list[Move], q_start: np.ndarray, 
                 Q, _ = evaluate(trial, q_start, _times(*_window(sub), n))
                 e, _ = pc.excess(Q, mbase, m.group)
                 if e <= 0:
-                    accepted = (name, sub, trial, t_warp, t_end)
-                    break
+                    if accepted is None or t_end < accepted[4] - 1e-9:
+                        accepted = (name, sub, trial, t_warp, t_end)
+                    n_free += 1
+                    if t_end <= new_end + 1e-9 or n_free >= FREE_VARIANTS:
+                        break
                 warp, new_end = _replan(moves, end, vmax, amax)  # restore the current times
+                continue
             if best is None or e < best[0]:
                 best = (e, name, stages)
         if accepted is None and best is not None and best[0] < e0 - 1e-4:
@@ -347,6 +353,7 @@ def avoid_collisions(robot: Robot, kin, moves: list[Move], q_start: np.ndarray, 
             accepted = (name, sub, trial, t_warp, t_end)
         if accepted is not None:
             name, sub, moves, warp, new_end = accepted
+            warp, new_end = _replan(moves, end, vmax, amax)  # the trials after it moved the times
             w0, w1 = _window(sub)
             Q, _ = evaluate(moves, q_start, _times(w0, w1, n))
             e, _ = pc.excess(Q, mbase, m.group)  # after retiming
