@@ -562,12 +562,19 @@ def compile_score(score: ir.Score, robot: Robot, *, rate: float = DEFAULT_RATE) 
     amax = np.array([robot.limits[j].acceleration for j in kin.joint_names])
     moves, warp, new_end, staged = avoid_collisions(robot, kin, moves, q_start, end, vmax, amax)
     _staging_diagnostics(robot, staged, diags)
+    reported_stages = set()
     for m in moves:
-        if m.slowed_from is not None and m.limit_joint is not None and m.staged is None:
+        if m.slowed_from is not None and m.limit_joint is not None:
             s = m.cause
+            if m.staged is not None:  # one warning per staged movement (its first slowed stage)
+                key = (m.group, id(s))
+                if key in reported_stages:
+                    continue
+                reported_stages.add(key)
             diags.append(Diagnostic(
                 "ROB-W002", Severity.WARNING,
-                f"{m.group} movement slowed from {m.slowed_from:.2f} s to {m.w1 - m.w0:.2f} s to respect "
+                f"{m.group} movement{' stage' if m.staged else ''} slowed from {m.slowed_from:.2f} s to "
+                f"{m.w1 - m.w0:.2f} s to respect "
                 f"{kin.joint_names[m.limit_joint]}'s limits ({robot.limits[kin.joint_names[m.limit_joint]].velocity:.2f} rad/s, "
                 f"{robot.limits[kin.joint_names[m.limit_joint]].acceleration:.0f} rad/s^2)",
                 getattr(s, "span", None), extra={"joint": kin.joint_names[m.limit_joint]}))
