@@ -127,7 +127,10 @@ def evaluate(moves: list[Move], q_start: np.ndarray, times: np.ndarray) -> tuple
     Q = np.tile(q_start, (len(times), 1))
     V = np.zeros_like(Q)
     if len(times) > 1 and not np.all(np.diff(times) >= 0):
-        return _evaluate_unsorted(moves, Q, V, times)
+        order = np.argsort(times, kind="stable")  # evaluate sorted, then undo the sort
+        Qs, Vs = evaluate(moves, q_start, times[order])
+        Q[order], V[order] = Qs, Vs
+        return Q, V
     by_group: dict[str, list[Move]] = {}
     for m in moves:
         by_group.setdefault(m.group, []).append(m)
@@ -152,24 +155,3 @@ def evaluate(moves: list[Move], q_start: np.ndarray, times: np.ndarray) -> tuple
     return Q, V
 
 
-def _evaluate_unsorted(moves: list[Move], Q: np.ndarray, V: np.ndarray, times: np.ndarray):
-    by_group: dict[str, list[Move]] = {}
-    for m in moves:
-        by_group.setdefault(m.group, []).append(m)
-    for ms in by_group.values():
-        ms.sort(key=lambda m: m.w0)
-        for m in ms:
-            T = m.w1 - m.w0
-            after = times >= m.w1 - 1e-12
-            Q[np.ix_(after, m.idx)] = m.q1
-            if T <= 1e-12:
-                continue
-            inside = (times > m.w0) & (times < m.w1)
-            if not inside.any():
-                continue
-            u = (times[inside] - m.w0) / T
-            s, ds = _minjerk(u)
-            dq = m.q1 - m.q0
-            Q[np.ix_(inside, m.idx)] = m.q0 + np.outer(s, dq)
-            V[np.ix_(inside, m.idx)] = np.outer(ds / T, dq)
-    return Q, V
