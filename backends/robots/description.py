@@ -111,6 +111,9 @@ class Robot:
     output_format: str = "json"
     strip_meshes: bool = False
     mimic: Mapping[str, tuple[str, float, float]] = field(default_factory=dict)
+    ignore_contacts: tuple[tuple[str, str, str], ...] = ()
+    """Link pairs whose collision shapes overlap where the real robot does not touch
+    (SRDF's disable_collisions): (link, link, reason). Declared, never inferred."""
     _fp: list = field(default_factory=list, compare=False, repr=False)  # fingerprint cache
 
     # -- derived, cheap -------------------------------------------------------------
@@ -261,7 +264,7 @@ def _read_urdf(path: Path) -> _UrdfInfo:
 
 
 _TOP_KEYS = {"name", "description", "urdf", "attribution", "rewrite", "output_format", "strip_meshes",
-             "frames", "segments", "groups", "torso", "joints", "reach"}
+             "frames", "segments", "groups", "torso", "joints", "reach", "collision"}
 
 
 def load_robot(path: str | Path) -> Robot:
@@ -407,6 +410,16 @@ def load_robot(path: str | Path) -> Robot:
         if not lim.lower - 1e-9 <= float(v) <= lim.upper + 1e-9:
             raise r.fail(f"joints.rest.{k}", f"{v} is outside the joint limits [{lim.lower:.4g}, {lim.upper:.4g}]")
 
+    coll_t = r.get(data, "collision", dict, "", {})
+    r.check_keys(coll_t, {"ignore"}, "collision.")
+    ignore: list[tuple[str, str, str]] = []
+    for i, item in enumerate(r.get(coll_t, "ignore", list, "collision.", [])):
+        where = f"collision.ignore[{i}]"
+        if not (isinstance(item, list) and len(item) == 3 and all(isinstance(x, str) for x in item) and item[2].strip()):
+            raise r.fail(where, "each entry is [link, link, reason]",
+                         hint='e.g. ["head", "chest", "convex hull of the concave neck"]')
+        ignore.append((frame(where, item[0]), frame(where, item[1]), item[2]))
+
     reach_t = r.get(data, "reach", dict, "", {})
     r.check_keys(reach_t, {"threshold_deg"}, "reach.")
     fmt = r.get(data, "output_format", str, "", "json")
@@ -433,4 +446,5 @@ def load_robot(path: str | Path) -> Robot:
         output_format=fmt,
         strip_meshes=r.get(data, "strip_meshes", bool, "", strip_default),
         mimic=info.mimic,
+        ignore_contacts=tuple(ignore),
     )

@@ -39,6 +39,7 @@ from typing import Any
 import numpy as np
 
 from laban.backends.robots import Robot
+from laban.lang.errors import Diagnostic, LabanError, Severity
 
 __all__ = ["SimModel", "ControllerConfig", "build_model", "DEFAULT_CONTROLLER"]
 
@@ -393,6 +394,15 @@ def build_model(robot: Robot, controller: ControllerConfig = DEFAULT_CONTROLLER,
     spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
 
     excluded = _adjacent_pairs(spec)
+    bodies = {b.name for b in spec.bodies}
+    for a_name, b_name, _why in robot.ignore_contacts:  # declared in robot.toml [collision]
+        missing = [n for n in (a_name, b_name) if n not in bodies]
+        if missing:
+            raise LabanError(Diagnostic("ROB-E002", Severity.ERROR,
+                                        f"{robot.path}: collision.ignore names {', '.join(missing)}, which is not a "
+                                        "body of the simulation model (fixed links are merged into their parent)",
+                                        hint="name the moving link that carries the shape"))
+        excluded.append(tuple(sorted((a_name, b_name))))
     for a_name, b_name in excluded:
         e = spec.add_exclude()
         e.bodyname1, e.bodyname2 = a_name, b_name
