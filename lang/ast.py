@@ -4,7 +4,8 @@ Equality ignores spans and layout (``blank_before``) but not comments, so "repar
 formatter's output and get the same AST" is a plain ``==``. Comments are attached by
 the parser: ``comments`` are the full-line comments just above a node, ``trailing`` is
 the comment at the end of the node's last line; blocks keep comments that stand before
-their closing brace in ``footer``.
+their closing brace in ``footer`` and a comment right after their opening brace in
+``opener``.
 """
 
 from __future__ import annotations
@@ -120,12 +121,14 @@ class StaffColumn(Node):
 class Staff(Node):
     columns: list[StaffColumn]
     footer: list[str] = field(default_factory=list)
+    opener: str | None = None  # a comment after the opening brace
 
 
 @dataclass
 class Block(Node):
     items: list["BodyItem"]
     footer: list[str] = field(default_factory=list)
+    opener: str | None = None  # a comment after the opening brace
 
 
 @dataclass
@@ -178,6 +181,7 @@ class Score(Node):
     name: str
     items: list[ScoreItem]
     footer: list[str] = field(default_factory=list)
+    opener: str | None = None  # a comment after the opening brace
     name_span: Span | None = field(default=None, compare=False, repr=False)
 
 

@@ -148,7 +148,7 @@ def _canon(node):
 
 def _score(w: _Writer, s: ast.Score) -> None:
     w.comments(s, 0)
-    w.line(None, 0, f"score {s.name} {{")
+    w.line(None, 0, f"score {s.name} {{" + _opener(s))
     header = [it for it in s.items if isinstance(it, _HEADER)]
     rest = [it for it in s.items if not isinstance(it, _HEADER)]
     for it in header:
@@ -162,10 +162,10 @@ def _score(w: _Writer, s: ast.Score) -> None:
 
 
 def _block(w: _Writer, b: ast.Block, depth: int, opener: str, node: ast.Node, closer_suffix: str = "") -> None:
-    if not b.items and not b.footer:
+    if not b.items and not b.footer and not b.opener:
         w.line(node if not closer_suffix else None, depth, f"{opener} {{}}{closer_suffix}")
         return
-    w.line(None, depth, f"{opener} {{")
+    w.line(None, depth, f"{opener} {{" + _opener(b))
     for j, it in enumerate(b.items):
         if it.blank_before and j > 0:
             w.blank()
@@ -188,7 +188,7 @@ def _item(w: _Writer, it, depth: int, first: bool = False) -> None:
     elif isinstance(it, ast.Rest):
         w.line(it, depth, f"hold {format_number(it.duration.value)}")
     elif isinstance(it, ast.Staff):
-        w.line(None, depth, "staff {")
+        w.line(None, depth, "staff {" + _opener(it))
         for c in it.columns:
             w.comments(c, depth + 1)
             entries = ", ".join(_entry(e) for e in c.entries)
@@ -218,6 +218,10 @@ def _item(w: _Writer, it, depth: int, first: bool = False) -> None:
         raise TypeError(type(it).__name__)
 
 
+def _opener(node) -> str:
+    return f"  {node.opener}" if getattr(node, "opener", None) else ""
+
+
 def _entry(e: ast.StaffEntry) -> str:
     at = f"@{format_number(e.at.value)} " if e.at is not None else ""
     return f"{at}{format_symbol(e.symbol)} {format_number(e.duration.value)}"
@@ -229,7 +233,7 @@ def _choose(w: _Writer, it: ast.Choose, depth: int) -> None:
         opener = "choose" if i == 0 else "} or"
         last = i == n - 1
         # Alternatives chain: `choose {` ... `} or {` ... `}`
-        w.line(None, depth, f"{opener} {{")
+        w.line(None, depth, f"{opener} {{" + _opener(b))
         for j, item in enumerate(b.items):
             if item.blank_before and j > 0:
                 w.blank()

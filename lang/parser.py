@@ -308,9 +308,18 @@ def _attach_comments(doc: ast.Document, comments: list[Token], lines: list[str])
 
 
 def _attach(node, comments: list[tuple[int, int, str]], lines: list[str]) -> None:
+    if isinstance(node, ast.Choose):
+        _attach_choose(node, comments, lines)
+        return
     kids = [k for k in _children(node) if k.span is not None]
     per_kid: dict[int, list] = {id(k): [] for k in kids}
+    owner = _footer_owner(node)
+    opener_line = owner.span.line if owner is not None and owner.span is not None else None
     for line, col, text in comments:
+        if (hasattr(owner, "opener") and line == opener_line and owner.opener is None
+                and not any(k.span.line == line for k in kids)):
+            owner.opener = text  # `score x {  # ...`, `repeat 2 {  # ...`
+            continue
         placed = False
         for k in kids:
             s = k.span
@@ -339,6 +348,24 @@ def _attach(node, comments: list[tuple[int, int, str]], lines: list[str]) -> Non
     for k in kids:
         if per_kid[id(k)]:
             _attach(k, per_kid[id(k)], lines)
+
+
+def _attach_choose(node: ast.Choose, comments: list[tuple[int, int, str]], lines: list[str]) -> None:
+    """Alternatives are blocks on `choose {` / `} or {` lines: a comment on such a line
+    opens that alternative; any other goes into the alternative that holds it."""
+    blocks = [b for b in node.alternatives if b.span is not None]
+    inner: dict[int, list] = {id(b): [] for b in blocks}
+    for line, col, text in comments:
+        opening = [b for b in blocks if b.span.line == line and b.opener is None]
+        if opening:
+            opening[0].opener = text
+            continue
+        holder = next((b for b in blocks if b.span.line <= line <= b.span.end_line), blocks[-1] if blocks else None)
+        if holder is not None:
+            inner[id(holder)].append((line, col, text))
+    for b in blocks:
+        if inner[id(b)]:
+            _attach(b, inner[id(b)], lines)
 
 
 def _mark_blanks(node, lines: list[str]) -> None:
