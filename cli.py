@@ -34,6 +34,11 @@ COMMAND_MODULES: tuple[str, ...] = (
 )
 
 
+# Optional packages and the extra that brings them (pyproject [project.optional-dependencies]).
+_OPTIONAL = {"fastapi": "serve", "uvicorn": "serve", "httptools": "serve", "imageio": "media",
+             "imageio_ffmpeg": "media", "cairosvg": "media"}
+
+
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # argparse exits 2 on usage errors: keep that
         self.print_usage(sys.stderr)
@@ -74,6 +79,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     except LabanError as e:
         print(str(e), file=sys.stderr)
         return EXIT_USAGE if any(d.code.startswith("LAB-E0") for d in e.diagnostics) else getattr(e, "exit_code", EXIT_USAGE)
+    except ModuleNotFoundError as e:
+        extra = _OPTIONAL.get((e.name or "").split(".")[0])
+        if extra is None:
+            if os.environ.get("LABAN_DEBUG"):
+                raise
+            print(f"laban: internal error: {e} (set LABAN_DEBUG=1 for the traceback)", file=sys.stderr)
+            return EXIT_INTERNAL
+        print(f"laban {args.command}: needs the optional package '{e.name}'; install it with "
+              f"pip install 'laban[{extra}]'", file=sys.stderr)
+        return EXIT_USAGE
     except KeyboardInterrupt:
         return 130
     except BrokenPipeError:

@@ -81,3 +81,15 @@ def test_front_end_imports_no_robotics():
             "print(bad); sys.exit(1 if bad else 0)")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_missing_optional_package_names_the_extra(capsys, monkeypatch):
+    import laban.lang.commands as lc
+
+    def needs_extra(args):
+        raise ModuleNotFoundError("No module named 'cairosvg'", name="cairosvg")
+
+    monkeypatch.setattr(lc, "cmd_check", needs_extra)
+    # rebuild the parser so the handler is the patched one
+    assert main(["check", "x.lab"]) == 2
+    assert "pip install 'laban[media]'" in capsys.readouterr().err
