@@ -242,12 +242,117 @@ def _solve_poses(robot: Robot, kin: Kinematics, table: SeedTable, kps: list[ir.K
         _seed_head(kin, table, targets, q_seed, q_prev)
         weights = _forearm_weights(robot, table, targets)
         q = kin.solve(q_seed, targets, fixed=fixed, posture=q_prev, iterations=8, tol=1e-5, weights=weights)
+        if arriving and (poses or kp.time > 1e-12):  # the start pose is tolerated as it is
+            q_base = poses[0].q if poses and poses[0].time <= 1e-12 else kin.rest
+            q, moved = _free_key_pose(robot, kin, table, targets, q, q_prev, fixed, weights, q_base)
+            kin.set_q(q)  # building the path checker moves the model: measure the pose we keep
+            for col, extra in moved.items():
+                sym = arriving.get(col) or next(iter(arriving.values()))
+                diags.append(Diagnostic("ROB-W008", Severity.WARNING,
+                                        f"{col} {extra:.1f} deg off its direction in the key pose at {kp.time:.2f} s "
+                                        f"to avoid a self-collision on {robot.name}",
+                                        getattr(sym, "span", None), extra={"column": col, "extra_deg": round(extra, 2)}))
         need = {c for c in arriving if c in kin.segments}
         need |= {c.replace("forearm", "arm") for c in arriving if c.endswith("forearm")} & set(kin.segments)
         achieved = {c: kin.segment_vector(c) for c in need}
         poses.append(_Pose(kp.time, q, targets, intended, achieved, arriving, turn_to_head))
         q_prev = q
     return poses
+
+
+KEY_POSE_EXTRA_DEG = 0.5  # [deg] extra direction error allowed to pick a collision-free key pose
+_RESEEDS = 6  # quasi-random IK starts per arm tried when the table's alternatives all touch
+
+
+def _free_key_pose(robot: Robot, kin: Kinematics, table: SeedTable, targets: dict[str, np.ndarray],
+                   q: np.ndarray, q_prev: np.ndarray, fixed: list[str], weights,
+                   q_base: np.ndarray) -> tuple[np.ndarray, dict[str, float]]:
+    """A key pose whose links touch (on the verifier's model, beyond the start/rest contact):
+    try the other solutions of the arms' (upper arm, forearm) direction pairs (the seed
+    table's alternatives, then a few re-seeded IK solves) and keep a collision-free one
+    whose direction errors are within KEY_POSE_EXTRA_DEG of the first solution's. On a
+    robot whose description allows it (``[reach] collision_tilt_deg``), then tilt the
+    targets up to that many degrees. Returns the pose and {column: extra error [deg]} of
+    the columns that left their symbol by more than KEY_POSE_EXTRA_DEG (for ROB-W008)."""
+    from laban.backends.paths import DEPTH_TOL, path_checker_for
+
+    pc = path_checker_for(robot, kin)
+    if pc is None:
+        return q, {}
+    base = pc.base(q_base)
+
+    def excess(qq):
+        return max([dc - DEPTH_TOL - base.get(pair, 0.0) for pair, dc in pc.contacts(qq)] + [0.0])
+
+    if excess(q) <= 0.0:
+        return q, {}
+    cols = list(targets)
+
+    def errors(qq):
+        kin.set_q(qq)
+        return np.array([angle_deg(kin.segment_vector(c), targets[c]) for c in cols])
+
+    err0 = errors(q)
+    from laban.backends.seeds import _starts
+
+    tried = 0
+    for side in ("right", "left"):
+        up, fo = f"{side}_arm", f"{side}_forearm"
+        arm = table.arms.get(up)
+        if arm is None or up not in targets:
+            continue
+        idx = [kin.index[j] for j in arm.joints]
+        u = nearest_index(targets[up])
+        if fo in targets and arm.pair_err is not None:
+            cands = [np.asarray(c, float) for c in (arm.pair_q.get((u, nearest_index(targets[fo]))) or arm.upper[u])]
+        else:
+            cands = [np.asarray(c, float) for c in arm.upper[u]]
+        cands += [s[idx] for s in _starts(kin, arm.joints, _RESEEDS)[1:]]
+        for c in cands:
+            if np.max(np.abs(np.where(np.isnan(c), q[idx], c) - q[idx])) < 0.05:
+                continue  # the solution we have
+            seed = q.copy()
+            seed[idx] = np.where(np.isnan(c), q[idx], c)
+            alt = kin.solve(seed, targets, fixed=fixed, posture=seed, iterations=8, tol=1e-5, weights=weights)
+            tried += 1
+            if np.all(errors(alt) <= err0 + KEY_POSE_EXTRA_DEG) and excess(alt) <= 0.0:
+                return alt, {}
+    # Tilted targets (robots that allow it): the segments a few degrees off their symbols,
+    # smallest tilt first; per segment the tilt direction that helps most, then all together.
+    tiers = [a for a in (5.0, 10.0, 15.0, 20.0, 30.0) if a <= robot.collision_tilt_deg + 1e-9]
+    tiltable = [c for c in cols if c.endswith(("arm", "forearm"))]
+    for a in tiers:
+        best_dirs = {}
+        for c in tiltable:
+            t = targets[c]
+            e1 = np.cross(t, [0.0, 0.0, 1.0] if abs(t[2]) < 0.9 else [1.0, 0.0, 0.0])
+            e1 /= np.linalg.norm(e1)
+            e2 = np.cross(t, e1)
+            sa, ca = math.sin(math.radians(a)), math.cos(math.radians(a))
+            best = None
+            for k in range(6):
+                ph = k * math.pi / 3
+                d = ca * t + sa * (math.cos(ph) * e1 + math.sin(ph) * e2)
+                tg = dict(targets)
+                tg[c] = d
+                alt = kin.solve(q, tg, fixed=fixed, posture=q, iterations=8, tol=1e-5, weights=weights)
+                ex = excess(alt)
+                if ex <= 0.0 and np.all((err := errors(alt)) <= err0 + a + KEY_POSE_EXTRA_DEG):
+                    return alt, _moved(cols, err - err0)
+                if best is None or ex < best[0]:
+                    best = (ex, d)
+            best_dirs[c] = best[1]
+        tg = dict(targets)
+        tg.update(best_dirs)
+        alt = kin.solve(q, tg, fixed=fixed, posture=q, iterations=8, tol=1e-5, weights=weights)
+        if excess(alt) <= 0.0 and np.all((err := errors(alt)) <= err0 + a + KEY_POSE_EXTRA_DEG):
+            return alt, _moved(cols, err - err0)
+    kin.set_q(q)
+    return q, {}
+
+
+def _moved(cols: list[str], extra: np.ndarray) -> dict[str, float]:
+    return {c: float(e) for c, e in zip(cols, extra) if e > KEY_POSE_EXTRA_DEG}
 
 
 def _plan_arm(kin: Kinematics, table: SeedTable, side: str,

@@ -108,6 +108,7 @@ class Robot:
     torso_yaw_joint: str | None = None
     torso_yaw_sign: float = 1.0
     reach_threshold_deg: float = 10.0
+    collision_tilt_deg: float = 0.0  # a colliding key pose may leave its symbols by up to this (ROB-W008)
     output_format: str = "json"
     strip_meshes: bool = False
     mimic: Mapping[str, tuple[str, float, float]] = field(default_factory=dict)
@@ -421,7 +422,7 @@ def load_robot(path: str | Path) -> Robot:
         ignore.append((frame(where, item[0]), frame(where, item[1]), item[2]))
 
     reach_t = r.get(data, "reach", dict, "", {})
-    r.check_keys(reach_t, {"threshold_deg"}, "reach.")
+    r.check_keys(reach_t, {"threshold_deg", "collision_tilt_deg"}, "reach.")
     fmt = r.get(data, "output_format", str, "", "json")
     if fmt not in ("json", "csv", "naoqi"):
         raise r.fail("output_format", f"unknown format {fmt!r}", hint="valid formats: json, csv, naoqi")
@@ -443,6 +444,7 @@ def load_robot(path: str | Path) -> Robot:
         torso_yaw_joint=yaw_joint,
         torso_yaw_sign=yaw_sign,
         reach_threshold_deg=r.get(reach_t, "threshold_deg", float, "reach.", 10.0),
+        collision_tilt_deg=r.get(reach_t, "collision_tilt_deg", float, "reach.", 0.0),
         output_format=fmt,
         strip_meshes=r.get(data, "strip_meshes", bool, "", strip_default),
         mimic=info.mimic,

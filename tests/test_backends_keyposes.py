@@ -1,0 +1,27 @@
+"""Collision-free key poses: a key pose that self-collides is re-solved (table
+alternatives, re-seeded IK, then, where the description allows, tilted targets)."""
+import importlib.util
+
+import pytest
+
+from laban.backends.compile import compile_gesture
+from laban.backends.robots import get_robot
+
+# not imported here: MUJOCO_GL is fixed when mujoco is imported (the render tests need it unset)
+pytestmark = pytest.mark.skipif(importlib.util.find_spec("mujoco") is None, reason="no MuJoCo")
+
+
+def test_crossed_forearms_tilted_on_g1():
+    # both forearms pointing across the body put G1's wrists into each other
+    t = compile_gesture("think_d_high_l", "g1")
+    codes = [d.code for d in t.diagnostics]
+    assert "ROB-W005" not in codes
+    w8 = [d for d in t.diagnostics if d.code == "ROB-W008"]
+    assert w8 and all(d.span is not None and 0.5 < d.extra["extra_deg"] <= 15.5 for d in w8)
+
+
+def test_pepper_does_not_tilt():
+    assert get_robot("pepper").collision_tilt_deg == 0.0
+    assert get_robot("g1").collision_tilt_deg == 15.0
+    t = compile_gesture("please4", "pepper")
+    assert not any(d.code == "ROB-W008" for d in t.diagnostics)
