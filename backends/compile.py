@@ -171,6 +171,7 @@ class _Pose:
     achieved: dict[str, np.ndarray]
     arriving: dict[str, ir.TimedSymbol]
     turn_to_head: bool
+    freed: frozenset = frozenset()  # groups re-solved off their held values to avoid a self-collision
 
 
 def _split_turn(robot: Robot, kin: Kinematics, deg: float) -> tuple[float | None, float, float]:
@@ -242,9 +243,14 @@ def _solve_poses(robot: Robot, kin: Kinematics, table: SeedTable, kps: list[ir.K
         _seed_head(kin, table, targets, q_seed, q_prev)
         weights = _forearm_weights(robot, table, targets)
         q = kin.solve(q_seed, targets, fixed=fixed, posture=q_prev, iterations=8, tol=1e-5, weights=weights)
+        freed: frozenset = frozenset()
         if arriving and (poses or kp.time > 1e-12):  # the start pose is tolerated as it is
             q_base = poses[0].q if poses and poses[0].time <= 1e-12 else kin.rest
+            q_first = q
             q, moved = _free_key_pose(robot, kin, table, targets, q, q_prev, fixed, weights, q_base)
+            if q is not q_first:
+                freed = frozenset(g for g, js in robot.groups.items()
+                                  if js and float(np.max(np.abs(q[[kin.index[j] for j in js]] - q_first[[kin.index[j] for j in js]]))) > 1e-3)
             kin.set_q(q)  # building the path checker moves the model: measure the pose we keep
             for col, extra in moved.items():
                 sym = arriving.get(col) or next(iter(arriving.values()))
@@ -255,7 +261,7 @@ def _solve_poses(robot: Robot, kin: Kinematics, table: SeedTable, kps: list[ir.K
         need = {c for c in arriving if c in kin.segments}
         need |= {c.replace("forearm", "arm") for c in arriving if c.endswith("forearm")} & set(kin.segments)
         achieved = {c: kin.segment_vector(c) for c in need}
-        poses.append(_Pose(kp.time, q, targets, intended, achieved, arriving, turn_to_head))
+        poses.append(_Pose(kp.time, q, targets, intended, achieved, arriving, turn_to_head, freed))
         q_prev = q
     return poses
 
@@ -516,7 +522,7 @@ def _moves(robot: Robot, kin: Kinematics, timed: ir.TimedScore, poses: list[_Pos
         for p in poses:
             if p.time <= 1e-12:
                 continue
-            if not any(c in cols for c in p.arriving):
+            if not any(c in cols for c in p.arriving) and g not in p.freed:
                 continue
             ending = [s for s in syms if t_prev + 1e-9 < s.end <= p.time + 1e-9]
             t0 = max(t_prev, min((s.start for s in ending), default=t_prev))
@@ -525,6 +531,8 @@ def _moves(robot: Robot, kin: Kinematics, timed: ir.TimedScore, poses: list[_Pos
                 t0 = max(t_prev, t1 - 1e-4)
             cause = next((p.arriving[c] for c in ("right_arm", "left_arm", "head", "right_forearm", "left_forearm", "torso")
                           if c in p.arriving and c in cols), None)
+            if cause is None:  # moved only to keep the key pose free of self-collision
+                cause = next(iter(p.arriving.values()), None)
             moves.append(Move(g, idx, t0, t1, q_prev.copy(), p.q[idx].copy(), cause))
             t_prev, q_prev = t1, p.q[idx]
     return moves
@@ -545,7 +553,7 @@ def _staging_diagnostics(robot: Robot, staged: list, diags: list[Diagnostic]) ->
                 "ROB-W007", Severity.WARNING,
                 f"{m.group} movement sweeps through the body on {robot.name} (about {excess * 1000 + 4:.0f} mm deep)"
                 + (f" even staged ({name})" if name else "")
-                + ("; no collision-free staging found" if m.group.endswith("arm") else " (torso movements are not staged)"),
+                + ("; no collision-free staging found" if m.group.endswith("arm") else "; no arm can move aside freely"),
                 span, extra={"depth_m": round(excess, 4)}))
 
 

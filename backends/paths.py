@@ -281,6 +281,44 @@ def _replan(moves: list[Move], end: float, vmax: np.ndarray, amax: np.ndarray):
     return plan_timing(moves, end, vmax, amax)
 
 
+def _arms_aside(robot: Robot, kin, pc: PathChecker, m: Move, moves: list[Move], q_start: np.ndarray, end: float,
+                vmax: np.ndarray, amax: np.ndarray, mbase: dict, n: int, warp):
+    """A torso (or head) move that sweeps an arm through the body: the arms that hold
+    during it move their upper arm out to the side (the seed table's `left low` /
+    `right low` shoulder solution) over its first half and back over its second half.
+    One arm at a time, then both; returns (moves, warp, new_end, strategy, excess) for
+    the first free variant, else None."""
+    holding = []
+    for g in pc.split:
+        if g not in pc.side or any(x.group == g and x.t0 < m.t1 - 1e-9 and x.t1 > m.t0 + 1e-9 for x in moves):
+            continue
+        holding.append(g)
+    if not holding:
+        return None
+    tries = [[g] for g in holding] + ([holding] if len(holding) > 1 else [])
+    T = m.t1 - m.t0
+    tm = m.t0 + 0.5 * T
+    for gs in tries:
+        sub = []
+        for g in gs:
+            idx = np.array([kin.index[j] for j in robot.groups[g]])
+            S = pc.split[g][0]
+            q_hold, _ = evaluate(moves, q_start, np.array([m.w0]))
+            q_hold = q_hold[0][idx[S]]
+            q_side = min(pc.side[g], key=lambda c: float(np.sum((c - q_hold) ** 2)))
+            q_side = np.clip(q_side, pc.lower[idx[S]], pc.upper[idx[S]])
+            sub.append(Move(g, idx[S], m.t0, tm, q_hold.copy(), q_side.copy(), m.cause, staged="arm aside"))
+            sub.append(Move(g, idx[S], tm, m.t1, q_side.copy(), q_hold.copy(), m.cause, staged="arm aside"))
+        trial = moves + sub
+        t_warp, t_end = _replan(trial, end, vmax, amax)
+        Q, _ = evaluate(trial, q_start, _times(t_warp(m.t0), t_warp(m.t1), n))
+        e, _ = pc.excess(Q, mbase, None)
+        if e <= 0:
+            return trial, t_warp, t_end, "arms aside" if len(gs) > 1 else f"{gs[0]} aside", e
+    _replan(moves, end, vmax, amax)  # restore the current times
+    return None
+
+
 def avoid_collisions(robot: Robot, kin, moves: list[Move], q_start: np.ndarray, end: float,
                      vmax: np.ndarray, amax: np.ndarray):
     """Replace colliding arm moves by staged ones (in place of ``moves``' items).
@@ -296,7 +334,7 @@ def avoid_collisions(robot: Robot, kin, moves: list[Move], q_start: np.ndarray, 
     report = []
     for m in sorted(moves, key=lambda x: x.t0):
         if (m.group not in pc.split and m.group != "torso") or m.w1 - m.w0 <= 1e-9:
-            continue  # torso turns are checked (and reported), not staged
+            continue  # torso turns: holding arms moved aside (_arms_aside)
         if float(np.max(np.abs(m.q1 - m.q0), initial=0.0)) < MIN_MOVE_RAD:
             continue
         if base is None:
@@ -314,7 +352,12 @@ def avoid_collisions(robot: Robot, kin, moves: list[Move], q_start: np.ndarray, 
             continue
         before = m.w1 - m.w0
         if m.group not in pc.split:
-            report.append((m, None, e0, before, before))
+            staged = _arms_aside(robot, kin, pc, m, moves, q_start, end, vmax, amax, mbase, n, warp)
+            if staged is not None:
+                moves, warp, new_end, name, e = staged
+                report.append((m, name, e, before, m.w1 - m.w0))
+            else:
+                report.append((m, None, e0, before, before))
             continue
         others = [x for x in moves if x is not m]
         best = None  # (excess, name, stages)

@@ -25,3 +25,13 @@ def test_pepper_does_not_tilt():
     assert get_robot("g1").collision_tilt_deg == 15.0
     t = compile_gesture("please4", "pepper")
     assert not any(d.code == "ROB-W008" for d in t.diagnostics)
+
+
+def test_torso_turn_moves_a_holding_arm_aside_on_g1():
+    # a 30 degree waist turn sweeps G1's hanging hands into its hips
+    t = compile_gesture("beat_rotate", "g1")  # the turned key poses re-solved: the hands move with the turn
+    codes = [d.code for d in t.diagnostics]
+    assert "ROB-W007" not in codes and "ROB-W005" not in codes
+    t = compile_gesture("deictic_that_rotate", "g1")  # a 60 degree turn: the right arm swings out and back
+    assert "ROB-W007" not in [d.code for d in t.diagnostics]
+    assert any(d.code == "ROB-W006" and "aside" in d.extra.get("strategy", "") for d in t.diagnostics)
