@@ -166,12 +166,17 @@ def _block(w: _Writer, b: ast.Block, depth: int, opener: str, node: ast.Node, cl
         w.line(node if not closer_suffix else None, depth, f"{opener} {{}}{closer_suffix}")
         return
     w.line(None, depth, f"{opener} {{" + _opener(b))
+    _block_body(w, b, depth + 1)
+    w.line(node if not closer_suffix else None, depth, "}" + closer_suffix)
+
+
+def _block_body(w: _Writer, b: ast.Block, depth: int) -> None:
+    """A block's statements (single blank lines kept) and its closing comments."""
     for j, it in enumerate(b.items):
         if it.blank_before and j > 0:
             w.blank()
-        _item(w, it, depth + 1)
-    w.footer(b.footer, depth + 1)
-    w.line(node if not closer_suffix else None, depth, "}" + closer_suffix)
+        _item(w, it, depth)
+    w.footer(b.footer, depth)
 
 
 def _item(w: _Writer, it, depth: int, first: bool = False) -> None:
@@ -234,11 +239,7 @@ def _choose(w: _Writer, it: ast.Choose, depth: int) -> None:
         last = i == n - 1
         # Alternatives chain: `choose {` ... `} or {` ... `}`
         w.line(None, depth, f"{opener} {{" + _opener(b))
-        for j, item in enumerate(b.items):
-            if item.blank_before and j > 0:
-                w.blank()
-            _item(w, item, depth + 1)
-        w.footer(b.footer, depth + 1)
+        _block_body(w, b, depth + 1)
         if last:
             w.line(it, depth, "}")
 

@@ -18,6 +18,12 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 REF = str(HERE.parents[2] / "shared" / "reference" / "robots")
 
+
+def _collision(xyz: str, geometry: str) -> list[str]:
+    """One URDF <collision> element at ``xyz`` (no rotation)."""
+    return ["    <collision>", f'      <origin xyz="{xyz}" rpy="0 0 0"/>',
+            f"      <geometry>{geometry}</geometry>", "    </collision>"]
+
 def vec(s): return [float(x) for x in s.split()]
 
 def fmt(v): return " ".join(("%.6g" % x) for x in v)
@@ -77,22 +83,13 @@ def gen(ref_path, out_path, robot_name, keep_fixed, shapes, header, mimic_ok=Tru
                 out.append(f'      <geometry><cylinder radius="{r}" length="{L:.6g}"/></geometry>')
                 out.append("    </collision>")
                 for p in ([0.0, 0.0, 0.0], end):
-                    out.append("    <collision>")
-                    out.append(f'      <origin xyz="{fmt(p)}" rpy="0 0 0"/>')
-                    out.append(f'      <geometry><sphere radius="{r}"/></geometry>')
-                    out.append("    </collision>")
+                    out.extend(_collision(fmt(p), f'<sphere radius="{r}"/>'))
             elif kind == "box":
                 size, xyz = shp[1], shp[2]
-                out.append("    <collision>")
-                out.append(f'      <origin xyz="{fmt(xyz)}" rpy="0 0 0"/>')
-                out.append(f'      <geometry><box size="{fmt(size)}"/></geometry>')
-                out.append("    </collision>")
+                out.extend(_collision(fmt(xyz), f'<box size="{fmt(size)}"/>'))
             elif kind == "sphere":
                 r, xyz = shp[1], shp[2]
-                out.append("    <collision>")
-                out.append(f'      <origin xyz="{fmt(xyz)}" rpy="0 0 0"/>')
-                out.append(f'      <geometry><sphere radius="{r}"/></geometry>')
-                out.append("    </collision>")
+                out.extend(_collision(fmt(xyz), f'<sphere radius="{r}"/>'))
         out.append("  </link>")
     for j in joints:
         t = j.get("type")
