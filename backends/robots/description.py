@@ -115,6 +115,9 @@ class Robot:
     ignore_contacts: tuple[tuple[str, str, str], ...] = ()
     """Link pairs whose collision shapes overlap where the real robot does not touch
     (SRDF's disable_collisions): (link, link, reason). Declared, never inferred."""
+    drop_shapes: tuple[tuple[str, str], ...] = ()
+    """Links whose collision meshes are left out of the collision model: (link, reason),
+    e.g. a second copy of a mesh another link already carries. Declared, never inferred."""
     _fp: list = field(default_factory=list, compare=False, repr=False)  # fingerprint cache
 
     # -- derived, cheap -------------------------------------------------------------
@@ -412,7 +415,7 @@ def load_robot(path: str | Path) -> Robot:
             raise r.fail(f"joints.rest.{k}", f"{v} is outside the joint limits [{lim.lower:.4g}, {lim.upper:.4g}]")
 
     coll_t = r.get(data, "collision", dict, "", {})
-    r.check_keys(coll_t, {"ignore"}, "collision.")
+    r.check_keys(coll_t, {"ignore", "drop"}, "collision.")
     ignore: list[tuple[str, str, str]] = []
     for i, item in enumerate(r.get(coll_t, "ignore", list, "collision.", [])):
         where = f"collision.ignore[{i}]"
@@ -420,6 +423,13 @@ def load_robot(path: str | Path) -> Robot:
             raise r.fail(where, "each entry is [link, link, reason]",
                          hint='e.g. ["head", "chest", "convex hull of the concave neck"]')
         ignore.append((frame(where, item[0]), frame(where, item[1]), item[2]))
+    drop: list[tuple[str, str]] = []
+    for i, item in enumerate(r.get(coll_t, "drop", list, "collision.", [])):
+        where = f"collision.drop[{i}]"
+        if not (isinstance(item, list) and len(item) == 2 and all(isinstance(x, str) for x in item) and item[1].strip()):
+            raise r.fail(where, "each entry is [link, reason]",
+                         hint='e.g. ["body", "carries a second copy of the torso mesh"]')
+        drop.append((frame(where, item[0]), item[1]))
 
     reach_t = r.get(data, "reach", dict, "", {})
     r.check_keys(reach_t, {"threshold_deg", "collision_tilt_deg"}, "reach.")
@@ -449,4 +459,5 @@ def load_robot(path: str | Path) -> Robot:
         strip_meshes=r.get(data, "strip_meshes", bool, "", strip_default),
         mimic=info.mimic,
         ignore_contacts=tuple(ignore),
+        drop_shapes=tuple(drop),
     )

@@ -182,7 +182,9 @@ def _mesh_hulls(spec, robot: Robot, n_mass_bodies: int, max_points: int = 2000) 
 
     clouds = link_clouds(robot.urdf_path, _package_roots())
     bodies = {b.name: b for b in spec.bodies if b.name != "world"}
-    hits = [(n, v) for n, v in clouds.items() if n in bodies and not len(bodies[n].geoms) and len(v) >= 4]
+    dropped = {link for link, _why in robot.drop_shapes}  # declared in robot.toml [collision] drop
+    hits = [(n, v) for n, v in clouds.items()
+            if n in bodies and n not in dropped and not len(bodies[n].geoms) and len(v) >= 4]
     if len(hits) < 0.5 * max(n_mass_bodies, 1):
         return False
     for name, v in hits:
@@ -214,7 +216,8 @@ def _mesh_capsules(spec, robot: Robot, n_mass_bodies: int) -> bool:
         roots = {}
     caps = fit_capsules(robot.urdf_path, roots)
     bodies = {b.name: b for b in spec.bodies if b.name != "world"}
-    hits = [c for c in caps.values() if c.link in bodies and not len(bodies[c.link].geoms)]
+    dropped = {link for link, _why in robot.drop_shapes}
+    hits = [c for c in caps.values() if c.link in bodies and c.link not in dropped and not len(bodies[c.link].geoms)]
     if len(hits) < 0.5 * max(n_mass_bodies, 1):
         return False
     for c in hits:

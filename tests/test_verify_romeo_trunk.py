@@ -1,0 +1,71 @@
+"""robot.toml [collision] drop: a link's meshes left out of the collision model, declared
+with a reason; Romeo's second trunk shell is the case that needs it."""
+
+from __future__ import annotations
+
+import shutil
+
+import numpy as np
+import pytest
+
+from laban.backends.robots import get_robot
+from laban.lang.errors import LabanError
+
+
+def _world_cloud(robot, link: str) -> np.ndarray:
+    """The link's collision vertices in the world at the rest pose (pinocchio FK)."""
+    import pinocchio as pin
+
+    from laban.backends.verify.capsules import link_clouds
+    from laban.backends.verify.model import _package_roots
+
+    pts = link_clouds(robot.urdf_path, _package_roots())[link]
+    model = pin.buildModelFromXML(robot.urdf_text())
+    data = model.createData()
+    q = pin.neutral(model)
+    for j, v in robot.rest.items():
+        q[model.joints[model.getJointId(j)].idx_q] = v
+    pin.framesForwardKinematics(model, data, q)
+    M = data.oMf[model.getFrameId(link)]
+    return pts @ M.rotation.T + M.translation
+
+
+def test_romeo_body_and_torso_carry_the_same_trunk_shell():
+    """The fact the declaration rests on: at rest the two shells coincide (extents within 2 mm)."""
+    r = get_robot("romeo")
+    body, torso = _world_cloud(r, "body"), _world_cloud(r, "torso")
+    assert np.allclose(body.min(axis=0), torso.min(axis=0), atol=0.002)
+    assert np.allclose(body.max(axis=0), torso.max(axis=0), atol=0.002)
+
+
+def test_dropped_shell_is_not_in_the_model_and_arms_are_clear_at_rest():
+    from laban.backends.verify.model import sim_model_for
+
+    r = get_robot("romeo")
+    assert [link for link, _ in r.drop_shapes] == ["body"] and all(why for _, why in r.drop_shapes)
+    sm = sim_model_for(r)
+    assert "body" not in set(sm.geom_body)
+    # with the static copy gone, neither the arms nor the neck touch the trunk at rest
+    assert not any("Shoulder" in a + b or "Neck" in a + b for a, b in sm.rest_depth)
+
+
+def test_trunk_turn_with_hanging_arms_is_free_on_romeo():
+    from laban.backends.verify import verify_gesture
+
+    rep = verify_gesture("contrast", "romeo")  # turn right 40 / left 40 with hanging arms
+    assert not rep.collisions, [f.message for f in rep.collisions]
+
+
+@pytest.mark.parametrize("entry,needle", [
+    ('["body"]', "[link, reason]"),
+    ('["no_such_link", "why"]', "no frame 'no_such_link'"),
+])
+def test_bad_drop_entries_name_the_key(tmp_path, entry, needle):
+    src = get_robot("gesturebot").path
+    for f in src.parent.iterdir():
+        shutil.copy(f, tmp_path / f.name)
+    toml = tmp_path / "robot.toml"
+    toml.write_text(toml.read_text() + f"\n[collision]\ndrop = [{entry}]\n")
+    with pytest.raises(LabanError) as e:
+        get_robot(str(toml))
+    assert needle in str(e.value) and "collision.drop[0]" in str(e.value)
