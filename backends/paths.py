@@ -27,7 +27,9 @@ least deep):
 6. through the side: the upper arm first points sideways down (`left low` / `right low`,
    the seed table's solution), the forearm turns, the upper arm goes to its target;
 7. the upper arm overshoots its target (half as far again) while the forearm turns, then
-   comes back; or it first moves away from its target (lifts) and comes back.
+   comes back; or it first moves away from its target (lifts) and comes back;
+8. the whole arm moves in the second half of the span (it waits for the other arm), or in
+   the first half: two arms crossing each other's way take turns.
 
 Each stage is itself a minimum-jerk move with zero velocity and acceleration at both
 ends, inside the original move's time span, so position limits hold by construction and
@@ -54,7 +56,7 @@ from laban.backends.robots import Robot
 
 __all__ = ["PathChecker", "path_checker_for", "avoid_collisions", "MIN_MOVE_RAD", "DEPTH_TOL"]
 
-MIN_MOVE_RAD = 0.25  # [rad] moves whose largest joint change is smaller are not checked
+MIN_MOVE_RAD = 0.25  # [rad] moves whose largest joint change is smaller are not checked (unless the torso turns)
 DEPTH_TOL = 0.004  # [m] penetration tolerated (verify tolerates 0.01: margin for tracking)
 SAMPLE_DT = 0.04  # [s] between checked configurations of a move, at most
 SAMPLE_RAD = 0.1  # [rad] of the move's largest joint change between them, at most
@@ -76,6 +78,8 @@ STRATEGIES: tuple[tuple[str, tuple[tuple[str, float, float, str], ...]], ...] = 
     ("through the side", (("S", 0.0, 0.45, "side"), ("E", 0.25, 0.75, "target"), ("S", 0.55, 1.0, "target"))),
     ("upper arm overshoots", (("S", 0.0, 0.4, "over"), ("E", 0.25, 0.75, "target"), ("S", 0.6, 1.0, "target"))),
     ("upper arm lifts first", (("S", 0.0, 0.4, "lift"), ("E", 0.25, 0.75, "target"), ("S", 0.6, 1.0, "target"))),
+    ("waits for the other arm", (("A", 0.5, 1.0, "target"),)),
+    ("goes before the other arm", (("A", 0.0, 0.5, "target"),)),
 )
 OVERSHOOT = 0.5  # "over": target + 0.5 x the shoulder change; "lift": start - 0.5 x (clipped to the limits)
 
@@ -230,7 +234,7 @@ def _staged(m: Move, name: str, stages, split, rest: np.ndarray, lower: np.ndarr
             side: dict | None = None) -> list[Move]:
     side = side or {}
     S, E = split
-    parts = {"S": S, "E": E, "E0": E[:1], "E1": E[1:]}
+    parts = {"S": S, "E": E, "E0": E[:1], "E1": E[1:], "A": np.sort(np.concatenate([S, E]))}
     cur = m.q0.copy()
     out = []
     T = m.t1 - m.t0
@@ -286,8 +290,8 @@ def _arms_aside(robot: Robot, kin, pc: PathChecker, m: Move, moves: list[Move], 
     """A torso (or head) move that sweeps an arm through the body: the arms that hold
     during it move their upper arm out to the side (the seed table's `left low` /
     `right low` shoulder solution) over its first half and back over its second half.
-    One arm at a time, then both; returns (moves, warp, new_end, strategy, excess) for
-    the first free variant, else None."""
+    One arm at a time, then both; returns (moves, warp, new_end, strategy, excess, added
+    moves) for the first free variant, else None."""
     holding = []
     for g in pc.split:
         if g not in pc.side or any(x.group == g and x.t0 < m.t1 - 1e-9 and x.t1 > m.t0 + 1e-9 for x in moves):
@@ -314,14 +318,193 @@ def _arms_aside(robot: Robot, kin, pc: PathChecker, m: Move, moves: list[Move], 
         Q, _ = evaluate(trial, q_start, _times(t_warp(m.t0), t_warp(m.t1), n))
         e, _ = pc.excess(Q, mbase, None)
         if e <= 0:
-            return trial, t_warp, t_end, "arms aside" if len(gs) > 1 else f"{gs[0]} aside", e
-    _replan(moves, end, vmax, amax)  # restore the current times
+            return trial, t_warp, t_end, "arms aside" if len(gs) > 1 else f"{gs[0]} aside", e, sub
+    warp, _ = _replan(moves, end, vmax, amax)  # restore the current times
+    # Last resort: a searched via point for each holding arm in turn (_via_search), the
+    # arm leaving its held pose and coming back to it across the turn.
+    trial, sub = list(moves), []
+    for g in holding:
+        idx = np.array([kin.index[j] for j in robot.groups[g]])
+        q_hold = evaluate(moves, q_start, np.array([m.w0]))[0][0][idx]
+        hold = Move(g, idx, m.t0, m.t1, q_hold.copy(), q_hold.copy(), m.cause)
+        hold.w0, hold.w1 = m.w0, m.w1
+        found = _via_search(hold, trial, pc, q_start, warp, mbase, n)
+        if found is None:
+            continue
+        Q, _ = evaluate(trial, q_start, _times(m.w0, m.w1, n))
+        e_now, _ = pc.excess(Q, mbase, g)
+        if found[0] < e_now - 1e-4:
+            trial += found[1]
+            sub += found[1]
+    if sub:
+        t_warp, t_end = _replan(trial, end, vmax, amax)
+        Q, _ = evaluate(trial, q_start, _times(t_warp(m.t0), t_warp(m.t1), n))
+        e, _ = pc.excess(Q, mbase, None)
+        if e <= 0:
+            return trial, t_warp, t_end, "via point", e, sub
+        _replan(moves, end, vmax, amax)
     return None
+
+
+def _move_excess(pc: PathChecker, m: Move, moves: list[Move], q_start: np.ndarray, base: dict,
+                 subs: list[Move] | None = None) -> tuple[float, int, dict]:
+    """Excess penetration [m] on the current timeline over ``m``'s warped span (or the
+    span of the stages ``subs`` standing for it), counting contacts of ``m``'s group (any,
+    for a torso move), beyond what the span's two end poses already have (a key pose that
+    collides, ROB-W005, is the key pose's); the row where it is and that baseline."""
+    w0, w1 = _window(subs) if subs else (m.w0, m.w1)
+    n = _n_samples(m)
+    Q, _ = evaluate(moves, q_start, np.concatenate([[w0], _times(w0, w1, n), [w1]]))
+    mbase = dict(base)
+    for q in (Q[0], Q[-1]):
+        for pair, dc in pc.contacts(q):
+            mbase[pair] = max(mbase.get(pair, 0.0), dc)
+    e, k = pc.excess(Q[1:-1], mbase, m.group if m.group in pc.split else None)
+    return e, k, mbase
+
+
+VIA_ROUNDS = 4  # cross-entropy rounds of the via-point search
+VIA_SAMPLES = 16  # candidate via points per round
+VIA_ELITE = 4
+
+
+def _via_search(m: Move, others: list[Move], pc: PathChecker, q_start: np.ndarray, warp, mbase: dict,
+                n: int) -> tuple[float, list[Move]] | None:
+    """The last resort for an arm move no fixed staging frees: a via point for all of the
+    arm's joints, found by a small cross-entropy search (seeded, so compiles repeat
+    exactly). The arm goes to the via point over the first half of the span and on to its
+    target over the second, both minimum-jerk, inside the joint limits. Candidates start
+    around the midpoint and the side pose (`left low` / `right low`) with a spread of a
+    quarter of each joint's range; each round keeps the least colliding few (then the
+    nearest to the straight move among the free ones). Returns (excess, stages) of the
+    best candidate, or None."""
+    lo, hi = pc.lower[m.idx], pc.upper[m.idx]
+    mid = 0.5 * (m.q0 + m.q1)
+    S = pc.split[m.group][0]
+    starts = [mid]
+    for c in pc.side.get(m.group, ()):
+        v = mid.copy()
+        v[S] = c
+        starts.append(v)
+    rng = np.random.default_rng(len(m.idx) * 7919 + int(round(1000 * (m.t1 - m.t0))))
+    mean = starts[0]
+    sigma = np.minimum(0.25 * (hi - lo), 0.8)
+    tm = m.t0 + 0.5 * (m.t1 - m.t0)
+
+    def stages(v: np.ndarray) -> list[Move]:
+        sub = [Move(m.group, m.idx, m.t0, tm, m.q0.copy(), v.copy(), m.cause, staged="via point"),
+               Move(m.group, m.idx, tm, m.t1, v.copy(), m.q1.copy(), m.cause, staged="via point")]
+        for x in sub:
+            x.w0, x.w1 = warp(x.t0), warp(x.t1)
+        return sub
+
+    rows = _times(m.w0, m.w1, n)
+    best: tuple[float, float, np.ndarray] | None = None  # (excess, detour, via)
+    for rnd in range(VIA_ROUNDS):
+        cands = list(starts) if rnd == 0 else []
+        cands += [np.clip(mean + sigma * rng.standard_normal(len(m.idx)), lo, hi) for _ in range(VIA_SAMPLES)]
+        scored = []
+        for v in cands:
+            Q, _ = evaluate(others + stages(v), q_start, rows)
+            e, _ = pc.excess(Q, mbase, m.group, stop=best[0] if best and best[0] > 0 else np.inf)
+            detour = float(np.linalg.norm(v - mid))
+            scored.append((e, detour, v))
+        scored.sort(key=lambda x: (max(x[0], 0.0), x[1]))
+        if best is None or (max(scored[0][0], 0.0), scored[0][1]) < (max(best[0], 0.0), best[1]):
+            best = scored[0]
+        elite = np.array([x[2] for x in scored[:VIA_ELITE]])
+        mean = elite.mean(axis=0)
+        sigma = np.maximum(elite.std(axis=0), 0.02)
+        if best[0] <= 0 and rnd >= 1:
+            break
+    if best is None:
+        return None
+    return best[0], stages(best[2])
+
+
+def _stage_move(robot: Robot, kin, pc: PathChecker, m: Move, moves: list[Move], q_start: np.ndarray, end: float,
+                vmax: np.ndarray, amax: np.ndarray, warp, new_end: float, mbase: dict, e0: float, k0: int):
+    """Staged variants of one colliding move ``m`` (an item of ``moves``). Returns
+    (moves, warp, new_end, report entry, added) where the entry is (m, strategy or None,
+    residual excess, duration before, after) and ``added`` the moves put in: the stages
+    that replace an arm move, the arms-aside moves beside a torso move; None if nothing."""
+    n = _n_samples(m)
+    before = m.w1 - m.w0
+    if m.group not in pc.split:
+        staged = _arms_aside(robot, kin, pc, m, moves, q_start, end, vmax, amax, mbase, n, warp)
+        if staged is not None:
+            moves, warp, new_end, name, e, added = staged
+            return moves, warp, new_end, (m, name, e, before, m.w1 - m.w0), added
+        return moves, warp, new_end, (m, None, e0, before, before), None
+    others = [x for x in moves if x is not m]
+    best = None  # (excess, name, stages)
+    accepted = None
+    n_free = 0
+    for name, stages in STRATEGIES:
+        sub = _staged(m, name, stages, pc.split[m.group], pc.rest, pc.lower, pc.upper, pc.side)
+        if not sub:
+            continue
+        # screen the variant on the current timeline (the stages inside the move's
+        # warped span); only a variant that passes is retimed and checked again
+        for x in sub:
+            x.w0, x.w1 = warp(x.t0), warp(x.t1)
+        Q, _ = evaluate(others + sub, q_start, _times(m.w0, m.w1, n))  # the same rows as the check
+        e, _ = pc.excess(Q, mbase, m.group, stop=best[0] if best else np.inf, first=k0)
+        if e <= 0:
+            trial = others + sub
+            t_warp, t_end = _replan(trial, end, vmax, amax)
+            Q, _ = evaluate(trial, q_start, _times(*_window(sub), n))
+            e, _ = pc.excess(Q, mbase, m.group)
+            if e <= 0:
+                if accepted is None or t_end < accepted[4] - 1e-9:
+                    accepted = (name, sub, trial, t_warp, t_end)
+                n_free += 1
+                if t_end <= new_end + 1e-9 or n_free >= FREE_VARIANTS:
+                    break
+            warp, new_end = _replan(moves, end, vmax, amax)  # restore the current times
+            continue
+        if best is None or e < best[0]:
+            best = (e, name, stages)
+    if accepted is None:
+        via = _via_search(m, others, pc, q_start, warp, mbase, n)
+        if via is not None and via[0] <= 0:
+            sub = via[1]
+            trial = others + sub
+            t_warp, t_end = _replan(trial, end, vmax, amax)
+            Q, _ = evaluate(trial, q_start, _times(*_window(sub), n))
+            e, _ = pc.excess(Q, mbase, m.group)
+            if e <= 0 or best is None or e < best[0]:
+                accepted = ("via point", sub, trial, t_warp, t_end)
+            else:
+                warp, new_end = _replan(moves, end, vmax, amax)
+    if accepted is None and best is not None and best[0] < e0 - 1e-4:
+        e, name, stages = best
+        sub = _staged(m, name, stages, pc.split[m.group], pc.rest, pc.lower, pc.upper, pc.side)
+        trial = others + sub
+        t_warp, t_end = _replan(trial, end, vmax, amax)
+        accepted = (name, sub, trial, t_warp, t_end)
+    if accepted is None:
+        return moves, warp, new_end, (m, None, e0, before, before), None
+    name, sub, moves, warp, new_end = accepted
+    warp, new_end = _replan(moves, end, vmax, amax)  # the trials after it moved the times
+    w0, w1 = _window(sub)
+    Q, _ = evaluate(moves, q_start, _times(w0, w1, n))
+    e, _ = pc.excess(Q, mbase, m.group)  # after retiming
+    return moves, warp, new_end, (m, name, e, before, w1 - w0), sub
+
+
+SETTLE_ROUNDS = 3  # re-checks of every staged move on the final timeline
 
 
 def avoid_collisions(robot: Robot, kin, moves: list[Move], q_start: np.ndarray, end: float,
                      vmax: np.ndarray, amax: np.ndarray):
     """Replace colliding arm moves by staged ones (in place of ``moves``' items).
+
+    Staging one move stretches the shared timeline (the retimer's time warp), which shifts
+    how the stages of moves staged *earlier* overlap: a move found free can collide again
+    on the final timeline. So, after the first sweep, every move is checked again on the
+    timeline as it ends up and re-staged from its original form when it collides, until
+    nothing changes (at most SETTLE_ROUNDS sweeps).
 
     Returns (moves, warp, new_end, report) where ``report`` lists, per colliding move,
     (original move, strategy name or None when no variant helped, residual excess depth
@@ -331,76 +514,45 @@ def avoid_collisions(robot: Robot, kin, moves: list[Move], q_start: np.ndarray, 
     if pc is None:
         return moves, warp, new_end, []
     base = None
-    report = []
-    for m in sorted(moves, key=lambda x: x.t0):
-        if (m.group not in pc.split and m.group != "torso") or m.w1 - m.w0 <= 1e-9:
-            continue  # torso turns: holding arms moved aside (_arms_aside)
-        if float(np.max(np.abs(m.q1 - m.q0), initial=0.0)) < MIN_MOVE_RAD:
-            continue
-        if base is None:
-            base = pc.base(q_start)
-        # contact already present at either end (a key pose that collides, ROB-W005) is the
-        # key pose's: only deeper contact on the way counts against the move
-        n = _n_samples(m)
-        Q, _ = evaluate(moves, q_start, np.concatenate([[m.w0], _times(m.w0, m.w1, n), [m.w1]]))
-        mbase = dict(base)
-        for q in (Q[0], Q[-1]):
-            for pair, dc in pc.contacts(q):
-                mbase[pair] = max(mbase.get(pair, 0.0), dc)
-        e0, k0 = pc.excess(Q[1:-1], mbase, m.group)
-        if e0 <= 0:
-            continue
-        before = m.w1 - m.w0
-        if m.group not in pc.split:
-            staged = _arms_aside(robot, kin, pc, m, moves, q_start, end, vmax, amax, mbase, n, warp)
-            if staged is not None:
-                moves, warp, new_end, name, e = staged
-                report.append((m, name, e, before, m.w1 - m.w0))
-            else:
-                report.append((m, None, e0, before, before))
-            continue
-        others = [x for x in moves if x is not m]
-        best = None  # (excess, name, stages)
-        accepted = None
-        n_free = 0
-        for name, stages in STRATEGIES:
-            sub = _staged(m, name, stages, pc.split[m.group], pc.rest, pc.lower, pc.upper, pc.side)
-            if not sub:
+    report: dict[int, tuple] = {}  # id(original move) -> its report entry
+    added: dict[int, list[Move]] = {}  # id(original move) -> the moves staging put in for it
+    originals = sorted(moves, key=lambda x: x.t0)
+
+    def small(x: Move) -> bool:
+        return float(np.max(np.abs(x.q1 - x.q0), initial=0.0)) < MIN_MOVE_RAD
+
+    turns = [(x.t0, x.t1) for x in originals if x.group == "torso" and not small(x)]
+    for rnd in range(1 + SETTLE_ROUNDS):
+        changed = False
+        for m in originals:
+            if (m.group not in pc.split and m.group != "torso") or m.t1 - m.t0 <= 1e-9:
+                continue  # torso turns: holding arms moved aside (_arms_aside)
+            if small(m) and not any(a < m.t1 - 1e-9 and b > m.t0 + 1e-9 for a, b in turns):
+                continue  # a small arm move is checked only while the torso turns under it
+            if id(m) in report and report[id(m)][2] > 0:
+                continue  # no free variant was found for it: nothing new to try
+            if base is None:
+                base = pc.base(q_start)
+            arm = m.group in pc.split
+            put = added.get(id(m))
+            e0, k0, mbase = _move_excess(pc, m, moves, q_start, base, put if arm else None)
+            if e0 <= 0:
                 continue
-            # screen the variant on the current timeline (the stages inside the move's
-            # warped span); only a variant that passes is retimed and checked again
-            for x in sub:
-                x.w0, x.w1 = warp(x.t0), warp(x.t1)
-            Q, _ = evaluate(others + sub, q_start, _times(m.w0, m.w1, n))  # the same rows as the check
-            e, _ = pc.excess(Q, mbase, m.group, stop=best[0] if best else np.inf, first=k0)
-            if e <= 0:
-                trial = others + sub
-                t_warp, t_end = _replan(trial, end, vmax, amax)
-                Q, _ = evaluate(trial, q_start, _times(*_window(sub), n))
-                e, _ = pc.excess(Q, mbase, m.group)
-                if e <= 0:
-                    if accepted is None or t_end < accepted[4] - 1e-9:
-                        accepted = (name, sub, trial, t_warp, t_end)
-                    n_free += 1
-                    if t_end <= new_end + 1e-9 or n_free >= FREE_VARIANTS:
-                        break
-                warp, new_end = _replan(moves, end, vmax, amax)  # restore the current times
-                continue
-            if best is None or e < best[0]:
-                best = (e, name, stages)
-        if accepted is None and best is not None and best[0] < e0 - 1e-4:
-            e, name, stages = best
-            sub = _staged(m, name, stages, pc.split[m.group], pc.rest, pc.lower, pc.upper, pc.side)
-            trial = others + sub
-            t_warp, t_end = _replan(trial, end, vmax, amax)
-            accepted = (name, sub, trial, t_warp, t_end)
-        if accepted is not None:
-            name, sub, moves, warp, new_end = accepted
-            warp, new_end = _replan(moves, end, vmax, amax)  # the trials after it moved the times
-            w0, w1 = _window(sub)
-            Q, _ = evaluate(moves, q_start, _times(w0, w1, n))
-            e, _ = pc.excess(Q, mbase, m.group)  # after retiming
-            report.append((m, name, e, before, w1 - w0))
-        else:
-            report.append((m, None, e0, before, before))
-    return moves, warp, new_end, report
+            changed = True
+            if put:  # staged free, but collides on the final timeline: stage anew from the original
+                moves = [x for x in moves if not any(x is a for a in put)] + ([m] if arm else [])
+                del added[id(m)]
+                report.pop(id(m), None)
+                warp, new_end = _replan(moves, end, vmax, amax)
+                e0, k0, mbase = _move_excess(pc, m, moves, q_start, base)
+                if e0 <= 0:
+                    continue
+            moves, warp, new_end, entry, put = _stage_move(robot, kin, pc, m, moves, q_start, end, vmax, amax,
+                                                           warp, new_end, mbase, e0, k0)
+            report[id(m)] = entry
+            if put:
+                added[id(m)] = put
+        if not changed:
+            break
+    warp, new_end = _replan(moves, end, vmax, amax)
+    return moves, warp, new_end, [report[id(m)] for m in originals if id(m) in report]

@@ -65,3 +65,49 @@ def test_summary_table_with_a_gesture_that_did_not_compile():
     r = VerifyReport(robot="pepper", gesture="x", tracking={"rms_deg": None, "max_deg": None}, limit_violations=[],
                      collisions=[], legibility={}, diagnostics=[])
     assert "x" in summary_table([r])
+
+
+def _staged_with(traj, strategy: str) -> bool:
+    return any(d.code == "ROB-W006" and d.extra.get("strategy") == strategy for d in traj.diagnostics)
+
+
+def test_two_arms_crossing_get_a_searched_via_point():
+    """Romeo `sorry2`: both arms leave the crossed pose together and the wrists pass
+    through each other; no fixed staging frees it (each tried with the other arm's move
+    as it is); the via-point search finds one, and the verifier sees no collision."""
+    from laban.backends.verify import verify_gesture
+
+    r = get_robot("romeo")
+    traj = compile_gesture("sorry2", r)
+    assert _staged_with(traj, "via point")
+    assert not [d for d in traj.diagnostics if d.code == "ROB-W007"]
+    assert check_limits(traj, r) == []
+    assert verify_gesture("sorry2", r).collisions == []
+
+
+def test_via_point_search_repeats_exactly():
+    r = get_robot("romeo")
+    a, b = compile_gesture("sorry2", r), compile_gesture("sorry2", r)
+    assert a.positions == b.positions
+
+
+def test_torso_turn_over_hanging_arms_is_staged_on_g1():
+    """G1 `deictic_you_rotate`: a 60 deg turn swings the hanging left hand into the hip;
+    the side pose is not enough, a searched via point for the holding arm is."""
+    from laban.backends.verify import verify_gesture
+
+    r = get_robot("g1")
+    traj = compile_gesture("deictic_you_rotate", r)
+    assert any(d.code == "ROB-W006" and d.message.startswith("torso") for d in traj.diagnostics)
+    assert not [d for d in traj.diagnostics if d.code == "ROB-W007"]
+    assert verify_gesture("deictic_you_rotate", r).collisions == []
+
+
+def test_staging_is_settled_on_the_final_timeline():
+    """Romeo `dance4`: staging the left arm stretched the timeline under the right arm's
+    stages (found free before) until its wrist met the hip; the settling sweep re-stages
+    it on the final timeline."""
+    from laban.backends.verify import verify_gesture
+
+    rep = verify_gesture("dance4", "romeo")
+    assert rep.collisions == [], [c.message for c in rep.collisions]
