@@ -55,7 +55,8 @@ def hello():
 def test_hello_passes_with_the_issue_json(hello):
     js = hello.to_json()
     assert list(js) == ["robot", "gesture", "passed", "tracking", "limit_violations", "collisions", "legibility",
-                        "diagnostics"]
+                        "diagnostics", "reasons", "failure_kind"]
+    assert js["reasons"] == [] and js["failure_kind"] is None
     assert set(js["tracking"]) == {"rms_deg", "max_deg"} and set(js["legibility"]) == {"match_rate", "distance_rad"}
     assert js["passed"] and js["robot"] == "pepper" and js["gesture"] == "hello"
     assert js["tracking"]["rms_deg"] <= 1.0

@@ -45,3 +45,13 @@ def test_every_failure_is_named_and_located(pepper_reports):
         for d in errs:
             assert d.code.startswith("VER-E") and d.extra.get("robot") == "pepper"
             assert d.span is not None and d.span.file.endswith(".lab"), (r.gesture, d.message)
+
+
+def test_every_failure_has_a_computed_reason(pepper_reports):
+    from laban.backends.verify.reasons import CATEGORIES
+
+    for r in pepper_reports:
+        errs = [d for d in r.diagnostics if d.severity is Severity.ERROR]
+        assert len(r.reasons) == len(errs), r.gesture
+        assert all(d.extra.get("reason") in CATEGORIES for d in errs), r.gesture
+        assert (r.failure_kind is None) == r.passed and r.failure_kind in (None, "robot property", "laban")

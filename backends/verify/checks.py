@@ -36,7 +36,7 @@ from laban.lang.errors import Diagnostic, Severity
 from laban.lang.spans import Span
 
 __all__ = ["Tolerances", "Timeline", "check_tracking", "check_limits_sim", "check_force", "check_collisions",
-           "check_legibility", "DEFAULT_TOLERANCES"]
+           "collision_baseline", "check_legibility", "DEFAULT_TOLERANCES"]
 
 
 @dataclass(frozen=True)
@@ -166,7 +166,7 @@ def check_limits_sim(sm: SimModel, traj: Trajectory, sim: SimResult, tl: Timelin
         msg = f"{src} {joint} {kind} {value:.3f} {unit} beyond its limit {limit:.3f} {unit}"
         findings.append(Finding(kind, t, msg, joint=joint, value=value, limit=limit))
         code = "VER-E102" if kind == "position" else "VER-E103"
-        diags.append(_diag(code, Severity.ERROR, msg, tl, t, tl.columns_of_joint(joint), joint=joint))
+        diags.append(_diag(code, Severity.ERROR, msg, tl, t, tl.columns_of_joint(joint), joint=joint, source=src))
 
     for v in check_limits(traj, robot, max_report=200):
         if v.kind in ("position", "velocity"):
@@ -232,6 +232,24 @@ def _body_joints(m, body: int) -> list[str]:
     return out
 
 
+def collision_baseline(sm: SimModel, d, q0: np.ndarray) -> dict[tuple[str, str], float]:
+    """Penetration [m] per body pair already present at the rest pose or at the gesture's
+    start pose ``q0``: it belongs to the shapes (convex hulls fill the concavity under a
+    shoulder, fitted capsules are round), so only contact deeper than that counts.
+    ``d`` is scratch MjData; contacts must be enabled on ``sm.model``."""
+    import mujoco
+
+    m = sm.model
+    base = dict(sm.rest_depth)
+    d.qpos[sm.qpos_adr] = q0
+    mujoco.mj_kinematics(m, d)
+    mujoco.mj_collision(m, d)
+    for c in d.contact[: d.ncon]:
+        pair = tuple(sorted((sm.geom_body[c.geom1], sm.geom_body[c.geom2])))
+        base[pair] = max(base.get(pair, 0.0), -float(c.dist))
+    return base
+
+
 def check_collisions(sm: SimModel, sim: SimResult, tl: Timeline, tol: Tolerances) -> tuple[list[Finding], list[Diagnostic]]:
     """Contacts between non-adjacent links on the simulated motion, every ``collision_dt``."""
     import mujoco
@@ -242,16 +260,7 @@ def check_collisions(sm: SimModel, sim: SimResult, tl: Timeline, tol: Tolerances
     flags = int(m.opt.disableflags)
     m.opt.disableflags = flags & ~int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
     try:
-        # Penetration already present at the rest pose or at the gesture's start pose
-        # belongs to the shapes (convex hulls fill the concavity under a shoulder, fitted
-        # capsules are round): only contact deeper than that counts.
-        base = dict(sm.rest_depth)
-        d.qpos[sm.qpos_adr] = sim.q_ref[0]
-        mujoco.mj_kinematics(m, d)
-        mujoco.mj_collision(m, d)
-        for c in d.contact[: d.ncon]:
-            pair = tuple(sorted((sm.geom_body[c.geom1], sm.geom_body[c.geom2])))
-            base[pair] = max(base.get(pair, 0.0), -float(c.dist))
+        base = collision_baseline(sm, d, sim.q_ref[0])
         hits = _contacts(sm, m, d, sim, step, tol, base)
     finally:
         m.opt.disableflags = flags

@@ -107,7 +107,9 @@ def cmd_verify(args: argparse.Namespace) -> int:
         t = rep.tracking
         lg = rep.legibility
         mr = "-" if lg.get("match_rate") is None else f"{lg['match_rate']:.2f}"
-        print(f"{rep.gesture} on {rep.robot}: {'passed' if rep.passed else 'FAILED'}; tracking RMS "
+        p = rep.primary_reason
+        result = "passed" if rep.passed else f"FAILED ({rep.failure_kind}{': ' + p.category if p else ''})"
+        print(f"{rep.gesture} on {rep.robot}: {result}; tracking RMS "
               f"{t['rms_deg']:.2f} deg (max {t['max_deg']:.2f}); {len(rep.limit_violations)} limit findings, "
               f"{len(rep.collisions)} collisions; legibility {mr} ({lg.get('matched', 0)}/{lg.get('reachable', 0)} "
               f"reachable symbols), D = {lg['distance_rad']:.2f} rad; simulated at {rep.sim.get('realtime_factor', 0):.0f}x real time")

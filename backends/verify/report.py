@@ -7,7 +7,10 @@ from typing import Any
 
 from laban.lang.errors import Diagnostic, Severity
 
-__all__ = ["VerifyReport", "Finding", "summary_table"]
+__all__ = ["VerifyReport", "Finding", "summary_table", "failure_counts", "ROBOT_PROPERTY", "LABAN"]
+
+ROBOT_PROPERTY = "robot property"  # VerifyReport.failure_kind: the robot cannot (body, effort, reach)
+LABAN = "laban"  # ... laban could and did not (path, tracking, limits, legibility, compile): a bug to fix
 
 
 @dataclass(frozen=True)
@@ -55,13 +58,40 @@ class VerifyReport:
     diagnostics: list[Diagnostic]
     sim: dict[str, Any] = field(default_factory=dict)
     file: str | None = None
+    reasons: list[Any] = field(default_factory=list)  # reasons.Reason, one per error
 
     @property
     def passed(self) -> bool:
         return not any(d.severity is Severity.ERROR for d in self.diagnostics)
 
+    @property
+    def failure_kind(self) -> str | None:
+        """None when passed; ``"robot property"`` when every error's reason is a property
+        of the robot (body, effort, reach); else ``"laban"`` (a limit of laban to fix)."""
+        if self.passed:
+            return None
+        if self.reasons and all(r.robot_property for r in self.reasons):
+            return ROBOT_PROPERTY
+        return LABAN
+
+    @property
+    def primary_reason(self) -> Any:
+        """The reason the report is counted under: its first reason of its failure kind
+        (a laban limitation is never hidden behind an earlier robot property)."""
+        kind = self.failure_kind
+        for r in self.reasons:
+            if r.robot_property == (kind == ROBOT_PROPERTY):
+                return r
+        return None
+
     def worst(self) -> str:
-        """One line: the first error (or warning), for the summary table."""
+        """One line for the summary table: the error of the primary reason, starting with
+        the reason's category (or the first error / warning)."""
+        r = self.primary_reason
+        if r is not None:
+            for d in self.diagnostics:
+                if d.severity is Severity.ERROR and d.code == r.code and d.extra.get("reason") == r.category:
+                    return f"{r.category}: {d.code} {r.message}"
         for sev in (Severity.ERROR, Severity.WARNING):
             for d in self.diagnostics:
                 if d.severity is sev:
@@ -83,6 +113,8 @@ class VerifyReport:
             "collisions": [f.to_json() for f in self.collisions],
             "legibility": leg,
             "diagnostics": [d.to_json() for d in self.diagnostics],
+            "reasons": [r.to_json() for r in self.reasons],
+            "failure_kind": self.failure_kind,
         }
         if detail:
             out["sim"] = self.sim
@@ -107,5 +139,24 @@ def summary_table(reports: list[VerifyReport], width: int = 100) -> str:
             tail = tail[: room - 3] + "..."
         lines.append(f"{head}  {tail}".rstrip())
     n_fail = sum(1 for r in reports if not r.passed)
-    lines.append(f"{len(reports)} runs: {len(reports) - n_fail} passed, {n_fail} failed")
+    lines.append(f"{len(reports)} runs: {len(reports) - n_fail} passed, {n_fail} failed{failure_counts(reports)}")
     return "\n".join(lines)
+
+
+def failure_counts(reports: list[VerifyReport]) -> str:
+    """`` (96 robot property: body 70, effort 26; 9 laban: path 9)``: failed reports by
+    failure kind and primary reason; empty when none failed."""
+    groups: dict[str, dict[str, int]] = {ROBOT_PROPERTY: {}, LABAN: {}}
+    for r in reports:
+        kind = r.failure_kind
+        if kind is None:
+            continue
+        p = r.primary_reason
+        cat = p.category if p is not None else "unclassified"
+        groups[kind][cat] = groups[kind].get(cat, 0) + 1
+    parts = []
+    for kind, cats in groups.items():
+        if cats:
+            detail = ", ".join(f"{c} {n}" for c, n in sorted(cats.items(), key=lambda kv: (-kv[1], kv[0])))
+            parts.append(f"{sum(cats.values())} {kind}: {detail}")
+    return f" ({'; '.join(parts)})" if parts else ""

@@ -13,9 +13,9 @@ from typing import Any, Callable, Iterable
 
 from laban.backends.robots import Robot, get_robot
 from laban.backends.trajectory import Trajectory
-from laban.backends.verify import checks
+from laban.backends.verify import checks, reasons
 from laban.backends.verify.checks import DEFAULT_TOLERANCES, Timeline, Tolerances
-from laban.backends.verify.model import DEFAULT_CONTROLLER, ControllerConfig, sim_model_for
+from laban.backends.verify.model import DEFAULT_CONTROLLER, ControllerConfig, SimModel, sim_model_for
 from laban.backends.verify.playback import simulate
 from laban.backends.verify.report import VerifyReport
 from laban.lang.errors import Diagnostic, LabanError, Severity
@@ -25,12 +25,13 @@ __all__ = ["verify_gesture", "verify_trajectory", "verify_many"]
 
 def verify_trajectory(traj: Trajectory, robot: "str | Path | Robot", *, score: Any = None, file: str | None = None,
                       controller: ControllerConfig = DEFAULT_CONTROLLER,
-                      tolerances: Tolerances = DEFAULT_TOLERANCES) -> VerifyReport:
+                      tolerances: Tolerances = DEFAULT_TOLERANCES, model: SimModel | None = None) -> VerifyReport:
     """Simulate ``traj`` on ``robot`` and run every check. ``score`` (the flat IR score
-    it was compiled from) only improves the spans of diagnostics."""
-    rob = get_robot(robot)
+    it was compiled from) only improves the spans of diagnostics. ``model``: a SimModel
+    of ``robot`` to use instead of the cached one (tests change its effort limits)."""
+    rob = model.robot if model is not None else get_robot(robot)
     t0 = time.perf_counter()
-    sm = sim_model_for(rob, controller)
+    sm = model if model is not None else sim_model_for(rob, controller)
     t_model = time.perf_counter() - t0
     tl = Timeline.of(traj, rob, score, file)
     sim = simulate(sm, traj)
@@ -41,6 +42,7 @@ def verify_trajectory(traj: Trajectory, robot: "str | Path | Robot", *, score: A
     legibility, d_leg = checks.check_legibility(sm, traj, sim, tl, tolerances)
     diags = d_trk + d_lim + d_frc + d_col + d_leg
     diags.sort(key=lambda d: (d.severity is not Severity.ERROR, d.extra.get("time", 0.0)))
+    why, diags = reasons.classify(sm, traj, sim, tl, tolerances, diags)
     return VerifyReport(
         robot=rob.name, gesture=traj.gesture, tracking=tracking, limit_violations=f_lim + f_frc,
         collisions=f_col, legibility=legibility, diagnostics=diags,
@@ -48,7 +50,7 @@ def verify_trajectory(traj: Trajectory, robot: "str | Path | Robot", *, score: A
              "wall_s": round(sim.wall, 5), "realtime_factor": round(sim.realtime_factor, 1),
              "timestep_s": sm.timestep, "model_build_s": round(t_model, 4),
              "total_s": round(time.perf_counter() - t0, 4)},
-        file=tl.file,
+        file=tl.file, reasons=why,
     )
 
 
@@ -92,5 +94,7 @@ def verify_many(names: Iterable[str], robots: Iterable[str], *, progress: Callab
 def _failed(gesture: str, robot: str, diags: list[Diagnostic]) -> VerifyReport:
     ds = [d if d.severity is Severity.ERROR else Diagnostic(d.code, Severity.ERROR, d.message, d.span, d.hint, d.extra)
           for d in diags] or [Diagnostic("VER-E000", Severity.ERROR, f"{gesture} could not be compiled for {robot}")]
+    why, ds = reasons.compile_reasons(ds)
     return VerifyReport(robot=robot, gesture=gesture, tracking={"rms_deg": None, "max_deg": None}, limit_violations=[],
-                        collisions=[], legibility={"match_rate": None, "distance_rad": None}, diagnostics=ds)
+                        collisions=[], legibility={"match_rate": None, "distance_rad": None}, diagnostics=ds,
+                        reasons=why)

@@ -1,0 +1,504 @@
+"""Why a verification failed: a *computed* reason for every error of a report.
+
+The target of ``laban verify`` (issue 5) is that every bundled gesture passes on every
+bundled robot, or fails for a named reason that is a real property of that robot. A
+finding alone (a collision, a tracking error) does not say which: the same contact can
+come from the score's pose on that body or from the compiler's motion between poses.
+:func:`classify` looks at the evidence and names the reason; nothing is declared per
+gesture or per robot.
+
+==========  ==============  =================================================================
+category    robot property  evidence
+==========  ==============  =================================================================
+body        yes             VER-E105: a key pose (``traj.keyframes``) inside the collision's
+                            time window whose *commanded* configuration (the key frame's
+                            positions) has that contact deeper than the verifier's threshold
+                            (``Tolerances.collision_depth`` + the pair's rest / start-pose
+                            penetration, ``checks.collision_baseline``): the score's pose
+                            itself puts these links into each other on this robot.
+path        no              VER-E105: the *commanded* motion has the contact, but the key
+                            poses around it are free: the compiler's move between them
+                            sweeps through the body.
+effort      yes             VER-E104 / VER-E101 / simulated VER-E102/E103 / VER-E106 on a
+                            joint (or, for the consequences, a joint of the same group) whose
+                            static gravity torque at some commanded sample (``mj_rne`` with
+                            zero velocity and acceleration on the verifier's model) exceeds
+                            its URDF effort (``SimModel.effort``): the robot cannot hold the
+                            pose. A VER-E105 where the commanded motion is free, the
+                            simulated one is not and a joint above the links is saturated
+                            (with such a shortfall) around that time: the arm sagged.
+tracking    no              the commanded motion is fine but the simulated robot did not
+                            follow it: controller lag, or saturation while *accelerating*
+                            (holding the pose needs less than the effort: a slower motion
+                            would track, the compiler's timing asked too much).
+limits      no              a *commanded* VER-E102/E103: ``check_limits`` is the compiler's
+                            gate, so such a trajectory did not come from ``laban compile``
+                            (or the gate has a bug).
+reach       yes             VER-E106 on a symbol the compiler reported out of this robot's
+                            reach (ROB-W001 on the same symbol).
+legibility  no              VER-E106 where the compiler's own key pose (commanded positions,
+                            re-notated the same way) already shows another direction.
+compile     no              the compiler rejected the gesture for this robot (its codes).
+==========  ==============  =================================================================
+
+``path``, ``tracking``, ``limits``, ``legibility`` and ``compile`` are limits of laban to
+fix, not properties of the robot. Only errors get a reason; the classification runs for
+failing findings only (a passing run costs nothing).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Any, Iterable
+
+import numpy as np
+
+from laban.backends.trajectory import Trajectory
+from laban.backends.verify.checks import Timeline, Tolerances, check_legibility, collision_baseline
+from laban.backends.verify.model import SimModel
+from laban.backends.verify.playback import SimResult
+from laban.lang.errors import Diagnostic, Severity
+
+__all__ = ["Reason", "CATEGORIES", "ROBOT_PROPERTY", "classify", "compile_reasons"]
+
+ROBOT_PROPERTY: dict[str, bool] = {"body": True, "effort": True, "reach": True, "path": False, "tracking": False,
+                                   "limits": False, "legibility": False, "compile": False}
+CATEGORIES = tuple(ROBOT_PROPERTY)
+_SAT_BEFORE = 0.1  # [s] a sag starts before the contact it causes
+_PAD_STEPS = 2  # collision_dt steps of slack between the simulated window and a key frame
+
+
+@dataclass(frozen=True)
+class Reason:
+    """Why one error diagnostic (``code``) failed. ``message`` is the sentence without the
+    category; ``str(reason)`` is ``"<category>: <message>"``."""
+
+    category: str
+    message: str
+    code: str
+    time: float | None = None
+    joint: str | None = None
+    links: tuple[str, str] | None = None
+
+    @property
+    def robot_property(self) -> bool:
+        return ROBOT_PROPERTY[self.category]
+
+    def __str__(self) -> str:
+        return f"{self.category}: {self.message}"
+
+    def to_json(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"category": self.category, "robot_property": self.robot_property,
+                               "message": str(self), "code": self.code,
+                               "time": None if self.time is None else round(self.time, 4)}
+        if self.joint is not None:
+            out["joint"] = self.joint
+        if self.links is not None:
+            out["links"] = list(self.links)
+        return out
+
+
+def _annotate(d: Diagnostic, r: Reason) -> Diagnostic:
+    return replace(d, message=f"{d.message}; {r}", extra={**d.extra, "reason": r.category})
+
+
+def compile_reasons(diags: Iterable[Diagnostic]) -> tuple[list[Reason], list[Diagnostic]]:
+    """A gesture the compiler rejected: one ``compile`` reason per error."""
+    reasons, out = [], []
+    for d in diags:
+        if d.severity is Severity.ERROR:
+            r = Reason("compile", f"the compiler rejected it ({d.code})", d.code)
+            reasons.append(r)
+            d = _annotate(d, r)
+        out.append(d)
+    return reasons, out
+
+
+# -- evidence ---------------------------------------------------------------------------------
+
+
+class _Evidence:
+    """Lazily computed facts about one run, shared by the rules below."""
+
+    def __init__(self, sm: SimModel, traj: Trajectory, sim: SimResult, tl: Timeline, tol: Tolerances):
+        self.sm, self.traj, self.sim, self.tl, self.tol = sm, traj, sim, tl, tol
+        pos = {j: i for i, j in enumerate(traj.joints)}
+        self.cols = np.array([pos[j] for j in sm.joints], int)
+        self._grav: np.ndarray | None = None
+        self._scan: dict | None = None
+        self._cmd_leg: set | None = None
+        self._limbs: dict[str, str] = {}
+        self._kf_hits: dict[int, dict] = {}
+        self.sat = np.abs(sim.tau) >= sm.effort * (1 - 1e-6)
+
+    # gravity ---------------------------------------------------------------------------------
+    def gravity(self) -> np.ndarray:
+        """|static gravity torque| [N m] (commanded samples x driven joints)."""
+        if self._grav is None:
+            import mujoco
+
+            m = self.sm.model
+            d = mujoco.MjData(m)
+            P = np.asarray(self.traj.positions, float)[:, self.cols]
+            out = np.zeros((len(P), len(self.sm.joints)))
+            f = np.zeros(m.nv)
+            d.qvel[:] = 0.0
+            for k, q in enumerate(P):
+                d.qpos[self.sm.qpos_adr] = q
+                mujoco.mj_kinematics(m, d)
+                mujoco.mj_comPos(m, d)
+                mujoco.mj_comVel(m, d)
+                mujoco.mj_rne(m, d, 0, f)  # zero velocity and acceleration: gravity alone
+                out[k] = np.abs(f[self.sm.dof_adr])
+            self._grav = out
+        return self._grav
+
+    def shortfall(self, i: int) -> tuple[float, float] | None:
+        """(gravity torque [N m], time [s]) of joint ``i``'s worst commanded sample when it
+        exceeds the joint's effort; else None."""
+        eff = float(self.sm.effort[i])
+        if not math.isfinite(eff):
+            return None
+        g = self.gravity()[:, i]
+        k = int(np.argmax(g))
+        return (float(g[k]), float(self.traj.times[k])) if g[k] > eff else None
+
+    def saturated(self, i: int, t0: float = -math.inf, t1: float = math.inf) -> bool:
+        sel = (self.sim.times >= t0) & (self.sim.times <= t1)
+        return bool(self.sat[sel, i].any())
+
+    def effort_sentence(self, i: int) -> str:
+        g, t = self.shortfall(i)
+        j = self.sm.joints[i]
+        return (f"holding this pose needs {_nm(g)} N m at {j} (t={t:.2f} s), its URDF effort limit is "
+                f"{_nm(self.sm.effort[i])} N m")
+
+    def group_joints(self, joints: Iterable[str]) -> list[int]:
+        """Indices of ``joints`` and of every driven joint in the same robot group."""
+        names = set(joints)
+        for js in self.sm.robot.groups.values():
+            if names & set(js):
+                names |= set(js)
+        return [i for i, j in enumerate(self.sm.joints) if j in names]
+
+    def dynamic_cause(self, idx: list[int], t0: float, t1: float, what: str) -> Reason | None:
+        """Saturation of one of ``idx`` in [t0, t1]: effort when it has a static
+        shortfall, else a tracking reason (saturated while accelerating)."""
+        sat = [i for i in idx if self.saturated(i, t0, t1)]
+        for i in sat:
+            if self.shortfall(i) is not None:
+                return Reason("effort", f"{what}: {self.effort_sentence(i)}", "", joint=self.sm.joints[i])
+        if sat:
+            i = sat[0]
+            g = float(self.gravity()[:, i].max())
+            eff = float(self.sm.effort[i])
+            slower = ("only a much slower motion would track" if g > 0.9 * eff else "a slower motion would track")
+            return Reason("tracking", f"{what}: {self.sm.joints[i]} saturated at its effort limit "
+                          f"({_nm(eff)} N m) while accelerating; holding the pose needs only "
+                          f"{_nm(g)} N m ({100 * g / eff:.0f} %), so {slower}", "", joint=self.sm.joints[i])
+        return None
+
+    # collisions ------------------------------------------------------------------------------
+    def collision_scan(self) -> dict:
+        """Per body pair, the max penetration [m] on the simulated and on the commanded
+        motion every ``collision_dt``, and the baseline of ``check_collisions``."""
+        if self._scan is None:
+            import mujoco
+
+            sm, sim, tol = self.sm, self.sim, self.tol
+            m = sm.model
+            d = mujoco.MjData(m)
+            step = max(1, int(round(tol.collision_dt / sm.timestep)))
+            ks = np.arange(0, len(sim.times), step)
+            flags = int(m.opt.disableflags)
+            m.opt.disableflags = flags & ~int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+            try:
+                base = collision_baseline(sm, d, sim.q_ref[0])
+                sim_d = _pair_depths(sm, d, sim.q[ks])
+                cmd_d = _pair_depths(sm, d, sim.q_ref[ks])
+                kf_q = [np.asarray(k.positions, float)[self.cols] for k in self.traj.keyframes]
+                kf_d = _pair_depths(sm, d, np.array(kf_q)) if kf_q else []
+            finally:
+                m.opt.disableflags = flags
+            self._scan = {"times": sim.times[ks], "base": base, "sim": sim_d, "cmd": cmd_d, "kf": kf_d}
+        return self._scan
+
+    def limb(self, link: str) -> str:
+        """The robot group (left_arm, head, ...) of the nearest driven joint above
+        ``link``; ``"base"`` for links no driven joint moves."""
+        from laban.backends.verify.checks import _body_joints
+
+        if link not in self._limbs:
+            m = self.sm.model
+            group = {j: g for g, js in self.sm.robot.groups.items() for j in js}
+            self._limbs[link] = next((group[j] for j in _body_joints(m, m.body(link).id) if j in group), "base")
+        return self._limbs[link]
+
+    def limb_pair(self, pair: tuple[str, str]) -> tuple[str, str]:
+        a, b = self.limb(pair[0]), self.limb(pair[1])
+        return (a, b) if a <= b else (b, a)
+
+    def keypose_collisions(self, k: int) -> dict[tuple[str, str], tuple[tuple[str, str], float]]:
+        """Limb pair -> (deepest link pair, depth [m]) of the contacts over the threshold
+        in key frame ``k``'s commanded configuration (distal link first)."""
+        if k not in self._kf_hits:
+            scan = self.collision_scan()
+            out: dict = {}
+            for pair, depth in scan["kf"][k].items():
+                if depth <= self.tol.collision_depth + scan["base"].get(pair, 0.0):
+                    continue
+                key = self.limb_pair(pair)
+                if key not in out or depth > out[key][1]:
+                    out[key] = (self.distal_first(pair), depth)
+            self._kf_hits[k] = out
+        return self._kf_hits[k]
+
+    def distal_first(self, pair: tuple[str, str]) -> tuple[str, str]:
+        from laban.backends.verify.checks import _body_joints
+
+        m = self.sm.model
+        a, b = pair
+        return (b, a) if len(_body_joints(m, m.body(b).id)) > len(_body_joints(m, m.body(a).id)) else (a, b)
+
+    # legibility ------------------------------------------------------------------------------
+    def commanded_illegible(self) -> set[tuple[float, str]]:
+        """(time, column) of the symbols whose *commanded* key pose re-notates as another
+        direction (check_legibility on the reference motion)."""
+        if self._cmd_leg is None:
+            sim = self.sim
+            ref = SimResult(sim.times, sim.q_ref, sim.qd_ref, sim.q_ref, sim.qd_ref, sim.tau, 0.0)
+            _, diags = check_legibility(self.sm, self.traj, ref, self.tl, self.tol)
+            self._cmd_leg = {(d.extra.get("time"), d.extra.get("column")) for d in diags if d.code in ("VER-E106", "VER-N106")}
+        return self._cmd_leg
+
+
+def _nm(x: float) -> str:
+    return f"{x:.3g}"  # 52.3, 22.3 (not 22 of 22), 1.61
+
+
+def _pair_depths(sm: SimModel, d, Q: np.ndarray) -> list[dict[tuple[str, str], float]]:
+    """For each configuration, the deepest penetration [m] of every touching body pair."""
+    import mujoco
+
+    m = sm.model
+    out = []
+    for q in Q:
+        d.qpos[sm.qpos_adr] = q
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_collision(m, d)
+        n = d.ncon
+        row: dict[tuple[str, str], float] = {}
+        if n:
+            depth = -d.contact.dist[:n]
+            geoms = d.contact.geom[:n]
+            for c in np.nonzero(depth > 0)[0]:
+                b1, b2 = sm.geom_body[geoms[c, 0]], sm.geom_body[geoms[c, 1]]
+                pair = (b1, b2) if b1 <= b2 else (b2, b1)
+                row[pair] = max(row.get(pair, 0.0), float(depth[c]))
+        out.append(row)
+    return out
+
+
+def _intervals(mask: np.ndarray) -> list[tuple[int, int]]:
+    """[start, end] index runs where ``mask`` is true."""
+    out, start = [], None
+    for k, v in enumerate(mask):
+        if v and start is None:
+            start = k
+        elif not v and start is not None:
+            out.append((start, k - 1))
+            start = None
+    if start is not None:
+        out.append((start, len(mask) - 1))
+    return out
+
+
+def _kf_label(kf, tl: Timeline, cols: set[str]) -> str:
+    syms = [s for s in kf.symbols if s["column"] in cols] or list(kf.symbols)
+    if not syms:
+        return f"the key pose at {kf.time:.2f} s"
+    s = syms[0]
+    line = f", line {s['line']}" if s.get("line") is not None else ""
+    return f"the key pose at {kf.time:.2f} s ({s['column']}: {s['value']}{line})"
+
+
+# -- rules ------------------------------------------------------------------------------------
+
+
+def _collision(ev: _Evidence, d: Diagnostic) -> Reason:
+    a, b = str(d.extra.get("links", "/")).split("/", 1)
+    pair = (a, b) if a <= b else (b, a)
+    robot = ev.sm.robot.name
+    scan = ev.collision_scan()
+    T = scan["times"]
+    thr = ev.tol.collision_depth + scan["base"].get(pair, 0.0)
+    ds = np.array([row.get(pair, 0.0) for row in scan["sim"]])
+    dc = np.array([row.get(pair, 0.0) for row in scan["cmd"]])
+    dk = [row.get(pair, 0.0) for row in scan["kf"]]
+    kfs = ev.traj.keyframes
+    m = ev.sm.model
+    from laban.backends.verify.checks import _body_joints
+
+    above = _body_joints(m, m.body(a).id) + _body_joints(m, m.body(b).id)
+    a, b = ev.distal_first(pair)  # "puts r_wrist into torso"
+    cols: set[str] = set()
+    for j in above:
+        cols |= set(ev.tl.columns_of_joint(j) or ())
+    pad = _PAD_STEPS * ev.tol.collision_dt + 1e-6
+    cmd_runs = _intervals(dc > thr)
+    reasons: list[Reason] = []
+    for s0, s1 in _intervals(ds > thr) or [(int(np.argmin(np.abs(T - d.extra.get("time", 0.0)))),) * 2]:
+        ta, tb = float(T[s0]), float(T[s1])
+        runs = [(float(T[c0]), float(T[c1]), float(dc[c0:c1 + 1].max())) for c0, c1 in cmd_runs
+                if T[c0] <= tb + pad and T[c1] >= ta - pad]
+        lo = min([ta] + [r[0] for r in runs]) - pad
+        hi = max([tb] + [r[1] for r in runs]) + pad
+        hit = [k for k, kf in enumerate(kfs) if lo <= kf.time <= hi and dk[k] > thr]
+        if hit:
+            k = max(hit, key=lambda k: dk[k])
+            reasons.append(Reason("body", f"{_kf_label(kfs[k], ev.tl, cols)} puts {a} into {b} on {robot} "
+                                  f"(the pose itself collides: {dk[k] * 1000:.0f} mm, {thr * 1000:.0f} mm "
+                                  "allowed)", d.code, kfs[k].time,
+                                  links=pair))
+        elif runs:
+            c0, c1, depth = max(runs, key=lambda r: r[2])
+            before = [k for k, kf in enumerate(kfs) if kf.time <= c0 + 1e-9][-1:]
+            after = [k for k, kf in enumerate(kfs) if kf.time >= c1 - 1e-9][:1]
+            src = f"{_kf_label(kfs[before[0]], ev.tl, cols)}" if before else "the start"
+            dst = f"{_kf_label(kfs[after[0]], ev.tl, cols)}" if after else "the end"
+            # The move's end (or start) pose has these two limbs in each other: this contact
+            # on the way is part of that pose's collision, not of the path.
+            limbs = ev.limb_pair(pair)
+            end = next(((k, ev.keypose_collisions(k)[limbs]) for k in after + before
+                        if limbs in ev.keypose_collisions(k)), None)
+            if end is not None:
+                k, (p2, d2) = end
+                reasons.append(Reason("body", f"{_kf_label(kfs[k], ev.tl, cols)} puts {p2[0]} into {p2[1]} on {robot} "
+                                      f"(the pose itself collides: {d2 * 1000:.0f} mm); {a} and {b} touch on the way "
+                                      f"({depth * 1000:.0f} mm at {c0:.2f}-{c1:.2f} s)", d.code, kfs[k].time,
+                                      links=pair))
+            else:
+                reasons.append(Reason("path", f"the move from {src} to {dst} sweeps {a} through {b} "
+                                      f"({depth * 1000:.0f} mm at {c0:.2f}-{c1:.2f} s); both key poses are free of it",
+                                      d.code, c0, links=pair))
+        else:
+            idx = [ev.sm.joints.index(j) for j in above if j in ev.sm.joints]
+            what = f"the commanded motion keeps {a} and {b} apart, the simulated one brings them together"
+            r = ev.dynamic_cause(idx, ta - _SAT_BEFORE, tb, what)
+            if r is None:
+                r = Reason("tracking", f"{what} ({ds[s0:s1 + 1].max() * 1000:.0f} mm; commanded at most "
+                           f"{dc[s0:s1 + 1].max() * 1000:.0f} mm): the controller lagged", "")
+            reasons.append(replace(r, code=d.code, time=ta, links=pair))
+    # A laban limitation in any window must not hide behind a robot property elsewhere.
+    laban = [r for r in reasons if not r.robot_property]
+    r = (laban or reasons)[0]
+    if len(reasons) > 1:
+        others = sorted({x.category for x in reasons} - {r.category})
+        if others:
+            r = replace(r, message=f"{r.message} (also {', '.join(others)} at other times)")
+    return r
+
+
+def _joint_error(ev: _Evidence, d: Diagnostic) -> Reason:
+    """VER-E101 / VER-E104 on one joint."""
+    j = d.extra.get("joint")
+    t = float(d.extra.get("time", 0.0))
+    if j not in ev.sm.joints:
+        return Reason("tracking", f"{j} did not follow its commanded motion", d.code, t, joint=j)
+    i = ev.sm.joints.index(j)
+    if ev.shortfall(i) is not None:
+        return Reason("effort", ev.effort_sentence(i), d.code, t, joint=j)
+    for k in ev.group_joints([j]):
+        if k != i and ev.shortfall(k) is not None and ev.saturated(k):
+            return Reason("effort", f"{j} follows {ev.sm.joints[k]}, which cannot hold the pose: "
+                          f"{ev.effort_sentence(k)}", d.code, t, joint=ev.sm.joints[k])
+    r = ev.dynamic_cause([i], -math.inf, math.inf, f"{j} lost track")
+    if r is not None:
+        return replace(r, code=d.code, time=t)
+    g = float(ev.gravity()[:, i].max())
+    eff = ev.sm.effort[i]
+    lim = f", holding the pose needs {_nm(g)} of its {_nm(eff)} N m" if math.isfinite(eff) else ""
+    return Reason("tracking", f"{j} lagged behind its commanded motion without saturating{lim}: the controller "
+                  "(or the motion's speed) is the limit, not the robot", d.code, t, joint=j)
+
+
+def _limits(ev: _Evidence, d: Diagnostic) -> Reason:
+    j = d.extra.get("joint")
+    t = float(d.extra.get("time", 0.0))
+    if d.extra.get("source") != "simulated" or j not in ev.sm.joints:
+        return Reason("limits", f"the commanded trajectory is beyond {j or 'its'} limit: the compiler's gate "
+                      "(check_limits) never lets that out, so it did not come from `laban compile` (or the gate "
+                      "has a bug)", d.code, t, joint=j)
+    i = ev.sm.joints.index(j)
+    lim = ev.sm.robot.limits[j]
+    if d.code == "VER-E102":
+        q = ev.sim.q_ref[:, i]
+        commanded_over = bool(((q < lim.lower - 1e-6) | (q > lim.upper + 1e-6)).any())
+    else:
+        commanded_over = bool((np.abs(ev.sim.qd_ref[:, i]) > lim.velocity * (1 + 1e-6)).any())
+    if commanded_over:
+        return Reason("limits", f"the simulated {j} follows a commanded motion beyond its limit: the compiler's gate "
+                      "(check_limits) never lets that out, so it did not come from `laban compile` (or the gate "
+                      "has a bug)", d.code, t, joint=j)
+    r = ev.dynamic_cause(ev.group_joints([j]), t - 0.5, t, f"the simulated {j} overshot its limit")
+    if r is not None:
+        return replace(r, code=d.code, time=t)
+    return Reason("tracking", f"the simulated {j} overshot its limit while the commanded one stays inside: "
+                  "the controller overshoots", d.code, t, joint=j)
+
+
+def _legibility(ev: _Evidence, d: Diagnostic, unreachable: set[tuple[str, int, int]]) -> Reason:
+    col = d.extra.get("column")
+    t = d.extra.get("time")
+    key = (col, d.span.line if d.span else None, d.span.col if d.span else None)
+    if key in unreachable:
+        return Reason("reach", f"the compiler reported {col} here out of {ev.sm.robot.name}'s reach (ROB-W001)",
+                      d.code, t)
+    if (t, col) in ev.commanded_illegible():
+        return Reason("legibility", f"the compiler's own key pose at {t:.2f} s already shows {col} as another "
+                      "direction (its IK solution, not the robot's reach)", d.code, t)
+    joints = [j for j in ev.sm.joints if col in (ev.tl.columns_of_joint(j) or ())]
+    what = f"the commanded key pose shows {col} as written, the simulated one does not"
+    r = ev.dynamic_cause(ev.group_joints(joints), -math.inf, float(t), what)
+    if r is not None:
+        return replace(r, code=d.code, time=t)
+    return Reason("tracking", f"{what}: the controller did not reach it", d.code, t)
+
+
+def _unreachable_symbols(traj: Trajectory) -> set[tuple[str, int, int]]:
+    out = set()
+    for d in traj.diagnostics:
+        if d.code == "ROB-W001" and d.span is not None:
+            out.add((d.extra.get("column"), d.span.line, d.span.col))
+    return out
+
+
+def classify(sm: SimModel, traj: Trajectory, sim: SimResult, tl: Timeline, tol: Tolerances,
+             diags: list[Diagnostic]) -> tuple[list[Reason], list[Diagnostic]]:
+    """A reason for every error of ``diags`` (see the module docstring). Returns the
+    reasons (in the order of the errors) and the diagnostics with each error's message
+    extended by its reason and ``extra["reason"]`` set; codes are unchanged."""
+    if not any(d.severity is Severity.ERROR for d in diags):
+        return [], diags
+    ev = _Evidence(sm, traj, sim, tl, tol)
+    unreachable = _unreachable_symbols(traj)
+    reasons: list[Reason] = []
+    out: list[Diagnostic] = []
+    for d in diags:
+        if d.severity is not Severity.ERROR:
+            out.append(d)
+            continue
+        if d.code == "VER-E105":
+            r = _collision(ev, d)
+        elif d.code in ("VER-E101", "VER-E104"):
+            r = _joint_error(ev, d)
+        elif d.code in ("VER-E102", "VER-E103"):
+            r = _limits(ev, d)
+        elif d.code == "VER-E106":
+            r = _legibility(ev, d, unreachable)
+        else:
+            r = Reason("compile", f"{d.code} is not a verification finding", d.code, d.extra.get("time"))
+        reasons.append(r)
+        out.append(_annotate(d, r))
+    return reasons, out
