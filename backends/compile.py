@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from fractions import Fraction
 from pathlib import Path
 from typing import Any
@@ -172,6 +172,7 @@ class _Pose:
     arriving: dict[str, ir.TimedSymbol]
     turn_to_head: bool
     freed: frozenset = frozenset()  # groups re-solved off their held values to avoid a self-collision
+    tilted: dict = field(default_factory=dict)  # {column: extra deg} left off the symbol to avoid a self-collision (ROB-W008)
 
 
 def _split_turn(robot: Robot, kin: Kinematics, deg: float) -> tuple[float | None, float, float]:
@@ -244,6 +245,7 @@ def _solve_poses(robot: Robot, kin: Kinematics, table: SeedTable, kps: list[ir.K
         weights = _forearm_weights(robot, table, targets)
         q = kin.solve(q_seed, targets, fixed=fixed, posture=q_prev, iterations=8, tol=1e-5, weights=weights)
         freed: frozenset = frozenset()
+        moved: dict[str, float] = {}
         if arriving and (poses or kp.time > 1e-12):  # the start pose is tolerated as it is
             q_base = poses[0].q if poses and poses[0].time <= 1e-12 else kin.rest
             q_first = q
@@ -261,7 +263,7 @@ def _solve_poses(robot: Robot, kin: Kinematics, table: SeedTable, kps: list[ir.K
         need = {c for c in arriving if c in kin.segments}
         need |= {c.replace("forearm", "arm") for c in arriving if c.endswith("forearm")} & set(kin.segments)
         achieved = {c: kin.segment_vector(c) for c in need}
-        poses.append(_Pose(kp.time, q, targets, intended, achieved, arriving, turn_to_head, freed))
+        poses.append(_Pose(kp.time, q, targets, intended, achieved, arriving, turn_to_head, freed, dict(moved)))
         q_prev = q
     return poses
 
@@ -599,6 +601,9 @@ def _fidelity(robot: Robot, reach: _Reach, records: dict[tuple[str, int], Symbol
                 entry["status"] = "unreachable"
             elif rec.code in ("ROB-N002", "ROB-N003"):
                 entry["status"] = "unreachable"
+            elif col in pose.tilted:  # reachable alone, not without the body in the way (ROB-W008)
+                entry["status"] = "blocked"
+                entry["tilt_deg"] = round(pose.tilted[col], 2)
         per.append(entry)
     ok = [e for e in per if e["status"] == "ok" and e["error_deg"] is not None]
     errs = [e["error_deg"] for e in ok]
@@ -609,6 +614,7 @@ def _fidelity(robot: Robot, reach: _Reach, records: dict[tuple[str, int], Symbol
         "reachable": len(ok),
         "within_floor": within,
         "unreachable": sum(1 for e in per if e["status"] == "unreachable"),
+        "blocked": sum(1 for e in per if e["status"] == "blocked"),
         "dropped": sum(1 for e in per if e["status"] == "dropped"),
         "per_symbol": per,
     }

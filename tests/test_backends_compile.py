@@ -267,12 +267,34 @@ def test_empty_score():
 # -- self-collision (models with collision shapes) --------------------------------------------
 
 
-def test_self_collision_warned_for_a_hand_in_the_belly():
-    t = compile_gesture(score(right_arm=[sym(0, 300, "forward low")], right_forearm=[sym(0, 300, "left low", 9, 40)]),
-                        "pepper")
+def _hand_in_the_belly():
+    return score(right_arm=[sym(0, 300, "forward low")], right_forearm=[sym(0, 300, "left low", 9, 40)])
+
+
+def test_hand_in_the_belly_is_tilted_off_and_reported_blocked():
+    t = compile_gesture(_hand_in_the_belly(), "pepper")
+    assert not [d for d in t.diagnostics if d.code == "ROB-W005"]
+    w = [d for d in t.diagnostics if d.code == "ROB-W008" and d.extra["column"] == "right_forearm"]
+    assert w and w[0].span.line == 9 and 0.5 < w[0].extra["extra_deg"] <= 15.5
+    fo = [e for e in t.fidelity["per_symbol"] if e["column"] == "right_forearm"]
+    assert fo[0]["status"] == "blocked" and t.fidelity["blocked"] >= 1
+    assert check_limits(t, get_robot("pepper")) == []
+
+
+def test_self_collision_warned_where_the_description_forbids_a_tilt(tmp_path):
+    import shutil
+
+    src = get_robot("pepper").path.parent
+    for f in src.iterdir():
+        shutil.copy(f, tmp_path / f.name)
+    toml = tmp_path / "robot.toml"
+    toml.write_text(toml.read_text().replace("collision_tilt_deg = 15.0", "collision_tilt_deg = 0.0"))
+    r = get_robot(str(toml))
+    t = compile_gesture(_hand_in_the_belly(), r)
     w = [d for d in t.diagnostics if d.code == "ROB-W005"]
     assert w and "torso" in w[0].message and w[0].span.line == 9
-    assert check_limits(t, get_robot("pepper")) == []
+    assert not [d for d in t.diagnostics if d.code == "ROB-W008"]
+    assert check_limits(t, r) == []
 
 
 @pytest.mark.parametrize("robot", ["pepper", "nao", "gesturebot"])

@@ -20,11 +20,19 @@ def test_crossed_forearms_tilted_on_g1():
     assert w8 and all(d.span is not None and 0.5 < d.extra["extra_deg"] <= 15.5 for d in w8)
 
 
-def test_pepper_does_not_tilt():
-    assert get_robot("pepper").collision_tilt_deg == 0.0
-    assert get_robot("g1").collision_tilt_deg == 15.0
+def test_pepper_tilts_crossed_forearms_and_reports_them_blocked():
+    """`please4` crosses Pepper's forearms; tilted off (ROB-W008), the symbols are
+    `blocked` in the fidelity report (not counted as reached) and the verifier finds no
+    self-collision."""
+    from laban.backends.verify import verify_gesture
+
+    assert get_robot("pepper").collision_tilt_deg == 15.0
     t = compile_gesture("please4", "pepper")
-    assert not any(d.code == "ROB-W008" for d in t.diagnostics)
+    w8 = [d for d in t.diagnostics if d.code == "ROB-W008"]
+    assert w8 and t.fidelity["blocked"] >= 1
+    blocked = [e for e in t.fidelity["per_symbol"] if e["status"] == "blocked"]
+    assert all(0.5 < e["tilt_deg"] <= 15.5 for e in blocked)
+    assert verify_gesture("please4", "pepper").collisions == []
 
 
 def test_torso_turn_moves_a_holding_arm_aside_on_g1():
