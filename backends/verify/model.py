@@ -56,7 +56,7 @@ class ControllerConfig:
 
     bandwidth_hz: float = 8.0
     damping_ratio: float = 1.0
-    timestep: float = 0.002
+    timestep: float = 0.004
     armature_per_kg: float = 5e-4
     damping_per_kg: float = 2e-3
     velocity_feedforward: bool = True

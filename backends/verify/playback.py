@@ -8,7 +8,11 @@ so its force is ``kp (q_ref - q) + kv (qdot_ref - qdot)``; gravity compensation 
 through the actuator (and clipped with it at the URDF effort). ``q_ref``/``qdot_ref`` are
 the trajectory's samples, interpolated at every MuJoCo step with cubic Hermite splines
 (positions and velocities of the trajectory: exact for its minimum-jerk segments up to
-the sampling). The whole run is one ``mujoco.rollout`` call (the stepping loop in C).
+the sampling). The command held during a step is the reference at the step's *end*
+(where the joint should be at the next sample, as a streaming joint controller is given
+its next set-point): commanding the step's start instead lags by a whole step, which at
+the 4 ms step doubled the tracking error (median RMS 0.26 -> 0.61 deg on Pepper).
+The whole run is one ``mujoco.rollout`` call (the stepping loop in C).
 """
 
 from __future__ import annotations
@@ -88,12 +92,12 @@ def simulate(sm: SimModel, traj: Trajectory, *, settle: float = 0.3) -> SimResul
     dt = sm.timestep
     n = int(np.ceil((traj.duration + settle) / dt))
     times = (np.arange(n) + 1) * dt  # state after each step
-    # The control during step k is computed at the step's start time.
-    q_ref_c, qd_ref_c = reference(sm, traj, np.arange(n) * dt)
+    # The command during step k is the reference at the step's end (times[k]).
+    q_ref_c, qd_ref_c = reference(sm, traj, times)
     ctrl = q_ref_c + (sm.kv / sm.kp) * qd_ref_c if sm.controller.velocity_feedforward else q_ref_c
     ctrl = ctrl + (sm.damping / sm.kp) * qd_ref_c if sm.controller.velocity_feedforward else ctrl
     d = mujoco.MjData(m)
-    d.qpos[sm.qpos_adr] = q_ref_c[0]
+    d.qpos[sm.qpos_adr] = reference(sm, traj, np.zeros(1))[0][0]
     mujoco.mj_forward(m, d)
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     state0 = np.empty(mujoco.mj_stateSize(m, spec))
