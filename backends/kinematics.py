@@ -38,6 +38,8 @@ UNREACHABLE_FOREARM_WEIGHT = 0.002
 gets as close as it can, without dragging the upper arm off its symbol."""
 POSTURE_WEIGHT = 1e-5
 """Weak tie-breaker toward the previous key pose (the notes: >= 1e-3 visibly moves optima)."""
+HEAD_TILT_FREE_DEG = 10.0  # [deg] head roll off upright that costs nothing (Kinematics.head_cost)
+HEAD_TILT_COST = 1.0  # [deg of direction error per deg of roll beyond it]
 
 
 @dataclass
@@ -97,6 +99,13 @@ class Kinematics:
             self.tasks[col] = task
         self.posture = self.solver.add_joints_task()
         self.posture.configure("posture", "soft", POSTURE_WEIGHT)
+        # The head's left-right axis in its own frame (the torso's left axis at rest, the
+        # head upright), to measure how far a pose cocks the head (head_tilt_deg).
+        self._head_left: np.ndarray | None = None
+        head = self.segments.get("head")
+        if head is not None and head.facing is not None:
+            R = self.wrapper.get_T_world_frame(head.carrier)[:3, :3]
+            self._head_left = R.T @ (self.torso_rotation() @ np.array([0.0, 1.0, 0.0]))
 
     # -- configuration ------------------------------------------------------------------
     def set_q(self, q: np.ndarray) -> None:
@@ -169,6 +178,24 @@ class Kinematics:
         R = self.wrapper.get_T_world_frame(sm.carrier)[:3, :3]
         return R.T @ self._current_axis(sm)
 
+    def head_tilt_deg(self) -> float:
+        """How far the head is rolled off upright at the current configuration [deg]: the
+        angle of its left-right axis out of the torso's horizontal plane (0 for a head
+        column that is not a frame's axis)."""
+        if self._head_left is None:
+            return 0.0
+        R = self.wrapper.get_T_world_frame(self.segments["head"].carrier)[:3, :3]
+        up = self.torso_rotation() @ np.array([0.0, 0.0, 1.0])
+        return math.degrees(math.asin(min(1.0, abs(float((R @ self._head_left) @ up)))))
+
+    def head_cost(self, target: np.ndarray) -> float:
+        """Direction error of the head [deg] plus HEAD_TILT_COST per degree of roll beyond
+        HEAD_TILT_FREE_DEG: a Labanotation head direction is where the face points with the
+        head upright, not a licence to cock it (a 3-DOF neck such as iCub's faces higher than
+        its pitch limit by rolling 70 deg, which reads as another gesture)."""
+        err = self.errors_deg({"head": target})["head"]
+        return err + HEAD_TILT_COST * max(0.0, self.head_tilt_deg() - HEAD_TILT_FREE_DEG)
+
     # -- IK -----------------------------------------------------------------------------
     def solve(
         self,
@@ -180,10 +207,41 @@ class Kinematics:
         iterations: int = 12,
         tol: float = 1e-5,
         weights: Mapping[str, float] | None = None,
+        upright: bool = True,
     ) -> np.ndarray:
         """Refine ``q_seed`` so each column's segment points at ``targets[column]`` (unit
         vectors in the Laban frame). Joints in ``fixed`` and joints of groups without a
-        target keep their seed value. Returns the new joint vector (model order)."""
+        target keep their seed value. Returns the new joint vector (model order).
+
+        A redundant neck (more than two joints) that the solve rolled more than
+        HEAD_TILT_FREE_DEG off upright is solved again with each neck joint held at its
+        rest value in turn; the pose of least ``head_cost`` is kept (``upright=False``:
+        the plain solve)."""
+        fixed = list(fixed)
+        q = self._solve(q_seed, targets, fixed, posture, iterations, tol, weights)
+        head = self.robot.groups.get("head", ())
+        if not upright or "head" not in targets or len(head) <= 2 or self._head_left is None:
+            return q
+        self.set_q(q)
+        if self.head_tilt_deg() <= HEAD_TILT_FREE_DEG:
+            return q
+        best = (self.head_cost(targets["head"]), q)
+        for j in head:
+            if j in fixed:
+                continue
+            seed = q.copy()
+            seed[self.index[j]] = self.rest[self.index[j]]
+            alt = self._solve(seed, targets, [*fixed, j], posture, iterations, tol, weights)
+            self.set_q(alt)
+            c = self.head_cost(targets["head"])
+            if c < best[0] - 1e-6:
+                best = (c, alt)
+        self.set_q(best[1])
+        return best[1]
+
+    def _solve(self, q_seed: np.ndarray, targets: Mapping[str, np.ndarray], fixed: Iterable[str],
+               posture: np.ndarray | None, iterations: int, tol: float,
+               weights: Mapping[str, float] | None) -> np.ndarray:
         self.set_q(q_seed)
         Rwl = self.torso_rotation()
         active_groups = {self.robot.group_of_column(c) for c in targets}

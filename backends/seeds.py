@@ -235,6 +235,13 @@ def _build_arm(kin, side: str) -> ArmTable:
 
 
 def _build_head(kin) -> HeadTable | None:
+    """Per direction, the neck solutions that face it best *with the head upright*: a
+    Labanotation head direction is where the face points, not a licence to cock the head.
+    A 3-DOF neck (iCub: pitch, roll, yaw) can face higher than its pitch limit by rolling
+    70 deg and yawing, which points the face closer but reads as a different gesture (and
+    put iCub's head into its own upper arm). So solutions are ranked by
+    ``Kinematics.head_cost`` (direction error plus a price on roll) and the floor is the
+    direction error of the cheapest one. Two-joint necks (yaw + pitch) never roll."""
     if "head" not in kin.segments:
         return None
     joints = list(kin.robot.groups["head"])
@@ -242,17 +249,18 @@ def _build_head(kin) -> HeadTable | None:
     n = len(DIRECTIONS)
     floor = np.zeros(n)
     qs = []
-    starts = _starts(kin, joints, 6)
+    runs: list[tuple[np.ndarray, tuple[str, ...]]] = [(s, ()) for s in _starts(kin, joints, 6)]
     for d in range(n):
         tgt = {"head": VECTORS[d]}
-        cands = []
-        for s in starts:
-            q = kin.solve(s, tgt, iterations=40, tol=1e-6)
+        cands, errs = [], {}
+        for s, fixed in runs:
+            q = kin.solve(s, tgt, iterations=40, tol=1e-6, fixed=fixed)
             kin.set_q(q)
-            cands.append((kin.errors_deg(tgt)["head"], q))
-        best = min(c[0] for c in cands)
-        floor[d] = best
-        qs.append(_distinct(cands, best, idx, keep=2))
+            cands.append((kin.head_cost(tgt["head"]), q))
+            errs[id(q)] = kin.errors_deg(tgt)["head"]
+        best = min(cands, key=lambda c: c[0])
+        floor[d] = errs[id(best[1])]
+        qs.append(_distinct(cands, best[0], idx, keep=2))
     return HeadTable(joints, floor, qs)
 
 
