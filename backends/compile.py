@@ -244,6 +244,12 @@ def _solve_poses(robot: Robot, kin: Kinematics, table: SeedTable, kps: list[ir.K
         _seed_head(kin, table, targets, q_seed, q_prev)
         weights = _forearm_weights(robot, table, targets)
         q = kin.solve(q_seed, targets, fixed=fixed, posture=q_prev, iterations=8, tol=1e-5, weights=weights)
+        if poses:  # an arm with no symbol arriving holds where it is (its motion does not move it)
+            moving = {robot.group_of_column(c) for c in arriving}
+            for g in ("right_arm", "left_arm"):
+                if g not in moving and robot.groups.get(g):
+                    gi = [kin.index[j] for j in robot.groups[g]]
+                    q[gi] = q_prev[gi]
         freed: frozenset = frozenset()
         moved: dict[str, float] = {}
         if arriving and (poses or kp.time > 1e-12):  # the start pose is tolerated as it is
