@@ -122,6 +122,7 @@ class PathChecker:
         self.rest = kin.rest.copy()
         self.lower, self.upper = np.asarray(kin.lower, float).copy(), np.asarray(kin.upper, float).copy()
         self.side = _side_poses(robot, self.split)
+        self.vias = _clear_poses(robot, self.split)
 
     def contacts(self, q_kin: np.ndarray) -> list[tuple[tuple[str, str], float]]:
         mj, m, d = self._mj, self.m, self.d
@@ -206,6 +207,37 @@ def _side_poses(robot: Robot, split) -> dict[str, list[np.ndarray]]:
         d = Direction.parse("left low" if g.startswith("left") else "right low")
         cands = [np.asarray(c, float)[S] for c in arm.upper[DIR_INDEX[d]]]
         cands = [c for c in cands if np.all(np.isfinite(c))]
+        if cands:
+            out[g] = cands
+    return out
+
+
+_CLEAR_UPPER = ("forward low", "forward middle", "{s}_forward low", "{s}_forward middle", "{s} low", "{s} middle")
+_CLEAR_FOREARM = ("forward middle", "forward high", "place high", "{s}_forward high")
+
+
+def _clear_poses(robot: Robot, split) -> dict[str, list[np.ndarray]]:
+    """Per arm group: the seed table's whole-arm solutions for poses that hold the hand
+    away from the body (upper arm forward or out to the side, low or middle; forearm
+    forward, up or out-up): the first candidates of the via-point search."""
+    from laban.backends.seeds import DIR_INDEX, seed_table
+    from laban.lang.directions import Direction
+
+    table = seed_table(robot)
+    out: dict[str, list[np.ndarray]] = {}
+    for g in split:
+        arm = table.arms.get(g)
+        if arm is None or arm.pair_err is None or tuple(arm.joints) != tuple(robot.groups[g]):
+            continue
+        side = "left" if g.startswith("left") else "right"
+        cands = []
+        for u in _CLEAR_UPPER:
+            for f in _CLEAR_FOREARM:
+                key = (DIR_INDEX[Direction.parse(u.format(s=side))], DIR_INDEX[Direction.parse(f.format(s=side))])
+                for c in arm.pair_q.get(key, ())[:1]:
+                    c = np.asarray(c, float)
+                    if np.all(np.isfinite(c)):
+                        cands.append(c)
         if cands:
             out[g] = cands
     return out
@@ -373,9 +405,10 @@ def _via_search(m: Move, others: list[Move], pc: PathChecker, q_start: np.ndarra
     """The last resort for an arm move no fixed staging frees: a via point for all of the
     arm's joints, found by a small cross-entropy search (seeded, so compiles repeat
     exactly). The arm goes to the via point over the first half of the span and on to its
-    target over the second, both minimum-jerk, inside the joint limits. Candidates start
-    around the midpoint and the side pose (`left low` / `right low`) with a spread of a
-    quarter of each joint's range; each round keeps the least colliding few (then the
+    target over the second, both minimum-jerk, inside the joint limits. The first
+    candidates are the midpoint, the side pose (`left low` / `right low`) and the seed
+    table's poses that hold the hand clear of the body (_clear_poses); then the search
+    spreads around the best with a quarter of each joint's range; each round keeps the least colliding few (then the
     nearest to the straight move among the free ones). Returns (excess, stages) of the
     best candidate, or None."""
     lo, hi = pc.lower[m.idx], pc.upper[m.idx]
@@ -386,6 +419,7 @@ def _via_search(m: Move, others: list[Move], pc: PathChecker, q_start: np.ndarra
         v = mid.copy()
         v[S] = c
         starts.append(v)
+    starts += [np.clip(c, lo, hi) for c in pc.vias.get(m.group, ())]
     rng = np.random.default_rng(len(m.idx) * 7919 + int(round(1000 * (m.t1 - m.t0))))
     mean = starts[0]
     sigma = np.minimum(0.25 * (hi - lo), 0.8)
@@ -465,9 +499,9 @@ def _stage_move(robot: Robot, kin, pc: PathChecker, m: Move, moves: list[Move], 
             continue
         if best is None or e < best[0]:
             best = (e, name, stages)
-    if accepted is None:
+    if accepted is None:  # no fixed staging is free: search a via point; keep it if free or the least deep
         via = _via_search(m, others, pc, q_start, warp, mbase, n)
-        if via is not None and via[0] <= 0:
+        if via is not None and (via[0] <= 0 or best is None or via[0] < best[0]):
             sub = via[1]
             trial = others + sub
             t_warp, t_end = _replan(trial, end, vmax, amax)
