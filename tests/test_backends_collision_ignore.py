@@ -1,4 +1,5 @@
-"""robot.toml [collision] ignore: declared allowed contacts, validated with clear errors."""
+"""robot.toml [collision] ignore / drop: declared allowed contacts and dropped shapes, validated
+with clear errors."""
 
 from __future__ import annotations
 
@@ -17,16 +18,18 @@ def test_declared_pairs_are_loaded_with_reasons():
     assert get_robot("pepper").ignore_contacts == ()
 
 
-@pytest.mark.parametrize("entry,needle", [
-    ('["head", "chest"]', "[link, link, reason]"),
-    ('["Head", "no_such_link", "why"]', "no frame 'no_such_link'"),
+@pytest.mark.parametrize("key,entry,needle", [
+    ("ignore", '["head", "chest"]', "[link, link, reason]"),
+    ("ignore", '["Head", "no_such_link", "why"]', "no frame 'no_such_link'"),
+    ("drop", '["body"]', "[link, reason]"),
+    ("drop", '["no_such_link", "why"]', "no frame 'no_such_link'"),
 ])
-def test_bad_entries_name_the_key(tmp_path, entry, needle):
+def test_bad_entries_name_the_key(tmp_path, key, entry, needle):
     src = get_robot("gesturebot").path
     for f in src.parent.iterdir():
         shutil.copy(f, tmp_path / f.name)
     toml = tmp_path / "robot.toml"
-    toml.write_text(toml.read_text() + f"\n[collision]\nignore = [{entry}]\n")
+    toml.write_text(toml.read_text() + f"\n[collision]\n{key} = [{entry}]\n")
     with pytest.raises(LabanError) as e:
         get_robot(str(toml))
-    assert needle in str(e.value) and "collision.ignore[0]" in str(e.value)
+    assert needle in str(e.value) and f"collision.{key}[0]" in str(e.value)

@@ -1,15 +1,10 @@
-"""robot.toml [collision] drop: a link's meshes left out of the collision model, declared
-with a reason; Romeo's second trunk shell is the case that needs it."""
+"""Romeo's second trunk shell, left out of the collision model (robot.toml [collision] drop)."""
 
 from __future__ import annotations
 
-import shutil
-
 import numpy as np
-import pytest
 
 from laban.backends.robots import get_robot
-from laban.lang.errors import LabanError
 
 
 def _world_cloud(robot, link: str) -> np.ndarray:
@@ -54,18 +49,3 @@ def test_trunk_turn_with_hanging_arms_is_free_on_romeo():
 
     rep = verify_gesture("contrast", "romeo")  # turn right 40 / left 40 with hanging arms
     assert not rep.collisions, [f.message for f in rep.collisions]
-
-
-@pytest.mark.parametrize("entry,needle", [
-    ('["body"]', "[link, reason]"),
-    ('["no_such_link", "why"]', "no frame 'no_such_link'"),
-])
-def test_bad_drop_entries_name_the_key(tmp_path, entry, needle):
-    src = get_robot("gesturebot").path
-    for f in src.parent.iterdir():
-        shutil.copy(f, tmp_path / f.name)
-    toml = tmp_path / "robot.toml"
-    toml.write_text(toml.read_text() + f"\n[collision]\ndrop = [{entry}]\n")
-    with pytest.raises(LabanError) as e:
-        get_robot(str(toml))
-    assert needle in str(e.value) and "collision.drop[0]" in str(e.value)
