@@ -23,7 +23,8 @@ from typing import Any
 import numpy as np
 
 from laban.backends.kinematics import UNREACHABLE_FOREARM_WEIGHT, Kinematics, kinematics_for
-from laban.backends.motion import Move, evaluate, sample
+from laban.backends.dynamics import TorqueAwareAccel, TorqueLimit, dynamics_for
+from laban.backends.motion import PEAK_ACC, PEAK_VEL, Move, evaluate, sample
 from laban.backends.paths import avoid_collisions
 from laban.backends.rewrite import RewriteContext, SymbolRecord, apply_rules
 from laban.backends.robots import Robot, get_robot
@@ -655,6 +656,34 @@ def compile_gesture(
     return compile_score(score, rob, rate=float(rate))
 
 
+def _accel_limits(robot: Robot, kin: Kinematics, moves: list[Move], q_start: np.ndarray) -> TorqueAwareAccel:
+    """The retimer's acceleration limits: the description's, lowered per move where the
+    actuators' torque beyond gravity cannot accelerate the inertia it carries
+    (backends.dynamics). The rest of the body is where the score has it at the move's
+    times (positions at score time do not depend on the retiming)."""
+    base = np.array([robot.limits[j].acceleration for j in kin.joint_names])
+    unwarped = [replace(m, w0=m.t0, w1=m.t1) for m in moves]
+    end = max((m.t1 for m in moves), default=0.0)
+    step = max(0.01, end / 4000)  # [s] of score time; one vectorized evaluation
+    grid, _ = evaluate(unwarped, q_start, np.arange(int(end / step) + 2) * step)
+    last = len(grid) - 1
+
+    def body_at(t: float) -> np.ndarray:
+        return grid[min(max(int(round(t / step)), 0), last)]
+
+    return TorqueAwareAccel(dynamics_for(robot, kin.joint_names), base, body_at)
+
+
+def _torque_limit(m: Move, vmax: np.ndarray, amax: TorqueAwareAccel) -> TorqueLimit | None:
+    """The torque limit that set a slowed move's duration, if it did (not a velocity)."""
+    tl = amax.limit(m)
+    if tl is None:
+        return None
+    dq = np.abs(m.q1 - m.q0)
+    other = np.maximum(PEAK_VEL * dq / vmax[m.idx], np.sqrt(PEAK_ACC * dq / amax.base[m.idx]))
+    return tl if tl.duration > float(np.max(other)) else None
+
+
 def compile_score(score: ir.Score, robot: Robot, *, rate: float = DEFAULT_RATE) -> Trajectory:
     """The backend proper, on a flat IR score."""
     table = seed_table(robot)
@@ -684,7 +713,7 @@ def compile_score(score: ir.Score, robot: Robot, *, rate: float = DEFAULT_RATE) 
     moves = _moves(robot, kin, timed, poses, q_start)
     end = max([timed.duration, score.timing.to_seconds(score.duration)] + [p.time for p in poses])  # dropped columns keep their time
     vmax = np.array([robot.limits[j].velocity for j in kin.joint_names])
-    amax = np.array([robot.limits[j].acceleration for j in kin.joint_names])
+    amax = _accel_limits(robot, kin, moves, q_start)
     moves, warp, new_end, staged = avoid_collisions(robot, kin, moves, q_start, end, vmax, amax)
     _staging_diagnostics(robot, staged, diags)
     reported_stages = set()
@@ -696,13 +725,19 @@ def compile_score(score: ir.Score, robot: Robot, *, rate: float = DEFAULT_RATE) 
                 if key in reported_stages:
                     continue
                 reported_stages.add(key)
+            tl = _torque_limit(m, vmax, amax)
+            if tl is not None:  # the acceleration the joint's torque left after gravity allows
+                j = kin.joint_names[tl.joint]
+                why = (f"{j}'s torque ({tl.effort:.3g} N m, {tl.gravity:.1f} N m of it holding against "
+                       f"gravity)")
+            else:
+                j = kin.joint_names[m.limit_joint]
+                why = f"{j}'s limits ({robot.limits[j].velocity:.2f} rad/s, {robot.limits[j].acceleration:.0f} rad/s^2)"
             diags.append(Diagnostic(
                 "ROB-W002", Severity.WARNING,
                 f"{m.group} movement{' stage' if m.staged else ''} slowed from {m.slowed_from:.2f} s to "
-                f"{m.w1 - m.w0:.2f} s to respect "
-                f"{kin.joint_names[m.limit_joint]}'s limits ({robot.limits[kin.joint_names[m.limit_joint]].velocity:.2f} rad/s, "
-                f"{robot.limits[kin.joint_names[m.limit_joint]].acceleration:.0f} rad/s^2)",
-                getattr(s, "span", None), extra={"joint": kin.joint_names[m.limit_joint]}))
+                f"{m.w1 - m.w0:.2f} s to respect {why}",
+                getattr(s, "span", None), extra={"joint": j}))
     if new_end > MAX_DURATION * 4 or new_end * rate > 4 * MAX_SAMPLES:  # slowing down may stretch a score
         raise LabanError(Diagnostic("ROB-E008", Severity.ERROR,
                                     f"{score.name}: {new_end:.0f} s after slowing down for {robot.name}'s limits",

@@ -8,16 +8,24 @@ construction; its peak velocity is 1.875 |dq| / T and peak acceleration 5.7735 |
 so a move too fast for a joint is detected exactly and the timeline is *slowed* (a
 piecewise-linear time warp that stretches the intervals the move spans, so every group
 stays in sync) with a ROB-W002 diagnostic.
+
+``amax`` is either one array of per-joint acceleration limits, or a callable
+``amax(move) -> array`` giving the limits for that move: the compiler passes
+``backends.dynamics.TorqueAwareAccel``, which lowers them where the actuator's torque left
+after gravity cannot accelerate the inertia the move carries. The callable sees only the
+move's own fields (group, idx, t0, t1, q0, q1), so moves created elsewhere (the staged moves
+of ``backends.paths``) get the same treatment.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Callable, Union
 
 import numpy as np
 
-__all__ = ["Move", "plan_timing", "sample", "evaluate", "PEAK_VEL", "PEAK_ACC"]
+__all__ = ["Move", "plan_timing", "required_duration", "sample", "evaluate", "PEAK_VEL", "PEAK_ACC", "AccelLimits"]
 
 PEAK_VEL = 1.875
 PEAK_ACC = 5.773502691896258  # 10 / sqrt(3)
@@ -43,7 +51,12 @@ class Move:
     staged: str | None = None  # a stage of a move split to avoid self-collision (backends.paths)
 
 
-def required_duration(m: Move, vmax: np.ndarray, amax: np.ndarray) -> tuple[float, int | None]:
+AccelLimits = Union[np.ndarray, Callable[[Move], np.ndarray]]
+"""Per-joint acceleration limits [rad/s^2]: one array, or per move (see the module docstring)."""
+
+
+def required_duration(m: Move, vmax: np.ndarray, amax: AccelLimits) -> tuple[float, int | None]:
+    """Shortest duration [s] of ``m`` inside the limits, and the joint that sets it."""
     key = (id(vmax), id(amax))
     hit = m.__dict__.get("_req")
     if hit is not None and hit[0] == key:
@@ -53,10 +66,12 @@ def required_duration(m: Move, vmax: np.ndarray, amax: np.ndarray) -> tuple[floa
     return out
 
 
-def _required_duration(m: Move, vmax: np.ndarray, amax: np.ndarray) -> tuple[float, int | None]:
+def _required_duration(m: Move, vmax: np.ndarray, amax: AccelLimits) -> tuple[float, int | None]:
     dq = np.abs(m.q1 - m.q0)
     if not len(dq) or float(dq.max()) < 1e-12:
         return 0.0, None
+    if callable(amax):
+        amax = amax(m)
     tv = PEAK_VEL * dq / (vmax[m.idx] * _MARGIN)
     ta = np.sqrt(PEAK_ACC * dq / (amax[m.idx] * _MARGIN))
     t = np.maximum(tv, ta)
@@ -64,7 +79,7 @@ def _required_duration(m: Move, vmax: np.ndarray, amax: np.ndarray) -> tuple[flo
     return float(t[j]), int(m.idx[j])
 
 
-def plan_timing(moves: list[Move], end: float, vmax: np.ndarray, amax: np.ndarray) -> tuple[callable, float]:
+def plan_timing(moves: list[Move], end: float, vmax: np.ndarray, amax: AccelLimits) -> tuple[callable, float]:
     """Compute warped times (``w0``/``w1``) for every move; returns (warp function, new end)."""
     events = sorted({0.0, end, *(m.t0 for m in moves), *(m.t1 for m in moves)})
     ev = np.array(events)

@@ -35,11 +35,14 @@ def test_beat_opening_is_collision_free_in_the_verifier():
 
 def test_pepper_shoulder_roll_acceleration_is_torque_aware():
     """ShoulderRoll's URDF effort (2.67 N m) cannot raise the arm at 30 rad/s^2 on top of
-    gravity: its limit comes from the description, and `dummy` no longer saturates."""
+    gravity: the torque-aware timing (backends/dynamics.py) slows that move, with no
+    hand-set limit in the description, and `dummy` no longer saturates."""
     from laban.backends.verify import verify_gesture
 
     r = get_robot("pepper")
-    assert r.limits["LShoulderRoll"].acceleration < r.limits["LShoulderPitch"].acceleration
+    traj = compile_gesture("dummy", r)
+    w2 = [d for d in traj.diagnostics if d.code == "ROB-W002"]
+    assert any(d.extra["joint"].endswith("ShoulderRoll") and "torque" in d.message for d in w2)
     rep = verify_gesture("dummy", r)
     assert not [d for d in rep.diagnostics if d.code == "VER-E104"]
 

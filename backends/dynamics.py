@@ -1,0 +1,278 @@
+"""Rigid-body dynamics of a robot for the retimer: how fast may a move accelerate?
+
+A robot.toml gives one flat acceleration limit per joint. What an actuator can really
+deliver for acceleration is its effort *minus what gravity already takes*, and the
+acceleration that buys depends on the inertia the joint moves (a torso yaw carrying two
+outstretched arms, a shoulder lifting a long arm). The verifier's model (verify/model.py)
+clips each position actuator at the URDF effort, with gravity compensation routed through
+the same actuator, so a move planned at the flat limit saturates while accelerating
+(``laban verify``: reason ``tracking``).
+
+:class:`Dynamics` wraps a fixed-base pinocchio model of ``robot.urdf_text()`` (root link
+welded, like the verifier's model): gravity torques (``computeGeneralizedGravity``), the
+joint-space inertia (``crba``) and inverse dynamics (``rnea``), plus the armature the
+verifier adds (``ControllerConfig.armature_per_kg`` x total mass). :class:`TorqueAwareAccel`
+is the ``amax`` the compiler hands to the retimer (``motion.plan_timing``): called with a
+move it returns per-joint acceleration limits such that the torque the move needs stays
+within ``SAFETY`` of what each actuator has left after gravity. The move's joints share one
+minimum-jerk profile, so its torque at phase u is ``g(q(u)) + h(q(u), u) / T^2`` (inertia
+and velocity-product terms both scale as 1/T^2): ``h`` is computed by RNEA at four phases
+(the peaks of acceleration and deceleration, two near the peak velocity), at every
+actuated joint (also those that do not move: a torso pitch holding the trunk while the
+torso yaws), with the rest of the body where the score has it then. Gravity's sign counts: decelerating an arm that rises
+into a horizontal pose is *helped* by gravity, so the room is
+``SAFETY * (effort - sign(h) g)``; the shortest T that fits every joint and phase gives
+each moving joint its acceleration limit ``PEAK_ACC |dq| / T^2`` (min with the
+description's). For a single joint this is ``SAFETY * (effort - |g|) / M_jj``. Joints that
+cannot hold the pose at all (effort - |gravity| <= 1 % of the effort) are left to the
+description's limit: that is a property of the robot (verify reports ``effort``), and no
+slowing would fix it.
+
+Cached per robot and thread (:func:`dynamics_for`): pinocchio data objects are scratch space.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from typing import Callable, Sequence
+
+import numpy as np
+import pinocchio as pin
+
+from laban.backends.motion import PEAK_ACC, Move
+from laban.backends.robots.description import Robot
+
+__all__ = ["Dynamics", "TorqueAwareAccel", "TorqueLimit", "dynamics_for", "SAFETY", "HOLD_FLOOR"]
+
+SAFETY = 0.7
+"""Share of the torque left after gravity a move may use: the rest is the feedback
+controller's headroom (other groups moving at the same time, the PD's own transients: its
+gains are sized for the rest pose's inertia, so a torso yaw carrying outstretched arms
+overshoots the ideal torque by ~1.5x). Measured on Talos (docs/backends.md): 1.0 leaves
+open_two_arms saturating (tracking); 0.6-0.8 passed the same 62/92 gestures (at 0.6 a
+changed timeline made paths.py stage one thanks move differently: path)."""
+
+HOLD_FLOOR = 0.01
+"""Joints with less than this share of their effort left after gravity cannot be helped by
+slowing down (the pose itself is the problem): their description's limit applies. 5 % left
+Talos' thanks saturating: a shoulder at 97 % of its effort still needs a slow move."""
+
+
+class Dynamics:
+    """Fixed-base pinocchio model of one robot, in the compiler's joint order
+    (``joint_names``: the Kinematics order); not thread-safe, use :func:`dynamics_for`."""
+
+    def __init__(self, robot: Robot, joint_names: Sequence[str], armature_per_kg: float | None = None):
+        from laban.backends.verify.model import DEFAULT_CONTROLLER  # cheap: mujoco is imported lazily
+
+        self.robot = robot
+        self.model = pin.buildModelFromXML(robot.urdf_text())
+        self.data = self.model.createData()
+        self.joint_names = list(joint_names)
+        n = len(self.joint_names)
+        self._qi = np.full(n, -1, int)
+        self._vi = np.full(n, -1, int)
+        for k, j in enumerate(self.joint_names):
+            jid = self.model.getJointId(j)
+            if jid < self.model.njoints and self.model.joints[jid].nq == 1:
+                self._qi[k] = self.model.joints[jid].idx_q
+                self._vi[k] = self.model.joints[jid].idx_v
+        self._mapped = self._vi >= 0
+        self._vm = self._vi[self._mapped]
+        # compiler order == pinocchio order (every joint known): no copies in the inner loop
+        self._identity = (self.model.nq == self.model.nv == n and np.array_equal(self._qi, np.arange(n))
+                          and np.array_equal(self._vi, np.arange(n)))
+        self._v = np.zeros(self.model.nv)
+        self._a = np.zeros(self.model.nv)
+        self.q_fixed = pin.neutral(self.model)  # joints the compiler does not know stay here
+        for j, v in robot.rest.items():
+            jid = self.model.getJointId(j)
+            if jid < self.model.njoints and self.model.joints[jid].nq == 1:
+                self.q_fixed[self.model.joints[jid].idx_q] = v
+        self.mass = float(sum(i.mass for i in self.model.inertias))
+        apk = DEFAULT_CONTROLLER.armature_per_kg if armature_per_kg is None else armature_per_kg
+        self.armature = apk * self.mass
+        # The verifier drives (and clips at the URDF effort) every output joint but mimics;
+        # the others are welded: they take any torque.
+        actuated = set(robot.joints) - set(robot.mimic)
+        eff = np.full(n, math.inf)
+        arm = np.zeros(n)
+        for k, j in enumerate(self.joint_names):
+            if j in actuated and self._mapped[k]:
+                e = float(self.model.effortLimit[self._vi[k]])
+                eff[k] = e if e > 0 else math.inf
+                arm[k] = self.armature
+        self.effort = eff
+        self._arm = arm
+        self.actuated = np.array([j in actuated and self._mapped[k] for k, j in enumerate(self.joint_names)])
+        self.usable = self.actuated & np.isfinite(eff)  # joints whose torque is limited
+        self.usable_idx = np.flatnonzero(self.usable)
+
+    def _full(self, q: np.ndarray) -> np.ndarray:
+        qf = self.q_fixed.copy()
+        qf[self._qi[self._mapped]] = np.asarray(q, float)[self._mapped]
+        return qf
+
+    def gravity(self, q: np.ndarray) -> np.ndarray:
+        """Static gravity torque [N m] at each joint (compiler order; 0 for unknown joints)."""
+        g = pin.computeGeneralizedGravity(self.model, self.data, self._full(q))
+        out = np.zeros(len(self.joint_names))
+        out[self._mapped] = g[self._vi[self._mapped]]
+        return out
+
+    def inertia(self, q: np.ndarray) -> np.ndarray:
+        """Joint-space inertia [kg m^2] (compiler order), with the verifier's armature on the
+        actuated joints."""
+        M = pin.crba(self.model, self.data, self._full(q))
+        M = np.triu(M) + np.triu(M, 1).T  # crba fills the upper triangle
+        out = np.zeros((len(self.joint_names), len(self.joint_names)))
+        v = self._vi[self._mapped]
+        out[np.ix_(self._mapped, self._mapped)] = M[np.ix_(v, v)]
+        out[np.diag_indices_from(out)] += self._arm
+        return out
+
+    def gravity_and_motion(self, q: np.ndarray, idx: np.ndarray, qd: np.ndarray,
+                           qdd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(gravity torque, torque of the motion alone) [N m], compiler order: one model
+        configuration for both (the retimer's inner loop: ~15 us on Pepper)."""
+        qf = q if self._identity else self._full(q)
+        v, a = self._v, self._a
+        vi = self._vi[idx]
+        v[:] = 0.0
+        a[:] = 0.0
+        v[vi] = qd
+        a[vi] = qdd
+        g = pin.computeGeneralizedGravity(self.model, self.data, qf).copy()
+        tau = pin.rnea(self.model, self.data, qf, v, a) - g
+        if self._identity:
+            go, to = g, tau
+        else:
+            n = len(self.joint_names)
+            go, to = np.zeros(n), np.zeros(n)
+            go[self._mapped] = g[self._vm]
+            to[self._mapped] = tau[self._vm]
+        to[idx] += self._arm[idx] * qdd
+        return go, to
+
+    def torques(self, q: np.ndarray, idx: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+        """Joint torques [N m] (compiler order) when joints ``idx`` move at velocities ``qd``
+        and accelerations ``qdd`` at configuration ``q`` (the others still): inverse
+        dynamics (RNEA) with gravity, plus the verifier's armature."""
+        v = np.zeros(self.model.nv)
+        a = np.zeros(self.model.nv)
+        vi = self._vi[idx]
+        v[vi] = qd
+        a[vi] = qdd
+        tau = pin.rnea(self.model, self.data, self._full(q), v, a)
+        out = np.zeros(len(self.joint_names))
+        out[self._mapped] = tau[self._vi[self._mapped]]
+        out[idx] += self._arm[idx] * qdd
+        return out
+
+
+def _minjerk_phase(u: float) -> tuple[float, float, float, float]:
+    """(u, s, s', s'') of the minimum-jerk profile at phase u (times T^0, T^-1, T^-2)."""
+    return (u, 10 * u**3 - 15 * u**4 + 6 * u**5, 30 * u**2 - 60 * u**3 + 30 * u**4, 60 * u - 180 * u**2 + 120 * u**3)
+
+
+# Phases where a move's torque is checked: the peaks of acceleration (u = 0.211) and
+# deceleration (0.789), where gravity and inertia add up or cancel, and two near the peak
+# velocity (centrifugal coupling: a torso yaw pulls on the torso pitch).
+_PHASES = tuple(_minjerk_phase(u) for u in (0.2113, 0.4, 0.6, 0.7887))
+
+
+class TorqueLimit:
+    """Why a move was torque-limited: ``joint`` (compiler index) needs ``torque`` [N m] of
+    inertial torque at the move's peak acceleration over ``duration`` [s]; it has ``effort``
+    [N m], of which gravity takes ``gravity`` [N m]."""
+
+    __slots__ = ("joint", "duration", "effort", "gravity")
+
+    def __init__(self, joint: int, duration: float, effort: float, gravity: float):
+        self.joint, self.duration, self.effort, self.gravity = joint, duration, effort, gravity
+
+
+class TorqueAwareAccel:
+    """``amax(move) -> per-joint acceleration limits [rad/s^2]`` for ``motion.plan_timing``
+    (see the module docstring). ``base``: the description's limits (compiler order);
+    ``body_at(t)``: the whole configuration at score time ``t`` (other groups' joints are
+    taken from it). Results are cached per (joints, times, q0, q1)."""
+
+    def __init__(self, dyn: Dynamics, base: np.ndarray, body_at: Callable[[float], np.ndarray],
+                 safety: float = SAFETY, hold_floor: float = HOLD_FLOOR):
+        self.dyn = dyn
+        self.base = np.asarray(base, float)
+        self.body_at = body_at
+        self.safety = safety
+        self.hold_floor = hold_floor
+        self._cache: dict[tuple, tuple[np.ndarray, TorqueLimit | None]] = {}
+
+    def _key(self, m: Move) -> tuple:
+        return (tuple(int(i) for i in m.idx), round(m.t0, 6), round(m.t1, 6),
+                np.round(m.q0, 5).tobytes(), np.round(m.q1, 5).tobytes())
+
+    def _compute(self, m: Move) -> tuple[np.ndarray, TorqueLimit | None]:
+        idx = np.asarray(m.idx, int)
+        dq = np.asarray(m.q1, float) - np.asarray(m.q0, float)
+        if not len(dq) or float(np.abs(dq).max()) < 1e-12:
+            return self.base, None
+        dyn = self.dyn
+        if not len(dyn.usable_idx):  # no effort in the URDF: nothing to check
+            return self.base, None
+        G = np.empty((len(_PHASES), len(self.base)))
+        H = np.empty_like(G)
+        for p, (u, s, ds, dds) in enumerate(_PHASES):
+            q = self.body_at(m.t0 + u * (m.t1 - m.t0)).copy()
+            q[idx] = m.q0 + s * dq
+            G[p], H[p] = dyn.gravity_and_motion(q, idx, ds * dq, dds * dq)
+        # H: inertial + velocity-product torque of the move over T = 1 s (both scale as
+        # 1/T^2). Gravity helps (opposite signs) or takes from (same signs) what is left.
+        cols = dyn.usable_idx
+        eff = dyn.effort[cols]
+        Gu, Hu = G[:, cols], H[:, cols]
+        room = self.safety * (eff - np.sign(Hu) * Gu)
+        aH = np.abs(Hu)
+        aH[(eff - np.abs(Gu) <= self.hold_floor * eff) | (room <= 0)] = 0.0
+        t2 = aH / np.maximum(room, 1e-12)  # T^2 the torque at each joint needs
+        flat = int(np.argmax(t2))
+        T2 = float(t2.flat[flat])
+        if T2 <= 1e-12:
+            return self.base, None
+        p, c = divmod(flat, len(cols))
+        k = int(cols[c])
+        a = PEAK_ACC * np.abs(dq) / T2  # every joint of the move at T: its peak acceleration
+        out = self.base.copy()
+        out[idx] = np.where(np.abs(dq) > 1e-12, np.minimum(self.base[idx], a), self.base[idx])
+        if not np.any(out[idx] < self.base[idx]):
+            return out, None
+        return out, TorqueLimit(k, math.sqrt(T2), float(dyn.effort[k]), float(abs(G[p, k])))
+
+    def _get(self, m: Move) -> tuple[np.ndarray, TorqueLimit | None]:
+        key = self._key(m)
+        hit = self._cache.get(key)
+        if hit is None:
+            hit = self._compute(m)
+            self._cache[key] = hit
+        return hit
+
+    def __call__(self, m: Move) -> np.ndarray:
+        return self._get(m)[0]
+
+    def limit(self, m: Move) -> TorqueLimit | None:
+        """The torque limit behind the move's acceleration limits, when it is below the
+        description's; None otherwise."""
+        return self._get(m)[1]
+
+
+_CACHE: dict[tuple[int, int], tuple[Robot, Dynamics]] = {}
+
+
+def dynamics_for(robot: Robot, joint_names: Sequence[str]) -> Dynamics:
+    """The cached :class:`Dynamics` of a robot, one per thread."""
+    key = (id(robot), threading.get_ident())
+    hit = _CACHE.get(key)
+    if hit is None or hit[0] is not robot or hit[1].joint_names != list(joint_names):
+        hit = (robot, Dynamics(robot, joint_names))
+        _CACHE[key] = hit
+    return hit[1]

@@ -1,0 +1,139 @@
+"""Torque-aware timing (backends/dynamics.py): gravity and inertia on the robot's URDF, the
+acceleration a move may use, and its effect on a Talos gesture the verifier used to flag
+as saturated while accelerating."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from laban.backends.compile import compile_gesture
+from laban.backends.dynamics import SAFETY, Dynamics, TorqueAwareAccel, dynamics_for
+from laban.backends.kinematics import kinematics_for
+from laban.backends.motion import PEAK_ACC, Move, plan_timing
+from laban.backends.robots import get_robot
+
+
+@pytest.fixture(scope="module")
+def talos():
+    r = get_robot("talos")
+    kin = kinematics_for(r)
+    return r, kin, dynamics_for(r, kin.joint_names)
+
+
+def _pose(kin, **vals) -> np.ndarray:
+    q = kin.rest.copy()
+    for j, v in vals.items():
+        q[kin.index[j]] = v
+    return q
+
+
+def test_gravity_matches_a_hand_computation(talos):
+    """The elbow's gravity torque is the moment of the forearm's (subtree's) weight about the
+    elbow axis: r x (m g) . axis, with the subtree's mass and centre of mass."""
+    r, kin, dyn = talos
+    q = _pose(kin, arm_left_1_joint=0.3, arm_left_2_joint=0.6, arm_left_4_joint=-1.2, torso_1_joint=0.4)
+    g = dyn.gravity(q)
+    m, d = dyn.model, dyn.model.createData()
+    qf = dyn._full(q)
+    pin.centerOfMass(m, d, qf, True)  # per-joint subtree com (in the joint frame) and mass
+    pin.forwardKinematics(m, d, qf)
+    for j in ("arm_left_4_joint", "arm_left_2_joint", "arm_left_1_joint"):
+        jid = m.getJointId(j)
+        oMi = d.oMi[jid]
+        axis = oMi.rotation @ _axis(m, jid)
+        weight = d.mass[jid] * np.array([0.0, 0.0, -9.81])
+        moment = np.cross(oMi.rotation @ d.com[jid], weight) @ axis
+        hold = -moment  # the actuator holds against gravity's moment
+        assert abs(g[kin.index[j]] - hold) < 1e-6 * max(1.0, abs(hold)), j
+    assert abs(g[kin.index["arm_left_2_joint"]]) > 1.0  # a real load, not a trivial zero
+    assert abs(g[kin.index["torso_1_joint"]]) < 1e-9  # yaw about the vertical: no gravity torque
+
+
+def _axis(m, jid) -> np.ndarray:
+    """Unit axis of a revolute joint in its own frame (pinocchio's RX/RY/RZ or unaligned)."""
+    jm = m.joints[jid]
+    name = jm.shortname()
+    if name.startswith("JointModelR") and name[-1] in "XYZ":
+        return np.eye(3)["XYZ".index(name[-1])]
+    return np.asarray(jm.extract().axis, float)
+
+
+def test_gravity_and_inertia_match_the_verifiers_mujoco_model(talos):
+    """The retimer's gravity and inertia (pinocchio) are what the verifier's MuJoCo model
+    simulates (its own gravity, its own mass matrix with the armature it adds)."""
+    import mujoco
+
+    from laban.backends.verify.model import sim_model_for
+
+    r, kin, dyn = talos
+    sm = sim_model_for(r)
+    q = _pose(kin, arm_right_1_joint=-0.5, arm_right_2_joint=-0.8, arm_right_4_joint=-1.0, torso_1_joint=-0.3)
+    d = mujoco.MjData(sm.model)
+    d.qpos[sm.qpos_adr] = [q[kin.index[j]] for j in sm.joints]
+    mujoco.mj_forward(sm.model, d)
+    f = np.zeros(sm.model.nv)
+    mujoco.mj_rne(sm.model, d, 0, f)
+    M = np.zeros((sm.model.nv, sm.model.nv))
+    mujoco.mj_fullM(sm.model, d, M)
+    g, Mp = dyn.gravity(q), dyn.inertia(q)
+    for k, j in enumerate(sm.joints):
+        i = kin.index[j]
+        assert abs(g[i] - f[sm.dof_adr[k]]) < 0.02 * abs(f[sm.dof_adr[k]]) + 0.05, j
+        Mj = M[sm.dof_adr[k], sm.dof_adr[k]]
+        assert abs(Mp[i, i] - Mj) < 0.03 * Mj + 1e-3, j
+    assert dyn.armature == pytest.approx(float(sm.model.dof_armature[sm.dof_adr[0]]), rel=0.01)
+
+
+def test_torque_limited_joint_gets_a_lower_acceleration(talos):
+    """Torso yaw carrying both arms held out: 78 N m cannot give 2.8+ kg m^2 the
+    description's 15 rad/s^2 with the safety share; the limit is the torque's, and the
+    inertial torque at the planned duration stays inside SAFETY x (effort - gravity)."""
+    r, kin, dyn = talos
+    held = _pose(kin, arm_left_2_joint=1.4, arm_right_2_joint=-1.4)
+    base = np.array([r.limits[j].acceleration for j in kin.joint_names])
+    acc = TorqueAwareAccel(dyn, base, lambda t: held)
+    i = kin.index["torso_1_joint"]
+    q0 = held[[i]]
+    m = Move("torso", np.array([i]), 0.0, 0.5, q0, q0 + 0.9)
+    a = acc(m)
+    assert a[i] < base[i]
+    lim = acc.limit(m)
+    assert lim is not None and kin.joint_names[lim.joint] == "torso_1_joint"
+    M = dyn.inertia(held)[i, i]
+    assert a[i] == pytest.approx(SAFETY * (lim.effort - lim.gravity) / M, rel=0.05)
+    # A small head move is not torque-limited: the description's limit stays.
+    h = kin.index["head_2_joint"]
+    mh = Move("head", np.array([h]), 0.0, 0.5, held[[h]], held[[h]] + 0.2)
+    assert acc(mh)[h] == base[h] and acc.limit(mh) is None
+    # The retimer uses it: the move is stretched to the torque's duration.
+    plan_timing([m], 0.5, np.full(len(base), 100.0), acc)
+    T = m.w1 - m.w0
+    peak = M * PEAK_ACC * 0.9 / T**2
+    assert peak <= SAFETY * (lim.effort - lim.gravity) * 1.001
+    assert m.limit_joint == i
+
+
+def test_flat_array_amax_still_works():
+    """An array ``amax`` (the pre-torque interface, still used by callers that have no
+    robot) times a move exactly as before."""
+    m = Move("head", np.array([0]), 0.0, 0.1, np.array([0.0]), np.array([1.0]))
+    plan_timing([m], 0.1, np.array([100.0]), np.array([10.0]))
+    assert m.w1 - m.w0 == pytest.approx(np.sqrt(PEAK_ACC / (10.0 * 0.995)), rel=1e-6)
+
+
+def test_talos_torso_turn_is_slowed_for_torque_and_tracks():
+    """`test` turns the torso 50 deg in 0.5 s with the arms out. The torso pitch joint does
+    not move but holds the trunk against gravity with 71 of its 78 N m, and the yaw's
+    acceleration couples into it: the turn is slowed (ROB-W002 names torso_2_joint's
+    torque) and the verifier no longer finds an actuator saturated while accelerating (what
+    is left is the robot's: the shoulders cannot hold the arms)."""
+    from laban.backends.verify import verify_gesture
+
+    r = get_robot("talos")
+    traj = compile_gesture("test", r)
+    w2 = [d for d in traj.diagnostics if d.code == "ROB-W002"]
+    assert w2 and w2[0].extra["joint"] == "torso_2_joint" and "torque" in w2[0].message
+    rep = verify_gesture("test", r)
+    assert not [x for x in rep.reasons if x.category == "tracking"], [str(x) for x in rep.reasons]
