@@ -121,8 +121,7 @@ class PathChecker:
         self.split = _split_arm_joints(robot, kin)
         self.rest = kin.rest.copy()
         self.lower, self.upper = np.asarray(kin.lower, float).copy(), np.asarray(kin.upper, float).copy()
-        self.side = _side_poses(robot, self.split)
-        self.vias = _clear_poses(robot, self.split)
+        self.side, self.vias = _table_poses(robot, self.split)
 
     def contacts(self, q_kin: np.ndarray) -> list[tuple[tuple[str, str], float]]:
         mj, m, d = self._mj, self.m, self.d
@@ -192,55 +191,41 @@ def _split_arm_joints(robot: Robot, kin) -> dict[str, tuple[np.ndarray, np.ndarr
     return out
 
 
-def _side_poses(robot: Robot, split) -> dict[str, list[np.ndarray]]:
-    """Per arm group: the seed table's shoulder solutions for the upper arm pointing
-    `left low` / `right low` (away from the body), the via-point of "through the side"."""
-    from laban.backends.seeds import DIR_INDEX, seed_table
-    from laban.lang.directions import Direction
-
-    table = seed_table(robot)
-    out = {}
-    for g, (S, _) in split.items():
-        arm = table.arms.get(g)
-        if arm is None or tuple(arm.joints) != tuple(robot.groups[g]):
-            continue
-        d = Direction.parse("left low" if g.startswith("left") else "right low")
-        cands = [np.asarray(c, float)[S] for c in arm.upper[DIR_INDEX[d]]]
-        cands = [c for c in cands if np.all(np.isfinite(c))]
-        if cands:
-            out[g] = cands
-    return out
-
-
 _CLEAR_UPPER = ("forward low", "forward middle", "{s}_forward low", "{s}_forward middle", "{s} low", "{s} middle")
 _CLEAR_FOREARM = ("forward middle", "forward high", "place high", "{s}_forward high")
 
 
-def _clear_poses(robot: Robot, split) -> dict[str, list[np.ndarray]]:
-    """Per arm group: the seed table's whole-arm solutions for poses that hold the hand
-    away from the body (upper arm forward or out to the side, low or middle; forearm
-    forward, up or out-up): the first candidates of the via-point search."""
+def _table_poses(robot: Robot, split) -> tuple[dict[str, list[np.ndarray]], dict[str, list[np.ndarray]]]:
+    """Per arm group, from the seed table: (1) the shoulder solutions for the upper arm
+    pointing `left low` / `right low` (away from the body), the via-point of "through the
+    side"; (2) whole-arm solutions of poses that hold the hand away from the body (upper
+    arm forward or out to the side, low or middle; forearm forward, up or out-up), the
+    first candidates of the via-point search."""
     from laban.backends.seeds import DIR_INDEX, seed_table
     from laban.lang.directions import Direction
 
     table = seed_table(robot)
-    out: dict[str, list[np.ndarray]] = {}
-    for g in split:
+    side: dict[str, list[np.ndarray]] = {}
+    clear: dict[str, list[np.ndarray]] = {}
+    for g, (S, _) in split.items():
         arm = table.arms.get(g)
-        if arm is None or arm.pair_err is None or tuple(arm.joints) != tuple(robot.groups[g]):
+        if arm is None or tuple(arm.joints) != tuple(robot.groups[g]):
             continue
-        side = "left" if g.startswith("left") else "right"
-        cands = []
+        s = "left" if g.startswith("left") else "right"
+        cands = [np.asarray(c, float)[S] for c in arm.upper[DIR_INDEX[Direction.parse(f"{s} low")]]]
+        cands = [c for c in cands if np.all(np.isfinite(c))]
+        if cands:
+            side[g] = cands
+        if arm.pair_err is None:
+            continue
+        whole = []
         for u in _CLEAR_UPPER:
             for f in _CLEAR_FOREARM:
-                key = (DIR_INDEX[Direction.parse(u.format(s=side))], DIR_INDEX[Direction.parse(f.format(s=side))])
-                for c in arm.pair_q.get(key, ())[:1]:
-                    c = np.asarray(c, float)
-                    if np.all(np.isfinite(c)):
-                        cands.append(c)
-        if cands:
-            out[g] = cands
-    return out
+                key = (DIR_INDEX[Direction.parse(u.format(s=s))], DIR_INDEX[Direction.parse(f.format(s=s))])
+                whole += [c for c in (np.asarray(c, float) for c in arm.pair_q.get(key, ())[:1]) if np.all(np.isfinite(c))]
+        if whole:
+            clear[g] = whole
+    return side, clear
 
 
 _CACHE: dict[tuple[int, int], tuple[Robot, "PathChecker | None"]] = {}
@@ -407,9 +392,9 @@ def _via_search(m: Move, others: list[Move], pc: PathChecker, q_start: np.ndarra
     exactly). The arm goes to the via point over the first half of the span and on to its
     target over the second, both minimum-jerk, inside the joint limits. The first
     candidates are the midpoint, the side pose (`left low` / `right low`) and the seed
-    table's poses that hold the hand clear of the body (_clear_poses); then the search
-    spreads around the best with a quarter of each joint's range; each round keeps the least colliding few (then the
-    nearest to the straight move among the free ones). Returns (excess, stages) of the
+    table's poses that hold the hand clear of the body (_table_poses); then the search
+    spreads around the best with a quarter of each joint's range; each round keeps the
+    least colliding few (then the nearest to the straight move among the free ones). Returns (excess, stages) of the
     best candidate, or None."""
     lo, hi = pc.lower[m.idx], pc.upper[m.idx]
     mid = 0.5 * (m.q0 + m.q1)
@@ -471,6 +456,14 @@ def _stage_move(robot: Robot, kin, pc: PathChecker, m: Move, moves: list[Move], 
             return moves, warp, new_end, (m, name, e, before, m.w1 - m.w0), added
         return moves, warp, new_end, (m, None, e0, before, before), None
     others = [x for x in moves if x is not m]
+
+    def retimed(sub: list[Move]):
+        """The timeline with ``sub`` in place of ``m``, retimed; excess over the stages' span."""
+        trial = others + sub
+        t_warp, t_end = _replan(trial, end, vmax, amax)
+        Q, _ = evaluate(trial, q_start, _times(*_window(sub), n))
+        return pc.excess(Q, mbase, m.group)[0], trial, t_warp, t_end
+
     best = None  # (excess, name, stages)
     accepted = None
     n_free = 0
@@ -485,10 +478,7 @@ def _stage_move(robot: Robot, kin, pc: PathChecker, m: Move, moves: list[Move], 
         Q, _ = evaluate(others + sub, q_start, _times(m.w0, m.w1, n))  # the same rows as the check
         e, _ = pc.excess(Q, mbase, m.group, stop=best[0] if best else np.inf, first=k0)
         if e <= 0:
-            trial = others + sub
-            t_warp, t_end = _replan(trial, end, vmax, amax)
-            Q, _ = evaluate(trial, q_start, _times(*_window(sub), n))
-            e, _ = pc.excess(Q, mbase, m.group)
+            e, trial, t_warp, t_end = retimed(sub)
             if e <= 0:
                 if accepted is None or t_end < accepted[4] - 1e-9:
                     accepted = (name, sub, trial, t_warp, t_end)
@@ -503,10 +493,7 @@ def _stage_move(robot: Robot, kin, pc: PathChecker, m: Move, moves: list[Move], 
         via = _via_search(m, others, pc, q_start, warp, mbase, n)
         if via is not None and (via[0] <= 0 or best is None or via[0] < best[0]):
             sub = via[1]
-            trial = others + sub
-            t_warp, t_end = _replan(trial, end, vmax, amax)
-            Q, _ = evaluate(trial, q_start, _times(*_window(sub), n))
-            e, _ = pc.excess(Q, mbase, m.group)
+            e, trial, t_warp, t_end = retimed(sub)
             if e <= 0 or best is None or e < best[0]:
                 accepted = ("via point", sub, trial, t_warp, t_end)
             else:
@@ -514,8 +501,7 @@ def _stage_move(robot: Robot, kin, pc: PathChecker, m: Move, moves: list[Move], 
     if accepted is None and best is not None and best[0] < e0 - 1e-4:
         e, name, stages = best
         sub = _staged(m, name, stages, pc.split[m.group], pc.rest, pc.lower, pc.upper, pc.side)
-        trial = others + sub
-        t_warp, t_end = _replan(trial, end, vmax, amax)
+        _, trial, t_warp, t_end = retimed(sub)
         accepted = (name, sub, trial, t_warp, t_end)
     if accepted is None:
         return moves, warp, new_end, (m, None, e0, before, before), None
