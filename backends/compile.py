@@ -260,12 +260,16 @@ def _solve_poses(robot: Robot, kin: Kinematics, table: SeedTable, kps: list[ir.K
             if q is not q_first:
                 freed = frozenset(g for g, js in robot.groups.items()
                                   if js and float(np.max(np.abs(q[[kin.index[j] for j in js]] - q_first[[kin.index[j] for j in js]]))) > 1e-3)
+            kin.set_q(q_first)
+            untilted = {col: DIRECTIONS[nearest_index(kin.segment_vector(col))] for col in moved}
             kin.set_q(q)  # building the path checker moves the model: measure the pose we keep
             for col, extra in moved.items():
                 sym = arriving.get(col) or next(iter(arriving.values()))
+                got = DIRECTIONS[nearest_index(kin.segment_vector(col))]
+                reads = "" if got == untilted[col] else f"; it reads as `{got}`, not `{untilted[col]}`"
                 diags.append(Diagnostic("ROB-W008", Severity.WARNING,
                                         f"{col} {extra:.1f} deg off its direction in the key pose at {kp.time:.2f} s "
-                                        f"to avoid a self-collision on {robot.name}",
+                                        f"to avoid a self-collision on {robot.name}{reads}",
                                         getattr(sym, "span", None), extra={"column": col, "extra_deg": round(extra, 2)}))
         need = {c for c in arriving if c in kin.segments}
         need |= {c.replace("forearm", "arm") for c in arriving if c.endswith("forearm")} & set(kin.segments)
@@ -276,6 +280,7 @@ def _solve_poses(robot: Robot, kin: Kinematics, table: SeedTable, kps: list[ir.K
 
 
 KEY_POSE_EXTRA_DEG = 0.5  # [deg] extra direction error allowed to pick a collision-free key pose
+TILT_TIERS_DEG = (5.0, 10.0, 15.0, 20.0, 30.0, 45.0, 60.0)  # tried in turn, up to the robot's collision_tilt_deg
 _RESEEDS = 6  # quasi-random IK starts per arm tried when the table's alternatives all touch
 
 
@@ -296,8 +301,11 @@ def _free_key_pose(robot: Robot, kin: Kinematics, table: SeedTable, targets: dic
         return q, {}
     base = pc.base(q_base)
 
-    def excess(qq):
-        return max([dc - DEPTH_TOL - base.get(pair, 0.0) for pair, dc in pc.contacts(qq)] + [0.0])
+    def excess(qq, group: str | None = None):
+        """Deepest contact beyond the start's (of a link ``group`` moves, if given)."""
+        return max([dc - DEPTH_TOL - base.get(pair, 0.0) for pair, dc in pc.contacts(qq)
+                    if group is None or group in pc.body_groups.get(pair[0], ())
+                    or group in pc.body_groups.get(pair[1], ())] + [0.0])
 
     if excess(q) <= 0.0:
         return q, {}
@@ -333,37 +341,65 @@ def _free_key_pose(robot: Robot, kin: Kinematics, table: SeedTable, targets: dic
             if np.all(errors(alt) <= err0 + KEY_POSE_EXTRA_DEG) and excess(alt) <= 0.0:
                 return alt, {}
     # Tilted targets (robots that allow it): the segments a few degrees off their symbols,
-    # smallest tilt first; per segment the tilt direction that helps most, then all together.
-    tiers = [a for a in (5.0, 10.0, 15.0, 20.0, 30.0) if a <= robot.collision_tilt_deg + 1e-9]
-    tiltable = [c for c in cols if c.endswith(("arm", "forearm"))]
-    for a in tiers:
+    # smallest tilt first; per segment the tilt direction that frees its own group most,
+    # then each segment's best tilt together. Only the groups with a link in the contact
+    # move (an arm that holds keeps its values).
+    involved = _groups_in_contact(pc, q, base)
+    tiltable = [c for c in cols if c.endswith(("arm", "forearm")) and robot.group_of_column(c) in involved]
+    solved = {c: targets[c] for c in cols if robot.group_of_column(c) in involved}
+    tiers = [a for a in TILT_TIERS_DEG if a <= robot.collision_tilt_deg + 1e-9]
+    kin.set_q(q)
+    # tilt about where the segment points: its target, or (a target it cannot reach) its direction now
+    axis = {c: targets[c] if err0[cols.index(c)] < 1.0 else kin.segment_vector(c) for c in tiltable}
+    for a in tiers if tiltable else ():
         best_dirs = {}
+        free = []  # (joint distance from the previous key pose, pose, extra errors)
         for c in tiltable:
-            t = targets[c]
+            group = robot.group_of_column(c)
+            t = axis[c]
             e1 = np.cross(t, [0.0, 0.0, 1.0] if abs(t[2]) < 0.9 else [1.0, 0.0, 0.0])
             e1 /= np.linalg.norm(e1)
             e2 = np.cross(t, e1)
             sa, ca = math.sin(math.radians(a)), math.cos(math.radians(a))
             best = None
-            for k in range(6):
-                ph = k * math.pi / 3
+            n_dirs = 6 if a <= 20.0 else 12
+            for k in range(n_dirs):
+                ph = 2.0 * math.pi * k / n_dirs
                 d = ca * t + sa * (math.cos(ph) * e1 + math.sin(ph) * e2)
-                tg = dict(targets)
+                tg = dict(solved)
                 tg[c] = d
                 alt = kin.solve(q, tg, fixed=fixed, posture=q, iterations=8, tol=1e-5, weights=weights)
                 ex = excess(alt)
                 if ex <= 0.0 and np.all((err := errors(alt)) <= err0 + a + KEY_POSE_EXTRA_DEG):
-                    return alt, _moved(cols, err - err0)
-                if best is None or ex < best[0]:
-                    best = (ex, d)
-            best_dirs[c] = best[1]
-        tg = dict(targets)
+                    free.append((float(np.sum((alt - q_prev) ** 2)), alt, err - err0))
+                    continue
+                key = (excess(alt, group), ex)
+                if best is None or key < best[0]:
+                    best = (key, d)
+            if best is not None:
+                best_dirs[c] = best[1]
+        if free:  # of the tilts that free the pose, the one that moves least from the previous key pose
+            _, alt, extra = min(free, key=lambda f: f[0])
+            return alt, _moved(cols, extra)
+        tg = dict(solved)
         tg.update(best_dirs)
         alt = kin.solve(q, tg, fixed=fixed, posture=q, iterations=8, tol=1e-5, weights=weights)
         if excess(alt) <= 0.0 and np.all((err := errors(alt)) <= err0 + a + KEY_POSE_EXTRA_DEG):
             return alt, _moved(cols, err - err0)
     kin.set_q(q)
     return q, {}
+
+
+def _groups_in_contact(pc, q: np.ndarray, base: dict) -> set[str]:
+    """The groups (arms, head, torso) that move a link of a contact of ``q`` deeper than
+    ``base`` allows."""
+    from laban.backends.paths import DEPTH_TOL
+
+    out: set[str] = set()
+    for pair, dc in pc.contacts(q):
+        if dc - DEPTH_TOL - base.get(pair, 0.0) > 0.0:
+            out |= pc.body_groups.get(pair[0], set()) | pc.body_groups.get(pair[1], set())
+    return out
 
 
 def _moved(cols: list[str], extra: np.ndarray) -> dict[str, float]:

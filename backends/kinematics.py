@@ -244,6 +244,9 @@ class Kinematics:
                weights: Mapping[str, float] | None) -> np.ndarray:
         self.set_q(q_seed)
         Rwl = self.torso_rotation()
+        targets = self._drop_settled(targets, Rwl)
+        if not targets:
+            return np.clip(q_seed, self.lower, self.upper)
         active_groups = {self.robot.group_of_column(c) for c in targets}
         movable = {j for g in active_groups for j in self.robot.groups.get(g, ())} - set(fixed)
         self._mask_only(movable)
@@ -252,6 +255,10 @@ class Kinematics:
             if col in targets:
                 tw = Rwl @ np.asarray(targets[col], float)
                 task.targetAxis_world = tw / math.sqrt(float(tw @ tw))
+            else:
+                # A weight-0 task still enters the QP, and an axis exactly on its (stale)
+                # target has a NaN error (0 x NaN is NaN): aim it across its axis.
+                task.targetAxis_world = _across(self._current_axis(self.segments[col]))
             if self._weights.get(col) != w:  # configure() only when the weight changes
                 task.configure(f"align_{col}", "soft", w)
                 self._weights[col] = w
@@ -291,6 +298,23 @@ class Kinematics:
             self.set_q(best_q)
         return np.clip(best_q, self.lower, self.upper)
 
+    def _drop_settled(self, targets: Mapping[str, np.ndarray], Rwl: np.ndarray) -> Mapping[str, np.ndarray]:
+        """``targets`` without the segments that are already exactly on their target and
+        are the only targeted segment of their group: that group holds (its joints are not
+        moved). Solving for them would put a NaN in the QP and fail the whole solve (the
+        usual case: the head at `forward middle` from its rest pose)."""
+        drop = []
+        for col, t in targets.items():
+            group = self.robot.group_of_column(col)
+            if any(c != col and self.robot.group_of_column(c) == group for c in targets):
+                continue
+            cur = self._current_axis(self.segments[col])
+            tw = Rwl @ np.asarray(t, float)
+            tw = tw / math.sqrt(float(tw @ tw))
+            if _cross_norm(cur, tw) < 1e-7 and float(np.dot(cur, tw)) > 0:
+                drop.append(col)
+        return {c: t for c, t in targets.items() if c not in drop} if drop else targets
+
     def _cost(self, targets: Mapping[str, np.ndarray], wts: Mapping[str, float], Rlw: np.ndarray) -> float:
         c = 0.0
         for col, t in targets.items():
@@ -310,15 +334,9 @@ class Kinematics:
             cur = self._current_axis(sm)
             tw = np.asarray(task.targetAxis_world)
             if _cross_norm(cur, tw) < 1e-7:
-                # exactly (anti)parallel: the task's Jacobian is singular (NaN, infeasible QP)
-                group = self.robot.group_of_column(col)
-                alone = not any(c != col and self.robot.group_of_column(c) == group for c in targets)
-                if np.dot(cur, tw) > 0 and alone:
-                    # already there and nothing else moves this group: hold it exactly
-                    task.configure(f"align_{col}", "soft", 0.0)
-                    self._weights[col] = 0.0
-                    continue
-                # otherwise nudge the target off the singularity
+                # exactly (anti)parallel: the task's Jacobian is singular (NaN, infeasible
+                # QP); nudge the target off the singularity (a lone segment already on its
+                # target was dropped by _drop_settled)
                 perp = np.cross(tw, [0.0, 0.0, 1.0] if abs(tw[2]) < 0.9 else [1.0, 0.0, 0.0])
                 perp /= np.linalg.norm(perp)
                 nudged = tw + 1e-4 * perp if np.dot(cur, tw) > 0 else tw + 1e-2 * perp
@@ -346,6 +364,12 @@ class Kinematics:
             t = np.asarray(t, float)
             out[col] = math.degrees(math.atan2(_cross_norm(v, t), float(np.dot(v, t))))
         return out
+
+
+def _across(v: np.ndarray) -> np.ndarray:
+    """A unit vector perpendicular to ``v``."""
+    p = np.cross(v, [0.0, 0.0, 1.0] if abs(float(v[2])) < 0.9 else [1.0, 0.0, 0.0])
+    return p / np.linalg.norm(p)
 
 
 def _cross_norm(a: np.ndarray, b: np.ndarray) -> float:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import re
 import io
 import json
 import math
@@ -288,7 +289,7 @@ def test_self_collision_warned_where_the_description_forbids_a_tilt(tmp_path):
     for f in src.iterdir():
         shutil.copy(f, tmp_path / f.name)
     toml = tmp_path / "robot.toml"
-    toml.write_text(toml.read_text().replace("collision_tilt_deg = 15.0", "collision_tilt_deg = 0.0"))
+    toml.write_text(re.sub(r"collision_tilt_deg = [0-9.]+", "collision_tilt_deg = 0.0", toml.read_text()))
     r = get_robot(str(toml))
     t = compile_gesture(_hand_in_the_belly(), r)
     w = [d for d in t.diagnostics if d.code == "ROB-W005"]

@@ -26,12 +26,12 @@ def test_pepper_tilts_crossed_forearms_and_reports_them_blocked():
     self-collision."""
     from laban.backends.verify import verify_gesture
 
-    assert get_robot("pepper").collision_tilt_deg == 15.0
+    limit = get_robot("pepper").collision_tilt_deg
     t = compile_gesture("please4", "pepper")
     w8 = [d for d in t.diagnostics if d.code == "ROB-W008"]
     assert w8 and t.fidelity["blocked"] >= 1
     blocked = [e for e in t.fidelity["per_symbol"] if e["status"] == "blocked"]
-    assert all(0.5 < e["tilt_deg"] <= 15.5 for e in blocked)
+    assert all(0.5 < e["tilt_deg"] <= limit + 0.5 for e in blocked)
     assert verify_gesture("please4", "pepper").collisions == []
 
 
