@@ -25,6 +25,7 @@ import numpy as np
 from laban.backends.kinematics import UNREACHABLE_FOREARM_WEIGHT, Kinematics, kinematics_for
 from laban.backends.dynamics import TorqueAwareAccel, TorqueLimit, dynamics_for
 from laban.backends.motion import PEAK_ACC, PEAK_VEL, Move, evaluate, sample
+from laban.backends.keyposes import free_key_pose
 from laban.backends.paths import avoid_collisions
 from laban.backends.rewrite import RewriteContext, SymbolRecord, apply_rules
 from laban.backends.robots import Robot, get_robot
@@ -191,7 +192,7 @@ def _split_turn(robot: Robot, kin: Kinematics, deg: float) -> tuple[float | None
 
 def _solve_poses(robot: Robot, kin: Kinematics, table: SeedTable, kps: list[ir.KeyPose],
                  originals: dict[tuple[str, float], Direction], diags: list[Diagnostic],
-                 reach: "_Reach | None" = None) -> list[_Pose]:
+                 reach: "_Reach | None" = None, span: Any = None) -> list[_Pose]:
     # Pass 1: targets of every key pose (turns applied, held pairs kept reachable).
     plans = []
     clamped_reported = False
@@ -253,10 +254,15 @@ def _solve_poses(robot: Robot, kin: Kinematics, table: SeedTable, kps: list[ir.K
                     q[gi] = q_prev[gi]
         freed: frozenset = frozenset()
         moved: dict[str, float] = {}
-        if arriving and (poses or kp.time > 1e-12):  # the start pose is tolerated as it is
-            q_base = poses[0].q if poses and poses[0].time <= 1e-12 else kin.rest
+        start = not poses and kp.time <= 1e-12
+        if arriving or start:
+            # the start pose's contact is tolerated (the robot is there when the gesture
+            # begins), not an effort it cannot hold
+            q_base = q if start else (poses[0].q if poses and poses[0].time <= 1e-12 else kin.rest)
             q_first = q
-            q, moved = _free_key_pose(robot, kin, table, targets, q, q_prev, fixed, weights, q_base)
+            freed_pose = free_key_pose(robot, kin, table, targets, q, q_prev, fixed, weights, q_base,
+                                       contacts=not start)
+            q, moved = freed_pose.q, freed_pose.moved
             if q is not q_first:
                 freed = frozenset(g for g, js in robot.groups.items()
                                   if js and float(np.max(np.abs(q[[kin.index[j] for j in js]] - q_first[[kin.index[j] for j in js]]))) > 1e-3)
@@ -264,146 +270,21 @@ def _solve_poses(robot: Robot, kin: Kinematics, table: SeedTable, kps: list[ir.K
             untilted = {col: DIRECTIONS[nearest_index(kin.segment_vector(col))] for col in moved}
             kin.set_q(q)  # building the path checker moves the model: measure the pose we keep
             for col, extra in moved.items():
-                sym = arriving.get(col) or next(iter(arriving.values()))
+                st = kp.targets.get(col)
+                sym = arriving.get(col) or (st.symbol if st is not None else None) or next(iter(arriving.values()), None)
+                where = "the start pose" if start else f"the key pose at {kp.time:.2f} s"
                 got = DIRECTIONS[nearest_index(kin.segment_vector(col))]
                 reads = "" if got == untilted[col] else f"; it reads as `{got}`, not `{untilted[col]}`"
                 diags.append(Diagnostic("ROB-W008", Severity.WARNING,
-                                        f"{col} {extra:.1f} deg off its direction in the key pose at {kp.time:.2f} s "
-                                        f"to avoid a self-collision on {robot.name}{reads}",
-                                        getattr(sym, "span", None), extra={"column": col, "extra_deg": round(extra, 2)}))
+                                        f"{col} {extra:.1f} deg off its direction in {where} "
+                                        f"to {freed_pose.why[col]} on {robot.name}{reads}",
+                                        getattr(sym, "span", None) or span, extra={"column": col, "extra_deg": round(extra, 2)}))
         need = {c for c in arriving if c in kin.segments}
         need |= {c.replace("forearm", "arm") for c in arriving if c.endswith("forearm")} & set(kin.segments)
         achieved = {c: kin.segment_vector(c) for c in need}
         poses.append(_Pose(kp.time, q, targets, intended, achieved, arriving, turn_to_head, freed, dict(moved)))
         q_prev = q
     return poses
-
-
-KEY_POSE_EXTRA_DEG = 0.5  # [deg] extra direction error allowed to pick a collision-free key pose
-TILT_TIERS_DEG = (5.0, 10.0, 15.0, 20.0, 30.0, 45.0, 60.0)  # tried in turn, up to the robot's collision_tilt_deg
-_RESEEDS = 6  # quasi-random IK starts per arm tried when the table's alternatives all touch
-
-
-def _free_key_pose(robot: Robot, kin: Kinematics, table: SeedTable, targets: dict[str, np.ndarray],
-                   q: np.ndarray, q_prev: np.ndarray, fixed: list[str], weights,
-                   q_base: np.ndarray) -> tuple[np.ndarray, dict[str, float]]:
-    """A key pose whose links touch (on the verifier's model, beyond the start/rest contact):
-    try the other solutions of the arms' (upper arm, forearm) direction pairs (the seed
-    table's alternatives, then a few re-seeded IK solves) and keep a collision-free one
-    whose direction errors are within KEY_POSE_EXTRA_DEG of the first solution's. On a
-    robot whose description allows it (``[reach] collision_tilt_deg``), then tilt the
-    targets up to that many degrees. Returns the pose and {column: extra error [deg]} of
-    the columns that left their symbol by more than KEY_POSE_EXTRA_DEG (for ROB-W008)."""
-    from laban.backends.paths import DEPTH_TOL, path_checker_for
-
-    pc = path_checker_for(robot, kin)
-    if pc is None:
-        return q, {}
-    base = pc.base(q_base)
-
-    def excess(qq, group: str | None = None):
-        """Deepest contact beyond the start's (of a link ``group`` moves, if given)."""
-        return max([dc - DEPTH_TOL - base.get(pair, 0.0) for pair, dc in pc.contacts(qq)
-                    if group is None or group in pc.body_groups.get(pair[0], ())
-                    or group in pc.body_groups.get(pair[1], ())] + [0.0])
-
-    if excess(q) <= 0.0:
-        return q, {}
-    cols = list(targets)
-
-    def errors(qq):
-        kin.set_q(qq)
-        return np.array([angle_deg(kin.segment_vector(c), targets[c]) for c in cols])
-
-    err0 = errors(q)
-    from laban.backends.seeds import _starts
-
-    tried = 0
-    for side in ("right", "left"):
-        up, fo = f"{side}_arm", f"{side}_forearm"
-        arm = table.arms.get(up)
-        if arm is None or up not in targets:
-            continue
-        idx = [kin.index[j] for j in arm.joints]
-        u = nearest_index(targets[up])
-        if fo in targets and arm.pair_err is not None:
-            cands = [np.asarray(c, float) for c in (arm.pair_q.get((u, nearest_index(targets[fo]))) or arm.upper[u])]
-        else:
-            cands = [np.asarray(c, float) for c in arm.upper[u]]
-        cands += [s[idx] for s in _starts(kin, arm.joints, _RESEEDS)[1:]]
-        for c in cands:
-            if np.max(np.abs(np.where(np.isnan(c), q[idx], c) - q[idx])) < 0.05:
-                continue  # the solution we have
-            seed = q.copy()
-            seed[idx] = np.where(np.isnan(c), q[idx], c)
-            alt = kin.solve(seed, targets, fixed=fixed, posture=seed, iterations=8, tol=1e-5, weights=weights)
-            tried += 1
-            if np.all(errors(alt) <= err0 + KEY_POSE_EXTRA_DEG) and excess(alt) <= 0.0:
-                return alt, {}
-    # Tilted targets (robots that allow it): the segments a few degrees off their symbols,
-    # smallest tilt first; per segment the tilt direction that frees its own group most,
-    # then each segment's best tilt together. Only the groups with a link in the contact
-    # move (an arm that holds keeps its values).
-    involved = _groups_in_contact(pc, q, base)
-    tiltable = [c for c in cols if c.endswith(("arm", "forearm")) and robot.group_of_column(c) in involved]
-    solved = {c: targets[c] for c in cols if robot.group_of_column(c) in involved}
-    tiers = [a for a in TILT_TIERS_DEG if a <= robot.collision_tilt_deg + 1e-9]
-    kin.set_q(q)
-    # tilt about where the segment points: its target, or (a target it cannot reach) its direction now
-    axis = {c: targets[c] if err0[cols.index(c)] < 1.0 else kin.segment_vector(c) for c in tiltable}
-    for a in tiers if tiltable else ():
-        best_dirs = {}
-        free = []  # (joint distance from the previous key pose, pose, extra errors)
-        for c in tiltable:
-            group = robot.group_of_column(c)
-            t = axis[c]
-            e1 = np.cross(t, [0.0, 0.0, 1.0] if abs(t[2]) < 0.9 else [1.0, 0.0, 0.0])
-            e1 /= np.linalg.norm(e1)
-            e2 = np.cross(t, e1)
-            sa, ca = math.sin(math.radians(a)), math.cos(math.radians(a))
-            best = None
-            n_dirs = 6 if a <= 20.0 else 12
-            for k in range(n_dirs):
-                ph = 2.0 * math.pi * k / n_dirs
-                d = ca * t + sa * (math.cos(ph) * e1 + math.sin(ph) * e2)
-                tg = dict(solved)
-                tg[c] = d
-                alt = kin.solve(q, tg, fixed=fixed, posture=q, iterations=8, tol=1e-5, weights=weights)
-                ex = excess(alt)
-                if ex <= 0.0 and np.all((err := errors(alt)) <= err0 + a + KEY_POSE_EXTRA_DEG):
-                    free.append((float(np.sum((alt - q_prev) ** 2)), alt, err - err0))
-                    continue
-                key = (excess(alt, group), ex)
-                if best is None or key < best[0]:
-                    best = (key, d)
-            if best is not None:
-                best_dirs[c] = best[1]
-        if free:  # of the tilts that free the pose, the one that moves least from the previous key pose
-            _, alt, extra = min(free, key=lambda f: f[0])
-            return alt, _moved(cols, extra)
-        tg = dict(solved)
-        tg.update(best_dirs)
-        alt = kin.solve(q, tg, fixed=fixed, posture=q, iterations=8, tol=1e-5, weights=weights)
-        if excess(alt) <= 0.0 and np.all((err := errors(alt)) <= err0 + a + KEY_POSE_EXTRA_DEG):
-            return alt, _moved(cols, err - err0)
-    kin.set_q(q)
-    return q, {}
-
-
-def _groups_in_contact(pc, q: np.ndarray, base: dict) -> set[str]:
-    """The groups (arms, head, torso) that move a link of a contact of ``q`` deeper than
-    ``base`` allows."""
-    from laban.backends.paths import DEPTH_TOL
-
-    out: set[str] = set()
-    for pair, dc in pc.contacts(q):
-        if dc - DEPTH_TOL - base.get(pair, 0.0) > 0.0:
-            out |= pc.body_groups.get(pair[0], set()) | pc.body_groups.get(pair[1], set())
-    return out
-
-
-def _moved(cols: list[str], extra: np.ndarray) -> dict[str, float]:
-    return {c: float(e) for c, e in zip(cols, extra) if e > KEY_POSE_EXTRA_DEG}
 
 
 def _plan_arm(kin: Kinematics, table: SeedTable, side: str,
@@ -584,16 +465,25 @@ def _moves(robot: Robot, kin: Kinematics, timed: ir.TimedScore, poses: list[_Pos
 
 
 def _staging_diagnostics(robot: Robot, staged: list, diags: list[Diagnostic]) -> None:
-    """ROB-W006: a move staged to avoid self-collision took longer; ROB-W007: the motion
-    between two key poses still collides (no staged variant is free)."""
-    for m, name, excess, before, after in staged:
+    """ROB-W006: a move staged to avoid self-collision (or a pose on the way the arm cannot
+    hold within its effort) took longer; ROB-W007: the motion between two key poses still
+    collides or overloads a joint (no staged variant is free)."""
+    for m, name, excess, before, after, why, left in staged:
         span = getattr(m.cause, "span", None)
         if name is not None and after > before + 1e-3:
+            purpose = (f"to keep {why[1]} within its effort" if why and why[0] == "effort"
+                       else "to avoid self-collision")
             diags.append(Diagnostic(
                 "ROB-W006", Severity.WARNING,
-                f"{m.group} movement staged ({name}) to avoid self-collision on {robot.name}: "
+                f"{m.group} movement staged ({name}) {purpose} on {robot.name}: "
                 f"{before:.2f} s -> {after:.2f} s", span, extra={"strategy": name}))
-        if excess > 0:
+        if excess > 0 and left and left[0] == "effort":
+            diags.append(Diagnostic(
+                "ROB-W007", Severity.WARNING,
+                f"{m.group} movement passes a pose whose gravity takes {left[2] * 100:.0f} % of {left[1]}'s effort "
+                f"on {robot.name}" + (f" even staged ({name})" if name else "") + "; no staging keeps it holdable",
+                span, extra={"joint": left[1], "effort_share": round(left[2], 3)}))
+        elif excess > 0:
             diags.append(Diagnostic(
                 "ROB-W007", Severity.WARNING,
                 f"{m.group} movement sweeps through the body on {robot.name} (about {excess * 1000 + 4:.0f} mm deep)"
@@ -743,7 +633,7 @@ def compile_score(score: ir.Score, robot: Robot, *, rate: float = DEFAULT_RATE) 
     originals = {(col, round(tm.to_seconds(r.symbol.end), 9)): r.symbol.value for (col, _), r in ctx.records.items()
                  if isinstance(r.symbol.value, Direction) and r.symbol.value.is_defined}
     diags = ctx.diagnostics
-    poses = _solve_poses(robot, kin, table, kps, originals, diags, reach)
+    poses = _solve_poses(robot, kin, table, kps, originals, diags, reach, span=score.span)
     q_start = poses[0].q if poses and poses[0].time <= 1e-12 else kin.rest.copy()
     _collision_diagnostics(robot, kin, poses, diags, q_start)
     moves = _moves(robot, kin, timed, poses, q_start)

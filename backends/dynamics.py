@@ -43,7 +43,7 @@ import pinocchio as pin
 from laban.backends.motion import PEAK_ACC, Move
 from laban.backends.robots.description import Robot
 
-__all__ = ["Dynamics", "TorqueAwareAccel", "TorqueLimit", "dynamics_for", "SAFETY", "HOLD_FLOOR"]
+__all__ = ["Dynamics", "TorqueAwareAccel", "TorqueLimit", "dynamics_for", "SAFETY", "HOLD_FLOOR", "HOLD_SHARE"]
 
 SAFETY = 0.7
 """Share of the torque left after gravity a move may use: the rest is the feedback
@@ -52,6 +52,11 @@ gains are sized for the rest pose's inertia, so a torso yaw carrying outstretche
 overshoots the ideal torque by ~1.5x). Measured on Talos (docs/backends.md): 1.0 leaves
 open_two_arms saturating (tracking); 0.6-0.8 passed the same 62/92 gestures (at 0.6 a
 changed timeline made paths.py stage one thanks move differently: path)."""
+
+HOLD_SHARE = 0.9
+"""A key pose is holdable when gravity takes at most this share of each actuated joint's
+URDF effort (keyposes.py): the rest is the controller's headroom to hold it against its
+own transients (the verifier fails a pose whose gravity torque exceeds the effort)."""
 
 HOLD_FLOOR = 0.01
 """Joints with less than this share of their effort left after gravity cannot be helped by

@@ -37,6 +37,13 @@ the retimer (``motion.plan_timing``) sees the staged moves' real velocity and
 acceleration needs: when staging needs more time, the timeline stretches and the
 compiler says so (ROB-W006 at the symbol).
 
+The same checks count an effort the arm cannot hold (robots where some arm pose needs
+more than HOLD_SHARE of a joint's URDF effort against gravity, measured when the checker
+is built: TALOS): a configuration whose gravity takes more than that share counts as an
+excess of (share - HOLD_SHARE) x M_PER_SHARE metres, beyond what the move's end poses
+already need (the staged variants and the via-point search then look for a holdable
+way; a straight arm that must pass the horizontal often has none: ROB-W007).
+
 Which joints move the upper arm is measured, not declared: a joint of the arm group
 whose small rotation changes the upper arm's direction (forward kinematics of the
 compiler's own model) is a shoulder joint; the others move the forearm.
@@ -81,6 +88,7 @@ STRATEGIES: tuple[tuple[str, tuple[tuple[str, float, float, str], ...]], ...] = 
     ("waits for the other arm", (("A", 0.5, 1.0, "target"),)),
     ("goes before the other arm", (("A", 0.0, 0.5, "target"),)),
 )
+M_PER_SHARE = 0.1  # [m] an arm needing 10 % of a joint's effort more than HOLD_SHARE weighs like 10 mm of contact
 OVERSHOOT = 0.5  # "over": target + 0.5 x the shoulder change; "lift": start - 0.5 x (clipped to the limits)
 
 
@@ -122,6 +130,50 @@ class PathChecker:
         self.rest = kin.rest.copy()
         self.lower, self.upper = np.asarray(kin.lower, float).copy(), np.asarray(kin.upper, float).copy()
         self.side, self.vias = _table_poses(robot, self.split)
+        self._torque_setup(robot, kin)
+
+    def _torque_setup(self, robot: Robot, kin) -> None:
+        """Gravity torque as a second obstacle: a configuration whose gravity takes more
+        than HOLD_SHARE of a joint's effort counts as an excess of (share - HOLD_SHARE) x
+        M_PER_SHARE metres. Only on robots where some arm configuration needs that
+        (measured at construction on quasi-random arm poses): elsewhere it costs nothing."""
+        from laban.backends.dynamics import HOLD_SHARE, dynamics_for
+
+        self.dyn = dynamics_for(robot, kin.joint_names)
+        self.t_idx = self.dyn.usable_idx
+        self.t_eff = self.dyn.effort[self.t_idx]
+        self.hold_share = HOLD_SHARE
+        joint_group = {j: g for g, js in robot.groups.items() for j in js}
+        names = kin.joint_names
+        self.t_group = [joint_group.get(names[i]) for i in self.t_idx]
+        self.joint_names = list(names)
+        self.worst_kind = None
+        self.torque_active = False
+        if not len(self.t_idx):
+            return
+        rng = np.random.default_rng(0)
+        arm_idx = [kin.index[j] for g in ("right_arm", "left_arm") for j in robot.groups.get(g, ())]
+        for _ in range(64):
+            q = self.rest.copy()
+            q[arm_idx] = rng.uniform(self.lower[arm_idx], self.upper[arm_idx])
+            if np.max(self.shares(q)) > HOLD_SHARE:
+                self.torque_active = True
+                break
+
+    def shares(self, q_kin: np.ndarray) -> np.ndarray:
+        """|gravity torque| / effort of each effort-limited joint (order of ``t_idx``)."""
+        return np.abs(self.dyn.gravity(q_kin)[self.t_idx]) / self.t_eff
+
+    def add_baseline(self, base: dict, q_kin: np.ndarray) -> dict:
+        """``base`` raised to what ``q_kin`` already has: its contacts' depths and (torque
+        checked) its joints' gravity shares under the key ("torque", joint)."""
+        for pair, dc in self.contacts(q_kin):
+            base[pair] = max(base.get(pair, 0.0), dc)
+        if self.torque_active:
+            for k, sh in enumerate(self.shares(q_kin)):
+                key = ("torque", int(self.t_idx[k]))
+                base[key] = max(base.get(key, 0.0), float(sh))
+        return base
 
     def contacts(self, q_kin: np.ndarray) -> list[tuple[tuple[str, str], float]]:
         mj, m, d = self._mj, self.m, self.d
@@ -139,18 +191,19 @@ class PathChecker:
             out.append(((b1, b2) if b1 <= b2 else (b2, b1), float(depth[c])))
         return out
 
-    def base(self, q_start: np.ndarray) -> dict[tuple[str, str], float]:
-        """Penetration present at rest or at the gesture's start: only deeper counts (as in verify)."""
-        base = dict(self.rest_depth)
-        for pair, dc in self.contacts(q_start):
-            base[pair] = max(base.get(pair, 0.0), dc)
-        return base
+    def base(self, q_start: np.ndarray) -> dict:
+        """Penetration present at rest or at the gesture's start: only deeper counts (as in
+        verify); and the gravity shares of the start."""
+        return self.add_baseline(dict(self.rest_depth), q_start)
 
     def excess(self, Q: np.ndarray, base: dict, group: str | None = None, stop: float = np.inf,
                first: int | None = None) -> tuple[float, int]:
         """Largest penetration beyond ``base`` + DEPTH_TOL over the configurations ``Q``,
         counting only contacts that involve a body moved by ``group`` (None: any), and the
-        row where it is. Stops early once it reaches ``stop``; row ``first`` is checked first."""
+        row where it is. Stops early once it reaches ``stop``; row ``first`` is checked first.
+        ``worst_kind`` tells what the worst was: ("contact", link pair) or ("effort", joint,
+        gravity share of its effort)."""
+        self.worst_kind = None
         worst, at = 0.0, -1
         order = range(len(Q)) if first is None else [first, *(k for k in range(len(Q)) if k != first)]
         for k in order:
@@ -162,6 +215,15 @@ class PathChecker:
                         and group not in self.body_groups.get(pair[1], ()):
                     continue
                 worst, at = e, k
+                self.worst_kind = ("contact", pair)
+            if self.torque_active:
+                for j, sh in enumerate(self.shares(Q[k])):
+                    if group is not None and self.t_group[j] != group:
+                        continue
+                    e = (sh - max(self.hold_share, base.get(("torque", int(self.t_idx[j])), 0.0))) * M_PER_SHARE
+                    if e > worst:
+                        worst, at = e, k
+                        self.worst_kind = ("effort", self.joint_names[int(self.t_idx[j])], float(sh))
             if worst >= stop:
                 break
         return worst, at
@@ -374,8 +436,7 @@ def _move_excess(pc: PathChecker, m: Move, moves: list[Move], q_start: np.ndarra
     Q, _ = evaluate(moves, q_start, np.concatenate([[w0], _times(w0, w1, n), [w1]]))
     mbase = dict(base)
     for q in (Q[0], Q[-1]):
-        for pair, dc in pc.contacts(q):
-            mbase[pair] = max(mbase.get(pair, 0.0), dc)
+        pc.add_baseline(mbase, q)
     e, k = pc.excess(Q[1:-1], mbase, m.group if m.group in pc.split else None)
     return e, k, mbase
 
@@ -528,13 +589,15 @@ def avoid_collisions(robot: Robot, kin, moves: list[Move], q_start: np.ndarray, 
 
     Returns (moves, warp, new_end, report) where ``report`` lists, per colliding move,
     (original move, strategy name or None when no variant helped, residual excess depth
-    [m] (0 = free), warped duration before, warped duration after [s])."""
+    [m] (0 = free), warped duration before, warped duration after [s], what made it stage,
+    what is left (``PathChecker.worst_kind``; None when free))."""
     warp, new_end = _replan(moves, end, vmax, amax)
     pc = path_checker_for(robot, kin)
     if pc is None:
         return moves, warp, new_end, []
     base = None
     report: dict[int, tuple] = {}  # id(original move) -> its report entry
+    first_kind: dict[int, tuple | None] = {}  # id(original move) -> what made it stage (PathChecker.worst_kind)
     added: dict[int, list[Move]] = {}  # id(original move) -> the moves staging put in for it
     originals = sorted(moves, key=lambda x: x.t0)
 
@@ -558,6 +621,7 @@ def avoid_collisions(robot: Robot, kin, moves: list[Move], q_start: np.ndarray, 
             e0, k0, mbase = _move_excess(pc, m, moves, q_start, base, put if arm else None)
             if e0 <= 0:
                 continue
+            first_kind.setdefault(id(m), pc.worst_kind)
             changed = True
             if put:  # staged free, but collides on the final timeline: stage anew from the original
                 moves = [x for x in moves if not any(x is a for a in put)] + ([m] if arm else [])
@@ -575,4 +639,14 @@ def avoid_collisions(robot: Robot, kin, moves: list[Move], q_start: np.ndarray, 
         if not changed:
             break
     warp, new_end = _replan(moves, end, vmax, amax)
-    return moves, warp, new_end, [report[id(m)] for m in originals if id(m) in report]
+    out = []
+    for m in originals:
+        if id(m) not in report:
+            continue
+        entry = report[id(m)]
+        left = None
+        if entry[2] > 0:  # what is left: measured again on the final timeline
+            _move_excess(pc, m, moves, q_start, base, added.get(id(m)) if m.group in pc.split else None)
+            left = pc.worst_kind
+        out.append((*entry, first_kind.get(id(m)), left))
+    return moves, warp, new_end, out

@@ -124,16 +124,17 @@ def test_flat_array_amax_still_works():
 
 
 def test_talos_torso_turn_is_slowed_for_torque_and_tracks():
-    """`test` turns the torso 50 deg in 0.5 s with the arms out. The torso pitch joint does
-    not move but holds the trunk against gravity with 71 of its 78 N m, and the yaw's
-    acceleration couples into it: the turn is slowed (ROB-W002 names torso_2_joint's
-    torque) and the verifier no longer finds an actuator saturated while accelerating (what
-    is left is the robot's: the shoulders cannot hold the arms)."""
+    """`test` turns the torso 50 deg in 0.5 s. Its arms start held level forward, which
+    TALOS' shoulders cannot hold: they are lowered (keyposes.py, ROB-W008); the turn is
+    then slowed for the torque the torso yaw has (ROB-W002 names a torso joint's torque)
+    and the verifier finds no actuator saturated while accelerating. (Before the arms were
+    lowered it was torso_2_joint, the pitch that does not move but holds the trunk with 71
+    of its 78 N m, that limited the turn.)"""
     from laban.backends.verify import verify_gesture
 
     r = get_robot("talos")
     traj = compile_gesture("test", r)
     w2 = [d for d in traj.diagnostics if d.code == "ROB-W002"]
-    assert w2 and w2[0].extra["joint"] == "torso_2_joint" and "torque" in w2[0].message
+    assert w2 and w2[0].extra["joint"].startswith("torso_") and "torque" in w2[0].message
     rep = verify_gesture("test", r)
     assert not [x for x in rep.reasons if x.category == "tracking"], [str(x) for x in rep.reasons]
