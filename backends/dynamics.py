@@ -16,8 +16,8 @@ is the ``amax`` the compiler hands to the retimer (``motion.plan_timing``): call
 move it returns per-joint acceleration limits such that the torque the move needs stays
 within ``SAFETY`` of what each actuator has left after gravity. The move's joints share one
 minimum-jerk profile, so its torque at phase u is ``g(q(u)) + h(q(u), u) / T^2`` (inertia
-and velocity-product terms both scale as 1/T^2): ``h`` is computed by RNEA at four phases
-(the peaks of acceleration and deceleration, two near the peak velocity), at every
+and velocity-product terms both scale as 1/T^2): ``h`` is computed by RNEA at nine phases
+(the peaks of acceleration and deceleration, the peak velocity and between), at every
 actuated joint (also those that do not move: a torso pitch holding the trunk while the
 torso yaws), with the rest of the body where the score has it then. Gravity's sign counts: decelerating an arm that rises
 into a horizontal pose is *helped* by gravity, so the room is
@@ -182,9 +182,11 @@ def _minjerk_phase(u: float) -> tuple[float, float, float, float]:
 
 
 # Phases where a move's torque is checked: the peaks of acceleration (u = 0.211) and
-# deceleration (0.789), where gravity and inertia add up or cancel, and two near the peak
-# velocity (centrifugal coupling: a torso yaw pulls on the torso pitch).
-_PHASES = tuple(_minjerk_phase(u) for u in (0.2113, 0.4, 0.6, 0.7887))
+# deceleration (0.789), where gravity and inertia add up or cancel, those near the peak
+# velocity (centrifugal coupling: a torso yaw pulls on the torso pitch), and enough in
+# between that the pose of most gravity on the way is among them (an arm swung through
+# the horizontal at 92 % of its effort: TALOS `dummy` saturated with four phases).
+_PHASES = tuple(_minjerk_phase(u) for u in (0.1, 0.2113, 0.3, 0.4, 0.5, 0.6, 0.7, 0.7887, 0.9))
 
 
 class TorqueLimit:

@@ -196,4 +196,7 @@ def read_source(path_or_name: str | Path) -> tuple[str, str, str | None]:
 def load_score(path_or_name: str | Path, *, seed: int | None = 0, name: str | None = None) -> ir.Score:
     """Build a score from a .lab path or a bundled library gesture name."""
     text, filename, lib_name = read_source(path_or_name)
+    lib = _default_library() if lib_name is not None and name is None else None
+    if lib is not None and hasattr(lib, "get"):
+        return lib.get(lib_name, seed=seed)  # built once per (gesture, seed)
     return score_from_source(text, filename, name or lib_name, seed=seed)
