@@ -174,3 +174,18 @@ def test_json_reasons_and_the_summary_footer_counts():
     rows = table.splitlines()
     assert "body: VER-E105" in rows[1] and "path: VER-E105" in rows[2]
     assert rows[-1] == "3 runs: 1 passed, 2 failed (1 robot property: body 1; 1 laban: path 1)"
+
+
+def test_the_summary_table_shows_blocked_symbols():
+    """A symbol the compiler performed off its direction (fidelity `blocked`) is not in
+    the match rate: the table counts it per run and in its footer."""
+    from laban.backends.verify import verify_gesture
+
+    rep = verify_gesture("help4", "g1")  # G1's left arm cannot cross its chest (`right middle`)
+    assert rep.passed
+    n = sum(1 for e in rep.legibility["per_symbol"] if e.get("status") == "blocked")
+    assert n >= 1
+    table = summary_table([rep], width=200).splitlines()
+    assert table[0].split()[:6] == ["gesture", "robot", "result", "rms", "match", "blocked"]
+    assert table[1].split()[5] == str(n)
+    assert f"; {n} symbols blocked by the body or an actuator's effort" in table[-1]

@@ -121,25 +121,38 @@ class VerifyReport:
         return out
 
 
+def blocked_symbols(report: VerifyReport) -> int:
+    """Symbols the compiler performed off their direction because the body or an
+    actuator's effort is in the way (fidelity status ``blocked``): not counted in the
+    match rate, so the table shows them."""
+    return sum(1 for e in report.legibility.get("per_symbol", ()) if e.get("status") == "blocked")
+
+
 def summary_table(reports: list[VerifyReport], width: int = 100) -> str:
-    """gesture x robot: pass/fail, tracking, match rate and the worst finding."""
-    rows = [("gesture", "robot", "result", "rms", "match", "worst finding")]
+    """gesture x robot: pass/fail, tracking, match rate, blocked symbols and the worst finding."""
+    rows = [("gesture", "robot", "result", "rms", "match", "blocked", "worst finding")]
     for r in reports:
         mr = r.legibility.get("match_rate")
         rms = r.tracking.get("rms_deg")  # None when the gesture did not compile for the robot
+        nb = blocked_symbols(r)
         rows.append((r.gesture, r.robot, "pass" if r.passed else "FAIL", "-" if rms is None else f"{rms:.2f}",
-                     "-" if mr is None else f"{mr:.2f}", r.worst()))
-    w = [max(len(row[i]) for row in rows) for i in range(5)]
+                     "-" if mr is None else f"{mr:.2f}", str(nb) if nb else "-", r.worst()))
+    n_cols = len(rows[0]) - 1
+    w = [max(len(row[i]) for row in rows) for i in range(n_cols)]
     lines = []
     for row in rows:
-        head = "  ".join(c.ljust(w[i]) for i, c in enumerate(row[:5]))
-        tail = row[5]
+        head = "  ".join(c.ljust(w[i]) for i, c in enumerate(row[:n_cols]))
+        tail = row[n_cols]
         room = max(20, width - len(head) - 2)
         if len(tail) > room:
             tail = tail[: room - 3] + "..."
         lines.append(f"{head}  {tail}".rstrip())
     n_fail = sum(1 for r in reports if not r.passed)
-    lines.append(f"{len(reports)} runs: {len(reports) - n_fail} passed, {n_fail} failed{failure_counts(reports)}")
+    n_blocked = sum(blocked_symbols(r) for r in reports)
+    blocked = (f"; {n_blocked} symbols blocked by the body or an actuator's effort (performed off their "
+               f"direction, ROB-W008)") if n_blocked else ""
+    lines.append(f"{len(reports)} runs: {len(reports) - n_fail} passed, {n_fail} failed{failure_counts(reports)}"
+                 f"{blocked}")
     return "\n".join(lines)
 
 
