@@ -80,6 +80,7 @@ class Kinematics:
         self._masked: set[str] = set()
         self._movable: frozenset[str] | None = None
         self._weights: dict[str, float] = {}
+        self._parked: set[str] = set()  # untargeted tasks aimed at _PARKED_AXIS
         self.last_iterations = 0
         for j in names:
             if j not in self.driven:
@@ -255,10 +256,13 @@ class Kinematics:
             if col in targets:
                 tw = Rwl @ np.asarray(targets[col], float)
                 task.targetAxis_world = tw / math.sqrt(float(tw @ tw))
-            else:
+                self._parked.discard(col)
+            elif col not in self._parked:
                 # A weight-0 task still enters the QP, and an axis exactly on its (stale)
-                # target has a NaN error (0 x NaN is NaN): aim it across its axis.
-                task.targetAxis_world = _across(self._current_axis(self.segments[col]))
+                # target has a NaN error (0 x NaN is NaN): park it on a direction no
+                # segment points at exactly.
+                task.targetAxis_world = _PARKED_AXIS
+                self._parked.add(col)
             if self._weights.get(col) != w:  # configure() only when the weight changes
                 task.configure(f"align_{col}", "soft", w)
                 self._weights[col] = w
@@ -366,10 +370,7 @@ class Kinematics:
         return out
 
 
-def _across(v: np.ndarray) -> np.ndarray:
-    """A unit vector perpendicular to ``v``."""
-    p = np.cross(v, [0.0, 0.0, 1.0] if abs(float(v[2])) < 0.9 else [1.0, 0.0, 0.0])
-    return p / np.linalg.norm(p)
+_PARKED_AXIS = np.array([0.267261, -0.534522, 0.801784])  # (1, -2, 3) / sqrt(14): off every axis and diagonal
 
 
 def _cross_norm(a: np.ndarray, b: np.ndarray) -> float:
