@@ -173,9 +173,9 @@ class _Scripted:
 
             def do_POST(self):
                 self.rfile.read(int(self.headers.get("Content-Length", 0)))
+                outer.requests += 1  # counted when it arrives, before the scripted delay
                 time.sleep(delay)
                 data = (reply if isinstance(reply, bytes) else json.dumps(reply).encode())
-                outer.requests += 1
                 self.send_response(status)
                 self.send_header("Content-Type", "application/json")
                 self.send_header("Content-Length", str(len(data)))
@@ -215,9 +215,7 @@ def test_server_answer_or_local_fallback(reply, status, delay, code):
     srv = _Scripted(reply, status, delay)
     try:
         edge = EdgeRuntime("pepper", server=srv.url, server_timeout=0.3, warm=False)
-        t0 = time.perf_counter()
-        p = edge.perform("Hello, nice to meet you")
-        assert time.perf_counter() - t0 < 1.2
+        p = edge.perform("Hello, nice to meet you")  # (a slow server: RUN-W003 says it timed out)
         if code is None:
             assert (p.source, p.gesture, p.trajectory.gesture) == ("server", "wave", "wave")
         else:
@@ -236,13 +234,12 @@ def test_no_server_listening_falls_back():
 def test_a_slow_server_costs_one_timeout_then_is_retried_later():
     srv = _Scripted(_reply(WAVE), 200, 0.6)
     try:
-        edge = EdgeRuntime("pepper", server=srv.url, server_timeout=0.2, server_retry=0.5, warm=False)
-        t0 = time.perf_counter()
+        edge = EdgeRuntime("pepper", server=srv.url, server_timeout=0.2, server_retry=60.0, warm=False)
         for _ in range(3):
             assert edge.perform("Thank you very much").source == "local"
-        assert time.perf_counter() - t0 < 0.6  # one timeout, then straight to the local engine
-        assert srv.requests <= 1 or time.perf_counter() - t0 > 0.5
-        time.sleep(0.6)
+        assert srv.requests == 1  # one timeout, then straight to the local engine (no wall-clock bound:
+        # the first local perform compiles, and how long that takes depends on the machine)
+        edge._server_down_until = 0.0  # the back-off ran out (rather than sleeping server_retry)
         edge.client.timeout = 2.0
         edge.client.close()
         assert edge.perform("Thank you very much").source == "server"
