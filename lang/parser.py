@@ -33,9 +33,11 @@ _LOCK = threading.Lock()
 
 @functools.lru_cache(maxsize=1)
 def _parser() -> tuple[Lark, "_ToAst"]:
+    # cache=True: lark keeps the analysed grammar in the temp directory (keyed on the
+    # grammar and the options): 0.165 s -> 0.014 s per fresh process once it is there.
     transformer = _ToAst("<string>")
     lark = Lark.open(str(GRAMMAR_PATH), parser="lalr", keep_all_tokens=True, maybe_placeholders=False,
-                     transformer=transformer, lexer_callbacks={"COMMENT": _COMMENT_SINK.append})
+                     transformer=transformer, lexer_callbacks={"COMMENT": _COMMENT_SINK.append}, cache=True)
     return lark, transformer
 
 
