@@ -126,6 +126,11 @@ class Dynamics:
         out[self._mapped] = g[self._vi[self._mapped]]
         return out
 
+    def effort_shares(self, q: np.ndarray) -> np.ndarray:
+        """|gravity torque| / URDF effort of each effort-limited joint (``usable_idx`` order):
+        above 1 the joint cannot hold the pose."""
+        return np.abs(self.gravity(q)[self.usable_idx]) / self.effort[self.usable_idx]
+
     def inertia(self, q: np.ndarray) -> np.ndarray:
         """Joint-space inertia [kg m^2] (compiler order), with the verifier's armature on the
         actuated joints."""

@@ -83,13 +83,10 @@ class _PoseCheck:
         return max([dc - self.tol - self.base.get(pair, 0.0) for pair, dc in self.pc.contacts(q)
                     if group is None or group in bg.get(pair[0], ()) or group in bg.get(pair[1], ())] + [0.0])
 
-    def _shares(self, q: np.ndarray) -> np.ndarray:
-        return np.abs(self.dyn.gravity(q)[self.usable]) / self.dyn.effort[self.usable]
-
     def overload(self, q: np.ndarray, group: str | None = None) -> float:
         if not len(self.usable):
             return 0.0
-        sh = self._shares(q) - HOLD_SHARE
+        sh = self.dyn.effort_shares(q) - HOLD_SHARE
         if group is not None:
             sh = sh[[self.joint_group[i] == group for i in self.usable]]
         return max(float(np.max(sh, initial=0.0)), 0.0)
@@ -105,7 +102,7 @@ class _PoseCheck:
                 if dc - self.tol - self.base.get(pair, 0.0) > 0.0:
                     out |= self.pc.body_groups.get(pair[0], set()) | self.pc.body_groups.get(pair[1], set())
         if len(self.usable):
-            for i, s in zip(self.usable, self._shares(q)):
+            for i, s in zip(self.usable, self.dyn.effort_shares(q)):
                 if s > HOLD_SHARE and self.joint_group[i]:
                     out.add(self.joint_group[i])
         return out
@@ -116,7 +113,7 @@ class _PoseCheck:
         if self.collision(q, group) > 0.0:
             parts.append("avoid a self-collision")
         if self.overload(q, group) > 0.0:
-            sh = self._shares(q)
+            sh = self.dyn.effort_shares(q)
             if group is not None:
                 sh = np.where([self.joint_group[i] == group for i in self.usable], sh, -1.0)
             k = int(np.argmax(sh))

@@ -141,7 +141,6 @@ class PathChecker:
 
         self.dyn = dynamics_for(robot, kin.joint_names)
         self.t_idx = self.dyn.usable_idx
-        self.t_eff = self.dyn.effort[self.t_idx]
         self.hold_share = HOLD_SHARE
         joint_group = {j: g for g, js in robot.groups.items() for j in js}
         names = kin.joint_names
@@ -162,7 +161,7 @@ class PathChecker:
 
     def shares(self, q_kin: np.ndarray) -> np.ndarray:
         """|gravity torque| / effort of each effort-limited joint (order of ``t_idx``)."""
-        return np.abs(self.dyn.gravity(q_kin)[self.t_idx]) / self.t_eff
+        return self.dyn.effort_shares(q_kin)
 
     def add_baseline(self, base: dict, q_kin: np.ndarray) -> dict:
         """``base`` raised to what ``q_kin`` already has: its contacts' depths and (torque

@@ -166,7 +166,25 @@ def score_from_document(doc: ast.Document, name: str | None = None, *, seed: int
 
 def score_from_source(text: str, filename: str = "<string>", name: str | None = None, *, seed: int | None = 0,
                       library=_USE_DEFAULT) -> ir.Score:
-    """Parse and build one score; raises :class:`LabanError` on any error."""
+    """Parse and build one score; raises :class:`LabanError` on any error.
+
+    A fixed ``seed`` gives the same score every time, so it is built once per (text,
+    file, name, seed, library): the IR is immutable (frozen dataclasses, pure passes) and
+    compiling a library gesture no longer parses its file again. ``seed=None`` (a random
+    variation) is built anew."""
+    try:
+        hash(library)
+    except TypeError:  # an unhashable score source: no cache
+        cacheable = False
+    else:
+        cacheable = seed is not None
+    if not cacheable:
+        return score_from_document(parse(text, filename), name, seed=seed, library=library)
+    return _built_score(text, filename, name, seed, library)
+
+
+@functools.lru_cache(maxsize=256)
+def _built_score(text: str, filename: str, name: str | None, seed: int, library) -> ir.Score:
     return score_from_document(parse(text, filename), name, seed=seed, library=library)
 
 
@@ -196,7 +214,4 @@ def read_source(path_or_name: str | Path) -> tuple[str, str, str | None]:
 def load_score(path_or_name: str | Path, *, seed: int | None = 0, name: str | None = None) -> ir.Score:
     """Build a score from a .lab path or a bundled library gesture name."""
     text, filename, lib_name = read_source(path_or_name)
-    lib = _default_library() if lib_name is not None and name is None else None
-    if lib is not None and hasattr(lib, "get"):
-        return lib.get(lib_name, seed=seed)  # built once per (gesture, seed)
     return score_from_source(text, filename, name or lib_name, seed=seed)

@@ -23,7 +23,6 @@ class Library:
     def __init__(self, folder: str | Path = LIBRARY_DIR):
         self.folder = Path(folder)
         self._index: dict[str, Path] = {}
-        self._built: dict[tuple, object] = {}  # (name, seed, file, text) -> its flat IR
         for path in sorted(self.folder.glob("*.lab")):
             for m in _SCORE_RE.finditer(path.read_text(encoding="utf-8")):
                 self._index.setdefault(m.group(1), path)
@@ -51,18 +50,7 @@ class Library:
         text, filename = self.find(name) or (None, None)
         if text is None:
             raise self._unknown(name)
-        if seed is None:  # a random variation: built anew every time
-            return score_from_source(text, filename, name, seed=seed, library=self)
-        key = (name, seed, filename, text)
-        hit = self._built.get(key)
-        if hit is None:
-            # the IR is immutable (frozen dataclasses, pure passes): one build serves every
-            # compile of this gesture (a library file parses in several milliseconds)
-            hit = score_from_source(text, filename, name, seed=seed, library=self)
-            if len(self._built) >= 512:
-                self._built.clear()
-            self._built[key] = hit
-        return hit
+        return score_from_source(text, filename, name, seed=seed, library=self)
 
     def _unknown(self, name: str):
         from laban.lang.errors import Diagnostic, LabanError, Severity
