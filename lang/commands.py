@@ -1,4 +1,4 @@
-"""CLI subcommands of the language layer: fmt, lint, check, import, export."""
+"""CLI subcommands of the language layer: fmt, lint, check, import, export, explain."""
 
 from __future__ import annotations
 
@@ -50,6 +50,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("-o", "--output", metavar="FILE.json")
     p.add_argument("--force", action="store_true", help="overwrite an existing output file")
     p.set_defaults(handler=cmd_export)
+
+    p = sub.add_parser("explain", help="explain a diagnostic code (LAB-E101, ROB-W001, ...) from the one registry")
+    p.add_argument("codes", nargs="*", metavar="CODE")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--list", action="store_true", help="one line per code: code, severity, summary")
+    g.add_argument("--markdown", action="store_true", help="print the docs page of every code (docs/codes.md)")
+    p.set_defaults(handler=cmd_explain)
 
 
 def collect_lab_files(paths: list[str]) -> list[Path]:
@@ -220,4 +227,32 @@ def cmd_export(args) -> int:
     text, filename, lib_name = read_source(args.path)
     score = score_from_source(text, filename, args.name or lib_name, seed=None)
     _emit(export_json(score, fmt="v1" if args.to.endswith("v1") else "keyframes"), args.output, args.force)
+    return 0
+
+
+def cmd_explain(args) -> int:
+    import difflib
+
+    from laban.lang.codes import lookup, registry, render_markdown, render_text
+    from laban.lang.errors import Diagnostic, LabanError, Severity
+
+    if args.markdown:
+        sys.stdout.write(render_markdown())
+        return 0
+    if args.list or not args.codes:
+        if not args.list:
+            print("laban explain: give a CODE (or --list, --markdown)", file=sys.stderr)
+            return 2
+        for info in registry().values():
+            print(f"{info.code:9s} {info.severity:8s} {info.summary}")
+        return 0
+    out = []
+    for code in args.codes:
+        info = lookup(code)
+        if info is None:
+            close = difflib.get_close_matches(code.upper(), list(registry()), n=3)
+            raise LabanError(Diagnostic("LAB-E024", Severity.ERROR, f"unknown diagnostic code {code!r}", None,
+                                        f"did you mean {', '.join(close)}?" if close else "laban explain --list prints every code"))
+        out.append(render_text(info))
+    sys.stdout.write("\n".join(out))
     return 0
