@@ -33,6 +33,11 @@ HELD_POSES = [
 ]
 
 
+def _arms(poses: list[dict[str, str]]) -> list[dict[str, str]]:
+    """The poses without the head (which the reference methods do not notate)."""
+    return [{c: d for c, d in p.items() if c != "head"} for p in poses]
+
+
 def _changes(score) -> list[dict[str, str]]:
     """Symbols grouped by end time: what each key pose changes."""
     by: dict = {}
@@ -56,20 +61,22 @@ def test_quantize_matches_nearest_direction():
 @pytest.mark.parametrize("yaw", [0.0, 35.0, -80.0, 180.0])
 def test_round_trip_any_facing(held, yaw):
     """Score -> synthetic capture (performer turned by yaw) -> score gives the key poses back."""
-    n = notate(capture_from_score(held, yaw=yaw, noise=0.003, seed=2))
+    n = notate(capture_from_score(held, yaw=yaw, noise=0.003, seed=2), method="stops")
     assert _changes(n.score) == HELD_POSES
     assert n.score.initial["right_arm"] == Direction.parse("place low")
     assert not [d for d in n.diagnostics if d.is_error]
 
 
-@pytest.mark.parametrize("method", ["total", "parallel"])
+@pytest.mark.parametrize("method", ["total", "parallel", "stops"])
 def test_methods_find_the_stops(held, method):
-    n = notate(capture_from_score(held, yaw=10), method=method)
-    if method == "total":
+    n = notate(capture_from_score(held, yaw=10, noise=0.003, seed=5), method=method)
+    if method == "stops":
         assert _changes(n.score) == HELD_POSES
-    # parallel may add a key frame where one segment stops while another still moves;
+    if method == "total":  # the reference methods do not notate the head
+        assert _changes(n.score) == _arms(HELD_POSES)
+    # parallel adds key frames where one segment stops while another still moves;
     # every held pose is still among the key poses.
-    for pose in HELD_POSES:
+    for pose in (HELD_POSES if method == "stops" else _arms(HELD_POSES)):
         assert any(all(str(kp[c]) == d for c, d in pose.items()) for kp in n.key_poses), pose
     # Key times lie near the arrivals (0.6, 1.5, 2.4) or inside the holds after them.
     for t_arrive, pose in zip((0.6, 1.5, 2.4), HELD_POSES):
@@ -84,7 +91,7 @@ def test_naive_method_keeps_every_frame(held):
 
 
 def test_notated_score_writes_and_reparses(held):
-    n = notate(capture_from_score(held, yaw=20))
+    n = notate(capture_from_score(held, yaw=20), method="stops")
     text = score_to_lab(n.score)
     again = score_from_source(text, "notated.lab")
     assert again.columns == n.score.columns
@@ -98,23 +105,29 @@ def test_kinect_csv_file_reads_like_the_capture(held, tmp_path):
     assert back.n_frames == cap.n_frames
     assert np.allclose(back.times, cap.times, atol=1e-6)
     assert np.allclose(back.positions, cap.positions, atol=1e-5)
-    assert _changes(notate(back).score) == HELD_POSES
+    assert _changes(notate(back, method="stops").score) == HELD_POSES
 
 
-def test_dirty_kinect_capture_gives_diagnostics_not_a_crash():
-    n = notate(read_capture(FIX / "held_dirty.csv"))
+@pytest.mark.parametrize("method", ["total", "parallel", "stops"])
+def test_dirty_kinect_capture_gives_diagnostics_not_a_crash(method):
+    """Every method: the dirty capture is notated as the clean one is."""
+    n = notate(read_capture(FIX / "held_dirty.csv"), method=method)
     codes = {d.code for d in n.diagnostics}
     # truncated/short rows, NaN, untracked joint, jumps
     assert {"LAB-I202", "LAB-I203", "LAB-I204", "LAB-I208"} <= codes
     lines = sorted(d.span.line for d in n.diagnostics if d.code == "LAB-I202")
     assert lines == [31, 120]
-    assert _changes(n.score) == HELD_POSES
+    clean = notate(read_capture(FIX / "held_clean.csv"), method=method)
+    assert _changes(n.score) == _changes(clean.score)
+    if method != "parallel":
+        assert _changes(n.score) == (HELD_POSES if method == "stops" else _arms(HELD_POSES))
 
 
-def test_clean_fixture_has_no_warnings():
-    n = notate(read_capture(FIX / "held_clean.csv"))
+@pytest.mark.parametrize("method", ["total", "stops"])
+def test_clean_fixture_has_no_warnings(method):
+    n = notate(read_capture(FIX / "held_clean.csv"), method=method)
     assert n.diagnostics == []
-    assert _changes(n.score) == HELD_POSES
+    assert _changes(n.score) == (HELD_POSES if method == "stops" else _arms(HELD_POSES))
 
 
 @pytest.mark.parametrize("text, code", [
@@ -171,7 +184,7 @@ def test_generic_csv_with_mapping(held, tmp_path):
     (tmp_path / "cap.csv").write_text("\n".join(rows) + "\n")
     (tmp_path / "map.json").write_text(json.dumps({"joints": _MAP}))
     c = read_capture(tmp_path / "cap.csv", tmp_path / "map.json")
-    n = notate(c)
+    n = notate(c, method="stops")
     assert _changes(n.score) == HELD_POSES
     assert [d.code for d in n.diagnostics] == ["LAB-I202"]
 
@@ -183,8 +196,10 @@ def test_npy_with_mapping_toml(held, tmp_path):
     np.save(tmp_path / "cap.npy", arr)
     joints = "\n".join(f'{k} = "{v}"' for k, v in _MAP.items())
     (tmp_path / "map.toml").write_text(f"fps = 30\nnames = {json.dumps(names)}\n[joints]\n{joints}\n")
-    n = notate(read_capture(tmp_path / "cap.npy", tmp_path / "map.toml"))
+    n = notate(read_capture(tmp_path / "cap.npy", tmp_path / "map.toml"), method="stops")
     assert _changes(n.score) == HELD_POSES
+    n = notate(read_capture(tmp_path / "cap.npy", tmp_path / "map.toml"))  # the default, total
+    assert _changes(n.score) == _arms(HELD_POSES)
 
 
 def test_left_handed_capture_is_mirrored_back(held, tmp_path):
@@ -194,7 +209,8 @@ def test_left_handed_capture_is_mirrored_back(held, tmp_path):
     arr[:, :, 2] *= -1  # flip z: a left-handed camera frame
     np.save(tmp_path / "cap.npy", arr)
     m = {"joints": _MAP, "names": names, "fps": 30, "left_handed": True}
-    assert _changes(notate(read_generic(tmp_path / "cap.npy", m)).score) == HELD_POSES
+    assert _changes(notate(read_generic(tmp_path / "cap.npy", m), method="stops").score) == HELD_POSES
+    assert _changes(notate(read_generic(tmp_path / "cap.npy", m)).score) == _arms(HELD_POSES)
 
 
 @pytest.mark.parametrize("mapping, code", [
@@ -249,8 +265,8 @@ CAPTURES = sorted(KINECT.glob("*.csv")) if KINECT.is_dir() else []
 
 @pytest.mark.skipif(not CAPTURES, reason="../shared/reference kinect captures not present")
 @pytest.mark.parametrize("path", CAPTURES, ids=lambda p: p.stem)
-def test_agreement_with_reference_tool(path):
-    n = notate(read_capture(path))
+def test_agreement_of_stops_with_reference_tool(path):
+    n = notate(read_capture(path), method="stops")
     res = {alg: agreement(n, read_v1_json(path.with_suffix(f".{alg}.json"))) for alg in ("total", "parallel", "naive")}
     best = max(r["agreement"] for r in res.values())
     assert best >= 0.8, res
@@ -302,7 +318,7 @@ def test_torso_turn_is_notated(yaw):
     """Shoulders turning against the hips (arms carried along) become torso turns, and a
     turn alone makes key frames."""
     score = load_score(FIX / "turn.lab")
-    n = notate(capture_from_score(score, yaw=yaw, noise=0.002, seed=4))
+    n = notate(capture_from_score(score, yaw=yaw, noise=0.002, seed=4), method="stops")
     torso = [(s.value.degrees, s.end) for s in n.score.columns["torso"]]
     assert [d for d, _ in torso] == [45.0, -45.0, 0.0]
     assert n.score.initial["torso"].degrees == 0.0
@@ -335,10 +351,16 @@ def test_golden_notations_build(golden):
 @pytest.mark.skipif(not CAPTURES, reason="../shared/reference kinect captures not present")
 @pytest.mark.parametrize("golden", GOLDEN, ids=lambda p: p.stem)
 def test_golden_notation_of_shared_capture(golden):
-    """`laban notate` of each shared capture is unchanged (update the golden file on purpose)."""
-    n = notate(read_capture(KINECT / f"{golden.stem}.csv"))
-    header = golden.read_text().splitlines()[:2]
-    assert score_to_lab(n.score, header=[h.lstrip("# ") for h in header]) == golden.read_text()
+    """`laban notate` of each shared capture is unchanged (update the golden files on
+    purpose: ``python tests/test_notation_notate.py --update-golden``)."""
+    assert _golden_text(golden.stem) == golden.read_text()
+
+
+def _golden_text(stem: str) -> str:
+    n = notate(read_capture(KINECT / f"{stem}.csv"))
+    return score_to_lab(n.score, header=[
+        f"Notated by `laban notate` (defaults) from LabanotationSuite kinect-capture/{stem}.csv",
+        "(Microsoft, MIT license); golden output of tests/test_notation_notate.py."])
 
 
 def _random_held_score(rng: random.Random):
@@ -366,7 +388,7 @@ def test_random_scores_round_trip(seed):
     """Any sequence of held key poses, one small move or several big ones, any facing."""
     rng = random.Random(seed)
     score, expected = _random_held_score(rng)
-    n = notate(capture_from_score(score, yaw=rng.uniform(-90, 90), noise=0.004, seed=seed))
+    n = notate(capture_from_score(score, yaw=rng.uniform(-90, 90), noise=0.004, seed=seed), method="stops")
     got = []
     for kp in n.key_poses:
         if not got or got[-1] != kp:
@@ -376,10 +398,20 @@ def test_random_scores_round_trip(seed):
 
 def test_durations_and_holds_follow_the_movement(held):
     """Symbols last while the segments move; the stops become holds."""
-    n = notate(capture_from_score(held, yaw=-20, noise=0.003, seed=9))
+    n = notate(capture_from_score(held, yaw=-20, noise=0.003, seed=9), method="stops")
     for col, syms in held.columns.items():
         got = n.score.columns[col]
         assert len(got) == len(syms)
         for want, have in zip(syms, got):
             assert abs(have.start - want.start) <= 100, (col, want, have)
             assert abs(have.duration - want.duration) <= 120, (col, want, have)
+
+
+if __name__ == "__main__":  # python tests/test_notation_notate.py --update-golden
+    import sys
+
+    if sys.argv[1:] != ["--update-golden"] or not CAPTURES:
+        sys.exit("usage: python tests/test_notation_notate.py --update-golden  (needs ../shared)")
+    for csv in CAPTURES:
+        (FIX / "golden" / f"{csv.stem}.lab").write_text(_golden_text(csv.stem))
+        print("wrote", FIX / "golden" / f"{csv.stem}.lab")

@@ -18,13 +18,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("notate", help="notate a skeleton capture (Kinect v2 CSV, or CSV/.npy with --mapping) as a .lab score")
     p.add_argument("capture", metavar="CAPTURE")
     p.add_argument("-o", "--output", metavar="FILE.lab", help="write here (default: print); refuses to overwrite without --force")
-    p.add_argument("--method", choices=("total", "parallel", "naive"), default="total",
-                   help="key frames at minima of the summed segment speed (total, default), of each segment's speed (parallel), or every frame (naive)")
+    p.add_argument("--method", choices=("total", "parallel", "naive", "stops"), default="total",
+                   help="the reference tool's algorithms: key frames at peaks of the wrists' braking energy (total, default), "
+                        "at each arm segment's stops, merged (parallel), or every frame (naive); or the project's own: "
+                        "stops of the summed segment speed, with the head, torso turns and movement durations (stops)")
     p.add_argument("--mapping", metavar="FILE", help="JSON/TOML mapping of laban joints to the capture's joint names (generic CSV/.npy)")
     p.add_argument("--fps", type=float, help="frame rate when the capture has no usable timestamps")
     p.add_argument("--name", help="score name (default: from the file name)")
-    p.add_argument("--sigma", type=float, default=0.1, help="smoothing [s] (default 0.1)")
-    p.add_argument("--min-gap", type=float, default=0.2, help="shortest time between key frames [s] (default 0.2)")
+    p.add_argument("--sigma", type=float, default=0.1, help="smoothing [s] (default 0.1; --method stops)")
+    p.add_argument("--min-gap", type=float, default=0.2, help="shortest time between key frames [s] (default 0.2; --method stops)")
     p.add_argument("--compare", action="store_true", help="report agreement with the reference tool's *.total/parallel/naive.json beside the capture")
     p.add_argument("--force", action="store_true", help="overwrite an existing output file")
     p.set_defaults(handler=cmd_notate)

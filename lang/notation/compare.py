@@ -13,6 +13,10 @@ Agreement measures (all fractions of segment directions that are equal):
 - ``agreement``: the mean of the two (a pose found by one side only costs both ways);
 - ``frame``: our quantized direction at the reference key times themselves, which
   isolates the body frame and quantization from key-frame selection.
+
+:func:`sequence_agreement` is the measure of issue 16: per body part, the sequence of
+distinct directions (consecutive repeats collapsed) of each side's key poses, and
+1 - (edit distance / the longer length); averaged over the five parts.
 """
 
 from __future__ import annotations
@@ -25,7 +29,7 @@ from typing import Mapping, Sequence
 from laban.lang.directions import Direction, Horizontal, Level
 from laban.lang.errors import Diagnostic, LabanError, Severity
 
-__all__ = ["RefPose", "read_v1_json", "v1_direction", "agreement"]
+__all__ = ["RefPose", "read_v1_json", "v1_direction", "agreement", "edit_distance", "sequence_agreement"]
 
 _V1_PARTS = {
     "head": "head",
@@ -96,7 +100,10 @@ def agreement(notation, ref: Sequence[RefPose]) -> dict:
     times = notation.times
     for p in ref:
         i = int(min(len(times) - 1, max(0, round((p.time - times[0]) / (times[1] - times[0])))))
-        dirs = dict(zip(SEGMENT_COLUMNS, quantize(notation.vectors[i])))
+        if notation.frame_poses is not None:
+            dirs = notation.frame_poses[i]
+        else:
+            dirs = dict(zip(SEGMENT_COLUMNS, quantize(notation.vectors[i])))
         for c in SEGMENT_COLUMNS:
             if c in p.targets:
                 per_col[c][0] += dirs[c] == p.targets[c]
@@ -112,3 +119,37 @@ def agreement(notation, ref: Sequence[RefPose]) -> dict:
         "frame": hit / tot if tot else 0.0,
         "frame_per_column": {c: (h / n if n else 0.0) for c, (h, n) in per_col.items()},
     }
+
+
+def edit_distance(a: Sequence, b: Sequence) -> int:
+    """Levenshtein distance (insert, delete, substitute: cost 1 each)."""
+    prev = list(range(len(b) + 1))
+    for i, x in enumerate(a, start=1):
+        cur = [i]
+        for j, y in enumerate(b, start=1):
+            cur.append(min(prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (x != y)))
+        prev = cur
+    return prev[-1]
+
+
+def _distinct(seq: Sequence) -> list:
+    out: list = []
+    for x in seq:
+        if not out or out[-1] != x:
+            out.append(x)
+    return out
+
+
+def sequence_agreement(poses: Sequence[Mapping[str, Direction]], ref: Sequence[RefPose]) -> dict:
+    """Per part and mean of 1 - edit distance / longer length between the sequences of
+    distinct directions of ``poses`` (e.g. :attr:`Notation.key_poses`) and of the
+    reference key poses. A part neither side holds counts as 1."""
+    from .notate import SEGMENT_COLUMNS
+
+    parts = {}
+    for c in SEGMENT_COLUMNS:
+        a = _distinct([p[c] for p in poses if c in p])
+        b = _distinct([p.targets[c] for p in ref if c in p.targets])
+        n = max(len(a), len(b))
+        parts[c] = 1.0 - edit_distance(a, b) / n if n else 1.0
+    return {"parts": parts, "mean": sum(parts.values()) / len(parts)}

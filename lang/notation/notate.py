@@ -1,6 +1,8 @@
 """Motion capture -> Labanotation score.
 
-One verb, :func:`notate`, in five steps, each a small function:
+One verb, :func:`notate`. ``method="total" | "parallel" | "naive"`` run the reference
+tool's algorithms (:mod:`laban.lang.notation.refnotate`); ``method="stops"`` the
+project's own, in this module, in five steps, each a small function:
 
 1. ``clean``: mask untracked / NaN samples and jumps (a joint far from the running
    median of its neighbours), interpolate the gaps, resample to a uniform frame rate.
@@ -8,10 +10,8 @@ One verb, :func:`notate`, in five steps, each a small function:
 3. ``body_frame``: per frame, the performer's own axes from the shoulders and spine
    (x forward, y left, z up), so the subject may stand at any angle to the camera; each
    segment (head, upper arms, forearms) becomes a unit vector in that frame.
-4. ``key_frames``: local minima of segment speed (brief stops), by one of three methods:
-   ``total`` (minima of the summed speed of all segments), ``parallel`` (minima of each
-   segment's own speed, merged), ``naive`` (every frame, like the reference tool's
-   baseline; only for comparison).
+4. ``key_frames``: local minima of the summed segment speed (brief stops) that stand
+   out from the motion around them.
 5. ``quantize`` each segment at each key frame to the nearest of the 26 defined
    directions and build the flat IR score: a symbol wherever a column's direction changes,
    lasting from the previous key frame to this one (it *arrives* at the key frame).
@@ -36,7 +36,9 @@ from .capture import INFERRED, NOT_TRACKED, Capture
 
 __all__ = ["METHODS", "SEGMENT_COLUMNS", "Notation", "notate", "quantize"]
 
-METHODS: tuple[str, ...] = ("total", "parallel", "naive")
+METHODS: tuple[str, ...] = ("total", "parallel", "naive", "stops")
+"""``total``, ``parallel``, ``naive``: the reference tool's algorithms
+(:mod:`laban.lang.notation.refnotate`); ``stops``: the project's own (this module)."""
 
 SEGMENT_COLUMNS: tuple[str, ...] = ("head", "right_arm", "right_forearm", "left_arm", "left_forearm")
 """The columns notation fills, in the order of :attr:`Notation.vectors`' second axis."""
@@ -73,6 +75,9 @@ class Notation:
     key_poses: list[dict[str, Direction]]
     turns: list[float]  # torso turn at each key frame [deg, + = left], quantized
     diagnostics: list[Diagnostic] = field(default_factory=list)
+    frame_poses: list[dict[str, Direction]] | None = None
+    """The directions each frame would be written with, when the method's quantization
+    is not :func:`quantize` of :attr:`vectors` (the reference methods)."""
 
     @property
     def key_times(self) -> list[float]:
@@ -90,9 +95,11 @@ def quantize(vectors: np.ndarray) -> list[Direction]:
 # ---------------------------------------------------------------------------- clean
 
 
-def _joint_series(cap: Capture, name: str, diags: list[Diagnostic]) -> tuple[np.ndarray, np.ndarray] | None:
+def _joint_series(cap: Capture, name: str, diags: list[Diagnostic],
+                  keep_inferred: bool = False) -> tuple[np.ndarray, np.ndarray] | None:
     """(T, 3) positions and a (T,) validity mask for one joint, with tracking states
-    applied; None when the capture lacks the joint."""
+    applied (``keep_inferred``: the sensor's inferred samples count as valid, as the
+    reference tool takes them); None when the capture lacks the joint."""
     p = cap.joint(name)
     if p is None:
         return None
@@ -103,25 +110,26 @@ def _joint_series(cap: Capture, name: str, diags: list[Diagnostic]) -> tuple[np.
         tracked = valid & (st > INFERRED)
         # Inferred samples are the sensor's guess: use them only when the joint is
         # (almost) never tracked, rather than losing the joint.
-        if tracked.sum() >= max(2, 0.2 * len(p)):
+        if tracked.sum() >= max(2, 0.2 * len(p)) and not keep_inferred:
             valid = tracked
         else:
             valid = valid & (st > NOT_TRACKED)
     return p, valid
 
 
-def _resolve(cap: Capture, diags: list[Diagnostic]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+def _resolve(cap: Capture, diags: list[Diagnostic],
+             keep_inferred: bool = False) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     out: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     missing = []
     for name in _REQUIRED:
-        s = _joint_series(cap, name, diags)
+        s = _joint_series(cap, name, diags, keep_inferred)
         if s is None or not s[1].any():
             missing.append(name)
         else:
             out[name] = s
     for name, options in _FALLBACKS.items():
         for opt in options:
-            series = [_joint_series(cap, j, diags) for j in opt]
+            series = [_joint_series(cap, j, diags, keep_inferred) for j in opt]
             if all(s is not None and s[1].any() for s in series):
                 if len(opt) == 1:
                     out[name] = series[0]  # type: ignore[assignment]
@@ -154,16 +162,19 @@ def _running_median(p: np.ndarray, valid: np.ndarray, width: int = 7) -> np.ndar
             return np.nanmedian(win, axis=2)
 
 
-def clean(cap: Capture, *, jump: float = 0.25) -> tuple[np.ndarray, dict[str, np.ndarray], list[Diagnostic]]:
+def clean(cap: Capture, *, jump: float = 0.25, keep_inferred: bool = False,
+          resample: bool = True) -> tuple[np.ndarray, dict[str, np.ndarray], list[Diagnostic]]:
     """Uniform frame times and (T, 3) positions per joint with gaps filled.
 
     ``jump`` [capture units, m]: a sample farther than this from the running median of
-    its neighbours is a tracking glitch and is dropped."""
+    its neighbours is a tracking glitch and is dropped. ``keep_inferred``: see
+    :func:`_joint_series`. ``resample=False`` keeps the capture's own frame times (the
+    reference methods fill dropped frames themselves)."""
     diags: list[Diagnostic] = []
     if cap.n_frames < 3:
         raise LabanError(Diagnostic("LAB-I211", Severity.ERROR,
                                     f"{cap.source}: only {cap.n_frames} usable frame(s); need at least 3"))
-    series = _resolve(cap, diags)
+    series = _resolve(cap, diags, keep_inferred)
     t = np.asarray(cap.times, dtype=float)
     n_untracked = 0
     n_nan = 0
@@ -200,6 +211,8 @@ def clean(cap: Capture, *, jump: float = 0.25) -> tuple[np.ndarray, dict[str, np
     dt = float(np.median(np.diff(t)))
     if not dt > 0:
         raise LabanError(Diagnostic("LAB-I211", Severity.ERROR, f"{cap.source}: frame times do not advance"))
+    if not resample:
+        return t, filled, diags
     grid = np.arange(0.0, t[-1] + dt * 0.5, dt)
     if grid.size != t.size or not np.allclose(grid, t, atol=dt * 0.05):
         for name, q in filled.items():
@@ -343,41 +356,20 @@ def _prune(s: np.ndarray, mins: list[int], min_gap: int, prominence: float, min_
     return mins
 
 
-def key_frames(times: np.ndarray, speed: np.ndarray, method: str = "total", *,
-               min_gap: float = 0.2, prominence: float = 0.4, min_speed: float = 0.3) -> list[int]:
-    """Key frame indices (frame 0, the start pose, first; the last frame last).
+def key_frames(times: np.ndarray, speed: np.ndarray, *, min_gap: float = 0.2, prominence: float = 0.4,
+               min_speed: float = 0.3) -> list[int]:
+    """Key frame indices of the ``stops`` method (frame 0, the start pose, first; the
+    last frame last): the minima of the summed speed of the segments that stand out.
 
     ``speed`` (T, S) [rad/s] per segment; ``min_gap`` [s] between key frames; a stop
     counts when the motion on both sides of it rises above it by ``prominence`` of that
     motion's peak and by ``min_speed`` [rad/s] (see :func:`_prune`)."""
     n = len(times)
-    if method == "naive":
-        return list(range(n))
     dt = float(times[1] - times[0]) if n > 1 else 1.0
     gap = max(1, int(round(min_gap / dt)))
     total = speed.sum(axis=1)
-    if method == "total":
-        mins = _prune(total, _local_minima(total), gap, prominence, min_speed)
-    elif method == "parallel":
-        mins = []
-        for c in range(speed.shape[1]):
-            sc = speed[:, c]
-            mins += _prune(sc, _local_minima(sc), gap, prominence, min_speed)
-        # Merge stops of different segments closer than the gap: keep the calmest frame.
-        mins = sorted(set(mins))
-        merged: list[int] = []
-        for m in mins:
-            if merged and m - merged[-1] < gap:
-                if total[m] < total[merged[-1]]:
-                    merged[-1] = m
-            else:
-                merged.append(m)
-        mins = merged
-    else:
-        raise LabanError(Diagnostic("LAB-I212", Severity.ERROR, f"unknown key-frame method {method!r}",
-                                    hint="choose one of: " + ", ".join(METHODS)))
-    frames = [0] + [m for m in mins if gap <= m <= n - 1 - gap] + [n - 1]
-    return frames
+    mins = _prune(total, _local_minima(total), gap, prominence, min_speed)
+    return [0] + [m for m in mins if gap <= m <= n - 1 - gap] + [n - 1]
 
 
 # ----------------------------------------------------------------------------- score
@@ -453,6 +445,10 @@ def notate(cap: Capture, *, method: str = "total", name: str | None = None, sigm
     if method not in METHODS:
         raise LabanError(Diagnostic("LAB-I212", Severity.ERROR, f"unknown key-frame method {method!r}",
                                     hint="choose one of: " + ", ".join(METHODS)))
+    if method != "stops":
+        from .refnotate import notate_reference
+
+        return notate_reference(cap, method, name=name, grid_ms=grid_ms, meta=meta)
     diags = list(cap.diagnostics)
     times, joints, d2 = clean(cap)
     diags += d2
@@ -468,7 +464,7 @@ def notate(cap: Capture, *, method: str = "total", name: str | None = None, sigm
     # The torso turn's speed [rad/s] joins the segments' for key frames: a turn with the
     # arms still relative to the torso is a movement too.
     turn_speed = np.abs(np.gradient(np.radians(np.unwrap(tw, period=360.0)), dt))
-    frames = key_frames(times, np.column_stack([speed, turn_speed]), method, min_gap=min_gap, prominence=prominence,
+    frames = key_frames(times, np.column_stack([speed, turn_speed]), min_gap=min_gap, prominence=prominence,
                         min_speed=min_speed)
     flat = quantize(vec[frames].reshape(-1, 3))
     ns = len(SEGMENT_COLUMNS)
@@ -479,8 +475,7 @@ def notate(cap: Capture, *, method: str = "total", name: str | None = None, sigm
     nm = name or _score_name(os.path.basename(cap.source))
     meta = meta or Meta(source=f"{os.path.basename(cap.source)} (skeleton capture)",
                         description=f"notated by laban notate --method {method}")
-    score = _build_score(nm, times, frames, poses, turns, meta, grid_ms,
-                         None if method == "naive" else np.column_stack([speed, turn_speed]))
+    score = _build_score(nm, times, frames, poses, turns, meta, grid_ms, np.column_stack([speed, turn_speed]))
     if not score.columns:
         diags.append(Diagnostic("LAB-I213", Severity.NOTE,
                                 f"{cap.source}: no movement between key frames: the score is only a start pose"))
