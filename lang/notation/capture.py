@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import json
 import math
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Mapping
@@ -157,6 +158,19 @@ def _times_from_raw(raw: np.ndarray | None, n: int, fps: float | None, file: str
     return t, keep
 
 
+def _fast_rows(lines: list[str], width: int) -> np.ndarray | None:
+    """All rows at once when every line is a full numeric row (the usual case; numpy's
+    C parser, several times faster than converting field by field); None sends the
+    file down the careful line-by-line path with its diagnostics."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # numpy warns on an input with no rows
+            a = np.loadtxt(lines, delimiter=",", usecols=range(width), ndmin=2, comments="#")
+    except (ValueError, IndexError):  # a header, short row, empty or non-numeric field
+        return None
+    return a if len(a) else None
+
+
 def read_kinect_csv(path: str | Path, *, fps: float | None = None) -> Capture:
     """Read a Kinect v2 skeleton CSV: each row a timestamp, then 25 joints x (x, y, z,
     tracking state) in :data:`KINECT_JOINTS` order. Timestamps may be in 100 ns ticks,
@@ -173,8 +187,9 @@ def read_kinect_csv(path: str | Path, *, fps: float | None = None) -> Capture:
     lines: list[int] = []
     bad: list[int] = []
     all_lines = text.splitlines()
+    fast = _fast_rows(all_lines, width)
     last = max((i for i, ln in enumerate(all_lines, start=1) if ln.strip()), default=0)
-    for lineno, line in enumerate(all_lines, start=1):
+    for lineno, line in enumerate(all_lines if fast is None else (), start=1):
         line = line.strip()
         if not line or line.startswith("#"):
             continue
@@ -195,7 +210,9 @@ def read_kinect_csv(path: str | Path, *, fps: float | None = None) -> Capture:
             continue
         rows.append(vals)
         lines.append(lineno)
-    if not rows:
+    if fast is not None:
+        rows = fast  # type: ignore[assignment]
+    if not len(rows):
         raise _error("LAB-I201", f"{file}: no skeleton rows (expected a timestamp then 25 joints x (x, y, z, state))",
                      file, hint="for other capture systems use --mapping with a generic CSV or .npy")
     a = np.asarray(rows, dtype=float)

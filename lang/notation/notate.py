@@ -150,16 +150,19 @@ def _resolve(cap: Capture, diags: list[Diagnostic],
 
 
 def _running_median(p: np.ndarray, valid: np.ndarray, width: int = 7) -> np.ndarray:
+    """Median of the valid samples in a window of ``width`` frames around each frame
+    (edges repeat the first / last sample); NaN where a window has none. Sorting puts
+    the NaNs last, so the median is taken among the first k of each window (much
+    faster than ``np.nanmedian`` on small windows)."""
     q = np.where(valid[:, None], p, np.nan)
     h = width // 2
     padded = np.concatenate([np.repeat(q[:1], h, 0), q, np.repeat(q[-1:], h, 0)])
-    win = np.lib.stride_tricks.sliding_window_view(padded, width, axis=0)  # (T, 3, width)
-    with np.errstate(all="ignore"):
-        import warnings
-
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            return np.nanmedian(win, axis=2)
+    win = np.sort(np.lib.stride_tricks.sliding_window_view(padded, width, axis=0), axis=2)  # (T, 3, width)
+    k = np.isfinite(win).sum(axis=2, keepdims=True)
+    lo = np.take_along_axis(win, np.maximum(k - 1, 0) // 2, axis=2)
+    hi = np.take_along_axis(win, np.minimum(k // 2, width - 1), axis=2)
+    med = 0.5 * (lo + hi)[..., 0]
+    return np.where(k[..., 0] > 0, med, np.nan)
 
 
 def clean(cap: Capture, *, jump: float = 0.25, keep_inferred: bool = False,
