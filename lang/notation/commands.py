@@ -104,7 +104,7 @@ def cmd_notate(args) -> int:
         print(f"{out}: {len(n.key_frames)} key frames, {sum(len(v) for v in n.score.columns.values())} symbols, "
               f"{float(n.times[-1]):.2f} s", file=sys.stderr)
     if args.compare:
-        from laban.lang.notation.compare import agreement, read_v1_json
+        from laban.lang.notation.compare import agreement, read_v1_json, sequence_agreement
 
         base = Path(args.capture)
         found = False
@@ -112,10 +112,12 @@ def cmd_notate(args) -> int:
             ref = base.with_suffix(f".{alg}.json")
             if ref.exists():
                 found = True
-                a = agreement(n, read_v1_json(ref))
-                print(f"{alg:9s} key frames {a['key_frames']:3d} vs {a['ref_key_frames']:3d}  agreement {a['agreement']:.2f} "
-                      f"(ref->ours {a['ref_to_ours']:.2f}, ours->ref {a['ours_to_ref']:.2f}, frames {a['frame']:.2f})",
-                      file=sys.stderr)
+                poses = read_v1_json(ref)
+                a = agreement(n, poses)
+                seq = sequence_agreement(n.key_poses, poses)["mean"]
+                print(f"{alg:9s} key frames {a['key_frames']:3d} vs {a['ref_key_frames']:3d}  sequence agreement {seq:.2f}  "
+                      f"agreement {a['agreement']:.2f} (ref->ours {a['ref_to_ours']:.2f}, ours->ref {a['ours_to_ref']:.2f}, "
+                      f"frames {a['frame']:.2f})", file=sys.stderr)
         if not found:
             print(f"no reference output (*.total.json, ...) beside {base}", file=sys.stderr)
     return 0

@@ -150,14 +150,14 @@ def _resolve(cap: Capture, diags: list[Diagnostic],
 
 
 def _running_median(p: np.ndarray, valid: np.ndarray, width: int = 7) -> np.ndarray:
-    """Median of the valid samples in a window of ``width`` frames around each frame
+    """(T, C) medians for (T, C) samples ``p`` and a (T,) or (T, C) validity mask: the median of the valid samples in a window of ``width`` frames around each frame
     (edges repeat the first / last sample); NaN where a window has none. Sorting puts
     the NaNs last, so the median is taken among the first k of each window (much
     faster than ``np.nanmedian`` on small windows)."""
-    q = np.where(valid[:, None], p, np.nan)
+    q = np.where(valid if valid.ndim == 2 else valid[:, None], p, np.nan)
     h = width // 2
     padded = np.concatenate([np.repeat(q[:1], h, 0), q, np.repeat(q[-1:], h, 0)])
-    win = np.sort(np.lib.stride_tricks.sliding_window_view(padded, width, axis=0), axis=2)  # (T, 3, width)
+    win = np.sort(np.lib.stride_tricks.sliding_window_view(padded, width, axis=0), axis=2)  # (T, C, width)
     k = np.isfinite(win).sum(axis=2, keepdims=True)
     lo = np.take_along_axis(win, np.maximum(k - 1, 0) // 2, axis=2)
     hi = np.take_along_axis(win, np.minimum(k // 2, width - 1), axis=2)
@@ -183,11 +183,16 @@ def clean(cap: Capture, *, jump: float = 0.25, keep_inferred: bool = False,
     n_nan = 0
     n_jump = 0
     filled: dict[str, np.ndarray] = {}
-    for name, (p, valid) in series.items():
+    # The running medians of all joints in one vectorized pass (columns 3j..3j+2).
+    names = list(series)
+    all_p = np.concatenate([series[n][0] for n in names], axis=1)
+    all_v = np.repeat(np.stack([series[n][1] for n in names], axis=1), 3, axis=1)
+    medians = _running_median(all_p, all_v)
+    for j, (name, (p, valid)) in enumerate(series.items()):
         n_nan += int((~np.isfinite(p).all(axis=1)).sum())
         n_untracked += int((~valid).sum())
         if valid.sum() >= 5:
-            med = _running_median(p, valid)
+            med = medians[:, 3 * j:3 * j + 3]
             dev = np.linalg.norm(np.nan_to_num(p - med, nan=0.0), axis=1)
             bad = valid & (dev > jump)
             if bad.any():

@@ -145,6 +145,12 @@ def spherical(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 _LEVELS = (Level.HIGH, Level.MIDDLE, Level.LOW)
+# Direction of (band, sector): band 0 place high, 1-3 high / middle / low, 4 place low.
+_TABLE = tuple(
+    Direction(Horizontal.PLACE, Level.HIGH) if band == 0 else
+    Direction(Horizontal.PLACE, Level.LOW) if band == 4 else
+    Direction(_SECTORS[sector], _LEVELS[band - 1])
+    for band in range(5) for sector in range(8))
 
 
 def bins(theta: np.ndarray, phi: np.ndarray) -> list[Direction]:
@@ -155,15 +161,7 @@ def bins(theta: np.ndarray, phi: np.ndarray) -> list[Direction]:
     # Sector k covers (45k - 22.5, 45k + 22.5]; forward also takes -22.5 < phi.
     sector = (np.ceil((phi - 22.5) / 45.0).astype(int)) % 8
     band = np.searchsorted([22.5, 67.5, 112.5, 157.5], theta, side="right")
-    out = []
-    for s, b in zip(sector.tolist(), band.tolist()):
-        if b == 0:
-            out.append(Direction(Horizontal.PLACE, Level.HIGH))
-        elif b == 4:
-            out.append(Direction(Horizontal.PLACE, Level.LOW))
-        else:
-            out.append(Direction(_SECTORS[s], _LEVELS[b - 1]))
-    return out
+    return [_TABLE[i] for i in (band * 8 + sector).tolist()]
 
 
 # ---------------------------------------------------------------------- filters

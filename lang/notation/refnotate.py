@@ -67,7 +67,7 @@ def notate_reference(cap: Capture, method: str = "total", *, name: str | None = 
         speeds = [ref.angular_speed(theta[:, s], phi[:, s], p.quirks) for s in range(len(_LIMBS))]
         keys = ref.parallel_key_frames(speeds, labels, p)
     frames = sorted({0, n - 1, *keys})
-    frame_poses = [{"head": _HEAD, **{c: labels[s][i] for s, c in enumerate(_LIMBS)}} for i in range(n)]
+    frame_poses = [dict(zip(SEGMENT_COLUMNS, row)) for row in zip([_HEAD] * n, *labels)]
     poses = [frame_poses[i] for i in frames]
     nm = name or _score_name(os.path.basename(cap.source))
     meta = meta or Meta(source=f"{os.path.basename(cap.source)} (skeleton capture)",
