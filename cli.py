@@ -31,12 +31,13 @@ COMMAND_MODULES: tuple[str, ...] = (
     "laban.backends.verify.commands",  # verify, render-motion
     "laban.lang.notation.commands",  # notate, render, distance, cluster
     "laban.backends.runtime.commands",  # serve, edge, perform
+    "laban.lsp.commands",  # lsp
 )
 
 
 # Optional packages and the extra that brings them (pyproject [project.optional-dependencies]).
 _OPTIONAL = {"fastapi": "serve", "uvicorn": "serve", "httptools": "serve", "imageio": "media",
-             "imageio_ffmpeg": "media", "cairosvg": "media"}
+             "imageio_ffmpeg": "media", "cairosvg": "media", "pygls": "lsp", "lsprotocol": "lsp", "rosbags": "ros"}
 
 
 class _Parser(argparse.ArgumentParser):

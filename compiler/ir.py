@@ -244,21 +244,25 @@ def key_poses(score: TimedScore, eps: float = 1e-9) -> list[KeyPose]:
     times = sorted({round(s.end, 9) for syms in score.columns.values() for s in syms})
     if score.initial and (not times or times[0] > eps):
         times.insert(0, 0.0)
+    cols = sorted(set(score.columns) | set(score.initial), key=_col_order)
+    # Per column, the index of the first symbol not ended by the current key time: times
+    # increase, so it only moves forward (one pass per column instead of one per key time).
+    nxt = dict.fromkeys(cols, 0)
     poses: list[KeyPose] = []
     for t in times:
         targets: dict[str, SegmentTarget] = {}
-        for col in sorted(set(score.columns) | set(score.initial), key=_col_order):
-            prev_val: Value | None = score.initial.get(col)
-            prev_sym: TimedSymbol | None = None
+        for col in cols:
+            syms = score.columns.get(col, ())
+            i = nxt[col]
+            while i < len(syms) and syms[i].end <= t + eps:
+                i += 1
+            nxt[col] = i
+            prev_sym: TimedSymbol | None = syms[i - 1] if i > 0 else None
+            prev_val: Value | None = prev_sym.value if prev_sym is not None else score.initial.get(col)
             current: SegmentTarget | None = None
-            for s in score.columns.get(col, ()):
-                if s.end <= t + eps:
-                    prev_val, prev_sym = s.value, s
-                    continue
-                if s.start < t - eps and prev_val is not None:
-                    u = (t - s.start) / s.duration
-                    current = _interpolated(prev_val, s, u)
-                break
+            if i < len(syms) and syms[i].start < t - eps and prev_val is not None:
+                s = syms[i]
+                current = _interpolated(prev_val, s, (t - s.start) / s.duration)
             if current is None and prev_val is not None:
                 arriving = prev_sym is not None and abs(prev_sym.end - t) <= eps
                 current = SegmentTarget(prev_val, _vector(prev_val), arriving, prev_sym)

@@ -114,6 +114,13 @@ class Direction:
 
     def vector(self) -> tuple[float, float, float] | None:
         """Unit vector in the Laban frame (x forward, y left, z up); None for place middle."""
+        try:
+            return _VECTORS[self]  # 27 symbols: computed once each (key poses ask thousands of times)
+        except KeyError:
+            v = _VECTORS[self] = self._vector()
+            return v
+
+    def _vector(self) -> tuple[float, float, float] | None:
         if self.horizontal is Horizontal.PLACE:
             if self.level is Level.HIGH:
                 return (0.0, 0.0, 1.0)
@@ -150,6 +157,8 @@ class Direction:
     def __str__(self) -> str:
         return f"{self.horizontal.value} {self.level.value}"
 
+
+_VECTORS: dict[Direction, tuple[float, float, float] | None] = {}
 
 ALL_DIRECTIONS: tuple[Direction, ...] = tuple(
     [Direction(h, lvl) for h in COMPASS for lvl in LEVELS]
