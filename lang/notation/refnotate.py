@@ -27,6 +27,7 @@ import numpy as np
 
 from laban.compiler.ir import Meta
 from laban.lang.directions import Direction, Horizontal, Level
+from laban.lang.errors import Diagnostic, Severity
 
 from . import reference as ref
 from .capture import Capture
@@ -73,6 +74,9 @@ def notate_reference(cap: Capture, method: str = "total", *, name: str | None = 
     meta = meta or Meta(source=f"{os.path.basename(cap.source)} (skeleton capture)",
                         description=f"notated by laban notate --method {method} (the reference tool's algorithm)")
     score = _build_score(nm, times, frames, poses, [0.0] * len(frames), meta, grid_ms)
+    if not score.columns:
+        diags.append(Diagnostic("LAB-I213", Severity.NOTE,
+                                f"{cap.source}: no movement between key frames: the score is only a start pose"))
     speed = np.linalg.norm(np.gradient(vec, dt, axis=0), axis=2)
     out = Notation(score, times, vec, speed, frames, poses, [0.0] * len(frames), diags)
     out.frame_poses = frame_poses
