@@ -22,7 +22,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("source", metavar="FILE|NAME", help="a .lab file, '-' for stdin, or a library gesture name")
     p.add_argument("--robot", "-r", default="pepper", metavar="R", help="bundled robot name or robot.toml path (default pepper)")
     p.add_argument("-o", "--output", metavar="OUT", help="write the trajectory here (default: stdout)")
-    p.add_argument("--format", "-f", choices=("json", "csv", "naoqi"), default="json", help="output format (default json)")
+    p.add_argument("--format", "-f", choices=("json", "csv", "naoqi", "joint-trajectory-json", "rosbag2"), default="json",
+                   help="output format (default json); rosbag2 writes a bag directory at -o DIR (docs/ros2.md)")
+    p.add_argument("--topic", default=None, metavar="TOPIC",
+                   help="rosbag2 / joint-trajectory-json: the topic (default /joint_trajectory_controller/joint_trajectory)")
+    p.add_argument("--start-delay", type=float, default=0.0, metavar="S",
+                   help="rosbag2 / joint-trajectory-json: add S seconds to every point's time_from_start (default 0)")
     p.add_argument("--rate", type=float, default=None, metavar="HZ", help="sampling rate [Hz] (default 50)")
     p.add_argument("--seed", type=int, default=0, metavar="N", help="seed of the score's variation blocks (default 0)")
     p.add_argument("--duration", type=float, default=None, metavar="S", help="retime the score to S seconds first")
@@ -69,6 +74,8 @@ def cmd_compile(args: argparse.Namespace) -> int:
                            target_duration=args.duration)
     if args.summary:
         print(traj.summary())
+    elif args.format in ("rosbag2", "joint-trajectory-json"):
+        _write_ros(traj, args)
     else:
         text = traj.format(args.format)
         if args.output:
@@ -82,3 +89,25 @@ def cmd_compile(args: argparse.Namespace) -> int:
         # --summary: one line per diagnostic, no excerpts
         print(render_from_files(traj.diagnostics, excerpts=not args.summary), file=sys.stderr)
     return 0
+
+
+def _write_ros(traj, args: argparse.Namespace) -> None:
+    """The ROS 2 formats (laban.backends.ros): a rosbag2 directory, or rosbridge JSON."""
+    from laban.backends import ros
+    from laban.lang.errors import Diagnostic, LabanError, Severity
+
+    topic = args.topic or ros.DEFAULT_TOPIC
+    if args.format == "rosbag2":
+        if not args.output:
+            raise LabanError(Diagnostic("ROB-E020", Severity.ERROR, "--format rosbag2 writes a directory: give -o DIR",
+                                        hint="laban compile hello --robot pepper --format rosbag2 -o hello_bag"))
+        path = ros.write_rosbag2(traj, args.output, topic=topic, start_delay=args.start_delay)
+        if not args.quiet:
+            print(f"wrote {path} ({len(traj.times)} points on {topic}); play it with: ros2 bag play {path}", file=sys.stderr)
+        return
+    text = ros.to_rosbridge_json(traj, topic=topic, start_delay=args.start_delay)
+    if args.output:
+        with open(args.output, "w", encoding="utf-8") as f:
+            f.write(text + "\n")
+    else:
+        sys.stdout.write(text + "\n")

@@ -122,8 +122,12 @@ class Trajectory:
             return self.to_csv()
         if fmt == "naoqi":
             return json.dumps(self.to_naoqi())
+        if fmt == "joint-trajectory-json":  # ROS 2 (laban.backends.ros), default topic
+            from laban.backends.ros import to_rosbridge_json
+
+            return to_rosbridge_json(self)
         raise LabanError(Diagnostic("ROB-E004", Severity.ERROR, f"unknown output format {fmt!r}",
-                                    hint="valid formats: json, csv, naoqi"))
+                                    hint="valid formats: json, csv, naoqi, joint-trajectory-json (rosbag2: laban.backends.ros.write_rosbag2)"))
 
     @classmethod
     def from_dict(cls, d: dict) -> "Trajectory":
