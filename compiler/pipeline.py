@@ -68,12 +68,33 @@ def _lowered_text(text: str, filename: str) -> tuple[dict[str, tuple[t.ScoreTree
     return {s.name: (lambda r: (r[0], tuple(r[1])))(lower_score(s)) for s in doc.scores}, filename
 
 
-def _lowered_doc(doc: ast.Document) -> dict[str, tuple[t.ScoreTree, list[Diagnostic]]]:
-    out: dict[str, tuple[t.ScoreTree, list[Diagnostic]]] = {}
-    for s in doc.scores:
-        if s.name not in out:
-            out[s.name] = lower_score(s)
-    return out
+class _LoweredDoc:
+    """name -> (lowered tree, lowering diagnostics) of a document's scores (the first of a
+    name), each lowered when first asked for: building one score of a file of k scores
+    lowers that score and the ones it uses, not all k (k builds of a file were k^2
+    lowerings)."""
+
+    def __init__(self, doc: ast.Document):
+        self._ast: dict[str, ast.Score] = {}
+        for s in doc.scores:
+            self._ast.setdefault(s.name, s)
+        self._done: dict[str, tuple[t.ScoreTree, list[Diagnostic]]] = {}
+
+    def __contains__(self, name: object) -> bool:
+        return name in self._ast
+
+    def __iter__(self):
+        return iter(self._ast)
+
+    def __getitem__(self, name: str) -> tuple[t.ScoreTree, list[Diagnostic]]:
+        hit = self._done.get(name)
+        if hit is None:
+            hit = self._done[name] = lower_score(self._ast[name])
+        return hit
+
+
+def _lowered_doc(doc: ast.Document) -> _LoweredDoc:
+    return _LoweredDoc(doc)
 
 
 def _context(trees: dict, library, seed) -> PassContext:

@@ -249,8 +249,15 @@ def format_source(text: str, filename: str = "<string>") -> str:
     the formatter would change the meaning or is not idempotent (a bug in laban)."""
     doc = parse(text, filename)
     out = format_document(doc)
-    again = parse(out, filename)
-    if again != canonicalize(doc) or format_document(again) != out:
+    if out == text:
+        # already formatted (every file of `fmt --check` on a clean tree): reparsing the
+        # output would parse the same text again; parsing and formatting are pure, so the
+        # checks below reduce to this one
+        again_ok = doc == canonicalize(doc)
+    else:
+        again = parse(out, filename)
+        again_ok = again == canonicalize(doc) and format_document(again) == out
+    if not again_ok:
         raise LabanError(Diagnostic("LAB-E090", Severity.ERROR,
                                     f"{filename}: formatting would change the score; file left as it is (please report this)"))
     return out

@@ -16,6 +16,7 @@ from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput
 from laban.lang import ast
 from laban.lang.directions import Direction, Horizontal, Level
 from laban.lang.errors import Diagnostic, LabanError, Severity
+from laban.lang.lalr import FastLalr
 from laban.lang.spans import Span
 
 __all__ = ["parse", "parse_file", "GRAMMAR_PATH"]
@@ -41,14 +42,25 @@ def _parser() -> tuple[Lark, "_ToAst"]:
     return lark, transformer
 
 
+@functools.lru_cache(maxsize=1)
+def _fast() -> FastLalr:
+    lark, transformer = _parser()
+    return FastLalr(lark, transformer)
+
+
 def parse(text: str, filename: str = "<string>") -> ast.Document:
     """Parse .lab source. Raises :class:`LabanError` with a located diagnostic."""
     lark, transformer = _parser()
     with _LOCK:
         _COMMENT_SINK.clear()
         transformer.f = filename
+        fast = _fast().parse(text)  # lark's tables, less overhead; None: let lark itself say what is wrong
         try:
-            doc = lark.parse(text)
+            if fast is not None:
+                doc, comments = fast
+                _COMMENT_SINK.extend(comments)
+            else:
+                doc = lark.parse(text)
         except UnexpectedInput as e:
             raise LabanError(_syntax_diagnostic(e, text, filename), {filename: text}) from None
         except VisitError as e:
@@ -103,8 +115,22 @@ def _tok_span(filename: str, tok: Token) -> Span:
     return Span(filename, tok.line, tok.column, tok.end_line or tok.line, tok.end_column or tok.column + len(tok))
 
 
+_FRACTIONS: dict[str, Fraction] = {}  # number text -> value (Fractions are immutable; parsing one is slow)
+_DIRECTIONS: dict[tuple[str, str], Direction] = {}  # (horizontal, level) words -> Direction (frozen)
+
+
+def _fraction(text: str) -> Fraction:
+    v = _FRACTIONS.get(text)
+    if v is None:
+        v = Fraction(text)
+        if len(_FRACTIONS) < 4096:
+            _FRACTIONS[text] = v
+    return v
+
+
 def _number(filename: str, tok: Token) -> ast.Number:
-    return ast.Number(Fraction(str(tok)), str(tok), _tok_span(filename, tok))
+    text = str(tok)
+    return ast.Number(_fraction(text), text, _tok_span(filename, tok))
 
 
 class _ToAst(Transformer):
@@ -117,7 +143,9 @@ class _ToAst(Transformer):
 
     def _split(self, raw: list) -> tuple[Span | None, list]:
         """(span from the first to the last token, children without punctuation)."""
-        first, last = _start_of(raw[0]) if raw else None, _end_of(raw[-1]) if raw else None
+        if not raw:
+            return None, []
+        first, last = _start_of(raw[0]), _end_of(raw[-1])
         sp = Span(self.f, first[0], first[1], last[0], last[1]) if first and last else None
         return sp, [c for c in raw if not (isinstance(c, Token) and c.type not in _VALUE_TOKENS)]
 
@@ -167,15 +195,18 @@ class _ToAst(Transformer):
         sp, children = self._split(raw)
         return ast.Rest(self._num(children[0]), span=sp)
 
-    def assign(self, raw):
-        sp, children = self._split(raw)
-        col, sym = children
-        return ast.Assign(str(col), sym, span=sp)
+    def assign(self, raw):  # NAME ":" symbol
+        col, _, sym = raw
+        end = _end_of(sym)
+        return ast.Assign(str(col), sym, span=Span(self.f, col.line, col.column, end[0], end[1]))
 
-    def direction(self, raw):
-        sp, children = self._split(raw)
-        h, lvl = children
-        return ast.DirectionSym(Direction(Horizontal(str(h)), Level(str(lvl))), sp)
+    def direction(self, raw):  # HORIZONTAL LEVEL: the most frequent node, built directly
+        h, lvl = raw
+        key = (str(h), str(lvl))
+        d = _DIRECTIONS.get(key)
+        if d is None:
+            d = _DIRECTIONS[key] = Direction(Horizontal(key[0]), Level(key[1]))
+        return ast.DirectionSym(d, Span(self.f, h.line, h.column, lvl.end_line, lvl.end_column))
 
     def turn(self, raw):
         sp, children = self._split(raw)
@@ -259,6 +290,8 @@ class _ToAst(Transformer):
 
 def _unquote(s: str) -> str:
     body = s[1:-1]
+    if "\\" not in body:
+        return body
     out, i = [], 0
     while i < len(body):
         c = body[i]
