@@ -94,6 +94,35 @@ class Performance:
     source: str = "local"  # "local" engine or "server"
     cache_hit: bool = False
     timings_ms: dict[str, float] = field(default_factory=dict)
+    speech: Any = None  # laban.backends.runtime.espeak.Synthesis when the edge synthesized the speech
+    strokes: list[dict[str, Any]] = field(default_factory=list)  # [{"time", "word", "word_time", "keyframe"}]
+
+    def timeline(self) -> dict[str, Any]:
+        """The performance on one clock [s] (0 = ``play`` starts): the words with their
+        times, the strokes, the schedule and the joint trajectory (its times from
+        ``motion_start``)."""
+        s = self.schedule
+        words = []
+        for i, m in enumerate(self.word_marks):
+            w: dict[str, Any] = {"word": m.word, "start": round(s.speech_start + m.start, 4),
+                                 "end": None if m.end is None else round(s.speech_start + m.end, 4)}
+            if self.speech is not None and i < len(self.speech.words):
+                w["stressed"] = self.speech.words[i].stressed
+            words.append(w)
+        d = self.to_json(trajectory=True)
+        d["words"] = words
+        d["strokes"] = self.strokes
+        d["audio"] = None if self.speech is None else {
+            "start": round(s.speech_start, 4), "duration": round(self.speech.duration, 4),
+            "sample_rate": self.speech.sample_rate, "voice": self.speech.voice, "rate_wpm": self.speech.rate_wpm}
+        return d
+
+    def wav(self) -> bytes:
+        """The speech as a WAV file on the performance clock (silence until ``speech_start``)."""
+        if self.speech is None:
+            raise LabanError(_diag("RUN-E030", Severity.ERROR, "this performance has no synthesized speech",
+                                   "perform with speak=True (espeak-ng installed)"))
+        return self.speech.to_wav(lead=self.schedule.speech_start)
 
     def to_json(self, *, trajectory: bool = False) -> dict[str, Any]:
         d: dict[str, Any] = {
@@ -139,14 +168,17 @@ class EdgeRuntime:
     first; server_timeout [s] before falling back to the local engine; server_retry [s]:
     after a failure, how long the edge uses its local engine before asking again (so a
     dead server costs one timeout, not one per sentence). max_stretch: cap on
-    how much slower than compiled a gesture may be stretched (None = fit the utterance).
+    how much slower than compiled a gesture may be stretched (None = fit the utterance in
+    open loop; each part at most ``align.DEFAULT_MAX_STRETCH`` when aligned to words).
+    speak: synthesize every sentence with espeak-ng (voice, ``wpm``, pitch) and align the
+    gesture to its real word times; without the library, open loop (said once, RUN-N006).
     """
 
     def __init__(self, robot: Any = "pepper", *, engine: str = "default", seed: int | None = None,
                  wpm: float = DEFAULT_WPM, rate: float = 50.0, cache_size: int = 256,
                  precompile: bool | Sequence[str] = False, server: str | None = None,
                  server_timeout: float = 0.3, server_retry: float = 5.0, max_stretch: float | None = None,
-                 warm: bool = True) -> None:
+                 warm: bool = True, speak: bool = False, voice: str = "en", pitch: int = 50) -> None:
         from laban.backends.robots import get_robot
 
         if not (wpm > 0 and wpm < 2000):
@@ -157,6 +189,9 @@ class EdgeRuntime:
         self.engine_name, self.seed, self.wpm, self.rate = engine, seed, float(wpm), float(rate)
         self.variation_seed = 0 if seed is None else int(seed)
         self.max_stretch = max_stretch
+        self.speak, self.voice, self.pitch = bool(speak), voice, pitch
+        self._no_tts_said = False
+        self._beat: str | None = None
         self.cache: LRUCache[CompiledGesture] = LRUCache(cache_size)
         self._scores: LRUCache[tuple[Any, str]] = LRUCache(max(cache_size, 128))
         self._strokes: LRUCache[float] = LRUCache(max(cache_size, 128))
@@ -289,13 +324,14 @@ class EdgeRuntime:
                 score, h, "local", diags)
 
     # -- perform ---------------------------------------------------------------------------
-    def perform(self, text: str, *, word_times: Any = None) -> Performance:
+    def perform(self, text: str, *, word_times: Any = None, speak: bool | None = None) -> Performance:
         """Choose, compile and time the gesture for ``text``.
 
         word_times: None (open-loop: speech and motion start together, the gesture
         retimed to the estimated utterance length at ``wpm``) or the utterance's word
-        marks ``[(word, start[, end]), ...]`` [s] from the TTS (synchronized: the key pose
-        of greatest extent lands on the trigger word)."""
+        marks ``[(word, start[, end]), ...]`` [s] from the TTS (synchronized: the stroke
+        lands on the trigger word, see :mod:`.align`). speak: synthesize ``text`` with
+        espeak-ng and align to its word times (default: the runtime's ``speak``)."""
         if not isinstance(text, str):
             raise LabanError(_diag("RUN-E001", Severity.ERROR, f"text must be a string, got {type(text).__name__}"))
         try:
@@ -304,26 +340,95 @@ class EdgeRuntime:
             raise LabanError(_diag("RUN-E002", Severity.ERROR, str(e),
                                    "word_times: [(word, start_s), ...] or [{'word', 'start', 'end'}], starts increasing"))
         t0 = time.perf_counter()
-        sel, score, h, source, diags = self.choose(text)
+        diags: list[Diagnostic] = []
+        synth = None
+        if (self.speak if speak is None else speak) and word_times is None:
+            synth = self.synthesize(text, diags)
+            if synth is not None:
+                marks = [WordMark(w.word, w.start, w.end) for w in synth.words]
+        ts = time.perf_counter()
+        sel, score, h, source, more = self.choose(text)
+        diags.extend(more)
         t1 = time.perf_counter()
-        d_score = score.timing.to_seconds(score.duration)
         trig = self._trigger(sel, marks, diags)
-        want = self._wanted_scale(text, d_score, self.score_stroke(score, h), marks, trig)
-        if want < 0.99 and d_score > 0:
-            # Faster than written: retime the score and let the compiler compress move by
-            # move (only moves that would break a limit keep their speed, ROB-W002).
-            cg, hit = self.compiled_at(score, h, want * d_score)
-        else:  # as written or slower: the cached compile, scaled uniformly (exact)
+        if marks:
             cg, hit = self.compiled(score, h)
-        t2 = time.perf_counter()
-        schedule, k = self._schedule(text, cg, marks, trig, diags)
-        traj = scale_trajectory(cg.trajectory, k, T=cg.T, Q=cg.Q, V=cg.V)
+            t2 = time.perf_counter()
+            schedule, traj, strokes = self._aligned(sel, cg, marks, trig, synth, diags)
+        else:
+            d_score = score.timing.to_seconds(score.duration)
+            want = self._wanted_scale(text, d_score, self.score_stroke(score, h), marks, trig)
+            if want < 0.99 and d_score > 0:
+                # Faster than written: retime the score and let the compiler compress move by
+                # move (only moves that would break a limit keep their speed, ROB-W002).
+                cg, hit = self.compiled_at(score, h, want * d_score)
+            else:  # as written or slower: the cached compile, scaled uniformly (exact)
+                cg, hit = self.compiled(score, h)
+            t2 = time.perf_counter()
+            schedule, k = self._schedule(text, cg, marks, trig, diags)
+            traj = scale_trajectory(cg.trajectory, k, T=cg.T, Q=cg.Q, V=cg.V)
+            strokes = [{"time": round(schedule.stroke_time, 4), "word": None, "word_time": None,
+                        "keyframe": cg.stroke_index}]
         traj = self._checked(traj, score, diags)
         t3 = time.perf_counter()
-        timings = {"choose": (t1 - t0) * 1000, "compile": (t2 - t1) * 1000, "time": (t3 - t2) * 1000,
-                   "total": (t3 - t0) * 1000}
+        timings = {"speech": (ts - t0) * 1000, "choose": (t1 - ts) * 1000, "compile": (t2 - t1) * 1000,
+                   "time": (t3 - t2) * 1000, "total": (t3 - t0) * 1000}
         return Performance(text, sel["concept"], sel["gesture"], sel["trigger_word"], sel["rule"], traj, schedule,
-                           marks, diags, source, hit, timings)
+                           marks, diags, source, hit, timings, synth, strokes)
+
+    def synthesize(self, text: str, diags: list[Diagnostic] | None = None) -> Any:
+        """espeak-ng's audio and word times for ``text`` at the runtime's voice, rate and
+        pitch, or None when the library is missing (RUN-N006 the first time: open loop).
+        Bad text (empty, too long, control characters) raises LabanError TTS-E00x."""
+        from . import espeak
+
+        espeak.check_text(text)
+        if not espeak.available():
+            if not self._no_tts_said and diags is not None:
+                self._no_tts_said = True
+                diags.append(_diag("RUN-N006", Severity.NOTE,
+                                   f"no speech synthesis ({espeak.unavailable_reason()}): speech and motion run open "
+                                   "loop from now on", "apt-get install espeak-ng libespeak-ng1"))
+            return None
+        return espeak.synthesize(text, voice=self.voice, rate=int(min(max(round(self.wpm), 80), 450)), pitch=self.pitch)
+
+    def _is_beat(self, concept: str | None) -> bool:
+        if self._beat is None:
+            from laban.stdlib_gestures.engine.index import load_index
+
+            self._beat = load_index().beat.name
+        return concept == self._beat
+
+    def _aligned(self, sel: dict, cg: CompiledGesture, marks: list[WordMark], trig: int | None, synth: Any,
+                 diags: list[Diagnostic]) -> tuple[Schedule, Any, list[dict[str, Any]]]:
+        """(schedule, warped trajectory, strokes) with the stroke on the trigger word, or a
+        beat's strokes on stressed words (:func:`.align.align`)."""
+        from .align import DEFAULT_MAX_STRETCH, align, beat_strokes
+        from .espeak import _stress
+
+        tr = cg.trajectory
+        speech = utterance_end(marks, self.wpm)
+        if tr.duration <= 0 or not tr.keyframes:
+            sc = Schedule("synchronized", 0.0, 0.0, 0.0, speech, 0.0, 1.0, marks[trig or 0].word, marks[trig or 0].start)
+            return sc, tr, []
+        trig = trig or 0
+        if self._is_beat(sel.get("concept")) and not sel.get("trigger_word"):
+            stressed = ([w.stressed for w in synth.words] if synth is not None
+                        else _stress([(m.word, m.start) for m in marks], []))
+            targets = [i for i in range(trig, len(marks)) if stressed[i]] or [trig]
+            kfs = beat_strokes(len(tr.keyframes), cg.stroke_index)
+        else:
+            targets, kfs = [trig], [cg.stroke_index]
+        al = align(cg, marks, targets, kfs, vmax=self._vmax, amax=self._amax, joints=tr.joints,
+                   max_stretch=self.max_stretch or DEFAULT_MAX_STRETCH, wpm=self.wpm)
+        diags.extend(al.diagnostics)
+        traj = al.warp(tr, T=cg.T, Q=cg.Q, V=cg.V)
+        w0 = marks[al.anchors[0][1]]
+        sc = Schedule("synchronized", al.speech_start, al.motion_start, al.stroke_times[0], speech, traj.duration,
+                      traj.duration / tr.duration, w0.word, al.speech_start + w0.start)
+        strokes = [{"time": round(t, 4), "word": marks[w].word, "word_time": round(at, 4), "keyframe": kf}
+                   for (kf, w), t, at in zip(al.anchors, al.stroke_times, al.words_at)]
+        return sc, traj, strokes
 
     def score_stroke(self, score: Any, h: str) -> float:
         """Time [s] of the stroke (key pose of greatest extent) in the score's own timing."""

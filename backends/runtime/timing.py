@@ -19,7 +19,7 @@ from typing import Any, Iterable, Sequence
 
 __all__ = [
     "WordMark", "parse_word_marks", "estimate_utterance", "utterance_end", "count_words", "find_trigger",
-    "stroke_pose", "stroke_keyframe", "min_scale", "scale_trajectory", "DEFAULT_WPM", "VELOCITY_MARGIN",
+    "stroke_pose", "stroke_keyframe", "min_scale", "scale_trajectory", "warp_trajectory", "DEFAULT_WPM", "VELOCITY_MARGIN",
     "ACCELERATION_MARGIN",
 ]
 
@@ -206,30 +206,46 @@ def min_scale(times, velocities, vmax, amax) -> tuple[float, int | None]:
 
 
 def scale_trajectory(traj: Any, k: float, *, T=None, Q=None, V=None) -> Any:
-    """``traj`` played ``k`` times slower (``k < 1`` faster), resampled at its own rate.
-
-    Positions between samples come from cubic Hermite interpolation of the samples'
-    positions and velocities (the compiler's minimum-jerk moves are smooth, so the error
-    is far below a milli-radian at 50 Hz); velocities are divided by ``k``. Key frame times
-    scale by ``k``. ``T``/``Q``/``V``: the samples as numpy arrays when the caller has them."""
-    import numpy as np
-
-    from laban.backends.trajectory import Keyframe, Trajectory
-
+    """``traj`` played ``k`` times slower (``k < 1`` faster), resampled at its own rate:
+    :func:`warp_trajectory` with one segment."""
     if not (k > 0 and math.isfinite(k)):
         raise ValueError(f"time scale must be > 0, got {k}")
     if abs(k - 1.0) < 1e-9:
         return replace(traj, diagnostics=list(traj.diagnostics))  # a copy: callers add diagnostics
+    return warp_trajectory(traj, (0.0, traj.duration), (k,), T=T, Q=Q, V=V)
+
+
+def warp_trajectory(traj: Any, breaks: Sequence[float], scales: Sequence[float], *, T=None, Q=None, V=None) -> Any:
+    """``traj`` with its time stretched piecewise: the source interval ``breaks[i] ..
+    breaks[i+1]`` [s] played ``scales[i]`` times slower, resampled at the trajectory's rate.
+
+    Positions between samples come from cubic Hermite interpolation of the samples'
+    positions and velocities (the compiler's minimum-jerk moves are smooth, so the error
+    is far below a milli-radian at 50 Hz); velocities are divided by the segment's scale.
+    Key frame times map through the same warp. ``T``/``Q``/``V``: the samples as numpy
+    arrays when the caller has them. Breaks fall on key poses, where the compiled moves end
+    at rest, so the velocity steps between segments are small."""
+    import numpy as np
+
+    from laban.backends.trajectory import Keyframe, Trajectory
+
+    ks = np.asarray(scales, float)
+    if len(breaks) != len(ks) + 1 or not np.all(np.isfinite(ks)) or np.any(ks <= 0):
+        raise ValueError(f"bad warp: breaks {list(breaks)}, scales {list(scales)}")
     T = np.asarray(traj.times, float) if T is None else T
     Q = np.asarray(traj.positions, float) if Q is None else Q
     V = np.asarray(traj.velocities, float) if V is None else V
+    src = np.asarray(breaks, float)
+    dst = np.concatenate([[0.0], np.cumsum(np.diff(src) * ks)])  # segment starts on the new clock
     rate = traj.rate
-    end = float(T[-1]) * k if len(T) else 0.0
+    end = float(dst[-1]) if len(T) else 0.0
     n = int(math.floor(end * rate + 1e-9)) + 1
     t_new = np.arange(n) / rate
     if end - t_new[-1] > 1e-6:
         t_new = np.append(t_new, end)
-    t_src = np.minimum(t_new / k, T[-1])
+    seg = np.clip(np.searchsorted(dst, t_new, side="right") - 1, 0, len(ks) - 1)
+    t_src = np.minimum(src[seg] + (t_new - dst[seg]) / ks[seg], T[-1])
+    kk = ks[seg][:, None]
     i = np.clip(np.searchsorted(T, t_src, side="right") - 1, 0, max(len(T) - 2, 0))
     if len(T) < 2:
         Qn, Vn = np.repeat(Q[:1], len(t_new), axis=0), np.zeros((len(t_new), Q.shape[1]))
@@ -240,7 +256,7 @@ def scale_trajectory(traj: Any, k: float, *, T=None, Q=None, V=None) -> Any:
         q0, q1, v0, v1 = Q[i], Q[i + 1], V[i], V[i + 1]
         Qn = (2 * u3 - 3 * u2 + 1) * q0 + (u3 - 2 * u2 + u) * h * v0 + (-2 * u3 + 3 * u2) * q1 + (u3 - u2) * h * v1
         dq = ((6 * u2 - 6 * u) * q0 + (3 * u2 - 4 * u + 1) * h * v0 + (-6 * u2 + 6 * u) * q1 + (3 * u2 - 2 * u) * h * v1) / h
-        Vn = dq / k
+        Vn = dq / kk
         # Minimum-jerk moves are monotone between samples: clamping to the neighbouring
         # samples removes the Hermite overshoot, so positions never leave the samples'
         # range (and hence the limits the compiler checked them against).
@@ -249,8 +265,13 @@ def scale_trajectory(traj: Any, k: float, *, T=None, Q=None, V=None) -> Any:
         still = (np.abs(v0) < 1e-12) & (np.abs(v1) < 1e-12) & (np.abs(q1 - q0) < 1e-12)
         Qn = np.where(still, q0, Qn)
         Vn = np.where(still, 0.0, Vn)
-        Vn[0] = V[0] / k
-        Qn[-1], Vn[-1] = Q[-1], V[-1] / k
-    kfs = [Keyframe(kf.time * k, kf.positions, kf.symbols) for kf in traj.keyframes]
+        Vn[0] = V[0] / ks[0]
+        Qn[-1], Vn[-1] = Q[-1], V[-1] / ks[-1]
+
+    def warp(t: float) -> float:
+        j = int(np.clip(np.searchsorted(src, t, side="right") - 1, 0, len(ks) - 1))
+        return float(dst[j] + (t - src[j]) * ks[j])
+
+    kfs = [Keyframe(warp(kf.time), kf.positions, kf.symbols) for kf in traj.keyframes]
     return Trajectory(traj.robot, traj.gesture, list(traj.joints), t_new.tolist(), Qn.tolist(), Vn.tolist(), kfs,
                       list(traj.diagnostics), dict(traj.fidelity), rate)
