@@ -28,6 +28,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     _runtime_args(p)
     p.add_argument("--listen", type=int, default=None, metavar="PORT",
                    help="accept POST /v1/say {text, word_times?} on 127.0.0.1:PORT instead of reading stdin")
+    p.add_argument("--wav", metavar="OUT.wav", help="write each sentence's speech here (implies --speak; the last one stays)")
     p.set_defaults(handler=cmd_edge)
 
     p = sub.add_parser("perform", help="perform one sentence end to end (gesture, compile, drive)")
@@ -37,6 +38,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--word-times", metavar="JSON|FILE",
                    help='word marks [["word", start_s, end_s?], ...] (inline JSON or a file): synchronized mode')
     p.add_argument("--json", action="store_true", help="print the performance as JSON")
+    p.add_argument("--wav", metavar="OUT.wav", help="write the speech as WAV on the performance clock (implies --speak)")
+    p.add_argument("--timeline", metavar="OUT.json", help="write the timeline: words with times, strokes, schedule, trajectory")
     p.set_defaults(handler=cmd_perform)
 
 
@@ -54,6 +57,10 @@ def _runtime_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-speech", action="store_true", help="do not speak with espeak-ng even when it is installed")
     p.add_argument("--no-realtime", action="store_true", help="run the driver as fast as possible (tests, files)")
     p.add_argument("--precompile", action="store_true", help="compile the whole gesture library at start-up")
+    p.add_argument("--speak", action="store_true",
+                   help="synthesize the speech with espeak-ng's library and put the stroke on the trigger word's onset")
+    p.add_argument("--voice", default="en", help="espeak-ng voice for --speak (default en)")
+    p.add_argument("--pitch", type=int, default=50, help="espeak-ng pitch 0-99 for --speak (default 50)")
 
 
 def cmd_serve(args: argparse.Namespace) -> int:
@@ -81,15 +88,22 @@ def cmd_serve(args: argparse.Namespace) -> int:
 def _runtime(args: argparse.Namespace):
     from . import EdgeRuntime
 
+    speak = args.speak or bool(getattr(args, "wav", None))
     return EdgeRuntime(args.robot, engine=args.engine, seed=args.seed, wpm=args.wpm, server=args.server,
-                       server_timeout=args.server_timeout, precompile=args.precompile)
+                       server_timeout=args.server_timeout, precompile=args.precompile, speak=speak,
+                       voice=args.voice, pitch=args.pitch)
 
 
-def _driver(args: argparse.Namespace, robot, render: str | None = None):
+def _driver(args: argparse.Namespace, robot, render: str | None = None, wav: str | None = None):
     from .drivers import get_driver
-    from .speech import default_speech
+    from .speech import WavFileSpeech, default_speech
 
     realtime = not args.no_realtime
+    if wav and args.driver != "naoqi":
+        sink = WavFileSpeech(wav)
+        if args.driver == "mujoco":
+            return get_driver("mujoco", robot, realtime=realtime and not render, speech=sink, render=render)
+        return get_driver("jsonl", robot, out=args.output, realtime=realtime and args.output is None, speech=sink)
     if args.driver == "mujoco":
         return get_driver("mujoco", robot, realtime=realtime and not render,
                           speech=default_speech(args.wpm, not args.no_speech and realtime), render=render)
@@ -128,6 +142,8 @@ def _word_times(arg: str | None):
 
 
 def cmd_perform(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
     rt = _runtime(args)
     marks = _word_times(args.word_times)
     if args.render and args.driver != "mujoco":
@@ -135,13 +151,24 @@ def cmd_perform(args: argparse.Namespace) -> int:
 
         raise LabanError(Diagnostic("RUN-E003", Severity.ERROR, "--render needs --driver mujoco"))
     p = rt.perform(args.text, word_times=marks)
-    driver = _driver(args, rt.robot, render=args.render)
+    if args.wav and p.speech is None:
+        from laban.lang.errors import Diagnostic, LabanError, Severity
+
+        raise LabanError(Diagnostic("RUN-E030", Severity.ERROR, "--wav: no speech was synthesized "
+                                    + ("(--word-times given)" if marks is not None else "(espeak-ng's library is missing)"),
+                                    None, "apt-get install espeak-ng libespeak-ng1; drop --word-times"))
+    driver = _driver(args, rt.robot, render=args.render, wav=args.wav)
     with driver:
         rt.play(p, driver)
+    if args.wav and args.driver == "naoqi":
+        Path(args.wav).write_bytes(p.wav())
+    if args.timeline:
+        Path(args.timeline).write_text(json.dumps(p.timeline()) + "\n", encoding="utf-8")
     to_stdout = args.json and not (args.driver == "jsonl" and args.output is None)
     _report(p, as_json=args.json, file=sys.stdout if to_stdout else sys.stderr)
-    if args.render:
-        print(f"wrote {args.render}", file=sys.stderr)
+    for path in (args.render, args.wav, args.timeline):
+        if path:
+            print(f"wrote {path}", file=sys.stderr)
     return 0
 
 
@@ -149,7 +176,7 @@ def cmd_edge(args: argparse.Namespace) -> int:
     from laban.lang.errors import LabanError, render_all
 
     rt = _runtime(args)
-    driver = _driver(args, rt.robot)
+    driver = _driver(args, rt.robot, wav=args.wav)
     quiet_stdout = args.driver == "jsonl" and args.output is None
     with driver:
         if args.listen is not None:

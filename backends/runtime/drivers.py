@@ -26,7 +26,7 @@ from laban.lang.errors import Diagnostic, LabanError, Severity
 
 from .speech import NullSpeech, Speech
 
-__all__ = ["Driver", "JsonlDriver", "NaoqiDriver", "MujocoDriver", "DRIVERS", "get_driver"]
+__all__ = ["Driver", "JsonlDriver", "NaoqiDriver", "MujocoDriver", "DRIVERS", "get_driver", "bookmarked_text"]
 
 
 def _err(code: str, msg: str, hint: str | None = None) -> LabanError:
@@ -65,7 +65,7 @@ class JsonlDriver(Driver):
     """Lines, in time order on the performance clock [s]::
 
         {"type": "performance", "text", "robot", "gesture", "concept", "joints", "rate", "schedule"}
-        {"type": "say", "t", "text"}
+        {"type": "say", "t", "text", "words"?: [{"word", "t"}]}   (words: when timed)
         {"type": "sample", "t", "positions": [rad, ...]}      (one per trajectory sample)
         {"type": "end", "t"}
 
@@ -84,7 +84,10 @@ class JsonlDriver(Driver):
         tr, sc = p.trajectory, p.schedule
         head = {"type": "performance", "text": p.text, "robot": tr.robot, "gesture": p.gesture, "concept": p.concept,
                 "joints": list(tr.joints), "rate": tr.rate, "schedule": sc.to_json()}
-        events: list[tuple[float, int, dict]] = [(-1.0, 0, head), (sc.speech_start, 1, {"type": "say", "t": round(sc.speech_start, 6), "text": p.text})]
+        say = {"type": "say", "t": round(sc.speech_start, 6), "text": p.text}
+        if getattr(p, "word_marks", None):
+            say["words"] = [{"word": m.word, "t": round(sc.speech_start + m.start, 6)} for m in p.word_marks]
+        events: list[tuple[float, int, dict]] = [(-1.0, 0, head), (sc.speech_start, 1, say)]
         for t, q in zip(tr.times, tr.positions):
             at = sc.motion_start + t
             events.append((at, 2, {"type": "sample", "t": round(at, 6), "positions": [round(x, 6) for x in q]}))
@@ -99,7 +102,7 @@ class JsonlDriver(Driver):
             if rt:
                 _sleep_until(t0, t)
             if d["type"] == "say":
-                self.speech.start(d["text"])
+                self.speech.start_performance(performance)
             self.out.write(json.dumps(d, separators=(",", ":")) + "\n")
             if rt:
                 self.out.flush()
@@ -115,6 +118,34 @@ class JsonlDriver(Driver):
 # -- NAOqi ------------------------------------------------------------------------------------
 
 
+def bookmarked_text(text: str, words: "list[str] | None" = None) -> str:
+    """``text`` for ALTextToSpeech with ``\\mrk=N\\`` before its N-th word (1-based):
+    ``words`` found in order in the text (a TTS's word marks), else its whitespace words.
+    Backslashes in ``text`` are dropped: NAOqi reads ``\\...\\`` as a control tag."""
+    import re
+
+    clean = text.replace("\\", " ")
+    spans: list[int] = []
+    if words:
+        cur = 0
+        for w in words:
+            i = clean.find(w.replace("\\", " "), cur)
+            if i < 0:
+                continue
+            spans.append(i)
+            cur = i + len(w)
+    else:
+        spans = [m.start() for m in re.finditer(r"\S+", clean)]
+    out, prev = [], 0
+    for n, i in enumerate(spans, 1):
+        out.append(clean[prev:i])
+        out.append(f"\\mrk={n}\\ ")
+        prev = i
+    out.append(clean[prev:])
+    return "".join(out)
+
+
+
 class NaoqiDriver(Driver):
     """The robot's own motion and speech services through the ``qi`` SDK.
 
@@ -123,8 +154,13 @@ class NaoqiDriver(Driver):
 
         ALMotion.angleInterpolation(names, angleLists, [0.5]*, True)   # go to the start pose
         ALMotion.angleInterpolation(names, angleLists, timeLists, True, _async=True)
-        ALTextToSpeech.say(text, _async=True)
+        ALTextToSpeech.say(tts_text, _async=True)
         (future.value() on both)
+
+    ``tts_text`` is the text with a NAOqi bookmark ``\\mrk=N\\`` before word N (1-based,
+    the performance's word marks when it has them, else the text's words), so an
+    application watching ``ALTextToSpeech/CurrentBookMark`` sees each word as the robot
+    says it; backslashes of the user's text are removed (they would be NAOqi tags).
 
     The one that starts later is issued after a sleep; the other's start is folded into
     the call (motion: times shifted by ``motion_start``)."""
@@ -154,7 +190,8 @@ class NaoqiDriver(Driver):
         shift = p.schedule.motion_start
         times = [[round(t + shift, 6) for t in ts] for ts in nq["timeLists"]]
         start = [[float(nq["start"][n])] for n in nq["names"]]
-        return {"names": nq["names"], "angleLists": nq["angleLists"], "timeLists": times, "start": start}
+        return {"names": nq["names"], "angleLists": nq["angleLists"], "timeLists": times, "start": start,
+                "tts_text": bookmarked_text(p.text, [m.word for m in getattr(p, "word_marks", None) or []])}
 
     def play(self, performance: Any, **_: Any) -> None:
         c = self.calls(performance)
@@ -164,9 +201,9 @@ class NaoqiDriver(Driver):
         if sc.speech_start > 0:
             motion = self.motion.angleInterpolation(c["names"], c["angleLists"], c["timeLists"], True, _async=True)
             _sleep_until(t0, sc.speech_start)
-            speech = self.tts.say(performance.text, _async=True)
+            speech = self.tts.say(c["tts_text"], _async=True)
         else:
-            speech = self.tts.say(performance.text, _async=True)
+            speech = self.tts.say(c["tts_text"], _async=True)
             motion = self.motion.angleInterpolation(c["names"], c["angleLists"], c["timeLists"], True, _async=True)
         for fut in (motion, speech):
             if hasattr(fut, "value"):
@@ -235,7 +272,7 @@ class MujocoDriver(Driver):
         t0 = time.perf_counter()
         for k0 in range(0, n, per):
             if not speech_started and k0 * dt >= sc.speech_start:
-                self.speech.start(performance.text)
+                self.speech.start_performance(performance)
                 speech_started = True
             for k in range(k0, min(n, k0 + per)):
                 d.ctrl[:] = ctrl[k]
@@ -246,7 +283,7 @@ class MujocoDriver(Driver):
                 lag = max(lag, time.perf_counter() - t0 - d.time)
                 _sleep_until(t0, d.time)
         if not speech_started:
-            self.speech.start(performance.text)
+            self.speech.start_performance(performance)
         if rt:
             self.speech.wait()
         T, Qs = np.asarray(times), np.asarray(qs)
@@ -276,6 +313,10 @@ class MujocoDriver(Driver):
         h, w = self.size
         frames = render_frames(self.sm, tr, sim, list(np.arange(0.0, float(T[-1]), 1.0 / self.fps)), width=w, height=h)
         self._write_video(frames)
+        if getattr(p, "speech", None) is not None and not self.render_path.endswith(".gif"):
+            from .media import mux_audio
+
+            mux_audio(self.render_path, p.wav(), self.render_path)  # the speech on the video's clock
 
     def _write_video(self, frames: list) -> None:
         try:

@@ -7,8 +7,9 @@ from __future__ import annotations
 
 import shutil
 import subprocess
+from typing import Any
 
-__all__ = ["Speech", "EspeakSpeech", "NullSpeech", "default_speech"]
+__all__ = ["Speech", "EspeakSpeech", "NullSpeech", "WavFileSpeech", "default_speech"]
 
 
 class Speech:
@@ -18,6 +19,10 @@ class Speech:
 
     def start(self, text: str) -> None:  # pragma: no cover - interface
         raise NotImplementedError
+
+    def start_performance(self, performance: Any) -> None:
+        """Begin the performance's speech (drivers call this at ``speech_start``)."""
+        self.start(performance.text)
 
     def wait(self, timeout: float | None = None) -> None:
         pass
@@ -66,6 +71,32 @@ class EspeakSpeech(Speech):
         if self._proc is not None and self._proc.poll() is None:
             self._proc.terminate()
         self._proc = None
+
+
+class WavFileSpeech(Speech):
+    """A sink that writes each performance's synthesized speech to a WAV file, on the
+    performance clock (silence until ``speech_start``), so the file lines up with the
+    motion, the timeline and a rendered video. Performances without synthesized speech
+    (no espeak-ng library) are recorded as text in ``spoken``."""
+
+    name = "wav"
+
+    def __init__(self, path: str) -> None:
+        self.path = path
+        self.spoken: list[str] = []
+        self.written = 0
+
+    def start(self, text: str) -> None:
+        self.spoken.append(text)
+
+    def start_performance(self, performance: Any) -> None:
+        self.spoken.append(performance.text)
+        if getattr(performance, "speech", None) is None:
+            return
+        from pathlib import Path
+
+        Path(self.path).write_bytes(performance.wav())
+        self.written += 1
 
 
 def default_speech(wpm: float = 150.0, enabled: bool = True) -> Speech:
