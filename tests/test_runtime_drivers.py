@@ -155,7 +155,10 @@ def test_naoqi_call_shape(rt, perf, delayed, case):
         assert len(a) == len(t) and all(x > 0 for x in t) and t == sorted(set(t))
         assert t[-1] == pytest.approx(p.schedule.motion_start + p.trajectory.duration, abs=1e-3) or len(t) == 1
     say = [c for c in qi.log if c[0] == "ALTextToSpeech.say"][0]
-    assert say[1] == (p.text,)
+    import re
+
+    assert re.sub(r"\\mrk=\d+\\ ", "", say[1][0]) == p.text  # the text, a NAOqi bookmark before each word
+    assert say[1][0].count("\\mrk=") == len(p.text.split())
 
 
 def test_naoqi_without_the_sdk_is_a_clear_error():

@@ -413,10 +413,17 @@ class EdgeRuntime:
             return sc, tr, []
         trig = trig or 0
         if self._is_beat(sel.get("concept")) and not sel.get("trigger_word"):
+            from .align import segment_min_scale
+
             stressed = ([w.stressed for w in synth.words] if synth is not None
                         else _stress([(m.word, m.start) for m in marks], []))
-            targets = [i for i in range(trig, len(marks)) if stressed[i]] or [trig]
             kfs = beat_strokes(len(tr.keyframes), cg.stroke_index)
+            s1 = tr.keyframes[kfs[0]].time
+            fastest = segment_min_scale(cg.T, cg.V, 0.0, s1, self._vmax, self._amax)[0] * s1
+            targets = [i for i in range(len(marks)) if stressed[i]] or [trig]
+            # the first stressed word the preparation can reach without the speech waiting
+            reach = [i for i in targets if marks[i].start >= fastest]
+            targets = reach or targets[-1:]  # none: the latest, so the speech waits least
         else:
             targets, kfs = [trig], [cg.stroke_index]
         al = align(cg, marks, targets, kfs, vmax=self._vmax, amax=self._amax, joints=tr.joints,
@@ -438,7 +445,8 @@ class EdgeRuntime:
         if not marks:
             return None
         i = find_trigger(marks, sel.get("trigger_word"))
-        if i is None:
+        if i is None and not sel.get("trigger_word") and self._is_beat(sel.get("concept")):
+            return 0  # a beat has no trigger: its strokes go on stressed words
             why = f"trigger {sel['trigger_word']!r} is not among the word marks" if sel.get("trigger_word") else "no trigger word"
             diags.append(_diag("RUN-N002", Severity.NOTE, f"{why}: the stroke lands on the first word"))
             i = 0

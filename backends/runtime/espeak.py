@@ -8,7 +8,9 @@ onset and end [s] in the audio, the SSML ``<mark>`` events, and which words espe
 stressed. Nothing is downloaded; the voices are espeak-ng's own data files.
 
 The library keeps process-wide state and runs one synthesis at a time: every call into
-it holds one module lock. User text is never markup: it is XML-escaped before it is
+it holds one module lock. Its output varies slightly from call to call (a few samples,
+a few milliseconds of word time), so the word times to align to are always those of the
+audio that is played. User text is never markup: it is XML-escaped before it is
 wrapped in the ``<speak>`` element laban builds (its only markup is the marks it puts
 before words), so ``<mark name="x"/>`` typed by a user is spoken as text, never obeyed.
 """
@@ -307,13 +309,20 @@ _EDGE_PUNCT = ".,;:!?\"()[]{}\u2014\u2013\u2026"
 
 
 def _token(text: str, a: int, stop: int) -> str:
-    """The word of ``text`` starting at ``a``: up to whitespace or ``stop``, without the
-    punctuation around it (a lone symbol such as ``&`` is kept: espeak-ng says it)."""
-    b = a
-    while b < stop and not text[b].isspace():
-        b += 1
-    tok = text[a:b]
-    return tok.strip(_EDGE_PUNCT + "'") or tok
+    """The word of ``text`` spoken from ``a`` until the next word's start ``stop``: its
+    first whitespace token and the following ones that hold a letter or digit (words
+    espeak-ng speaks as one, as French ``tout le monde``, stay together; a symbol it does
+    not say is left out), without the punctuation around it."""
+    toks = text[a:stop].split()
+    if not toks:
+        return text[a:stop]
+    keep = [toks[0]]
+    for t in toks[1:]:
+        if not any(c.isalnum() for c in t):
+            break
+        keep.append(t)
+    raw = " ".join(keep)
+    return raw.strip(_EDGE_PUNCT + "'\u2018\u2019<>/=") or raw
 
 
 _FUNCTION = frozenset(

@@ -1,0 +1,249 @@
+"""Speech on real espeak-ng output: the ctypes binding (audio, word times, marks, bad
+input), strokes aligned to word onsets read back from the compiled trajectory, the
+open-loop fallback, and `laban perform --speak --render/--wav/--timeline` read back."""
+
+from __future__ import annotations
+
+import io
+import json
+import threading
+import wave
+
+import numpy as np
+import pytest
+
+from laban.backends.runtime import espeak
+from laban.lang.errors import LabanError
+
+pytestmark = pytest.mark.skipif(not espeak.available(), reason="libespeak-ng1 is not installed")
+
+
+def code(excinfo) -> str:
+    return excinfo.value.diagnostics[0].code
+
+
+# -- the binding --------------------------------------------------------------------------------
+
+
+def test_words_and_marks_come_back_in_order_inside_the_audio():
+    text = "Would you like some coffee before we leave?"
+    s = espeak.synthesize(text, marks=[(text.index("some"), "m1"), (text.index("leave"), "m2")])
+    assert s.sample_rate == 22050 and 2.0 < s.duration < 3.0
+    assert [w.word for w in s.words] == ["Would", "you", "like", "some", "coffee", "before", "we", "leave"]
+    starts = [w.start for w in s.words]
+    assert starts == sorted(starts) and len(set(starts)) == len(starts)
+    assert all(0 <= w.start < w.end <= s.duration + 1e-9 for w in s.words)
+    assert [m.name for m in s.marks] == ["m1", "m2"]
+    by_word = {w.word: w.start for w in s.words}
+    assert s.marks[0].time == pytest.approx(by_word["some"], abs=0.03)  # a mark sits at the next word's onset
+    assert s.marks[1].time == pytest.approx(by_word["leave"], abs=0.03)
+    # the audio is speech, not silence: the loudest 10 ms window is well above the quietest
+    pcm = np.frombuffer(s.samples, dtype="<i2").astype(float)
+    win = pcm[: len(pcm) // 220 * 220].reshape(-1, 220)
+    rms = np.sqrt((win ** 2).mean(axis=1))
+    assert rms.max() > 1000 and rms.min() < 50
+
+
+def test_wav_is_a_valid_file_with_the_lead_in():
+    s = espeak.synthesize("Hello there")
+    with wave.open(io.BytesIO(s.to_wav(lead=0.5))) as w:
+        assert (w.getnchannels(), w.getsampwidth(), w.getframerate()) == (1, 2, 22050)
+        assert w.getnframes() == round(0.5 * 22050) + len(s.samples) // 2
+
+
+def test_rate_voice_and_pitch_change_the_audio():
+    slow = espeak.synthesize("one two three four five six", rate=100)
+    fast = espeak.synthesize("one two three four five six", rate=300)
+    assert fast.duration < 0.6 * slow.duration
+    assert espeak.synthesize("one two", pitch=10).samples != espeak.synthesize("one two", pitch=90).samples
+    fr = espeak.synthesize("bonjour tout le monde", voice="fr")
+    assert " ".join(w.word for w in fr.words) == "bonjour tout le monde"
+    with pytest.raises(LabanError) as e:
+        espeak.synthesize("hello", voice="klingon-xx")
+    assert code(e) == "TTS-E006" and "unknown espeak-ng voice" in str(e.value)
+
+
+def test_non_ascii_words_keep_their_text():
+    s = espeak.synthesize("Café crème, naïve señor")
+    assert [w.word for w in s.words] == ["Café", "crème", "naïve", "señor"]
+
+
+@pytest.mark.parametrize("text, expected", [
+    ("", "TTS-E001"),
+    ("   \n\t ", "TTS-E001"),
+    ("x" * 100_000, "TTS-E002"),
+    ("word " * 20_000, "TTS-E002"),
+    ("bell\x07here", "TTS-E003"),
+    ("nul\x00byte", "TTS-E003"),
+    (None, "TTS-E001"),
+])
+def test_bad_text_is_a_clear_error(text, expected):
+    with pytest.raises(LabanError) as e:
+        espeak.synthesize(text)
+    assert code(e) == expected and e.value.diagnostics[0].message
+
+
+def test_bad_options_are_clear_errors():
+    for kw in ({"rate": 10}, {"rate": 1.5}, {"pitch": 120}, {"marks": [(99, "m")]}, {"marks": [(0, 'a"/><x')]}):
+        with pytest.raises(LabanError) as e:
+            espeak.synthesize("hello there", **kw)
+        assert code(e) in ("TTS-E006", "TTS-E007")
+
+
+def test_ssml_injection_is_spoken_as_text_never_obeyed():
+    evil = 'Hi <mark name="evil"/></speak><speak><prosody rate="x-slow">slow</prosody> &amp; "q" it\'s'
+    s = espeak.synthesize(evil)
+    assert s.marks == []  # the user's <mark> is text, not markup
+    said = [w.word for w in s.words]
+    assert said[0] == "Hi" and "mark" in said and "slow" in said and "it's" in said
+    plain = espeak.synthesize("Hi slow")
+    assert s.duration > 2 * plain.duration  # the markup was read out, not applied
+    assert all(0 <= w.start <= s.duration for w in s.words)
+
+
+def test_one_synthesis_at_a_time_across_threads():
+    texts = ["Hello, nice to meet you", "I really don't like that", "Would you like some coffee?"]
+    ref = {t: espeak.synthesize(t) for t in texts}
+    got: list = []
+
+    def run(t):
+        for _ in range(3):
+            got.append((t, espeak.synthesize(t)))
+
+    threads = [threading.Thread(target=run, args=(t,)) for t in texts]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    assert len(got) == 9
+    for t, s in got:  # espeak-ng varies by a few samples from call to call; never garbled
+        assert [w.word for w in s.words] == [w.word for w in ref[t].words]
+        assert s.duration == pytest.approx(ref[t].duration, rel=0.05)
+        assert np.allclose([w.start for w in s.words], [w.start for w in ref[t].words], atol=0.03)
+
+
+# -- alignment on the compiled trajectory -------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def rt():
+    from laban.backends.runtime import EdgeRuntime
+
+    return EdgeRuntime("pepper", speak=True)
+
+
+ALIGNED = [
+    "Would you like some coffee?",
+    "Well, hello there, nice to meet you",
+    "So in the end I really don't like it at all",
+    "I am so happy to see you again after all these years, my old friend",
+]
+
+
+@pytest.mark.parametrize("text", ALIGNED)
+def test_stroke_lands_on_the_trigger_words_onset_in_the_trajectory(rt, text):
+    from laban.backends.runtime.align import stroke_arrival
+    from laban.backends.trajectory import check_limits
+    from laban.stdlib_gestures.engine.text import normalize
+
+    p = rt.perform(text)
+    s = p.schedule
+    assert s.mode == "synchronized" and p.speech is not None
+    trig = normalize(p.trigger_word).split()[0]
+    onsets = [w.start for w in p.speech.words if normalize(w.word).split()[:1] == [trig]]
+    assert onsets, (p.trigger_word, [w.word for w in p.speech.words])
+    onset = s.speech_start + onsets[0]  # espeak-ng's word time on the performance clock
+    kf = p.strokes[0]["keyframe"]
+    arrived = s.motion_start + stroke_arrival(p.trajectory, kf)  # read from the samples
+    assert abs(arrived - onset) <= 1.0 / p.trajectory.rate + 1e-9
+    i = int(np.argmin(np.abs(np.array(p.trajectory.times) - (arrived - s.motion_start))))
+    assert np.allclose(p.trajectory.positions[i], p.trajectory.keyframes[kf].positions, atol=1e-3)
+    assert check_limits(p.trajectory, rt.robot) == []
+    if s.speech_start > 0:  # the preparation was longer than the time before the word: said
+        assert "RUN-N003" in [d.code for d in p.diagnostics]
+
+
+def test_stretch_is_bounded_and_said(rt):
+    from laban.backends.runtime.align import DEFAULT_MAX_STRETCH
+
+    text = "Hello, " + "and then we walked along the river for a very long time " * 10
+    p = rt.perform(text)
+    tr0 = rt.compiled(*rt.library_score(p.gesture))[0].trajectory
+    assert p.trajectory.duration <= DEFAULT_MAX_STRETCH * tr0.duration + 0.05
+    assert "RUN-N005" in [d.code for d in p.diagnostics]
+
+
+def test_beat_strokes_fall_on_stressed_words(rt):
+    from laban.backends.runtime.align import stroke_arrival
+
+    p = rt.perform("The meeting is on Tuesday at noon")
+    if p.concept != "beat":
+        pytest.skip(f"the engine chose {p.concept}")
+    s = p.schedule
+    words = {round(s.speech_start + w.start, 4): w for w in p.speech.words}
+    for st in p.strokes:
+        w = words[st["word_time"]]
+        assert w.stressed and w.word == st["word"]
+        assert abs(s.motion_start + stroke_arrival(p.trajectory, st["keyframe"]) - st["word_time"]) <= 0.02 + 1e-9
+
+
+def test_open_loop_fallback_without_the_library_is_said_once(monkeypatch):
+    from laban.backends.runtime import EdgeRuntime
+
+    monkeypatch.setattr(espeak, "_LIB_NAMES", ("libespeak-ng-not-here.so.9",))
+    monkeypatch.setattr(espeak, "_LIB", espeak._Library())
+    assert not espeak.available() and "not installed" in espeak.unavailable_reason()
+    rt = EdgeRuntime("pepper", speak=True, warm=False)
+    first, second = rt.perform("Hello, nice to meet you"), rt.perform("I really don't like that")
+    assert first.schedule.mode == second.schedule.mode == "open-loop" and first.speech is None
+    assert [d.code for d in first.diagnostics].count("RUN-N006") == 1
+    assert "RUN-N006" not in [d.code for d in second.diagnostics]
+    with pytest.raises(LabanError) as e:
+        espeak.synthesize("hello")
+    assert code(e) == "TTS-E005"
+
+
+def test_empty_text_to_a_speaking_runtime_is_a_clear_error(rt):
+    with pytest.raises(LabanError) as e:
+        rt.perform("  ")
+    assert code(e) == "TTS-E001"
+
+
+# -- drivers and the command ----------------------------------------------------------------------
+
+
+def test_jsonl_say_line_has_the_word_times(rt):
+    from laban.backends.runtime.drivers import JsonlDriver
+
+    p = rt.perform("Hello, nice to meet you")
+    buf = io.StringIO()
+    JsonlDriver(buf).play(p)
+    say = [json.loads(x) for x in buf.getvalue().splitlines() if '"say"' in x][0]
+    assert [w["word"] for w in say["words"]] == [w.word for w in p.speech.words]
+    assert say["words"][0]["t"] == pytest.approx(p.schedule.speech_start, abs=1e-6)
+
+
+def test_naoqi_text_carries_a_bookmark_per_word():
+    from laban.backends.runtime.drivers import bookmarked_text
+
+    assert bookmarked_text("Hi there, you") == "\\mrk=1\\ Hi \\mrk=2\\ there, \\mrk=3\\ you"
+    assert bookmarked_text("a \\rspd=400\\ b", ["a", "rspd=400", "b"]).count("\\rspd") == 0
+
+
+def test_perform_speak_render_wav_timeline(tmp_path, capsys):
+    from laban.backends.runtime.media import audio_samples
+    from laban.cli import main
+
+    mp4, wav, tl = tmp_path / "o.mp4", tmp_path / "o.wav", tmp_path / "o.json"
+    assert main(["perform", "Hello, nice to meet you", "--robot", "pepper", "--speak", "--render", str(mp4),
+                 "--wav", str(wav), "--timeline", str(tl), "--no-realtime", "--no-speech"]) == 0
+    d = json.loads(tl.read_text())
+    with wave.open(str(wav)) as w:
+        frames, rate = w.getnframes(), w.getframerate()
+    expected = round(d["audio"]["start"] * rate) + round(d["audio"]["duration"] * rate)
+    assert abs(frames - expected) <= 2
+    assert abs(audio_samples(str(mp4), rate) - frames) <= rate // 100  # the MP4's audio track: the speech's length
+    assert [w["word"] for w in d["words"]][:2] == ["Hello", "nice"]
+    assert d["strokes"][0]["time"] == pytest.approx(d["strokes"][0]["word_time"], abs=1e-6)
+    assert d["trajectory"]["joints"] and d["schedule"]["mode"] == "synchronized"
+    assert "wrote" in capsys.readouterr().err
