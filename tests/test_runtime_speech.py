@@ -60,7 +60,7 @@ def test_rate_voice_and_pitch_change_the_audio():
     assert " ".join(w.word for w in fr.words) == "bonjour tout le monde"
     with pytest.raises(LabanError) as e:
         espeak.synthesize("hello", voice="klingon-xx")
-    assert code(e) == "TTS-E006" and "unknown espeak-ng voice" in str(e.value)
+    assert code(e) == "RUN-E045" and "unknown espeak-ng voice" in str(e.value)
 
 
 def test_non_ascii_words_keep_their_text():
@@ -69,13 +69,13 @@ def test_non_ascii_words_keep_their_text():
 
 
 @pytest.mark.parametrize("text, expected", [
-    ("", "TTS-E001"),
-    ("   \n\t ", "TTS-E001"),
-    ("x" * 100_000, "TTS-E002"),
-    ("word " * 20_000, "TTS-E002"),
-    ("bell\x07here", "TTS-E003"),
-    ("nul\x00byte", "TTS-E003"),
-    (None, "TTS-E001"),
+    ("", "RUN-E040"),
+    ("   \n\t ", "RUN-E040"),
+    ("x" * 100_000, "RUN-E041"),
+    ("word " * 20_000, "RUN-E041"),
+    ("bell\x07here", "RUN-E042"),
+    ("nul\x00byte", "RUN-E042"),
+    (None, "RUN-E040"),
 ])
 def test_bad_text_is_a_clear_error(text, expected):
     with pytest.raises(LabanError) as e:
@@ -87,7 +87,7 @@ def test_bad_options_are_clear_errors():
     for kw in ({"rate": 10}, {"rate": 1.5}, {"pitch": 120}, {"marks": [(99, "m")]}, {"marks": [(0, 'a"/><x')]}):
         with pytest.raises(LabanError) as e:
             espeak.synthesize("hello there", **kw)
-        assert code(e) in ("TTS-E006", "TTS-E007")
+        assert code(e) in ("RUN-E045", "RUN-E046")
 
 
 def test_ssml_injection_is_spoken_as_text_never_obeyed():
@@ -200,13 +200,13 @@ def test_open_loop_fallback_without_the_library_is_said_once(monkeypatch):
     assert "RUN-N006" not in [d.code for d in second.diagnostics]
     with pytest.raises(LabanError) as e:
         espeak.synthesize("hello")
-    assert code(e) == "TTS-E005"
+    assert code(e) == "RUN-E044"
 
 
 def test_empty_text_to_a_speaking_runtime_is_a_clear_error(rt):
     with pytest.raises(LabanError) as e:
         rt.perform("  ")
-    assert code(e) == "TTS-E001"
+    assert code(e) == "RUN-E040"
 
 
 # -- drivers and the command ----------------------------------------------------------------------

@@ -379,7 +379,7 @@ class EdgeRuntime:
     def synthesize(self, text: str, diags: list[Diagnostic] | None = None) -> Any:
         """espeak-ng's audio and word times for ``text`` at the runtime's voice, rate and
         pitch, or None when the library is missing (RUN-N006 the first time: open loop).
-        Bad text (empty, too long, control characters) raises LabanError TTS-E00x."""
+        Bad text (empty, too long, control characters) raises LabanError RUN-E04x."""
         from . import espeak
 
         espeak.check_text(text)

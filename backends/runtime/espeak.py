@@ -203,7 +203,7 @@ class _Library:
         buf = ctypes.create_string_buffer(ssml)
         rc = self.lib.espeak_Synth(buf, len(ssml) + 1, 0, 1, 0, _CHARS_UTF8 | _SSML, None, None)
         if rc != 0:
-            raise _err("TTS-E004", f"espeak_Synth failed (error {rc})")
+            raise _err("RUN-E043", f"espeak_Synth failed (error {rc})")
         self.lib.espeak_Synchronize()
         return b"".join(self._chunks), self._events
 
@@ -259,15 +259,15 @@ def check_text(text: Any) -> str:
     """``text`` if it can be spoken, else LabanError: not a string, empty, longer than
     :data:`MAX_TEXT_CHARS`, or holding control characters."""
     if not isinstance(text, str):
-        raise _err("TTS-E001", f"text to speak must be a string, got {type(text).__name__}")
+        raise _err("RUN-E040", f"text to speak must be a string, got {type(text).__name__}")
     if not text.strip():
-        raise _err("TTS-E001", "nothing to speak: the text is empty", "give the sentence the robot says")
+        raise _err("RUN-E040", "nothing to speak: the text is empty", "give the sentence the robot says")
     if len(text) > MAX_TEXT_CHARS:
-        raise _err("TTS-E002", f"text to speak is {len(text)} characters; at most {MAX_TEXT_CHARS}",
+        raise _err("RUN-E041", f"text to speak is {len(text)} characters; at most {MAX_TEXT_CHARS}",
                    "split it into sentences and speak them one by one")
     bad = _CONTROL.search(text)
     if bad:
-        raise _err("TTS-E003", f"text to speak holds the control character {bad.group()!r} at index {bad.start()}")
+        raise _err("RUN-E042", f"text to speak holds the control character {bad.group()!r} at index {bad.start()}")
     return text
 
 
@@ -338,20 +338,20 @@ def synthesize(text: str, *, voice: str = "en", rate: int = 175, pitch: int = 50
     voice: an espeak-ng voice name (``en``, ``en-us``, ``fr``...; :func:`list_voices`);
     rate [words/min] 80-450; pitch 0-99. marks: ``(character index, name)`` pairs, an SSML
     ``<mark>`` before that character of ``text`` (names: letters, digits, ``_.-``).
-    Raises LabanError TTS-E00x on bad input or when the library is missing (TTS-E005)."""
+    Raises LabanError RUN-E04x on bad input or when the library is missing (RUN-E044)."""
     check_text(text)
     if not isinstance(rate, int) or isinstance(rate, bool) or not 80 <= rate <= 450:
-        raise _err("TTS-E006", f"speech rate must be an integer 80..450 words/min, got {rate!r}")
+        raise _err("RUN-E045", f"speech rate must be an integer 80..450 words/min, got {rate!r}")
     if not isinstance(pitch, int) or isinstance(pitch, bool) or not 0 <= pitch <= 99:
-        raise _err("TTS-E006", f"pitch must be an integer 0..99, got {pitch!r}")
+        raise _err("RUN-E045", f"pitch must be an integer 0..99, got {pitch!r}")
     for i, name in marks:
         if not (isinstance(i, int) and 0 <= i < len(text)) or not _MARK_NAME.match(str(name)):
-            raise _err("TTS-E007", f"bad mark ({i!r}, {name!r}): an index into the text and a name of [A-Za-z0-9_.-]")
+            raise _err("RUN-E046", f"bad mark ({i!r}, {name!r}): an index into the text and a name of [A-Za-z0-9_.-]")
     doc, starts = _ssml(text, marks)
     with _LIB.lock:
         lib = _LIB.load()
         if lib is None:
-            raise _err("TTS-E005", f"no speech synthesis: {_LIB.error}")
+            raise _err("RUN-E044", f"no speech synthesis: {_LIB.error}")
         _set_voice(lib, voice)
         lib.espeak_SetParameter(_RATE, rate, 0)
         lib.espeak_SetParameter(_PITCH, pitch, 0)
@@ -384,7 +384,7 @@ def _set_voice(lib: Any, voice: Any) -> None:
     vs = _list_voices_locked(lib)
     names = sorted({v.name for v in vs} | {v.identifier.split("/")[-1] for v in vs})
     close = difflib.get_close_matches(str(voice), names, n=3)
-    raise _err("TTS-E006", f"unknown espeak-ng voice {voice!r}",
+    raise _err("RUN-E045", f"unknown espeak-ng voice {voice!r}",
                f"did you mean {', '.join(map(repr, close))}?" if close else "`espeak-ng --voices` lists them")
 
 
