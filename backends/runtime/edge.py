@@ -447,6 +447,7 @@ class EdgeRuntime:
         i = find_trigger(marks, sel.get("trigger_word"))
         if i is None and not sel.get("trigger_word") and self._is_beat(sel.get("concept")):
             return 0  # a beat has no trigger: its strokes go on stressed words
+        if i is None:
             why = f"trigger {sel['trigger_word']!r} is not among the word marks" if sel.get("trigger_word") else "no trigger word"
             diags.append(_diag("RUN-N002", Severity.NOTE, f"{why}: the stroke lands on the first word"))
             i = 0
