@@ -82,6 +82,28 @@ def test_local_code_tables_agree_with_the_registry():
         assert registry()[r.code].severity == r.severity.value, r.code
 
 
+def _language_examples():
+    return [(c, i.example) for c, i in registry().items()
+            if c.startswith(("LAB-E0", "LAB-E1", "LAB-W1", "LAB-L")) and i.example.lstrip().startswith("score ")]
+
+
+@pytest.mark.parametrize("code,example", _language_examples())
+def test_score_examples_produce_their_code(code, example):
+    """An entry's example score, linted, reports that very code (the explanation is true)."""
+    from laban.lang.errors import LabanError
+    from laban.lang.lint import lint_source
+
+    try:
+        codes = [d.code for d in lint_source(example, "example.lab")]
+    except LabanError as e:
+        codes = [d.code for d in e.diagnostics]
+    assert code in codes
+
+
+def test_examples_are_checked():
+    assert len(_language_examples()) >= 45
+
+
 def test_lookup_and_text():
     assert lookup("lab-l008").code == "LAB-L008"
     assert lookup("RUN-H404").code == "RUN-Hxxx"
