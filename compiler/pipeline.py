@@ -26,7 +26,7 @@ from laban.lang.errors import Diagnostic, LabanError, Severity
 from laban.lang.parser import parse
 
 __all__ = [
-    "STRUCTURAL_PASSES", "ScoreSource", "BuildResult", "build", "check_document",
+    "STRUCTURAL_PASSES", "ScoreSource", "BuildResult", "build", "check_document", "check_builds",
     "score_from_document", "score_from_source", "load_score", "read_source",
 ]
 
@@ -161,20 +161,26 @@ def _dedupe(diags: list[Diagnostic]) -> list[Diagnostic]:
 
 def check_document(doc: ast.Document, *, library=_USE_DEFAULT) -> list[Diagnostic]:
     """All findings of every score in a document (the score as written: seed None)."""
+    return check_builds(doc, library=library)[0]
+
+
+def check_builds(doc: ast.Document, *, library=_USE_DEFAULT) -> tuple[list[Diagnostic], dict[str, BuildResult]]:
+    """:func:`check_document`'s findings and the build (seed None) of each score name it
+    made, so a caller that needs the built scores as well (the linter) builds them once."""
     if library is _USE_DEFAULT:
         library = _default_library()
     diags: list[Diagnostic] = []
-    seen: dict[str, ast.Score] = {}
+    builds: dict[str, BuildResult] = {}
     for s in doc.scores:
-        if s.name in seen:
+        if s.name in builds:
             diags.append(Diagnostic("LAB-E118", Severity.ERROR, f"score '{s.name}' is defined twice in this file", s.name_span))
             continue
-        seen[s.name] = s
-        diags.extend(build(doc, s.name, seed=None, library=library).diagnostics)
+        builds[s.name] = build(doc, s.name, seed=None, library=library)
+        diags.extend(builds[s.name].diagnostics)
     if not doc.scores:
         diags.append(Diagnostic("LAB-E119", Severity.ERROR, f"{doc.filename}: no score in this file", None,
                                 "a file holds one or more 'score NAME { ... }' blocks"))
-    return _dedupe(diags)
+    return _dedupe(diags), builds
 
 
 def score_from_document(doc: ast.Document, name: str | None = None, *, seed: int | None = 0, library=_USE_DEFAULT) -> ir.Score:

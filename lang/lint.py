@@ -16,7 +16,7 @@ from typing import Callable, Iterable, Iterator
 
 from laban.compiler import ir
 from laban.compiler.lower import KNOWN_META_KEYS
-from laban.compiler.pipeline import build, check_document
+from laban.compiler.pipeline import build, check_builds
 from laban.lang import ast
 from laban.lang.directions import Direction, Horizontal, Level, geodesic_angle
 from laban.lang.errors import Diagnostic, Severity
@@ -266,9 +266,10 @@ def lint_document(doc: ast.Document, *, select: Iterable[str] | None = None, ign
                   library="default") -> list[Diagnostic]:
     """Validation findings plus every lint rule, for every score of the document."""
     kw = {} if library == "default" else {"library": library}
-    diags = list(check_document(doc, **kw))
+    found, builds = check_builds(doc, **kw)  # one build per score serves validation and the rules
+    diags = list(found)
     for s in doc.scores:
-        res = build(doc, s.name, seed=None, **kw)
+        res = builds.get(s.name) or build(doc, s.name, seed=None, **kw)
         score = res.score if res.ok else None
         ctx = LintContext(doc, s, score)
         for r in RULES:
