@@ -32,12 +32,14 @@ COMMAND_MODULES: tuple[str, ...] = (
     "laban.lang.notation.commands",  # notate, render, distance, cluster
     "laban.backends.runtime.commands",  # serve, edge, perform
     "laban.lsp.commands",  # lsp
+    "laban.backends.naoqi_sim.commands",  # naoqi-sim
 )
 
 
 # Optional packages and the extra that brings them (pyproject [project.optional-dependencies]).
 _OPTIONAL = {"fastapi": "serve", "uvicorn": "serve", "httptools": "serve", "imageio": "media",
-             "imageio_ffmpeg": "media", "cairosvg": "media", "pygls": "lsp", "lsprotocol": "lsp", "rosbags": "ros"}
+             "imageio_ffmpeg": "media", "cairosvg": "media", "pygls": "lsp", "lsprotocol": "lsp", "rosbags": "ros",
+             "qi": "naoqi"}
 
 
 class _Parser(argparse.ArgumentParser):

@@ -1,4 +1,4 @@
-"""Drivers: JSON lines, naoqi (call shape against a recorded-call fake of `qi`), MuJoCo
+"""Drivers: JSON lines, naoqi (errors here; played over real qi in test_naoqi_sim.py), MuJoCo
 (real-time playback on the verification model), and the driver registry."""
 
 from __future__ import annotations
@@ -89,87 +89,24 @@ def test_jsonl_to_a_file(rt, perf, tmp_path):
 # -- naoqi ----------------------------------------------------------------------------------------
 
 
-class _Future:
-    def __init__(self, log):
-        self.log = log
-
-    def value(self):
-        self.log.append(("Future.value", (), {}))
+# The call shape against real qi: tests/test_naoqi_sim.py plays performances through this
+# driver on `laban naoqi-sim` (a standalone qi session on loopback).
 
 
-class _Proxy:
-    def __init__(self, name, log):
-        self.name, self.log = name, log
+def test_naoqi_without_the_sdk_is_a_clear_error(monkeypatch):
+    import sys
 
-    def __getattr__(self, method):
-        def call(*args, **kwargs):
-            self.log.append((f"{self.name}.{method}", args, kwargs))
-            return _Future(self.log) if kwargs.get("_async") else None
-
-        return call
+    monkeypatch.setitem(sys.modules, "qi", None)  # `import qi` raises ImportError
+    with pytest.raises(LabanError) as e:
+        NaoqiDriver()
+    assert e.value.diagnostics[0].code == "RUN-E010" and "pip install qi" in e.value.diagnostics[0].hint
 
 
-class RecordingQi:
-    """The part of the `qi` module the driver uses, recording every call."""
-
-    def __init__(self):
-        self.log: list = []
-        qi = self
-
-        class Session:
-            def connect(self, url):
-                qi.log.append(("Session.connect", (url,), {}))
-
-            def service(self, name):
-                qi.log.append(("Session.service", (name,), {}))
-                return _Proxy(name, qi.log)
-
-        self.Session = Session
-
-
-def _shape(v):
-    if isinstance(v, bool):
-        return v
-    if isinstance(v, str):
-        return v if v.startswith("AL") else "str"
-    if isinstance(v, list):
-        if all(isinstance(x, str) for x in v):
-            return "list[str]"
-        if all(isinstance(x, list) and all(isinstance(y, float) for y in x) for x in v):
-            return "list[list[float]]"
-    return type(v).__name__
-
-
-@pytest.mark.parametrize("case", ["open_loop", "speech_delayed"])
-def test_naoqi_call_shape(rt, perf, delayed, case):
-    expected = json.loads((FIXTURES / "naoqi_calls.json").read_text())[case]
-    p = perf if case == "open_loop" else delayed
-    qi = RecordingQi()
-    rt.play(p, NaoqiDriver("tcp://pepper.local:9559", qi_module=qi))
-    got = [[name, [_shape(a) for a in args], kwargs] for name, args, kwargs in qi.log]
-    assert got == expected
-    motion = [c for c in qi.log if c[0] == "ALMotion.angleInterpolation" and c[2].get("_async")][0]
-    names, angles, times, absolute = motion[1]
-    assert names == p.trajectory.joints and len(angles) == len(times) == len(names)
-    for a, t in zip(angles, times):
-        assert len(a) == len(t) and all(x > 0 for x in t) and t == sorted(set(t))
-        assert t[-1] == pytest.approx(p.schedule.motion_start + p.trajectory.duration, abs=1e-3) or len(t) == 1
-    say = [c for c in qi.log if c[0] == "ALTextToSpeech.say"][0]
-    import re
-
-    assert re.sub(r"\\mrk=\d+\\ ", "", say[1][0]) == p.text  # the text, a NAOqi bookmark before each word
-    assert say[1][0].count("\\mrk=") == len(p.text.split())
-
-
-def test_naoqi_without_the_sdk_is_a_clear_error():
-    try:
-        import qi  # noqa: F401
-    except ImportError:
-        with pytest.raises(LabanError) as e:
-            NaoqiDriver()
-        assert e.value.diagnostics[0].code == "RUN-E010" and "pip install qi" in e.value.diagnostics[0].hint
-    else:
-        pytest.skip("the qi SDK is installed here")
+def test_naoqi_unreachable_robot_is_a_clear_error():
+    pytest.importorskip("qi")
+    with pytest.raises(LabanError) as e:
+        NaoqiDriver("tcp://127.0.0.1:1")
+    assert e.value.diagnostics[0].code == "RUN-E011" and "127.0.0.1:1" in e.value.diagnostics[0].message
 
 
 # -- mujoco ----------------------------------------------------------------------------------------

@@ -186,20 +186,38 @@ class NaoqiDriver(Driver):
         self.tts = session.service("ALTextToSpeech")
 
     def calls(self, p: Any) -> dict[str, Any]:
-        nq = p.trajectory.to_naoqi()
+        """The ``angleInterpolation`` arguments: each joint's trajectory samples after t = 0
+        as keys (on the performance clock), not only the key frames, less the samples
+        inside a hold (a joint that does not move needs only the hold's two ends). NAOqi's
+        own interpolation between sparse key frames would take another path than the one
+        the compiler checked against the joint, velocity and self-collision limits."""
+        tr = p.trajectory
         shift = p.schedule.motion_start
-        times = [[round(t + shift, 6) for t in ts] for ts in nq["timeLists"]]
-        start = [[float(nq["start"][n])] for n in nq["names"]]
-        return {"names": nq["names"], "angleLists": nq["angleLists"], "timeLists": times, "start": start,
+        times = [t for t in tr.times if t > 1e-9]
+        first = len(tr.times) - len(times)
+        names, angle_lists, time_lists = [], [], []
+        for j, name in enumerate(tr.joints):
+            q = [row[j] for row in tr.positions]
+            keep = [i for i in range(first, len(q))
+                    if i == len(q) - 1 or i == first or not (abs(q[i] - q[i - 1]) < 1e-9 and abs(q[i + 1] - q[i]) < 1e-9)]
+            if not keep:  # a trajectory of one sample: hold it
+                keep, stamp = [len(q) - 1], [round(max(tr.duration, 0.02) + shift, 6)]
+            else:
+                stamp = [round(tr.times[i] + shift, 6) for i in keep]
+            names.append(name)
+            angle_lists.append([round(q[i], 6) for i in keep])
+            time_lists.append(stamp)
+        start = [[round(float(x), 6)] for x in tr.positions[0]] if tr.positions else []
+        return {"names": names, "angleLists": angle_lists, "timeLists": time_lists, "start": start,
                 "tts_text": bookmarked_text(p.text, [m.word for m in getattr(p, "word_marks", None) or []])}
 
     def play(self, performance: Any, **_: Any) -> None:
         c = self.calls(performance)
         sc = performance.schedule
         self.motion.angleInterpolation(c["names"], c["start"], [[self.START_POSE_TIME]] * len(c["names"]), True)
-        t0 = time.perf_counter()
         if sc.speech_start > 0:
             motion = self.motion.angleInterpolation(c["names"], c["angleLists"], c["timeLists"], True, _async=True)
+            t0 = time.perf_counter()  # the call is sent: the clock starts (marshalling is not on it)
             _sleep_until(t0, sc.speech_start)
             speech = self.tts.say(c["tts_text"], _async=True)
         else:

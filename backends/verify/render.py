@@ -19,7 +19,7 @@ import numpy as np
 
 from laban.lang.errors import Diagnostic, LabanError, Severity
 
-__all__ = ["render_motion", "select_gl", "render_frames"]
+__all__ = ["render_motion", "select_gl", "render_frames", "write_video"]
 
 _SUFFIXES = (".png", ".gif", ".mp4")
 
@@ -272,3 +272,10 @@ def _write_video(path: Path, frames: list[np.ndarray], fps: float) -> None:
             gen.send(np.ascontiguousarray(f[:h2, :w2]))
     finally:
         gen.close()
+
+
+def write_video(frames: list[np.ndarray], path: "str | Path", fps: float) -> Path:
+    """RGB frames to an .mp4 (h264) or .gif (ffmpeg's palette) at ``fps``."""
+    path = Path(path)
+    _write_video(path, frames, fps)
+    return path
