@@ -229,3 +229,19 @@ def test_cli_reports_a_bad_listen_address():
     r = subprocess.run([sys.executable, "-m", "laban.cli", "naoqi-sim", "--listen", "udp://x", "--duration", "0"],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and "tcp://HOST:PORT" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_bookmark_times_come_from_espeak_ng_when_installed():
+    from laban.backends.naoqi_sim.speech import speech_timing
+    from laban.backends.runtime import espeak
+
+    if not espeak.available():
+        pytest.skip(f"espeak-ng: {espeak.unavailable_reason()}")
+    t = parse_tagged("Would you like \\mrk=1\\ some coffee \\mrk=2\\ before we leave? \\mrk=3\\")
+    timing = speech_timing(t)
+    marks = dict(timing.marks)
+    assert timing.source == "espeak-ng" and timing.wav[:4] == b"RIFF"
+    assert 0 < marks["1"] < marks["2"] < marks["3"] == pytest.approx(timing.duration)
+    assert len(timing.word_starts) == len(t.words)
+    # the mark before "some" fires at that word's onset in the audio
+    assert marks["1"] == pytest.approx(timing.word_starts[3], abs=0.03)

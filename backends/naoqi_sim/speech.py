@@ -22,13 +22,15 @@ _WORD = re.compile(r"[^\W_]+(?:['\u2019][^\W_]+)?")
 @dataclass(frozen=True)
 class Tagged:
     """Words (text order), bookmarks as (name, index of the word they precede), the
-    speed in % of normal and pauses as (index of the word they precede, seconds)."""
+    speed in % of normal, pauses as (index of the word they precede, seconds), and each
+    bookmark's character position in ``text`` (the text without its tags)."""
 
     text: str
     words: tuple[str, ...]
     marks: tuple[tuple[str, int], ...]
     speed: float = 100.0
     pauses: tuple[tuple[int, float], ...] = ()
+    mark_chars: tuple[int, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -46,6 +48,7 @@ class Timing:
 def parse_tagged(text: str) -> Tagged:
     words: list[str] = []
     marks: list[tuple[str, int]] = []
+    chars: list[int] = []
     pauses: list[tuple[int, float]] = []
     plain: list[str] = []
     speed = 100.0
@@ -57,6 +60,7 @@ def parse_tagged(text: str) -> Tagged:
         name, value = m.group(1), m.group(2).strip()
         if name == "mrk":
             marks.append((value, len(words)))
+            chars.append(sum(len(c) for c in plain))
         elif name == "rspd":
             try:
                 speed = min(max(float(value), 50.0), 400.0)
@@ -70,7 +74,11 @@ def parse_tagged(text: str) -> Tagged:
         pos = m.end()
     plain.append(text[pos:])
     words.extend(_WORD.findall(text[pos:]))
-    return Tagged("".join(plain).strip(), tuple(words), tuple(marks), speed, tuple(pauses))
+    full = "".join(plain)
+    lead = len(full) - len(full.lstrip())
+    stripped = full.strip()
+    at = tuple(min(max(c - lead, 0), len(stripped)) for c in chars)
+    return Tagged(stripped, tuple(words), tuple(marks), speed, tuple(pauses), at)
 
 
 def estimate_timing(t: Tagged, wpm: float = 150.0) -> Timing:
@@ -99,14 +107,18 @@ def speech_timing(t: Tagged, *, wpm: float = 150.0, synthesise: bool = True) -> 
 
 
 def _espeak_timing(t: Tagged) -> Timing | None:
+    """espeak-ng's own word and mark times (laban.backends.runtime.espeak), None when the
+    library is not installed. NAOqi's speed 100 % is espeak-ng's default 175 words/min."""
     try:
-        from laban.backends.runtime import tts  # the espeak-ng binding (issue 14)
+        from laban.backends.runtime import espeak
     except ImportError:
         return None
-    synth = getattr(tts, "synthesize_words", None)
-    if synth is None:
+    if not espeak.available():
         return None
-    try:
-        return synth(t.words, t.marks, speed=t.speed)
-    except Exception:  # no library on this machine: the estimate stands in
-        return None
+    rate = int(min(max(round(175 * t.speed / 100.0), 80), 450))
+    inside = [(c, name) for (name, _), c in zip(t.marks, t.mark_chars) if c < len(t.text)]
+    syn = espeak.synthesize(t.text, rate=rate, marks=[(c, f"m{i}") for i, (c, _) in enumerate(inside)])
+    by_id = {m.name: m.time for m in syn.marks}
+    times = iter([by_id.get(f"m{i}", syn.duration) for i in range(len(inside))])
+    marks = tuple((name, next(times) if c < len(t.text) else syn.duration) for (name, _), c in zip(t.marks, t.mark_chars))
+    return Timing(syn.duration, tuple(w.start for w in syn.words), marks, source="espeak-ng", wav=syn.to_wav())
