@@ -24,7 +24,7 @@ from schemathesis.specs.openapi.checks import (  # noqa: E402
 )
 
 CHECKS = [not_a_server_error, status_code_conformance, content_type_conformance, response_schema_conformance]
-OPERATIONS = [("POST", "/v1/gesture", 40), ("POST", "/v1/compile", 40), ("GET", "/v1/gestures", 3),
+OPERATIONS = [("POST", "/v1/gesture", 40), ("POST", "/v1/compile", 40), ("POST", "/v1/speech", 20), ("GET", "/v1/gestures", 3),
               ("GET", "/v1/robots", 3), ("GET", "/healthz", 3)]
 
 

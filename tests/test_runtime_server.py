@@ -153,7 +153,7 @@ def test_listings(client):
     h = client.get("/healthz").json()
     assert h["status"] == "ok" and h["gestures"] == len(names)
     doc = client.get("/openapi.json").json()
-    assert set(doc["paths"]) == {"/v1/gesture", "/v1/compile", "/v1/gestures", "/v1/robots", "/healthz"}
+    assert set(doc["paths"]) == {"/v1/gesture", "/v1/compile", "/v1/speech", "/v1/gestures", "/v1/robots", "/healthz"}
     assert "ErrorResponse" in doc["components"]["schemas"]
 
 

@@ -247,3 +247,67 @@ def test_perform_speak_render_wav_timeline(tmp_path, capsys):
     assert d["strokes"][0]["time"] == pytest.approx(d["strokes"][0]["word_time"], abs=1e-6)
     assert d["trajectory"]["joints"] and d["schedule"]["mode"] == "synchronized"
     assert "wrote" in capsys.readouterr().err
+
+
+# -- the service ------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def client():
+    pytest.importorskip("fastapi")
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        from fastapi.testclient import TestClient
+    from laban.backends.runtime.server import ServiceConfig, create_app
+
+    with TestClient(create_app(ServiceConfig())) as c:
+        yield c
+
+
+def test_service_speech_returns_wav_and_timings(client):
+    import base64
+
+    r = client.post("/v1/speech", json={"text": "Would you like some coffee?", "rate": 160})
+    assert r.status_code == 200, r.text
+    d = r.json()
+    assert [w["word"] for w in d["words"]] == ["Would", "you", "like", "some", "coffee"]
+    with wave.open(io.BytesIO(base64.b64decode(d["wav_base64"]))) as w:
+        assert w.getnframes() / w.getframerate() == pytest.approx(d["duration"], abs=1e-3)
+    assert all(0 <= x["start"] < x["end"] <= d["duration"] + 1e-3 for x in d["words"])
+    r = client.post("/v1/speech", json={"text": "Hello", "format": "wav"})
+    assert r.status_code == 200 and r.headers["content-type"] == "audio/wav" and r.content[:4] == b"RIFF"
+
+
+@pytest.mark.parametrize("body, field, code_", [
+    ({"text": ""}, "text", "RUN-E040"),
+    ({"text": "bell\u0007"}, "text", "RUN-E042"),
+    ({"text": "hi", "voice": "klingon-xx"}, "voice", "RUN-E045"),
+    ({"text": "hi", "rate": 20}, "rate", "RUN-E100"),
+    ({"text": "x" * 100_000}, "body", "RUN-E101"),
+])
+def test_service_speech_bad_input_is_a_clear_error(client, body, field, code_):
+    r = client.post("/v1/speech", json=body)
+    assert r.status_code in (413, 422) and r.json()["error"]["code"] == code_ and r.json()["error"]["field"] == field
+
+
+def test_service_gesture_timings_and_aligned_timeline(client):
+    from laban.backends.runtime.align import stroke_arrival
+    from laban.backends.trajectory import Keyframe, Trajectory
+
+    plain = client.post("/v1/gesture", json={"text": "I really don't like that"}).json()
+    assert "words" not in plain or plain["words"] is None
+    d = client.post("/v1/gesture", json={"text": "I really don't like that", "timings": True}).json()
+    assert [w["word"] for w in d["words"]][:3] == ["I", "really", "don't"] and d["timeline"] is None
+    d = client.post("/v1/gesture", json={"text": "I really don't like that", "timings": True, "robot": "pepper"}).json()
+    tl = d["timeline"]
+    assert tl["gesture"] == d["gesture"] and tl["schedule"]["mode"] == "synchronized"
+    t = tl["trajectory"]
+    traj = Trajectory(t["robot"], t["gesture"], t["joints"], t["times"], t["positions"], t["velocities"],
+                      [Keyframe(k["time"], tuple(k["positions"])) for k in t["keyframes"]])
+    st = tl["strokes"][0]
+    onset = [w["start"] for w in tl["words"] if w["word"] == st["word"]][0]
+    assert abs(tl["schedule"]["motion_start"] + stroke_arrival(traj, st["keyframe"]) - onset) <= 0.02 + 1e-3
+    r = client.post("/v1/gesture", json={"text": "hi", "timings": True, "robot": "peper"})
+    assert r.status_code == 422 and r.json()["error"]["field"] == "robot"

@@ -349,7 +349,25 @@ class EdgeRuntime:
         ts = time.perf_counter()
         sel, score, h, source, more = self.choose(text)
         diags.extend(more)
-        t1 = time.perf_counter()
+        return self._timed(text, sel, score, h, source, marks, synth, diags, (t0, ts, time.perf_counter()))
+
+    def perform_score(self, text: str, sel: dict[str, Any], lab: str, *, speak: bool = True) -> Performance:
+        """Time an already chosen gesture (``lab``: its score as .lab text; ``sel``:
+        ``concept, gesture, trigger_word, rule``) to ``text``, spoken with espeak-ng when
+        ``speak`` (what the service's ``/v1/gesture`` timeline does: no engine history)."""
+        t0 = time.perf_counter()
+        diags: list[Diagnostic] = []
+        synth = self.synthesize(text, diags) if speak else None
+        marks = [WordMark(w.word, w.start, w.end) for w in synth.words] if synth is not None else []
+        ts = time.perf_counter()
+        score, h = self.text_score(lab)
+        sel = {"concept": sel.get("concept"), "gesture": sel.get("gesture"), "trigger_word": sel.get("trigger_word"),
+               "rule": str(sel.get("rule") or "given")}
+        return self._timed(text, sel, score, h, "given", marks, synth, diags, (t0, ts, time.perf_counter()))
+
+    def _timed(self, text: str, sel: dict[str, Any], score: Any, h: str, source: str, marks: list[WordMark],
+               synth: Any, diags: list[Diagnostic], clock: tuple[float, float, float]) -> Performance:
+        t0, ts, t1 = clock
         trig = self._trigger(sel, marks, diags)
         if marks:
             cg, hit = self.compiled(score, h)

@@ -1,7 +1,12 @@
 """`laban serve`: the gesture service (FastAPI on uvicorn), stateless.
 
-    POST /v1/gesture  {"text", "seed"?}  -> {"text", "concept", "gesture", "trigger_word",
-                                             "score_lab", "score_json"}
+    POST /v1/gesture  {"text", "seed"?, "timings"?, "robot"?, "voice"?, "rate"?, "pitch"?}
+                                          -> {"text", "concept", "gesture", "trigger_word",
+                                             "score_lab", "score_json"[, "words", "speech_duration",
+                                             "timeline"]}
+    POST /v1/speech   {"text", "voice"?, "rate"?, "pitch"?, "format"?}
+                                          -> {"words", "marks", "duration", "wav_base64", ...}
+                                             (format wav: audio/wav)
     POST /v1/compile  {"score_lab" | "gesture", "robot", "format"?, "seed"?, "rate"?,
                        "duration"?}      -> the trajectory (the JSON of `laban compile`;
                                              format csv -> text/csv, naoqi -> its JSON)
@@ -63,10 +68,25 @@ class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=True)  # no coercion: `false` is not a seed
 
 
-class GestureRequest(_Strict):
+class _Voice(_Strict):
+    voice: str = Field("en", min_length=1, max_length=50, description="an espeak-ng voice (en, en-us, fr, ...)")
+    rate: int = Field(175, ge=80, le=450, description="[words/min] speech rate")
+    pitch: int = Field(50, ge=0, le=99, description="espeak-ng pitch")
+
+
+class GestureRequest(_Voice):
     text: str = Field(..., max_length=MAX_TEXT, description="the sentence the agent is about to say")
     seed: int | None = Field(None, ge=0, le=2**31 - 1,
                              description="None: deterministic choice; else reproducible draws (also the variation seed)")
+    timings: bool = Field(False, description="also return espeak-ng's word times (and, with `robot`, the aligned timeline)")
+    robot: str | None = Field(None, max_length=100, description="with `timings`: align the gesture for this bundled robot")
+
+
+class WordTiming(BaseModel):
+    word: str
+    start: float = Field(..., description="[s] onset in the speech audio")
+    end: float = Field(..., description="[s] the next word's onset (or the audio's end)")
+    stressed: bool | None = None
 
 
 class GestureResponse(BaseModel):
@@ -76,6 +96,32 @@ class GestureResponse(BaseModel):
     trigger_word: str | None
     score_lab: str = Field(..., description="the score as .lab text (what an edge compiles)")
     score_json: dict[str, Any] = Field(..., description="the same score as flat IR JSON")
+    words: list[WordTiming] | None = Field(None, description="with `timings`: espeak-ng's word times")
+    speech_duration: float | None = Field(None, description="with `timings`: [s] length of the speech audio")
+    timeline: dict[str, Any] | None = Field(
+        None, description="with `timings` and `robot`: words, strokes, schedule and trajectory on one clock (docs/runtime.md)")
+
+
+class SpeechRequest(_Voice):
+    text: str = Field(..., max_length=MAX_TEXT, description="what to say")
+    format: Literal["json", "wav"] = Field("json", description="json: timings + base64 WAV; wav: the audio file only")
+
+
+class SpeechMark(BaseModel):
+    name: str
+    time: float
+
+
+class SpeechResponse(BaseModel):
+    text: str
+    sample_rate: int
+    duration: float = Field(..., description="[s] of audio")
+    voice: str
+    rate_wpm: int
+    pitch: int
+    words: list[WordTiming]
+    marks: list[SpeechMark]
+    wav_base64: str = Field(..., description="the audio: 16-bit mono PCM WAV, base64")
 
 
 class CompileRequest(_Strict):
@@ -269,6 +315,38 @@ class _Service:
         return out
 
 
+_NO_TTS = {"model": ErrorResponse, "description": "speech synthesis (espeak-ng) is not installed on the service"}
+
+
+def _speech_call(fn: Any, field: str, *args: Any) -> Any:
+    """``fn(*args)`` with its errors as the service's: a bad text or voice is a 422 on
+    ``field`` (or ``voice``), a missing espeak-ng a 503."""
+    from .speech_service import SpeechUnavailable
+
+    try:
+        return fn(*args)
+    except LabanError as e:
+        code = e.diagnostics[0].code if e.diagnostics else ""
+        raise _FieldError("voice" if code == "RUN-E045" else field, e)
+    except SpeechUnavailable as e:
+        raise _FieldError(None, code="RUN-E044", message=f"no speech synthesis on this service: {e}", status=503)
+
+
+async def _with_timings(svc: "_Service", req: GestureRequest, body: bytes) -> bytes:
+    from .speech_service import timing_fields
+
+    if req.robot is not None and req.robot not in svc.robot_names:
+        raise _FieldError("robot", code="ROB-E001", message=f"unknown robot {req.robot!r}; robots are "
+                          + ", ".join(svc.robot_names))
+    d = json.loads(body)
+    sel = {k: d[k] for k in ("concept", "gesture", "trigger_word")}
+    loop = asyncio.get_running_loop()  # the compile thread: the IK model is not thread-safe
+    extra = await loop.run_in_executor(svc.pool, _speech_call, timing_fields, "text", req.text, sel, d["score_lab"],
+                                       req.robot, req.voice, req.rate, req.pitch)
+    d.update(extra)
+    return json.dumps(d).encode()
+
+
 def _guard(app: Any, max_body: int, timeout: float):
     """Pure ASGI middleware: body size limit (Content-Length and streamed bytes) and the
     request timeout (a 504 when the handler has not started its response in time)."""
@@ -376,10 +454,24 @@ def create_app(config: ServiceConfig | None = None) -> Any:
         log.exception("internal error on %s", request.url.path)
         return _error_response(500, error_body("RUN-E500", f"internal error: {type(exc).__name__}", None))
 
-    @api.post("/v1/gesture", response_model=GestureResponse, responses=_ERRORS,
+    @api.post("/v1/gesture", response_model=GestureResponse, responses={**_ERRORS, 503: _NO_TTS},
               summary="choose the gesture for a sentence")
     async def gesture(req: GestureRequest) -> Response:
-        return Response(svc.gesture_body(req.text, req.seed), media_type="application/json")
+        body = svc.gesture_body(req.text, req.seed)
+        if req.timings:
+            body = await _with_timings(svc, req, body)
+        return Response(body, media_type="application/json")
+
+    @api.post("/v1/speech", response_model=SpeechResponse, summary="speak a sentence: WAV and word times",
+              responses={**_ERRORS, 503: _NO_TTS, 200: {"content": {"application/json": {}, "audio/wav": {}},
+                                                         "description": "the speech"}})
+    async def speech(req: SpeechRequest) -> Response:
+        from .speech_service import speech_body
+
+        loop = asyncio.get_running_loop()
+        body, media = await loop.run_in_executor(None, _speech_call, speech_body, "text",
+                                                 req.text, req.voice, req.rate, req.pitch, req.format)
+        return Response(body, media_type=media)
 
     @api.post("/v1/compile", response_model=TrajectoryResponse, summary="compile a score for a robot",
               responses={**_ERRORS, 200: {"content": {"application/json": {}, "text/csv": {"schema": {"type": "string"}}},
