@@ -114,15 +114,30 @@ def _file_gesture(analysis: Analysis, name: str) -> tuple[str | None, float | No
 
 # ------------------------------------------------------------------ hover
 
+_WINDOW_LINES = 8  # hover and definition look this far around the cursor for context
+_WINDOW_CHARS = 20_000  # completion looks this far back for the enclosing block
+
+
+def _window(text: str, line: int) -> tuple[str, int, int]:
+    """The text of a few lines around ``line``, its offset in ``text`` and its first line:
+    hover and definition need the words next to the cursor, not the whole document (which
+    may be huge)."""
+    lines = text.splitlines(keepends=True)
+    first = max(0, line - _WINDOW_LINES)
+    base = sum(len(ln) for ln in lines[:first])
+    return "".join(lines[first:line + _WINDOW_LINES + 1]), base, first
+
+
 def hover(analysis: Analysis, text: str, line: int, char: int) -> Hover | None:
-    off = _offset(text, line, char)
-    toks = tokens(text)
+    win, base, first = _window(text, line)
+    off = _offset(win, line - first, char)
+    toks = tokens(win)
     i = token_at(toks, off)
     parts: list[str] = []
     rng: tuple[int, int] | None = None
     if i is not None:
         t = toks[i]
-        md, rng = _hover_token(analysis, toks, i)
+        md, rng = _hover_token(analysis, toks, i, line)
         if md:
             parts.append(md)
         rng = rng or (t.offset, t.end)
@@ -135,9 +150,9 @@ def hover(analysis: Analysis, text: str, line: int, char: int) -> Hover | None:
         return None
     if rng is None:
         rng = (off, off)
-    ln, c0 = _line_col(text, rng[0])
-    _, c1 = _line_col(text, rng[1])
-    return Hover("\n\n---\n\n".join(parts), ln, c0, c1 if c1 >= c0 else c0)
+    ln, c0 = _line_col(win, rng[0])
+    _, c1 = _line_col(win, rng[1])
+    return Hover("\n\n---\n\n".join(parts), ln + first, c0, c1 if c1 >= c0 else c0)
 
 
 def _covers(d: Diagnostic, line: int, col: int) -> bool:
@@ -149,7 +164,7 @@ def _covers(d: Diagnostic, line: int, col: int) -> bool:
     return (line, col) <= end
 
 
-def _hover_token(analysis: Analysis, toks: list[Token], i: int) -> tuple[str | None, tuple[int, int] | None]:
+def _hover_token(analysis: Analysis, toks: list[Token], i: int, line: int) -> tuple[str | None, tuple[int, int] | None]:
     t = toks[i]
     prev = toks[i - 1].text if i > 0 else ""
     nxt = toks[i + 1].text if i + 1 < len(toks) else ""
@@ -164,7 +179,7 @@ def _hover_token(analysis: Analysis, toks: list[Token], i: int) -> tuple[str | N
     if prev == "use":
         return _hover_gesture(analysis, w), None
     if prev == "play":
-        return _hover_phrase(analysis, toks, i), None
+        return _hover_phrase(analysis, w, line), None
     if w in V.HORIZONTALS and nxt in V.LEVELS and prev != "turn":
         d = Direction(Horizontal(w), Level(nxt))
         return V.describe_direction(d), (t.offset, toks[i + 1].end)
@@ -202,9 +217,7 @@ def _enclosing_score(doc: ast.Document | None, line: int) -> ast.Score | None:
     return None
 
 
-def _hover_phrase(analysis: Analysis, toks: list[Token], i: int) -> str:
-    name = toks[i].text
-    line, _ = _line_col(analysis.text, toks[i].offset) if toks[i].offset <= len(analysis.text) else (0, 0)
+def _hover_phrase(analysis: Analysis, name: str, line: int) -> str:
     s = _enclosing_score(analysis.doc, line + 1)
     ph = next((it for it in s.items if isinstance(it, ast.Phrase) and it.name == name), None) if s else None
     if ph is None:
@@ -217,7 +230,7 @@ def _hover_phrase(analysis: Analysis, toks: list[Token], i: int) -> str:
 
 def complete(analysis: Analysis, text: str, line: int, char: int) -> list[Item]:
     off = _offset(text, line, char)
-    before = tokens(text[:off])
+    before = tokens(text[max(0, off - _WINDOW_CHARS):off])
     if before and before[-1].end == off and before[-1].kind in ("word", "number", "code"):
         before = before[:-1]  # the word being typed
     last = before[-1].text if before else ""
@@ -292,9 +305,9 @@ def _phrase_items(analysis: Analysis, text: str, line: int) -> list[Item]:
 # ------------------------------------------------------------------ definition
 
 def definition(analysis: Analysis, text: str, line: int, char: int) -> Location | None:
-    off = _offset(text, line, char)
-    toks = tokens(text)
-    i = token_at(toks, off)
+    win, _, first = _window(text, line)
+    toks = tokens(win)
+    i = token_at(toks, _offset(win, line - first, char))
     if i is None or i == 0 or toks[i].kind != "word":
         return None
     name, prev = toks[i].text, toks[i - 1].text

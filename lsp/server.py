@@ -183,12 +183,15 @@ async def did_close(ls: LabanLanguageServer, params: T.DidCloseTextDocumentParam
     ls.text_document_publish_diagnostics(T.PublishDiagnosticsParams(params.text_document.uri, []))
 
 
-async def _current(ls: LabanLanguageServer, uri: str) -> tuple[object, Analysis]:
-    """The document and an analysis of its current text (computed now if the last one is stale)."""
+async def _current(ls: LabanLanguageServer, uri: str, *, fresh: bool = False) -> tuple[object, Analysis]:
+    """The document and its latest analysis. Hover, completion and definition read the
+    current text lexically and take the AST and findings of the latest analysis even if
+    an edit is still being analysed (they never wait behind it); ``fresh`` (code actions,
+    whose edits must match the text) analyses the current text when the latest is stale."""
     doc = ls.workspace.get_text_document(uri)
     st = ls.docs.setdefault(uri, _DocState())
     a = st.analysis
-    if a is None or a.text != doc.source:
+    if a is None or (fresh and a.text != doc.source):
         a = await asyncio.get_running_loop().run_in_executor(ls.worker, analyze, doc.source, _path(uri))
     return doc, a
 
@@ -270,7 +273,7 @@ async def on_symbols(ls: LabanLanguageServer, params: T.DocumentSymbolParams):
 @_guard([])
 async def on_code_action(ls: LabanLanguageServer, params: T.CodeActionParams):
     uri = params.text_document.uri
-    doc, a = await _current(ls, uri)
+    doc, a = await _current(ls, uri, fresh=True)
     want = {(d.code, d.range.start.line) for d in params.context.diagnostics if d.code}
     r0, r1 = params.range.start.line + 1, params.range.end.line + 1
     out = []

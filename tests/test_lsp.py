@@ -158,11 +158,12 @@ async def test_malformed_and_huge_documents_do_not_kill_the_server(client):
     assert ds  # nested too deeply or a located syntax error: either way a diagnostic
     _, ds = await _open(client, "\x00\x01score {{{ ::: \ufffd \"unterminated\n" * 200)
     assert ds and all(d.range.start.line >= 0 for d in ds)
-    _, ds = await _open(client, "score big {\n" + "  pose 500 { head: left middle }\n" * 70_000 + "}\n")
+    big, ds = await _open(client, "score big {\n" + "  pose 500 { head: left middle }\n" * 70_000 + "}\n")
     assert [d.code for d in ds] == ["LAB-W091"]
+    assert "**left middle**" in await _hover(client, big, 50_000, 20)  # hover still works on it
     uri, ds = await _open(client, (FIX / "broken.lab").read_text())
     assert [d.code for d in ds] == ["LAB-E008"]  # still serving
-    assert "forward" in await _hover(client, uri, 3, 12) or True
+    assert "the head: where the face points" in await _hover(client, uri, 3, 14)
 
 
 def test_server_imports_no_robotics():
@@ -173,3 +174,18 @@ def test_server_imports_no_robotics():
             "print(bad); sys.exit(1 if bad or not a.diagnostics else 0)")
     r = subprocess.run([sys.executable, "-c", code, str(FIX / "lint.lab")], capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+@aio
+async def test_a_burst_of_edits_ends_with_the_diagnostics_of_the_last_text(client):
+    uri, _ = await _open(client, "score s {\n  timing ms\n  pose 500 { head: left middle }\n}\n")
+    for v in range(2, 12):  # ten keystrokes without waiting: 'left' -> 'lefx' ... alternating
+        word = "lefx" if v % 2 else "left"
+        client.text_document_did_change(T.DidChangeTextDocumentParams(
+            T.VersionedTextDocumentIdentifier(version=v, uri=uri),
+            [T.TextDocumentContentChangePartial(T.Range(T.Position(2, 19), T.Position(2, 23)), word)]))
+    while True:  # the server may skip versions, but it publishes the last one
+        params = await asyncio.wait_for(client.wait_for_notification(PUBLISH), 20)
+        if params.uri == uri and params.version == 11:
+            break
+    assert [d.code for d in params.diagnostics] == ["LAB-E008"]  # version 11 has 'lefx'
