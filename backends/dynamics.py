@@ -113,6 +113,7 @@ class Dynamics:
         self.actuated = np.array([j in actuated and self._mapped[k] for k, j in enumerate(self.joint_names)])
         self.usable = self.actuated & np.isfinite(eff)  # joints whose torque is limited
         self.usable_idx = np.flatnonzero(self.usable)
+        self._shares: dict[bytes, np.ndarray] = {}  # configuration -> effort_shares (read-only arrays)
 
     def _full(self, q: np.ndarray) -> np.ndarray:
         qf = self.q_fixed.copy()
@@ -128,8 +129,21 @@ class Dynamics:
 
     def effort_shares(self, q: np.ndarray) -> np.ndarray:
         """|gravity torque| / URDF effort of each effort-limited joint (``usable_idx`` order):
-        above 1 the joint cannot hold the pose."""
-        return np.abs(self.gravity(q)[self.usable_idx]) / self.effort[self.usable_idx]
+        above 1 the joint cannot hold the pose. Remembered per configuration until
+        :meth:`forget` (the key-pose check asks again for the poses it already judged)."""
+        key = np.asarray(q, float).tobytes()
+        hit = self._shares.get(key)
+        if hit is None:
+            hit = np.abs(self.gravity(q)[self.usable_idx]) / self.effort[self.usable_idx]
+            hit.flags.writeable = False
+            if len(self._shares) >= 50_000:
+                self._shares.clear()
+            self._shares[key] = hit
+        return hit
+
+    def forget(self) -> None:
+        """Drop the remembered gravity shares."""
+        self._shares.clear()
 
     def inertia(self, q: np.ndarray) -> np.ndarray:
         """Joint-space inertia [kg m^2] (compiler order), with the verifier's armature on the

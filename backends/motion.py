@@ -20,6 +20,7 @@ of ``backends.paths``) get the same treatment.
 from __future__ import annotations
 
 import math
+from bisect import bisect_left, bisect_right
 from dataclasses import dataclass, field
 from typing import Callable, Union
 
@@ -141,32 +142,36 @@ def evaluate(moves: list[Move], q_start: np.ndarray, times: np.ndarray) -> tuple
     times = np.asarray(times, dtype=float)
     Q = np.tile(q_start, (len(times), 1))
     V = np.zeros_like(Q)
-    if len(times) > 1 and not np.all(np.diff(times) >= 0):
+    if len(times) > 1 and not np.all(times[1:] >= times[:-1]):
         order = np.argsort(times, kind="stable")  # evaluate sorted, then undo the sort
         Qs, Vs = evaluate(moves, q_start, times[order])
         Q[order], V[order] = Qs, Vs
         return Q, V
+    # The path checker and the retimer call this thousands of times per gesture on a few
+    # dozen times: the index searches run on a Python list (bisect = searchsorted on the
+    # same floats) and the arithmetic is numpy's, in the same order as ever.
+    tl = times.tolist()
+    n = len(tl)
     by_group: dict[str, list[Move]] = {}
     for m in moves:
         by_group.setdefault(m.group, []).append(m)
     for ms in by_group.values():
         ms.sort(key=lambda m: m.w0)
         for m in ms:
-            T = m.w1 - m.w0
-            a = int(np.searchsorted(times, m.w1 - 1e-12, "left"))  # times >= w1 - 1e-12
-            if a < len(times):
+            w0, w1 = m.w0, m.w1
+            T = w1 - w0
+            a = bisect_left(tl, w1 - 1e-12)  # times >= w1 - 1e-12
+            if a < n:
                 Q[a:, m.idx] = m.q1
             if T <= 1e-12:
                 continue
-            i0 = int(np.searchsorted(times, m.w0, "right"))  # times > w0
-            i1 = int(np.searchsorted(times, m.w1, "left"))  # times < w1
+            i0 = bisect_right(tl, w0)  # times > w0
+            i1 = bisect_left(tl, w1)  # times < w1
             if i1 <= i0:
                 continue
-            u = (times[i0:i1] - m.w0) / T
+            u = (times[i0:i1] - w0) / T
             s, ds = _minjerk(u)
             dq = m.q1 - m.q0
             Q[i0:i1, m.idx] = m.q0 + np.outer(s, dq)
             V[i0:i1, m.idx] = np.outer(ds / T, dq)
     return Q, V
-
-

@@ -89,6 +89,7 @@ STRATEGIES: tuple[tuple[str, tuple[tuple[str, float, float, str], ...]], ...] = 
     ("goes before the other arm", (("A", 0.0, 0.5, "target"),)),
 )
 M_PER_SHARE = 0.1  # [m] an arm needing 10 % of a joint's effort more than HOLD_SHARE weighs like 10 mm of contact
+MEMO_SIZE = 50_000  # remembered contact answers at most (a library gesture needs a few hundred to 2000)
 OVERSHOOT = 0.5  # "over": target + 0.5 x the shoulder change; "lift": start - 0.5 x (clipped to the limits)
 
 
@@ -104,6 +105,7 @@ class PathChecker:
         from laban.backends.verify.model import sim_model_for
 
         self._mj = mujoco
+        self._memo: dict[bytes, tuple] = {}  # configuration -> contacts (see contacts())
         sm = sim_model_for(robot)
         m = copy.copy(sm.model)  # our own copy: contacts enabled, the verifier's left as is
         m.opt.disableflags = int(m.opt.disableflags) & ~int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
@@ -175,6 +177,29 @@ class PathChecker:
         return base
 
     def contacts(self, q_kin: np.ndarray) -> list[tuple[tuple[str, str], float]]:
+        """(link pair, penetration depth [m]) of every contact at ``q_kin`` (compiler order).
+
+        Remembered per configuration until :meth:`forget` (the compiler calls it after
+        each gesture): a compile asks for the same configurations again and again (the
+        key poses as baselines of every move and check, the rows of a move on a timeline
+        that staging did not change, the settle rounds), about 40 % of its queries on the
+        library. The answer is a function of the configuration alone, so it is the same."""
+        key = q_kin.tobytes()
+        hit = self._memo.get(key)
+        if hit is not None:
+            return list(hit)
+        out = self._contacts(q_kin)
+        if len(self._memo) >= MEMO_SIZE:
+            self._memo.clear()
+        self._memo[key] = tuple(out)
+        return out
+
+    def forget(self) -> None:
+        """Drop the remembered contacts and gravity shares (end of a compile)."""
+        self._memo.clear()
+        self.dyn.forget()
+
+    def _contacts(self, q_kin: np.ndarray) -> list[tuple[tuple[str, str], float]]:
         mj, m, d = self._mj, self.m, self.d
         d.qpos[self.qpos_adr] = q_kin[self.kin_idx]
         mj.mj_kinematics(m, d)
@@ -356,11 +381,31 @@ def _n_samples(m: Move) -> int:
     return int(min(MAX_SAMPLES, max(4, math.ceil(dq / SAMPLE_RAD), round((m.w1 - m.w0) / SAMPLE_DT))))
 
 
+_PLANS = threading.local()  # .memo: the timelines planned during this thread's avoid_collisions
+
+
 def _replan(moves: list[Move], end: float, vmax: np.ndarray, amax: np.ndarray):
+    """``plan_timing`` of ``moves`` from scratch. Staging plans a trial timeline, then the
+    current one again to restore its times ("restore the current times"), often for the
+    same list of moves: a timeline already planned during this ``avoid_collisions`` is
+    restored from what planning wrote (each move's warped times, slowed_from, limit_joint)
+    instead of planned again; the moves are kept alive with it, so their ids stay theirs."""
+    memo = getattr(_PLANS, "memo", None)
+    key = (tuple(map(id, moves)), end, id(vmax), id(amax))
+    if memo is not None:
+        hit = memo.get(key)
+        if hit is not None:
+            _, fields, warp, new_end = hit
+            for x, (w0, w1, slowed, lim) in zip(moves, fields):
+                x.w0, x.w1, x.slowed_from, x.limit_joint = w0, w1, slowed, lim
+            return warp, new_end
     for x in moves:
         x.slowed_from = None
         x.limit_joint = None
-    return plan_timing(moves, end, vmax, amax)
+    warp, new_end = plan_timing(moves, end, vmax, amax)
+    if memo is not None:
+        memo[key] = (tuple(moves), [(x.w0, x.w1, x.slowed_from, x.limit_joint) for x in moves], warp, new_end)
+    return warp, new_end
 
 
 def _arms_aside(robot: Robot, kin, pc: PathChecker, m: Move, moves: list[Move], q_start: np.ndarray, end: float,
@@ -590,10 +635,20 @@ def avoid_collisions(robot: Robot, kin, moves: list[Move], q_start: np.ndarray, 
     (original move, strategy name or None when no variant helped, residual excess depth
     [m] (0 = free), warped duration before, warped duration after [s], what made it stage,
     what is left (``PathChecker.worst_kind``; None when free))."""
-    warp, new_end = _replan(moves, end, vmax, amax)
     pc = path_checker_for(robot, kin)
     if pc is None:
-        return moves, warp, new_end, []
+        return (moves, *_replan(moves, end, vmax, amax), [])
+    _PLANS.memo = {}
+    try:
+        return _avoid_collisions(robot, kin, pc, moves, q_start, end, vmax, amax)
+    finally:
+        _PLANS.memo = None
+        pc.forget()  # the gesture's configurations (key poses included) are of no use to the next one
+
+
+def _avoid_collisions(robot: Robot, kin, pc: PathChecker, moves: list[Move], q_start: np.ndarray, end: float,
+                      vmax: np.ndarray, amax: np.ndarray):
+    warp, new_end = _replan(moves, end, vmax, amax)
     base = None
     report: dict[int, tuple] = {}  # id(original move) -> its report entry
     first_kind: dict[int, tuple | None] = {}  # id(original move) -> what made it stage (PathChecker.worst_kind)
