@@ -34,10 +34,13 @@ class Analysis:
         return [d for d in self.diagnostics if d.span is None or d.span.file == self.filename]
 
 
-def analyze(text: str, filename: str, *, library="default") -> Analysis:
-    """Parse and lint ``text`` exactly as ``laban lint FILE`` would."""
+def analyze(text: str, filename: str, *, library="default", previous: Analysis | None = None) -> Analysis:
+    """Parse and lint ``text`` exactly as ``laban lint FILE`` would. ``previous``: the
+    analysis of the text before an edit, whose tree is reused when only one statement
+    changed (:mod:`laban.lsp.incremental`)."""
     from laban.lang.lint import lint_document
     from laban.lang.parser import parse
+    from laban.lsp.incremental import reparse
 
     if len(text) > MAX_LIVE_BYTES:
         return Analysis(text, filename, None, [Diagnostic(
@@ -45,7 +48,11 @@ def analyze(text: str, filename: str, *, library="default") -> Analysis:
             f"document too large for live diagnostics ({len(text):,} characters; the limit is {MAX_LIVE_BYTES:,})",
             Span(filename, 1, 1, 1, 2), f"run `laban lint {filename}` to check it")])
     try:
-        doc = parse(text, filename)
+        doc = None
+        if previous is not None and previous.doc is not None and previous.filename == filename:
+            doc = reparse(previous.doc, previous.text, text, filename)
+        if doc is None:
+            doc = parse(text, filename)
     except LabanError as e:
         return Analysis(text, filename, None, list(e.diagnostics))
     except RecursionError:

@@ -15,6 +15,7 @@ import sys
 import traceback
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
+from functools import partial
 from urllib.parse import unquote, urlparse
 
 from lsprotocol import types as T
@@ -142,7 +143,7 @@ async def _analyse_loop(ls: LabanLanguageServer, uri: str, st: _DocState) -> Non
         except Exception:
             return  # closed meanwhile
         try:
-            result = await loop.run_in_executor(ls.worker, analyze, text, _path(uri))
+            result = await loop.run_in_executor(ls.worker, partial(analyze, previous=st.last_parsed), text, _path(uri))
         except Exception:
             _log(f"analysis failed:\n{traceback.format_exc()}")
             return
