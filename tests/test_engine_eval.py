@@ -80,3 +80,16 @@ def test_default_engine_beats_the_paper_engine_on_the_own_set(index, engine):
     assert default.accuracy_deterministic >= paper.accuracy_deterministic + 0.4
     assert default.accuracy_deterministic > 3 * default.majority_baseline
     assert paper.accuracy_random_mean is not None and paper.accuracy_random_mean < 0.4
+
+
+def test_parse_keeps_the_justification_column(index):
+    text = "Close the window.,,that,,G9 imperative, definite object 'the window'\nClose the window.,,you\nHi,,hello,,G1\n"
+    ex = parse_dataset(text, index, "d.csv")
+    assert [(e.sentence, e.labels, e.why) for e in ex] == [
+        ("Close the window.", ["that", "you"], ["G9 imperative, definite object 'the window'", ""]),
+        ("Hi", ["hello"], ["G1"]),
+    ]
+    with pytest.raises(LabanError) as e:
+        parse_dataset("Hi,,helo,,G1 greeting\n", index, "d.csv")
+    d = e.value.diagnostics[0]
+    assert (d.code, d.span.line, d.span.col) == ("ENG-E010", 1, 5)

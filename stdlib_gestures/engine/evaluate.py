@@ -1,13 +1,16 @@
 """Evaluate an engine on a ``sentence,,concept`` dataset (the published format).
 
 One labelled sentence per line: the sentence, two commas, a concept label (any alias the
-index knows: ``deictic_me``, ``shake_head``, ``ok``...). A sentence may repeat with other
-labels; any of its labels counts as correct. Blank lines and ``#`` comments are skipped.
+index knows: ``deictic_me``, ``shake_head``, ``ok``...), optionally two commas and the
+justification of the label (the rule of the labelling guide in docs/engine.md that
+decided). A sentence may repeat with other labels; any of its labels counts as correct.
+Blank lines and ``#`` comments are skipped.
 """
 
 from __future__ import annotations
 
 import random
+import re
 from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,6 +21,8 @@ from .base import Engine
 from .errors import engine_error
 from .index import ConceptIndex
 
+_QUOTED = re.compile(r'^"((?:[^"]|"")*)",,(.*)$')
+
 __all__ = ["Example", "read_dataset", "parse_dataset", "evaluate", "Report"]
 
 
@@ -26,6 +31,7 @@ class Example:
     sentence: str
     labels: list[str]  # concept names, first-seen order
     line: int = 0
+    why: list[str] = field(default_factory=list)  # justification per label (may be empty)
 
 
 def parse_dataset(text: str, index: ConceptIndex, filename: str = "<dataset>") -> list[Example]:
@@ -39,19 +45,23 @@ def parse_dataset(text: str, index: ConceptIndex, filename: str = "<dataset>") -
             raise engine_error("ENG-E011", "expected `sentence,,concept`",
                                span=Span(filename, n, 1, n, len(raw) + 1),
                                hint="the sentence, two commas, then the concept label")
-        sentence, label = line.rsplit(",,", 1)
+        quoted = _QUOTED.match(line)
+        if quoted:  # "a sentence, with ""quotes"" or ,, inside",,label
+            sentence, rest = quoted.group(1).replace('""', '"'), quoted.group(2)
+        else:
+            sentence, rest = line.split(",,", 1)
+        label, _, why = rest.partition(",,")
         sentence, label = sentence.strip(), label.strip().strip('"').strip()
-        if len(sentence) >= 2 and sentence[0] == sentence[-1] == '"':
-            sentence = sentence[1:-1].replace('""', '"')
         if n == 1 and sentence.lower() == "sentence" and label.lower() in ("concept", "label"):
             continue  # a header line
         if not sentence or not label:
             raise engine_error("ENG-E011", "empty sentence or label", span=Span(filename, n, 1, n, len(raw) + 1))
-        col = raw.rfind(",,") + 3
+        col = (len(raw) - len(raw.lstrip()) + quoted.end(1) + 1 if quoted else raw.find(",,")) + 3
         concept = index.resolve(label, span=Span(filename, n, col, n, col + len(label)))
         ex = by_sentence.setdefault(sentence, Example(sentence, [], n))
         if concept not in ex.labels:
             ex.labels.append(concept)
+            ex.why.append(why.strip())
     if not by_sentence:
         raise engine_error("ENG-E011", f"{filename}: no labelled sentences")
     return list(by_sentence.values())
