@@ -26,7 +26,7 @@ __all__ = ["Concept", "ConceptIndex", "KINDS", "DEFAULT_INDEX_PATH", "parse_inde
 KINDS = ("deictic", "expressive", "beat")
 DEFAULT_INDEX_PATH = Path(__file__).resolve().parents[1] / "concepts.toml"
 _NAME = re.compile(r"^[a-z][a-z0-9_]*$")
-_LIST_KEYS = ("gestures", "words", "weak", "phrases", "openers", "aliases", "paper_words")
+_LIST_KEYS = ("gestures", "words", "weak", "phrases", "openers", "things", "aliases", "paper_words")
 _KEYS = ("kind",) + _LIST_KEYS
 
 
@@ -45,6 +45,10 @@ class Concept:
     weak_phrases: tuple[tuple[str, ...], ...] = ()
     openers: tuple[tuple[str, ...], ...] = ()
     compounds: tuple[tuple[str, ...], ...] = ()  # `words` entries that normalise to several words
+    # words naming a thing, place or occasion of the concept ("coffee", "restaurant"): they
+    # are words of the concept too, but after a determiner, possessive or preposition they
+    # name the sentence's topic, not its point ("the coffee machine is broken")
+    things: tuple[str, ...] = ()
     aliases: tuple[str, ...] = ()
     paper_words: tuple[str, ...] = ()
     span: Span | None = field(default=None, compare=False)
@@ -60,6 +64,7 @@ class Concept:
             "weak_phrases": [" ".join(p) for p in self.weak_phrases],
             "openers": [" ".join(p) for p in self.openers],
             "compounds": [" ".join(p) for p in self.compounds],
+            "things": list(self.things),
             "aliases": list(self.aliases),
             "paper_words": list(self.paper_words),
         }
@@ -221,6 +226,17 @@ def parse_index(text: str, filename: str = "<index>") -> ConceptIndex:
                         pdest.append(norm)
                 elif norm[0] not in dest:
                     dest.append(norm[0])
+        things: list[str] = []
+        for entry in lists["things"]:
+            norm = normalize(entry).split()
+            if len(norm) != 1:
+                err("ENG-E003", f"concept {name!r}: things entry {entry!r} must be one word",
+                    _key_span(text, filename, span, "things"))
+                continue
+            if norm[0] not in things:
+                things.append(norm[0])
+            if norm[0] not in words and norm[0] not in weak:
+                words.append(norm[0])
         aliases = []
         for a in lists["aliases"]:
             na = normalize_label(a)
@@ -238,7 +254,7 @@ def parse_index(text: str, filename: str = "<index>") -> ConceptIndex:
             name=name, kind=kind if kind in KINDS else "expressive", gestures=tuple(lists["gestures"]),
             words=tuple(words), weak=tuple(w for w in weak if w not in words), phrases=tuple(phrases), compounds=tuple(p for p in compounds if p not in phrases),
             weak_phrases=tuple(p for p in weak_phrases if p not in phrases), openers=tuple(openers),
-            aliases=tuple(aliases), paper_words=tuple(lists["paper_words"]), span=span)
+            things=tuple(things), aliases=tuple(aliases), paper_words=tuple(lists["paper_words"]), span=span)
     beats = [c.name for c in concepts.values() if c.kind == "beat"]
     if concepts and len(beats) != 1:
         err("ENG-E006", f"the index needs exactly one concept of kind \"beat\" (found {len(beats)}: {', '.join(beats) or 'none'})",

@@ -29,6 +29,7 @@ from typing import Any, ClassVar
 
 from .base import Decision, Engine
 from .index import ConceptIndex
+from .structure import DETERMINERS, PREPOSITIONS, Clause, clause
 from .text import AUX_WORDS, STOP_WORDS, WH_WORDS, forms, is_question_mark, words
 
 __all__ = ["LexicalEngine", "LexicalOptions", "ABLATIONS"]
@@ -77,6 +78,18 @@ class LexicalOptions:
     vector_if_unmatched: bool = True  # vectors only when no lexicon word or phrase matched
     skip_names: bool = True  # capitalised words inside a sentence ("My name is Pepper") are names
     n_frequent: int = 5000
+    # sentence structure (engine/structure.py; the labelling guide's rule G9)
+    structure: bool = True  # subject / mood / object evidence for me, you, that, this, here, there, lets_go
+    w_struct_me: float = 0.8  # a statement about the speaker ("I lost my keys")
+    w_struct_you: float = 0.8  # about the listener, or an imperative about their conduct
+    w_struct_that: float = 0.8  # about a thing or event of the situation ("The bus is late")
+    w_struct_point: float = 0.8  # a pointing subject ("This is ...", "Here is ...", "There it is")
+    w_neg_imperative: float = 1.1  # "Don't ...": addressed to the listener, above one content word
+    w_proposal: float = 1.2  # "Let's ...": a proposal wins over the activity it proposes
+    topics: bool = True  # `things` words after a determiner/preposition name the topic
+    w_topic: float = 0.5  # factor for such a word
+    negation_long: int = 4  # "can't" in a statement longer than this many words counts half
+    request_cues: bool = True  # "can you"/"will you" is a request only with me/us/my/our/please after it
 
 
 # name -> options change: one row of the ablation table each
@@ -96,7 +109,18 @@ ABLATIONS: dict[str, dict[str, Any]] = {
     "agreement words count fully in questions": {"question_mutes": ()},
     "vector evidence summed over words (not the best word)": {"vector_max": False},
     "vectors also beside lexicon matches": {"vector_if_unmatched": False},
+    "no sentence structure": {"structure": False},
+    "no topic discount (things count fully)": {"topics": False},
+    "no request cues ('can you' always a request)": {"request_cues": False},
+    "negation counts fully in long statements": {"negation_long": 10 ** 6},
 }
+
+# what the structure's `person` points at
+_PERSON_CONCEPT = {"speaker": "me", "listener": "you", "object": "that", "this": "this", "that": "that",
+                   "here": "here", "there": "there"}
+_REQUEST_CUES = frozenset("me us my our please".split())
+_WEAK_OPENERS = frozenset((("can", "you"), ("will", "you")))
+_NEGATION_HITS = frozenset((("can", "not"),))
 
 
 @dataclass
@@ -134,6 +158,7 @@ class LexicalEngine(Engine):
         # first word -> [(phrase, concept, weight, opener only, kind)], longest first
         self.phrase_table: dict[str, list[tuple[tuple[str, ...], str, float, bool, str]]] = {}
         self.vocab: set[str] = set()
+        self.things: dict[str, frozenset[str]] = {c.name: frozenset(c.things) for c in self.index if c.things}
         self._build_tables()
         self._vec = None
         self._hubs: dict[int, float] = {}
@@ -367,6 +392,9 @@ class LexicalEngine(Engine):
                     if h.concept in o.question_mutes:
                         h.weight *= 0.5
                         h.detail += ", halved in a question"
+        # 3b. sentence structure: topic words, request cues, negation, subject / mood / object
+        if o.structure or o.topics or o.request_cues or o.negation_long < n:
+            self._structure(sentence, toks, first, hits)
         # 4. vectors for the content words the lexicon lacks
         lexical = any(h.rule in ("word", "weak-word", "phrase") for h in hits)
         if o.vector_fallback and leftovers and not (o.vector_if_unmatched and lexical):
@@ -379,6 +407,49 @@ class LexicalEngine(Engine):
                 vhits = sorted(best.values(), key=lambda h: h.pos)
             hits.extend(vhits)
         return hits, toks
+
+    def _structure(self, sentence: str, toks: list[str], first: int, hits: list[_Hit]) -> None:
+        """Adjust ``hits`` in place by the sentence's shape (engine/structure.py)."""
+        o = self.options
+        n = len(toks)
+        cl: Clause = clause(toks, is_question_mark(sentence))
+        nominal = DETERMINERS | PREPOSITIONS
+        for h in hits:
+            if o.topics and h.rule == "word" and h.concept in self.things and 0 < h.pos < n:
+                if any(f in self.things[h.concept] for f in self._forms(h.trigger)) and toks[h.pos - 1] in nominal:
+                    h.weight *= o.w_topic
+                    h.detail += f", after {toks[h.pos - 1]!r}: names the topic"
+            key = tuple(h.trigger.split())
+            if (o.request_cues and key in _WEAK_OPENERS and h.detail.startswith("opening phrase")
+                    and not any(t in _REQUEST_CUES for t in toks[h.pos + 2:])):
+                h.weight *= 0.5
+                h.detail += ", no me/us/please after it: may ask about ability"
+            if key in _NEGATION_HITS and cl.mood == "statement" and n - cl.start > o.negation_long:
+                h.weight *= 0.5
+                h.detail += f", inside a statement of {n - cl.start} words"
+        if not o.structure:
+            return
+        if cl.mood == "proposal" and self._has("lets_go"):
+            hits[:] = [h for h in hits if not (h.concept == "lets_go" and h.trigger == "let us")]
+            if not any(h.concept == "lets_go" for h in hits):
+                hits.append(_Hit("lets_go", o.w_proposal, "structure", "let us", cl.pos, cl.why))
+            return
+        concept = _PERSON_CONCEPT.get(cl.person or "")
+        if concept is None or not self._has(concept):
+            return
+        if cl.person == "speaker":
+            w = o.w_struct_me
+        elif cl.person == "listener":
+            w = o.w_neg_imperative if cl.negative else o.w_struct_you
+        elif cl.person == "object" and concept == "that":
+            w = o.w_struct_that
+        else:
+            w = o.w_struct_point
+        hits[:] = [h for h in hits if not (h.concept == concept and h.rule in ("deictic-word", "deictic-first-word"))]
+        hits.append(_Hit(concept, w, "structure", cl.trigger or "", cl.pos, cl.why))
+
+    def _has(self, concept: str) -> bool:
+        return concept in self.index.concepts
 
     def decide(self, sentence: str, rng: random.Random | None = None) -> Decision:
         o = self.options
