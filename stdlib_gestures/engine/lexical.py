@@ -84,12 +84,15 @@ class LexicalOptions:
     w_struct_you: float = 0.8  # about the listener, or an imperative about their conduct
     w_struct_that: float = 0.8  # about a thing or event of the situation ("The bus is late")
     w_struct_point: float = 0.8  # a pointing subject ("This is ...", "Here is ...", "There it is")
-    w_neg_imperative: float = 1.1  # "Don't ...": addressed to the listener, above one content word
+    w_neg_imperative: float = 1.1  # "Don't ...", "You should ...": an instruction to the listener, above one content word
     w_proposal: float = 1.2  # "Let's ...": a proposal wins over the activity it proposes
     topics: bool = True  # `things` words after a determiner/preposition name the topic
     w_topic: float = 0.5  # factor for such a word
     negation_long: int = 4  # "can't" in a statement longer than this many words counts half
     request_cues: bool = True  # "can you"/"will you" is a request only with me/us/my/our/please after it
+    w_please_marker: float = 0.9  # "please" in an imperative or a statement: a polite request (guide G3)
+    w_short_negation: float = 1.0  # a negated statement of at most `negation_long` words is a denial
+    indirect_questions: bool = True  # "Could you tell me where ...?" asks (guide G3/G4)
 
 
 # name -> options change: one row of the ablation table each
@@ -120,7 +123,8 @@ _PERSON_CONCEPT = {"speaker": "me", "listener": "you", "object": "that", "this":
                    "here": "here", "there": "there"}
 _REQUEST_CUES = frozenset("me us my our please".split())
 _WEAK_OPENERS = frozenset((("can", "you"), ("will", "you")))
-_NEGATION_HITS = frozenset((("can", "not"),))
+_NEGATION_HITS = frozenset((("can", "not"), ("not",), ("never",)))
+_INDIRECT = frozenset(WH_WORDS | {"if", "whether", "the"})
 
 
 @dataclass
@@ -306,6 +310,8 @@ class LexicalEngine(Engine):
         consumed = [False] * n
         hits: list[_Hit] = []
         tf = [self._forms(t) for t in toks]
+        # phrases match any inflection ("going to bed" ~ "go to bed"), even of a known word
+        pf = [forms(t) if o.inflections else (t,) for t in toks]
         # the first word, skipping leaders like "so," "well," "oh,"
         first = 0
         while first < n - 1 and toks[first] in _LEADERS:
@@ -315,7 +321,7 @@ class LexicalEngine(Engine):
             found = []
             for i in range(n):
                 seen_first: set[str] = set()
-                for f0 in tf[i]:
+                for f0 in pf[i]:
                     if f0 in seen_first:
                         continue
                     seen_first.add(f0)
@@ -323,7 +329,7 @@ class LexicalEngine(Engine):
                         k = len(phrase)
                         if opener and i != first:
                             continue
-                        if i + k <= n and all(phrase[j] in tf[i + j] for j in range(1, k)):
+                        if i + k <= n and all(phrase[j] in pf[i + j] for j in range(1, k)):
                             found.append((k, i, phrase, concept, weight, kind))
             found.sort(key=lambda e: (-e[0], -e[4], e[1]))
             for k, i, phrase, concept, weight, kind in found:
@@ -420,13 +426,30 @@ class LexicalEngine(Engine):
                     h.weight *= o.w_topic
                     h.detail += f", after {toks[h.pos - 1]!r}: names the topic"
             key = tuple(h.trigger.split())
+            if key == ("i", "will") and h.concept == "nod" and h.pos + 2 < n:
+                h.weight = 0.0  # "All right, I will." agrees; "I will call you" is a plan
+                h.detail += ", not the whole answer: no agreement"
             if (o.request_cues and key in _WEAK_OPENERS and h.detail.startswith("opening phrase")
                     and not any(t in _REQUEST_CUES for t in toks[h.pos + 2:])):
                 h.weight *= 0.5
                 h.detail += ", no me/us/please after it: may ask about ability"
-            if key in _NEGATION_HITS and cl.mood == "statement" and n - cl.start > o.negation_long:
-                h.weight *= 0.5
-                h.detail += f", inside a statement of {n - cl.start} words"
+            if key in _NEGATION_HITS and h.concept == "shake_head" and cl.mood == "statement":
+                if n - cl.start > o.negation_long:
+                    h.weight *= 0.5
+                    h.detail += f", inside a statement of {n - cl.start} words"
+                elif h.weight < o.w_short_negation:
+                    h.weight = o.w_short_negation
+                    h.detail += f", a short negated statement ({n - cl.start} words): a denial"
+            if h.trigger == "please" and h.concept == "please" and cl.mood in ("imperative", "statement"):
+                h.weight = max(h.weight, o.w_please_marker)
+                h.detail += f", marks a request ({cl.mood})"
+        hits[:] = [h for h in hits if h.weight > 0]
+        if (o.indirect_questions and self.question and cl.mood == "question" and n > cl.start + 4
+                and toks[cl.start] in ("can", "could", "would", "will") and toks[cl.start + 1] == "you"
+                and toks[cl.start + 2] in ("tell", "show") and toks[cl.start + 3] == "me"
+                and toks[cl.start + 4] in _INDIRECT):
+            hits.append(_Hit(self.question, o.w_phrase + 0.5, "question-cue", " ".join(toks[cl.start:cl.start + 4]),
+                             cl.start, "indirect question: asks for information"))
         if not o.structure:
             return
         if cl.mood == "proposal" and self._has("lets_go"):

@@ -51,6 +51,7 @@ _SPEAKER = frozenset(("i", "we"))
 _SPEAKER_POSS = frozenset(("my", "our"))
 _OBJECT_SUBJECT = frozenset(("it", "they", "the", "its"))
 _POINTING = {"this": "this", "these": "this", "that": "that", "those": "that"}
+_ADVICE = frozenset(("should", "must", "need", "ought"))
 _BE = frozenset("is are was were be will would can could has have had does do did may might must "
                 "should am".split())
 
@@ -63,7 +64,8 @@ class Clause:
     ``person``: who the clause is about: "speaker", "listener", "object", "this", "that",
     "here", "there" or None (a third person, or nothing recognised).
     ``trigger``/``pos``: the word that decided ``person``; ``why``: a short reason.
-    ``negative``: a negative imperative ("don't ...", "never ...").
+    ``negative``: an instruction stronger than a plain imperative: a negative imperative
+    ("don't ...", "never ...") or advice to the listener ("you should / must / need ...").
     """
 
     start: int
@@ -117,6 +119,8 @@ def clause(toks: list[str], question: bool) -> Clause:
     if w in _SPEAKER_POSS:
         return Clause(i, "statement", "speaker", w, i, f"'{w} ...': about the speaker's own")
     if w == "you":
+        if nxt in _ADVICE or nxt == "had" and i + 2 < n and toks[i + 2] == "better" or nxt == "would" and i + 2 < n and toks[i + 2] == "better":
+            return Clause(i, "statement", "listener", w, i, f"'you {nxt} ...': an instruction to the listener", True)
         return Clause(i, "statement", "listener", w, i, "subject 'you': about the listener")
     if w == "your":
         return Clause(i, "statement", "listener", w, i, "'your ...': about the listener's own")
@@ -144,9 +148,13 @@ def _imperative(toks: list[str], i: int, j: int, negative: bool) -> Clause:
         t = toks[k]
         if t in _LISTENER_OBJECT:
             break
+        if t in _POINTING:
+            return Clause(i, "imperative", _POINTING[t], t, k, f"imperative {verb!r} points at {t!r}", negative)
         if t in _DEFINITE:
             return Clause(i, "imperative", "object", t, k,
                           f"imperative {verb!r} with object {t!r}: about a thing of the situation", negative)
+        if t == "at":  # "look at this photo"
+            continue
         if t in PREPOSITIONS or t in ("and", "or", "but", "please", "me", "us", "him", "her"):
             break
     what = "negative imperative" if negative else "imperative"
