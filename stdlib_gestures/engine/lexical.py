@@ -61,9 +61,9 @@ class LexicalOptions:
     w_person_first: float = 0.45  # me/you as the first word
     w_pointing: float = 0.4  # this/that/here/there not first ("look at this photo")
     w_wh_first: float = 1.0
-    w_qmark: float = 0.4
-    w_aux_first: float = 0.4
-    w_vector: float = 0.6
+    w_qmark: float = 0.5  # tuned (engine/tune.py, own set; was 0.4)
+    w_aux_first: float = 0.7  # tuned (engine/tune.py, own set; was 0.4)
+    w_vector: float = 0.85  # a full vector match is a content word: above the me/you/that structure (guide G7 before G9)
     min_score: float = 0.35
     ratio: float = 0.95  # random mode: candidates within this share of the best
     # vector fallback
@@ -78,19 +78,21 @@ class LexicalOptions:
     vector_if_unmatched: bool = True  # vectors only when no lexicon word or phrase matched
     skip_names: bool = True  # capitalised words inside a sentence ("My name is Pepper") are names
     n_frequent: int = 5000
-    # sentence structure (engine/structure.py; the labelling guide's rule G9)
+    # sentence structure (engine/structure.py; the labelling guide's rule G9). The w_* weights
+    # below and w_aux_first were tuned by engine/tune.py on the own set only (coordinate
+    # search, mean of any-label and primary-label accuracy; 5-fold CV in bench_engine.py)
     structure: bool = True  # subject / mood / object evidence for me, you, that, this, here, there, lets_go
-    w_struct_me: float = 0.8  # a statement about the speaker ("I lost my keys")
+    w_struct_me: float = 0.7  # a statement about the speaker ("I lost my keys")
     w_struct_you: float = 0.8  # about the listener, or an imperative about their conduct
-    w_struct_that: float = 0.8  # about a thing or event of the situation ("The bus is late")
+    w_struct_that: float = 0.6  # about a thing or event of the situation ("The bus is late")
     w_struct_point: float = 0.8  # a pointing subject ("This is ...", "Here is ...", "There it is")
     w_neg_imperative: float = 1.1  # "Don't ...", "You should ...": an instruction to the listener, above one content word
-    w_proposal: float = 1.2  # "Let's ...": a proposal wins over the activity it proposes
+    w_proposal: float = 1.6  # "Let's ...": a proposal wins over the activity it proposes
     topics: bool = True  # `things` words after a determiner/preposition name the topic
-    w_topic: float = 0.5  # factor for such a word
-    negation_long: int = 4  # "can't" in a statement longer than this many words counts half
+    w_topic: float = 0.7  # factor for such a word
+    negation_long: int = 6  # "can't" in a statement longer than this many words counts half
     request_cues: bool = True  # "can you"/"will you" is a request only with me/us/my/our/please after it
-    w_please_marker: float = 0.9  # "please" in an imperative or a statement: a polite request (guide G3)
+    w_please_marker: float = 1.1  # "please" in an imperative or a statement: a polite request (guide G3)
     w_short_negation: float = 1.0  # a negated statement of at most `negation_long` words is a denial
     indirect_questions: bool = True  # "Could you tell me where ...?" asks (guide G3/G4)
 
@@ -166,6 +168,7 @@ class LexicalEngine(Engine):
         self._build_tables()
         self._vec = None
         self._hubs: dict[int, float] = {}
+        self._vcache: dict[tuple, tuple] = {}
 
     # ------------------------------------------------------------------ tables
     def _build_tables(self) -> None:
@@ -259,6 +262,19 @@ class LexicalEngine(Engine):
         return np.asarray(kv.vectors[idx], dtype=np.float32)
 
     def _vector_hits(self, candidates: list[tuple[int, str]]) -> list[_Hit]:
+        """Vector evidence for the words the lexicon lacks (memoised per word list)."""
+        key = tuple(candidates)
+        got = self._vcache.get(key)
+        if got is None:
+            if len(self._vcache) > 16384:
+                self._vcache.clear()
+            w = self.options.w_vector or 1.0
+            got = self._vcache[key] = tuple((h.concept, h.weight / w, h.rule, h.trigger, h.pos, h.detail)
+                                            for h in self._vector_hits_uncached(candidates))
+        w = self.options.w_vector  # the cache keeps the ramp: w_vector may change (tuning)
+        return [_Hit(c, r * w, rule, t, p, d) for c, r, rule, t, p, d in got]
+
+    def _vector_hits_uncached(self, candidates: list[tuple[int, str]]) -> list[_Hit]:
         import numpy as np
 
         o = self.options
@@ -330,9 +346,11 @@ class LexicalEngine(Engine):
                         if opener and i != first:
                             continue
                         if i + k <= n and all(phrase[j] in pf[i + j] for j in range(1, k)):
-                            found.append((k, i, phrase, concept, weight, kind))
-            found.sort(key=lambda e: (-e[0], -e[4], e[1]))
-            for k, i, phrase, concept, weight, kind in found:
+                            exact = all(toks[i + j] == phrase[j] for j in range(k))
+                            found.append((k, i, phrase, concept, weight, kind, exact))
+            # longest first, then heaviest, then an exact match before an inflected one
+            found.sort(key=lambda e: (-e[0], -e[4], not e[6], e[1]))
+            for k, i, phrase, concept, weight, kind, _ in found:
                 if any(consumed[i:i + k]):
                     continue
                 for j in range(i, i + k):
@@ -422,9 +440,13 @@ class LexicalEngine(Engine):
         nominal = DETERMINERS | PREPOSITIONS
         for h in hits:
             if o.topics and h.rule == "word" and h.concept in self.things and 0 < h.pos < n:
-                if any(f in self.things[h.concept] for f in self._forms(h.trigger)) and toks[h.pos - 1] in nominal:
+                # after a determiner or preposition, or inside a noun phrase ("the coffee machine")
+                lead = toks[h.pos - 1] if toks[h.pos - 1] in nominal else (
+                    toks[h.pos - 2] if h.pos >= 2 and toks[h.pos - 2] in DETERMINERS and toks[h.pos - 1] not in AUX_WORDS
+                    else None)
+                if lead is not None and any(f in self.things[h.concept] for f in self._forms(h.trigger)):
                     h.weight *= o.w_topic
-                    h.detail += f", after {toks[h.pos - 1]!r}: names the topic"
+                    h.detail += f", after {lead!r}: names the topic"
             key = tuple(h.trigger.split())
             if key == ("i", "will") and h.concept == "nod" and h.pos + 2 < n:
                 h.weight = 0.0  # "All right, I will." agrees; "I will call you" is a plan

@@ -6,7 +6,8 @@ guide (docs/engine.md, rule G9) separates:
 
 - a **statement about the speaker**: subject "I"/"we", "my ..."/"our ...", "let me ...";
 - about or **addressed to the listener**: subject "you"/"your ...", an imperative about
-  the listener's own conduct ("Sit still", "Don't do that", "Wash your hands");
+  the listener's own conduct ("Sit still", "Don't do that", "Wash your hands"), advice or
+  a prohibition ("You should ...", "You can't ...");
 - about an **object or event of the shared situation**: subject "it"/"the ..."/"they",
   existential "there is ...", an imperative with a definite object ("Close the window");
 - a **proposal** ("let us ..."), a **pointing** subject ("this is", "here is", "there it is").
@@ -119,7 +120,8 @@ def clause(toks: list[str], question: bool) -> Clause:
     if w in _SPEAKER_POSS:
         return Clause(i, "statement", "speaker", w, i, f"'{w} ...': about the speaker's own")
     if w == "you":
-        if nxt in _ADVICE or nxt == "had" and i + 2 < n and toks[i + 2] == "better" or nxt == "would" and i + 2 < n and toks[i + 2] == "better":
+        third = toks[i + 2] if i + 2 < n else ""
+        if nxt in _ADVICE or nxt in ("had", "would") and third == "better" or nxt == "can" and third == "not":
             return Clause(i, "statement", "listener", w, i, f"'you {nxt} ...': an instruction to the listener", True)
         return Clause(i, "statement", "listener", w, i, "subject 'you': about the listener")
     if w == "your":
@@ -144,6 +146,9 @@ def _imperative(toks: list[str], i: int, j: int, negative: bool) -> Clause:
     """An imperative at verb index ``j``: a definite object makes it about the thing."""
     n = len(toks)
     verb = toks[j]
+    if verb == "do":  # "Do this!", "Don't do that!": the listener's conduct, not a thing
+        what = "negative imperative" if negative else "imperative"
+        return Clause(i, "imperative", "listener", verb, j, f"{what} 'do ...': the listener's conduct", negative)
     for k in range(j + 1, min(n, j + 4)):
         t = toks[k]
         if t in _LISTENER_OBJECT:

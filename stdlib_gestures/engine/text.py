@@ -78,6 +78,7 @@ _WORD = re.compile(r"[^\W_]+")
 _PAPER_TOKEN = re.compile(r"n't|[A-Za-z0-9]+(?:'[A-Za-z]+)?|[?!.,;:]")
 
 
+@lru_cache(maxsize=16384)
 def normalize(text: str) -> str:
     """Lowercase, straight apostrophes, contractions expanded, punctuation dropped."""
     s = text.translate(_APOSTROPHES).lower()
