@@ -52,7 +52,7 @@ def test_bad_datasets_point_at_the_line(index, text, code, line, col):
 
 
 def test_metrics_on_a_small_set(index):
-    ex = parse_dataset("Thanks!,,thanks\nHello!,,hello\nHello!,,beat\nHe reads a lot.,,beat\nWhere is it?,,beat\n",
+    ex = parse_dataset("Thanks!,,thanks\nHello!,,hello\nHello!,,beat\nHe was born in Ohio.,,beat\nWhere is it?,,beat\n",
                        index)
     r = evaluate(LexicalEngine(index=index, vector_fallback=False), ex, seeds=2)
     assert r.n_sentences == 4

@@ -20,29 +20,44 @@ CASES = [
     ("So, what do you think?", "question", None, None),
     ("What a mess!", "surprise", "word", "mess"),  # an exclamation, not a question
     ("How interesting!", "interesting", "word", "interesting"),
-    ("Are you hungry?", "hungry", "word", "hungry"),  # a content word beats the auxiliary cue
+    ("Are you hungry?", "question", "question-cue", None),  # a yes/no question asks (guide G4)
     ("Did you see that?", "question", "phrase", "did you"),  # the published opener
     ("I'm so hungry.", "hungry", "word", "hungry"),
     ("I stopped smoking.", "quit", "word", "stopped"),  # inflection
     ("She went home.", "go", "word", "went"),  # irregular inflection
     ("Let's go!", "lets_go", "phrase", "let us go"),
-    ("Let's dance!", "dance", "word", "dance"),
+    ("Let's dance!", "lets_go", "structure", "let us"),  # a proposal wins over its activity (G5)
     ("Go ahead.", "please", "phrase", "go ahead"),
     ("I need to lie down.", "tired", "phrase", "lie down"),
     ("Would you like some coffee?", "please", "phrase", "would you like"),
     ("What would you like to drink?", "question", None, None),  # "would you" opens no request here
-    ("This is my friend.", "this", "deictic-first-word", "this"),
+    ("This is my friend.", "this", "structure", "this"),
     ("You look tired.", "tired", "word", "tired"),
     ("I don't like spicy food.", "disgust", "phrase", "do not like"),
     ("No.", "shake_head", "word", "no"),
     ("Is it okay to take pictures here?", "question", "question-cue", None),  # asks, does not agree
     ("Sorry I'm late, the traffic was terrible.", "sorry", "word", "sorry"),  # no vector tie-breaker
-    ("My name is Pepper.", "me", "deictic-first-word", "my"),  # a name gets no vector
+    ("My name is Pepper.", "me", "structure", "my"),  # a name gets no vector
     ("I won't.", "shake_head", "word", "will not"),  # a compound word weighs as a word
     ("Here you go.", "here", "phrase", "here you go"),
-    ("Look at this photo.", "this", "deictic-word", "this"),
+    ("Look at this photo.", "this", "structure", "this"),
     ("Thank you, call me later.", "thanks", "phrase", "thank you"),
-    ("The meeting starts at three.", "beat", "beat", None),
+    ("The meeting starts at three.", "that", "structure", "the"),  # an event of the situation
+    ("He plays tennis on Sundays.", "beat", "beat", None),  # a third person: nothing to point at
+    ("I lost my keys again.", "me", "structure", "i"),  # about the speaker (guide G9)
+    ("Close the window.", "that", "structure", "the"),  # an imperative about a thing
+    ("Don't do that!", "you", "structure", "do"),  # a reproach to the listener
+    ("Wash your hands.", "you", "structure", "wash"),
+    ("You should see a doctor.", "you", "structure", "you"),  # advice beats nothing stronger
+    ("There is a bank near the station.", "that", "structure", "there is"),  # existential
+    ("The coffee machine is broken.", "bad", "word", "broken"),  # coffee/machine name the topic
+    ("Can you swim?", "question", "question-cue", None),  # ability, no request cue
+    ("Can you help me?", "please", "phrase", "can you"),  # a request: 'me' after it
+    ("Could you tell me where the station is?", "question", "question-cue", None),  # indirect question
+    ("Excuse me, does this bus go downtown?", "question", "question-cue", None),  # a formula opens it
+    ("I'll call you tomorrow.", "say", "word", "call"),  # "I will" agrees only as the whole answer
+    ("All right, I will.", "nod", "phrase", "all right"),
+    ("Please sit here.", "please", "weak-word", "please"),  # 'please' marks the request
     ("", "beat", "beat", None),
 ]
 

@@ -123,6 +123,7 @@ ABLATIONS: dict[str, dict[str, Any]] = {
 # what the structure's `person` points at
 _PERSON_CONCEPT = {"speaker": "me", "listener": "you", "object": "that", "this": "this", "that": "that",
                    "here": "here", "there": "there"}
+_FORMULAS = frozenset(("hello", "sorry"))  # "Excuse me, where is ...?" asks
 _REQUEST_CUES = frozenset("me us my our please".split())
 _WEAK_OPENERS = frozenset((("can", "you"), ("will", "you")))
 _NEGATION_HITS = frozenset((("can", "not"), ("not",), ("never",)))
@@ -391,6 +392,16 @@ class LexicalEngine(Engine):
                     else:
                         weight = o.w_pointing if concept in _POINTING else o.w_deictic
                 hits.append(_Hit(concept, weight, rule, t, i, detail))
+        # a greeting or apology opening a longer sentence ("Excuse me, where is ...?", "Hi,
+        # can I ...?"): the question or request after it starts the clause (guide G1)
+        if o.structure:
+            for h in hits:
+                k = len(h.trigger.split())
+                if h.concept in _FORMULAS and h.pos == first and first + k < n - 1:
+                    first = first + k
+                    while first < n - 1 and toks[first] in _LEADERS:
+                        first += 1
+                    break
         # 3. question cues
         if o.question_cues and self.question and n:
             q = self.question
@@ -436,7 +447,7 @@ class LexicalEngine(Engine):
         """Adjust ``hits`` in place by the sentence's shape (engine/structure.py)."""
         o = self.options
         n = len(toks)
-        cl: Clause = clause(toks, is_question_mark(sentence))
+        cl: Clause = clause(toks, is_question_mark(sentence), start=first)
         nominal = DETERMINERS | PREPOSITIONS
         for h in hits:
             if o.topics and h.rule == "word" and h.concept in self.things and 0 < h.pos < n:
@@ -465,6 +476,10 @@ class LexicalEngine(Engine):
             if h.trigger == "please" and h.concept == "please" and cl.mood in ("imperative", "statement"):
                 h.weight = max(h.weight, o.w_please_marker)
                 h.detail += f", marks a request ({cl.mood})"
+            if (h.concept in _FORMULAS and h.pos < first and cl.mood == "question" and is_question_mark(sentence)
+                    and n - h.pos - len(key) >= 3):
+                h.weight *= 0.5
+                h.detail += ", a formula opening a question (guide G1)"
         hits[:] = [h for h in hits if h.weight > 0]
         if (o.indirect_questions and self.question and cl.mood == "question" and n > cl.start + 4
                 and toks[cl.start] in ("can", "could", "would", "will") and toks[cl.start + 1] == "you"

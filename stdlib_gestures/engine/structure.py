@@ -86,12 +86,13 @@ def _first(toks: list[str]) -> int:
     return i
 
 
-def clause(toks: list[str], question: bool) -> Clause:
-    """The clause shape of the normalised words ``toks`` (``question``: ends with '?')."""
+def clause(toks: list[str], question: bool, start: int = 0) -> Clause:
+    """The clause shape of the normalised words ``toks`` (``question``: ends with '?'),
+    from word ``start`` on (after an opening formula: "Excuse me, ...")."""
     n = len(toks)
     if not n:
         return Clause(0, "statement", None, None, 0, "empty")
-    i = _first(toks)
+    i = start + _first(toks[start:])
     w = toks[i]
     nxt = toks[i + 1] if i + 1 < n else ""
     if question or w in WH_WORDS and nxt in AUX_WORDS or w in AUX_WORDS and nxt in ("i", "you", "we", "it", "he",
