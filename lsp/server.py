@@ -2,9 +2,11 @@
 :mod:`laban.lsp.features` (hover, completion, definition, symbols), formatting from
 ``laban fmt`` and code actions from :mod:`laban.lang.fixes`.
 
-Diagnostics are computed off the event loop (one worker thread) and per document at most
-one analysis runs at a time: changes that arrive meanwhile are coalesced into one more
-run on the latest text, so typing fast never queues stale work. Every handler catches its
+Per document at most one analysis runs at a time: changes that arrive meanwhile are
+coalesced into one more run on the latest text, so typing fast never queues stale work.
+A score of usual size is analysed on the event loop (tens of ms, no hand-off between
+threads); a large one in the one worker thread, so requests are answered meanwhile; two
+analyses never run at once. Every handler catches its
 own failures: a request that trips a bug answers empty, it never takes the server down.
 """
 
@@ -36,6 +38,7 @@ _ITEM_KIND = {"keyword": T.CompletionItemKind.Keyword, "column": T.CompletionIte
               "phrase": T.CompletionItemKind.Function, "value": T.CompletionItemKind.Value,
               "snippet": T.CompletionItemKind.Snippet}
 _SYMBOL_KIND = {"score": T.SymbolKind.Class, "phrase": T.SymbolKind.Function}
+INLINE_CHARS = 40_000  # about 800 lines
 
 
 @dataclass
@@ -52,6 +55,7 @@ class LabanLanguageServer(LanguageServer):
         super().__init__("laban", __version__)
         self.docs: dict[str, _DocState] = {}
         self.worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="laban-analysis")
+        self.busy = 0  # analyses submitted to the worker and not finished
 
 
 server = LabanLanguageServer()
@@ -143,7 +147,12 @@ async def _analyse_loop(ls: LabanLanguageServer, uri: str, st: _DocState) -> Non
         except Exception:
             return  # closed meanwhile
         try:
-            result = await loop.run_in_executor(ls.worker, partial(analyze, previous=st.last_parsed), text, _path(uri))
+            run = partial(analyze, text, _path(uri), previous=st.last_parsed)
+            # a score of usual size is analysed right here (tens of ms; no hand-off between
+            # threads, which a loaded machine makes slow); a large one in the worker thread,
+            # so requests keep being answered meanwhile
+            # (inline only while the worker is idle: analyses never run two at a time)
+            result = run() if len(text) <= INLINE_CHARS and not ls.busy else await _in_worker(ls, run)
         except Exception:
             _log(f"analysis failed:\n{traceback.format_exc()}")
             return
@@ -184,6 +193,14 @@ async def did_close(ls: LabanLanguageServer, params: T.DidCloseTextDocumentParam
     ls.text_document_publish_diagnostics(T.PublishDiagnosticsParams(params.text_document.uri, []))
 
 
+async def _in_worker(ls: LabanLanguageServer, fn):
+    ls.busy += 1
+    try:
+        return await asyncio.get_running_loop().run_in_executor(ls.worker, fn)
+    finally:
+        ls.busy -= 1
+
+
 async def _current(ls: LabanLanguageServer, uri: str, *, fresh: bool = False) -> tuple[object, Analysis]:
     """The document and its latest analysis. Hover, completion and definition read the
     current text lexically and take the AST and findings of the latest analysis even if
@@ -193,7 +210,7 @@ async def _current(ls: LabanLanguageServer, uri: str, *, fresh: bool = False) ->
     st = ls.docs.setdefault(uri, _DocState())
     a = st.analysis
     if a is None or (fresh and a.text != doc.source):
-        a = await asyncio.get_running_loop().run_in_executor(ls.worker, analyze, doc.source, _path(uri))
+        a = await _in_worker(ls, partial(analyze, doc.source, _path(uri)))
     return doc, a
 
 
@@ -293,9 +310,9 @@ async def on_code_action(ls: LabanLanguageServer, params: T.CodeActionParams):
 
 def main() -> int:
     """Serve over stdin/stdout until the client says exit."""
-    # warm the caches the first diagnostics need (parser, library index) before the
-    # client's didOpen arrives, off the event loop
-    server.worker.submit(_warm)
+    # build what the first diagnostics need (the parser, the library's index) while the
+    # client's first messages wait in the pipe
+    _warm()
     server.start_io()
     return 0
 

@@ -179,13 +179,14 @@ def test_server_imports_no_robotics():
 @aio
 async def test_a_burst_of_edits_ends_with_the_diagnostics_of_the_last_text(client):
     uri, _ = await _open(client, "score s {\n  timing ms\n  pose 500 { head: left middle }\n}\n")
-    for v in range(2, 12):  # ten keystrokes without waiting: 'left' -> 'lefx' ... alternating
-        word = "lefx" if v % 2 else "left"
+    for v in range(2, 12):  # ten keystrokes without waiting; only the last text has 'lefz'
+        word = "lefz" if v == 11 else ("lefx" if v % 2 else "left")
         client.text_document_did_change(T.DidChangeTextDocumentParams(
             T.VersionedTextDocumentIdentifier(version=v, uri=uri),
             [T.TextDocumentContentChangePartial(T.Range(T.Position(2, 19), T.Position(2, 23)), word)]))
-    while True:  # the server may skip versions, but it publishes the last one
-        params = await asyncio.wait_for(client.wait_for_notification(PUBLISH), 20)
-        if params.uri == uri and params.version == 11:
+    for _ in range(400):  # the server may skip versions, but it publishes the last one
+        ds = client.diagnostics.get(uri, [])
+        if any("'lefz'" in d.message for d in ds):
             break
-    assert [d.code for d in params.diagnostics] == ["LAB-E008"]  # version 11 has 'lefx'
+        await asyncio.sleep(0.05)
+    assert [(d.code, d.range.start.line) for d in ds] == [("LAB-E008", 2)] and "'lefz'" in ds[0].message
