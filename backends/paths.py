@@ -485,6 +485,35 @@ def _move_excess(pc: PathChecker, m: Move, moves: list[Move], q_start: np.ndarra
     return e, k, mbase
 
 
+class _Overlay:
+    """``evaluate(others + sub, q_start, rows)[0]`` for many variants ``sub`` of one
+    group's move, as the staging screen and the via-point search need (14 fixed variants,
+    up to 80 via points, all on the same rows): a group's joints take values from that
+    group's moves only, so the other groups' columns are evaluated once and each variant
+    re-evaluates its own group's moves (the same moves, in the same order: identical
+    values). Falls back to the whole evaluation if the groups' joints overlap, or if
+    another group's moves were retimed since."""
+
+    def __init__(self, others: list[Move], group: str, q_start: np.ndarray, rows: np.ndarray):
+        self.q_start, self.rows = q_start, rows
+        self.others = others
+        self.same = [x for x in others if x.group == group]
+        self.rest = [x for x in others if x.group != group]
+        self.times = [(x.w0, x.w1) for x in self.rest]
+        self.Q, _ = evaluate(self.rest, q_start, rows)
+        self.rest_cols = set().union(*(map(int, x.idx) for x in self.rest)) if self.rest else set()
+
+    def __call__(self, sub: list[Move]) -> np.ndarray:
+        own = self.same + sub
+        cols = sorted(set().union(*(map(int, x.idx) for x in own))) if own else []
+        if self.rest_cols.intersection(cols) or self.times != [(x.w0, x.w1) for x in self.rest]:
+            return evaluate(self.others + sub, self.q_start, self.rows)[0]
+        Qg, _ = evaluate(own, self.q_start, self.rows)
+        Q = self.Q.copy()
+        Q[:, cols] = Qg[:, cols]
+        return Q
+
+
 VIA_ROUNDS = 4  # cross-entropy rounds of the via-point search
 VIA_SAMPLES = 16  # candidate via points per round
 VIA_ELITE = 4
@@ -523,13 +552,14 @@ def _via_search(m: Move, others: list[Move], pc: PathChecker, q_start: np.ndarra
         return sub
 
     rows = _times(m.w0, m.w1, n)
+    overlay = _Overlay(others, m.group, q_start, rows)
     best: tuple[float, float, np.ndarray] | None = None  # (excess, detour, via)
     for rnd in range(VIA_ROUNDS):
         cands = list(starts) if rnd == 0 else []
         cands += [np.clip(mean + sigma * rng.standard_normal(len(m.idx)), lo, hi) for _ in range(VIA_SAMPLES)]
         scored = []
         for v in cands:
-            Q, _ = evaluate(others + stages(v), q_start, rows)
+            Q = overlay(stages(v))
             e, _ = pc.excess(Q, mbase, m.group, stop=best[0] if best and best[0] > 0 else np.inf)
             detour = float(np.linalg.norm(v - mid))
             scored.append((e, detour, v))
@@ -572,6 +602,7 @@ def _stage_move(robot: Robot, kin, pc: PathChecker, m: Move, moves: list[Move], 
     best = None  # (excess, name, stages)
     accepted = None
     n_free = 0
+    overlay = _Overlay(others, m.group, q_start, _times(m.w0, m.w1, n))
     for name, stages in STRATEGIES:
         sub = _staged(m, name, stages, pc.split[m.group], pc.rest, pc.lower, pc.upper, pc.side)
         if not sub:
@@ -580,7 +611,8 @@ def _stage_move(robot: Robot, kin, pc: PathChecker, m: Move, moves: list[Move], 
         # warped span); only a variant that passes is retimed and checked again
         for x in sub:
             x.w0, x.w1 = warp(x.t0), warp(x.t1)
-        Q, _ = evaluate(others + sub, q_start, _times(m.w0, m.w1, n))  # the same rows as the check
+        Q = overlay(sub) if overlay.rows.tolist() == _times(m.w0, m.w1, n).tolist() else \
+            evaluate(others + sub, q_start, _times(m.w0, m.w1, n))[0]  # the same rows as the check
         e, _ = pc.excess(Q, mbase, m.group, stop=best[0] if best else np.inf, first=k0)
         if e <= 0:
             e, trial, t_warp, t_end = retimed(sub)

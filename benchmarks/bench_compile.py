@@ -1,13 +1,22 @@
-"""Compile every bundled gesture for every bundled robot; print compile times and fidelity.
+"""Compile every bundled gesture for every bundled robot; print compile times, the work
+done per gesture, and fidelity.
 
-    /work/venv/bin/python benchmarks/bench_compile.py [--robots pepper,nao] [--repeat 3]
+    /work/venv/bin/python benchmarks/bench_compile.py [--robots pepper,nao] [--repeat 3] [--rounds 1]
+                                                      [--edge-calls 60] [--fresh-runs 3]
 
-Targets (issue 4): a typical library gesture (<= 10 key poses) compiles for Pepper in
-<= 5 ms in-process warm; a fresh `laban compile` process <= 2 s; on Pepper every
-reachable symbol within 1 degree of the robot's floor and a mean error <= 6 degrees.
+Targets (issue 17): Pepper and NAO median <= 5 ms, p95 <= 20 ms, max <= 50 ms per library
+gesture, warm, in-process; the edge runtime's cache miss (`EdgeRuntime.perform`, compile
+included) p99 <= 30 ms on Pepper. (Issue 4: a fresh `laban compile` process <= 2 s; on
+Pepper every reachable symbol within 1 degree of the robot's floor.)
+
 Warm time per gesture is the best of ``--repeat`` runs, as wall time and as CPU time of
-the compiling thread (the machine is shared with other jobs: CPU time is what the compiler
-itself costs); the table reports median and p95 over gestures.
+the compiling thread; the table reports median, p95 and max over gestures. With
+``--rounds`` > 1 the whole sweep is repeated and the least disturbed round (min of the
+medians, p95s, maxes) is printed beside the median round: the machine is shared, and
+timings measured under load are inflated. The work table counts what load does not
+distort: IK solves (``Kinematics.solve``), exact contact queries (MuJoCo kinematics +
+collision of one configuration), RNEA evaluations of the torque model and gravity
+evaluations, per gesture (one extra sweep with counting wrappers, not timed).
 """
 
 from __future__ import annotations
@@ -26,16 +35,77 @@ def _pct(xs: list[float], p: float) -> float:
     return xs[lo] + (xs[hi] - xs[lo]) * (k - lo)
 
 
+def _count_work(robot, scores, compile_score) -> dict:
+    """Work per gesture over the library, counted by wrapping the functions that do it."""
+    from laban.backends import dynamics, kinematics, paths
+
+    counts = {"ik": 0, "contacts": 0, "rnea": 0, "gravity": 0}
+    per_gesture = []
+    exact = "_contacts" if hasattr(paths.PathChecker, "_contacts") else "contacts"
+    patched = [(kinematics.Kinematics, "solve", "ik"), (paths.PathChecker, exact, "contacts"),
+               (dynamics.Dynamics, "gravity_and_motion", "rnea"), (dynamics.Dynamics, "gravity", "gravity")]
+    saved = [(cls, name, getattr(cls, name)) for cls, name, _ in patched]
+
+    def counting(fn, key):
+        def wrapper(*a, **k):
+            counts[key] += 1
+            return fn(*a, **k)
+        return wrapper
+
+    try:
+        for cls, name, key in patched:
+            setattr(cls, name, counting(getattr(cls, name), key))
+        for s in scores:
+            before = counts["contacts"]
+            compile_score(s, robot)
+            per_gesture.append(counts["contacts"] - before)
+    finally:
+        for cls, name, fn in saved:
+            setattr(cls, name, fn)
+    n = max(len(scores), 1)
+    out = {k: v / n for k, v in counts.items()}
+    out["contacts_median"] = statistics.median(per_gesture) if per_gesture else 0
+    out["contacts_max"] = max(per_gesture, default=0)
+    return out
+
+
+def _edge_miss(n: int) -> None:
+    """EdgeRuntime.perform on Pepper with every cache cleared before each call (a cache
+    miss: choose, compile, time), over the library's concepts; p50/p99/max."""
+    from laban.backends.runtime import EdgeRuntime
+    from laban.stdlib_gestures import concept_words
+
+    words = [ws[0] for _, ws in sorted(concept_words().items()) if ws]
+    rt = EdgeRuntime("pepper")
+    rt.perform("hello")  # models loaded once: a cache miss is not a cold start
+    lat = []
+    for i in range(n):
+        rt.cache.clear()
+        for attr in ("_scores", "_strokes"):
+            cache = getattr(rt, attr, None)
+            if hasattr(cache, "clear"):
+                cache.clear()
+        text = f"I say {words[i % len(words)]} to you"
+        t0 = time.perf_counter()
+        rt.perform(text)
+        lat.append((time.perf_counter() - t0) * 1e3)
+    print()
+    print(f"edge `perform` cache miss on pepper ({n} sentences, one word of each concept in turn): p50 {_pct(lat, 50):.1f} ms, "
+          f"p99 {_pct(lat, 99):.1f} ms, max {max(lat):.1f} ms  (target p99 <= 30 ms)")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--robots", default=None, help="comma-separated robot names (default: all bundled)")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--fresh-runs", type=int, default=3)
+    ap.add_argument("--rounds", type=int, default=1, help="repeat the timed sweep; report the median and the best round")
+    ap.add_argument("--edge-calls", type=int, default=60, help="EdgeRuntime.perform cache misses timed on Pepper (0: skip)")
+    ap.add_argument("--no-fidelity", action="store_true")
     args = ap.parse_args()
 
-    from laban.backends.compile import _to_seconds, compile_score
+    from laban.backends.compile import compile_score
     from laban.backends.robots import get_robot, list_robots
-    from laban.compiler import ir
     from laban.compiler.pipeline import load_score
     from laban.stdlib_gestures import library
 
@@ -43,31 +113,43 @@ def main() -> int:
     names = library().names()
     scores = [load_score(n) for n in names]
     print(f"library: {len(scores)} gestures loaded in {time.perf_counter() - t0:.2f} s")
-    n_kp = {s.name: len(ir.key_poses(_to_seconds(s))) for s in scores}
     robots = args.robots.split(",") if args.robots else list_robots()
 
     print()
-    print(f"{'robot':<11} {'first':>7} {'median':>7} {'p95':>7} {'max':>7} {'cpu.med':>7} {'cpu.p95':>7} "
-          f"{'typ.med':>7} {'typ.p95':>7}   (ms; typ. = <= 10 key poses, wall)")
+    print(f"{'robot':<11} {'first':>7} {'median':>7} {'p95':>7} {'max':>7} {'cpu.med':>7} {'cpu.p95':>7} {'cpu.max':>7}"
+          f"   (ms, warm, best of {args.repeat} per gesture; 'best round' = min over {args.rounds} rounds)")
     fid_rows = []
+    work_rows = []
     for rn in robots:
         robot = get_robot(rn)
         t = time.perf_counter()
         compile_score(scores[0], robot)  # loads the model and the seed table
         first = (time.perf_counter() - t) * 1e3
-        times, typ, cpus = [], [], []
+        stats = []  # per round: (median, p95, max, cpu median, cpu p95, cpu max)
+        for _ in range(args.rounds):
+            times, cpus = [], []
+            for s in scores:
+                best = best_cpu = float("inf")
+                for _ in range(args.repeat):
+                    t, c = time.perf_counter(), time.thread_time()
+                    traj = compile_score(s, robot)
+                    best = min(best, (time.perf_counter() - t) * 1e3)
+                    best_cpu = min(best_cpu, (time.thread_time() - c) * 1e3)
+                times.append(best)
+                cpus.append(best_cpu)
+            stats.append((statistics.median(times), _pct(times, 95), max(times),
+                          statistics.median(cpus), _pct(cpus, 95), max(cpus)))
+        med = [statistics.median(col) for col in zip(*stats)]
+        best_round = [min(col) for col in zip(*stats)]
+        print(f"{rn:<11} {first:7.1f} " + " ".join(f"{v:7.2f}" for v in med) + "   median round")
+        if args.rounds > 1:
+            print(f"{'':<11} {'':>7} " + " ".join(f"{v:7.2f}" for v in best_round) + "   best round")
+        work_rows.append((rn, _count_work(robot, scores, compile_score)))
+        if args.no_fidelity:
+            continue
         errs, within, reach, unreach, dropped, worst = [], 0, 0, 0, 0, 0.0
         for s in scores:
-            best = best_cpu = float("inf")
-            for _ in range(args.repeat):
-                t, c = time.perf_counter(), time.thread_time()
-                traj = compile_score(s, robot)
-                best = min(best, (time.perf_counter() - t) * 1e3)
-                best_cpu = min(best_cpu, (time.thread_time() - c) * 1e3)
-            times.append(best)
-            cpus.append(best_cpu)
-            if n_kp[s.name] <= 10:
-                typ.append(best)
+            traj = compile_score(s, robot)
             for e in traj.fidelity["per_symbol"]:
                 if e["status"] == "ok" and e["error_deg"] is not None:
                     reach += 1
@@ -80,11 +162,18 @@ def main() -> int:
                     unreach += 1
                 elif e["status"] == "dropped":
                     dropped += 1
-        print(f"{rn:<11} {first:7.1f} {statistics.median(times):7.2f} {_pct(times, 95):7.2f} {max(times):7.2f} "
-              f"{statistics.median(cpus):7.2f} {_pct(cpus, 95):7.2f} "
-              f"{statistics.median(typ) if typ else float('nan'):7.2f} {_pct(typ, 95) if typ else float('nan'):7.2f}")
         fid_rows.append((rn, reach, statistics.mean(errs) if errs else 0.0, max(errs) if errs else 0.0, within, worst,
                          unreach, dropped))
+
+    print()
+    print(f"{'robot':<11} {'IK solves':>10} {'contacts':>9} {'(median':>8} {'max)':>6} {'RNEA':>7} {'gravity':>8}"
+          "   (work per gesture, mean over the library; contacts = exact MuJoCo queries)")
+    for rn, w in work_rows:
+        print(f"{rn:<11} {w['ik']:10.1f} {w['contacts']:9.1f} {w['contacts_median']:8.0f} {w['contacts_max']:6.0f} "
+              f"{w['rnea']:7.1f} {w['gravity']:8.1f}")
+
+    if args.edge_calls and "pepper" in robots:
+        _edge_miss(args.edge_calls)
 
     print()
     print(f"{'robot':<11} {'reachable':>9} {'mean°':>6} {'max°':>6} {'within floor+1°':>16} {'worst over floor°':>18} "
