@@ -148,10 +148,16 @@ def evaluate(moves: list[Move], q_start: np.ndarray, times: np.ndarray) -> tuple
         Q[order], V[order] = Qs, Vs
         return Q, V
     # The path checker and the retimer call this thousands of times per gesture on a few
-    # dozen times: the index searches run on a Python list (bisect = searchsorted on the
-    # same floats) and the arithmetic is numpy's, in the same order as ever.
-    tl = times.tolist()
-    n = len(tl)
+    # dozen times: there the index searches run on a Python list (bisect = searchsorted on
+    # the same floats); the arithmetic is numpy's, in the same order as ever.
+    n = len(times)
+    if n <= 64:
+        tl = times.tolist()
+        left = lambda x: bisect_left(tl, x)  # noqa: E731
+        right = lambda x: bisect_right(tl, x)  # noqa: E731
+    else:  # sampling a whole gesture: numpy's search beats converting the times
+        left = lambda x: int(np.searchsorted(times, x, "left"))  # noqa: E731
+        right = lambda x: int(np.searchsorted(times, x, "right"))  # noqa: E731
     by_group: dict[str, list[Move]] = {}
     for m in moves:
         by_group.setdefault(m.group, []).append(m)
@@ -160,13 +166,13 @@ def evaluate(moves: list[Move], q_start: np.ndarray, times: np.ndarray) -> tuple
         for m in ms:
             w0, w1 = m.w0, m.w1
             T = w1 - w0
-            a = bisect_left(tl, w1 - 1e-12)  # times >= w1 - 1e-12
+            a = left(w1 - 1e-12)  # times >= w1 - 1e-12
             if a < n:
                 Q[a:, m.idx] = m.q1
             if T <= 1e-12:
                 continue
-            i0 = bisect_right(tl, w0)  # times > w0
-            i1 = bisect_left(tl, w1)  # times < w1
+            i0 = right(w0)  # times > w0
+            i1 = left(w1)  # times < w1
             if i1 <= i0:
                 continue
             u = (times[i0:i1] - w0) / T
