@@ -78,6 +78,4 @@ def notate_reference(cap: Capture, method: str = "total", *, name: str | None = 
         diags.append(Diagnostic("LAB-I213", Severity.NOTE,
                                 f"{cap.source}: no movement between key frames: the score is only a start pose"))
     speed = np.linalg.norm(np.gradient(vec, dt, axis=0), axis=2)
-    out = Notation(score, times, vec, speed, frames, poses, [0.0] * len(frames), diags)
-    out.frame_poses = frame_poses
-    return out
+    return Notation(score, times, vec, speed, frames, poses, [0.0] * len(frames), diags, frame_poses)
