@@ -117,7 +117,7 @@ def _diagnostic(doc, d: Diagnostic) -> T.Diagnostic:
                         source="laban")
 
 
-def _location(ls, uri: str, doc, loc: features.Location) -> T.Location:
+def _location(uri: str, doc, loc: features.Location) -> T.Location:
     if loc.path is None:
         return T.Location(uri, _range(doc, loc.line + 1, loc.start + 1, loc.end_line + 1, loc.end + 1))
     from pathlib import Path
@@ -224,8 +224,8 @@ async def formatting(ls: LabanLanguageServer, params: T.DocumentFormattingParams
 
     doc = ls.workspace.get_text_document(params.text_document.uri)
     text = doc.source
-    try:
-        out = format_source(text, _path(params.text_document.uri))
+    try:  # in the worker: formatting a huge document must not stall the other requests
+        out = await _in_worker(ls, partial(format_source, text, _path(params.text_document.uri)))
     except LabanError:
         return None  # does not parse: the diagnostics already say where
     if out == text:
@@ -268,7 +268,7 @@ async def on_definition(ls: LabanLanguageServer, params: T.DefinitionParams):
     doc, a = await _current(ls, params.text_document.uri)
     line, char = _server_pos(doc, params.position)
     loc = features.definition(a, doc.source, line, char)
-    return _location(ls, params.text_document.uri, doc, loc) if loc else None
+    return _location(params.text_document.uri, doc, loc) if loc else None
 
 
 @server.feature(T.TEXT_DOCUMENT_DOCUMENT_SYMBOL)
