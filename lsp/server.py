@@ -1,6 +1,6 @@
 """The language server: pygls wiring of :mod:`laban.lsp.analysis` (diagnostics) and
 :mod:`laban.lsp.features` (hover, completion, definition, symbols), formatting from
-``laban fmt`` and code actions from :mod:`laban.lang.fixes`.
+``laban fmt`` and code actions from :mod:`laban.lsp.fixes`.
 
 Per document at most one analysis runs at a time: changes that arrive meanwhile are
 coalesced into one more run on the latest text, so typing fast never queues stale work.
@@ -25,7 +25,7 @@ from pygls.lsp.server import LanguageServer
 
 from laban import __version__
 from laban.lang.errors import Diagnostic, Severity
-from laban.lang.fixes import fixes_for
+from laban.lsp.fixes import fixes_for
 from laban.lsp import features
 from laban.lsp.analysis import Analysis, analyze
 

@@ -3,7 +3,7 @@ diagnostic (its code, span and hint) and the source it was found in.
 
 The diagnostics come from the one rule engine (:mod:`laban.lang.lint`, the validator,
 the parser); this module only turns a finding into edits, so ``laban lsp`` code actions
-(and any future ``laban lint --fix``) share them. Each fixer returns zero or more
+(and any future ``laban lint --fix``, which sits in the same top layer) share them. Each fixer returns zero or more
 :class:`Fix`; a fixer that cannot find what it needs in the text returns none rather than
 guess.
 """
