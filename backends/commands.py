@@ -13,8 +13,16 @@ __all__ = ["register"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("robots", help="list the bundled robots with their DOF and rewrite rules")
-    p.add_argument("name", nargs="?", metavar="ROBOT", help="show one robot (name or robot.toml path)")
+    p = sub.add_parser("robots", help="list the bundled robots; `robots init MODEL.urdf`, `robots inspect MODEL`",
+                       description="laban robots [ROBOT]: the bundled robots, or one. "
+                                   "laban robots init MODEL.urdf [-o DIR]: draft a robot.toml from a URDF. "
+                                   "laban robots inspect MODEL.urdf|robot.toml: the kinematic tree (and, for a "
+                                   "robot.toml, reach per column and the collision geometry in use).")
+    p.add_argument("name", nargs="?", metavar="ROBOT|init|inspect", help="show one robot (name or robot.toml path)")
+    p.add_argument("model", nargs="?", metavar="MODEL", help="for init / inspect: a URDF (or robot.toml for inspect)")
+    p.add_argument("-o", "--output", metavar="DIR", help="init: write DIR/robot.toml (default ./<model name>/)")
+    p.add_argument("--robot-name", metavar="NAME", help="init: the robot's name (default: the URDF's file name)")
+    p.add_argument("--force", action="store_true", help="init: overwrite an existing robot.toml")
     p.add_argument("--json", action="store_true", help="print JSON")
     p.set_defaults(handler=cmd_robots)
 
@@ -40,6 +48,21 @@ def register(sub: argparse._SubParsersAction) -> None:
 def cmd_robots(args: argparse.Namespace) -> int:
     from laban.backends.robots import get_robot, list_robots
 
+    if args.name in ("init", "inspect"):
+        from laban.lang.errors import Diagnostic, LabanError, Severity
+
+        if not args.model:
+            raise LabanError(Diagnostic("CLI-E001", Severity.ERROR, f"laban robots {args.name}: missing MODEL",
+                                        hint=f"laban robots {args.name} path/to/model.urdf"))
+        from laban.backends.robots.inspect import cmd_init, cmd_inspect
+
+        return (cmd_init if args.name == "init" else cmd_inspect)(args)
+    if args.model:
+        from laban.lang.errors import Diagnostic, LabanError, Severity
+
+        raise LabanError(Diagnostic("CLI-E001", Severity.ERROR, f"laban robots: unexpected argument {args.model!r}",
+                                    hint="laban robots [ROBOT] | init MODEL.urdf [-o DIR] | inspect MODEL"))
+
     robots = [get_robot(args.name)] if args.name else [get_robot(n) for n in list_robots()]
     if args.json:
         print(json.dumps([r.summary() for r in robots] if not args.name else robots[0].summary(), indent=2))
@@ -54,6 +77,15 @@ def cmd_robots(args: argparse.Namespace) -> int:
             print(f"  {col:<14} {how}")
         print(f"  torso yaw  {r.torso_yaw_joint or 'none'}")
         print(f"  rewrite    {', '.join(r.rewrite) or 'none'}")
+        print(f"  collision  {r.collision_geometry or 'automatic'} geometry"
+              + (f", fallback {r.collision_fallback}" if r.collision_geometry else "")
+              + f"; {len(r.ignore_contacts)} ignored pair(s), {len(r.drop_shapes)} dropped shape(s)")
+        if tuple(r.root_up) != (0.0, 0.0, 1.0):
+            print(f"  root up    {list(r.root_up)}")
+        for j, e in r.effort.items():
+            print(f"  effort     {j} = {e:g} (robot.toml overrides the URDF)")
+        for fix in r.urdf_fixes:
+            print(f"  model fix  {fix}")
         if r.attribution:
             print(f"  source     {r.attribution}")
         return 0

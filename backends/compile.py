@@ -123,7 +123,7 @@ class _Reach:
         self.robot, self.table, self.kin = robot, table, kin
         self.thr = robot.reach_threshold_deg
         kin.set_q(kin.rest)
-        self.rest_upper = {c: nearest_index(kin.segment_vector(c)) for c in ("right_arm", "left_arm")}
+        self.rest_upper = {c: nearest_index(kin.segment_vector(c)) for c in ("right_arm", "left_arm") if c in kin.segments}
 
     def floors(self, col: str, upper: int | None) -> np.ndarray | None:
         if col == "head":
@@ -512,6 +512,9 @@ def _fidelity(robot: Robot, reach: _Reach, records: dict[tuple[str, int], Symbol
             "error_deg": None, "floor_deg": None, "status": "ok",
         }
         pose = by_time.get(t)
+        if rec.performed_by is not None:  # one_arm: measured on the arm that performs it
+            entry["performed_by"] = rec.performed_by
+            col = rec.performed_by
         if not s.value.is_defined:
             entry["status"] = "hold"
         elif rec.value is None:
@@ -521,7 +524,8 @@ def _fidelity(robot: Robot, reach: _Reach, records: dict[tuple[str, int], Symbol
                 if up in pose.achieved:
                     entry["error_deg"] = round(angle_deg(pose.achieved[up], s.value.vector()), 3)
         elif pose is not None and col in pose.achieved:
-            want = pose.intended.get(col, np.asarray(s.value.vector(), float))
+            asked = rec.value if rec.performed_by is not None and isinstance(rec.value, Direction) else s.value
+            want = pose.intended.get(col, np.asarray(asked.vector(), float))
             err = angle_deg(pose.achieved[col], want)
             upper = None
             if col.endswith("forearm"):
@@ -541,6 +545,7 @@ def _fidelity(robot: Robot, reach: _Reach, records: dict[tuple[str, int], Symbol
     ok = [e for e in per if e["status"] == "ok" and e["error_deg"] is not None]
     errs = [e["error_deg"] for e in ok]
     within = sum(1 for e in ok if e["floor_deg"] is None or e["error_deg"] <= e["floor_deg"] + WITHIN_FLOOR_DEG)
+    moved = sum(1 for e in per if e.get("performed_by"))
     return {
         "mean_deg": round(float(np.mean(errs)), 3) if errs else 0.0,
         "max_deg": round(float(np.max(errs)), 3) if errs else 0.0,
@@ -550,6 +555,7 @@ def _fidelity(robot: Robot, reach: _Reach, records: dict[tuple[str, int], Symbol
         "blocked": sum(1 for e in per if e["status"] == "blocked"),
         "dropped": sum(1 for e in per if e["status"] == "dropped"),
         "per_symbol": per,
+        **({"moved": moved} if moved else {}),  # one_arm: performed by the other arm
     }
 
 

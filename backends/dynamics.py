@@ -73,6 +73,9 @@ class Dynamics:
 
         self.robot = robot
         self.model = pin.buildModelFromXML(robot.urdf_text())
+        up = np.asarray(robot.root_up, float)
+        if not np.allclose(up, (0.0, 0.0, 1.0)):  # robot.toml [frames] root_up: gravity along -up
+            self.model.gravity.linear = -9.81 * up / np.linalg.norm(up)
         self.data = self.model.createData()
         self.joint_names = list(joint_names)
         n = len(self.joint_names)

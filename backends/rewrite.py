@@ -33,6 +33,8 @@ CODES: dict[str, str] = {
     "ROB-W003": "`place middle` has no direction: the segment holds its previous pose",
     "ROB-W004": "torso turn beyond the robot's range: clamped",
     "ROB-W005": "self-collision in a key pose (models with collision shapes)",
+    "ROB-N007": "one-arm robot: the missing arm's symbol is performed, mirrored, by the present arm (it is free)",
+    "ROB-N008": "one-arm robot: the missing arm's symbol is dropped (the present arm is busy then)",
 }
 """Permanent diagnostic codes of the robot backends (docs/backends.md)."""
 
@@ -45,6 +47,7 @@ class SymbolRecord:
     symbol: Symbol
     value: object | None  # the value the robot performs; None = dropped
     code: str | None = None  # the rule that changed it
+    performed_by: str | None = None  # another column performs it (one_arm: the present arm)
 
 
 @dataclass
@@ -83,6 +86,41 @@ def forearm_follows_upper_arm(score: Score, ctx: RewriteContext) -> Score:
 
 def no_head(score: Score, ctx: RewriteContext) -> Score:
     return _drop(score, ctx, ("head",), "ROB-N004", "no head joints")
+
+
+def one_arm(score: Score, ctx: RewriteContext) -> Score:
+    """The missing arm's symbols (arm and forearm columns) go, mirrored left <-> right, to
+    the present arm when it has nothing to do during the symbol's time span; otherwise they
+    are dropped. The present arm's own symbols always win."""
+    present = "right" if "right_arm" in ctx.robot.segments else "left"
+    missing = "left" if present == "right" else "right"
+    columns = {c: list(v) for c, v in score.columns.items()}
+    initial = dict(score.initial)
+    busy = [(s.start, s.end) for c in (f"{present}_arm", f"{present}_forearm") for s in columns.get(c, ())]
+    moved: dict[str, list[Symbol]] = {f"{present}_arm": [], f"{present}_forearm": []}
+    for part in ("arm", "forearm"):
+        src, dst = f"{missing}_{part}", f"{present}_{part}"
+        initial.pop(src, None)
+        for i, s in enumerate(columns.pop(src, ())):
+            free = all(not (b < s.end and s.start < e) for b, e in busy) or s.duration == 0
+            if free and not (part == "forearm" and dst not in ctx.robot.segments):
+                v = s.value.mirrored() if isinstance(s.value, Direction) else s.value
+                moved[dst].append(replace(s, value=v))
+                ctx.record(src, i, s, v, "ROB-N007")
+                ctx.records[(src, i)].performed_by = dst
+                ctx.note("ROB-N007", Severity.NOTE, f"{src} `{s.value}` performed by the {present} arm as `{v}` on "
+                         f"{ctx.robot.name} (one arm; mirrored)", s, column=dst)
+            else:
+                why = "it has no forearm" if free else "it is busy then"
+                ctx.record(src, i, s, None, "ROB-N008")
+                ctx.note("ROB-N008", Severity.NOTE, f"{src} `{s.value}` dropped on {ctx.robot.name}: one arm, and "
+                         f"the {present} arm's own symbols come first ({why})", s)
+        for s in moved[dst]:
+            busy.append((s.start, s.end))
+    for dst, syms in moved.items():
+        if syms:
+            columns[dst] = sorted(columns.get(dst, []) + syms, key=lambda s: (s.start, s.end))
+    return _set_columns(score, {c: tuple(v) for c, v in columns.items()}, initial)
 
 
 def _map_head(score: Score, ctx: RewriteContext, f: Callable[[Direction], Direction], code: str, what: str) -> Score:
@@ -208,6 +246,7 @@ def _maybe_substitute(ctx: RewriteContext, col: str, i: int, s: Symbol, upper: D
 
 
 RULES: dict[str, Callable[[Score, RewriteContext], Score]] = {
+    "one_arm": one_arm,
     "forearm_follows_upper_arm": forearm_follows_upper_arm,
     "no_head": no_head,
     "head_yaw_only": head_yaw_only,

@@ -270,7 +270,7 @@ def build_seed_table(robot: Robot) -> SeedTable:
 
     t0 = time.perf_counter()
     kin = kinematics_for(robot)
-    arms = {f"{side}_arm": _build_arm(kin, side) for side in ("right", "left")}
+    arms = {f"{side}_arm": _build_arm(kin, side) for side in ("right", "left") if f"{side}_arm" in robot.segments}
     head = _build_head(kin)
     kin.set_q(kin.rest)
     return SeedTable(robot.name, robot.fingerprint(), arms, head, time.perf_counter() - t0)

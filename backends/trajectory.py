@@ -150,7 +150,8 @@ class Trajectory:
                 f"{len(self.keyframes)} key frames, {len(self.times)} samples at {self.rate:g} Hz\n"
                 f"fidelity: mean {f.get('mean_deg', float('nan')):.1f} deg, max {f.get('max_deg', float('nan')):.1f} deg "
                 f"over {f.get('reachable', 0)} reachable symbols ({f.get('within_floor', 0)} within 1 deg of the robot's "
-                f"floor); {f.get('unreachable', 0)} unreachable, {f.get('dropped', 0)} dropped\n"
+                f"floor); {f.get('unreachable', 0)} unreachable, {f.get('dropped', 0)} dropped"
+                + (f", {f['moved']} moved to the other arm" if f.get("moved") else "") + "\n"
                 f"diagnostics: {diag}")
 
 

@@ -32,6 +32,8 @@ __all__ = [
     "REWRITE_RULES",
     "SEGMENT_COLUMNS",
     "ARM_COLUMNS",
+    "COLLISION_GEOMETRIES",
+    "COLLISION_FALLBACKS",
     "example_robot_data_dir",
 ]
 
@@ -46,9 +48,23 @@ REWRITE_RULES: dict[str, str] = {
     "head_pitch_only": "no head yaw: head directions keep only their forward/up/down part",
     "no_head": "no head DOF: head symbols are dropped",
     "torso_turn_to_head": "no torso rotation joint (or not enough range): the turn goes to head yaw",
+    "one_arm": "one arm: the missing arm's symbols are performed, mirrored, by the present arm when it is free, "
+               "dropped otherwise",
     "nearest_reachable": "a direction out of the robot's reach becomes the nearest reachable one",
 }
 """Every rewrite rule a description may declare, with what it does (docs/robots.md)."""
+
+COLLISION_GEOMETRIES: dict[str, str] = {
+    "hull": "one convex hull per link of the model's collision meshes; the URDF's primitives where it has them",
+    "capsule": "one capsule fitted per link to the model's collision meshes; the URDF's primitives where it has them",
+    "urdf": "the URDF's primitive shapes only",
+}
+"""``[collision] geometry``: the shapes the compiler's path check and the verifier share."""
+COLLISION_FALLBACKS: tuple[str, ...] = ("capsule", "sphere", "none")
+"""``[collision] fallback``: the shape of a link whose only collision shape is a mesh that
+the chosen geometry does not turn into a shape (meshes stripped, or the file unreadable):
+a capsule fitted to the mesh (or along the link to its children when the file cannot be
+read), a sphere, or nothing."""
 
 _ERD_PREFIX = "example-robot-data:"
 _DEFAULT_ACCEL = 40.0  # [rad/s^2] when neither the description nor the URDF gives one
@@ -118,6 +134,16 @@ class Robot:
     drop_shapes: tuple[tuple[str, str], ...] = ()
     """Links whose collision meshes are left out of the collision model: (link, reason),
     e.g. a second copy of a mesh another link already carries. Declared, never inferred."""
+    collision_geometry: str | None = None
+    """``hull`` / ``capsule`` / ``urdf`` (COLLISION_GEOMETRIES); None: chosen by the
+    verifier from the model (the behaviour before the key existed, kept for the bundled robots)."""
+    collision_fallback: str = "capsule"
+    root_up: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    """Which way is up in the root link's frame (gravity acts along minus this)."""
+    effort: Mapping[str, float] = field(default_factory=dict)
+    """Effort limits [N m or N] that replace the URDF's (``[joints] effort``)."""
+    urdf_fixes: tuple[str, ...] = ()
+    """What ``urdf_text`` repairs in the model (inertias MuJoCo would reject), for the report."""
     _fp: list = field(default_factory=list, compare=False, repr=False)  # fingerprint cache
 
     # -- derived, cheap -------------------------------------------------------------
@@ -153,7 +179,12 @@ class Robot:
         """The URDF, with ``package://`` meshes removed when the description asks (models
         from example-robot-data): placo and MuJoCo then load it in milliseconds."""
         text = self.urdf_path.read_text()
-        return strip_meshes(text) if self.strip_meshes else text
+        text = strip_meshes(text) if self.strip_meshes else text
+        if self.effort:
+            text = _override_efforts(text, self.effort)
+        if self.urdf_fixes:
+            text = _fix_inertias(text)
+        return text
 
     def summary(self) -> dict[str, Any]:
         return {
@@ -165,6 +196,74 @@ class Robot:
             "rewrite": list(self.rewrite),
             "description": self.description,
         }
+
+
+_JOINT_RE = re.compile(r"<joint\b[^>]*?\bname\s*=\s*[\"']([^\"']+)[\"'][^>]*>.*?</joint>", re.S)
+_LIMIT_EFFORT_RE = re.compile(r"(<limit\b[^>]*?\beffort\s*=\s*[\"'])([^\"']*)([\"'])")
+_INERTIAL_RE = re.compile(r"(<link\b[^>]*?\bname\s*=\s*[\"']([^\"']+)[\"'][^>]*>)(.*?)(</link>)", re.S)
+_INERTIA_RE = re.compile(r"<inertia\b[^>]*/>")
+
+
+def _override_efforts(urdf: str, effort: Mapping[str, float]) -> str:
+    def fix(m: re.Match) -> str:
+        if m.group(1) not in effort:
+            return m.group(0)
+        v = f"{effort[m.group(1)]:g}"
+        body = m.group(0)
+        if _LIMIT_EFFORT_RE.search(body):
+            return _LIMIT_EFFORT_RE.sub(lambda e: e.group(1) + v + e.group(3), body, count=1)
+        return re.sub(r"<limit\b", f'<limit effort="{v}"', body, count=1)
+    return _JOINT_RE.sub(fix, urdf)
+
+
+def bad_inertias(urdf: str) -> list[str]:
+    """Links whose inertia tensor has a non-positive principal moment (MuJoCo rejects the
+    model: "inertia must have positive eigenvalues"), in file order."""
+    out = []
+    for m in _INERTIAL_RE.finditer(urdf):
+        if _inertia_bad(m.group(3)):
+            out.append(m.group(2))
+    return out
+
+
+def _inertia_values(body: str) -> dict[str, float] | None:
+    it = _INERTIA_RE.search(body)
+    if it is None:
+        return None
+    vals = dict(re.findall(r"\b(i[xyz]{2})\s*=\s*[\"']([^\"']*)[\"']", it.group(0)))
+    try:
+        return {k: float(vals.get(k, "0")) for k in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")}
+    except ValueError:
+        return None
+
+
+def _inertia_bad(body: str) -> bool:
+    g = _inertia_values(body)
+    if g is None:
+        return False
+    m = re.search(r"<mass\b[^>]*\bvalue\s*=\s*[\"']([^\"']*)[\"']", body)
+    if m is None or float(m.group(1) or 0) <= 0:
+        return False
+    # Sylvester: a symmetric 3x3 matrix is positive definite iff its leading minors are > 0.
+    a, b, c, d, e, f = g["ixx"], g["iyy"], g["izz"], g["ixy"], g["ixz"], g["iyz"]
+    m1, m2 = a, a * b - d * d
+    m3 = a * (b * c - f * f) - d * (d * c - f * e) + e * (d * f - b * e)
+    return not (m1 > 0 and m2 > 0 and m3 > 0)
+
+
+def _fix_inertias(urdf: str) -> str:
+    """Replace each non-positive-definite inertia by a small sphere's of the link's mass
+    (radius 2 cm): such links are sensor and antenna frames, too light to matter."""
+    def fix(m: re.Match) -> str:
+        body = m.group(3)
+        if not _inertia_bad(body):
+            return m.group(0)
+        mass = float(re.search(r"<mass\b[^>]*\bvalue\s*=\s*[\"']([^\"']*)[\"']", body).group(1))
+        i = 0.4 * mass * 0.02 ** 2
+        body = _INERTIA_RE.sub(f'<inertia ixx="{i:.6g}" iyy="{i:.6g}" izz="{i:.6g}" ixy="0" ixz="0" iyz="0"/>',
+                               body, count=1)
+        return m.group(1) + body + m.group(4)
+    return _INERTIAL_RE.sub(fix, urdf)
 
 
 _MESH_RE = re.compile(r"<(visual|collision)\b[^>]*>.*?</\1>", re.S)
@@ -235,6 +334,15 @@ class _UrdfInfo:
     limits: dict[str, tuple[float, float, float]]
     frames: frozenset[str]
     mimic: dict[str, tuple[str, float, float]]
+    parent: dict[str, str] = field(default_factory=dict)  # frame -> parent frame (link -> its joint -> parent link)
+    bad_inertia: tuple[str, ...] = ()
+
+    def ancestors(self, frame: str) -> list[str]:
+        """``frame`` and every frame above it (links and joints), nearest first."""
+        out = [frame]
+        while out[-1] in self.parent and len(out) < 10000:
+            out.append(self.parent[out[-1]])
+        return out
 
 
 def _read_urdf(path: Path) -> _UrdfInfo:
@@ -242,13 +350,26 @@ def _read_urdf(path: Path) -> _UrdfInfo:
         root = ET.parse(path).getroot()
     except (OSError, ET.ParseError) as e:
         raise LabanError(_err("ROB-E003", f"cannot read the robot model {path}: {e}")) from None
+    try:
+        return _urdf_info(path, root)
+    except ValueError as e:  # a number that is not one
+        raise LabanError(_err("ROB-E003", f"{path}: {e}",
+                              hint=f"`laban robots inspect {path}` locates the element")) from None
+
+
+def _urdf_info(path: Path, root) -> _UrdfInfo:
     joints: list[str] = []
     limits: dict[str, tuple[float, float, float]] = {}
     mimic: dict[str, tuple[str, float, float]] = {}
     frames = {ln.get("name", "") for ln in root.findall("link")}
+    parent: dict[str, str] = {}
     for j in root.findall("joint"):
         name = j.get("name", "")
         frames.add(name)
+        pe, ce = j.find("parent"), j.find("child")
+        if pe is not None and ce is not None:
+            parent[ce.get("link", "")] = name
+            parent[name] = pe.get("link", "")
         typ = j.get("type")
         if typ not in ("revolute", "continuous", "prismatic"):
             continue
@@ -264,7 +385,8 @@ def _read_urdf(path: Path) -> _UrdfInfo:
         m = j.find("mimic")
         if m is not None:
             mimic[name] = (m.get("joint", ""), float(m.get("multiplier", "1")), float(m.get("offset", "0")))
-    return _UrdfInfo(tuple(joints), limits, frozenset(frames), mimic)
+    bad = tuple(bad_inertias(path.read_text()))
+    return _UrdfInfo(tuple(joints), limits, frozenset(frames), mimic, parent, bad)
 
 
 _TOP_KEYS = {"name", "description", "urdf", "attribution", "rewrite", "output_format", "strip_meshes",
@@ -311,7 +433,8 @@ def load_robot(path: str | Path) -> Robot:
         return v
 
     frames_t = r.get(data, "frames", dict, "")
-    r.check_keys(frames_t, {"torso", "forward", "left", "up"}, "frames.")
+    r.check_keys(frames_t, {"torso", "forward", "left", "up", "root_up"}, "frames.")
+    root_up = r.vec3(frames_t, "root_up", "frames.", (0.0, 0.0, 1.0))
     torso = frame("frames.torso", r.get(frames_t, "torso", str, "frames."))
     fwd = r.vec3(frames_t, "forward", "frames.", (1.0, 0.0, 0.0))
     left = r.vec3(frames_t, "left", "frames.", (0.0, 1.0, 0.0))
@@ -348,6 +471,27 @@ def load_robot(path: str | Path) -> Robot:
         g = {"right_forearm": "right_arm", "left_forearm": "left_arm"}.get(col, col)
         if not groups.get(g):
             raise r.fail(f"groups.{g}", f"segment {col!r} is declared but group {g!r} has no joints")
+    shared = set(groups.get("right_arm", ())) & set(groups.get("left_arm", ()))
+    if shared:
+        raise r.fail("groups", f"groups.right_arm and groups.left_arm share {', '.join(sorted(shared))}: one set of "
+                     "joints cannot perform two columns",
+                     hint="declare the one arm once and add the rewrite rule 'one_arm'")
+    for a, b in (("right_arm", "left_arm"), ("right_forearm", "left_forearm")):
+        sa, sb = segments.get(a), segments.get(b)
+        if sa is not None and sb is not None and (sa.origin, sa.end) == (sb.origin, sb.end):
+            raise r.fail(f"segments.{b}", f"the same frames as segments.{a}: one limb cannot perform two columns",
+                         hint="declare the one arm once and add the rewrite rule 'one_arm'")
+    for col, seg in segments.items():
+        g = {"right_forearm": "right_arm", "left_forearm": "left_arm"}.get(col, col)
+        end = seg.frame if seg.is_axis else seg.end
+        above = set(info.ancestors(end))  # type: ignore[arg-type]
+        if not seg.is_axis:
+            # a joint above both ends turns the segment only if it is below the torso frame
+            above -= set(info.ancestors(torso)) - {torso}
+        if not any(j in above for j in groups[g]):
+            raise r.fail(f"groups.{g}", f"none of its joints ({', '.join(groups[g])}) is between the torso frame "
+                         f"{torso!r} and {end!r}: they cannot move segment {col!r}",
+                         hint=f"list joints of the chain from {torso!r} to {end!r}")
 
     rewrite = r.get(data, "rewrite", list, "", [])
     for rule in rewrite:
@@ -358,12 +502,25 @@ def load_robot(path: str | Path) -> Robot:
     # Every column needs a segment or a rule that says what happens to it.
     for col, rule in (("right_forearm", "forearm_follows_upper_arm"), ("left_forearm", "forearm_follows_upper_arm"),
                       ("head", "no_head")):
+        if col.endswith("forearm") and col.replace("forearm", "arm") not in segments:
+            continue  # the arm itself is missing: see below
         if col not in segments and rule not in rewrite:
             raise r.fail("segments", f"no segment for column {col!r}",
                          hint=f"declare segments.{col}, or add the rewrite rule {rule!r}")
-    for col in ("right_arm", "left_arm"):
-        if col not in segments:
-            raise r.fail("segments", f"no segment for column {col!r} (every robot needs two arms)")
+    arms = [c for c in ("right_arm", "left_arm") if c in segments]
+    if not arms:
+        raise r.fail("segments", "no arm: declare segments.right_arm or segments.left_arm (or both)")
+    if len(arms) == 1:
+        missing = "left" if arms[0] == "right_arm" else "right"
+        if "one_arm" not in rewrite:
+            raise r.fail("segments", f"no segment for column '{missing}_arm' (a one-arm robot)",
+                         hint=f"declare segments.{missing}_arm, or add the rewrite rule 'one_arm' (the present arm "
+                              "performs the missing arm's symbols when it is free)")
+        for c in (f"{missing}_arm", f"{missing}_forearm"):
+            if c in segments:
+                raise r.fail(f"segments.{c}", f"declared without segments.{missing}_arm")
+    elif "one_arm" in rewrite:
+        raise r.fail("rewrite", "rule 'one_arm' on a robot with two arms", hint="remove it")
 
     torso_t = r.get(data, "torso", dict, "", {})
     r.check_keys(torso_t, {"yaw_joint", "yaw_sign"}, "torso.")
@@ -377,7 +534,16 @@ def load_robot(path: str | Path) -> Robot:
                      hint="set torso.yaw_joint, or add the rewrite rule 'torso_turn_to_head'")
 
     joints_t = r.get(data, "joints", dict, "")
-    r.check_keys(joints_t, {"output", "rest", "velocity", "velocity_max", "acceleration", "velocity_scale"}, "joints.")
+    r.check_keys(joints_t, {"output", "rest", "velocity", "velocity_max", "acceleration", "velocity_scale", "effort"},
+                 "joints.")
+    effort_t = r.get(joints_t, "effort", dict, "joints.", {})
+    effort: dict[str, float] = {}
+    for k, v in effort_t.items():
+        joint("joints.effort", k)
+        v = r.get(effort_t, k, float, "joints.effort.")
+        if not v > 0:
+            raise r.fail(f"joints.effort.{k}", f"must be > 0 [N m], got {v}")
+        effort[k] = v
     output = r.get(joints_t, "output", list, "joints.")
     output = tuple(joint("joints.output", j) for j in output)
     if len(set(output)) != len(output):
@@ -415,7 +581,14 @@ def load_robot(path: str | Path) -> Robot:
             raise r.fail(f"joints.rest.{k}", f"{v} is outside the joint limits [{lim.lower:.4g}, {lim.upper:.4g}]")
 
     coll_t = r.get(data, "collision", dict, "", {})
-    r.check_keys(coll_t, {"ignore", "drop"}, "collision.")
+    r.check_keys(coll_t, {"ignore", "drop", "geometry", "fallback"}, "collision.")
+    geometry = r.get(coll_t, "geometry", str, "collision.", None)
+    if geometry is not None and geometry not in COLLISION_GEOMETRIES:
+        raise r.fail("collision.geometry", f"unknown geometry {geometry!r}",
+                     hint=f"valid: {', '.join(COLLISION_GEOMETRIES)}")
+    fallback = r.get(coll_t, "fallback", str, "collision.", "capsule")
+    if fallback not in COLLISION_FALLBACKS:
+        raise r.fail("collision.fallback", f"unknown fallback {fallback!r}", hint=f"valid: {', '.join(COLLISION_FALLBACKS)}")
     ignore: list[tuple[str, str, str]] = []
     for i, item in enumerate(r.get(coll_t, "ignore", list, "collision.", [])):
         where = f"collision.ignore[{i}]"
@@ -460,4 +633,10 @@ def load_robot(path: str | Path) -> Robot:
         mimic=info.mimic,
         ignore_contacts=tuple(ignore),
         drop_shapes=tuple(drop),
+        collision_geometry=geometry,
+        collision_fallback=fallback,
+        root_up=root_up,
+        effort=effort,
+        urdf_fixes=tuple(f"inertia of {ln!r} is not positive definite: replaced by a 2 cm sphere's"
+                         for ln in info.bad_inertia),
     )

@@ -159,8 +159,15 @@ def _shoulder_width(robot: Robot, kin) -> float:
     """Distance between the shoulders [m] (scale of generated collision capsules)."""
     kin.set_q(kin.rest)
     w = kin.wrapper
-    a = w.get_T_world_frame(robot.segments["left_arm"].origin)[:3, 3]
-    b = w.get_T_world_frame(robot.segments["right_arm"].origin)[:3, 3]
+    arms = [robot.segments[c] for c in ("left_arm", "right_arm") if c in robot.segments]
+    if len(arms) == 1:  # one arm: twice its shoulder's distance from the torso frame's axis
+        a = w.get_T_world_frame(arms[0].origin)[:3, 3]
+        T = w.get_T_world_frame(robot.torso_frame)
+        up = T[:3, :3] @ np.asarray(robot.laban_axes[2], float)
+        d = a - T[:3, 3]
+        return max(2 * float(np.linalg.norm(d - up * (d @ up))), 0.05)
+    a = w.get_T_world_frame(arms[0].origin)[:3, 3]
+    b = w.get_T_world_frame(arms[1].origin)[:3, 3]
     return max(float(np.linalg.norm(a - b)), 0.05)
 
 
@@ -173,9 +180,9 @@ def _package_roots() -> dict:
         return {}
 
 
-def _mesh_hulls(spec, robot: Robot, n_mass_bodies: int, max_points: int = 2000) -> bool:
+def _mesh_hulls(spec, robot: Robot, n_mass_bodies: int, max_points: int = 2000, min_share: float = 0.5) -> bool:
     """Convex hulls of the model's own collision meshes (MuJoCo computes the hull of the
-    vertices), when at least half of the links with mass get one."""
+    vertices), when at least ``min_share`` of the links with mass get one."""
     import mujoco
 
     from laban.backends.verify.capsules import link_clouds
@@ -185,7 +192,7 @@ def _mesh_hulls(spec, robot: Robot, n_mass_bodies: int, max_points: int = 2000) 
     dropped = {link for link, _why in robot.drop_shapes}  # declared in robot.toml [collision] drop
     hits = [(n, v) for n, v in clouds.items()
             if n in bodies and n not in dropped and not len(bodies[n].geoms) and len(v) >= 4]
-    if len(hits) < 0.5 * max(n_mass_bodies, 1):
+    if not hits or len(hits) < min_share * max(n_mass_bodies, 1):
         return False
     for name, v in hits:
         if len(v) > max_points:  # the hull only needs the extreme points; thin big clouds evenly
@@ -202,7 +209,7 @@ def _mesh_hulls(spec, robot: Robot, n_mass_bodies: int, max_points: int = 2000) 
     return True
 
 
-def _mesh_capsules(spec, robot: Robot, n_mass_bodies: int) -> bool:
+def _mesh_capsules(spec, robot: Robot, n_mass_bodies: int, min_share: float = 0.5) -> bool:
     """Capsules fitted to the model's own collision meshes (capsules.py), when at least
     half of the links with mass get one. Returns whether they were added."""
     import mujoco
@@ -218,7 +225,7 @@ def _mesh_capsules(spec, robot: Robot, n_mass_bodies: int) -> bool:
     bodies = {b.name: b for b in spec.bodies if b.name != "world"}
     dropped = {link for link, _why in robot.drop_shapes}
     hits = [c for c in caps.values() if c.link in bodies and c.link not in dropped and not len(bodies[c.link].geoms)]
-    if len(hits) < 0.5 * max(n_mass_bodies, 1):
+    if not hits or len(hits) < min_share * max(n_mass_bodies, 1):
         return False
     for c in hits:
         g = bodies[c.link].add_geom()
@@ -234,15 +241,23 @@ def _mesh_capsules(spec, robot: Robot, n_mass_bodies: int) -> bool:
     return True
 
 
-def _generate_capsules(spec, robot: Robot, kin, width: float) -> None:
-    """Capsules along the tree for links that have no collision geometry."""
+def _generate_capsules(spec, robot: Robot, kin, width: float, only: "set[str] | None" = None,
+                       sphere: bool = False) -> None:
+    """Capsules along the tree for links that have no collision geometry (``only``: for
+    these links only, without the trunk capsule; ``sphere``: one sphere per link instead)."""
     import mujoco
 
     r_limb = 0.11 * width
     bodies = [b for b in spec.bodies if b.name != "world"]
     has_geom = {b.name for b in bodies if len(b.geoms)}
     for b in bodies:
-        if b.name in has_geom:
+        if b.name in has_geom or (only is not None and b.name not in only):
+            continue
+        if sphere:
+            g = b.add_geom()
+            g.type = mujoco.mjtGeom.mjGEOM_SPHERE
+            g.size = np.array([r_limb, 0.0, 0.0])
+            g.name = f"fallback_{b.name}"
             continue
         kids = [c for c in bodies if c.parent is not None and c.parent.name == b.name]
         for c in kids:
@@ -264,7 +279,7 @@ def _generate_capsules(spec, robot: Robot, kin, width: float) -> None:
             g.name = f"cap_{b.name}"
     # The trunk: from the torso origin up the Laban up axis to below the shoulders.
     torso = spec.body(robot.torso_frame)
-    if torso is None:
+    if torso is None or only is not None or not {"left_arm", "right_arm"} <= set(robot.segments):
         return
     kin.set_q(kin.rest)
     wr = kin.wrapper
@@ -305,6 +320,77 @@ def _adjacent_pairs(spec) -> list[tuple[str, str]]:
     return sorted(out)
 
 
+def _automatic_geometry(spec, robot: Robot, kin, n_geom_bodies: int, n_mass_bodies: int,
+                        collision: str) -> tuple[bool, str]:
+    """No ``[collision] geometry`` declared: the URDF's primitives when at least half the
+    links with mass have one, else hulls, else fitted capsules, else tree capsules."""
+    if n_geom_bodies >= 0.5 * max(n_mass_bodies, 1):
+        return False, "urdf"
+    if collision == "hulls" and _mesh_hulls(spec, robot, n_mass_bodies):
+        return True, "mesh hulls"
+    if _mesh_capsules(spec, robot, n_mass_bodies):
+        return True, "mesh capsules"
+    _generate_capsules(spec, robot, kin, _shoulder_width(robot, kin))
+    return True, "tree capsules"
+
+
+def mesh_only_links(robot: Robot) -> list[str]:
+    """Links whose every collision shape in the URDF file is a mesh (they have no shape once
+    meshes are stripped, unless the geometry or the fallback gives them one)."""
+    from laban.backends.robots.urdf_tree import read_tree
+
+    tree = read_tree(robot.urdf_path)
+    return [ln.name for ln in tree.links.values() if ln.shapes and all(s == "mesh" for s in ln.shapes)]
+
+
+def _declared_geometry(spec, robot: Robot, kin, n_mass_bodies: int) -> tuple[bool, str]:
+    """``[collision] geometry`` (hull / capsule / urdf) on every link without a primitive,
+    then ``[collision] fallback`` on the mesh-only links still without a shape."""
+    geometry = robot.collision_geometry
+    added = False
+    if geometry == "hull":
+        added = _mesh_hulls(spec, robot, n_mass_bodies, min_share=0.0)
+    elif geometry == "capsule":
+        added = _mesh_capsules(spec, robot, n_mass_bodies, min_share=0.0)
+    label = {"hull": "mesh hulls", "capsule": "mesh capsules", "urdf": "urdf"}[geometry or "urdf"]
+    dropped = {link for link, _why in robot.drop_shapes}
+    bodies = {b.name: b for b in spec.bodies if b.name != "world"}
+    bare = [ln for ln in mesh_only_links(robot) if ln in bodies and ln not in dropped and not len(bodies[ln].geoms)]
+    if bare and robot.collision_fallback != "none":
+        if robot.collision_fallback == "capsule" and geometry != "capsule":
+            _mesh_capsules_for(spec, robot, set(bare))
+        bare = [ln for ln in bare if not len(bodies[ln].geoms)]
+        if bare:
+            _generate_capsules(spec, robot, kin, _shoulder_width(robot, kin), only=set(bare),
+                               sphere=robot.collision_fallback == "sphere")
+        label += f" + {robot.collision_fallback} fallback"
+        added = True
+    return added, label
+
+
+def _mesh_capsules_for(spec, robot: Robot, links: set[str]) -> None:
+    """Fitted capsules (capsules.py) on ``links`` only."""
+    import mujoco
+
+    from laban.backends.verify.capsules import fit_capsules
+
+    caps = fit_capsules(robot.urdf_path, _package_roots())
+    bodies = {b.name: b for b in spec.bodies if b.name != "world"}
+    for c in caps.values():
+        if c.link not in links or c.link not in bodies or len(bodies[c.link].geoms):
+            continue
+        g = bodies[c.link].add_geom()
+        p0, p1 = np.asarray(c.p0), np.asarray(c.p1)
+        if np.linalg.norm(p1 - p0) < 1e-4:
+            g.type = mujoco.mjtGeom.mjGEOM_SPHERE
+            g.pos = 0.5 * (p0 + p1)
+        else:
+            g.type = mujoco.mjtGeom.mjGEOM_CAPSULE
+            g.fromto = np.concatenate([p0, p1])
+        g.size = np.array([c.radius, 0.0, 0.0])
+        g.name = f"fallback_{c.link}"
+
+
 # -- the builder ---------------------------------------------------------------------------
 
 
@@ -321,16 +407,10 @@ def build_model(robot: Robot, controller: ControllerConfig = DEFAULT_CONTROLLER,
     bodies = [b for b in spec.bodies if b.name != "world"]
     n_geom_bodies = sum(1 for b in bodies if len(b.geoms))
     n_mass_bodies = sum(1 for b in bodies if b.mass > 1e-3)
-    generated = n_geom_bodies < 0.5 * max(n_mass_bodies, 1)
-    geometry = "urdf"
-    if generated:
-        if collision == "hulls" and _mesh_hulls(spec, robot, n_mass_bodies):
-            geometry = "mesh hulls"
-        elif _mesh_capsules(spec, robot, n_mass_bodies):
-            geometry = "mesh capsules"
-        else:
-            _generate_capsules(spec, robot, kin, _shoulder_width(robot, kin))
-            geometry = "tree capsules"
+    if robot.collision_geometry is not None:
+        generated, geometry = _declared_geometry(spec, robot, kin, n_mass_bodies)
+    else:
+        generated, geometry = _automatic_geometry(spec, robot, kin, n_geom_bodies, n_mass_bodies, collision)
     for g in spec.geoms:
         g.margin = 0.0
         g.contype, g.conaffinity = 1, 1
@@ -391,6 +471,8 @@ def build_model(robot: Robot, controller: ControllerConfig = DEFAULT_CONTROLLER,
             s.objtype = mujoco.mjtObj.mjOBJ_JOINT
             s.objname = name
     spec.option.timestep = controller.timestep
+    up = np.asarray(robot.root_up, float)
+    spec.option.gravity = -9.81 * up / np.linalg.norm(up)  # the root is welded at the world's origin
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     # Contacts are detected (checks.check_collisions), not simulated: a collision is a
     # finding in itself, and contact forces would turn it into tracking errors too.

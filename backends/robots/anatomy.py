@@ -1,0 +1,420 @@
+"""Find a robot's arms, head and torso in its kinematic tree (for ``laban robots init``).
+
+Nothing here knows a robot: the guesses come from the tree's shape, its geometry at
+q = 0 and the body-part words that URDF authors use in link and joint names.
+
+1. The tree is cut into *chains*: runs of actuated joints between branching links (a link
+   with two or more children that lead to actuated joints). A chain whose end carries only
+   a small subtree (fingers, a gripper) is *terminal*.
+2. Terminal chains are scored as arm, leg, head, wheel or finger from their words
+   (``shoulder``, ``elbow``, ``leg``, ``knee``, ``head``, ``pan``, ``wheel``, ...), their
+   length compared with the robot's size, and their number of joints.
+3. Which way is up: from the legs' ends to the arms' roots to the head, snapped to an
+   axis of the root frame (a y-up model such as a motion-capture human); z when nothing
+   tells (REP 103). Forward is the root's x axis made orthogonal to up; left = up x forward.
+   Left and right arms come from their words, else from the side they hang on; when the
+   words contradict the geometry, forward is the root's -x.
+4. Each arm's segments from its joint positions: the upper arm is the longest gap between
+   consecutive joints (extended across roll joints along it), the forearm the longest gap
+   after it (or the hand's tip); the arm group is every joint that moves those.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from laban.backends.robots.urdf_tree import Joint, UrdfTree
+
+__all__ = ["Chain", "ArmGuess", "HeadGuess", "Anatomy", "analyse"]
+
+_WORDS = {
+    "arm": ("arm", "shoulder", "elbow", "wrist", "forearm", "upperarm", "lowerarm", "clavicle", "scapula"),
+    "leg": ("leg", "hip", "knee", "ankle", "foot", "thigh", "shin", "tibia", "femur", "toe", "upperleg", "lowerleg"),
+    "head": ("head", "neck", "cervical", "gaze", "face", "eye", "camera"),
+    "wheel": ("wheel", "caster", "castor", "suspension", "track"),
+    "finger": ("finger", "thumb", "index", "middle_f", "ring", "little", "pinky", "gripper", "knuckle", "palm",
+               "hand_", "claw", "jaw"),
+}
+_LEFT = re.compile(r"(?i:(^|[_\-./ ])(l|lft)([_\-./ ]|$)|left)|^L(?=[A-Z])")
+_RIGHT = re.compile(r"(?i:(^|[_\-./ ])(r|rgt)([_\-./ ]|$)|right)|^R(?=[A-Z])")
+
+
+def _tokens(names: list[str]) -> str:
+    return " ".join(n.lower() for n in names)
+
+
+def _side_word(names: list[str]) -> str | None:
+    """'left' / 'right' from the names (majority), None when they do not say."""
+    lft = sum(1 for n in names if _LEFT.search(n) and not _RIGHT.search(n))
+    rgt = sum(1 for n in names if _RIGHT.search(n) and not _LEFT.search(n))
+    if lft > rgt:
+        return "left"
+    if rgt > lft:
+        return "right"
+    return None
+
+
+@dataclass
+class Chain:
+    """Actuated joints between two branch links (``start`` above the first joint, ``end``
+    below the last), with the links on the way."""
+
+    start: str
+    joints: list[Joint]
+    links: list[str]
+    end: str
+    terminal: bool = True
+    kind: str = "other"
+    extent: float = 0.0
+
+    @property
+    def names(self) -> list[str]:
+        return [j.name for j in self.joints] + self.links
+
+
+@dataclass
+class ArmGuess:
+    side: str
+    chain: Chain
+    upper: tuple[str, str]  # (from, to) frames
+    forearm: tuple[str, str] | None
+    group: list[str]
+    output: list[str]
+    side_from: str = "geometry"  # "names" or "geometry"
+
+
+@dataclass
+class HeadGuess:
+    chain: Chain
+    frame: str
+    joints: list[str]
+    yaw: bool
+    pitch: bool
+
+
+@dataclass
+class Anatomy:
+    tree: UrdfTree
+    chains: list[Chain]
+    arms: dict[str, ArmGuess]
+    head: HeadGuess | None
+    torso_frame: str
+    up_world: np.ndarray
+    forward_world: np.ndarray
+    axes_torso: tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]
+    root_up: tuple[float, float, float]
+    up_from: str
+    torso_yaw: str | None = None
+    torso_yaw_sign: float = 1.0
+    trunk_joints: list[str] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)
+    checks: list[str] = field(default_factory=list)
+
+
+def _actuated_below(tree: UrdfTree) -> dict[str, int]:
+    out: dict[str, int] = {}
+
+    def count(ln: str) -> int:
+        n = 0
+        for j in tree.children.get(ln, ()):
+            n += (1 if j.actuated else 0) + count(j.child)
+        out[ln] = n
+        return n
+
+    count(tree.root)
+    return out
+
+
+def _chains(tree: UrdfTree, pos: dict[str, np.ndarray]) -> list[Chain]:
+    below = _actuated_below(tree)
+    out: list[Chain] = []
+
+    def leads(j: Joint) -> bool:
+        return j.actuated or below[j.child] > 0
+
+    def walk(link: str, start: str, joints: list[Joint], links: list[str]) -> None:
+        kids = [j for j in tree.children.get(link, ()) if leads(j)]
+        if len(kids) == 1:
+            j = kids[0]
+            walk(j.child, start, joints + ([j] if j.actuated else []), links + [j.child])
+            return
+        if joints:
+            out.append(Chain(start, joints, links, link, terminal=not kids))
+        for j in kids:
+            walk(j.child, link, [j] if j.actuated else [], [j.child])
+
+    walk(tree.root, tree.root, [], [])
+    size = _size(pos)
+    for c in out:
+        pts = [pos[c.joints[0].child]] + [pos[j.child] for j in c.joints[1:]]
+        tip = _tip(tree, pos, c.end)
+        c.extent = float(sum(np.linalg.norm(b - a) for a, b in zip(pts, pts[1:])) + np.linalg.norm(tip - pts[-1]))
+        if not c.terminal:
+            # a chain ending in a hand (fingers, gripper) is terminal too
+            sub = [pos[ln] for ln in tree.subtree_links(c.end)]
+            reach = max(float(np.linalg.norm(p - pos[c.end])) for p in sub)
+            c.terminal = reach < 0.3 * max(c.extent, 1e-6) and reach < 0.15 * size
+    return out
+
+
+def _size(pos: dict[str, np.ndarray]) -> float:
+    P = np.array(list(pos.values()))
+    return float(np.linalg.norm(P.max(0) - P.min(0))) or 1.0
+
+
+def _tip(tree: UrdfTree, pos: dict[str, np.ndarray], link: str) -> np.ndarray:
+    """The farthest link origin of ``link``'s subtree (a hand's end, a tool frame)."""
+    sub = tree.subtree_links(link)
+    base = pos[link]
+    far = max(sub, key=lambda ln: float(np.linalg.norm(pos[ln] - base)))
+    return pos[far]
+
+
+def _classify(c: Chain, size: float) -> str:
+    text = _tokens(c.names)
+    score = {k: sum(text.count(w) for w in ws) for k, ws in _WORDS.items()}
+    nrev = sum(1 for j in c.joints if j.type in ("revolute", "continuous"))
+    if not c.terminal or nrev == 0:
+        return "trunk" if not c.terminal else "other"
+    if score["wheel"] and score["wheel"] >= max(score["arm"], score["head"]):
+        return "wheel"
+    if all(j.type == "continuous" for j in c.joints) and len(c.joints) <= 2:
+        return "wheel"
+    if c.extent < 0.06 * size:
+        if score["head"] > 0 and nrev <= 4:
+            return "head"
+        return "finger"
+    if score["finger"] > max(score["arm"], score["leg"], score["head"]) and c.extent < 0.2 * size:
+        return "finger"
+    if score["leg"] > score["arm"]:
+        return "leg"
+    if score["arm"] > 0 and nrev >= 2 and c.extent >= 0.12 * size:
+        return "arm"
+    if score["head"] > 0 and nrev <= 4:
+        return "head"
+    if nrev >= 3 and c.extent >= 0.2 * size:
+        return "limb"  # an arm or a leg: decided by height once up is known
+    if nrev <= 3 and c.extent < 0.2 * size:
+        return "head?"
+    return "other"
+
+
+def _snap(v: np.ndarray) -> np.ndarray | None:
+    n = float(np.linalg.norm(v))
+    if n < 1e-6:
+        return None
+    v = v / n
+    k = int(np.argmax(np.abs(v)))
+    if abs(v[k]) < math.cos(math.radians(35)):
+        return None
+    out = np.zeros(3)
+    out[k] = math.copysign(1.0, v[k])
+    return out
+
+
+def analyse(tree: UrdfTree) -> Anatomy:
+    """Guess the robot's anatomy (see the module docstring)."""
+    P = tree.poses()
+    pos = {k: T[:3, 3] for k, T in P.items() if k in tree.links}
+    size = _size(pos)
+    chains = _chains(tree, pos)
+    for c in chains:
+        c.kind = _classify(c, size)
+    notes: list[str] = []
+    checks: list[str] = []
+
+    def base(c: Chain) -> np.ndarray:
+        return pos[c.joints[0].child]
+
+    # -- up -----------------------------------------------------------------------------
+    arms = [c for c in chains if c.kind == "arm"]
+    legs = [c for c in chains if c.kind == "leg"]
+    heads = [c for c in chains if c.kind == "head"]
+    limbs = [c for c in chains if c.kind == "limb"]
+    root = pos[tree.root]
+    v = np.zeros(3)
+    if arms:
+        v += np.mean([base(c) for c in arms], 0) - root
+    if legs:
+        v += root - np.mean([_tip(tree, pos, c.end) for c in legs], 0)
+    if heads and arms:
+        v += np.mean([base(c) for c in heads], 0) - np.mean([base(c) for c in arms], 0)
+    up = _snap(v) if (arms or legs) else None
+    up_from = "the arms' roots, the legs' ends and the head"
+    if up is None:
+        up, up_from = np.array([0.0, 0.0, 1.0]), "default (z, REP 103: nothing in the tree says otherwise)"
+    # limbs without words: arms attach above the middle of the body, legs below
+    if limbs:
+        h = {k: float(p @ up) for k, p in pos.items()}
+        mid = 0.5 * (max(h.values()) + min(h.values()))
+        for c in limbs:
+            c.kind = "arm" if float(base(c) @ up) > mid else "leg"
+            notes.append(f"chain {c.joints[0].name}..{c.joints[-1].name}: no body-part words, taken as "
+                         f"{'an arm' if c.kind == 'arm' else 'a leg'} from its height")
+        arms = [c for c in chains if c.kind == "arm"]
+    if not heads:
+        cand = [c for c in chains if c.kind == "head?"]
+        if cand and arms:
+            top = max(cand, key=lambda c: float(base(c) @ up))
+            if float(base(top) @ up) > max(float(base(a) @ up) for a in arms):
+                top.kind = "head"
+                heads = [top]
+                notes.append(f"chain {top.joints[0].name}..: no head words, taken as the head (short, above the arms)")
+    if len(heads) > 1:  # e.g. a laser tilt mount: the head is the highest
+        heads.sort(key=lambda c: -float(base(c) @ up))
+        for c in heads[1:]:
+            c.kind = "other"
+            notes.append(f"chain {c.joints[0].name}: a second head-like chain, not used (lower than "
+                         f"{heads[0].joints[0].name})")
+        heads = heads[:1]
+
+    # -- forward / left -------------------------------------------------------------------
+    fwd = np.array([1.0, 0.0, 0.0]) - up * up[0]
+    if np.linalg.norm(fwd) < 0.5:
+        fwd = np.array([0.0, 1.0, 0.0]) - up * up[1]
+    fwd = fwd / np.linalg.norm(fwd)
+    left = np.cross(up, fwd)
+
+    def centroid(c: Chain) -> np.ndarray:
+        return np.mean([pos[j.child] for j in c.joints] + [_tip(tree, pos, c.end)], 0)
+
+    sides: list[tuple[Chain, str | None, float]] = []
+    for c in arms:
+        sides.append((c, _side_word(c.names), float((centroid(c) - root) @ left)))
+    agree = sum(1 for _, w, g in sides if w and (g > 0) == (w == "left"))
+    disagree = sum(1 for _, w, g in sides if w and (g > 0) != (w == "left") and abs(g) > 1e-3)
+    if disagree > agree:
+        fwd, left = -fwd, -left
+        sides = [(c, w, -g) for c, w, g in sides]
+        notes.append("the arms' names put left on the root's -y side: forward is the root's -x axis")
+    chosen: dict[str, ArmGuess] = {}
+    for c, w, g in sorted(sides, key=lambda s: -s[0].extent):
+        side = w or ("left" if g > 0 else "right")
+        if side in chosen:
+            other = "right" if side == "left" else "left"
+            if other in chosen or w is not None:
+                notes.append(f"chain {c.joints[0].name}..: a further {side} arm, not used")
+                continue
+            side = other
+        guess = _arm(tree, P, c, side, up)
+        if guess is None:
+            notes.append(f"chain {c.joints[0].name}..: too few joints for an arm, not used")
+            continue
+        guess.side_from = "names" if w else "geometry"
+        chosen[side] = guess
+    head = _head(tree, P, heads[0], up, left) if heads else None
+
+    # -- torso frame: where the arms (and the head) hang ----------------------------------
+    roots = [a.chain.start for a in chosen.values()] + ([head.chain.start] if head else [])
+    torso = _common_ancestor(tree, roots) if roots else tree.root
+    R = P[torso][:3, :3]
+    axes = tuple(tuple(float(round(x, 6)) for x in _clean(R.T @ a)) for a in (fwd, left, up))
+    trunk = [j for j in tree.chain(torso) if j.actuated]
+    yaw, sign = None, 1.0
+    for j in trunk:
+        if j.type not in ("revolute", "continuous"):
+            continue
+        ax = P[j.child][:3, :3] @ np.asarray(j.axis)
+        if abs(float(ax @ up)) > 0.9 and yaw is None:
+            yaw, sign = j.name, math.copysign(1.0, float(ax @ up))
+    if not chosen:
+        checks.append("no arm found: laban needs at least one arm chain (shoulder, elbow words or a long "
+                      "chain of three or more joints)")
+    return Anatomy(tree, chains, chosen, head, torso, up, fwd, axes,  # type: ignore[arg-type]
+                   tuple(float(x) for x in up), up_from, yaw, sign, [j.name for j in trunk], notes, checks)
+
+
+def _clean(v: np.ndarray) -> np.ndarray:
+    v = np.where(np.abs(v) < 1e-9, 0.0, v)
+    return v / np.linalg.norm(v)
+
+
+def _common_ancestor(tree: UrdfTree, links: list[str]) -> str:
+    paths = []
+    for ln in links:
+        p = [ln]
+        while p[-1] in tree.parent_joint:
+            p.append(tree.parent_joint[p[-1]].parent)
+        paths.append(p[::-1])
+    common = tree.root
+    for level in zip(*paths):
+        if all(x == level[0] for x in level):
+            common = level[0]
+        else:
+            break
+    return common
+
+
+def _arm(tree: UrdfTree, P: dict, c: Chain, side: str, up: np.ndarray) -> ArmGuess | None:
+    js = [j for j in c.joints if j.type in ("revolute", "continuous")]
+    for k, j in enumerate(js):  # a gripper or fingers at the end of the chain are not the arm
+        words = _tokens([j.name, j.child])
+        if any(w in words for w in _WORDS["finger"]) and not any(w in words for w in _WORDS["arm"]):
+            js = js[:k]
+            break
+    if len(js) < 2:
+        return None
+    pts = [P[j.child][:3, 3] for j in js]
+    axes = [P[j.child][:3, :3] @ np.asarray(j.axis) for j in js]
+    tip_link = max(c.end and tree.subtree_links(c.end), key=lambda ln: float(np.linalg.norm(P[ln][:3, 3] - pts[-1])))
+    gaps = [float(np.linalg.norm(b - a)) for a, b in zip(pts, pts[1:])]
+    n = len(pts)
+    scale = max(gaps + [float(np.linalg.norm(P[tip_link][:3, 3] - pts[-1]))])
+    if scale < 1e-6:
+        return None
+
+    def along(k: int, d: np.ndarray) -> bool:
+        """Gap k is a (non-negligible) continuation along d."""
+        return gaps[k] > 0.05 * scale and float((pts[k + 1] - pts[k]) @ d) > 0.95 * gaps[k]
+
+    def span(i: int) -> tuple[int, int]:
+        """Gap i (joint i -> i+1) extended across roll joints (axis along it) onto collinear gaps."""
+        d = (pts[i + 1] - pts[i]) / gaps[i]
+        a, b = i, i + 1
+        while a > 0 and abs(float(axes[a] @ d)) > 0.95 and along(a - 1, d):
+            a -= 1
+        while b < n - 1 and abs(float(axes[b] @ d)) > 0.95 and along(b, d):
+            b += 1
+        return a, b
+
+    spans = sorted({span(i) for i in range(n - 1) if gaps[i] > 0.05 * scale})
+    length = {sp: float(np.linalg.norm(pts[sp[1]] - pts[sp[0]])) for sp in spans}
+    pairs = [(length[u] + length[f], u, f) for u in spans for f in spans if f[0] >= u[1]]
+    forearm = None
+    if pairs:
+        _, (a, b), (fa, fb) = max(pairs)
+        if length[(fa, fb)] < 0.25 * length[(a, b)]:
+            pairs = []
+    if pairs:
+        upper = (js[a].child, js[b].child)
+        forearm = (js[fa].child, js[fb].child)
+        group = [j.name for j in js[:fb]]
+    else:
+        if not spans:
+            return None
+        a, b = max(spans, key=lambda sp: length[sp])
+        upper = (js[a].child, js[b].child)
+        d = float(np.linalg.norm(P[tip_link][:3, 3] - pts[b]))
+        ud = (pts[b] - pts[a]) / max(length[(a, b)], 1e-9)
+        bends = any(abs(float(axes[k] @ ud)) < 0.7 for k in range(b, n))
+        if d > 0.25 * length[(a, b)] and bends:
+            forearm = (js[b].child, tip_link)
+            group = [j.name for j in js]
+        else:
+            group = [j.name for j in js[:b]]
+    output = [j.name for j in js]
+    return ArmGuess(side, c, upper, forearm, group, output)
+
+
+def _head(tree: UrdfTree, P: dict, c: Chain, up: np.ndarray, left: np.ndarray) -> HeadGuess:
+    js = [j for j in c.joints if j.type in ("revolute", "continuous")]
+    yaw = pitch = False
+    for j in js:
+        ax = P[j.child][:3, :3] @ np.asarray(j.axis)
+        yaw |= abs(float(ax @ up)) > 0.7
+        pitch |= abs(float(ax @ left)) > 0.7
+    return HeadGuess(c, js[-1].child, [j.name for j in js], yaw, pitch)

@@ -1,0 +1,374 @@
+"""``laban robots init MODEL.urdf [-o DIR]``: a draft robot.toml from a kinematic tree.
+
+1. :func:`laban.backends.robots.anatomy.analyse` finds the arms, the head, the torso frame,
+   the torso yaw joint and the Laban axes (up from the model's geometry, y-up roots too);
+2. the draft is written and loaded (so it passes the same validation as a hand-written one);
+3. the rest posture: per arm, the first of a few candidate poses (hanging slightly out with
+   the elbow a little bent; lower forward; forward) that the IK reaches, that touches
+   nothing the zero pose does not, and that the arm holds within 80 % of its effort;
+4. the collision pairs that touch at rest *and* in at least 90 % of sampled postures
+   (shapes that overlap by construction: padding spheres, convex hulls of concave parts)
+   are declared ignored, each with the measurement as its reason; pairs that touch at rest
+   only are left to the verifier's rest baseline and listed for a person to check.
+
+Everything guessed is printed, with what a person should check.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from laban.backends.robots.anatomy import Anatomy, analyse
+from laban.backends.robots.description import example_robot_data_dir, load_robot
+from laban.backends.robots.urdf_tree import UrdfTree, read_tree
+from laban.lang.errors import Diagnostic, LabanError, Severity
+
+__all__ = ["InitReport", "init_robot", "draft_toml"]
+
+REST_EFFORT_SHARE = 0.8  # a rest pose must hold within this share of each arm joint's effort
+STRUCTURAL_SHARE = 0.9  # a pair touching in this share of sampled postures overlaps by construction
+N_SAMPLES = 48
+
+
+@dataclass
+class InitReport:
+    path: Path
+    robot: str
+    guessed: list[str] = field(default_factory=list)
+    check: list[str] = field(default_factory=list)
+    seconds: float = 0.0
+
+
+def _urdf_ref(urdf: Path, out_dir: Path) -> tuple[str, bool]:
+    """The ``urdf`` value and whether it is an example-robot-data model."""
+    try:
+        erd = example_robot_data_dir().resolve()
+        rel = urdf.resolve().relative_to(erd)
+        return f"example-robot-data:{rel.as_posix()}", True
+    except (LabanError, ValueError):
+        return os.path.relpath(urdf.resolve(), out_dir.resolve()), False
+
+
+def _fmt(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        r = round(v, 4)
+        return repr(0.0 if r == 0 else r)
+    if isinstance(v, (int,)):
+        return str(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_fmt(x) for x in v) + "]"
+    raise TypeError(type(v))
+
+
+def _key(k: str) -> str:
+    return k if re.fullmatch(r"[A-Za-z0-9_\-]+", k) else _fmt(k)
+
+
+def draft_toml(an: Anatomy, name: str, urdf_ref: str, *, strip: bool | None, rest: dict[str, float],
+               ignore: list[tuple[str, str, str]], geometry: str) -> str:
+    """The text of a robot.toml for the anatomy ``an`` (comments say what was guessed)."""
+    t: UrdfTree = an.tree
+    P = t.poses()
+    rules = []
+    if an.head is None:
+        rules.append("no_head")
+    elif an.head.yaw and not an.head.pitch:
+        rules.append("head_yaw_only")
+    elif an.head.pitch and not an.head.yaw:
+        rules.append("head_pitch_only")
+    if len(an.arms) == 1:
+        rules.append("one_arm")
+    if any(a.forearm is None for a in an.arms.values()):
+        rules.append("forearm_follows_upper_arm")
+    rules += ["torso_turn_to_head", "nearest_reachable"]
+    L = [f"# Drafted by `laban robots init` from {t.path.name}: check the lines marked CHECK.",
+         f"name = {_fmt(name)}",
+         f"description = {_fmt(f'{t.name} ({len(t.actuated)} actuated joints), drafted by laban robots init')}",
+         f"urdf = {_fmt(urdf_ref)}",
+         f"rewrite = {_fmt(rules)}"]
+    if strip is not None:
+        L.append(f"strip_meshes = {_fmt(strip)}")
+    L += ["", "[frames]", f"torso = {_fmt(an.torso_frame)}  # where the arms{' and the head' if an.head else ''} attach",
+          f"forward = {_fmt(list(an.axes_torso[0]))}  # CHECK: the root's x axis made level",
+          f"left = {_fmt(list(an.axes_torso[1]))}",
+          f"up = {_fmt(list(an.axes_torso[2]))}  # from {an.up_from}"]
+    if not np.allclose(an.root_up, (0, 0, 1)):
+        L.append(f"root_up = {_fmt(list(an.root_up))}  # the root frame is not z-up: gravity acts along minus this")
+    L += ["", "[segments]"]
+    if an.head is not None:
+        R = P[an.head.frame][:3, :3]
+        facing = [float(round(x, 4)) + 0.0 for x in (R.T @ an.forward_world)]
+        L.append(f"head = {{ frame = {_fmt(an.head.frame)}, facing = {_fmt(facing)} }}  # CHECK: the face looks "
+                 "forward at q = 0")
+    for side in ("right", "left"):
+        a = an.arms.get(side)
+        if a is None:
+            continue
+        L.append(f"{side}_arm = {{ from = {_fmt(a.upper[0])}, to = {_fmt(a.upper[1])} }}  # side from {a.side_from}")
+        if a.forearm is not None:
+            L.append(f"{side}_forearm = {{ from = {_fmt(a.forearm[0])}, to = {_fmt(a.forearm[1])} }}")
+    L += ["", "[groups]"]
+    if an.head is not None:
+        L.append(f"head = {_fmt(an.head.joints)}")
+    for side in ("right", "left"):
+        if side in an.arms:
+            L.append(f"{side}_arm = {_fmt(an.arms[side].group)}")
+    if an.torso_yaw:
+        L += ["", "[torso]", f"yaw_joint = {_fmt(an.torso_yaw)}", f"yaw_sign = {_fmt(an.torso_yaw_sign)}"]
+    output = ([an.torso_yaw] if an.torso_yaw else []) + (an.head.joints if an.head else [])
+    for side in ("left", "right"):
+        if side in an.arms:
+            output += [j for j in an.arms[side].output if j not in output]
+    L += ["", "[joints]", f"output = {_fmt(output)}",
+          "velocity_scale = 0.9",
+          "velocity_max = 3.0  # [rad/s] gestures need no more (some URDFs carry placeholder limits)",
+          "acceleration = 15.0", "", "[joints.rest]  # CHECK: measured by robots init (see its report)"]
+    for j, v in rest.items():
+        if abs(v) > 1e-9:
+            L.append(f"{_key(j)} = {_fmt(float(v))}")
+    L += ["", "[collision]", f"geometry = {_fmt(geometry)}",
+          'fallback = "capsule"  # links whose only shape is a mesh the geometry cannot use']
+    if ignore:
+        L.append("ignore = [")
+        L += [f"  {_fmt(list(p))}," for p in ignore]
+        L.append("]")
+    L += ["", "[reach]", "collision_tilt_deg = 60.0  # a colliding key pose may leave its symbols by up to this (ROB-W008)",
+          ""]
+    return "\n".join(L)
+
+
+def _has_meshes(t: UrdfTree) -> bool:
+    return any("mesh" in ln.shapes for ln in t.links.values())
+
+
+def _geometry(t: UrdfTree, urdf: Path) -> str:
+    """``hull`` when the model's collision meshes can be read for most links that use them,
+    else ``urdf`` (primitives, and the fallback on mesh-only links)."""
+    if not _has_meshes(t):
+        return "urdf"
+    from laban.backends.verify.capsules import link_clouds
+    from laban.backends.verify.model import _package_roots
+
+    try:
+        clouds = link_clouds(urdf, _package_roots())
+    except Exception:  # noqa: BLE001 - an unreadable mesh only means: no hulls
+        return "urdf"
+    users = [ln for ln in t.links.values() if "mesh" in ln.shapes]
+    return "hull" if len([u for u in users if u.name in clouds]) >= 0.5 * len(users) else "urdf"
+
+
+def init_robot(urdf: str | Path, out_dir: str | Path | None = None, *, name: str | None = None,
+               force: bool = False) -> InitReport:
+    """Write ``DIR/robot.toml`` for the model at ``urdf`` (see the module docstring)."""
+    import time
+
+    t0 = time.perf_counter()
+    urdf = Path(urdf)
+    tree = read_tree(urdf)
+    name = name or re.sub(r"[^A-Za-z0-9_\-]+", "_", urdf.stem).strip("_") or "robot"
+    out = Path(out_dir) if out_dir is not None else Path(name)
+    toml = out / "robot.toml"
+    if toml.exists() and not force:
+        raise LabanError(Diagnostic("ROB-E011", Severity.ERROR, f"{toml} exists: not overwritten",
+                                    hint="choose another -o DIR, or pass --force"))
+    an = analyse(tree)
+    if not an.arms:
+        raise LabanError(Diagnostic("ROB-E012", Severity.ERROR,
+                                    f"{urdf}: no arm found in the kinematic tree ({len(tree.actuated)} actuated joints)",
+                                    hint="laban needs a chain of at least two revolute joints that ends in a hand; "
+                                         "`laban robots inspect` prints the tree"))
+    out.mkdir(parents=True, exist_ok=True)
+    ref, erd = _urdf_ref(urdf, out)
+    strip = None if erd else (True if _has_meshes(tree) else None)
+    geometry = _geometry(tree, urdf)
+    rest = _trunk_rest(an)
+    toml.write_text(draft_toml(an, name, ref, strip=strip, rest=rest, ignore=[], geometry=geometry))
+    report = InitReport(toml, name)
+    try:
+        robot = load_robot(toml)
+        rest, notes = _rest_posture(robot, an, rest)
+        report.guessed += notes
+        toml.write_text(draft_toml(an, name, ref, strip=strip, rest=rest, ignore=[], geometry=geometry))
+        robot = load_robot(toml)
+        ignore, touching = _structural_pairs(robot)
+        toml.write_text(draft_toml(an, name, ref, strip=strip, rest=rest, ignore=ignore, geometry=geometry))
+        load_robot(toml)
+    except Exception:
+        toml.unlink(missing_ok=True)
+        raise
+    report.guessed = _summary(an, geometry, ignore) + report.guessed
+    report.check = list(an.checks) + [f"{a} and {b} touch at rest ({d * 1000:.0f} mm) but not in most postures: "
+                                      "left to the verifier's rest baseline" for a, b, d in touching]
+    report.check += ["the Laban axes: `forward` is the root's x axis; if the robot faces elsewhere, fix [frames]",
+                     "the head's `facing` assumes the face looks forward at q = 0"] if an.head else \
+        ["the Laban axes: `forward` is the root's x axis; if the robot faces elsewhere, fix [frames]"]
+    report.guessed += an.notes
+    report.seconds = time.perf_counter() - t0
+    return report
+
+
+def _summary(an: Anatomy, geometry: str, ignore) -> list[str]:
+    out = [f"up: {list(an.root_up)} in the root frame ({an.up_from}); torso frame {an.torso_frame}"]
+    for side, a in sorted(an.arms.items()):
+        fo = f", forearm {a.forearm[0]} -> {a.forearm[1]}" if a.forearm else ", no forearm (rule forearm_follows_upper_arm)"
+        out.append(f"{side} arm (side from {a.side_from}): upper arm {a.upper[0]} -> {a.upper[1]}{fo}; "
+                   f"group {', '.join(a.group)}")
+    if len(an.arms) == 1:
+        out.append("one arm: rule one_arm (the present arm performs the missing arm's symbols, mirrored, when free)")
+    if an.head:
+        out.append(f"head: {an.head.frame}, joints {', '.join(an.head.joints)}")
+    else:
+        out.append("no head (rule no_head)")
+    out.append(f"torso yaw: {an.torso_yaw or 'none (rule torso_turn_to_head)'}")
+    out.append(f"collision geometry: {geometry}; {len(ignore)} pair(s) ignored as overlapping by construction")
+    return out
+
+
+def _trunk_rest(an: Anatomy) -> dict[str, float]:
+    """Prismatic trunk joints (a torso lift) at mid-range; others at 0 (clamped later)."""
+    rest = {}
+    for jn in an.trunk_joints:
+        j = an.tree.joints[jn]
+        if j.type == "prismatic":
+            rest[jn] = 0.5 * (j.lower + j.upper)
+    return rest
+
+
+class _Contacts:
+    """Contacts on the verifier's model (the shapes of robot.toml [collision])."""
+
+    def __init__(self, robot, kin):
+        import mujoco
+
+        from laban.backends.verify.model import build_model
+
+        self.mj = mujoco
+        sm = build_model(robot)
+        m = sm.model
+        m.opt.disableflags = int(m.opt.disableflags) & ~int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+        self.m, self.d, self.sm = m, mujoco.MjData(m), sm
+        self.kin_idx = np.array([kin.index[j] for j in sm.joints])
+
+    def at(self, q_kin: np.ndarray) -> dict[tuple[str, str], float]:
+        mj, m, d = self.mj, self.m, self.d
+        d.qpos[self.sm.qpos_adr] = q_kin[self.kin_idx]
+        mj.mj_kinematics(m, d)
+        mj.mj_collision(m, d)
+        out: dict[tuple[str, str], float] = {}
+        for c in range(d.ncon):
+            depth = -float(d.contact.dist[c])
+            if depth <= 0:
+                continue
+            g1, g2 = d.contact.geom[c]
+            a, b = sorted((self.sm.geom_body[g1], self.sm.geom_body[g2]))
+            out[(a, b)] = max(out.get((a, b), 0.0), depth)
+        return out
+
+
+def _rest_posture(robot, an: Anatomy, rest: dict[str, float]) -> tuple[dict[str, float], list[str]]:
+    from laban.backends.dynamics import dynamics_for
+    from laban.backends.kinematics import kinematics_for
+    from laban.backends.seeds import _starts
+
+    kin = kinematics_for(robot)
+    con = _Contacts(robot, kin)
+    dyn = dynamics_for(robot, kin.joint_names)
+    q = kin.rest.copy()
+    base = con.at(q)
+    notes = []
+    for side in ("right", "left"):
+        if f"{side}_arm" not in robot.segments:
+            continue
+        s = 1.0 if side == "left" else -1.0
+        group = robot.groups[f"{side}_arm"]
+        gi = [kin.index[j] for j in group]
+        cands = [("hanging, slightly out", (0.0, 0.25 * s, -1.0), (0.35, 0.25 * s, -1.0)),
+                 ("hanging out, elbow bent", (0.1, 0.5 * s, -1.0), (1.0, 0.3 * s, -0.6)),
+                 ("low forward", (0.45, 0.3 * s, -1.0), (1.0, 0.2 * s, -0.5)),
+                 ("forward", (1.0, 0.3 * s, -0.6), (1.0, 0.1 * s, 0.0)),
+                 ("forward, elbow up", (1.0, 0.2 * s, -0.8), (0.6, 0.0, 0.8))]
+        starts = [q] + _starts(kin, list(group), 6)[1:]
+        chosen, best = None, None
+        for label, u, f in cands:
+            tgt = {f"{side}_arm": np.asarray(u) / np.linalg.norm(u)}
+            if f"{side}_forearm" in robot.segments:
+                tgt[f"{side}_forearm"] = np.asarray(f) / np.linalg.norm(f)
+            for st in starts:
+                seed = q.copy()
+                seed[gi] = st[gi]
+                qs = kin.solve(seed, tgt, iterations=80, tol=1e-7)
+                kin.set_q(qs)
+                if kin.errors_deg(tgt)[f"{side}_arm"] > 20.0:
+                    continue
+                share = dyn.effort_shares(qs)
+                mine = [k for k, i in enumerate(dyn.usable_idx) if i in gi]
+                if mine and float(np.max(share[mine])) > REST_EFFORT_SHARE:
+                    continue
+                depth = max([dc - base.get(p, 0.0) for p, dc in con.at(qs).items()] + [0.0])
+                if best is None or depth < best[0]:
+                    best = (depth, label, qs)
+                if depth <= 0.001:
+                    chosen = (label, qs)
+                    break
+            if chosen is not None:
+                break
+        if chosen is None and best is not None and best[0] < 0.02:
+            chosen = (f"{best[1]} (touches {best[0] * 1000:.0f} mm: the least contact found; CHECK)", best[2])
+        if chosen is None:
+            notes.append(f"{side} arm rest: no candidate pose is free and holdable; the zero pose is kept (CHECK)")
+            continue
+        q[gi] = chosen[1][gi]
+        notes.append(f"{side} arm rest: {chosen[0]}")
+    kin.set_q(kin.rest)
+    out = dict(rest)
+    for j in robot.driven_joints:
+        v = float(q[kin.index[j]])
+        if abs(v) > 1e-4:
+            out[j] = round(v, 4)
+    return out, notes
+
+
+def _structural_pairs(robot) -> tuple[list[tuple[str, str, str]], list[tuple[str, str, float]]]:
+    """(ignored: pairs touching at rest and in >= STRUCTURAL_SHARE of sampled postures,
+    touching at rest only)."""
+    from laban.backends.kinematics import kinematics_for
+
+    kin = kinematics_for(robot)
+    con = _Contacts(robot, kin)
+    at_rest = {p: d for p, d in con.at(kin.rest).items() if d > 0.001}
+    if not at_rest:
+        return [], []
+    rng = np.random.default_rng(0)
+    idx = [kin.index[j] for j in robot.driven_joints]
+    lo, hi = kin.lower[idx], kin.upper[idx]
+    count = dict.fromkeys(at_rest, 0)
+    for _ in range(N_SAMPLES):
+        q = kin.rest.copy()
+        q[idx] = rng.uniform(lo, hi)
+        now = con.at(q)
+        for p in count:
+            if now.get(p, 0.0) > 0.0:
+                count[p] += 1
+    ignore, touching = [], []
+    for p, d in sorted(at_rest.items()):
+        share = count[p] / N_SAMPLES
+        if share >= STRUCTURAL_SHARE:
+            ignore.append((p[0], p[1], f"overlap by construction: touch at rest ({d * 1000:.0f} mm) and in "
+                                       f"{share:.0%} of {N_SAMPLES} sampled postures (robots init)"))
+        else:
+            touching.append((p[0], p[1], d))
+    return ignore, touching
+
+
+def _fmt_deg(x: float) -> str:
+    return f"{math.degrees(x):.0f} deg"

@@ -1,0 +1,262 @@
+"""A URDF's kinematic tree, read with ``xml.etree`` and posed with numpy.
+
+What ``laban robots inspect`` prints and what ``laban robots init`` reasons about: links
+(mass, collision shapes), joints (type, parent, child, origin, axis, limits, effort) and the
+world pose of every link at a configuration (q = 0 unless given). No placo, no pinocchio:
+a model that they would reject still gets inspected, with a located error for what is
+wrong with it.
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+import xml.parsers.expat
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Mapping
+
+import numpy as np
+
+from laban.lang.errors import Diagnostic, LabanError, Severity
+
+__all__ = ["Link", "Joint", "UrdfTree", "read_tree", "rpy_matrix"]
+
+_ACTUATED = ("revolute", "continuous", "prismatic")
+
+
+@dataclass(frozen=True)
+class Link:
+    name: str
+    mass: float
+    shapes: tuple[str, ...]  # collision shapes: "box", "sphere", "cylinder", "capsule", "mesh"
+    inertia_ok: bool = True  # principal moments positive and satisfying the triangle inequality
+    inertia_note: str = ""
+
+
+@dataclass(frozen=True)
+class Joint:
+    name: str
+    type: str
+    parent: str
+    child: str
+    xyz: tuple[float, float, float]
+    rpy: tuple[float, float, float]
+    axis: tuple[float, float, float]
+    lower: float
+    upper: float
+    velocity: float
+    effort: float
+    mimic: str | None = None
+    line: int = 0
+
+    @property
+    def actuated(self) -> bool:
+        return self.type in _ACTUATED and self.mimic is None
+
+
+def rpy_matrix(rpy) -> np.ndarray:
+    r, p, y = rpy
+    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+
+
+def _vec(s: str | None, default: tuple[float, float, float]) -> tuple[float, float, float]:
+    if not s:
+        return default
+    parts = s.split()
+    if len(parts) != 3:
+        raise ValueError(f"expected 3 numbers, got {s!r}")
+    return (float(parts[0]), float(parts[1]), float(parts[2]))
+
+
+def _axis_rot(axis: np.ndarray, a: float) -> np.ndarray:
+    x, y, z = axis
+    c, s = math.cos(a), math.sin(a)
+    C = 1 - c
+    return np.array([[c + x * x * C, x * y * C - z * s, x * z * C + y * s],
+                     [y * x * C + z * s, c + y * y * C, y * z * C - x * s],
+                     [z * x * C - y * s, z * y * C + x * s, c + z * z * C]])
+
+
+@dataclass
+class UrdfTree:
+    """Links and joints of a model, with parent/children maps and forward kinematics."""
+
+    path: Path
+    name: str
+    links: dict[str, Link]
+    joints: dict[str, Joint]
+    root: str
+    children: dict[str, list[Joint]] = field(default_factory=dict)
+    parent_joint: dict[str, Joint] = field(default_factory=dict)
+
+    @property
+    def actuated(self) -> list[Joint]:
+        return [j for j in self.joints.values() if j.actuated]
+
+    def poses(self, q: Mapping[str, float] | None = None) -> dict[str, np.ndarray]:
+        """World (root) 4x4 pose of every link and joint frame at ``q`` (others 0)."""
+        q = q or {}
+        out: dict[str, np.ndarray] = {self.root: np.eye(4)}
+        stack = [self.root]
+        while stack:
+            ln = stack.pop()
+            T = out[ln]
+            for j in self.children.get(ln, ()):
+                Tj = np.eye(4)
+                Tj[:3, :3] = rpy_matrix(j.rpy)
+                Tj[:3, 3] = j.xyz
+                Tj = T @ Tj
+                out.setdefault(j.name, Tj)
+                v = float(q.get(j.name, 0.0))
+                M = np.eye(4)
+                ax = np.asarray(j.axis, float)
+                if j.type in ("revolute", "continuous") and v:
+                    M[:3, :3] = _axis_rot(ax, v)
+                elif j.type == "prismatic" and v:
+                    M[:3, 3] = ax * v
+                out[j.child] = Tj @ M
+                stack.append(j.child)
+        return out
+
+    def chain(self, link: str) -> list[Joint]:
+        """Joints from the root down to ``link``, root first."""
+        out = []
+        while link in self.parent_joint:
+            j = self.parent_joint[link]
+            out.append(j)
+            link = j.parent
+        return out[::-1]
+
+    def subtree_links(self, link: str) -> list[str]:
+        out, stack = [], [link]
+        while stack:
+            ln = stack.pop()
+            out.append(ln)
+            stack.extend(j.child for j in self.children.get(ln, ()))
+        return out
+
+    def subtree_joints(self, link: str) -> list[Joint]:
+        return [self.parent_joint[ln] for ln in self.subtree_links(link) if ln in self.parent_joint and ln != link]
+
+
+def _fail(path: Path, line: int, msg: str, hint: str | None = None) -> LabanError:
+    where = f"{path}:{line}" if line else str(path)
+    return LabanError(Diagnostic("ROB-E003", Severity.ERROR, f"{where}: {msg}", hint=hint))
+
+
+def _inertia_check(inertial) -> tuple[bool, str]:
+    """Whether the inertia tensor has positive principal moments satisfying the triangle
+    inequality (MuJoCo rejects others)."""
+    if inertial is None:
+        return True, ""
+    m = inertial.find("mass")
+    mass = float(m.get("value", "0")) if m is not None else 0.0
+    it = inertial.find("inertia")
+    if it is None or mass <= 0:
+        return True, ""
+    g = {k: float(it.get(k, "0")) for k in ("ixx", "iyy", "izz", "ixy", "ixz", "iyz")}
+    I = np.array([[g["ixx"], g["ixy"], g["ixz"]], [g["ixy"], g["iyy"], g["iyz"]], [g["ixz"], g["iyz"], g["izz"]]])
+    ev = np.linalg.eigvalsh(I)
+    if ev[0] <= 0:
+        return False, f"inertia has a non-positive principal moment ({ev[0]:.3g})"
+    if ev[0] + ev[1] < ev[2] * (1 - 1e-6):
+        return False, "inertia violates the triangle inequality"
+    return True, ""
+
+
+def read_tree(path: str | Path, text: str | None = None) -> UrdfTree:
+    """Parse a URDF into a :class:`UrdfTree`; a located ROB-E003 error for a bad file."""
+    path = Path(path)
+    try:
+        if text is None:
+            text = path.read_text()
+        root, lines = _parse_with_lines(text)
+    except OSError as e:
+        raise _fail(path, 0, f"cannot read the robot model: {e.strerror or e}") from None
+    except xml.parsers.expat.ExpatError as e:
+        raise _fail(path, e.lineno, f"not valid XML: {xml.parsers.expat.ErrorString(e.code)} (column {e.offset + 1})") from None
+
+    def _line(el) -> int:
+        return lines.get(id(el), 0)
+
+    if root.tag != "robot":
+        raise _fail(path, 1, f"the root element is <{root.tag}>, expected <robot>")
+    links: dict[str, Link] = {}
+    for ln in root.findall("link"):
+        name = ln.get("name")
+        if not name:
+            raise _fail(path, _line(ln), "a <link> without a name")
+        inertial = ln.find("inertial")
+        m = inertial.find("mass") if inertial is not None else None
+        shapes = []
+        for c in ln.findall("collision"):
+            geo = c.find("geometry")
+            if geo is not None and len(geo):
+                shapes.append(geo[0].tag)
+        ok, note = _inertia_check(inertial)
+        links[name] = Link(name, float(m.get("value", "0")) if m is not None else 0.0, tuple(shapes), ok, note)
+    joints: dict[str, Joint] = {}
+    for j in root.findall("joint"):
+        name, typ = j.get("name"), j.get("type", "")
+        line = _line(j)
+        if not name:
+            raise _fail(path, line, "a <joint> without a name")
+        par, chi = j.find("parent"), j.find("child")
+        if par is None or chi is None:
+            raise _fail(path, line, f"joint {name!r} needs <parent link=...> and <child link=...>")
+        pl, cl = par.get("link", ""), chi.get("link", "")
+        for ln in (pl, cl):
+            if ln not in links:
+                raise _fail(path, line, f"joint {name!r} names link {ln!r}, which the model does not define")
+        org, ax, lim, mim = j.find("origin"), j.find("axis"), j.find("limit"), j.find("mimic")
+        try:
+            xyz = _vec(org.get("xyz") if org is not None else None, (0.0, 0.0, 0.0))
+            rpy = _vec(org.get("rpy") if org is not None else None, (0.0, 0.0, 0.0))
+            axis = _vec(ax.get("xyz") if ax is not None else None, (1.0, 0.0, 0.0))
+            if typ == "continuous":
+                lo, hi = -math.pi, math.pi
+            else:
+                lo = float(lim.get("lower", "0")) if lim is not None else 0.0
+                hi = float(lim.get("upper", "0")) if lim is not None else 0.0
+            vel = float(lim.get("velocity", "0")) if lim is not None else 0.0
+            eff = float(lim.get("effort", "0")) if lim is not None else 0.0
+        except ValueError as e:
+            raise _fail(path, line, f"joint {name!r}: {e}") from None
+        n = math.sqrt(sum(a * a for a in axis))
+        if typ in _ACTUATED and n < 1e-9:
+            raise _fail(path, line, f"joint {name!r} has a zero axis")
+        axis = tuple(a / n for a in axis) if n > 1e-9 else axis
+        joints[name] = Joint(name, typ, pl, cl, xyz, rpy, axis, lo, hi, vel, eff,  # type: ignore[arg-type]
+                             mim.get("joint") if mim is not None else None, line)
+    children: dict[str, list[Joint]] = {}
+    parent_joint: dict[str, Joint] = {}
+    for j in joints.values():
+        if j.child in parent_joint:
+            raise _fail(path, j.line, f"link {j.child!r} has two parent joints "
+                        f"({parent_joint[j.child].name!r} and {j.name!r})")
+        parent_joint[j.child] = j
+        children.setdefault(j.parent, []).append(j)
+    roots = [ln for ln in links if ln not in parent_joint]
+    if len(roots) != 1:
+        raise _fail(path, 0, f"the model must be one tree: {len(roots)} root links ({', '.join(roots[:5])})")
+    return UrdfTree(path, root.get("name", path.stem), links, joints, roots[0], children, parent_joint)
+
+
+def _parse_with_lines(text: str):
+    """ElementTree of ``text`` and the source line of each element (by id)."""
+    p = xml.parsers.expat.ParserCreate()
+    b = ET.TreeBuilder()
+    lines: dict[int, int] = {}
+
+    def start(tag, attrs):
+        lines[id(b.start(tag, attrs))] = p.CurrentLineNumber
+
+    p.StartElementHandler = start
+    p.EndElementHandler = b.end
+    p.CharacterDataHandler = b.data
+    p.Parse(text, True)
+    return b.close(), lines
