@@ -323,11 +323,10 @@ def path_checker_for(robot: Robot, kin) -> "PathChecker | None":
     key = (id(robot), threading.get_ident())
     hit = _CACHE.get(key)
     if hit is None or hit[0] is not robot:
-        try:
-            with _LOCK:  # building the shared MuJoCo model is not re-entrant
-                pc = PathChecker(robot, kin)
-        except Exception:  # no MuJoCo model for this description: no path check (verify says why)
-            pc = None
+        # A model MuJoCo rejects is a located error (ROB-E013, exit 2), not a silently
+        # skipped path check.
+        with _LOCK:  # building the shared MuJoCo model is not re-entrant
+            pc = PathChecker(robot, kin)
         hit = (robot, pc if pc is not None and pc.active and pc.split else None)
         _CACHE[key] = hit
     return hit[1]

@@ -270,10 +270,39 @@ def build_seed_table(robot: Robot) -> SeedTable:
 
     t0 = time.perf_counter()
     kin = kinematics_for(robot)
+    _check_groups_move(kin)
     arms = {f"{side}_arm": _build_arm(kin, side) for side in ("right", "left") if f"{side}_arm" in robot.segments}
     head = _build_head(kin)
     kin.set_q(kin.rest)
     return SeedTable(robot.name, robot.fingerprint(), arms, head, time.perf_counter() - t0)
+
+
+def _check_groups_move(kin) -> None:
+    """A located error (not a crash in the builder) when a group's joints cannot turn its
+    segment: each segment must change direction when some joint of its group moves."""
+    from laban.lang.errors import Diagnostic, LabanError, Severity
+
+    robot = kin.robot
+    for col in kin.segments:
+        g = robot.group_of_column(col)
+        joints = robot.groups.get(g, ())
+        kin.set_q(kin.rest)
+        v0 = kin.segment_vector(col)
+        moved = False
+        for j in joints:
+            q = kin.rest.copy()
+            i = kin.index[j]
+            q[i] = q[i] + 0.1 if q[i] + 0.1 <= kin.upper[i] else q[i] - 0.1
+            kin.set_q(q)
+            if float(np.linalg.norm(kin.segment_vector(col) - v0)) > 1e-4:
+                moved = True
+                break
+        kin.set_q(kin.rest)
+        if not moved or not np.all(np.isfinite(v0)):
+            raise LabanError(Diagnostic("ROB-E002", Severity.ERROR,
+                                        f"{robot.path}: `groups.{g}`: none of {', '.join(joints)} turns segment {col!r}",
+                                        hint="list the joints between the segment's frames and the torso frame "
+                                             "(`laban robots inspect` prints the tree)"))
 
 
 # -- loading ------------------------------------------------------------------------------
@@ -334,18 +363,35 @@ def angle_deg(a, b) -> float:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m laban.backends.seeds [NAME...]``: rebuild the shipped tables."""
+    """``python -m laban.backends.seeds [ROBOT...]``: (re)build seed tables."""
+    import argparse
     import sys
 
     from laban.backends.robots import get_robot, list_robots
+    from laban.lang.errors import LabanError
 
-    names = (argv if argv is not None else sys.argv[1:]) or list_robots()
+    ap = argparse.ArgumentParser(
+        prog="python -m laban.backends.seeds",
+        description="Build the IK seed table of each robot (the best joint solutions per discrete direction, "
+                    "and each direction's geometric floor) and write it as seeds.json beside the robot's "
+                    "description. With no ROBOT: every bundled robot (their tables ship with the package).")
+    ap.add_argument("robots", nargs="*", metavar="ROBOT", help="a bundled robot name or a path to a robot.toml")
+    args = ap.parse_args(argv)
+    names = args.robots or list_robots()
     for name in names:
-        robot = get_robot(name)
-        t = build_seed_table(robot)
+        try:
+            robot = get_robot(name)
+            t = build_seed_table(robot)
+        except LabanError as e:
+            print(str(e), file=sys.stderr)
+            return 2
         out = robot.path.parent / "seeds.json"
         out.write_text(json.dumps(t.to_json(), separators=(",", ":")))
-        print(f"{name}: {t.build_seconds:.1f} s -> {out} ({out.stat().st_size // 1024} KiB)")
+        thr = robot.reach_threshold_deg
+        reach = ", ".join(f"{g} {int(np.sum(a.upper_floor <= thr))}/26" for g, a in sorted(t.arms.items()))
+        head = f", head {int(np.sum(t.head.floor <= thr))}/26" if t.head else ""
+        print(f"{robot.name}: {t.build_seconds:.1f} s -> {out} ({out.stat().st_size // 1024} KiB); "
+              f"upper-arm reach {reach}{head}")
     return 0
 
 

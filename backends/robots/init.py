@@ -154,8 +154,11 @@ def _has_meshes(t: UrdfTree) -> bool:
 def _geometry(t: UrdfTree, urdf: Path) -> str:
     """``hull`` when the model's collision meshes can be read for most links that use them,
     else ``urdf`` (primitives, and the fallback on mesh-only links)."""
+    shaped = [ln for ln in t.links.values() if ln.shapes]
+    heavy = [ln for ln in t.links.values() if ln.mass > 1e-3]
     if not _has_meshes(t):
-        return "urdf"
+        # primitives on most links: use them; (almost) none: capsules along the tree
+        return "urdf" if len(shaped) >= 0.5 * max(len(heavy), 1) else "capsule"
     from laban.backends.verify.capsules import link_clouds
     from laban.backends.verify.model import _package_roots
 
@@ -164,7 +167,9 @@ def _geometry(t: UrdfTree, urdf: Path) -> str:
     except Exception:  # noqa: BLE001 - an unreadable mesh only means: no hulls
         return "urdf"
     users = [ln for ln in t.links.values() if "mesh" in ln.shapes]
-    return "hull" if len([u for u in users if u.name in clouds]) >= 0.5 * len(users) else "urdf"
+    if len([u for u in users if u.name in clouds]) >= 0.5 * len(users):
+        return "hull"
+    return "urdf" if len(shaped) - len(users) >= 0.5 * max(len(heavy), 1) else "capsule"
 
 
 def init_robot(urdf: str | Path, out_dir: str | Path | None = None, *, name: str | None = None,

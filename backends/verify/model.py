@@ -125,7 +125,10 @@ def _load_spec(robot: Robot):
 
     text = robot.urdf_text()
     # Fixed links stay bodies: segment frames (wrists, elbows) are often fixed links.
-    spec = mujoco.MjSpec.from_string(text)
+    try:
+        spec = mujoco.MjSpec.from_string(text)
+    except ValueError as e:
+        raise _rejected(robot, e) from None
     spec.compiler.fusestatic = False
     spec.compiler.discardvisual = True
     spec.compiler.balanceinertia = True  # romeo/icub inertias violate the triangle inequality
@@ -351,7 +354,12 @@ def _declared_geometry(spec, robot: Robot, kin, n_mass_bodies: int) -> tuple[boo
     if geometry == "hull":
         added = _mesh_hulls(spec, robot, n_mass_bodies, min_share=0.0)
     elif geometry == "capsule":
+        # fitted to the collision meshes; links without any shape: along the tree (and the trunk)
         added = _mesh_capsules(spec, robot, n_mass_bodies, min_share=0.0)
+        bodies = [b for b in spec.bodies if b.name != "world"]
+        if sum(1 for b in bodies if len(b.geoms)) < 0.5 * max(n_mass_bodies, 1):
+            _generate_capsules(spec, robot, kin, _shoulder_width(robot, kin))
+            added = True
     label = {"hull": "mesh hulls", "capsule": "mesh capsules", "urdf": "urdf"}[geometry or "urdf"]
     dropped = {link for link, _why in robot.drop_shapes}
     bodies = {b.name: b for b in spec.bodies if b.name != "world"}
@@ -391,6 +399,19 @@ def _mesh_capsules_for(spec, robot: Robot, links: set[str]) -> None:
         g.name = f"fallback_{c.link}"
 
 
+def _rejected(robot: Robot, e: Exception) -> LabanError:
+    return LabanError(Diagnostic("ROB-E013", Severity.ERROR,
+                                 f"{robot.path}: MuJoCo rejects the model {robot.urdf_path.name}: {e}",
+                                 hint="`laban robots inspect` on the robot.toml shows the links and their inertias"))
+
+
+def _compile(spec, robot: Robot):
+    try:
+        return spec.compile()
+    except ValueError as e:
+        raise _rejected(robot, e) from None
+
+
 # -- the builder ---------------------------------------------------------------------------
 
 
@@ -418,7 +439,7 @@ def build_model(robot: Robot, controller: ControllerConfig = DEFAULT_CONTROLLER,
     for b in bodies:
         b.gravcomp = 1.0 if controller.gravity_compensation else 0.0
 
-    m0 = spec.compile()
+    m0 = _compile(spec, robot)
     mass = float(m0.body_subtreemass[0])
     armature = controller.armature_per_kg * mass
     damping = controller.damping_per_kg * mass
@@ -436,7 +457,7 @@ def build_model(robot: Robot, controller: ControllerConfig = DEFAULT_CONTROLLER,
         j.actgravcomp = controller.gravity_compensation
 
     # Effective inertia at rest for the gains.
-    m1 = spec.compile()
+    m1 = _compile(spec, robot)
     d1 = mujoco.MjData(m1)
     qadr = np.array([m1.jnt_qposadr[m1.joint(n).id] for n in driven], int)
     dadr = np.array([m1.jnt_dofadr[m1.joint(n).id] for n in driven], int)
@@ -491,7 +512,7 @@ def build_model(robot: Robot, controller: ControllerConfig = DEFAULT_CONTROLLER,
     for a_name, b_name in excluded:
         e = spec.add_exclude()
         e.bodyname1, e.bodyname2 = a_name, b_name
-    m2 = spec.compile()
+    m2 = _compile(spec, robot)
     # Pairs already touching at the rest pose: their rest penetration is part of the
     # shapes (fitted capsules are a little fat), so only deeper contact counts.
     d2 = mujoco.MjData(m2)

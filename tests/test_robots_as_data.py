@@ -1,0 +1,209 @@
+"""Robots as data: the URDF reader, `robots init` / `inspect`, one-arm robots, the
+robot.toml keys for what a URDF gets wrong, and every failure mode as a located error."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from laban.backends.robots import get_robot, load_robot
+from laban.backends.robots.anatomy import analyse
+from laban.backends.robots.description import example_robot_data_dir
+from laban.backends.robots.urdf_tree import read_tree
+from laban.compiler.ir import Score, Symbol
+from laban.lang.directions import Direction
+from laban.lang.errors import LabanError, Span
+
+ROOT = Path(__file__).resolve().parents[1]
+ONEARM = ROOT / "tests" / "fixtures" / "backends" / "onearm" / "robot.toml"
+PEPPER = ROOT / "backends" / "robots" / "pepper" / "robot.toml"
+
+
+def erd(rel: str) -> Path:
+    p = example_robot_data_dir() / rel
+    if not p.is_file():
+        pytest.skip(f"{rel} not in this example-robot-data")
+    return p
+
+
+def _edit(tmp_path: Path, src: Path, old: str, new: str) -> Path:
+    text = src.read_text()
+    assert old in text
+    out = tmp_path / "robot.toml"
+    text = text.replace(old, new).replace('urdf = "pepper.urdf"', f'urdf = "{src.parent / "pepper.urdf"}"')
+    text = text.replace('urdf = "../../../../backends/robots/pepper/pepper.urdf"',
+                        f'urdf = "{ROOT / "backends" / "robots" / "pepper" / "pepper.urdf"}"')
+    out.write_text(text)
+    return out
+
+
+# -- the URDF reader -------------------------------------------------------------------------
+
+
+def test_bad_urdf_is_a_located_error(tmp_path):
+    bad = tmp_path / "bad.urdf"
+    bad.write_text('<robot name="x">\n  <link name="a"/>\n  <joint name="j" type="revolute">\n'
+                   '    <parent link="a"/><child link="nowhere"/>\n  </joint>\n</robot>\n')
+    with pytest.raises(LabanError) as e:
+        read_tree(bad)
+    assert f"{bad}:3:" in str(e.value) and "nowhere" in str(e.value)
+    bad.write_text('<robot name="x">\n  <link name="a">\n</robot>\n')
+    with pytest.raises(LabanError) as e:
+        read_tree(bad)
+    assert f"{bad}:3:" in str(e.value) and "not valid XML" in str(e.value)
+
+
+# -- anatomy on models laban does not bundle -----------------------------------------------------
+
+
+def test_anatomy_one_arm_mobile_manipulator():
+    an = analyse(read_tree(erd("tiago_description/robots/tiago.urdf")))
+    assert set(an.arms) == {"right"}  # the arm hangs on the right at q = 0; no side word in its names
+    assert an.head is not None and an.head.yaw and an.head.pitch
+    assert an.torso_yaw is None and list(an.root_up) == [0.0, 0.0, 1.0]
+    assert not any("hand" in j for j in an.arms["right"].output)
+
+
+def test_anatomy_y_up_root():
+    an = analyse(read_tree(erd("human_description/robots/human.urdf")))
+    assert list(an.root_up) == [0.0, 1.0, 0.0]
+    assert an.axes_torso[2] == (0.0, 1.0, 0.0)  # up in the thorax frame
+    assert set(an.arms) == {"left", "right"}
+    assert an.torso_yaw is not None
+
+
+def test_anatomy_head_is_the_highest_head_like_chain():
+    an = analyse(read_tree(erd("pr2_description/urdf/pr2.urdf")))  # a laser tilt mount sits lower
+    assert an.head is not None and "head" in an.head.frame
+    assert all("gripper" not in j and "finger" not in j for a in an.arms.values() for j in a.group)
+
+
+# -- robots init ----------------------------------------------------------------------------------
+
+
+def test_init_writes_a_valid_description_and_never_overwrites(tmp_path):
+    from laban.backends.robots.init import init_robot
+
+    rep = init_robot(erd("baxter_description/urdf/baxter.urdf"), tmp_path / "baxter")
+    r = load_robot(rep.path)
+    assert {"right_arm", "left_arm", "head"} <= set(r.segments)
+    assert "head_yaw_only" in r.rewrite  # Baxter's head only pans
+    assert r.collision_geometry in ("hull", "capsule", "urdf")
+    assert all(why for _a, _b, why in r.ignore_contacts)
+    with pytest.raises(LabanError) as e:
+        init_robot(erd("baxter_description/urdf/baxter.urdf"), tmp_path / "baxter")
+    assert "not overwritten" in str(e.value)
+
+
+def test_cli_inspect_and_init_errors(tmp_path, capsys):
+    from laban.cli import main
+
+    assert main(["robots", "inspect", str(ROOT / "backends" / "robots" / "gesturebot" / "gesturebot.urdf")]) == 0
+    out = capsys.readouterr().out
+    assert "RShoulderPitch (revolute)" in out and "effort" in out
+    assert main(["robots", "init", str(tmp_path / "missing.urdf"), "-o", str(tmp_path / "m")]) == 2
+    assert "missing.urdf" in capsys.readouterr().err
+    assert main(["robots", "init"]) == 2
+
+
+# -- validation -----------------------------------------------------------------------------------
+
+
+def test_one_set_of_joints_for_two_columns_is_an_error(tmp_path):
+    t = _edit(tmp_path, PEPPER, 'left_arm = ["LShoulderPitch", "LShoulderRoll", "LElbowYaw", "LElbowRoll"]',
+              'left_arm = ["RShoulderPitch", "RShoulderRoll", "RElbowYaw", "RElbowRoll"]')
+    with pytest.raises(LabanError) as e:
+        load_robot(t)
+    assert "share" in str(e.value) and "one_arm" in str(e.value)
+
+
+def test_one_arm_needs_the_rule(tmp_path):
+    t = _edit(tmp_path, ONEARM, 'rewrite = ["one_arm", ', 'rewrite = [')
+    with pytest.raises(LabanError) as e:
+        load_robot(t)
+    assert "one_arm" in str(e.value) and "left_arm" in str(e.value)
+
+
+def test_group_that_cannot_move_its_segment_is_an_error(tmp_path):
+    t = _edit(tmp_path, ONEARM, 'right_arm = ["RShoulderPitch", "RShoulderRoll", "RElbowYaw", "RElbowRoll"]',
+              'right_arm = ["LShoulderPitch"]')
+    with pytest.raises(LabanError) as e:
+        load_robot(t)
+    assert "cannot move segment 'right_arm'" in str(e.value)
+
+
+def test_effort_override_root_up_and_geometry_keys(tmp_path):
+    t = _edit(tmp_path, ONEARM, "[joints]\n", '[joints]\neffort = { RShoulderPitch = 9.5 }\n')
+    text = t.read_text().replace("[frames]\n", "[frames]\nroot_up = [0, 1, 0]\n")
+    text += '\n[collision]\ngeometry = "urdf"\nfallback = "sphere"\n'
+    t.write_text(text)
+    r = load_robot(t)
+    assert r.effort == {"RShoulderPitch": 9.5} and r.root_up == (0.0, 1.0, 0.0)
+    import re
+
+    joint = re.search(r'<joint name="RShoulderPitch".*?</joint>', r.urdf_text(), re.S).group(0)
+    assert 'effort="9.5"' in joint
+    from laban.backends.verify.model import build_model
+
+    sm = build_model(r)
+    assert np.allclose(sm.model.opt.gravity, [0.0, -9.81, 0.0])
+    assert sm.geometry.startswith("urdf")
+    t.write_text(text.replace('geometry = "urdf"', 'geometry = "meshes"'))
+    with pytest.raises(LabanError) as e:
+        load_robot(t)
+    assert "collision.geometry" in str(e.value) and "hull" in str(e.value)
+
+
+def test_bad_inertia_is_repaired_and_reported():
+    from laban.backends.robots.description import _fix_inertias, bad_inertias
+
+    urdf = ('<robot name="x"><link name="a"><inertial><mass value="0.1"/>'
+            '<inertia ixx="0" iyy="0" izz="0" ixy="0" ixz="0" iyz="0"/></inertial></link></robot>')
+    assert bad_inertias(urdf) == ["a"]
+    assert bad_inertias(_fix_inertias(urdf)) == []
+
+
+# -- one_arm ----------------------------------------------------------------------------------
+
+
+def _sym(start, dur, value, line):
+    return Symbol(start, dur, Direction.parse(value), Span("t.lab", line, 1, line, 6))
+
+
+def test_one_arm_moves_the_missing_arm_when_free_and_drops_it_when_busy():
+    from laban.backends.compile import compile_score
+
+    s = Score("t", columns={
+        "right_arm": (_sym(0, 4, "forward middle", 1),),
+        "left_arm": (_sym(2, 4, "left high", 2), _sym(8, 4, "left middle", 3)),
+    })
+    t = compile_score(s, get_robot(ONEARM))
+    by_code = {}
+    for d in t.diagnostics:
+        by_code.setdefault(d.code, []).append(d)
+    assert [d.span.line for d in by_code["ROB-N008"]] == [2]  # overlaps the right arm's own symbol
+    assert [d.span.line for d in by_code["ROB-N007"]] == [3]  # the right arm is free: performed, mirrored
+    assert "right middle" in by_code["ROB-N007"][0].message
+    assert t.fidelity["moved"] == 1 and t.fidelity["dropped"] == 1
+    moved = [e for e in t.fidelity["per_symbol"] if e.get("performed_by")]
+    assert moved[0]["performed_by"] == "right_arm" and moved[0]["error_deg"] < 10
+
+
+# -- seeds ------------------------------------------------------------------------------------
+
+
+def test_seeds_help_and_a_robot_outside_the_package(tmp_path):
+    p = subprocess.run([sys.executable, "-m", "laban.backends.seeds", "--help"], capture_output=True, text=True)
+    assert p.returncode == 0 and "robot.toml" in p.stdout
+    d = tmp_path / "yaw"
+    shutil.copytree(ROOT / "tests" / "fixtures" / "backends" / "yawbot", d)
+    toml = d / "robot.toml"
+    toml.write_text(toml.read_text().replace("../../../../backends", str(ROOT / "backends")))
+    p = subprocess.run([sys.executable, "-m", "laban.backends.seeds", str(toml)], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    assert (d / "seeds.json").is_file() and "upper-arm reach" in p.stdout
