@@ -163,8 +163,9 @@ def test_bad_inertia_is_repaired_and_reported():
     from laban.backends.robots.description import _fix_inertias, bad_inertias
 
     urdf = ('<robot name="x"><link name="a"><inertial><mass value="0.1"/>'
-            '<inertia ixx="0" iyy="0" izz="0" ixy="0" ixz="0" iyz="0"/></inertial></link></robot>')
-    assert bad_inertias(urdf) == ["a"]
+            '<inertia ixx="2e-8" iyy="3e-8" izz="4e-8" ixy="6e-8" ixz="1e-8" iyz="8e-9"/></inertial></link></robot>')
+    assert bad_inertias(urdf) == ["a"]  # a negative principal moment (TIAGo's antennas have one)
+    assert bad_inertias(urdf.replace('ixy="6e-8"', 'ixy="0"').replace('ixz="1e-8"', 'ixz="0"')) == []
     assert bad_inertias(_fix_inertias(urdf)) == []
 
 

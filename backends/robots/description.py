@@ -244,8 +244,11 @@ def _inertia_bad(body: str) -> bool:
     m = re.search(r"<mass\b[^>]*\bvalue\s*=\s*[\"']([^\"']*)[\"']", body)
     if m is None or float(m.group(1) or 0) <= 0:
         return False
-    # Sylvester: a symmetric 3x3 matrix is positive definite iff its leading minors are > 0.
-    a, b, c, d, e, f = g["ixx"], g["iyy"], g["izz"], g["ixy"], g["ixz"], g["iyz"]
+    # Sylvester: a symmetric 3x3 matrix is positive definite iff its leading minors are > 0;
+    # tested on I + eps 1, so zero inertias and round-off (MuJoCo bounds those) pass and
+    # only a clearly negative principal moment (eigenvalue < -eps) is caught.
+    eps = 1e-12
+    a, b, c, d, e, f = g["ixx"] + eps, g["iyy"] + eps, g["izz"] + eps, g["ixy"], g["ixz"], g["iyz"]
     m1, m2 = a, a * b - d * d
     m3 = a * (b * c - f * f) - d * (d * c - f * e) + e * (d * f - b * e)
     return not (m1 > 0 and m2 > 0 and m3 > 0)
