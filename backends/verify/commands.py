@@ -112,7 +112,8 @@ def cmd_verify(args: argparse.Namespace) -> int:
         print(f"{rep.gesture} on {rep.robot}: {result}; tracking RMS "
               f"{t['rms_deg']:.2f} deg (max {t['max_deg']:.2f}); {len(rep.limit_violations)} limit findings, "
               f"{len(rep.collisions)} collisions; legibility {mr} ({lg.get('matched', 0)}/{lg.get('reachable', 0)} "
-              f"reachable symbols), D = {lg['distance_rad']:.2f} rad; simulated at {rep.sim.get('realtime_factor', 0):.0f}x real time")
+              f"reachable symbols), D = {lg['distance_rad']:.2f} rad; simulated at {rep.sim.get('realtime_factor', 0):.0f}x real time"
+              + (f"; collision geometry {rep.sim['collision_geometry']}" if rep.sim.get("collision_geometry") else ""))
     return 0 if rep.passed else 1
 
 

@@ -49,7 +49,7 @@ def verify_trajectory(traj: Trajectory, robot: "str | Path | Robot", *, score: A
         sim={"duration_s": round(float(sim.times[-1]), 4) if len(sim.times) else 0.0,
              "wall_s": round(sim.wall, 5), "realtime_factor": round(sim.realtime_factor, 1),
              "timestep_s": sm.timestep, "model_build_s": round(t_model, 4),
-             "total_s": round(time.perf_counter() - t0, 4)},
+             "total_s": round(time.perf_counter() - t0, 4), "collision_geometry": sm.geometry},
         file=tl.file, reasons=why,
     )
 

@@ -1,0 +1,104 @@
+"""Robots laban does not bundle, from their URDF alone: init -> compile -> verify --all.
+
+    python benchmarks/bench_robots_init.py                  # the default models below
+    python benchmarks/bench_robots_init.py --quick          # init + seed table + compile only
+    python benchmarks/bench_robots_init.py MODEL.urdf ...   # others (paths, or paths under
+                                                            # example-robot-data's robots/)
+
+Per model, with the robot.toml that `laban robots init` wrote (no hand edits): the time
+of `robots init` and of the seed table, how many library gestures compile (exit 0 or 1),
+how many are a located error (exit 2) and how many crash (exit 3, a bug), and the
+`laban verify --all` pass count with the reasons of the failures. Figures on this shared
+2-core machine are inflated by the other work on it: say so when quoting them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+MODELS = (
+    "tiago_description/robots/tiago.urdf",      # one arm, 2-DOF head, torso lift
+    "baxter_description/urdf/baxter.urdf",      # two arms, pan-only head
+    "pr2_description/urdf/pr2.urdf",            # two arms, torso lift, laser tilt mount
+    "human_description/robots/human.urdf",      # y-up root, 36 DOF
+)
+
+
+def _resolve(m: str) -> Path:
+    p = Path(m)
+    if p.is_file():
+        return p
+    from laban.backends.robots.description import example_robot_data_dir
+
+    return example_robot_data_dir() / m
+
+
+def run_one(urdf: Path, work: Path, verify: bool) -> dict:
+    from laban.backends.compile import compile_score
+    from laban.backends.robots import get_robot
+    from laban.backends.robots.init import init_robot
+    from laban.backends.seeds import build_seed_table
+    from laban.compiler.pipeline import load_score
+    from laban.lang.errors import LabanError
+    from laban.stdlib_gestures import library
+
+    out: dict = {"model": str(urdf)}
+    t0 = time.perf_counter()
+    rep = init_robot(urdf, work / urdf.stem, force=True)
+    out["init_s"] = time.perf_counter() - t0
+    robot = get_robot(rep.path)
+    out["robot"], out["dof"], out["arms"] = robot.name, robot.dof, sum(c in robot.segments for c in ("left_arm", "right_arm"))
+    t0 = time.perf_counter()
+    build_seed_table(robot)  # the table build alone (compile caches its own)
+    out["seeds_s"] = time.perf_counter() - t0
+    ok = located = crashed = 0
+    crashes = []
+    for name in library().names():
+        try:
+            compile_score(load_score(name), robot)
+            ok += 1
+        except LabanError:
+            located += 1
+        except Exception as e:  # noqa: BLE001 - counted: exit 3
+            crashed += 1
+            crashes.append(f"{name}: {type(e).__name__}: {e}")
+    out.update(compiled=ok, located_errors=located, crashed=crashed, crashes=crashes[:5])
+    if verify:
+        env = dict(os.environ)
+        p = subprocess.run([sys.executable, "-m", "laban.cli", "verify", "--all", "--quiet", "--robot", str(rep.path)],
+                           capture_output=True, text=True, env=env)
+        m = re.search(r"(\d+) runs: (\d+) passed, (\d+) failed(.*)", p.stdout)
+        out["verify"] = m.group(0) if m else f"exit {p.returncode}: {p.stderr.strip()[-300:]}"
+        out["verify_exit"] = p.returncode
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("models", nargs="*", help="URDF paths (default: the models in MODELS)")
+    ap.add_argument("--quick", action="store_true", help="skip verify --all")
+    args = ap.parse_args(argv)
+    with tempfile.TemporaryDirectory() as d:
+        os.environ.setdefault("LABAN_CACHE_DIR", str(Path(d) / "cache"))
+        for m in args.models or MODELS:
+            r = run_one(_resolve(m), Path(d), verify=not args.quick)
+            print(f"{r['robot']}: {r['dof']} DOF, {r['arms']} arm(s); robots init {r['init_s']:.1f} s, seed table "
+                  f"{r['seeds_s']:.1f} s (init + table {r['init_s'] + r['seeds_s']:.1f} s); library: {r['compiled']} "
+                  f"compiled, {r['located_errors']} located errors, {r['crashed']} crashed")
+            for c in r["crashes"]:
+                print(f"    crash: {c}")
+            if "verify" in r:
+                print(f"    verify --all: {r['verify']}")
+            sys.stdout.flush()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
