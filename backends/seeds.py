@@ -160,6 +160,10 @@ def _distinct(cands: list[tuple[float, np.ndarray]], best: float, idx: list[int]
     return [o.tolist() for o in out]
 
 
+def _finite(x: float) -> float:
+    return float(x) if math.isfinite(x) else 180.0
+
+
 def _build_arm(kin, side: str) -> ArmTable:
     from laban.backends.kinematics import UNREACHABLE_FOREARM_WEIGHT
 
@@ -179,6 +183,7 @@ def _build_arm(kin, side: str) -> ArmTable:
             q = kin.solve(s, tgt, iterations=40, tol=1e-6)
             kin.set_q(q)
             cands.append((kin.errors_deg(tgt)[upper_col], q))
+        cands = [(_finite(e), q) for e, q in cands]  # a failed solve (NaN) loses, never poisons min()
         best = min(c[0] for c in cands)
         upper_floor[u] = best
         upper.append(_distinct(cands, best, idx))
@@ -223,7 +228,7 @@ def _build_arm(kin, side: str) -> ArmTable:
             # Prefer solutions free of self-collision (models with collision shapes): a
             # colliding one competes as if it were _COLLISION_PENALTY degrees worse.
             hits = [sc.collides(c[2]) for c in ok]
-            pen = [(c[1] + (_COLLISION_PENALTY if hit else 0.0), c) for c, hit in zip(ok, hits)]
+            pen = [(_finite(c[1]) + (_COLLISION_PENALTY if hit else 0.0), c) for c, hit in zip(ok, hits)]
             best_f = min(p for p, _ in pen)
             win = min((c for p, c in pen if p <= best_f + 1e-9), key=lambda c: c[0])
             pair_err[u, f] = (win[0], win[1])

@@ -208,3 +208,14 @@ def test_seeds_help_and_a_robot_outside_the_package(tmp_path):
     p = subprocess.run([sys.executable, "-m", "laban.backends.seeds", str(toml)], capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
     assert (d / "seeds.json").is_file() and "upper-arm reach" in p.stdout
+
+
+def test_continuous_joints_become_revolute_on_their_range():
+    from laban.backends.robots.description import _continuous_as_revolute
+
+    urdf = ('<robot name="x"><link name="a"/><link name="b"/><joint name="roll" type="continuous">'
+            '<parent link="a"/><child link="b"/><limit effort="30" velocity="3.6"/></joint></robot>')
+    out = _continuous_as_revolute(urdf)
+    assert 'type="revolute"' in out and 'lower="-3.14159265"' in out and 'effort="30"' in out
+    t = read_tree(Path("x.urdf"), out)
+    assert t.joints["roll"].type == "revolute" and t.joints["roll"].effort == 30.0

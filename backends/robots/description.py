@@ -182,6 +182,8 @@ class Robot:
         text = strip_meshes(text) if self.strip_meshes else text
         if self.effort:
             text = _override_efforts(text, self.effort)
+        if 'type="continuous"' in text or "type='continuous'" in text:
+            text = _continuous_as_revolute(text)
         if self.urdf_fixes:
             text = _fix_inertias(text)
         return text
@@ -214,6 +216,24 @@ def _override_efforts(urdf: str, effort: Mapping[str, float]) -> str:
             return _LIMIT_EFFORT_RE.sub(lambda e: e.group(1) + v + e.group(3), body, count=1)
         return re.sub(r"<limit\b", f'<limit effort="{v}"', body, count=1)
     return _JOINT_RE.sub(fix, urdf)
+
+
+_CONT_RE = re.compile(r"<joint\b[^>]*?\btype\s*=\s*[\"']continuous[\"'][^>]*>.*?</joint>", re.S)
+
+
+def _continuous_as_revolute(urdf: str) -> str:
+    """Continuous joints as revolute ones on [-pi, pi], the range the description gives
+    them: placo and pinocchio model a continuous joint with two coordinates (cos, sin),
+    which the one-angle-per-joint IK and seed tables cannot drive (PR2's forearm roll)."""
+    def fix(m: re.Match) -> str:
+        body = re.sub(r"(\btype\s*=\s*[\"'])continuous([\"'])", r"\1revolute\2", m.group(0), count=1)
+        lim = re.search(r"<limit\b[^>]*?/?>", body)
+        if lim is None:
+            return body.replace("</joint>", '<limit lower="-3.14159265" upper="3.14159265" effort="0" velocity="0"/></joint>')
+        tag = re.sub(r"\s(lower|upper)\s*=\s*[\"'][^\"']*[\"']", "", lim.group(0))
+        tag = re.sub(r"<limit\b", '<limit lower="-3.14159265" upper="3.14159265"', tag, count=1)
+        return body[: lim.start()] + tag + body[lim.end():]
+    return _CONT_RE.sub(fix, urdf)
 
 
 def bad_inertias(urdf: str) -> list[str]:
