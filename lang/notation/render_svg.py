@@ -158,7 +158,7 @@ def score_to_svg(score: ir.Score, layout: Layout = Layout()) -> str:
     left_line, centre, right_line = lines
     out: list[str] = [
         f'<svg xmlns="http://www.w3.org/2000/svg" width="{width:.0f}" height="{height:.0f}" '
-        f'viewBox="0 0 {width:.0f} {height:.0f}">',
+        f'viewBox="0 0 {width:.0f} {height:.0f}" data-y0="{y0:.2f}" data-px-per-s="{L.px_per_s:g}">',
         '<defs><pattern id="hatch" width="4" height="4" patternUnits="userSpaceOnUse" '
         'patternTransform="rotate(45)"><rect width="4" height="4" fill="#fff"/>'
         '<line x1="0" y1="0" x2="0" y2="4" stroke="#000" stroke-width="1.6"/></pattern></defs>',
@@ -218,7 +218,10 @@ def score_to_svg(score: ir.Score, layout: Layout = Layout()) -> str:
             ytop, ybot = ty(b) + 1, ty(a) - 1
             if ybot - ytop < 4:
                 ytop = ybot - 4
-            out.append(_value_svg(c, s.value, xs[c] + pad, ytop, L.sym, ybot - ytop, prev))
+            where = f' data-line="{s.span.line}" data-col="{s.span.col}"' if s.span else ""
+            # one group per symbol: tools (laban studio) find it by column and source position
+            out.append(f'<g class="symbol" data-column="{c}"{where}>'
+                       + _value_svg(c, s.value, xs[c] + pad, ytop, L.sym, ybot - ytop, prev) + "</g>")
             prev = s.value
     # Column labels under the staff (staggered so neighbours never overlap).
     for i, (c, cx) in enumerate(xs.items()):

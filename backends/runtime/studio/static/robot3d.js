@@ -1,0 +1,88 @@
+// The robot in 3D: three.js with urdf-loader (vendored), meshes fetched through the
+// service with the same token as every other call.
+import * as THREE from 'three';
+import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
+import { STLLoader } from 'three/examples/jsm/loaders/STLLoader.js';
+import { ColladaLoader } from 'three/examples/jsm/loaders/ColladaLoader.js';
+import URDFLoader from './vendor/urdf-loader/src/URDFLoader.js';
+import { headers } from './api.js';
+
+export class RobotView {
+  constructor(el) {
+    this.el = el;
+    this.renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
+    this.renderer.setPixelRatio(Math.min(window.devicePixelRatio || 1, 2));
+    el.appendChild(this.renderer.domElement);
+    this.scene = new THREE.Scene();
+    this.scene.background = new THREE.Color(0xe9eef2);
+    this.camera = new THREE.PerspectiveCamera(40, 1, 0.01, 50);
+    this.camera.position.set(1.6, 0.9, 1.2);
+    this.controls = new OrbitControls(this.camera, this.renderer.domElement);
+    this.controls.target.set(0, 0.6, 0);
+    this.scene.add(new THREE.HemisphereLight(0xffffff, 0x8899aa, 2.2));
+    const sun = new THREE.DirectionalLight(0xffffff, 1.5);
+    sun.position.set(2, 4, 3);
+    this.scene.add(sun);
+    const grid = new THREE.GridHelper(4, 20, 0x99a, 0xccd);
+    this.scene.add(grid);
+    this.robot = null;
+    new ResizeObserver(() => this.resize()).observe(el);
+    this.resize();
+  }
+  resize() {
+    const w = this.el.clientWidth || 400, h = this.el.clientHeight || 300;
+    this.renderer.setSize(w, h, false);
+    this.renderer.domElement.style.width = '100%';
+    this.renderer.domElement.style.height = '100%';
+    this.camera.aspect = w / h;
+    this.camera.updateProjectionMatrix();
+  }
+  async load(name) {
+    const manager = new THREE.LoadingManager();
+    const loader = new URDFLoader(manager);
+    loader.parseCollision = false;
+    loader.loadMeshCb = (path, mgr, done) => {
+      fetch(path, { headers: headers() }).then((r) => r.arrayBuffer()).then((buf) => {
+        const low = path.toLowerCase();
+        if (low.endsWith('.stl')) {
+          const geom = new STLLoader().parse(buf);
+          done(new THREE.Mesh(geom, new THREE.MeshPhongMaterial({ color: 0xdddddd })));
+        } else if (low.endsWith('.dae')) {
+          done(new ColladaLoader().parse(new TextDecoder().decode(buf), path).scene);
+        } else {
+          done(null, new Error(`unsupported mesh ${path}`));
+        }
+      }).catch((e) => done(null, e));
+    };
+    const urdf = await (await fetch(`/v1/robots/${encodeURIComponent(name)}/urdf`, { headers: headers() })).text();
+    const robot = loader.parse(urdf);
+    await new Promise((resolve) => { manager.onLoad = resolve; setTimeout(resolve, 3000); if (!manager.itemsTotal) resolve(); });
+    if (this.robot) this.scene.remove(this.robot);
+    robot.rotation.x = -Math.PI / 2;  // URDF is z-up, three.js y-up
+    robot.traverse((o) => {
+      if (o.isMesh && !o.material?.isMeshPhongMaterial) o.material = new THREE.MeshPhongMaterial({ color: 0xd8d8d8 });
+    });
+    this.scene.add(robot);
+    this.robot = robot;
+    this.frame();
+    return robot;
+  }
+  frame() {
+    const box = new THREE.Box3().setFromObject(this.robot);
+    if (box.isEmpty()) return;
+    const c = box.getCenter(new THREE.Vector3()), s = box.getSize(new THREE.Vector3());
+    const r = Math.max(s.x, s.y, s.z);
+    this.controls.target.copy(c);
+    this.camera.position.set(c.x + r * 1.1, c.y + r * 0.35, c.z + r * 1.3);
+    this.camera.near = r / 100; this.camera.far = r * 40; this.camera.updateProjectionMatrix();
+    this.controls.update();
+  }
+  setJoints(names, values) {
+    if (!this.robot) return;
+    for (let i = 0; i < names.length; i++) {
+      const j = this.robot.joints[names[i]];
+      if (j) j.setJointValue(values[i]);
+    }
+  }
+  render() { this.controls.update(); this.renderer.render(this.scene, this.camera); }
+}

@@ -1,0 +1,257 @@
+// laban studio: write a gesture, see its staff, watch the robot perform it.
+import { api, ApiError } from './api.js';
+import { Editor, item } from './editor.js';
+import { Player } from './player.js';
+import { RobotView } from './robot3d.js';
+
+const $ = (id) => document.getElementById(id);
+const params = new URLSearchParams(location.search);
+const DRAFT = 'laban-studio:draft:';
+
+const state = {
+  robot: params.get('robot') || 'pepper', doc: null, traj: null, staff: null, keymap: [],
+  lintMs: null, buildMs: null, compiles: 0, lastLintAt: 0, fps: 0,
+};
+const status = (msg, bad = false) => { $('status').textContent = msg; $('status').className = bad ? 'bad' : ''; };
+
+// -- documents: workspace files, library gestures, scratch; drafts survive a reload ---------------
+function draftKey(doc) { return DRAFT + doc.id; }
+function keepDraft() {
+  if (!state.doc) return;
+  const text = editor.text;
+  if (text === state.doc.base) localStorage.removeItem(draftKey(state.doc));
+  else localStorage.setItem(draftKey(state.doc), JSON.stringify({ text, base: state.doc.base, at: Date.now() }));
+  $('save').disabled = !(state.doc.kind === 'file' && text !== state.doc.base);
+}
+async function open(doc, text) {
+  state.doc = { ...doc, base: text };
+  const saved = JSON.parse(localStorage.getItem(draftKey(state.doc)) || 'null');
+  editor.text = saved && saved.text !== text ? saved.text : text;
+  if (saved && saved.text !== text) status(`restored unsaved changes to ${doc.label}`);
+  keepDraft();
+  changed();
+}
+async function openId(id) {
+  if (id.startsWith('file:')) {
+    const path = id.slice(5);
+    const f = await api.readFile(path);
+    await open({ id, kind: 'file', path, label: path }, f.text);
+  } else if (id.startsWith('library:')) {
+    const name = id.slice(8);
+    const g = await api.gestureSource(name);
+    await open({ id, kind: 'library', label: `${g.file} (library, read-only: Save is for workspace files)` }, g.source);
+  } else {
+    await open({ id: 'scratch', kind: 'scratch', label: 'scratch' }, localStorage.getItem(DRAFT + 'scratch:base') || '');
+  }
+  const sel = $('file-select');
+  if ([...sel.options].some((o) => o.value === id)) sel.value = id;
+}
+
+// -- live analysis: lint as you type, then staff + compile --------------------------------------
+let lintTimer = null, buildTimer = null, lintSeq = 0, buildSeq = 0;
+function changed() {
+  keepDraft();
+  clearTimeout(lintTimer);
+  lintTimer = setTimeout(lint, 40);
+}
+async function lint() {
+  const seq = ++lintSeq, t0 = performance.now(), text = editor.text;
+  try {
+    const r = await api.lint(text, state.doc?.path || 'studio.lab');
+    if (seq !== lintSeq) return;
+    editor.show(r.diagnostics);
+    state.lintMs = performance.now() - t0;
+    state.lastLintAt = performance.now();
+    document.body.dataset.lint = String(seq);
+    if (!r.diagnostics.some((d) => d.severity === 'error')) {
+      clearTimeout(buildTimer);
+      buildTimer = setTimeout(build, 20);
+    } else status(`${r.diagnostics.filter((d) => d.severity === 'error').length} error(s)`, true);
+  } catch (e) { status(`lint: ${e.message}`, true); }
+}
+async function build() {
+  const seq = ++buildSeq, t0 = performance.now(), text = editor.text;
+  try {
+    const [staff, traj] = await Promise.all([api.staff(text), api.compile({ score_lab: text, robot: state.robot })]);
+    if (seq !== buildSeq) return;
+    showStaff(staff);
+    showTrajectory(traj);
+    state.buildMs = performance.now() - t0;
+    state.compiles += 1;
+    document.body.dataset.compiles = String(state.compiles);
+    status(`${traj.gesture} on ${traj.robot}: ${traj.duration.toFixed(2)} s, ${traj.joints.length} joints`);
+  } catch (e) {
+    if (seq !== buildSeq) return;
+    const diags = e instanceof ApiError ? (e.body?.error?.diagnostics || []) : [];
+    showCompileDiagnostics(diags.length ? diags : [{ code: e.body?.error?.code || 'ERR', severity: 'error', message: e.message }]);
+    status(`compile: ${e.message}`, true);
+  }
+}
+
+// -- staff ----------------------------------------------------------------------------------
+function showStaff(staff) {
+  state.staff = staff;
+  $('staff').innerHTML = staff.svg;
+  const svg = $('staff').querySelector('svg');
+  const ns = 'http://www.w3.org/2000/svg';
+  const cursor = document.createElementNS(ns, 'line');
+  cursor.id = 'cursor';
+  cursor.setAttribute('x1', '0'); cursor.setAttribute('x2', svg.getAttribute('width'));
+  cursor.setAttribute('stroke', '#e74c3c'); cursor.setAttribute('stroke-width', '1.5');
+  svg.appendChild(cursor);
+  svg.querySelectorAll('g.symbol').forEach((g) => g.addEventListener('click', () => editor.select(+g.dataset.line, +g.dataset.col)));
+}
+function colourFidelity(perSymbol) {
+  const svg = $('staff').querySelector('svg');
+  if (!svg) return;
+  for (const e of perSymbol || []) {
+    const g = svg.querySelector(`g.symbol[data-line="${e.line}"][data-col="${e.col}"][data-column="${e.column}"]`);
+    if (!g) continue;
+    const err = e.error_deg, floor = e.floor_deg ?? 0;
+    const colour = e.status === 'ok' ? (err == null || err <= floor + 5 ? '#27ae60' : err <= 20 ? '#e67e22' : '#c0392b')
+      : e.status === 'unreachable' || e.status === 'dropped' ? '#c0392b' : '#7f8c8d';
+    g.dataset.status = e.status;
+    g.querySelectorAll('polygon, rect, path').forEach((p) => { p.setAttribute('stroke', colour); p.setAttribute('stroke-width', '2.2'); });
+    g.setAttribute('title', `${e.column} ${e.status}${err != null ? `, ${err.toFixed(1)} deg off` : ''}`);
+  }
+}
+function cursorAt(t) {
+  const svg = $('staff').querySelector('svg'), st = state.staff;
+  if (!svg || !st) return;
+  const ts = scoreTime(t);
+  const y = st.y0 - ts * st.px_per_s;
+  const c = svg.getElementById('cursor');
+  if (c) { c.setAttribute('y1', y); c.setAttribute('y2', y); }
+}
+// The trajectory's clock -> the score's clock, through the key frames (the compiler may slow moves).
+function scoreTime(t) {
+  const m = state.keymap;
+  if (!m.length) return t;
+  if (t <= m[0][0]) return m[0][1];
+  for (let i = 1; i < m.length; i++) {
+    if (t <= m[i][0]) { const [a, sa] = m[i - 1], [b, sb] = m[i]; return sa + (sb - sa) * (b > a ? (t - a) / (b - a) : 0); }
+  }
+  return m[m.length - 1][1];
+}
+
+// -- trajectory, diagnostics, playback -----------------------------------------------------------
+function showTrajectory(traj, { offset = 0 } = {}) {
+  state.traj = traj;
+  const ends = new Map((state.staff?.symbols || []).map((s) => [`${s.line}:${s.col}`, s.end]));
+  state.keymap = [[0, 0]];
+  for (const k of traj.keyframes || []) {
+    const e = (k.symbols || []).map((s) => ends.get(`${s.line}:${s.col}`)).filter((x) => x != null);
+    if (e.length) state.keymap.push([k.time, Math.max(...e)]);
+  }
+  state.keymap.sort((a, b) => a[0] - b[0]);
+  player.load(traj, { offset });
+  showCompileDiagnostics(traj.diagnostics || []);
+  colourFidelity(traj.fidelity?.per_symbol);
+}
+function showCompileDiagnostics(diags) {
+  $('compile-count').textContent = diags.length ? `(${diags.length})` : '';
+  $('compile-list').replaceChildren(...diags.map((d) => item(d, () => {
+    editor.select(d.line, d.col);
+    const g = $('staff').querySelector(`g.symbol[data-line="${d.line}"]`);
+    if (g) { g.classList.add('flash'); setTimeout(() => g.classList.remove('flash'), 800); }
+  })));
+}
+
+// -- the sentence box -------------------------------------------------------------------------
+async function perform(text) {
+  status('choosing a gesture...');
+  const g = await api.gesture({ text });
+  const why = g.rule || g.explanation || g.reason;
+  $('explain').textContent = `concept ${g.concept}, gesture ${g.gesture}` + (g.trigger_word ? `, trigger word "${g.trigger_word}"` : '')
+    + (why ? ` (${typeof why === 'string' ? why : JSON.stringify(why)})` : '');
+  await open({ id: `sentence`, kind: 'sentence', label: `sentence: ${g.gesture}` }, g.score_lab);
+  if ($('speak').checked) speak(text).catch(() => {});
+}
+async function speak(text) {
+  let r;
+  try { r = await api.speech({ text }); } catch (e) { $('explain').textContent += ' (no speech: ' + e.message + ')'; return; }
+  const wav = r.wav_base64 || r.audio_base64 || r.wav;
+  if (!wav) return;
+  const a = $('audio');
+  a.src = `data:audio/wav;base64,${wav}`;
+  player.seek(0); player.playing = true;
+  a.play().catch(() => {});
+}
+
+// -- the page -----------------------------------------------------------------------------------
+const editor = new Editor({ source: $('source'), backdrop: $('backdrop'), gutter: $('gutter'), list: $('lint-list'),
+                            count: $('lint-count'), onChange: changed });
+const player = new Player();
+const view = new RobotView($('viewport'));
+let last = performance.now(), frames = 0, fpsAt = last, lastQ = [];
+function loop(now) {
+  const dt = Math.min((now - last) / 1000, 0.1);
+  last = now;
+  player.tick(dt);
+  if (player.traj) {
+    lastQ = player.sample(player.t);
+    view.setJoints(player.traj.joints, lastQ);
+    $('scrub').value = String(Math.round(1000 * player.t / Math.max(player.duration, 1e-6)));
+    $('clock').textContent = `${player.t.toFixed(2)} / ${player.duration.toFixed(2)} s`;
+    cursorAt(player.t - player.offset);
+    $('joints').textContent = player.traj.joints.map((j, i) => `${j.padEnd(16)} ${lastQ[i].toFixed(4)}`).join('\n');
+  }
+  $('play').innerHTML = player.playing ? '&#10074;&#10074;' : '&#9654;';
+  view.render();
+  frames++;
+  if (now - fpsAt >= 1000) { state.fps = frames * 1000 / (now - fpsAt); frames = 0; fpsAt = now; $('fps').textContent = `${state.fps.toFixed(0)} fps`; }
+  requestAnimationFrame(loop);
+}
+
+$('play').addEventListener('click', () => { player.playing = !player.playing; });
+$('scrub').addEventListener('input', (e) => { player.seek(+e.target.value / 1000 * player.duration); });
+$('loop').addEventListener('change', (e) => { player.loop = e.target.checked; });
+$('speed').addEventListener('change', (e) => { player.speed = +e.target.value; });
+$('save').addEventListener('click', async () => {
+  if (state.doc?.kind !== 'file') return;
+  try {
+    await api.saveFile(state.doc.path, editor.text);
+    state.doc.base = editor.text;
+    keepDraft();
+    status(`saved ${state.doc.path}`);
+  } catch (e) { status(`save: ${e.message}`, true); }
+});
+$('format').addEventListener('click', async () => {
+  try { const r = await api.format(editor.text); if (r.changed) { editor.text = r.text; changed(); } status(r.changed ? 'formatted' : 'already formatted'); }
+  catch (e) { status(`format: ${e.message}`, true); }
+});
+$('robot-select').addEventListener('change', async (e) => { await setRobot(e.target.value); build(); });
+$('file-select').addEventListener('change', (e) => openId(e.target.value).catch((err) => status(err.message, true)));
+$('say-form').addEventListener('submit', (e) => { e.preventDefault(); perform($('sentence').value).catch((err) => status(err.message, true)); });
+window.addEventListener('keydown', (e) => { if (e.key === ' ' && e.target === document.body) { e.preventDefault(); player.playing = !player.playing; } });
+
+async function setRobot(name) {
+  state.robot = name;
+  $('robot-select').value = name;
+  status(`loading ${name}...`);
+  await view.load(name);
+  document.body.dataset.robot = name;
+}
+
+async function start() {
+  const [robots, gestures, ws] = await Promise.all([api.robots(), api.gestures(), api.workspace().catch(() => null)]);
+  const rs = $('robot-select');
+  rs.replaceChildren(...robots.robots.map((r) => new Option(`${r.name} (${r.dof ?? '?'} DOF)`, r.name)));
+  const fs = $('file-select');
+  const opts = [];
+  if (ws) opts.push(...ws.files.map((f) => new Option(f, `file:${f}`)));
+  opts.push(new Option('scratch', 'scratch'));
+  opts.push(...gestures.gestures.map((g) => new Option(`library: ${g.name}`, `library:${g.name}`)));
+  fs.replaceChildren(...opts);
+  await setRobot(robots.robots.some((r) => r.name === state.robot) ? state.robot : robots.robots[0].name);
+  const first = params.get('file') ? `file:${params.get('file')}` : ws && ws.files.length ? `file:${ws.files[0]}` : `library:${params.get('gesture') || 'hello'}`;
+  await openId(first).catch(() => openId('scratch'));
+  requestAnimationFrame(loop);
+}
+
+window.studio = {
+  state, player, editor, view,
+  ready: start().catch((e) => { status(`start: ${e.message}`, true); throw e; }),
+  jointValues: () => lastQ.slice(),
+  get fps() { return state.fps; },
+};
