@@ -33,6 +33,7 @@ COMMAND_MODULES: tuple[str, ...] = (
     "laban.backends.runtime.commands",  # serve, edge, perform
     "laban.lsp.commands",  # lsp
     "laban.backends.naoqi_sim.commands",  # naoqi-sim
+    "laban.backends.runtime.studio.commands",  # studio
 )
 
 

@@ -261,7 +261,7 @@ def register_authoring_routes(api: Any, svc: Any, *, workspace: Workspace | None
     async def gesture_source(name: str) -> Response:
         found = svc.library.find(name)
         if found is None:
-            raise _FieldError("name", code="RUN-E104", message=f"no library gesture {name!r}", status=404,
+            raise _FieldError("name", code="RUN-E110", message=f"no library gesture {name!r}", status=404,
                               hint="GET /v1/gestures lists them")
         path = svc.library.path(name)
         concepts = [c.name for c in svc.engine.index if name in c.gestures]
@@ -293,12 +293,12 @@ def register_authoring_routes(api: Any, svc: Any, *, workspace: Workspace | None
     async def urdf_file(name: str, key: str) -> Response:
         path = _urdf(name)[1].get(key)
         if path is None or not path.is_file():
-            raise _FieldError("key", code="RUN-E104", message=f"{name} has no model file {key!r}", status=404)
+            raise _FieldError("key", code="RUN-E110", message=f"{name} has no model file {key!r}", status=404)
         return Response(path.read_bytes(), media_type="application/octet-stream")
 
     def _ws() -> Workspace:
         if workspace is None:
-            raise _FieldError(None, code="RUN-E105", message="this service has no workspace",
+            raise _FieldError(None, code="RUN-E111", message="this service has no workspace",
                               hint="start it with `laban studio DIR` to edit files", status=404)
         return workspace
 
@@ -314,9 +314,9 @@ def register_authoring_routes(api: Any, svc: Any, *, workspace: Workspace | None
         try:
             p = ws.resolve(path)
         except ValueError as e:
-            raise _FieldError("path", code="RUN-E106", message=str(e), status=422)
+            raise _FieldError("path", code="RUN-E112", message=str(e), status=422)
         if not p.is_file():
-            raise _FieldError("path", code="RUN-E104", message=f"no file {path!r} in the workspace", status=404)
+            raise _FieldError("path", code="RUN-E110", message=f"no file {path!r} in the workspace", status=404)
         return Response(json.dumps({"path": path, "text": p.read_text(encoding="utf-8")}), media_type="application/json")
 
     @api.put("/v1/workspace/files/{path:path}", response_model=WorkspaceFile, responses=errors,
@@ -326,5 +326,5 @@ def register_authoring_routes(api: Any, svc: Any, *, workspace: Workspace | None
         try:
             ws.save(path, req.text)
         except ValueError as e:
-            raise _FieldError("path", code="RUN-E106", message=str(e), status=422)
+            raise _FieldError("path", code="RUN-E112", message=str(e), status=422)
         return Response(json.dumps({"path": path, "text": req.text}), media_type="application/json")

@@ -59,6 +59,8 @@ class ServiceConfig:
     timeout: float = 10.0
     engine: str = "default"
     cache_size: int = 1024
+    robots: tuple[str, ...] = ()  # robot.toml paths served beside the bundled robots (laban studio --robot)
+    workspace: str | None = None  # a folder of .lab files the authoring endpoints may edit (laban studio DIR)
 
 
 # -- schemas (they are the OpenAPI document) ---------------------------------------------------
@@ -231,6 +233,14 @@ class _Service:
         self.engine = get_engine(config.engine)
         self.library = library()
         self.robot_names = list_robots()
+        self.robot_paths: dict[str, str] = {}
+        for path in config.robots:  # a user's robot.toml: served under its own name
+            from laban.backends.robots import get_robot as _get
+
+            name = _get(path).name
+            self.robot_paths[name] = path
+            if name not in self.robot_names:
+                self.robot_names.append(name)
         self.scores: LRUCache[tuple[str, str]] = LRUCache(config.cache_size)  # (gesture, seed) -> json fragments
         self.compiled: LRUCache[tuple[bytes, str]] = LRUCache(config.cache_size)
         self.pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="laban-compile")
@@ -245,11 +255,16 @@ class _Service:
         self.engine.warm()
         self.gesture_body("Hello, nice to meet you", None)
 
+    def robot_ref(self, name: str) -> str:
+        """What get_robot takes for a served robot name: a bundled name or a robot.toml path."""
+        return self.robot_paths.get(name, name)
+
     def robots_body(self) -> bytes:
         if self._robots_body is None:
             from laban.backends.robots import get_robot
 
-            self._robots_body = json.dumps({"robots": [get_robot(n).summary() for n in self.robot_names]}).encode()
+            self._robots_body = json.dumps({"robots": [get_robot(self.robot_ref(n)).summary()
+                                                       for n in self.robot_names]}).encode()
         return self._robots_body
 
     # /v1/gesture: the engine, then the score's two spellings from a cache
@@ -298,7 +313,7 @@ class _Service:
             check_score(score, rate=req.rate, target_duration=req.duration)
         except LabanError as e:
             raise _FieldError(field, e)
-        robot = get_robot(req.robot)
+        robot = get_robot(self.robot_ref(req.robot))
         try:
             if req.duration is not None and score.duration:
                 score = retime(score, req.duration)
@@ -506,6 +521,12 @@ def create_app(config: ServiceConfig | None = None) -> Any:
         return Response(json.dumps({"status": "ok", "version": svc.version, "gestures": len(svc.library.names()),
                                     "robots": len(svc.robot_names)}), media_type="application/json")
 
+    from .authoring import Workspace, register_authoring_routes
+    from .studio import mount_studio
+
+    register_authoring_routes(api, svc, workspace=Workspace.open(config.workspace) if config.workspace else None,
+                              errors=_ERRORS)
+    mount_studio(api)
     svc.warm()
     import gc
 

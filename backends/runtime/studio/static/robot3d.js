@@ -40,7 +40,7 @@ export class RobotView {
   async load(name) {
     const manager = new THREE.LoadingManager();
     const loader = new URDFLoader(manager);
-    loader.parseCollision = false;
+    loader.parseCollision = true;  // laban's own URDFs carry collision primitives only
     loader.loadMeshCb = (path, mgr, done) => {
       fetch(path, { headers: headers() }).then((r) => r.arrayBuffer()).then((buf) => {
         const low = path.toLowerCase();
@@ -59,8 +59,13 @@ export class RobotView {
     await new Promise((resolve) => { manager.onLoad = resolve; setTimeout(resolve, 3000); if (!manager.itemsTotal) resolve(); });
     if (this.robot) this.scene.remove(this.robot);
     robot.rotation.x = -Math.PI / 2;  // URDF is z-up, three.js y-up
+    // Show visuals when the model has them, else its collision shapes.
+    let visuals = 0;
+    robot.traverse((o) => { if (o.isURDFVisual && o.children.length) visuals++; });
+    const body = new THREE.MeshPhongMaterial({ color: 0xd8d8d8 });
     robot.traverse((o) => {
-      if (o.isMesh && !o.material?.isMeshPhongMaterial) o.material = new THREE.MeshPhongMaterial({ color: 0xd8d8d8 });
+      if (o.isURDFCollider) o.visible = visuals === 0;
+      if (o.isMesh) o.material = body;
     });
     this.scene.add(robot);
     this.robot = robot;

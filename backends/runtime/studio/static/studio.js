@@ -27,7 +27,7 @@ async function open(doc, text) {
   state.doc = { ...doc, base: text };
   const saved = JSON.parse(localStorage.getItem(draftKey(state.doc)) || 'null');
   editor.text = saved && saved.text !== text ? saved.text : text;
-  if (saved && saved.text !== text) status(`restored unsaved changes to ${doc.label}`);
+  $('notice').textContent = saved && saved.text !== text ? `restored unsaved changes to ${doc.label}` : '';
   keepDraft();
   changed();
 }
@@ -185,7 +185,7 @@ const player = new Player();
 const view = new RobotView($('viewport'));
 let last = performance.now(), frames = 0, fpsAt = last, lastQ = [];
 function loop(now) {
-  const dt = Math.min((now - last) / 1000, 0.1);
+  const dt = Math.min((now - last) / 1000, 0.25);  // a tab in the background: no big jump
   last = now;
   player.tick(dt);
   if (player.traj) {
@@ -214,6 +214,7 @@ $('save').addEventListener('click', async () => {
     state.doc.base = editor.text;
     keepDraft();
     status(`saved ${state.doc.path}`);
+    $('notice').textContent = '';
   } catch (e) { status(`save: ${e.message}`, true); }
 });
 $('format').addEventListener('click', async () => {
