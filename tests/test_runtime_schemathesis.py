@@ -25,7 +25,11 @@ from schemathesis.specs.openapi.checks import (  # noqa: E402
 
 CHECKS = [not_a_server_error, status_code_conformance, content_type_conformance, response_schema_conformance]
 OPERATIONS = [("POST", "/v1/gesture", 40), ("POST", "/v1/compile", 40), ("POST", "/v1/speech", 20), ("GET", "/v1/gestures", 3),
-              ("GET", "/v1/robots", 3), ("GET", "/healthz", 3)]
+              ("GET", "/v1/robots", 3), ("GET", "/healthz", 3),
+              ("POST", "/v1/lint", 15), ("POST", "/v1/format", 15), ("POST", "/v1/staff", 15),
+              ("GET", "/v1/gestures/{name}", 5), ("GET", "/v1/robots/{name}/urdf", 5),
+              ("GET", "/v1/robots/{name}/files/{key}", 5), ("GET", "/v1/workspace", 3),
+              ("GET", "/v1/workspace/files/{path}", 5), ("PUT", "/v1/workspace/files/{path}", 5)]
 
 
 @pytest.fixture(scope="module")
@@ -43,7 +47,7 @@ def test_document_lists_the_operations(api_schema):
 
 # GET operations take no input: nothing can violate their schema, so valid requests only.
 CASES = [(m, p, n, GenerationMode.POSITIVE) for m, p, n in OPERATIONS] + \
-        [(m, p, n, GenerationMode.NEGATIVE) for m, p, n in OPERATIONS if m == "POST"]
+        [(m, p, n, GenerationMode.NEGATIVE) for m, p, n in OPERATIONS if m in ("POST", "PUT")]
 
 
 @pytest.mark.parametrize("method,path,examples,mode", CASES, ids=[f"{m} {p} {g.value}" for m, p, _, g in CASES])

@@ -153,7 +153,9 @@ def test_listings(client):
     h = client.get("/healthz").json()
     assert h["status"] == "ok" and h["gestures"] == len(names)
     doc = client.get("/openapi.json").json()
-    assert set(doc["paths"]) == {"/v1/gesture", "/v1/compile", "/v1/speech", "/v1/gestures", "/v1/robots", "/healthz"}
+    assert set(doc["paths"]) == {"/v1/gesture", "/v1/compile", "/v1/speech", "/v1/gestures", "/v1/robots", "/healthz",
+                                 "/v1/lint", "/v1/format", "/v1/staff", "/v1/gestures/{name}", "/v1/robots/{name}/urdf",
+                                 "/v1/robots/{name}/files/{key}", "/v1/workspace", "/v1/workspace/files/{path}"}
     assert "ErrorResponse" in doc["components"]["schemas"]
 
 

@@ -26,11 +26,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from fastapi import Response
 from pydantic import BaseModel, ConfigDict, Field
 
 __all__ = ["Workspace", "register_authoring_routes", "LintRequest", "FormatRequest", "StaffRequest"]
 
-MAX_TEXT = 512 * 1024  # [characters] of a score sent for live analysis
+# Texts have no maxLength: the service's body limit bounds them (413), as for /v1/compile.
 
 
 class _Strict(BaseModel):
@@ -38,22 +39,22 @@ class _Strict(BaseModel):
 
 
 class LintRequest(_Strict):
-    text: str = Field(..., max_length=MAX_TEXT, description=".lab text")
+    text: str = Field(..., description=".lab text")
     filename: str = Field("<studio>", max_length=400, description="the name diagnostics carry")
 
 
 class FormatRequest(_Strict):
-    text: str = Field(..., max_length=MAX_TEXT, description=".lab text")
+    text: str = Field(..., description=".lab text")
 
 
 class StaffRequest(_Strict):
-    text: str | None = Field(None, max_length=MAX_TEXT, description=".lab text (or give `gesture`)")
+    text: str | None = Field(None, description=".lab text (or give `gesture`)")
     gesture: str | None = Field(None, max_length=200, description="a library gesture (or give `text`)")
     seed: int = Field(0, ge=0, le=2**31 - 1, description="seed of the score's variation blocks")
 
 
 class SaveRequest(_Strict):
-    text: str = Field(..., max_length=4 * MAX_TEXT, description="the file's new content")
+    text: str = Field(..., description="the file's new content")
 
 
 class DiagnosticOut(BaseModel):
@@ -213,13 +214,13 @@ def robot_urdf(robot: Any, base: str) -> tuple[str, dict[str, Path]]:
 
 def register_authoring_routes(api: Any, svc: Any, *, workspace: Workspace | None = None, errors: dict | None = None) -> None:
     """Add the authoring endpoints to the service's FastAPI app ``api``."""
-    from fastapi import Response
-
     from laban.lang.errors import LabanError
 
     from .server import _FieldError  # noqa: PLC2701 - the service's one error type
 
-    errors = errors or {}
+    from .server import ErrorResponse
+
+    errors = {**(errors or {}), 404: {"model": ErrorResponse, "description": "no such gesture, robot, file or workspace"}}
     urdfs: dict[str, tuple[str, dict[str, Path]]] = {}
 
     @api.post("/v1/lint", response_model=LintResponse, responses=errors, summary="laban lint on a score's text")

@@ -23,8 +23,9 @@ def mount_studio(api: Any) -> None:
     from fastapi.responses import RedirectResponse
     from fastapi.staticfiles import StaticFiles
 
-    @api.get("/studio", include_in_schema=False)
-    async def studio_root() -> Any:
+    async def studio_root() -> RedirectResponse:
         return RedirectResponse("/studio/")
+
+    api.add_api_route("/studio", studio_root, methods=["GET"], include_in_schema=False)
 
     api.mount("/studio/", StaticFiles(directory=STATIC, html=True), name="studio")
