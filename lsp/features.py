@@ -95,7 +95,12 @@ def _library_gesture(name: str) -> tuple[str | None, float, tuple[str, ...], str
         score = lib.get(name, seed=None)
     except Exception:
         return None
-    return (score.meta.concept, score.timing.to_seconds(score.duration), tuple(score.meta.words), str(lib.path(name)))
+    words = tuple(score.meta.words)
+    if not words and score.meta.concept:  # the library keeps a concept's words in its index
+        from laban.stdlib_gestures import concept_words
+
+        words = concept_words().get(score.meta.concept, ())
+    return (score.meta.concept, score.timing.to_seconds(score.duration), words, str(lib.path(name)))
 
 
 def _file_gesture(analysis: Analysis, name: str) -> tuple[str | None, float | None] | None:
@@ -144,7 +149,7 @@ def hover(analysis: Analysis, text: str, line: int, char: int) -> Hover | None:
     for d in analysis.local():
         if d.span and _covers(d, line + 1, char + 1):
             info = lookup(d.code)
-            if info and not any(info.code in p for p in parts):
+            if info and not any(f"**{info.code}**" in p for p in parts):
                 parts.append(f"**{d.code}** ({info.severity}): {info.summary}\n\n{info.explanation}")
     if not parts:
         return None
@@ -204,7 +209,7 @@ def _hover_gesture(analysis: Analysis, name: str) -> str:
         return f"**{name}**: no score of this name in this file or in the gesture library"
     concept, dur, words, path = lib
     shown = ", ".join(f'"{w}"' for w in words[:6]) + (", ..." if len(words) > 6 else "")
-    return (f"**{name}** (gesture library): concept {f'`{concept}`' if concept else 'none'}, {dur:.2f} s"
+    return (f"**{name}** (gesture library): concept {f'`{concept}`' if concept else 'none'}, {dur:.2f} s as notated"
             + (f"\n\nwords: {shown}" if words else "") + f"\n\n{path}")
 
 
