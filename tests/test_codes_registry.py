@@ -133,3 +133,13 @@ def test_explain_unknown_code_is_a_usage_error(capsys):
     assert main(["explain", "LAB-E999"]) == 2
     err = capsys.readouterr().err
     assert "LAB-E999" in err and "Traceback" not in err
+
+
+def test_explain_list_and_markdown(capsys):
+    from laban.cli import main
+
+    assert main(["explain", "--list"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == len(registry()) and lines[0].split()[0] in registry()
+    assert main(["explain", "--markdown"]) == 0
+    assert capsys.readouterr().out == render_markdown()
