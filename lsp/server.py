@@ -16,7 +16,7 @@ import asyncio
 import sys
 import traceback
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import partial
 from urllib.parse import unquote, urlparse
 
@@ -47,7 +47,6 @@ class _DocState:
     last_parsed: Analysis | None = None  # the last analysis whose text parsed (symbols survive typing)
     task: asyncio.Future | None = None
     dirty: bool = False
-    published: list[float] = field(default_factory=list)
 
 
 class LabanLanguageServer(LanguageServer):
@@ -138,7 +137,6 @@ def _schedule(ls: LabanLanguageServer, uri: str) -> None:
 
 
 async def _analyse_loop(ls: LabanLanguageServer, uri: str, st: _DocState) -> None:
-    loop = asyncio.get_running_loop()
     while True:
         st.dirty = False
         try:
@@ -156,15 +154,14 @@ async def _analyse_loop(ls: LabanLanguageServer, uri: str, st: _DocState) -> Non
         except Exception:
             _log(f"analysis failed:\n{traceback.format_exc()}")
             return
-        if uri not in ls.docs:
-            return  # closed while analysing
+        if ls.docs.get(uri) is not st:
+            return  # closed (or closed and opened again) while analysing
         st.analysis = result
         if result.doc is not None:
             st.last_parsed = result
         try:
             diags = [_diagnostic(doc, d) for d in result.local()]
             ls.text_document_publish_diagnostics(T.PublishDiagnosticsParams(uri, diags, version=version))
-            st.published.append(loop.time())
         except Exception:
             _log(f"publishing diagnostics failed:\n{traceback.format_exc()}")
         if not st.dirty:
