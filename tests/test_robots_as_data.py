@@ -219,3 +219,38 @@ def test_continuous_joints_become_revolute_on_their_range():
     assert 'type="revolute"' in out and 'lower="-3.14159265"' in out and 'effort="30"' in out
     t = read_tree(Path("x.urdf"), out)
     assert t.joints["roll"].type == "revolute" and t.joints["roll"].effort == 30.0
+
+
+# -- the loop on models laban does not bundle ---------------------------------------------------
+
+LOOP = {  # model -> (arms, a few library gestures)
+    "tiago_description/robots/tiago.urdf": (1, ("come", "nod")),
+    "baxter_description/urdf/baxter.urdf": (2, ("come", "away")),
+    "pr2_description/urdf/pr2.urdf": (2, ("nod", "come")),
+    "human_description/robots/human.urdf": (2, ("away", "nod")),
+}
+ERD_SEEDS = ROOT / "tests" / "fixtures" / "backends" / "erd_seeds"
+
+
+@pytest.mark.parametrize("model", sorted(LOOP))
+def test_init_compile_verify_loop(model, tmp_path, monkeypatch):
+    """init -> compile -> verify on a model laban does not bundle, with the description
+    init wrote (no edits). The seed tables of these descriptions are fixtures (keyed by the
+    fingerprint: a changed draft rebuilds its table, slower but the same test)."""
+    from laban.backends.compile import compile_score
+    from laban.backends.robots.init import init_robot
+    from laban.backends.verify import verify_gesture
+    from laban.compiler.pipeline import load_score
+
+    cache = tmp_path / "cache"
+    shutil.copytree(ERD_SEEDS, cache / "seeds")
+    monkeypatch.setenv("LABAN_CACHE_DIR", str(cache))
+    arms, gestures = LOOP[model]
+    rep = init_robot(erd(model), tmp_path / "robot")
+    robot = get_robot(rep.path)
+    assert sum(c in robot.segments for c in ("right_arm", "left_arm")) == arms
+    for g in gestures:
+        t = compile_score(load_score(g), robot)
+        assert len(t.times) > 1 and np.all(np.isfinite(np.asarray(t.positions, float)))
+    r = verify_gesture(gestures[0], robot)
+    assert r.passed or r.failure_kind == "robot property", [d.message for d in r.diagnostics][:3]

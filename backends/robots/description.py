@@ -169,7 +169,10 @@ class Robot:
         if self._fp:
             return self._fp[0]
         h = hashlib.sha256()
-        h.update(self.urdf_path.read_bytes())
+        raw = self.urdf_path.read_bytes()
+        h.update(raw)
+        if b'"continuous"' in raw or b"'continuous'" in raw:  # urdf_text drives them as revolute
+            h.update(b"continuous-as-revolute")
         h.update(repr((self.torso_frame, self.laban_axes, sorted(self.segments.items()),
                        sorted(self.groups.items()), sorted(self.rest.items()))).encode())
         self._fp.append(h.hexdigest()[:16])
