@@ -243,7 +243,8 @@ def test_init_compile_verify_loop(model, tmp_path, monkeypatch):
     from laban.compiler.pipeline import load_score
 
     cache = tmp_path / "cache"
-    shutil.copytree(ERD_SEEDS, cache / "seeds")
+    if ERD_SEEDS.is_dir():
+        shutil.copytree(ERD_SEEDS, cache / "seeds")
     monkeypatch.setenv("LABAN_CACHE_DIR", str(cache))
     arms, gestures = LOOP[model]
     rep = init_robot(erd(model), tmp_path / "robot")
