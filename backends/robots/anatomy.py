@@ -251,8 +251,12 @@ def analyse(tree: UrdfTree) -> Anatomy:
     if limbs:
         h = {k: float(p @ up) for k, p in pos.items()}
         mid = 0.5 * (max(h.values()) + min(h.values()))
+        lo, hi = min(h.values()), max(h.values())
         for c in limbs:
-            c.kind = "arm" if float(base(c) @ up) > mid else "leg"
+            b, tip = float(base(c) @ up), float(_tip(tree, pos, c.end) @ up)
+            # a leg hangs from below the middle down to the floor; anything else is an arm
+            leg = b < mid and tip < b and tip <= lo + 0.15 * (hi - lo)
+            c.kind = "leg" if leg else "arm"
             notes.append(f"chain {c.joints[0].name}..{c.joints[-1].name}: no body-part words, taken as "
                          f"{'an arm' if c.kind == 'arm' else 'a leg'} from its height")
         arms = [c for c in chains if c.kind == "arm"]
@@ -284,7 +288,8 @@ def analyse(tree: UrdfTree) -> Anatomy:
 
     sides: list[tuple[Chain, str | None, float]] = []
     for c in arms:
-        sides.append((c, _side_word(c.names), float((centroid(c) - root) @ left)))
+        words = [n for n in c.names if not any(w in n.lower() for w in _WORDS["finger"])]  # not a gripper's
+        sides.append((c, _side_word(words), float((centroid(c) - root) @ left)))
     agree = sum(1 for _, w, g in sides if w and (g > 0) == (w == "left"))
     disagree = sum(1 for _, w, g in sides if w and (g > 0) != (w == "left") and abs(g) > 1e-3)
     if disagree > agree:
