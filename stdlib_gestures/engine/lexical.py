@@ -333,6 +333,9 @@ class LexicalEngine(Engine):
         first = 0
         while first < n - 1 and toks[first] in _LEADERS:
             first += 1
+        # openers count at the first word, or after a greeting or apology that opens the
+        # sentence ("Hello, could you help me?": guide G1)
+        opener_at = {first, self._after_formula(toks, pf, first)} if o.structure else {first}
         # 1. phrases, longest first, non-overlapping
         if o.phrases and self.phrase_table:
             found = []
@@ -344,7 +347,7 @@ class LexicalEngine(Engine):
                     seen_first.add(f0)
                     for phrase, concept, weight, opener, kind in self.phrase_table.get(f0, ()):
                         k = len(phrase)
-                        if opener and i != first:
+                        if opener and i not in opener_at:
                             continue
                         if i + k <= n and all(phrase[j] in pf[i + j] for j in range(1, k)):
                             exact = all(toks[i + j] == phrase[j] for j in range(k))
@@ -507,6 +510,23 @@ class LexicalEngine(Engine):
             w = o.w_struct_point
         hits[:] = [h for h in hits if not (h.concept == concept and h.rule in ("deictic-word", "deictic-first-word"))]
         hits.append(_Hit(concept, w, "structure", cl.trigger or "", cl.pos, cl.why))
+
+    def _after_formula(self, toks: list[str], pf: list[tuple[str, ...]], first: int) -> int:
+        """Where the clause starts after a greeting or apology at ``first`` (``first`` if none)."""
+        n = len(toks)
+        end = first
+        for phrase, concept, _, opener, _ in self.phrase_table.get(toks[first], ()) if first < n else ():
+            k = len(phrase)
+            if concept in _FORMULAS and not opener and first + k <= n and all(
+                    phrase[j] in pf[first + j] for j in range(1, k)):
+                end = max(end, first + k)
+        if end == first and first < n and any(c in _FORMULAS for c, _, _ in self.word_table.get(toks[first], ())):
+            end = first + 1
+        if end == first or end >= n - 1:
+            return first
+        while end < n - 1 and toks[end] in _LEADERS:
+            end += 1
+        return end
 
     def _has(self, concept: str) -> bool:
         return concept in self.index.concepts
