@@ -25,7 +25,7 @@ from pathlib import Path
 
 from laban.stdlib_gestures.engine import LexicalEngine, PaperEngine, load_index
 from laban.stdlib_gestures.engine.evaluate import ablation, evaluate, knock_out, read_dataset
-from laban.stdlib_gestures.engine.tune import GRID, bootstrap_ci, cross_validate
+from laban.stdlib_gestures.engine.tune import GRID, START, bootstrap_ci, cross_validate
 from laban.stdlib_gestures.engine.vectors import cached_path, load_vectors
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -172,15 +172,20 @@ def accuracy(rev: str, cv: bool, do_ablation: bool) -> None:
         t = time.perf_counter()
         res = cross_validate(own, index, kv, folds=5, seed=0)
         print(f"\n5-fold cross-validation of the weight tuning (engine/tune.py: coordinate search over "
-              f"{', '.join(GRID)}) on the own set; each fold tuned on the other four, scored on itself "
-              f"({time.perf_counter() - t:.0f} s):\n")
-        print("| fold | sentences | tuned on the other folds | shipped weights | weights the fold's tuning moved |")
+              f"{', '.join(GRID)}, from the hand-set starting values tune.START, objective: mean of any-label "
+              f"and primary-label accuracy) on the own set; each fold tuned on the other four, scored (any "
+              f"label) on itself ({time.perf_counter() - t:.0f} s):\n")
+        print("| fold | sentences | tuned on the other folds | shipped weights | weights the fold's tuning chose (vs START) |")
         print("| --- | --- | --- | --- | --- |")
         for k, (acc, acc0, ch) in enumerate(zip(res.fold_accuracy, res.fold_accuracy_default, res.chosen)):
-            print(f"| {k + 1} | {len(own[k::5])} | {acc:.3f} | {acc0:.3f} | {ch or 'none'} |")
+            print(f"| {k + 1} | {len(own) // 5} | {acc:.3f} | {acc0:.3f} | {ch or 'none'} |")
         print(f"| mean | {len(own)} | **{res.mean:.3f}** | {res.mean_default:.3f} | |")
         print("(the shipped weights were tuned on the whole own set, so their fold figures are optimistic; "
               "the 'tuned on the other folds' column is the honest one; the dev set was never used)")
+        start = evaluate(LexicalEngine(index=index, vectors=kv, options=START), own, seeds=0).accuracy_deterministic
+        start_dev = evaluate(LexicalEngine(index=index, vectors=kv, options=START), read_dataset(DEV_SET, index),
+                             seeds=0).accuracy_deterministic
+        print(f"untuned starting values (tune.START): own set {start:.3f}, dev set {start_dev:.3f}")
 
     if do_ablation:
         dev = read_dataset(DEV_SET, index)

@@ -79,7 +79,7 @@ def test_tuning_is_scored_on_held_out_folds():
     grid = {"w_struct_me": (0.2, 0.7)}
     opts, best = tune(ex, index, None, grid=grid, passes=1, base=LexicalEngine(vector_fallback=False).options)
     assert opts.w_struct_me == 0.7 and best == 1.0  # 0.2 is below min_score: 'me' would be beat
-    cv = cross_validate(ex, index, None, folds=2, grid=grid, base=opts)
+    cv = cross_validate(ex, index, None, folds=2, grid=grid, base=opts, strict=False)
     assert len(cv.fold_accuracy) == 2 and cv.mean == pytest.approx(1.0)
     eng = LexicalEngine(vector_fallback=False)
     assert accuracy(eng, ex) == accuracy(eng, ex, strict=True) == 1.0

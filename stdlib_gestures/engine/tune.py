@@ -16,7 +16,7 @@ from .evaluate import Example
 from .index import ConceptIndex
 from .lexical import LexicalEngine, LexicalOptions
 
-__all__ = ["GRID", "accuracy", "tune", "cross_validate", "bootstrap_ci", "CVResult"]
+__all__ = ["GRID", "START", "accuracy", "tune", "cross_validate", "bootstrap_ci", "CVResult"]
 
 # The weights of the structure rules and the question cues, and the values tried for each.
 GRID: dict[str, tuple[Any, ...]] = {
@@ -32,6 +32,12 @@ GRID: dict[str, tuple[Any, ...]] = {
     "w_please_marker": (0.5, 0.7, 0.9, 1.1),
     "negation_long": (3, 4, 5, 6),
 }
+
+
+# The hand-set values the weights had before any tuning (the starting point of the search
+# in the cross-validation, so that no fold starts from weights tuned on the whole set).
+START = LexicalOptions(w_struct_me=0.8, w_struct_that=0.8, w_proposal=1.2, w_topic=0.5, w_aux_first=0.4,
+                       w_qmark=0.4, w_please_marker=0.9, negation_long=4)
 
 
 def accuracy(engine: LexicalEngine, examples: Sequence[Example], strict: bool = False) -> float:
@@ -86,7 +92,7 @@ class CVResult:
     folds: int
     fold_accuracy: list[float]  # tuned on the other folds, scored on this one
     fold_accuracy_default: list[float]  # the shipped defaults, same folds
-    chosen: list[dict[str, Any]]  # the weights each fold's tuning chose (only those that moved)
+    chosen: list[dict[str, Any]]  # the weights each fold's tuning chose (those differing from the start)
 
     @property
     def mean(self) -> float:
@@ -99,17 +105,20 @@ class CVResult:
 
 def cross_validate(examples: Sequence[Example], index: ConceptIndex, kv: Any, folds: int = 5, seed: int = 0,
                    base: LexicalOptions | None = None, grid: dict[str, tuple[Any, ...]] | None = None,
-                   passes: int = 2) -> CVResult:
-    """k-fold cross-validation of :func:`tune` (a seeded shuffle, then k interleaved folds)."""
-    base = base or LexicalOptions()
+                   passes: int = 2, strict: bool = True) -> CVResult:
+    """k-fold cross-validation of :func:`tune` (a seeded shuffle, then k interleaved folds),
+    the search starting from ``base`` (default :data:`START`, the untuned values); the
+    shipped defaults are scored on the same folds for comparison."""
+    base = base or START
     order = list(range(len(examples)))
     random.Random(seed).shuffle(order)
     parts = [[examples[i] for i in order[f::folds]] for f in range(folds)]
     accs, accs_default, chosen = [], [], []
-    default_engine = _engine(index, kv, base)
+    shipped = LexicalOptions()
+    default_engine = _engine(index, kv, replace(base, **{k: getattr(shipped, k) for k in (grid or GRID)}))
     for f in range(folds):
         train = [ex for g, part in enumerate(parts) if g != f for ex in part]
-        opts, _ = tune(train, index, kv, base=base, grid=grid, passes=passes)
+        opts, _ = tune(train, index, kv, base=base, grid=grid, passes=passes, strict=strict)
         accs.append(accuracy(_engine(index, kv, opts), parts[f]))
         accs_default.append(accuracy(default_engine, parts[f]))
         chosen.append({k: getattr(opts, k) for k in (grid or GRID) if getattr(opts, k) != getattr(base, k)})
