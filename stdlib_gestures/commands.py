@@ -132,7 +132,8 @@ def _show(args: argparse.Namespace) -> int:
         print(f"  gestures: {', '.join(c.gestures)}")
         for label, items in (("words", c.words + tuple(" ".join(p) for p in c.compounds)), ("weak", c.weak), ("phrases", [" ".join(p) for p in c.phrases]),
                              ("weak phrases", [" ".join(p) for p in c.weak_phrases]),
-                             ("openers", [" ".join(p) for p in c.openers]), ("paper words", c.paper_words)):
+                             ("openers", [" ".join(p) for p in c.openers]), ("things", c.things),
+                             ("paper words", c.paper_words)):
             if items:
                 print(f"  {label + ':':13} {', '.join(items)}")
         return 0
