@@ -3,6 +3,9 @@ library sources, robot models, and the workspace's file access."""
 
 from __future__ import annotations
 
+import shutil
+from pathlib import Path
+
 import pytest
 
 pytest.importorskip("fastapi")
@@ -92,3 +95,17 @@ def test_no_workspace_on_a_plain_service(plain):
     assert r.status_code == 404 and r.json()["error"]["code"] == "RUN-E111"
     assert plain.get("/studio/").status_code == 200 and "laban studio" in plain.get("/studio/").text
     assert plain.get("/studio/vendor/three/build/three.module.js").status_code == 200
+
+
+def test_a_users_robot_toml_is_served_beside_the_bundled_robots(tmp_path):
+    from laban.backends.robots import get_robot
+
+    src = get_robot("gesturebot")
+    toml = Path(src.path).read_text(encoding="utf-8").replace('name = "gesturebot"', 'name = "mybot"', 1)
+    (tmp_path / "robot.toml").write_text(toml, encoding="utf-8")
+    shutil.copy(src.urdf_path, tmp_path / Path(src.urdf_path).name)
+    with TestClient(create_app(ServiceConfig(robots=(str(tmp_path / "robot.toml"),)))) as c:
+        assert "mybot" in {r["name"] for r in c.get("/v1/robots").json()["robots"]}
+        t = c.post("/v1/compile", json={"gesture": "hello", "robot": "mybot"})
+        assert t.status_code == 200 and t.json()["robot"] == "mybot"
+        assert "<robot" in c.get("/v1/robots/mybot/urdf").text

@@ -157,3 +157,21 @@ def test_screenshot_is_kept_and_not_blank(page):
     view = np.asarray(Image.open(__import__("io").BytesIO(canvas)).convert("RGB")).astype(int)
     assert (np.abs(view - view[0, 0]).sum(axis=2) > 60).mean() > 0.02  # the robot is drawn on the background
     assert not page.errors  # type: ignore[attr-defined]
+
+
+def test_a_sentence_is_performed_with_its_speech(page):
+    from laban.backends.runtime import espeak
+
+    n0 = int(page.evaluate("document.body.dataset.compiles"))
+    page.fill("#sentence", "Would you like some coffee?")
+    page.click("#say-form button")
+    page.wait_for_function(f"Number(document.body.dataset.compiles) > {n0}", timeout=60000)
+    explain = page.text_content("#explain")
+    assert "concept" in explain and "gesture" in explain
+    assert "score " in page.input_value("#source")  # the chosen gesture's score is in the editor
+    if espeak.available():
+        page.wait_for_function("window.studio.player.audio && window.studio.player.audio.el.src.startsWith('data:audio/wav')",
+                               timeout=30000)
+        start = page.evaluate("window.studio.player.audio.start")
+        assert start >= 0 and page.evaluate("window.studio.player.duration") >= start
+    assert _joints_change(page)

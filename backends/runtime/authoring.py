@@ -222,6 +222,7 @@ def register_authoring_routes(api: Any, svc: Any, *, workspace: Workspace | None
 
     errors = {**(errors or {}), 404: {"model": ErrorResponse, "description": "no such gesture, robot, file or workspace"}}
     urdfs: dict[str, tuple[str, dict[str, Path]]] = {}
+    lint_text("score warm {\n  pose 500 { head: forward middle }\n}\n", "<warm>")  # imports: not on a keystroke
 
     @api.post("/v1/lint", response_model=LintResponse, responses=errors, summary="laban lint on a score's text")
     async def lint(req: LintRequest) -> Response:

@@ -25,9 +25,12 @@ export class Player {
     if (this.playing) {
       this.t += dt * this.speed;
       if (this.t > this.duration) {
-        if (this.loop) { this.t = 0; this.listeners.forEach((f) => f('loop')); } else { this.t = this.duration; this.playing = false; }
+        if (this.loop) { this.t = 0; if (this.audio) { this.audio.started = false; this.audio.el.pause(); } this.listeners.forEach((f) => f('loop')); } else { this.t = this.duration; this.playing = false; }
       }
     }
   }
-  seek(t) { this.t = Math.min(Math.max(t, 0), this.duration || 0); }
+  seek(t) {
+    this.t = Math.min(Math.max(t, 0), this.duration || 0);
+    if (this.audio) { this.audio.started = false; this.audio.el.pause(); }
+  }
 }

@@ -10,21 +10,23 @@ import { headers } from './api.js';
 export class RobotView {
   constructor(el) {
     this.el = el;
-    this.renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
-    this.renderer.setPixelRatio(Math.min(window.devicePixelRatio || 1, 2));
+    // No antialiasing and a pixel ratio of 1: a software GL (SwiftShader, llvmpipe) keeps the frame rate
+    this.renderer = new THREE.WebGLRenderer({ antialias: false, powerPreference: 'high-performance' });
+    this.renderer.setPixelRatio(1);
     el.appendChild(this.renderer.domElement);
     this.scene = new THREE.Scene();
     this.scene.background = new THREE.Color(0xe9eef2);
     this.camera = new THREE.PerspectiveCamera(40, 1, 0.01, 50);
     this.camera.position.set(1.6, 0.9, 1.2);
     this.controls = new OrbitControls(this.camera, this.renderer.domElement);
+    this.controls.addEventListener('change', () => { this.dirty = true; });
     this.controls.target.set(0, 0.6, 0);
     this.scene.add(new THREE.HemisphereLight(0xffffff, 0x8899aa, 2.2));
     const sun = new THREE.DirectionalLight(0xffffff, 1.5);
     sun.position.set(2, 4, 3);
     this.scene.add(sun);
-    const grid = new THREE.GridHelper(4, 20, 0x99a, 0xccd);
-    this.scene.add(grid);
+    this.grid = new THREE.GridHelper(4, 20, 0x99a, 0xccd);
+    this.scene.add(this.grid);
     this.robot = null;
     new ResizeObserver(() => this.resize()).observe(el);
     this.resize();
@@ -36,6 +38,7 @@ export class RobotView {
     this.renderer.domElement.style.height = '100%';
     this.camera.aspect = w / h;
     this.camera.updateProjectionMatrix();
+    this.dirty = true;
   }
   async load(name) {
     const manager = new THREE.LoadingManager();
@@ -70,6 +73,7 @@ export class RobotView {
     this.scene.add(robot);
     this.robot = robot;
     this.frame();
+    this.dirty = true;
     return robot;
   }
   frame() {
@@ -77,8 +81,10 @@ export class RobotView {
     if (box.isEmpty()) return;
     const c = box.getCenter(new THREE.Vector3()), s = box.getSize(new THREE.Vector3());
     const r = Math.max(s.x, s.y, s.z);
+    this.grid.position.y = box.min.y;  // the floor under the robot
     this.controls.target.copy(c);
-    this.camera.position.set(c.x + r * 1.1, c.y + r * 0.35, c.z + r * 1.3);
+    // in front of the robot (URDF +x), a little to its left (URDF +y is three.js -z), as the verifier renders
+    this.camera.position.set(c.x + r * 1.6, c.y + r * 0.3, c.z - r * 0.7);
     this.camera.near = r / 100; this.camera.far = r * 40; this.camera.updateProjectionMatrix();
     this.controls.update();
   }
@@ -86,8 +92,15 @@ export class RobotView {
     if (!this.robot) return;
     for (let i = 0; i < names.length; i++) {
       const j = this.robot.joints[names[i]];
-      if (j) j.setJointValue(values[i]);
+      if (j && j.setJointValue(values[i])) this.dirty = true;
     }
   }
-  render() { this.controls.update(); this.renderer.render(this.scene, this.camera); }
+  /** Draw when something changed (a pose, the camera, the size): an idle page costs nothing. */
+  render(force = false) {
+    const moved = this.controls.update();
+    if (!force && !moved && !this.dirty) return false;
+    this.renderer.render(this.scene, this.camera);
+    this.dirty = false;
+    return true;
+  }
 }

@@ -75,7 +75,8 @@ async function build() {
     const [staff, traj] = await Promise.all([api.staff(text), api.compile({ score_lab: text, robot: state.robot })]);
     if (seq !== buildSeq) return;
     showStaff(staff);
-    showTrajectory(traj);
+    if (state.performance && state.performance.text === text) attachPerformance(state.performance);
+    else { player.audio = null; showTrajectory(traj); }
     state.buildMs = performance.now() - t0;
     state.compiles += 1;
     document.body.dataset.compiles = String(state.compiles);
@@ -158,24 +159,46 @@ function showCompileDiagnostics(diags) {
 }
 
 // -- the sentence box -------------------------------------------------------------------------
+// The engine picks the gesture; with speech, the service also aligns it to espeak-ng's word
+// times (the stroke on the trigger word) and the page plays the audio on the same clock.
 async function perform(text) {
   status('choosing a gesture...');
-  const g = await api.gesture({ text });
-  const why = g.rule || g.explanation || g.reason;
+  const speak = $('speak').checked;
+  let g, audio = null;
+  try {
+    g = await api.gesture(speak ? { text, timings: true, robot: state.robot } : { text });
+    if (speak && g.timeline) audio = await api.speech({ text });
+  } catch (e) {
+    if (!(e instanceof ApiError) || e.status !== 503) throw e;
+    $('explain').textContent = `(no speech on this service: ${e.message})`;
+    g = await api.gesture({ text });
+  }
+  const why = g.rule || (g.timeline?.rule !== 'given' ? g.timeline?.rule : null);
   $('explain').textContent = `concept ${g.concept}, gesture ${g.gesture}` + (g.trigger_word ? `, trigger word "${g.trigger_word}"` : '')
-    + (why ? ` (${typeof why === 'string' ? why : JSON.stringify(why)})` : '');
-  await open({ id: `sentence`, kind: 'sentence', label: `sentence: ${g.gesture}` }, g.score_lab);
-  if ($('speak').checked) speak(text).catch(() => {});
+    + (why ? `: ${typeof why === 'string' ? why : JSON.stringify(why)}` : '');
+  state.performance = g.timeline && audio ? { text: g.score_lab, timeline: g.timeline, wav: audio.wav_base64 } : null;
+  await open({ id: 'sentence', kind: 'sentence', label: `sentence: ${g.gesture}` }, g.score_lab);
 }
-async function speak(text) {
-  let r;
-  try { r = await api.speech({ text }); } catch (e) { $('explain').textContent += ' (no speech: ' + e.message + ')'; return; }
-  const wav = r.wav_base64 || r.audio_base64 || r.wav;
-  if (!wav) return;
-  const a = $('audio');
-  a.src = `data:audio/wav;base64,${wav}`;
-  player.seek(0); player.playing = true;
-  a.play().catch(() => {});
+function attachPerformance(perf) {
+  const tl = perf.timeline, sc = tl.schedule;
+  showTrajectory(tl.trajectory, { offset: sc.motion_start });
+  player.duration = Math.max(player.duration, sc.speech_start + sc.speech_duration);
+  player.audio = { el: $('audio'), start: sc.speech_start, started: false };
+  player.audio.el.src = `data:audio/wav;base64,${perf.wav}`;
+  player.seek(0);
+  player.playing = true;
+  const words = (tl.words || []).map((w) => w.word).join(' ');
+  status(`${tl.gesture} on ${tl.robot} with speech: "${words}", stroke on "${tl.trigger_word ?? '-'}"`);
+}
+function syncAudio() {
+  const a = player.audio;
+  if (!a) return;
+  if (!player.playing) { if (!a.el.paused) a.el.pause(); a.started = false; return; }
+  if (!a.started && player.t >= a.start) {
+    a.el.currentTime = Math.max(player.t - a.start, 0);
+    a.el.play().catch(() => {});
+    a.started = true;
+  }
 }
 
 // -- the page -----------------------------------------------------------------------------------
@@ -184,22 +207,26 @@ const editor = new Editor({ source: $('source'), backdrop: $('backdrop'), gutter
 const player = new Player();
 const view = new RobotView($('viewport'));
 let last = performance.now(), frames = 0, fpsAt = last, lastQ = [];
+const jointsShown = () => $('joints').parentElement.open;
 function loop(now) {
   const dt = Math.min((now - last) / 1000, 0.25);  // a tab in the background: no big jump
   last = now;
   player.tick(dt);
+  syncAudio();
   if (player.traj) {
     lastQ = player.sample(player.t);
     view.setJoints(player.traj.joints, lastQ);
     $('scrub').value = String(Math.round(1000 * player.t / Math.max(player.duration, 1e-6)));
     $('clock').textContent = `${player.t.toFixed(2)} / ${player.duration.toFixed(2)} s`;
     cursorAt(player.t - player.offset);
-    $('joints').textContent = player.traj.joints.map((j, i) => `${j.padEnd(16)} ${lastQ[i].toFixed(4)}`).join('\n');
+    if (jointsShown()) $('joints').textContent = player.traj.joints.map((j, i) => `${j.padEnd(16)} ${lastQ[i].toFixed(4)}`).join('\n');
   }
   $('play').innerHTML = player.playing ? '&#10074;&#10074;' : '&#9654;';
-  view.render();
-  frames++;
-  if (now - fpsAt >= 1000) { state.fps = frames * 1000 / (now - fpsAt); frames = 0; fpsAt = now; $('fps').textContent = `${state.fps.toFixed(0)} fps`; }
+  if (view.render(player.playing)) frames++;  // while playing, every frame is drawn (the frame rate is honest)
+  if (now - fpsAt >= 1000) {
+    state.fps = frames * 1000 / (now - fpsAt); frames = 0; fpsAt = now;
+    $('fps').textContent = player.playing ? `${state.fps.toFixed(0)} fps` : '';
+  }
   requestAnimationFrame(loop);
 }
 
