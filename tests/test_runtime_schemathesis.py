@@ -1,63 +1,149 @@
-"""Property tests of `laban serve` against its own OpenAPI document (schemathesis).
+"""`laban serve` against its own OpenAPI document, as a client nobody here wrote sees it:
+schemathesis' own command line, ``st run URL --checks all``, against a live `laban serve`
+started here on loopback with a token (bounded: examples per operation and seconds).
 
-Every operation, with schema-valid and schema-violating requests (bounded examples): no
-5xx, status codes and content types as documented, bodies matching the response
-schemas, invalid requests rejected. The app is the real one (engine, library, compiler).
-(schemathesis' pytest plugin does not load under this pytest; hypothesis drives the
-strategies directly.)"""
+Zero failures expected from every check (no 5xx, status codes, content types and
+headers as documented, bodies matching the response schemas, schema-valid requests
+accepted, schema-violating ones rejected, undeclared methods answered 405 with `Allow`,
+the token not ignored). The one allowance is in ../schemathesis.toml: a `score_lab` that
+is a string but not a score (the document cannot hold the .lab grammar) is a 422.
+
+Also the document itself: every example it gives validates against its schema and is
+accepted by the service, and every operation carries the error responses.
+"""
 
 from __future__ import annotations
 
+import json
+import os
+import re
+import secrets
+import shutil
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
 import pytest
 
-schemathesis = pytest.importorskip("schemathesis")
-pytest.importorskip("fastapi")
+pytest.importorskip("schemathesis")
+pytest.importorskip("uvicorn")
 
-from hypothesis import HealthCheck, given, settings  # noqa: E402
-from schemathesis import GenerationMode  # noqa: E402
-from schemathesis.checks import not_a_server_error  # noqa: E402
-from schemathesis.specs.openapi.checks import (  # noqa: E402
-    content_type_conformance,
-    negative_data_rejection,
-    response_schema_conformance,
-    status_code_conformance,
-)
+ROOT = Path(__file__).resolve().parents[1]
+ST = shutil.which("st", path=str(Path(sys.executable).parent)) or shutil.which("st")
 
-CHECKS = [not_a_server_error, status_code_conformance, content_type_conformance, response_schema_conformance]
-OPERATIONS = [("POST", "/v1/gesture", 40), ("POST", "/v1/compile", 40), ("POST", "/v1/speech", 20), ("GET", "/v1/gestures", 3),
-              ("GET", "/v1/robots", 3), ("GET", "/healthz", 3),
-              ("POST", "/v1/lint", 15), ("POST", "/v1/format", 15), ("POST", "/v1/staff", 15),
-              ("GET", "/v1/gestures/{name}", 5), ("GET", "/v1/robots/{name}/urdf", 5),
-              ("GET", "/v1/robots/{name}/files/{key}", 5), ("GET", "/v1/workspace", 3),
-              ("GET", "/v1/workspace/files/{path}", 5), ("PUT", "/v1/workspace/files/{path}", 5)]
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
 
 
 @pytest.fixture(scope="module")
-def api_schema():
-    from laban.backends.runtime.server import ServiceConfig, create_app
+def live(tmp_path_factory):
+    """A `laban serve` process on 127.0.0.1 with a token file: (base URL, token)."""
+    token = secrets.token_urlsafe(24)
+    tf = tmp_path_factory.mktemp("serve") / "token"
+    tf.write_text(token + "\n")
+    port = _free_port()
+    env = {k: v for k, v in os.environ.items() if k != "LABAN_TOKEN"}
+    proc = subprocess.Popen([sys.executable, "-m", "laban.cli", "serve", "--port", str(port), "--token-file", str(tf),
+                             "--timeout", "20"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    url = f"http://127.0.0.1:{port}"
+    try:
+        deadline = time.time() + 90
+        while True:
+            try:
+                urllib.request.urlopen(url + "/healthz", timeout=1).read()
+                break
+            except OSError:
+                assert proc.poll() is None and time.time() < deadline, proc.stderr.read().decode()
+                time.sleep(0.2)
+        yield url, token
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+        log = proc.stderr.read().decode(errors="replace")
+        assert token not in log  # the token never reaches a log line
 
-    app = create_app(ServiceConfig(timeout=20.0))
-    return schemathesis.openapi.from_asgi("/openapi.json", app)
+
+def _get(url: str, token: str | None = None) -> tuple[int, dict]:
+    req = urllib.request.Request(url, headers={"Authorization": f"Bearer {token}"} if token else {})
+    try:
+        with urllib.request.urlopen(req, timeout=10) as r:
+            return r.status, json.loads(r.read())
+    except urllib.error.HTTPError as e:
+        return e.code, json.loads(e.read())
 
 
-def test_document_lists_the_operations(api_schema):
-    ops = {(r.ok().method.upper(), r.ok().path) for r in api_schema.get_all_operations()}
-    assert ops == {(m, p) for m, p, _ in OPERATIONS}
+@pytest.mark.skipif(ST is None, reason="schemathesis' `st` command is not installed")
+def test_st_run_checks_all_finds_nothing(live, tmp_path):
+    url, token = live
+    status, doc = _get(url + "/openapi.json", token)
+    assert status == 200
+    n_ops = sum(1 for item in doc["paths"].values() for m in item if m in ("get", "post", "put", "patch", "delete"))
+    cmd = [ST, "--config-file", str(ROOT / "schemathesis.toml"), "run", url + "/openapi.json", "--checks", "all",
+           "-H", f"Authorization: Bearer {token}", "--max-examples", "12", "--max-time", "30", "--seed", "20",
+           "--generation-database", "none", "--no-color", "--request-timeout", "25"]
+    env = dict(os.environ, NO_COLOR="1")
+    run = subprocess.run(cmd, capture_output=True, text=True, timeout=180, cwd=tmp_path, env=env)
+    out = run.stdout + run.stderr
+    assert token not in out  # schemathesis filters the header; so does the service
+    assert run.returncode == 0, out[-6000:]
+    assert re.search(rf"Tested:\s+{n_ops}\b", out), out[-3000:]  # every operation of the document, on every path
+    assert re.search(r"\bno issues found\b|\b\d+ passed\b", out, re.I), out[-3000:]
 
 
-# GET operations take no input: nothing can violate their schema, so valid requests only.
-CASES = [(m, p, n, GenerationMode.POSITIVE) for m, p, n in OPERATIONS] + \
-        [(m, p, n, GenerationMode.NEGATIVE) for m, p, n in OPERATIONS if m in ("POST", "PUT")]
+def test_every_example_validates_and_is_accepted(live):
+    import jsonschema_rs  # schemathesis' own validator
+
+    url, token = live
+    _, doc = _get(url + "/openapi.json", token)
+    schemas = doc["components"]["schemas"]
+    resolver_doc = {"components": doc["components"]}
+    sent = 0
+    for path, item in doc["paths"].items():
+        for method, op in item.items():
+            body = op.get("requestBody", {}).get("content", {}).get("application/json", {}).get("schema")
+            if body is None:
+                continue
+            schema = schemas[body["$ref"].rsplit("/", 1)[1]]
+            assert schema.get("examples"), f"{method.upper()} {path}: no request examples"
+            for ex in schema["examples"]:
+                jsonschema_rs.validate({**schema, **resolver_doc}, ex)
+                req = urllib.request.Request(url + path, data=json.dumps(ex).encode(), method=method.upper(), headers={
+                    "Authorization": f"Bearer {token}", "Content-Type": "application/json"})
+                with urllib.request.urlopen(req, timeout=60) as r:
+                    assert 200 <= r.status < 300
+                sent += 1
+    assert sent >= 2
 
 
-@pytest.mark.parametrize("method,path,examples,mode", CASES, ids=[f"{m} {p} {g.value}" for m, p, _, g in CASES])
-def test_openapi_contract(api_schema, method, path, examples, mode):
-    op = api_schema[path][method]
-    checks = CHECKS + ([negative_data_rejection] if mode is GenerationMode.NEGATIVE else [])
+def test_every_operation_has_the_error_model(live):
+    url, token = live
+    _, doc = _get(url + "/openapi.json", token)
+    from laban.backends.runtime.contract import ERRORS
 
-    @given(op.as_strategy(generation_mode=mode))
-    @settings(max_examples=examples, deadline=None, suppress_health_check=list(HealthCheck), database=None)
-    def run(case):
-        case.call_and_validate(checks=checks)
-
-    run()
+    responses = doc["components"]["responses"]
+    assert sorted(ERRORS) == [400, 401, 404, 405, 408, 413, 415, 422, 429, 503]
+    for status, (name, _, _) in ERRORS.items():
+        r = responses[name]
+        assert r["content"]["application/json"]["schema"] == {"$ref": "#/components/schemas/ErrorResponse"}
+        assert r["content"]["application/json"]["example"]["error"]["code"]
+    for path, item in doc["paths"].items():
+        for method, op in item.items():
+            codes = set(op["responses"])
+            assert {"408", "413", "503"} <= codes, (method, path, codes)
+            if "requestBody" in op:
+                assert {"400", "415", "422"} <= codes, (method, path, codes)
+            assert ("401" in codes) == (path != "/healthz"), (method, path, codes)
+            for c in codes - {"200"}:
+                assert op["responses"][c]["$ref"].startswith("#/components/responses/"), (method, path, c)
+    # no keyword that is not JSON Schema (a pydantic constraint lost in an anyOf, say)
+    text = json.dumps(doc["components"]["schemas"])
+    assert not re.search(r'"(ge|le|gt|lt)":', text), "pydantic constraint names in the schemas"

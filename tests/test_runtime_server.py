@@ -39,8 +39,8 @@ ERRORS = [
     ("/v1/gesture", {"text": "hi", "seed": "3"}, 422, "RUN-E100", "seed", None, None),
     ("/v1/gesture", {"text": "hi", "colour": "red"}, 422, "RUN-E100", "colour", None, None),
     ("/v1/gesture", {"text": "x" * 5000}, 422, "RUN-E100", "text", None, None),
-    ("/v1/gesture", b"{not json", 422, "RUN-E100", "body", None, None),
-    ("/v1/gesture", b"\xff\xfe", 422, "RUN-E100", "body", None, None),
+    ("/v1/gesture", b"{not json", 400, "RUN-E105", "body", None, None),
+    ("/v1/gesture", b"\xff\xfe", 400, "RUN-E105", "body", None, None),
     ("/v1/gesture", b"[1, 2]", 422, "RUN-E100", "body", None, None),
     ("/v1/compile", {"robot": "pepper"}, 422, "RUN-E103", "score_lab", None, None),
     ("/v1/compile", {"gesture": "hello4", "score_lab": WAVE}, 422, "RUN-E103", "gesture", None, None),
@@ -166,5 +166,113 @@ def test_request_timeout_then_still_serving():
            "  repeat 400 { play w }\n}\n"  # 800 symbols: about a second of IK
     with TestClient(create_app(ServiceConfig(timeout=0.05))) as c:
         r = c.post("/v1/compile", json={"score_lab": slow})
-        assert r.status_code == 504 and r.json()["error"]["code"] == "RUN-E102"
+        assert r.status_code == 503 and r.json()["error"]["code"] == "RUN-E102"
+        assert int(r.headers["retry-after"]) >= 1
+        assert c.get("/healthz").status_code == 200
+
+
+# -- the token ------------------------------------------------------------------------------------
+
+TOKEN = "s3cret-token-for-the-tests-0123"
+
+
+@pytest.fixture(scope="module")
+def locked():
+    from laban.backends.runtime.server import ServiceConfig, create_app
+
+    with TestClient(create_app(ServiceConfig(token=TOKEN, max_body=16 * 1024))) as c:
+        yield c
+
+
+@pytest.mark.parametrize("method,path", [("POST", "/v1/gesture"), ("POST", "/v1/compile"), ("GET", "/v1/gestures"),
+                                         ("GET", "/v1/robots"), ("GET", "/openapi.json"), ("GET", "/v1/nothing"),
+                                         ("TRACE", "/v1/gesture")])
+@pytest.mark.parametrize("auth", [None, "Bearer wrong-token-of-the-same-len", "Basic " + TOKEN, TOKEN,
+                                  "Bearer " + TOKEN[:-1], "Bearer " + TOKEN + "x"])
+def test_every_path_but_healthz_needs_the_token(locked, method, path, auth):
+    headers = {"Authorization": auth} if auth else {}
+    r = locked.request(method, path, headers=headers, json={"text": "hi"} if method == "POST" else None)
+    assert r.status_code == 401, r.text
+    assert r.headers["www-authenticate"].startswith("Bearer")
+    err = r.json()["error"]
+    assert err["code"] == "RUN-E106" and err["field"] == "Authorization"
+    assert TOKEN not in r.text and "wrong-token" not in r.text  # nothing of what was sent comes back
+
+
+def test_the_token_opens_the_door(locked):
+    ok = {"Authorization": f"Bearer {TOKEN}"}
+    assert locked.get("/healthz").status_code == 200  # no token needed
+    assert locked.post("/v1/gesture", json={"text": "Hello"}, headers=ok).json()["concept"] == "hello"
+    assert locked.post("/v1/gesture", json={"text": "Hello"}, headers={"Authorization": f"bearer  {TOKEN} "}).status_code == 200
+    doc = locked.get("/openapi.json", headers=ok).json()
+    assert doc["components"]["securitySchemes"]["bearer"]["scheme"] == "bearer"
+    assert doc["paths"]["/v1/compile"]["post"]["security"] == [{"bearer": []}]
+    assert "security" not in doc["paths"]["/healthz"]["get"]
+    r = locked.post("/v1/gesture", content=b"x" * 20000, headers={**ok, "content-type": "application/json"})
+    assert r.status_code == 413  # the other doors stay shut behind the first
+    assert locked.request("TRACE", "/v1/gesture", headers=ok).status_code == 405
+
+
+def test_token_sources_and_exposure(tmp_path, monkeypatch):
+    from laban.backends.runtime.auth import check_exposure, is_loopback, load_token
+    from laban.lang.errors import LabanError
+
+    f = tmp_path / "token"
+    f.write_text(f"  {TOKEN}\n")
+    assert load_token(f, env={}) == TOKEN
+    assert load_token(None, env={"LABAN_TOKEN": TOKEN}) == TOKEN
+    assert load_token(f, env={"LABAN_TOKEN": "other-token-0123456789"}) == TOKEN  # the file wins
+    assert load_token(None, env={}) is None
+    for bad in ("xyzzy", "has-a-space-in the-middle-of-it", ""):
+        f.write_text(bad)
+        with pytest.raises(LabanError) as e:
+            load_token(f, env={})
+        assert bad not in str(e.value.diagnostics[0].message) or not bad
+    with pytest.raises(LabanError):
+        load_token(tmp_path / "missing", env={})
+    assert all(is_loopback(h) for h in ("127.0.0.1", "127.8.0.1", "::1", "[::1]", "localhost"))
+    assert not any(is_loopback(h) for h in ("0.0.0.0", "::", "10.0.0.1", "192.168.1.2", "robot.local"))
+    check_exposure("127.0.0.1", None, False)
+    check_exposure("0.0.0.0", TOKEN, False)
+    check_exposure("0.0.0.0", None, True)
+    with pytest.raises(LabanError) as e:
+        check_exposure("0.0.0.0", None, False)
+    assert "--no-auth" in e.value.diagnostics[0].hint
+
+
+def test_allow_header_on_405(client):
+    for method, path, allow in (("TRACE", "/v1/gesture", {"POST"}), ("DELETE", "/v1/compile", {"POST"}),
+                                ("PUT", "/healthz", {"GET"}), ("POST", "/v1/robots", {"GET"})):
+        r = client.request(method, path)
+        assert r.status_code == 405 and r.json()["error"]["code"] == "RUN-H405"
+        assert {m.strip() for m in r.headers["allow"].split(",")} == allow
+
+
+@pytest.mark.parametrize("body,expect", [
+    ({"text": "hello there", "seed": 12.0}, 200),  # JSON Schema's integer: 12.0 is 12
+    ({"text": "hello there", "seed": 1e3}, 200),
+    ({"text": "hello there", "seed": None}, 200),
+    ({"text": "hello there", "seed": 12.5}, 422),
+])
+def test_integers_as_json_schema_counts_them(client, body, expect):
+    r = client.post("/v1/gesture", json=body)
+    assert r.status_code == expect, r.text
+    if expect == 200 and body["seed"] is not None:
+        assert r.json() == client.post("/v1/gesture", json={**body, "seed": int(body["seed"])}).json()
+
+
+def test_compile_one_of_and_null_fields(client):
+    assert client.post("/v1/compile", json={"gesture": "hello4", "seed": 3.0}).status_code == 200
+    for body, field in (({}, "score_lab"), ({"gesture": "hello4", "score_lab": WAVE}, "gesture"),
+                        ({"gesture": None}, "gesture"), ({"gesture": "hello4", "duration": None}, "duration")):
+        r = client.post("/v1/compile", json=body)
+        assert r.status_code == 422 and r.json()["error"]["field"] == field, (body, r.text)
+
+
+def test_media_type(client):
+    for c in (client,):
+        r = c.post("/v1/gesture", content=b'{"text": "hi"}', headers={"content-type": "text/plain"})
+        assert r.status_code == 415 and r.json()["error"]["code"] == "RUN-E108"
+        assert c.post("/v1/gesture", content=b'{"text": "hi"}',
+                      headers={"content-type": "application/json; charset=utf-8"}).status_code == 200
         assert c.get("/healthz").status_code == 200

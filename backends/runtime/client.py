@@ -30,9 +30,12 @@ class ServerRejected(ServerUnavailable):
 
 
 class GestureClient:
-    """``GestureClient("http://127.0.0.1:8700", timeout=0.3).gesture("Hello")``."""
+    """``GestureClient("http://127.0.0.1:8700", timeout=0.3, token=None).gesture("Hello")``.
 
-    def __init__(self, url: str, timeout: float = 0.3) -> None:
+    ``token``: sent as ``Authorization: Bearer`` (``laban serve --token-file``); it is
+    kept out of the client's repr and of every message it raises."""
+
+    def __init__(self, url: str, timeout: float = 0.3, token: str | None = None) -> None:
         u = urlsplit(url if "://" in url else "http://" + url)
         if u.scheme not in ("http", "https") or not u.hostname:
             raise ValueError(f"server URL must be http://HOST[:PORT], got {url!r}")
@@ -42,6 +45,12 @@ class GestureClient:
         self._prefix = u.path.rstrip("/")
         self._conn: http.client.HTTPConnection | None = None
         self._lock = threading.Lock()
+        self._headers = {"Content-Type": "application/json", "Accept": "application/json"}
+        if token:
+            self._headers["Authorization"] = f"Bearer {token.strip()}"
+
+    def __repr__(self) -> str:
+        return f"GestureClient({self.url!r}, timeout={self.timeout:g}{', token=<set>' if 'Authorization' in self._headers else ''})"
 
     def _connection(self) -> http.client.HTTPConnection:
         if self._conn is None:
@@ -57,7 +66,7 @@ class GestureClient:
 
     def request(self, method: str, path: str, body: Any = None) -> Any:
         data = None if body is None else json.dumps(body).encode()
-        headers = {"Content-Type": "application/json", "Accept": "application/json"}
+        headers = self._headers
         with self._lock:
             for attempt in (0, 1):  # a kept-alive connection the server closed: reconnect once
                 conn = self._connection()
@@ -78,6 +87,9 @@ class GestureClient:
             payload = json.loads(raw) if raw else None
         except ValueError as e:
             raise ServerUnavailable(f"{self.url}{path} answered {status} with non-JSON") from e
+        if status == 401:
+            raise ServerRejected(status, f"{self.url} refused the token" if "Authorization" in self._headers
+                                 else f"{self.url} needs a token (--token-file or $LABAN_TOKEN)")
         if 400 <= status < 500:
             raise ServerRejected(status, payload)
         if status != 200:

@@ -20,8 +20,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--workers", type=int, default=1, metavar="N", help="worker processes (default 1)")
     p.add_argument("--timeout", type=float, default=10.0, metavar="S", help="request timeout [s] (default 10)")
     p.add_argument("--max-body", type=int, default=64 * 1024, metavar="BYTES", help="request body limit (default 65536)")
+    p.add_argument("--body-timeout", type=float, default=5.0, metavar="S",
+                   help="seconds a client has to send its request body (default 5; 408 after)")
     p.add_argument("--engine", default="default", help="gesture engine: default or paper")
-    p.add_argument("--access-log", action="store_true", help="log every request")
+    p.add_argument("--token-file", metavar="FILE",
+                   help="require `Authorization: Bearer TOKEN` (the file's content) on every path but /healthz "
+                        "(default: $LABAN_TOKEN if set)")
+    p.add_argument("--no-auth", action="store_true",
+                   help="serve a non-loopback address without a token (refused otherwise)")
+    p.add_argument("--access-log", action="store_true", help="log every request (never the token)")
     p.set_defaults(handler=cmd_serve)
 
     p = sub.add_parser("edge", help="perform sentences on a robot (stdin lines, or POST /v1/say with --listen)")
@@ -48,6 +55,8 @@ def _runtime_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--server", metavar="URL", help="ask this `laban serve` for the gesture (fallback: local engine)")
     p.add_argument("--server-timeout", type=float, default=0.3, metavar="S",
                    help="seconds to wait for the server before using the local engine (default 0.3)")
+    p.add_argument("--token-file", metavar="FILE",
+                   help="the server's bearer token (default: $LABAN_TOKEN if set)")
     p.add_argument("--driver", choices=("mujoco", "naoqi", "jsonl"), default="mujoco", help="where to perform (default mujoco)")
     p.add_argument("--output", "-o", metavar="FILE", help="jsonl driver: write here instead of stdout")
     p.add_argument("--naoqi-url", default="tcp://127.0.0.1:9559", metavar="URL", help="naoqi driver: the robot")
@@ -70,17 +79,32 @@ def cmd_serve(args: argparse.Namespace) -> int:
 
     from laban.lang.errors import Diagnostic, LabanError, Severity
 
-    if args.workers < 1 or not (0 < args.port < 65536) or args.timeout <= 0 or args.max_body < 1:
-        raise LabanError(Diagnostic("RUN-E003", Severity.ERROR, "--workers >= 1, --port 1..65535, --timeout > 0, --max-body > 0"))
+    from .auth import TOKEN_ENV, check_exposure, load_token
+
+    if args.workers < 1 or not (0 < args.port < 65536) or args.timeout <= 0 or args.max_body < 1 or args.body_timeout <= 0:
+        raise LabanError(Diagnostic("RUN-E003", Severity.ERROR, "--workers >= 1, --port 1..65535, --timeout > 0, "
+                                    "--body-timeout > 0, --max-body > 0"))
+    if args.no_auth and args.token_file:
+        raise LabanError(Diagnostic("RUN-E003", Severity.ERROR, "--no-auth and --token-file contradict each other"))
+    token = None if args.no_auth else load_token(args.token_file)
+    check_exposure(args.host, token, args.no_auth)
+    if args.no_auth and os.environ.get(TOKEN_ENV):
+        print(f"laban serve: --no-auth: ${TOKEN_ENV} is ignored, the service is open", file=sys.stderr)
     common = dict(host=args.host, port=args.port, log_level="info", access_log=args.access_log,
                   timeout_keep_alive=30)
     if args.workers > 1:  # processes: each builds its own app from the environment
-        os.environ.update(LABAN_MAX_BODY=str(args.max_body), LABAN_TIMEOUT=str(args.timeout), LABAN_ENGINE=args.engine)
+        os.environ.update(LABAN_MAX_BODY=str(args.max_body), LABAN_TIMEOUT=str(args.timeout),
+                          LABAN_BODY_TIMEOUT=str(args.body_timeout), LABAN_ENGINE=args.engine)
+        if token is not None:
+            os.environ[TOKEN_ENV] = token  # to the workers through the environment, never argv
+        else:
+            os.environ.pop(TOKEN_ENV, None)
         uvicorn.run("laban.backends.runtime.server:app_factory", factory=True, workers=args.workers, **common)
         return 0
     from .server import ServiceConfig, create_app
 
-    app = create_app(ServiceConfig(max_body=args.max_body, timeout=args.timeout, engine=args.engine))
+    app = create_app(ServiceConfig(max_body=args.max_body, timeout=args.timeout, body_timeout=args.body_timeout,
+                                   engine=args.engine, token=token))
     uvicorn.run(app, **common)
     return 0
 
@@ -88,10 +112,13 @@ def cmd_serve(args: argparse.Namespace) -> int:
 def _runtime(args: argparse.Namespace):
     from . import EdgeRuntime
 
+    from .auth import load_token
+
     speak = args.speak or bool(getattr(args, "wav", None))
+    token = load_token(args.token_file) if args.server else None
     return EdgeRuntime(args.robot, engine=args.engine, seed=args.seed, wpm=args.wpm, server=args.server,
-                       server_timeout=args.server_timeout, precompile=args.precompile, speak=speak,
-                       voice=args.voice, pitch=args.pitch)
+                       server_timeout=args.server_timeout, server_token=token, precompile=args.precompile,
+                       speak=speak, voice=args.voice, pitch=args.pitch)
 
 
 def _driver(args: argparse.Namespace, robot, render: str | None = None, wav: str | None = None):

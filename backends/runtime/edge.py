@@ -167,7 +167,8 @@ class EdgeRuntime:
     library at start-up (True) or lazily (False). server: URL of `laban serve` to ask
     first; server_timeout [s] before falling back to the local engine; server_retry [s]:
     after a failure, how long the edge uses its local engine before asking again (so a
-    dead server costs one timeout, not one per sentence). max_stretch: cap on
+    dead server costs one timeout, not one per sentence); server_token: the server's
+    bearer token (``laban serve --token-file``). max_stretch: cap on
     how much slower than compiled a gesture may be stretched (None = fit the utterance in
     open loop; each part at most ``align.DEFAULT_MAX_STRETCH`` when aligned to words).
     speak: synthesize every sentence with espeak-ng (voice, ``wpm``, pitch) and align the
@@ -178,7 +179,8 @@ class EdgeRuntime:
                  wpm: float = DEFAULT_WPM, rate: float = 50.0, cache_size: int = 256,
                  precompile: bool | Sequence[str] = False, server: str | None = None,
                  server_timeout: float = 0.3, server_retry: float = 5.0, max_stretch: float | None = None,
-                 warm: bool = True, speak: bool = False, voice: str = "en", pitch: int = 50) -> None:
+                 warm: bool = True, speak: bool = False, voice: str = "en", pitch: int = 50,
+                 server_token: str | None = None) -> None:
         from laban.backends.robots import get_robot
 
         if not (wpm > 0 and wpm < 2000):
@@ -203,7 +205,7 @@ class EdgeRuntime:
         if server:
             from .client import GestureClient
 
-            self.client = GestureClient(server, timeout=server_timeout)
+            self.client = GestureClient(server, timeout=server_timeout, token=server_token)
         import numpy as np
 
         names = list(self.robot.joints)

@@ -7,17 +7,17 @@
     POST /v1/speech   {"text", "voice"?, "rate"?, "pitch"?, "format"?}
                                           -> {"words", "marks", "duration", "wav_base64", ...}
                                              (format wav: audio/wav)
-    POST /v1/compile  {"score_lab" | "gesture", "robot", "format"?, "seed"?, "rate"?,
+    POST /v1/compile  {"score_lab" | "gesture", "robot"?, "format"?, "seed"?, "rate"?,
                        "duration"?}      -> the trajectory (the JSON of `laban compile`;
                                              format csv -> text/csv, naoqi -> its JSON)
-    GET  /v1/gestures, GET /v1/robots, GET /healthz, GET /openapi.json, GET /docs
+    GET  /v1/gestures, GET /v1/robots, GET /healthz, GET /openapi.json, GET /docs, GET /redoc
 
-Every error is JSON ``{"error": {"code", "message", "field", "line"?, "col"?,
-"diagnostics": [...]}}``: 422 for a bad field (a bad score carries the diagnostic with
-its line and column), 413 for a body over the limit, 404/405 for a wrong path or method,
-504 when a request outlives the timeout. Nothing a client sends can stop the process:
-scores are size-checked before they are built (``runtime.limits``), compiles run on one
-worker thread (the IK model is not thread-safe) under the request timeout.
+The contract (error model, error responses, body conventions, the finished OpenAPI
+document) is ``runtime.contract``; the door in front of the app (token, size, media
+type, slow clients, timeout) is ``runtime.guard``. Nothing a client sends can stop the
+process: scores are size-checked before they are built (``runtime.limits``), compiles
+run on one worker thread (the IK model is not thread-safe) under the request timeout,
+and at most ``max_queue`` of them wait (429 beyond).
 
 No state survives a request (caches aside), so any number of workers or machines can
 serve behind a load balancer: ``laban serve --workers N``.
@@ -30,7 +30,7 @@ import json
 import logging
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any, Callable, Literal
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
@@ -41,9 +41,11 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from laban.lang.errors import LabanError
 
 from .cache import LRUCache
+from .contract import ONE_OF_ERROR, Body, ErrorResponse, errors, finish_openapi, json_int
+from .guard import GuardConfig, guard
 from .wire import error_body, score_to_json
 
-__all__ = ["ServiceConfig", "create_app", "app_factory"]
+__all__ = ["ServiceConfig", "ApiError", "create_app", "app_factory"]
 
 log = logging.getLogger("laban.serve")
 
@@ -52,36 +54,54 @@ MAX_TEXT = 4000  # characters of one sentence
 
 @dataclass(frozen=True)
 class ServiceConfig:
-    """``max_body`` [bytes] of a request; ``timeout`` [s] per request; ``engine``: the
-    gesture engine; ``cache_size``: entries of each response cache."""
+    """``max_body`` [bytes] of a request; ``timeout`` [s] to start answering a request;
+    ``body_timeout`` [s] to receive its body; ``engine``: the gesture engine;
+    ``cache_size``: entries of each response cache; ``max_queue``: compiles that may
+    wait for the compile thread (429 beyond); ``token``: the bearer token (None: open;
+    ``runtime.auth`` says where it comes from)."""
 
     max_body: int = 64 * 1024
     timeout: float = 10.0
+    body_timeout: float = 5.0
     engine: str = "default"
     cache_size: int = 1024
+    max_queue: int = 64
+    token: str | None = None
     robots: tuple[str, ...] = ()  # robot.toml paths served beside the bundled robots (laban studio --robot)
     workspace: str | None = None  # a folder of .lab files the authoring endpoints may edit (laban studio DIR)
 
-
-# -- schemas (they are the OpenAPI document) ---------------------------------------------------
-
-
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=True)  # no coercion: `false` is not a seed
+    def __repr__(self) -> str:  # the token never reaches a log line through a repr
+        return (f"ServiceConfig(max_body={self.max_body}, timeout={self.timeout}, body_timeout={self.body_timeout}, "
+                f"engine={self.engine!r}, cache_size={self.cache_size}, max_queue={self.max_queue}, "
+                f"token={'set' if self.token else None}, robots={self.robots!r}, workspace={self.workspace!r})")
 
 
-class _Voice(_Strict):
-    voice: str = Field("en", min_length=1, max_length=50, description="an espeak-ng voice (en, en-us, fr, ...)")
-    rate: int = Field(175, ge=80, le=450, description="[words/min] speech rate")
-    pitch: int = Field(50, ge=0, le=99, description="espeak-ng pitch")
+# -- schemas (they are the OpenAPI document; conventions in runtime.contract) ----------------
+
+SEED = "seed of the score's variation blocks and of the engine's draws"
+Seed = json_int(ge=0, le=2**31 - 1)
+
+
+# What espeak-ng can speak (runtime.espeak.check_text): something that is not blank, no
+# control characters. In the document, so a schema-valid text is a speakable one.
+_SPEAKABLE = r"^[^\x00-\x08\x0b\x0c\x0e-\x1f\x7f]*[^\s\x00-\x08\x0b\x0c\x0e-\x1f\x7f][^\x00-\x08\x0b\x0c\x0e-\x1f\x7f]*$"
+
+
+class _Voice(Body):
+    voice: str = Field("en", description="an espeak-ng voice (en, en-us, fr, ...; the enum lists this service's)",
+                       json_schema_extra={"x-enum": "voices"})
+    rate: json_int(ge=80, le=450) = Field(175, description="[words/min] speech rate")
+    pitch: json_int(ge=0, le=99) = Field(50, description="espeak-ng pitch")
 
 
 class GestureRequest(_Voice):
+    EXAMPLES = ({"text": "Hello, nice to meet you"}, {"text": "I don't like that", "seed": 7},
+                {"text": "I really don't like that", "timings": True, "robot": "pepper"})
     text: str = Field(..., max_length=MAX_TEXT, description="the sentence the agent is about to say")
-    seed: int | None = Field(None, ge=0, le=2**31 - 1,
-                             description="None: deterministic choice; else reproducible draws (also the variation seed)")
+    seed: Seed | None = Field(None, description="null or absent: deterministic choice; else reproducible draws (also the variation seed)")
     timings: bool = Field(False, description="also return espeak-ng's word times (and, with `robot`, the aligned timeline)")
-    robot: str | None = Field(None, max_length=100, description="with `timings`: align the gesture for this bundled robot")
+    robot: str = Field(None, description="with `timings`: align the gesture for this bundled robot",
+                       json_schema_extra={"x-enum": "robots"})
 
 
 class WordTiming(BaseModel):
@@ -92,6 +112,7 @@ class WordTiming(BaseModel):
 
 
 class GestureResponse(BaseModel):
+    model_config = ConfigDict(extra="forbid")
     text: str
     concept: str
     gesture: str
@@ -105,7 +126,9 @@ class GestureResponse(BaseModel):
 
 
 class SpeechRequest(_Voice):
-    text: str = Field(..., max_length=MAX_TEXT, description="what to say")
+    EXAMPLES = ({"text": "Would you like some coffee?", "rate": 160}, {"text": "Hello", "format": "wav"})
+    text: str = Field(..., max_length=MAX_TEXT, description="what to say (not blank, no control characters)",
+                      json_schema_extra={"pattern": _SPEAKABLE})
     format: Literal["json", "wav"] = Field("json", description="json: timings + base64 WAV; wav: the audio file only")
 
 
@@ -126,52 +149,51 @@ class SpeechResponse(BaseModel):
     wav_base64: str = Field(..., description="the audio: 16-bit mono PCM WAV, base64")
 
 
-class CompileRequest(_Strict):
+class CompileRequest(Body):
+    """Exactly one of ``score_lab`` and ``gesture``."""
+
+    EXAMPLES = ({"gesture": "hello4", "robot": "nao"},
+                {"score_lab": "score wave {\n  timing ms\n  pose 500 { left_arm: left high }\n  pose 500 { left_arm: place low }\n}\n",
+                 "robot": "pepper", "format": "naoqi", "duration": 2.0})
+    ONE_OF = ("score_lab", "gesture")
     # No maxLength: the body limit bounds it (413), and limits.check_source bounds what it expands to.
-    score_lab: str | None = Field(None, description=".lab text of the score (or give `gesture`)")
-    gesture: str | None = Field(None, max_length=200, description="a library gesture name (or give `score_lab`)")
-    robot: str = Field("pepper", max_length=100, description="a bundled robot (GET /v1/robots)")
+    score_lab: str = Field(None, description=".lab text of the score (or give `gesture`): a score that does not "
+                                             "build is a 422 with its diagnostics")
+    gesture: str = Field(None, description="a library gesture (or give `score_lab`)",
+                         json_schema_extra={"x-enum": "gestures"})
+    robot: str = Field("pepper", description="a bundled robot (GET /v1/robots)", json_schema_extra={"x-enum": "robots"})
     format: Literal["json", "csv", "naoqi"] = "json"
-    seed: int = Field(0, ge=0, le=2**31 - 1, description="seed of the score's variation blocks")
-    rate: float = Field(50.0, ge=1.0, le=1000.0, description="[Hz] sampling rate")
-    duration: float | None = Field(None, gt=0.0, le=120.0, description="[s] retime the score to this length first")
-
-
-class Diag(BaseModel):
-    code: str
-    severity: str
-    message: str
-    line: int | None = None
-    col: int | None = None
-    hint: str | None = None
-
-
-class ErrorDetail(BaseModel):
-    code: str
-    message: str
-    field: str | None = None
-    line: int | None = None
-    col: int | None = None
-    hint: str | None = None
-    diagnostics: list[Diag] = []
-
-
-class ErrorResponse(BaseModel):
-    error: ErrorDetail
+    seed: Seed = Field(0, description=SEED)
+    rate: float = Field(50.0, ge=1.0, le=1000.0, description="[Hz] sampling rate; the trajectory has at most "
+                                                             "60000 samples (duration x rate; 422 RUN-E022 beyond)")
+    duration: float = Field(None, gt=0.0, le=120.0, description="[s] retime the score to this length first "
+                                                                 "(the robot's limits may make it longer)")
 
 
 class TrajectoryResponse(BaseModel):
-    """The schema of `laban compile` (docs/backends.md); ``format: naoqi`` returns
-    ``names``/``angleLists``/``timeLists``/``isAbsolute``/``start`` instead."""
+    """The JSON of `laban compile` (docs/backends.md)."""
 
     model_config = ConfigDict(extra="allow")
-    schema_: int | None = Field(None, alias="schema")
-    robot: str | None = None
-    gesture: str | None = None
-    joints: list[str] | None = None
-    times: list[float] | None = None
-    positions: list[list[float]] | None = None
-    velocities: list[list[float]] | None = None
+    schema_: int = Field(..., alias="schema")
+    robot: str
+    gesture: str
+    rate: float
+    duration: float
+    joints: list[str]
+    times: list[float]
+    positions: list[list[float]]
+    velocities: list[list[float]]
+
+
+class NaoqiResponse(BaseModel):
+    """``format: naoqi``: the arguments of ``ALMotion.angleInterpolation``, and the start pose."""
+
+    model_config = ConfigDict(extra="allow")
+    names: list[str]
+    angleLists: list[list[float]]
+    timeLists: list[list[float]]
+    isAbsolute: bool
+    start: dict[str, float]
 
 
 class GestureInfo(BaseModel):
@@ -201,21 +223,25 @@ class Health(BaseModel):
     robots: int
 
 
-_ERRORS = {
-    413: {"model": ErrorResponse, "description": "request body over the size limit"},
-    422: {"model": ErrorResponse, "description": "a bad field (named in error.field); a bad score carries line and col"},
-    504: {"model": ErrorResponse, "description": "the request outlived the timeout"},
-}
+class ApiError(Exception):
+    """An error answer of a handler: ``ApiError(422, "RUN-E100", "...", field="robot")``."""
+
+    def __init__(self, status: int, code: str = "RUN-E100", message: str = "", field: str | None = None,
+                 err: LabanError | None = None, hint: str | None = None, headers: dict[str, str] | None = None):
+        self.status, self.code, self.message, self.field = status, code, message, field
+        self.err, self.hint, self.headers = err, hint, headers or {}
 
 
-class _FieldError(Exception):
+class _FieldError(ApiError):
+    """``ApiError`` with the field first (the authoring routes' spelling)."""
+
     def __init__(self, field: str | None, err: LabanError | None = None, code: str = "RUN-E100", message: str = "",
                  hint: str | None = None, status: int = 422):
-        self.field, self.err, self.code, self.message, self.hint, self.status = field, err, code, message, hint, status
+        super().__init__(status, code, message, field, err, hint)
 
 
-def _error_response(status: int, body: dict) -> Response:
-    return Response(json.dumps(body), status_code=status, media_type="application/json")
+def _error_response(status: int, body: dict, headers: dict[str, str] | None = None) -> Response:
+    return Response(json.dumps(body), status_code=status, media_type="application/json", headers=headers)
 
 
 # -- the service ------------------------------------------------------------------------------
@@ -244,12 +270,38 @@ class _Service:
         self.scores: LRUCache[tuple[str, str]] = LRUCache(config.cache_size)  # (gesture, seed) -> json fragments
         self.compiled: LRUCache[tuple[bytes, str]] = LRUCache(config.cache_size)
         self.pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="laban-compile")
+        self.waiting = 0  # jobs submitted to the compile thread and not finished
         idx = self.engine.index
         self.gestures_body = json.dumps({
             "gestures": [{"name": n, "concepts": [c.name for c in idx if n in c.gestures]} for n in self.library.names()],
             "concepts": [{"name": c.name, "kind": c.kind, "gestures": list(c.gestures)} for c in idx],
         }).encode()
         self._robots_body: bytes | None = None
+        self._voices: list[str] | None = None
+
+    async def on_compile_thread(self, fn: Callable[..., Any], *args: Any) -> Any:
+        """Run ``fn`` on the one compile thread; the loop keeps serving meanwhile. At most
+        ``max_queue`` jobs wait: beyond, a 429 (a timed-out job still runs to its end, so
+        the bound is what keeps a flood of slow compiles from piling up)."""
+        if self.waiting >= self.config.max_queue:
+            raise ApiError(429, "RUN-E109", f"{self.waiting} compiles are waiting; try again shortly", None,
+                           headers={"Retry-After": "1"})
+        self.waiting += 1
+        fut = asyncio.get_running_loop().run_in_executor(self.pool, fn, *args)
+        fut.add_done_callback(self._done)
+        return await asyncio.shield(fut)
+
+    def _done(self, _fut: Any) -> None:
+        self.waiting -= 1
+
+    def voices(self) -> list[str]:
+        """espeak-ng's voices here (names and identifiers), [] without the library."""
+        if self._voices is None:
+            from . import espeak
+
+            vs = espeak.list_voices() if espeak.available() else []
+            self._voices = sorted({v.name for v in vs} | {v.identifier.split("/")[-1] for v in vs})
+        return self._voices
 
     def warm(self) -> None:
         self.engine.warm()
@@ -312,14 +364,14 @@ class _Service:
                 score = self.library.get(req.gesture, seed=req.seed)
             check_score(score, rate=req.rate, target_duration=req.duration)
         except LabanError as e:
-            raise _FieldError(field, e)
+            raise ApiError(422, field=field, err=e)
         robot = get_robot(self.robot_ref(req.robot))
         try:
             if req.duration is not None and score.duration:
                 score = retime(score, req.duration)
             traj = compile_score(score, robot, rate=req.rate)
         except LabanError as e:
-            raise _FieldError(field, e)
+            raise ApiError(422, field=field, err=e)
         if req.format == "csv":
             out = (traj.to_csv().encode(), "text/csv")
         elif req.format == "naoqi":
@@ -328,9 +380,6 @@ class _Service:
             out = (traj.to_json().encode(), "application/json")
         self.compiled.put(key, out)
         return out
-
-
-_NO_TTS = {"model": ErrorResponse, "description": "speech synthesis (espeak-ng) is not installed on the service"}
 
 
 def _speech_call(fn: Any, field: str, *args: Any) -> Any:
@@ -342,206 +391,223 @@ def _speech_call(fn: Any, field: str, *args: Any) -> Any:
         return fn(*args)
     except LabanError as e:
         code = e.diagnostics[0].code if e.diagnostics else ""
-        raise _FieldError("voice" if code == "RUN-E045" else field, e)
+        raise ApiError(422, field="voice" if code == "RUN-E045" else field, err=e)
     except SpeechUnavailable as e:
-        raise _FieldError(None, code="RUN-E044", message=f"no speech synthesis on this service: {e}", status=503)
+        raise ApiError(503, "RUN-E044", f"no speech synthesis on this service: {e}", None)
+
+
+def _check_voice(svc: "_Service", voice: str) -> None:
+    voices = svc.voices()
+    if voices and voice not in voices:  # exactly the document's enum (without espeak-ng: the 503 says why)
+        import difflib
+
+        close = difflib.get_close_matches(voice, voices, n=3)
+        raise ApiError(422, "RUN-E045", f"unknown espeak-ng voice {voice!r}", "voice",
+                       hint=f"did you mean {', '.join(map(repr, close))}?" if close else "the document's enum lists them")
 
 
 async def _with_timings(svc: "_Service", req: GestureRequest, body: bytes) -> bytes:
+    import re
+
     from .speech_service import timing_fields
 
     if req.robot is not None and req.robot not in svc.robot_names:
-        raise _FieldError("robot", code="ROB-E001", message=f"unknown robot {req.robot!r}; robots are "
-                          + ", ".join(svc.robot_names))
+        raise ApiError(422, "ROB-E001", f"unknown robot {req.robot!r}; robots are " + ", ".join(svc.robot_names), "robot")
+    _check_voice(svc, req.voice)
     d = json.loads(body)
+    # The text was accepted for the gesture: nothing in it may now refuse its timings. A
+    # blank one has no words; control characters are silence to a listener.
+    spoken = re.sub(r"[\x00-\x08\x0b\x0c\x0e-\x1f\x7f]", " ", req.text)
+    if not spoken.strip():
+        d.update(words=[], speech_duration=0.0, timeline=None)
+        return json.dumps(d).encode()
     sel = {k: d[k] for k in ("concept", "gesture", "trigger_word")}
-    loop = asyncio.get_running_loop()  # the compile thread: the IK model is not thread-safe
-    extra = await loop.run_in_executor(svc.pool, _speech_call, timing_fields, "text", req.text, sel, d["score_lab"],
-                                       req.robot, req.voice, req.rate, req.pitch)
+    extra = await svc.on_compile_thread(_speech_call, timing_fields, "text", spoken, sel, d["score_lab"],
+                                        req.robot, req.voice, req.rate, req.pitch)
     d.update(extra)
     return json.dumps(d).encode()
 
 
-def _guard(app: Any, max_body: int, timeout: float):
-    """Pure ASGI middleware: body size limit (Content-Length and streamed bytes) and the
-    request timeout (a 504 when the handler has not started its response in time)."""
-
-    async def send_error(send, status: int, body: dict) -> None:
-        data = json.dumps(body).encode()
-        await send({"type": "http.response.start", "status": status,
-                    "headers": [(b"content-type", b"application/json"), (b"content-length", str(len(data)).encode())]})
-        await send({"type": "http.response.body", "body": data})
-
-    async def guarded(scope, receive, send):
-        if scope["type"] != "http":
-            return await app(scope, receive, send)
-        for k, v in scope.get("headers", ()):
-            if k == b"content-length":
-                try:
-                    n = int(v)
-                except ValueError:
-                    n = -1
-                if n < 0 or n > max_body:
-                    return await send_error(send, 413, error_body(
-                        "RUN-E101", f"request body is {v.decode(errors='replace')} bytes; the limit is {max_body}", "body"))
-        # Read the whole body first (at most max_body bytes, chunked or not), then replay it:
-        # the app never sees a body over the limit.
-        chunks, seen = [], 0
-        while True:
-            msg = await receive()
-            if msg["type"] != "http.request":
-                return  # the client went away
-            chunks.append(msg.get("body", b""))
-            seen += len(chunks[-1])
-            if seen > max_body:
-                return await send_error(send, 413, error_body(
-                    "RUN-E101", f"request body over the limit of {max_body} bytes", "body"))
-            if not msg.get("more_body", False):
-                break
-        body = b"".join(chunks)
-        replayed = False
-
-        async def replay_receive():
-            nonlocal replayed
-            if not replayed:
-                replayed = True
-                return {"type": "http.request", "body": body, "more_body": False}
-            return await receive()
-
-        started = False
-
-        async def tracking_send(msg):
-            nonlocal started
-            if msg["type"] == "http.response.start":
-                started = True
-            await send(msg)
-
-        try:
-            await asyncio.wait_for(app(scope, replay_receive, tracking_send), timeout)
-        except asyncio.TimeoutError:
-            if not started:
-                await send_error(send, 504, error_body("RUN-E102", f"request took longer than {timeout:g} s", None))
-
-    return guarded
+def _validation_error(exc: RequestValidationError) -> Response:
+    errs = exc.errors()
+    first = errs[0] if errs else {"loc": ("body",), "msg": "invalid request"}
+    kind = first.get("type")
+    if kind in ("json_invalid", "model_attributes_type") or (kind == "dict_type" and tuple(first.get("loc", ())) == ("body",)):
+        status = 422 if kind != "json_invalid" else 400
+        msg = (f"request body is not valid JSON: {first.get('ctx', {}).get('error', first.get('msg'))}"
+               if kind == "json_invalid" else "request body must be a JSON object")
+        return _error_response(status, error_body("RUN-E105" if status == 400 else "RUN-E100", msg, "body"))
+    if kind == ONE_OF_ERROR:
+        ctx = first.get("ctx", {})
+        return _error_response(422, error_body("RUN-E103", f"give exactly one of {ctx.get('names')}", ctx.get("field")))
+    loc = [str(p) for p in first.get("loc", ()) if p != "body"]
+    field = ".".join(loc) or "body"
+    msg = first.get("msg", "invalid request")
+    if kind == "missing":
+        msg = f"missing field {field!r}"
+    elif kind == "extra_forbidden":
+        msg = f"unknown field {field!r}"
+    return _error_response(422, error_body("RUN-E100", f"{field}: {msg}" if field != "body" else msg, field))
 
 
-def create_app(config: ServiceConfig | None = None) -> Any:
-    """The ASGI application (FastAPI wrapped in the size/timeout guard)."""
-    config = config or ServiceConfig()
-    svc = _Service(config)
-    api = FastAPI(title="laban gesture service", version=svc.version,
-                  description="Sentences to hardware-independent Labanotation scores, and scores to robot trajectories.")
-    api.state.service = svc
-
+def _handlers(api: Any) -> None:
     @api.exception_handler(RequestValidationError)
     async def _validation(request: Request, exc: RequestValidationError) -> Response:
-        errs = exc.errors()
-        first = errs[0] if errs else {"loc": ("body",), "msg": "invalid request"}
-        loc = [str(p) for p in first.get("loc", ()) if p != "body"] if first.get("type") != "json_invalid" else []
-        field = ".".join(loc) or "body"
-        msg = first.get("msg", "invalid request")
-        if first.get("type") == "missing":
-            msg = f"missing field {field!r}"
-        elif first.get("type") == "extra_forbidden":
-            msg = f"unknown field {field!r}"
-        elif first.get("type") == "json_invalid":
-            msg = f"request body is not valid JSON: {first.get('ctx', {}).get('error', msg)}"
-        return _error_response(422, error_body("RUN-E100", f"{field}: {msg}" if field != "body" else msg, field))
+        return _validation_error(exc)
 
-    @api.exception_handler(_FieldError)
-    async def _field(request: Request, exc: _FieldError) -> Response:
+    @api.exception_handler(ApiError)
+    async def _api(request: Request, exc: ApiError) -> Response:
         if exc.err is not None:
             d = exc.err.diagnostics[0] if exc.err.diagnostics else None
             body = error_body(d.code if d else exc.code, d.message if d else str(exc.err), exc.field,
                               exc.err.diagnostics, d.hint if d else None)
         else:
             body = error_body(exc.code, exc.message, exc.field, None, exc.hint)
-        return _error_response(exc.status, body)
+        return _error_response(exc.status, body, exc.headers)
 
     @api.exception_handler(StarletteHTTPException)
     async def _http(request: Request, exc: StarletteHTTPException) -> Response:
-        if exc.status_code == 400:  # a body FastAPI cannot decode (not UTF-8, not JSON): a bad field like any other
-            return _error_response(422, error_body("RUN-E100", f"request body: {exc.detail}", "body"))
-        return _error_response(exc.status_code, error_body(f"RUN-H{exc.status_code}", str(exc.detail), None))
+        if exc.status_code == 400:  # a body FastAPI cannot decode (not UTF-8, not JSON)
+            return _error_response(400, error_body("RUN-E105", f"request body: {exc.detail}", "body"))
+        # 405 carries Starlette's `Allow` (the route's methods); 404 none
+        return _error_response(exc.status_code, error_body(f"RUN-H{exc.status_code}", str(exc.detail), None),
+                               dict(exc.headers or {}))
 
     @api.exception_handler(Exception)
     async def _internal(request: Request, exc: Exception) -> Response:  # a bug in laban: say so, keep serving
         log.exception("internal error on %s", request.url.path)
         return _error_response(500, error_body("RUN-E500", f"internal error: {type(exc).__name__}", None))
 
-    @api.post("/v1/gesture", response_model=GestureResponse, responses={**_ERRORS, 503: _NO_TTS},
-              summary="choose the gesture for a sentence")
+
+def _routes(api: Any, svc: _Service) -> None:
+    @api.post("/v1/gesture", response_model=GestureResponse, summary="choose the gesture for a sentence",
+              responses=errors(429))
     async def gesture(req: GestureRequest) -> Response:
         body = svc.gesture_body(req.text, req.seed)
         if req.timings:
             body = await _with_timings(svc, req, body)
         return Response(body, media_type="application/json")
 
-    @api.post("/v1/speech", response_model=SpeechResponse, summary="speak a sentence: WAV and word times",
-              responses={**_ERRORS, 503: _NO_TTS, 200: {"content": {"application/json": {}, "audio/wav": {}},
-                                                         "description": "the speech"}})
+    @api.post("/v1/speech", response_model=None, summary="speak a sentence: WAV and word times",
+              responses={200: {"description": "the speech", "content": {
+                  "application/json": {"schema": {"$ref": "#/components/schemas/SpeechResponse"}},
+                  "audio/wav": {"schema": {"type": "string", "format": "binary"}}}}})
     async def speech(req: SpeechRequest) -> Response:
         from .speech_service import speech_body
 
+        _check_voice(svc, req.voice)
         loop = asyncio.get_running_loop()
         body, media = await loop.run_in_executor(None, _speech_call, speech_body, "text",
                                                  req.text, req.voice, req.rate, req.pitch, req.format)
         return Response(body, media_type=media)
 
-    @api.post("/v1/compile", response_model=TrajectoryResponse, summary="compile a score for a robot",
-              responses={**_ERRORS, 200: {"content": {"application/json": {}, "text/csv": {"schema": {"type": "string"}}},
-                                          "description": "the trajectory"}})
+    compile_200 = {"description": "the trajectory: `laban compile`'s JSON, the naoqi lists, or CSV",
+                   "content": {"application/json": {"schema": {"anyOf": [
+                       {"$ref": "#/components/schemas/TrajectoryResponse"}, {"$ref": "#/components/schemas/NaoqiResponse"}]}},
+                       "text/csv": {"schema": {"type": "string"}, "example": "time,HeadYaw,HeadPitch\n0.0,0.0,0.0\n"}}}
+
+    @api.post("/v1/compile", response_model=None, summary="compile a score for a robot",
+              responses={**errors(429), 200: compile_200})
     async def compile_(req: CompileRequest) -> Response:
-        if (req.score_lab is None) == (req.gesture is None):
-            raise _FieldError("score_lab" if req.score_lab is None else "gesture", code="RUN-E103",
-                              message="give exactly one of score_lab and gesture")
         if req.robot not in svc.robot_names:
             import difflib
 
             close = difflib.get_close_matches(req.robot, svc.robot_names, n=1)
-            raise _FieldError("robot", code="ROB-E001", message=f"unknown robot {req.robot!r}; robots are "
-                              + ", ".join(svc.robot_names), hint=f"did you mean {close[0]!r}?" if close else None)
+            raise ApiError(422, "ROB-E001", f"unknown robot {req.robot!r}; robots are " + ", ".join(svc.robot_names),
+                           "robot", hint=f"did you mean {close[0]!r}?" if close else None)
         hit = svc.compiled.get(svc.compile_key(req))
-        if hit is None:  # compile on the one compile thread; the loop keeps serving
-            loop = asyncio.get_running_loop()
-            hit = await loop.run_in_executor(svc.pool, svc.compile_body, req)
+        if hit is None:
+            hit = await svc.on_compile_thread(svc.compile_body, req)
         return Response(hit[0], media_type=hit[1])
 
     @api.get("/v1/gestures", response_model=GesturesResponse, summary="the gesture library and its concepts")
     async def gestures() -> Response:
         return Response(svc.gestures_body, media_type="application/json")
 
-    @api.get("/v1/robots", response_model=RobotsResponse, summary="the bundled robots")
+    @api.get("/v1/robots", response_model=RobotsResponse, summary="the bundled robots", responses=errors(429))
     async def robots() -> Response:
-        loop = asyncio.get_running_loop()
-        return Response(await loop.run_in_executor(svc.pool, svc.robots_body), media_type="application/json")
+        return Response(await svc.on_compile_thread(svc.robots_body), media_type="application/json")
 
-    @api.get("/healthz", response_model=Health, summary="liveness")
+    @api.get("/healthz", response_model=Health, summary="liveness (needs no token)")
     async def healthz() -> Response:
         return Response(json.dumps({"status": "ok", "version": svc.version, "gestures": len(svc.library.names()),
                                     "robots": len(svc.robot_names)}), media_type="application/json")
 
+
+def _openapi(api: Any, svc: _Service, config: ServiceConfig) -> None:
+    from fastapi.openapi.utils import get_openapi
+
+    def build() -> dict[str, Any]:
+        if api.openapi_schema is None:
+            doc = get_openapi(title=api.title, version=api.version, description=api.description, routes=api.routes)
+            from pydantic.json_schema import models_json_schema
+
+            _, defs = models_json_schema([(TrajectoryResponse, "serialization"), (NaoqiResponse, "serialization"),
+                                          (SpeechResponse, "serialization"),
+                                          (ErrorResponse, "serialization")],
+                                         ref_template="#/components/schemas/{model}")
+            doc.setdefault("components", {}).setdefault("schemas", {}).update(defs.get("$defs", {}))
+            api.openapi_schema = finish_openapi(doc, auth=config.token is not None, public=PUBLIC_PATHS, enums={
+                "robots": list(svc.robot_names), "gestures": list(svc.library.names()), "voices": svc.voices()})
+        return api.openapi_schema
+
+    api.openapi = build
+
+
+PUBLIC_PATHS = ("/healthz", "/studio", "/studio/")  # the studio's static pages: no data of the service
+
+
+def create_app(config: ServiceConfig | None = None) -> Any:
+    """The ASGI application: FastAPI behind the guard (token, size, media type, slow
+    clients, timeout; ``runtime.guard``)."""
+    from .docs_ui import PUBLIC as DOCS_PUBLIC
+    from .docs_ui import mount_docs
+
+    config = config or ServiceConfig()
+    svc = _Service(config)
+    api = FastAPI(title="laban gesture service", version=svc.version, docs_url=None, redoc_url=None,
+                  description=DESCRIPTION)
+    api.state.service = svc
+    _handlers(api)
+    _routes(api, svc)
     from .authoring import Workspace, register_authoring_routes
     from .studio import mount_studio
 
-    register_authoring_routes(api, svc, workspace=Workspace.open(config.workspace) if config.workspace else None,
-                              errors=_ERRORS)
+    register_authoring_routes(api, svc, workspace=Workspace.open(config.workspace) if config.workspace else None)
     mount_studio(api)
+    mount_docs(api)
+    _openapi(api, svc, config)
+    json_routes = frozenset((m, r.path) for r in api.routes if getattr(r, "body_field", None) is not None
+                            for m in getattr(r, "methods", ()))
     svc.warm()
     import gc
 
     gc.freeze()  # start-up objects (engine, library, vectors' index) leave the GC's scans
-    app = _guard(api, config.max_body, config.timeout)
+    app = guard(api, GuardConfig(max_body=config.max_body, timeout=config.timeout, body_timeout=config.body_timeout,
+                                 token=config.token, public=frozenset(PUBLIC_PATHS + DOCS_PUBLIC),
+                                 json_routes=json_routes))
     app.api = api  # type: ignore[attr-defined]  # tests reach the FastAPI object (OpenAPI)
     return app
+
+
+DESCRIPTION = """Sentences to hardware-independent Labanotation scores, and scores to robot trajectories.
+
+Every answer that is not a 2xx is `{"error": {"code", "message", "field", "line"?, "col"?, "hint"?,
+"diagnostics"}}` (the `ErrorResponse` schema). Besides those listed for each operation, any path
+can answer 404 (no such path) and 405 (with `Allow`). With a token (`laban serve --token-file F`),
+every path but `/healthz` and the documentation pages needs `Authorization: Bearer TOKEN`."""
 
 
 def app_factory() -> Any:
     """For ``uvicorn --factory`` (``laban serve --workers N``): config from the environment."""
     import os
 
+    from .auth import load_token
+
     return create_app(ServiceConfig(
         max_body=int(os.environ.get("LABAN_MAX_BODY", 64 * 1024)),
         timeout=float(os.environ.get("LABAN_TIMEOUT", 10.0)),
+        body_timeout=float(os.environ.get("LABAN_BODY_TIMEOUT", 5.0)),
         engine=os.environ.get("LABAN_ENGINE", "default"),
+        token=load_token(None),
     ))

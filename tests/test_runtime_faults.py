@@ -1,0 +1,253 @@
+"""Faults on a live `laban serve` (a process on 127.0.0.1 with a token; every loop bounded
+in count and time):
+
+- slow clients (slowloris headers, trickled bodies) hold connections while other
+  clients are served; a trickled body gets 408 and its connection is closed;
+- a request that outlives the timeout is a 503 with the error model and Retry-After;
+- the server SIGKILLed during a load of 32 edge clients: every utterance is performed
+  (the edges choose locally while it is down), no 5xx, and once restarted the service
+  answers the edges again within 2 s.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import secrets
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+import urllib.request
+
+import pytest
+
+pytest.importorskip("uvicorn")
+
+SENTENCES = ["Hello, nice to meet you", "Thank you very much", "I don't like that at all", "Let's go over there",
+             "Goodbye, see you tomorrow", "I am so happy today", "Come here please", "Go away!"]
+SLOW = ("score slow {\n  timing ms\n  phrase w { pose 50 { left_arm: left high } pose 50 { left_arm: place low } }\n"
+        "  repeat 900 { play w }\n}\n")  # 1800 symbols: seconds of IK, far over a 1 s timeout
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+class Served:
+    """`laban serve` as a process; ``start()`` again after ``kill()`` reuses the port."""
+
+    def __init__(self, tmp, token: str) -> None:
+        self.port, self.token = _free_port(), token
+        self.url = f"http://127.0.0.1:{self.port}"
+        self.token_file = tmp / "token"
+        self.token_file.write_text(token)
+        self.proc: subprocess.Popen | None = None
+        self.logs: list[str] = []
+
+    def start(self) -> float:
+        """Start and wait until /healthz answers; returns the seconds that took."""
+        env = {k: v for k, v in os.environ.items() if k != "LABAN_TOKEN"}
+        t0 = time.monotonic()
+        self.proc = subprocess.Popen([sys.executable, "-m", "laban.cli", "serve", "--port", str(self.port),
+                                      "--token-file", str(self.token_file), "--timeout", "1", "--body-timeout", "1",
+                                      "--access-log"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+        while True:
+            try:
+                urllib.request.urlopen(self.url + "/healthz", timeout=1).read()
+                return time.monotonic() - t0
+            except OSError:
+                assert self.proc.poll() is None and time.monotonic() - t0 < 120, self.proc.stderr.read().decode()
+                time.sleep(0.05)
+
+    def kill(self) -> None:
+        self.proc.send_signal(signal.SIGKILL)
+        self.proc.wait(10)
+        self.logs.append(self.proc.stderr.read().decode(errors="replace"))
+
+    def stop(self) -> None:
+        if self.proc is not None and self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(10)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+            self.logs.append(self.proc.stderr.read().decode(errors="replace"))
+
+
+@pytest.fixture(scope="module")
+def served(tmp_path_factory):
+    s = Served(tmp_path_factory.mktemp("faults"), secrets.token_urlsafe(24))
+    s.start()
+    yield s
+    s.stop()
+    log = "\n".join(s.logs)
+    assert s.token not in log  # the access log has every request line, never the token
+    assert " 500 " not in log and "Traceback" not in log
+
+
+def _post(s: Served, path: str, body: dict, timeout: float = 10.0) -> tuple[int, dict, dict]:
+    req = urllib.request.Request(s.url + path, data=json.dumps(body).encode(), method="POST", headers={
+        "Authorization": f"Bearer {s.token}", "Content-Type": "application/json"})
+    try:
+        with urllib.request.urlopen(req, timeout=timeout) as r:
+            return r.status, {k.lower(): v for k, v in r.headers.items()}, json.loads(r.read())
+    except urllib.error.HTTPError as e:
+        return e.code, {k.lower(): v for k, v in e.headers.items()}, json.loads(e.read())
+
+
+def _slowloris(port: int, n: int, stop: threading.Event, socks: list) -> None:
+    """``n`` connections that send a request head a byte at a time, never finishing it."""
+    for _ in range(n):
+        c = socket.create_connection(("127.0.0.1", port), timeout=5)
+        c.sendall(b"POST /v1/gesture HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Slow: ")
+        socks.append(c)
+    while not stop.wait(0.1):
+        for c in socks:
+            try:
+                c.sendall(b"a")
+            except OSError:
+                pass
+
+
+def _trickled_body(s: Served) -> tuple[bytes, float]:
+    """Full headers, then the body a byte every 0.3 s: (the answer, when it came [s])."""
+    body = json.dumps({"text": "Hello, nice to meet you"}).encode()
+    c = socket.create_connection(("127.0.0.1", s.port), timeout=10)
+    t0 = time.monotonic()
+    c.sendall(f"POST /v1/gesture HTTP/1.1\r\nHost: 127.0.0.1\r\nAuthorization: Bearer {s.token}\r\n"
+              f"Content-Type: application/json\r\nContent-Length: {len(body)}\r\n\r\n".encode())
+    got = b""
+    try:
+        for i in range(len(body)):
+            c.sendall(body[i:i + 1])
+            c.settimeout(0.3)
+            try:
+                chunk = c.recv(65536)
+            except socket.timeout:
+                continue
+            got += chunk
+            if not chunk or b"\r\n\r\n" in got:
+                break
+        c.settimeout(5)
+        while True:  # the rest of the answer, then the server closes the connection
+            chunk = c.recv(65536)
+            if not chunk:
+                break
+            got += chunk
+    except OSError:
+        pass
+    finally:
+        c.close()
+    return got, time.monotonic() - t0
+
+
+def test_slow_clients_do_not_starve_others(served):
+    stop, socks = threading.Event(), []
+    loris = threading.Thread(target=_slowloris, args=(served.port, 64, stop, socks), daemon=True)
+    loris.start()
+    results: dict[str, tuple[bytes, float]] = {}
+    trick = [threading.Thread(target=lambda i=i: results.__setitem__(i, _trickled_body(served))) for i in range(8)]
+    for t in trick:
+        t.start()
+    try:
+        time.sleep(0.3)
+        codes = []
+        for i in range(40):  # other clients, while 72 connections are held open
+            code, _, body = _post(served, "/v1/gesture", {"text": SENTENCES[i % len(SENTENCES)]}, timeout=5)
+            codes.append((code, body.get("concept")))
+        assert all(c == 200 and concept for c, concept in codes), codes
+        for t in trick:
+            t.join(30)
+        for got, took in results.values():
+            head = got.split(b"\r\n\r\n", 1)
+            assert head[0].startswith(b"HTTP/1.1 408"), got[:300]
+            assert json.loads(head[1])["error"]["code"] == "RUN-E107"
+            assert b"connection: close" in head[0].lower()
+        assert len(results) == 8
+    finally:
+        stop.set()
+        loris.join(5)
+        for c in socks:
+            c.close()
+    assert _post(served, "/v1/gesture", {"text": "Hello"})[0] == 200
+
+
+def test_request_timeout_is_503_with_the_error_model(served):
+    code, headers, body = _post(served, "/v1/compile", {"score_lab": SLOW}, timeout=30)
+    assert code == 503, body
+    assert body["error"]["code"] == "RUN-E102" and "1 s" in body["error"]["message"]
+    assert int(headers["retry-after"]) >= 1
+    assert _post(served, "/v1/gesture", {"text": "Hello"})[0] == 200  # the loop never blocked
+
+
+def test_server_killed_and_restarted_under_32_edge_clients(served):
+    from laban.backends.runtime import EdgeRuntime
+
+    # The edges' compile caches are shared and filled first, so the test measures the
+    # service and the fallback, not 32 threads each building an IK model.
+    template = EdgeRuntime("pepper", wpm=60)
+    engine = template.gesturer.engine
+    concepts = {template.gesturer.say(t).concept for t in SENTENCES}
+    template.precompile(sorted({g for c in engine.index if c.name in concepts for g in c.gestures}))
+    edges = []
+    for _ in range(32):
+        e = EdgeRuntime("pepper", wpm=60, server=served.url, server_timeout=1.0, server_retry=0.3,
+                        server_token=served.token, warm=False)
+        e.cache, e._scores, e._strokes = template.cache, template._scores, template._strokes
+        edges.append(e)
+    phase = {"name": "up"}
+    done: list[tuple[int, str, str, float]] = []
+    errors: list[str] = []
+    stop = threading.Event()
+
+    def client(i: int, edge: EdgeRuntime) -> None:
+        n = 0
+        while not stop.is_set() and n < 400:
+            text = SENTENCES[(i + n) % len(SENTENCES)]
+            try:
+                p = edge.perform(text)
+                edge.validate(p.trajectory)
+                done.append((i, phase["name"], p.source, time.monotonic()))
+                assert p.text == text and p.trajectory.times
+            except Exception as e:  # an utterance lost
+                errors.append(f"{type(e).__name__}: {e}")
+            n += 1
+            time.sleep(0.02)
+
+    threads = [threading.Thread(target=client, args=(i, e), daemon=True) for i, e in enumerate(edges)]
+    for t in threads:
+        t.start()
+    try:
+        time.sleep(1.0)
+        phase["name"] = "down"
+        served.kill()
+        time.sleep(1.0)
+        phase["name"] = "restarting"
+        served.start()
+        ready = time.monotonic()
+        phase["name"] = "restarted"
+        deadline = ready + 10
+        while time.monotonic() < deadline:  # until every edge got an answer from the new server
+            back = {i for i, ph, src, t in done if ph == "restarted" and src == "server"}
+            if len(back) == 32:
+                break
+            time.sleep(0.05)
+    finally:
+        stop.set()
+        for t in threads:
+            t.join(30)
+    assert not errors, errors[:5]  # no utterance lost
+    by_phase = {ph: [src for _, p2, src, _ in done if p2 == ph] for ph in ("up", "down", "restarted")}
+    assert by_phase["up"].count("server") > 0
+    assert by_phase["down"] and set(by_phase["down"]) <= {"local", "server"} and "local" in by_phase["down"]
+    first_back = {}
+    for i, ph, src, t in done:
+        if ph == "restarted" and src == "server":
+            first_back.setdefault(i, t - ready)
+    assert len(first_back) == 32, f"{32 - len(first_back)} edges never got the service back"
+    assert max(first_back.values()) <= 2.0, sorted(first_back.values())[-5:]
