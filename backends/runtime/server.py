@@ -483,6 +483,10 @@ def _routes(api: Any, svc: _Service) -> None:
     @api.post("/v1/gesture", response_model=GestureResponse, summary="choose the gesture for a sentence",
               responses=errors(429))
     async def gesture(req: GestureRequest) -> Response:
+        if req.robot is not None and req.robot not in svc.robot_names:  # the document's enum, timings or not
+            raise ApiError(422, "ROB-E001", f"unknown robot {req.robot!r}; robots are " + ", ".join(svc.robot_names),
+                           "robot")
+        _check_voice(svc, req.voice)
         body = svc.gesture_body(req.text, req.seed)
         if req.timings:
             body = await _with_timings(svc, req, body)

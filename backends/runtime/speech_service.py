@@ -14,6 +14,8 @@ import json
 import threading
 from typing import Any
 
+from . import synth_worker
+
 __all__ = ["speech_body", "timing_fields", "SpeechUnavailable"]
 
 
@@ -29,7 +31,7 @@ def speech_body(text: str, voice: str, rate: int, pitch: int, fmt: str) -> tuple
     espeak.check_text(text)
     if not espeak.available():
         raise SpeechUnavailable(espeak.unavailable_reason())
-    s = espeak.synthesize(text, voice=voice, rate=rate, pitch=pitch)
+    s = synth_worker.synthesize(text, voice=voice, rate=rate, pitch=pitch)  # a crash there is not ours
     if fmt == "wav":
         return s.to_wav(), "audio/wav"
     d = s.to_json()
@@ -48,7 +50,20 @@ def _runtime(robot: str) -> Any:
             from .edge import EdgeRuntime
 
             rt = _RUNTIMES[robot] = EdgeRuntime(robot, speak=True, warm=False)
+            rt.synthesize = _isolated(rt)  # the service's speech runs in the child process
         return rt
+
+
+def _isolated(rt: Any) -> Any:
+    def synthesize(text: str, diags: Any = None) -> Any:
+        from . import espeak
+
+        espeak.check_text(text)
+        if not espeak.available():
+            raise SpeechUnavailable(espeak.unavailable_reason())
+        return synth_worker.synthesize(text, voice=rt.voice, rate=int(min(max(round(rt.wpm), 80), 450)), pitch=rt.pitch)
+
+    return synthesize
 
 
 def timing_fields(text: str, sel: dict[str, Any], lab: str, robot: str | None, voice: str, rate: int,
@@ -62,7 +77,7 @@ def timing_fields(text: str, sel: dict[str, Any], lab: str, robot: str | None, v
     if not espeak.available():
         raise SpeechUnavailable(espeak.unavailable_reason())
     if robot is None:
-        s = espeak.synthesize(text, voice=voice, rate=rate, pitch=pitch)
+        s = synth_worker.synthesize(text, voice=voice, rate=rate, pitch=pitch)
         return {"words": [w.to_json() for w in s.words], "speech_duration": round(s.duration, 4), "timeline": None}
     rt = _runtime(robot)
     rt.voice, rt.pitch, rt.wpm = voice, pitch, float(rate)
