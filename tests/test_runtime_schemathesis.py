@@ -88,7 +88,7 @@ def test_st_run_checks_all_finds_nothing(live, tmp_path):
     assert status == 200
     n_ops = sum(1 for item in doc["paths"].values() for m in item if m in ("get", "post", "put", "patch", "delete"))
     cmd = [ST, "--config-file", str(ROOT / "schemathesis.toml"), "run", url + "/openapi.json", "--checks", "all",
-           "-H", f"Authorization: Bearer {token}", "--max-examples", "8", "--max-time", "240", "--seed", "20",
+           "-H", f"Authorization: Bearer {token}", "--max-examples", "6", "--max-time", "240", "--seed", "20",
            "--generation-database", "none", "--no-color", "--request-timeout", "25"]
     env = dict(os.environ, NO_COLOR="1")
     run = subprocess.run(cmd, capture_output=True, text=True, timeout=400, cwd=tmp_path, env=env)

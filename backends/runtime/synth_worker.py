@@ -25,6 +25,21 @@ _POOL: ProcessPoolExecutor | None = None
 TIMEOUT = 60.0  # [s] a sentence of at most 5000 characters takes a few
 
 
+def _watch_parent(parent: int) -> None:
+    """In the child: exit as soon as the service is gone (even SIGKILLed), so no orphan
+    keeps its pipes (and a test's stderr) open."""
+    import os
+    import threading
+    import time
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(0)
+
+    threading.Thread(target=watch, daemon=True).start()
+
+
 def _child(text: str, voice: str, rate: int, pitch: int) -> tuple[str, Any]:
     from laban.backends.runtime import espeak
 
@@ -40,7 +55,10 @@ def _pool() -> ProcessPoolExecutor:
     if _POOL is None:
         import multiprocessing
 
-        _POOL = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+        import os
+
+        _POOL = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"),
+                                    initializer=_watch_parent, initargs=(os.getpid(),))
     return _POOL
 
 
