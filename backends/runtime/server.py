@@ -450,6 +450,16 @@ def _validation_error(exc: RequestValidationError) -> Response:
     return _error_response(422, error_body("RUN-E100", f"{field}: {msg}" if field != "body" else msg, field))
 
 
+def _allowed(app: Any, scope: dict) -> list[str]:
+    from starlette.routing import Match
+
+    methods: set[str] = set()
+    for route in app.routes:
+        if getattr(route, "methods", None) and route.matches({**scope, "method": next(iter(route.methods))})[0] != Match.NONE:
+            methods |= set(route.methods)
+    return sorted(methods)
+
+
 def _handlers(api: Any) -> None:
     @api.exception_handler(RequestValidationError)
     async def _validation(request: Request, exc: RequestValidationError) -> Response:
@@ -469,9 +479,10 @@ def _handlers(api: Any) -> None:
     async def _http(request: Request, exc: StarletteHTTPException) -> Response:
         if exc.status_code == 400:  # a body FastAPI cannot decode (not UTF-8, not JSON)
             return _error_response(400, error_body("RUN-E105", f"request body: {exc.detail}", "body"))
-        # 405 carries Starlette's `Allow` (the route's methods); 404 none
-        return _error_response(exc.status_code, error_body(f"RUN-H{exc.status_code}", str(exc.detail), None),
-                               dict(exc.headers or {}))
+        headers = dict(exc.headers or {})
+        if exc.status_code == 405:  # Allow: every method of every route on this path (Starlette names one route's)
+            headers["Allow"] = ", ".join(_allowed(request.app, request.scope)) or headers.get("Allow", "")
+        return _error_response(exc.status_code, error_body(f"RUN-H{exc.status_code}", str(exc.detail), None), headers)
 
     @api.exception_handler(Exception)
     async def _internal(request: Request, exc: Exception) -> Response:  # a bug in laban: say so, keep serving
