@@ -9,8 +9,21 @@ from __future__ import annotations
 
 from typing import Any
 
+from laban.compiler import sources as _sources
+
 __version__ = "0.1.0"
 __all__ = ["__version__", "compile"]
+
+
+def _gesture_library() -> Any:
+    from laban.stdlib_gestures import library
+
+    return library()
+
+
+# The composition root: the compiler looks library gestures up through this registration
+# (the library sits above the compiler in the layers; the compiler never imports it).
+_sources.register_default_library(_gesture_library)
 
 
 def compile(source_or_path: Any, robot: str = "pepper", **options: Any) -> Any:  # noqa: A001

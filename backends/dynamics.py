@@ -3,7 +3,7 @@
 A robot.toml gives one flat acceleration limit per joint. What an actuator can really
 deliver for acceleration is its effort *minus what gravity already takes*, and the
 acceleration that buys depends on the inertia the joint moves (a torso yaw carrying two
-outstretched arms, a shoulder lifting a long arm). The verifier's model (verify/model.py)
+outstretched arms, a shoulder lifting a long arm). The verifier's model (backends/simmodel.py)
 clips each position actuator at the URDF effort, with gravity compensation routed through
 the same actuator, so a move planned at the flat limit saturates while accelerating
 (``laban verify``: reason ``tracking``).
@@ -69,7 +69,7 @@ class Dynamics:
     (``joint_names``: the Kinematics order); not thread-safe, use :func:`dynamics_for`."""
 
     def __init__(self, robot: Robot, joint_names: Sequence[str], armature_per_kg: float | None = None):
-        from laban.backends.verify.model import DEFAULT_CONTROLLER  # cheap: mujoco is imported lazily
+        from laban.backends.simmodel import DEFAULT_CONTROLLER  # cheap: mujoco is imported lazily
 
         self.robot = robot
         self.model = pin.buildModelFromXML(robot.urdf_text())

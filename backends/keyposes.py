@@ -35,10 +35,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from laban.backends.contact import DEPTH_TOL, excess
 from laban.backends.dynamics import HOLD_SHARE, dynamics_for
-from laban.backends.kinematics import Kinematics
+from laban.backends.kinematics import KEY_POSE_ITERATIONS, KEY_POSE_TOL, Kinematics
 from laban.backends.robots import Robot
-from laban.backends.seeds import SeedTable, angle_deg, nearest_index
+from laban.backends.seeds import SeedTable, angle_deg, ik_starts, nearest_index
 
 __all__ = ["FreedPose", "free_key_pose", "KEY_POSE_EXTRA_DEG", "TILT_TIERS_DEG"]
 
@@ -46,6 +47,8 @@ KEY_POSE_EXTRA_DEG = 0.5  # [deg] extra direction error allowed to pick a collis
 TILT_TIERS_DEG = (5.0, 10.0, 15.0, 20.0, 30.0, 45.0, 60.0)  # tried in turn, up to the robot's collision_tilt_deg
 _RESEEDS = 6  # quasi-random IK starts per arm tried when the table's alternatives all touch
 _M_PER_SHARE = 0.1  # ranking only: 10 mm of penetration weighs like 10 % of a joint's effort
+SAME_SOLUTION_RAD = 0.05  # [rad] an alternative within this of the solution we have is that solution
+REACHED_DEG = 1.0  # [deg] a target solved within this is tilted about itself, else about where the segment points
 
 
 @dataclass
@@ -64,7 +67,7 @@ class _PoseCheck:
     and gravity torque beyond HOLD_SHARE of a joint's effort [share of the effort]."""
 
     def __init__(self, robot: Robot, kin: Kinematics, q_base: np.ndarray, contacts: bool):
-        from laban.backends.paths import DEPTH_TOL, path_checker_for
+        from laban.backends.paths import path_checker_for
 
         self.robot = robot
         self.tol = DEPTH_TOL
@@ -79,9 +82,9 @@ class _PoseCheck:
     def collision(self, q: np.ndarray, group: str | None = None) -> float:
         if self.pc is None:
             return 0.0
-        bg = self.pc.body_groups
-        return max([dc - self.tol - self.base.get(pair, 0.0) for pair, dc in self.pc.contacts(q)
-                    if group is None or group in bg.get(pair[0], ()) or group in bg.get(pair[1], ())] + [0.0])
+        cm = self.pc.contact
+        return max([excess(dc, pair, self.base, self.tol) for pair, dc in self.pc.contacts(q)
+                    if cm.moves_with(pair, group)] + [0.0])
 
     def overload(self, q: np.ndarray, group: str | None = None) -> float:
         if not len(self.usable):
@@ -98,9 +101,10 @@ class _PoseCheck:
         """Groups with a link in a contact, or an overloaded joint."""
         out: set[str] = set()
         if self.pc is not None:
+            bg = self.pc.body_groups
             for pair, dc in self.pc.contacts(q):
-                if dc - self.tol - self.base.get(pair, 0.0) > 0.0:
-                    out |= self.pc.body_groups.get(pair[0], set()) | self.pc.body_groups.get(pair[1], set())
+                if excess(dc, pair, self.base, self.tol) > 0.0:
+                    out |= bg.get(pair[0], set()) | bg.get(pair[1], set())
         if len(self.usable):
             for i, s in zip(self.usable, self.dyn.effort_shares(q)):
                 if s > HOLD_SHARE and self.joint_group[i]:
@@ -133,102 +137,153 @@ def free_key_pose(robot: Robot, kin: Kinematics, table: SeedTable, targets: dict
     check = _PoseCheck(robot, kin, q_base, contacts)
     if check.badness(q) <= 0.0:
         return FreedPose(q)
-    cols = list(targets)
-
-    def freed(alt: np.ndarray, extra: np.ndarray) -> FreedPose:
-        moved = _moved(cols, extra)
-        why = {c: check.why(q, robot.group_of_column(c)) or check.why(q) for c in moved}
-        return FreedPose(alt, moved, why)
-
-    def errors(qq):
-        kin.set_q(qq)
-        return np.array([angle_deg(kin.segment_vector(c), targets[c]) for c in cols])
-
-    err0 = errors(q)
-    from laban.backends.seeds import _starts
-
-    for side in ("right", "left"):
-        up, fo = f"{side}_arm", f"{side}_forearm"
-        arm = table.arms.get(up)
-        if arm is None or up not in targets:
-            continue
-        idx = [kin.index[j] for j in arm.joints]
-        u = nearest_index(targets[up])
-        if fo in targets and arm.pair_err is not None:
-            cands = [np.asarray(c, float) for c in (arm.pair_q.get((u, nearest_index(targets[fo]))) or arm.upper[u])]
-        else:
-            cands = [np.asarray(c, float) for c in arm.upper[u]]
-        cands += [s[idx] for s in _starts(kin, arm.joints, _RESEEDS)[1:]]
-        for c in cands:
-            if np.max(np.abs(np.where(np.isnan(c), q[idx], c) - q[idx])) < 0.05:
-                continue  # the solution we have
-            seed = q.copy()
-            seed[idx] = np.where(np.isnan(c), q[idx], c)
-            alt = kin.solve(seed, targets, fixed=fixed, posture=seed, iterations=8, tol=1e-5, weights=weights)
-            if np.all(errors(alt) <= err0 + KEY_POSE_EXTRA_DEG) and check.badness(alt) <= 0.0:
-                return FreedPose(alt)
-    # Tilted targets (robots that allow it): only the groups in trouble move.
-    involved = check.involved(q)
-    tiltable = [c for c in cols if c.endswith(("arm", "forearm")) and robot.group_of_column(c) in involved]
-    solved = {c: targets[c] for c in cols if robot.group_of_column(c) in involved}
-    tiers = [a for a in TILT_TIERS_DEG if a <= robot.collision_tilt_deg + 1e-9]
-    kin.set_q(q)
-    # tilt about where the segment points: its target, or (a target it cannot reach) its direction now
-    axis = {c: targets[c] if err0[cols.index(c)] < 1.0 else kin.segment_vector(c) for c in tiltable}
-    groups = sorted({robot.group_of_column(c) for c in tiltable})
-    group_idx = {g: [kin.index[j] for j in robot.groups[g]] for g in groups}
-    for a in tiers if tiltable else ():
-        best_dirs = {}
-        works = []  # (joint distance from the previous key pose, pose, extra errors)
-        fixes: dict[str, list] = {g: [] for g in groups}  # tilts that put one group right
-        for c in tiltable:
-            group = robot.group_of_column(c)
-            t = axis[c]
-            e1 = np.cross(t, [0.0, 0.0, 1.0] if abs(t[2]) < 0.9 else [1.0, 0.0, 0.0])
-            e1 /= np.linalg.norm(e1)
-            e2 = np.cross(t, e1)
-            sa, ca = math.sin(math.radians(a)), math.cos(math.radians(a))
-            best = None
-            n_dirs = 6 if a <= 20.0 else 12
-            for k in range(n_dirs):
-                ph = 2.0 * math.pi * k / n_dirs
-                d = ca * t + sa * (math.cos(ph) * e1 + math.sin(ph) * e2)
-                tg = dict(solved)
-                tg[c] = d
-                alt = kin.solve(q, tg, fixed=fixed, posture=q, iterations=8, tol=1e-5, weights=weights)
-                bad = check.badness(alt)
-                err = errors(alt)
-                within = bool(np.all(err <= err0 + a + KEY_POSE_EXTRA_DEG))
-                dist = float(np.sum((alt - q_prev) ** 2))
-                if bad <= 0.0 and within:
-                    works.append((dist, alt, err - err0))
-                    continue
-                bad_group = check.badness(alt, group)
-                if bad_group <= 0.0 and within:
-                    fixes[group].append((dist, alt))
-                key = (bad_group, bad)
-                if best is None or key < best[0]:
-                    best = (key, d)
-            if best is not None:
-                best_dirs[c] = best[1]
-        if works:  # of the tilts that work, the one that moves least from the previous key pose
-            _, alt, extra = min(works, key=lambda f: f[0])
-            return freed(alt, extra)
-        if len(groups) > 1 and all(fixes.values()):  # each group put right on its own: together
-            alt = q.copy()
-            for g, found in fixes.items():
-                gi = group_idx[g]
-                alt[gi] = min(found, key=lambda f: f[0])[1][gi]
-            err = errors(alt)
-            if check.badness(alt) <= 0.0 and np.all(err <= err0 + a + KEY_POSE_EXTRA_DEG):
-                return freed(alt, err - err0)
-        tg = dict(solved)
-        tg.update(best_dirs)
-        alt = kin.solve(q, tg, fixed=fixed, posture=q, iterations=8, tol=1e-5, weights=weights)
-        if check.badness(alt) <= 0.0 and np.all((err := errors(alt)) <= err0 + a + KEY_POSE_EXTRA_DEG):
-            return freed(alt, err - err0)
+    search = _Search(robot, kin, table, targets, q, q_prev, fixed, weights, check)
+    found = search.alternatives() or search.tilted()
+    if found is not None:
+        return found
     kin.set_q(q)
     return FreedPose(q)
+
+
+class _Search:
+    """The search of :func:`free_key_pose` for one key pose ``q``."""
+
+    def __init__(self, robot: Robot, kin: Kinematics, table: SeedTable, targets: dict[str, np.ndarray],
+                 q: np.ndarray, q_prev: np.ndarray, fixed: list[str], weights, check: _PoseCheck):
+        self.robot, self.kin, self.table, self.targets = robot, kin, table, targets
+        self.q, self.q_prev, self.fixed, self.weights, self.check = q, q_prev, fixed, weights, check
+        self.cols = list(targets)
+        self.err0 = self.errors(q)
+
+    def errors(self, qq: np.ndarray) -> np.ndarray:
+        self.kin.set_q(qq)
+        return np.array([angle_deg(self.kin.segment_vector(c), self.targets[c]) for c in self.cols])
+
+    def solve(self, seed: np.ndarray, targets: dict[str, np.ndarray], posture: np.ndarray) -> np.ndarray:
+        return self.kin.solve(seed, targets, fixed=self.fixed, posture=posture, iterations=KEY_POSE_ITERATIONS,
+                              tol=KEY_POSE_TOL, weights=self.weights)
+
+    def freed(self, alt: np.ndarray, extra: np.ndarray) -> FreedPose:
+        moved = _moved(self.cols, extra)
+        check, q = self.check, self.q
+        why = {c: check.why(q, self.robot.group_of_column(c)) or check.why(q) for c in moved}
+        return FreedPose(alt, moved, why)
+
+    # -- 1. the other solutions of the arms' direction pairs -------------------------------
+    def _candidates(self, side: str) -> tuple[list[int], list[np.ndarray]] | None:
+        up, fo = f"{side}_arm", f"{side}_forearm"
+        arm = self.table.arms.get(up)
+        if arm is None or up not in self.targets:
+            return None
+        idx = [self.kin.index[j] for j in arm.joints]
+        u = nearest_index(self.targets[up])
+        if fo in self.targets and arm.pair_err is not None:
+            pair = arm.pair_q.get((u, nearest_index(self.targets[fo])))
+            cands = [np.asarray(c, float) for c in (pair or arm.upper[u])]
+        else:
+            cands = [np.asarray(c, float) for c in arm.upper[u]]
+        cands += [s[idx] for s in ik_starts(self.kin, arm.joints, _RESEEDS)[1:]]
+        return idx, cands
+
+    def alternatives(self) -> FreedPose | None:
+        q = self.q
+        for side in ("right", "left"):
+            found = self._candidates(side)
+            if found is None:
+                continue
+            idx, cands = found
+            for c in cands:
+                if np.max(np.abs(np.where(np.isnan(c), q[idx], c) - q[idx])) < SAME_SOLUTION_RAD:
+                    continue  # the solution we have
+                seed = q.copy()
+                seed[idx] = np.where(np.isnan(c), q[idx], c)
+                alt = self.solve(seed, self.targets, seed)
+                if np.all(self.errors(alt) <= self.err0 + KEY_POSE_EXTRA_DEG) and self.check.badness(alt) <= 0.0:
+                    return FreedPose(alt)
+        return None
+
+    # -- 2. tilted targets (robots that allow it): only the groups in trouble move ---------
+    def tilted(self) -> FreedPose | None:
+        robot, kin, q, targets = self.robot, self.kin, self.q, self.targets
+        involved = self.check.involved(q)
+        self.tiltable = [c for c in self.cols if c.endswith(("arm", "forearm")) and robot.group_of_column(c) in involved]
+        self.solved = {c: targets[c] for c in self.cols if robot.group_of_column(c) in involved}
+        tiers = [a for a in TILT_TIERS_DEG if a <= robot.collision_tilt_deg + 1e-9]
+        kin.set_q(q)
+        # tilt about where the segment points: its target, or (a target it cannot reach) its direction now
+        self.axis = {c: targets[c] if self.err0[self.cols.index(c)] < REACHED_DEG else kin.segment_vector(c)
+                     for c in self.tiltable}
+        self.groups = sorted({robot.group_of_column(c) for c in self.tiltable})
+        self.group_idx = {g: [kin.index[j] for j in robot.groups[g]] for g in self.groups}
+        for a in tiers if self.tiltable else ():
+            found = self._tier(a)
+            if found is not None:
+                return found
+        return None
+
+    def _within(self, err: np.ndarray, a: float) -> bool:
+        return bool(np.all(err <= self.err0 + a + KEY_POSE_EXTRA_DEG))
+
+    def _tier(self, a: float) -> FreedPose | None:
+        """Tilts of ``a`` degrees: the one that works nearest the previous key pose; else
+        each group's own fix together; else every segment's most helpful tilt together."""
+        best_dirs = {}
+        works = []  # (joint distance from the previous key pose, pose, extra errors)
+        fixes: dict[str, list] = {g: [] for g in self.groups}  # tilts that put one group right
+        for c in self.tiltable:
+            best = self._tilt_column(c, a, works, fixes)
+            if best is not None:
+                best_dirs[c] = best
+        if works:  # of the tilts that work, the one that moves least from the previous key pose
+            _, alt, extra = min(works, key=lambda f: f[0])
+            return self.freed(alt, extra)
+        if len(self.groups) > 1 and all(fixes.values()):  # each group put right on its own: together
+            alt = self.q.copy()
+            for g, found in fixes.items():
+                gi = self.group_idx[g]
+                alt[gi] = min(found, key=lambda f: f[0])[1][gi]
+            err = self.errors(alt)
+            if self.check.badness(alt) <= 0.0 and self._within(err, a):
+                return self.freed(alt, err - self.err0)
+        tg = dict(self.solved)
+        tg.update(best_dirs)
+        alt = self.solve(self.q, tg, self.q)
+        if self.check.badness(alt) <= 0.0 and self._within(err := self.errors(alt), a):
+            return self.freed(alt, err - self.err0)
+        return None
+
+    def _tilt_column(self, c: str, a: float, works: list, fixes: dict[str, list]) -> np.ndarray | None:
+        """Column ``c``'s target tilted ``a`` deg in 6 (12 beyond 20 deg) directions
+        around its axis: the poses that work go to ``works``, those that put its group
+        right to ``fixes``; returns the direction of least (group, whole) badness."""
+        group = self.robot.group_of_column(c)
+        t = self.axis[c]
+        e1 = np.cross(t, [0.0, 0.0, 1.0] if abs(t[2]) < 0.9 else [1.0, 0.0, 0.0])
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(t, e1)
+        sa, ca = math.sin(math.radians(a)), math.cos(math.radians(a))
+        best = None
+        n_dirs = 6 if a <= 20.0 else 12
+        for k in range(n_dirs):
+            ph = 2.0 * math.pi * k / n_dirs
+            d = ca * t + sa * (math.cos(ph) * e1 + math.sin(ph) * e2)
+            tg = dict(self.solved)
+            tg[c] = d
+            alt = self.solve(self.q, tg, self.q)
+            bad = self.check.badness(alt)
+            err = self.errors(alt)
+            within = self._within(err, a)
+            dist = float(np.sum((alt - self.q_prev) ** 2))
+            if bad <= 0.0 and within:
+                works.append((dist, alt, err - self.err0))
+                continue
+            bad_group = self.check.badness(alt, group)
+            if bad_group <= 0.0 and within:
+                fixes[group].append((dist, alt))
+            key = (bad_group, bad)
+            if best is None or key < best[0]:
+                best = (key, d)
+        return None if best is None else best[1]
 
 
 def _moved(cols: list[str], extra: np.ndarray) -> dict[str, float]:

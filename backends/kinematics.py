@@ -26,6 +26,7 @@ from typing import Iterable, Mapping, Sequence
 import numpy as np
 import placo
 
+from laban.backends.geometry import angle_deg, cross_norm
 from laban.backends.robots.description import SEGMENT_COLUMNS, Robot
 
 __all__ = ["Kinematics", "kinematics_for", "COLUMN_WEIGHTS", "POSTURE_WEIGHT", "UNREACHABLE_FOREARM_WEIGHT"]
@@ -36,6 +37,8 @@ COLUMN_WEIGHTS: Mapping[str, float] = {
 UNREACHABLE_FOREARM_WEIGHT = 0.002
 """Forearm weight when the (upper arm, forearm) pair is out of reach: the forearm still
 gets as close as it can, without dragging the upper arm off its symbol."""
+KEY_POSE_ITERATIONS = 8  # IK iterations of a key-pose solve (seeded near the answer: the table, the previous pose)
+KEY_POSE_TOL = 1e-5  # [rad] step below which a key-pose solve stops
 POSTURE_WEIGHT = 1e-5
 """Weak tie-breaker toward the previous key pose (the notes: >= 1e-3 visibly moves optima)."""
 HEAD_TILT_FREE_DEG = 10.0  # [deg] head roll off upright that costs nothing (Kinematics.head_cost)
@@ -315,7 +318,7 @@ class Kinematics:
             cur = self._current_axis(self.segments[col])
             tw = Rwl @ np.asarray(t, float)
             tw = tw / math.sqrt(float(tw @ tw))
-            if _cross_norm(cur, tw) < 1e-7 and float(np.dot(cur, tw)) > 0:
+            if cross_norm(cur, tw) < 1e-7 and float(np.dot(cur, tw)) > 0:
                 drop.append(col)
         return {c: t for c, t in targets.items() if c not in drop} if drop else targets
 
@@ -337,7 +340,7 @@ class Kinematics:
                 continue
             cur = self._current_axis(sm)
             tw = np.asarray(task.targetAxis_world)
-            if _cross_norm(cur, tw) < 1e-7:
+            if cross_norm(cur, tw) < 1e-7:
                 # exactly (anti)parallel: the task's Jacobian is singular (NaN, infeasible
                 # QP); nudge the target off the singularity (a lone segment already on its
                 # target was dropped by _drop_settled)
@@ -366,18 +369,11 @@ class Kinematics:
         for col, t in targets.items():
             v = self.segment_vector(col)
             t = np.asarray(t, float)
-            out[col] = math.degrees(math.atan2(_cross_norm(v, t), float(np.dot(v, t))))
+            out[col] = angle_deg(v, t)
         return out
 
 
 _PARKED_AXIS = np.array([0.267261, -0.534522, 0.801784])  # (1, -2, 3) / sqrt(14): off every axis and diagonal
-
-
-def _cross_norm(a: np.ndarray, b: np.ndarray) -> float:
-    """|a x b| for 3-vectors (np.cross costs ~20 us per call)."""
-    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
-    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
-    return math.sqrt((a1 * b2 - a2 * b1) ** 2 + (a2 * b0 - a0 * b2) ** 2 + (a0 * b1 - a1 * b0) ** 2)
 
 
 _CACHE: dict[tuple[int, int], tuple[Robot, Kinematics]] = {}

@@ -51,20 +51,21 @@ compiler's own model) is a shoulder joint; the others move the forearm.
 
 from __future__ import annotations
 
-import copy
 import math
 import threading
-from dataclasses import replace
+from dataclasses import dataclass, replace
+from typing import Any, Callable
 
 import numpy as np
 
+from laban.backends.contact import DEPTH_TOL, ContactModel, contact_model_for, excess, raise_baseline
 from laban.backends.motion import Move, evaluate, plan_timing
 from laban.backends.robots import Robot
 
-__all__ = ["PathChecker", "path_checker_for", "avoid_collisions", "MIN_MOVE_RAD", "DEPTH_TOL"]
+__all__ = ["PathChecker", "Excess", "path_checker_for", "avoid_collisions", "StagingReport", "MIN_MOVE_RAD",
+           "DEPTH_TOL"]
 
 MIN_MOVE_RAD = 0.25  # [rad] moves whose largest joint change is smaller are not checked (unless the torso turns)
-DEPTH_TOL = 0.004  # [m] penetration tolerated (verify tolerates 0.01: margin for tracking)
 SAMPLE_DT = 0.04  # [s] between checked configurations of a move, at most
 SAMPLE_RAD = 0.1  # [rad] of the move's largest joint change between them, at most
 MAX_SAMPLES = 40  # per move
@@ -90,44 +91,34 @@ STRATEGIES: tuple[tuple[str, tuple[tuple[str, float, float, str], ...]], ...] = 
 )
 M_PER_SHARE = 0.1  # [m] an arm needing 10 % of a joint's effort more than HOLD_SHARE weighs like 10 mm of contact
 MEMO_SIZE = 50_000  # remembered contact answers at most (a library gesture needs a few hundred to 2000)
+TORQUE_PROBES = 64  # quasi-random arm poses that decide whether the effort check is on for a robot
+TORQUE_PROBE_SEED = 0
 OVERSHOOT = 0.5  # "over": target + 0.5 x the shoulder change; "lift": start - 0.5 x (clipped to the limits)
 
 
+@dataclass(frozen=True)
+class Excess:
+    """What :meth:`PathChecker.excess` found: the largest penetration beyond the baseline
+    and DEPTH_TOL [m] (or effort excess, in metres through M_PER_SHARE; <= 0: free), the
+    row of the configurations where it is (-1: none), and what it was:
+    ``("contact", link pair)`` or ``("effort", joint, gravity share of its effort)``."""
+
+    depth: float
+    row: int
+    kind: tuple | None = None
+
+
 class PathChecker:
-    """Collision queries on the verifier's MuJoCo model, in the compiler's joint order."""
+    """Collision and effort queries along a move, in the compiler's joint order: the
+    robot's :class:`~laban.backends.contact.ContactModel` (the verifier's shapes) plus
+    the static gravity torque of the arms (dynamics.py)."""
 
-    def __init__(self, robot: Robot, kin):
-        from laban.backends.verify.render import select_gl
-
-        select_gl()  # MUJOCO_GL is fixed when mujoco is imported: keep offscreen rendering possible later
-        import mujoco
-
-        from laban.backends.verify.model import sim_model_for
-
-        self._mj = mujoco
+    def __init__(self, robot: Robot, kin, contact: ContactModel):
+        self.contact = contact
+        self.body_groups = contact.body_groups
+        self.rest_depth = contact.rest_depth
+        self.active = contact.active
         self._memo: dict[bytes, tuple] = {}  # configuration -> contacts (see contacts())
-        sm = sim_model_for(robot)
-        m = copy.copy(sm.model)  # our own copy: contacts enabled, the verifier's left as is
-        m.opt.disableflags = int(m.opt.disableflags) & ~int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
-        self.m, self.d = m, mujoco.MjData(m)
-        self.qpos_adr = np.asarray(sm.qpos_adr)
-        self.kin_idx = np.array([kin.index[j] for j in sm.joints])
-        self.geom_body = list(sm.geom_body)
-        self.rest_depth = dict(sm.rest_depth)
-        self.active = m.ngeom > 1
-        # bodies moved by each group's joints
-        jname = {m.jnt_bodyid[j]: m.joint(j).name for j in range(m.njnt)}
-        self.body_groups: dict[str, set[str]] = {}
-        gj = {g: set(js) for g, js in robot.groups.items()}
-        for b in range(m.nbody):
-            name = m.body(b).name
-            anc, k = set(), b
-            while k > 0:
-                for j in range(m.body_jntnum[k]):
-                    anc.add(m.joint(m.body_jntadr[k] + j).name)
-                k = m.body_parentid[k]
-            self.body_groups[name] = {g for g, js in gj.items() if js & anc}
-        del jname
         self.split = _split_arm_joints(robot, kin)
         self.rest = kin.rest.copy()
         self.lower, self.upper = np.asarray(kin.lower, float).copy(), np.asarray(kin.upper, float).copy()
@@ -138,7 +129,8 @@ class PathChecker:
         """Gravity torque as a second obstacle: a configuration whose gravity takes more
         than HOLD_SHARE of a joint's effort counts as an excess of (share - HOLD_SHARE) x
         M_PER_SHARE metres. Only on robots where some arm configuration needs that
-        (measured at construction on quasi-random arm poses): elsewhere it costs nothing."""
+        (measured at construction on TORQUE_PROBES quasi-random arm poses): elsewhere it
+        costs nothing."""
         from laban.backends.dynamics import HOLD_SHARE, dynamics_for
 
         self.dyn = dynamics_for(robot, kin.joint_names)
@@ -148,13 +140,12 @@ class PathChecker:
         names = kin.joint_names
         self.t_group = [joint_group.get(names[i]) for i in self.t_idx]
         self.joint_names = list(names)
-        self.worst_kind = None
         self.torque_active = False
         if not len(self.t_idx):
             return
-        rng = np.random.default_rng(0)
+        rng = np.random.default_rng(TORQUE_PROBE_SEED)
         arm_idx = [kin.index[j] for g in ("right_arm", "left_arm") for j in robot.groups.get(g, ())]
-        for _ in range(64):
+        for _ in range(TORQUE_PROBES):
             q = self.rest.copy()
             q[arm_idx] = rng.uniform(self.lower[arm_idx], self.upper[arm_idx])
             if np.max(self.shares(q)) > HOLD_SHARE:
@@ -168,8 +159,7 @@ class PathChecker:
     def add_baseline(self, base: dict, q_kin: np.ndarray) -> dict:
         """``base`` raised to what ``q_kin`` already has: its contacts' depths and (torque
         checked) its joints' gravity shares under the key ("torque", joint)."""
-        for pair, dc in self.contacts(q_kin):
-            base[pair] = max(base.get(pair, 0.0), dc)
+        raise_baseline(base, self.contacts(q_kin))
         if self.torque_active:
             for k, sh in enumerate(self.shares(q_kin)):
                 key = ("torque", int(self.t_idx[k]))
@@ -200,20 +190,7 @@ class PathChecker:
         self.dyn.forget()
 
     def _contacts(self, q_kin: np.ndarray) -> list[tuple[tuple[str, str], float]]:
-        mj, m, d = self._mj, self.m, self.d
-        d.qpos[self.qpos_adr] = q_kin[self.kin_idx]
-        mj.mj_kinematics(m, d)
-        mj.mj_collision(m, d)
-        n = d.ncon
-        if not n:
-            return []
-        depth = -d.contact.dist[:n]
-        geoms = d.contact.geom[:n]
-        out = []
-        for c in np.nonzero(depth > 0)[0]:
-            b1, b2 = self.geom_body[geoms[c, 0]], self.geom_body[geoms[c, 1]]
-            out.append(((b1, b2) if b1 <= b2 else (b2, b1), float(depth[c])))
-        return out
+        return self.contact.contacts(q_kin)
 
     def base(self, q_start: np.ndarray) -> dict:
         """Penetration present at rest or at the gesture's start: only deeper counts (as in
@@ -221,36 +198,37 @@ class PathChecker:
         return self.add_baseline(dict(self.rest_depth), q_start)
 
     def excess(self, Q: np.ndarray, base: dict, group: str | None = None, stop: float = np.inf,
-               first: int | None = None) -> tuple[float, int]:
+               first: int | None = None) -> Excess:
         """Largest penetration beyond ``base`` + DEPTH_TOL over the configurations ``Q``,
-        counting only contacts that involve a body moved by ``group`` (None: any), and the
-        row where it is. Stops early once it reaches ``stop``; row ``first`` is checked first.
-        ``worst_kind`` tells what the worst was: ("contact", link pair) or ("effort", joint,
-        gravity share of its effort)."""
-        self.worst_kind = None
-        worst, at = 0.0, -1
+        counting only contacts that involve a body moved by ``group`` (None: any), where
+        it is and what it was (:class:`Excess`). Stops early once it reaches ``stop``; row
+        ``first`` is checked first."""
+        worst = Excess(0.0, -1)
         order = range(len(Q)) if first is None else [first, *(k for k in range(len(Q)) if k != first)]
         for k in order:
-            for pair, dc in self.contacts(Q[k]):
-                e = dc - DEPTH_TOL - base.get(pair, 0.0)
-                if e <= worst:
-                    continue
-                if group is not None and group not in self.body_groups.get(pair[0], ()) \
-                        and group not in self.body_groups.get(pair[1], ()):
-                    continue
-                worst, at = e, k
-                self.worst_kind = ("contact", pair)
+            worst = self._worst_contact(Q[k], k, base, group, worst)
             if self.torque_active:
-                for j, sh in enumerate(self.shares(Q[k])):
-                    if group is not None and self.t_group[j] != group:
-                        continue
-                    e = (sh - max(self.hold_share, base.get(("torque", int(self.t_idx[j])), 0.0))) * M_PER_SHARE
-                    if e > worst:
-                        worst, at = e, k
-                        self.worst_kind = ("effort", self.joint_names[int(self.t_idx[j])], float(sh))
-            if worst >= stop:
+                worst = self._worst_effort(Q[k], k, base, group, worst)
+            if worst.depth >= stop:
                 break
-        return worst, at
+        return worst
+
+    def _worst_contact(self, q: np.ndarray, k: int, base: dict, group: str | None, worst: Excess) -> Excess:
+        for pair, dc in self.contacts(q):
+            e = excess(dc, pair, base, DEPTH_TOL)
+            if e <= worst.depth or not self.contact.moves_with(pair, group):
+                continue
+            worst = Excess(e, k, ("contact", pair))
+        return worst
+
+    def _worst_effort(self, q: np.ndarray, k: int, base: dict, group: str | None, worst: Excess) -> Excess:
+        for j, sh in enumerate(self.shares(q)):
+            if group is not None and self.t_group[j] != group:
+                continue
+            e = (sh - max(self.hold_share, base.get(("torque", int(self.t_idx[j])), 0.0))) * M_PER_SHARE
+            if e > worst.depth:
+                worst = Excess(e, k, ("effort", self.joint_names[int(self.t_idx[j])], float(sh)))
+        return worst
 
 
 def _split_arm_joints(robot: Robot, kin) -> dict[str, tuple[np.ndarray, np.ndarray]]:
@@ -319,21 +297,27 @@ _LOCK = threading.Lock()
 
 
 def path_checker_for(robot: Robot, kin) -> "PathChecker | None":
-    """Cached per robot and thread (MjData is scratch space); None when the model has no shapes."""
+    """Cached per robot and thread (MjData is scratch space); None when the model has no
+    shapes or no arm whose upper arm and forearm joints can be told apart. Raises
+    ROB-E013 when MuJoCo rejects the model."""
     key = (id(robot), threading.get_ident())
     hit = _CACHE.get(key)
     if hit is None or hit[0] is not robot:
         # A model MuJoCo rejects is a located error (ROB-E013, exit 2), not a silently
         # skipped path check.
-        with _LOCK:  # building the shared MuJoCo model is not re-entrant
-            pc = PathChecker(robot, kin)
+        contact = contact_model_for(robot, kin.joint_names)
+        with _LOCK:
+            pc = PathChecker(robot, kin, contact)
         hit = (robot, pc if pc is not None and pc.active and pc.split else None)
         _CACHE[key] = hit
     return hit[1]
 
 
-def _staged(m: Move, name: str, stages, split, rest: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-            side: dict | None = None) -> list[Move]:
+def staged_variant(m: Move, name: str, stages, split, rest: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+                   side: dict | None = None) -> list[Move]:
+    """``m`` as the staged variant ``stages`` of STRATEGIES (``split``: the arm's
+    (shoulder, forearm) joint positions in the group; ``side``: the side poses per
+    group). Empty when the variant needs a side pose the table does not have."""
     side = side or {}
     S, E = split
     parts = {"S": S, "E": E, "E0": E[:1], "E1": E[1:], "A": np.sort(np.concatenate([S, E]))}
@@ -369,11 +353,11 @@ def _window(moves: list[Move]) -> tuple[float, float]:
     return min(x.w0 for x in moves), max(x.w1 for x in moves)
 
 
-def _times(w0: float, w1: float, n: int) -> np.ndarray:
+def sample_times(w0: float, w1: float, n: int) -> np.ndarray:
     return w0 + (w1 - w0) * (np.arange(1, n + 1) / (n + 1))
 
 
-def _n_samples(m: Move) -> int:
+def n_samples(m: Move) -> int:
     """Configurations checked on a move: one per SAMPLE_RAD of its largest joint change
     and per SAMPLE_DT, within [4, MAX_SAMPLES]."""
     dq = float(np.max(np.abs(m.q1 - m.q0), initial=0.0))
@@ -407,81 +391,139 @@ def _replan(moves: list[Move], end: float, vmax: np.ndarray, amax: np.ndarray):
     return warp, new_end
 
 
-def _arms_aside(robot: Robot, kin, pc: PathChecker, m: Move, moves: list[Move], q_start: np.ndarray, end: float,
-                vmax: np.ndarray, amax: np.ndarray, mbase: dict, n: int, warp):
+@dataclass(frozen=True)
+class Staging:
+    """What every staging step of one compile needs: the robot, its models, the start
+    configuration, the score's end [s of score time] and the retimer's limits."""
+
+    robot: Robot
+    kin: Any
+    pc: PathChecker
+    q_start: np.ndarray
+    end: float
+    vmax: np.ndarray
+    amax: Any
+
+    def replan(self, moves: list[Move]) -> tuple[Callable[[float], float], float]:
+        """Retime ``moves`` (their ``w0``/``w1`` change): (warp, new end)."""
+        return _replan(moves, self.end, self.vmax, self.amax)
+
+    def rows(self, moves: list[Move], w0: float, w1: float, n: int) -> np.ndarray:
+        """The ``n`` checked configurations of the timeline ``moves`` inside (w0, w1)."""
+        return evaluate(moves, self.q_start, sample_times(w0, w1, n))[0]
+
+    def group_idx(self, g: str) -> np.ndarray:
+        return np.array([self.kin.index[j] for j in self.robot.groups[g]])
+
+
+@dataclass
+class Timeline:
+    """The moves as they stand, with the warp and the end [s] of their last retiming."""
+
+    moves: list[Move]
+    warp: Callable[[float], float]
+    end: float
+
+
+@dataclass
+class Staged:
+    """One move's staging: the timeline with it, the strategy, the excess left [m] (<= 0:
+    free) and the moves put in (the stages replacing an arm move; the arms-aside moves
+    beside a torso move)."""
+
+    timeline: Timeline
+    strategy: str
+    excess: float
+    added: list[Move]
+
+
+@dataclass
+class StagingReport:
+    """Per colliding move: the original move, the strategy (None when no variant helped),
+    the residual excess [m] (<= 0: free), its warped duration before and after [s], what
+    made it stage and what is left (:attr:`Excess.kind`; None when free)."""
+
+    move: Move
+    strategy: str | None
+    excess: float
+    before: float
+    after: float
+    why: tuple | None = None
+    left: tuple | None = None
+
+
+def _aside_moves(st: Staging, m: Move, moves: list[Move], g: str) -> list[Move]:
+    """Arm ``g``'s upper arm out to the side over the first half of ``m`` and back."""
+    tm = m.t0 + 0.5 * (m.t1 - m.t0)
+    idx = st.group_idx(g)
+    S = st.pc.split[g][0]
+    q_hold, _ = evaluate(moves, st.q_start, np.array([m.w0]))
+    q_hold = q_hold[0][idx[S]]
+    q_side = min(st.pc.side[g], key=lambda c: float(np.sum((c - q_hold) ** 2)))
+    q_side = np.clip(q_side, st.pc.lower[idx[S]], st.pc.upper[idx[S]])
+    return [Move(g, idx[S], m.t0, tm, q_hold.copy(), q_side.copy(), m.cause, staged="arm aside"),
+            Move(g, idx[S], tm, m.t1, q_side.copy(), q_hold.copy(), m.cause, staged="arm aside")]
+
+
+def _arms_aside(st: Staging, m: Move, tl: Timeline, mbase: dict, n: int) -> Staged | None:
     """A torso (or head) move that sweeps an arm through the body: the arms that hold
     during it move their upper arm out to the side (the seed table's `left low` /
     `right low` shoulder solution) over its first half and back over its second half.
-    One arm at a time, then both; returns (moves, warp, new_end, strategy, excess, added
-    moves) for the first free variant, else None."""
-    holding = []
-    for g in pc.split:
-        if g not in pc.side or any(x.group == g and x.t0 < m.t1 - 1e-9 and x.t1 > m.t0 + 1e-9 for x in moves):
-            continue
-        holding.append(g)
+    One arm at a time, then both; then a searched via point (:func:`_arms_via`)."""
+    holding = [g for g in st.pc.split if g in st.pc.side
+               and not any(x.group == g and x.t0 < m.t1 - 1e-9 and x.t1 > m.t0 + 1e-9 for x in tl.moves)]
     if not holding:
         return None
     tries = [[g] for g in holding] + ([holding] if len(holding) > 1 else [])
-    T = m.t1 - m.t0
-    tm = m.t0 + 0.5 * T
     for gs in tries:
-        sub = []
-        for g in gs:
-            idx = np.array([kin.index[j] for j in robot.groups[g]])
-            S = pc.split[g][0]
-            q_hold, _ = evaluate(moves, q_start, np.array([m.w0]))
-            q_hold = q_hold[0][idx[S]]
-            q_side = min(pc.side[g], key=lambda c: float(np.sum((c - q_hold) ** 2)))
-            q_side = np.clip(q_side, pc.lower[idx[S]], pc.upper[idx[S]])
-            sub.append(Move(g, idx[S], m.t0, tm, q_hold.copy(), q_side.copy(), m.cause, staged="arm aside"))
-            sub.append(Move(g, idx[S], tm, m.t1, q_side.copy(), q_hold.copy(), m.cause, staged="arm aside"))
-        trial = moves + sub
-        t_warp, t_end = _replan(trial, end, vmax, amax)
-        Q, _ = evaluate(trial, q_start, _times(t_warp(m.t0), t_warp(m.t1), n))
-        e, _ = pc.excess(Q, mbase, None)
+        sub = [x for g in gs for x in _aside_moves(st, m, tl.moves, g)]
+        trial = tl.moves + sub
+        t_warp, t_end = st.replan(trial)
+        e = st.pc.excess(st.rows(trial, t_warp(m.t0), t_warp(m.t1), n), mbase, None).depth
         if e <= 0:
-            return trial, t_warp, t_end, "arms aside" if len(gs) > 1 else f"{gs[0]} aside", e, sub
-    warp, _ = _replan(moves, end, vmax, amax)  # restore the current times
-    # Last resort: a searched via point for each holding arm in turn (_via_search), the
-    # arm leaving its held pose and coming back to it across the turn.
-    trial, sub = list(moves), []
+            return Staged(Timeline(trial, t_warp, t_end), "arms aside" if len(gs) > 1 else f"{gs[0]} aside", e, sub)
+    return _arms_via(st, m, tl, mbase, n, holding)
+
+
+def _arms_via(st: Staging, m: Move, tl: Timeline, mbase: dict, n: int, holding: list[str]) -> Staged | None:
+    """The last resort for a torso move: a searched via point (:func:`via_search`) for
+    each holding arm in turn, the arm leaving its held pose and coming back to it."""
+    warp, _ = st.replan(tl.moves)  # restore the current times
+    trial, sub = list(tl.moves), []
     for g in holding:
-        idx = np.array([kin.index[j] for j in robot.groups[g]])
-        q_hold = evaluate(moves, q_start, np.array([m.w0]))[0][0][idx]
+        idx = st.group_idx(g)
+        q_hold = evaluate(tl.moves, st.q_start, np.array([m.w0]))[0][0][idx]
         hold = Move(g, idx, m.t0, m.t1, q_hold.copy(), q_hold.copy(), m.cause)
         hold.w0, hold.w1 = m.w0, m.w1
-        found = _via_search(hold, trial, pc, q_start, warp, mbase, n)
+        found = via_search(hold, trial, st.pc, st.q_start, warp, mbase, n)
         if found is None:
             continue
-        Q, _ = evaluate(trial, q_start, _times(m.w0, m.w1, n))
-        e_now, _ = pc.excess(Q, mbase, g)
+        e_now = st.pc.excess(st.rows(trial, m.w0, m.w1, n), mbase, g).depth
         if found[0] < e_now - 1e-4:
             trial += found[1]
             sub += found[1]
     if sub:
-        t_warp, t_end = _replan(trial, end, vmax, amax)
-        Q, _ = evaluate(trial, q_start, _times(t_warp(m.t0), t_warp(m.t1), n))
-        e, _ = pc.excess(Q, mbase, None)
+        t_warp, t_end = st.replan(trial)
+        e = st.pc.excess(st.rows(trial, t_warp(m.t0), t_warp(m.t1), n), mbase, None).depth
         if e <= 0:
-            return trial, t_warp, t_end, "via point", e, sub
-        _replan(moves, end, vmax, amax)
+            return Staged(Timeline(trial, t_warp, t_end), "via point", e, sub)
+        st.replan(tl.moves)
     return None
 
 
-def _move_excess(pc: PathChecker, m: Move, moves: list[Move], q_start: np.ndarray, base: dict,
-                 subs: list[Move] | None = None) -> tuple[float, int, dict]:
+def _move_excess(st: Staging, m: Move, moves: list[Move], base: dict,
+                 subs: list[Move] | None = None) -> tuple[Excess, dict]:
     """Excess penetration [m] on the current timeline over ``m``'s warped span (or the
     span of the stages ``subs`` standing for it), counting contacts of ``m``'s group (any,
     for a torso move), beyond what the span's two end poses already have (a key pose that
-    collides, ROB-W005, is the key pose's); the row where it is and that baseline."""
+    collides, ROB-W005, is the key pose's); and that baseline."""
     w0, w1 = _window(subs) if subs else (m.w0, m.w1)
-    n = _n_samples(m)
-    Q, _ = evaluate(moves, q_start, np.concatenate([[w0], _times(w0, w1, n), [w1]]))
+    n = n_samples(m)
+    Q, _ = evaluate(moves, st.q_start, np.concatenate([[w0], sample_times(w0, w1, n), [w1]]))
     mbase = dict(base)
     for q in (Q[0], Q[-1]):
-        pc.add_baseline(mbase, q)
-    e, k = pc.excess(Q[1:-1], mbase, m.group if m.group in pc.split else None)
-    return e, k, mbase
+        st.pc.add_baseline(mbase, q)
+    return st.pc.excess(Q[1:-1], mbase, m.group if m.group in st.pc.split else None), mbase
 
 
 class _Overlay:
@@ -516,10 +558,36 @@ class _Overlay:
 VIA_ROUNDS = 4  # cross-entropy rounds of the via-point search
 VIA_SAMPLES = 16  # candidate via points per round
 VIA_ELITE = 4
+VIA_SEED_PRIME = 7919  # the search's seed: joints x this prime + the move's duration in ms
+VIA_SIGMA_RANGE = 0.25  # the first spread: this share of each joint's range ...
+VIA_SIGMA_MAX = 0.8  # [rad] ... at most
+VIA_SIGMA_MIN = 0.02  # [rad] the spread never narrows below this
 
 
-def _via_search(m: Move, others: list[Move], pc: PathChecker, q_start: np.ndarray, warp, mbase: dict,
-                n: int) -> tuple[float, list[Move]] | None:
+def _via_starts(m: Move, pc: PathChecker, mid: np.ndarray) -> list[np.ndarray]:
+    """The first via-point candidates: the midpoint, the side pose, the clear poses."""
+    lo, hi = pc.lower[m.idx], pc.upper[m.idx]
+    S = pc.split[m.group][0]
+    starts = [mid]
+    for c in pc.side.get(m.group, ()):
+        v = mid.copy()
+        v[S] = c
+        starts.append(v)
+    return starts + [np.clip(c, lo, hi) for c in pc.vias.get(m.group, ())]
+
+
+def via_stages(m: Move, v: np.ndarray, warp) -> list[Move]:
+    """``m`` through the via point ``v`` at the middle of its span (warped with ``warp``)."""
+    tm = m.t0 + 0.5 * (m.t1 - m.t0)
+    sub = [Move(m.group, m.idx, m.t0, tm, m.q0.copy(), v.copy(), m.cause, staged="via point"),
+           Move(m.group, m.idx, tm, m.t1, v.copy(), m.q1.copy(), m.cause, staged="via point")]
+    for x in sub:
+        x.w0, x.w1 = warp(x.t0), warp(x.t1)
+    return sub
+
+
+def via_search(m: Move, others: list[Move], pc: PathChecker, q_start: np.ndarray, warp, mbase: dict,
+               n: int) -> tuple[float, list[Move]] | None:
     """The last resort for an arm move no fixed staging frees: a via point for all of the
     arm's joints, found by a small cross-entropy search (seeded, so compiles repeat
     exactly). The arm goes to the via point over the first half of the span and on to its
@@ -527,30 +595,15 @@ def _via_search(m: Move, others: list[Move], pc: PathChecker, q_start: np.ndarra
     candidates are the midpoint, the side pose (`left low` / `right low`) and the seed
     table's poses that hold the hand clear of the body (_table_poses); then the search
     spreads around the best with a quarter of each joint's range; each round keeps the
-    least colliding few (then the nearest to the straight move among the free ones). Returns (excess, stages) of the
-    best candidate, or None."""
+    least colliding few (then the nearest to the straight move among the free ones).
+    Returns (excess, stages) of the best candidate, or None."""
     lo, hi = pc.lower[m.idx], pc.upper[m.idx]
     mid = 0.5 * (m.q0 + m.q1)
-    S = pc.split[m.group][0]
-    starts = [mid]
-    for c in pc.side.get(m.group, ()):
-        v = mid.copy()
-        v[S] = c
-        starts.append(v)
-    starts += [np.clip(c, lo, hi) for c in pc.vias.get(m.group, ())]
-    rng = np.random.default_rng(len(m.idx) * 7919 + int(round(1000 * (m.t1 - m.t0))))
+    starts = _via_starts(m, pc, mid)
+    rng = np.random.default_rng(len(m.idx) * VIA_SEED_PRIME + int(round(1000 * (m.t1 - m.t0))))
     mean = starts[0]
-    sigma = np.minimum(0.25 * (hi - lo), 0.8)
-    tm = m.t0 + 0.5 * (m.t1 - m.t0)
-
-    def stages(v: np.ndarray) -> list[Move]:
-        sub = [Move(m.group, m.idx, m.t0, tm, m.q0.copy(), v.copy(), m.cause, staged="via point"),
-               Move(m.group, m.idx, tm, m.t1, v.copy(), m.q1.copy(), m.cause, staged="via point")]
-        for x in sub:
-            x.w0, x.w1 = warp(x.t0), warp(x.t1)
-        return sub
-
-    rows = _times(m.w0, m.w1, n)
+    sigma = np.minimum(VIA_SIGMA_RANGE * (hi - lo), VIA_SIGMA_MAX)
+    rows = sample_times(m.w0, m.w1, n)
     overlay = _Overlay(others, m.group, q_start, rows)
     best: tuple[float, float, np.ndarray] | None = None  # (excess, detour, via)
     for rnd in range(VIA_ROUNDS):
@@ -558,102 +611,208 @@ def _via_search(m: Move, others: list[Move], pc: PathChecker, q_start: np.ndarra
         cands += [np.clip(mean + sigma * rng.standard_normal(len(m.idx)), lo, hi) for _ in range(VIA_SAMPLES)]
         scored = []
         for v in cands:
-            Q = overlay(stages(v))
-            e, _ = pc.excess(Q, mbase, m.group, stop=best[0] if best and best[0] > 0 else np.inf)
-            detour = float(np.linalg.norm(v - mid))
-            scored.append((e, detour, v))
+            Q = overlay(via_stages(m, v, warp))
+            e = pc.excess(Q, mbase, m.group, stop=best[0] if best and best[0] > 0 else np.inf).depth
+            scored.append((e, float(np.linalg.norm(v - mid)), v))
         scored.sort(key=lambda x: (max(x[0], 0.0), x[1]))
         if best is None or (max(scored[0][0], 0.0), scored[0][1]) < (max(best[0], 0.0), best[1]):
             best = scored[0]
         elite = np.array([x[2] for x in scored[:VIA_ELITE]])
         mean = elite.mean(axis=0)
-        sigma = np.maximum(elite.std(axis=0), 0.02)
+        sigma = np.maximum(elite.std(axis=0), VIA_SIGMA_MIN)
         if best[0] <= 0 and rnd >= 1:
             break
     if best is None:
         return None
-    return best[0], stages(best[2])
+    return best[0], via_stages(m, best[2], warp)
 
 
-def _stage_move(robot: Robot, kin, pc: PathChecker, m: Move, moves: list[Move], q_start: np.ndarray, end: float,
-                vmax: np.ndarray, amax: np.ndarray, warp, new_end: float, mbase: dict, e0: float, k0: int):
-    """Staged variants of one colliding move ``m`` (an item of ``moves``). Returns
-    (moves, warp, new_end, report entry, added) where the entry is (m, strategy or None,
-    residual excess, duration before, after) and ``added`` the moves put in: the stages
-    that replace an arm move, the arms-aside moves beside a torso move; None if nothing."""
-    n = _n_samples(m)
-    before = m.w1 - m.w0
-    if m.group not in pc.split:
-        staged = _arms_aside(robot, kin, pc, m, moves, q_start, end, vmax, amax, mbase, n, warp)
-        if staged is not None:
-            moves, warp, new_end, name, e, added = staged
-            return moves, warp, new_end, (m, name, e, before, m.w1 - m.w0), added
-        return moves, warp, new_end, (m, None, e0, before, before), None
-    others = [x for x in moves if x is not m]
+@dataclass
+class _Trial:
+    """A staged variant retimed: its stages, the whole timeline with them, its excess."""
 
-    def retimed(sub: list[Move]):
+    name: str
+    sub: list[Move]
+    timeline: Timeline
+    excess: float
+
+
+class _MoveStager:
+    """The staged variants of one colliding arm move ``m`` (an item of ``tl.moves``)."""
+
+    def __init__(self, st: Staging, m: Move, tl: Timeline, mbase: dict):
+        self.st, self.m, self.tl, self.mbase = st, m, tl, mbase
+        self.n = n_samples(m)
+        self.others = [x for x in tl.moves if x is not m]
+
+    def retimed(self, name: str, sub: list[Move]) -> _Trial:
         """The timeline with ``sub`` in place of ``m``, retimed; excess over the stages' span."""
-        trial = others + sub
-        t_warp, t_end = _replan(trial, end, vmax, amax)
-        Q, _ = evaluate(trial, q_start, _times(*_window(sub), n))
-        return pc.excess(Q, mbase, m.group)[0], trial, t_warp, t_end
+        trial = self.others + sub
+        t_warp, t_end = self.st.replan(trial)
+        e = self.st.pc.excess(self.st.rows(trial, *_window(sub), self.n), self.mbase, self.m.group).depth
+        return _Trial(name, sub, Timeline(trial, t_warp, t_end), e)
 
-    best = None  # (excess, name, stages)
-    accepted = None
-    n_free = 0
-    overlay = _Overlay(others, m.group, q_start, _times(m.w0, m.w1, n))
-    for name, stages in STRATEGIES:
-        sub = _staged(m, name, stages, pc.split[m.group], pc.rest, pc.lower, pc.upper, pc.side)
-        if not sub:
-            continue
-        # screen the variant on the current timeline (the stages inside the move's
-        # warped span); only a variant that passes is retimed and checked again
-        for x in sub:
-            x.w0, x.w1 = warp(x.t0), warp(x.t1)
-        Q = overlay(sub) if overlay.rows.tolist() == _times(m.w0, m.w1, n).tolist() else \
-            evaluate(others + sub, q_start, _times(m.w0, m.w1, n))[0]  # the same rows as the check
-        e, _ = pc.excess(Q, mbase, m.group, stop=best[0] if best else np.inf, first=k0)
-        if e <= 0:
-            e, trial, t_warp, t_end = retimed(sub)
+    def restore(self) -> None:
+        self.tl.warp, self.tl.end = self.st.replan(self.tl.moves)
+
+    def variant(self, name: str, stages) -> list[Move]:
+        pc = self.st.pc
+        return staged_variant(self.m, name, stages, pc.split[self.m.group], pc.rest, pc.lower, pc.upper, pc.side)
+
+    def fixed(self, k0: int) -> tuple[_Trial | None, tuple | None]:
+        """The STRATEGIES in turn: (the free variant that lengthens the gesture least of
+        the first FREE_VARIANTS free ones, or None; the least deep (excess, name, stages))."""
+        m, pc = self.m, self.st.pc
+        best = None  # (excess, name, stages)
+        accepted: _Trial | None = None
+        n_free = 0
+        overlay = _Overlay(self.others, m.group, self.st.q_start, sample_times(m.w0, m.w1, self.n))
+        for name, stages in STRATEGIES:
+            sub = self.variant(name, stages)
+            if not sub:
+                continue
+            # screen the variant on the current timeline (the stages inside the move's
+            # warped span); only a variant that passes is retimed and checked again
+            for x in sub:
+                x.w0, x.w1 = self.tl.warp(x.t0), self.tl.warp(x.t1)
+            rows = sample_times(m.w0, m.w1, self.n)  # the same rows as the check
+            Q = overlay(sub) if overlay.rows.tolist() == rows.tolist() else \
+                evaluate(self.others + sub, self.st.q_start, rows)[0]
+            e = pc.excess(Q, self.mbase, m.group, stop=best[0] if best else np.inf, first=k0).depth
             if e <= 0:
-                if accepted is None or t_end < accepted[4] - 1e-9:
-                    accepted = (name, sub, trial, t_warp, t_end)
-                n_free += 1
-                if t_end <= new_end + 1e-9 or n_free >= FREE_VARIANTS:
-                    break
-            warp, new_end = _replan(moves, end, vmax, amax)  # restore the current times
-            continue
-        if best is None or e < best[0]:
-            best = (e, name, stages)
-    if accepted is None:  # no fixed staging is free: search a via point; keep it if free or the least deep
-        via = _via_search(m, others, pc, q_start, warp, mbase, n)
-        if via is not None and (via[0] <= 0 or best is None or via[0] < best[0]):
-            sub = via[1]
-            e, trial, t_warp, t_end = retimed(sub)
-            if e <= 0 or best is None or e < best[0]:
-                accepted = ("via point", sub, trial, t_warp, t_end)
-            else:
-                warp, new_end = _replan(moves, end, vmax, amax)
-    if accepted is None and best is not None and best[0] < e0 - 1e-4:
-        e, name, stages = best
-        sub = _staged(m, name, stages, pc.split[m.group], pc.rest, pc.lower, pc.upper, pc.side)
-        _, trial, t_warp, t_end = retimed(sub)
-        accepted = (name, sub, trial, t_warp, t_end)
-    if accepted is None:
-        return moves, warp, new_end, (m, None, e0, before, before), None
-    name, sub, moves, warp, new_end = accepted
-    warp, new_end = _replan(moves, end, vmax, amax)  # the trials after it moved the times
-    w0, w1 = _window(sub)
-    Q, _ = evaluate(moves, q_start, _times(w0, w1, n))
-    e, _ = pc.excess(Q, mbase, m.group)  # after retiming
-    return moves, warp, new_end, (m, name, e, before, w1 - w0), sub
+                trial = self.retimed(name, sub)
+                if trial.excess <= 0:
+                    if accepted is None or trial.timeline.end < accepted.timeline.end - 1e-9:
+                        accepted = trial
+                    n_free += 1
+                    if trial.timeline.end <= self.tl.end + 1e-9 or n_free >= FREE_VARIANTS:
+                        break
+                self.restore()  # restore the current times
+                continue
+            if best is None or e < best[0]:
+                best = (e, name, stages)
+        return accepted, best
+
+    def stage(self, e0: float, k0: int) -> tuple[Timeline, StagingReport, list[Move] | None]:
+        """Returns (timeline, report entry, the stages put in or None)."""
+        m = self.m
+        before = m.w1 - m.w0
+        accepted, best = self.fixed(k0)
+        if accepted is None:  # no fixed staging is free: search a via point; keep it if free or the least deep
+            via = via_search(m, self.others, self.st.pc, self.st.q_start, self.tl.warp, self.mbase, self.n)
+            if via is not None and (via[0] <= 0 or best is None or via[0] < best[0]):
+                trial = self.retimed("via point", via[1])
+                if trial.excess <= 0 or best is None or trial.excess < best[0]:
+                    accepted = trial
+                else:
+                    self.restore()
+        if accepted is None and best is not None and best[0] < e0 - 1e-4:
+            accepted = self.retimed(best[1], self.variant(best[1], best[2]))
+        if accepted is None:
+            return self.tl, StagingReport(m, None, e0, before, before), None
+        tl = accepted.timeline
+        tl.warp, tl.end = self.st.replan(tl.moves)  # the trials after it moved the times
+        w0, w1 = _window(accepted.sub)
+        e = self.st.pc.excess(self.st.rows(tl.moves, w0, w1, self.n), self.mbase, m.group).depth  # after retiming
+        return tl, StagingReport(m, accepted.name, e, before, w1 - w0), accepted.sub
+
+
+def _stage_move(st: Staging, m: Move, tl: Timeline, mbase: dict, e0: float,
+                k0: int) -> tuple[Timeline, StagingReport, list[Move] | None]:
+    """Staged variants of one colliding move ``m`` (an item of ``tl.moves``): the
+    timeline kept, the report entry and the moves put in (None if nothing)."""
+    if m.group in st.pc.split:
+        return _MoveStager(st, m, tl, mbase).stage(e0, k0)
+    before = m.w1 - m.w0
+    staged = _arms_aside(st, m, tl, mbase, n_samples(m))
+    if staged is not None:
+        return staged.timeline, StagingReport(m, staged.strategy, staged.excess, before, m.w1 - m.w0), staged.added
+    return tl, StagingReport(m, None, e0, before, before), None
 
 
 SETTLE_ROUNDS = 3  # re-checks of every staged move on the final timeline
 
 
+def _checked(pc: PathChecker, originals: list[Move]) -> list[Move]:
+    """The moves the path check looks at: arm moves that change the arm noticeably (or
+    any arm move while the torso turns under it) and torso turns."""
+
+    def small(x: Move) -> bool:
+        return float(np.max(np.abs(x.q1 - x.q0), initial=0.0)) < MIN_MOVE_RAD
+
+    turns = [(x.t0, x.t1) for x in originals if x.group == "torso" and not small(x)]
+    out = []
+    for m in originals:
+        if (m.group not in pc.split and m.group != "torso") or m.t1 - m.t0 <= 1e-9:
+            continue  # torso turns: holding arms moved aside (_arms_aside)
+        if small(m) and not any(a < m.t1 - 1e-9 and b > m.t0 + 1e-9 for a, b in turns):
+            continue  # a small arm move is checked only while the torso turns under it
+        out.append(m)
+    return out
+
+
+class _Settler:
+    """The sweeps of :func:`avoid_collisions`: per original move, its report entry, what
+    made it stage and the moves staging put in for it (by ``id`` of the original move)."""
+
+    def __init__(self, st: Staging, tl: Timeline):
+        self.st, self.tl = st, tl
+        self.base: dict | None = None
+        self.report: dict[int, StagingReport] = {}
+        self.first_kind: dict[int, tuple | None] = {}
+        self.added: dict[int, list[Move]] = {}
+
+    def sweep(self, checked: list[Move]) -> bool:
+        """One pass over the checked moves; True if any was (re-)staged."""
+        changed = False
+        for m in checked:
+            if id(m) in self.report and self.report[id(m)].excess > 0:
+                continue  # no free variant was found for it: nothing new to try
+            if self.base is None:
+                self.base = self.st.pc.base(self.st.q_start)
+            changed |= self._check(m)
+        return changed
+
+    def _check(self, m: Move) -> bool:
+        st, tl = self.st, self.tl
+        arm = m.group in st.pc.split
+        put = self.added.get(id(m))
+        ex, mbase = _move_excess(st, m, tl.moves, self.base, put if arm else None)
+        if ex.depth <= 0:
+            return False
+        self.first_kind.setdefault(id(m), ex.kind)
+        if put:  # staged free, but collides on the final timeline: stage anew from the original
+            tl.moves = [x for x in tl.moves if not any(x is a for a in put)] + ([m] if arm else [])
+            del self.added[id(m)]
+            self.report.pop(id(m), None)
+            tl.warp, tl.end = st.replan(tl.moves)
+            ex, mbase = _move_excess(st, m, tl.moves, self.base)
+            if ex.depth <= 0:
+                return True
+        self.tl, entry, put = _stage_move(st, m, tl, mbase, ex.depth, ex.row)
+        self.report[id(m)] = entry
+        if put:
+            self.added[id(m)] = put
+        return True
+
+    def final(self, originals: list[Move]) -> list[StagingReport]:
+        """The report entries, with what is left measured again on the final timeline."""
+        out = []
+        for m in originals:
+            entry = self.report.get(id(m))
+            if entry is None:
+                continue
+            left = None
+            if entry.excess > 0:
+                put = self.added.get(id(m)) if m.group in self.st.pc.split else None
+                left = _move_excess(self.st, m, self.tl.moves, self.base, put)[0].kind
+            out.append(replace(entry, why=self.first_kind.get(id(m)), left=left))
+        return out
+
+
 def avoid_collisions(robot: Robot, kin, moves: list[Move], q_start: np.ndarray, end: float,
-                     vmax: np.ndarray, amax: np.ndarray):
+                     vmax: np.ndarray, amax: Any) -> tuple[list[Move], Callable[[float], float], float,
+                                                          list[StagingReport]]:
     """Replace colliding arm moves by staged ones (in place of ``moves``' items).
 
     Staging one move stretches the shared timeline (the retimer's time warp), which shifts
@@ -662,76 +821,28 @@ def avoid_collisions(robot: Robot, kin, moves: list[Move], q_start: np.ndarray, 
     timeline as it ends up and re-staged from its original form when it collides, until
     nothing changes (at most SETTLE_ROUNDS sweeps).
 
-    Returns (moves, warp, new_end, report) where ``report`` lists, per colliding move,
-    (original move, strategy name or None when no variant helped, residual excess depth
-    [m] (0 = free), warped duration before, warped duration after [s], what made it stage,
-    what is left (``PathChecker.worst_kind``; None when free))."""
+    Returns (moves, warp, new_end, report): one :class:`StagingReport` per colliding move."""
     pc = path_checker_for(robot, kin)
     if pc is None:
         return (moves, *_replan(moves, end, vmax, amax), [])
     _PLANS.memo = {}
     try:
-        return _avoid_collisions(robot, kin, pc, moves, q_start, end, vmax, amax)
+        return _avoid_collisions(Staging(robot, kin, pc, q_start, end, vmax, amax), moves)
     finally:
         _PLANS.memo = None
         pc.forget()  # the gesture's configurations (key poses included) are of no use to the next one
 
 
-def _avoid_collisions(robot: Robot, kin, pc: PathChecker, moves: list[Move], q_start: np.ndarray, end: float,
-                      vmax: np.ndarray, amax: np.ndarray):
-    warp, new_end = _replan(moves, end, vmax, amax)
-    base = None
-    report: dict[int, tuple] = {}  # id(original move) -> its report entry
-    first_kind: dict[int, tuple | None] = {}  # id(original move) -> what made it stage (PathChecker.worst_kind)
-    added: dict[int, list[Move]] = {}  # id(original move) -> the moves staging put in for it
+def _avoid_collisions(st: Staging, moves: list[Move]) -> tuple[list[Move], Callable[[float], float], float,
+                                                               list[StagingReport]]:
+    warp, new_end = st.replan(moves)
+    pc = st.pc
+    settler = _Settler(st, Timeline(moves, warp, new_end))
     originals = sorted(moves, key=lambda x: x.t0)
-
-    def small(x: Move) -> bool:
-        return float(np.max(np.abs(x.q1 - x.q0), initial=0.0)) < MIN_MOVE_RAD
-
-    turns = [(x.t0, x.t1) for x in originals if x.group == "torso" and not small(x)]
-    for rnd in range(1 + SETTLE_ROUNDS):
-        changed = False
-        for m in originals:
-            if (m.group not in pc.split and m.group != "torso") or m.t1 - m.t0 <= 1e-9:
-                continue  # torso turns: holding arms moved aside (_arms_aside)
-            if small(m) and not any(a < m.t1 - 1e-9 and b > m.t0 + 1e-9 for a, b in turns):
-                continue  # a small arm move is checked only while the torso turns under it
-            if id(m) in report and report[id(m)][2] > 0:
-                continue  # no free variant was found for it: nothing new to try
-            if base is None:
-                base = pc.base(q_start)
-            arm = m.group in pc.split
-            put = added.get(id(m))
-            e0, k0, mbase = _move_excess(pc, m, moves, q_start, base, put if arm else None)
-            if e0 <= 0:
-                continue
-            first_kind.setdefault(id(m), pc.worst_kind)
-            changed = True
-            if put:  # staged free, but collides on the final timeline: stage anew from the original
-                moves = [x for x in moves if not any(x is a for a in put)] + ([m] if arm else [])
-                del added[id(m)]
-                report.pop(id(m), None)
-                warp, new_end = _replan(moves, end, vmax, amax)
-                e0, k0, mbase = _move_excess(pc, m, moves, q_start, base)
-                if e0 <= 0:
-                    continue
-            moves, warp, new_end, entry, put = _stage_move(robot, kin, pc, m, moves, q_start, end, vmax, amax,
-                                                           warp, new_end, mbase, e0, k0)
-            report[id(m)] = entry
-            if put:
-                added[id(m)] = put
-        if not changed:
+    checked = _checked(pc, originals)
+    for _ in range(1 + SETTLE_ROUNDS):
+        if not settler.sweep(checked):
             break
-    warp, new_end = _replan(moves, end, vmax, amax)
-    out = []
-    for m in originals:
-        if id(m) not in report:
-            continue
-        entry = report[id(m)]
-        left = None
-        if entry[2] > 0:  # what is left: measured again on the final timeline
-            _move_excess(pc, m, moves, q_start, base, added.get(id(m)) if m.group in pc.split else None)
-            left = pc.worst_kind
-        out.append((*entry, first_kind.get(id(m)), left))
-    return moves, warp, new_end, out
+    tl = settler.tl
+    tl.warp, tl.end = st.replan(tl.moves)
+    return tl.moves, tl.warp, tl.end, settler.final(originals)

@@ -12,6 +12,7 @@ combine with the head): :func:`turn_diagnostics` reports them here.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 from typing import Callable
 
@@ -20,7 +21,7 @@ from laban.compiler.ir import Score, Symbol, Turn
 from laban.lang.directions import Direction, Horizontal, Level, geodesic_angle
 from laban.lang.errors import Diagnostic, Severity
 
-__all__ = ["RewriteContext", "SymbolRecord", "RULES", "RULE_ORDER", "apply_rules", "CODES"]
+__all__ = ["RewriteContext", "SymbolRecord", "RULES", "RULE_ORDER", "apply_rules", "CODES", "TurnSplit", "split_turn"]
 
 CODES: dict[str, str] = {
     "ROB-N001": "forearm symbol dropped: the robot has no elbow DOF, the forearm follows the upper arm",
@@ -53,7 +54,7 @@ class SymbolRecord:
 @dataclass
 class RewriteContext:
     robot: Robot
-    reach: object  # laban.backends.compile._Reach (floors / nearest reachable queries)
+    reach: object  # laban.backends.reach.Reach (floors / nearest reachable queries)
     diagnostics: list[Diagnostic] = field(default_factory=list)
     records: dict[tuple[str, int], SymbolRecord] = field(default_factory=dict)
 
@@ -166,8 +167,40 @@ def head_pitch_only(score: Score, ctx: RewriteContext) -> Score:
     return _map_head(score, ctx, _pitch_only, "ROB-N003", "no head yaw")
 
 
+@dataclass(frozen=True)
+class TurnSplit:
+    """How a robot performs a torso turn of ``degrees``: ``yaw`` [rad], the torso yaw
+    joint's value (None without one); ``head_deg``, the degrees the head turns (the
+    torso_turn_to_head rule: what the yaw joint cannot); ``clamped_deg``, the degrees
+    lost to the yaw joint's range (ROB-W004)."""
+
+    yaw: float | None
+    head_deg: float
+    clamped_deg: float
+
+
+def split_turn(robot: Robot, degrees: float) -> TurnSplit:
+    """The one place the torso_turn_to_head rule is performed: the compiler's targets
+    and the verifier's legibility check both ask here. (A description without a torso
+    yaw joint must declare the rule: robots.description checks it.)
+
+    >>> from laban.backends.robots import get_robot
+    >>> split_turn(get_robot("nao"), 45.0)
+    TurnSplit(yaw=None, head_deg=45.0, clamped_deg=0.0)
+    """
+    if robot.torso_yaw_joint is None:
+        return TurnSplit(None, degrees, 0.0)
+    lim = robot.limits[robot.torso_yaw_joint]
+    want = robot.torso_yaw_sign * math.radians(degrees)
+    got = min(max(want, lim.lower), lim.upper)
+    rest_deg = math.degrees((want - got) * robot.torso_yaw_sign)
+    if robot.has_rule("torso_turn_to_head"):
+        return TurnSplit(got, rest_deg, 0.0)
+    return TurnSplit(got, 0.0, rest_deg)
+
+
 def torso_turn_to_head(score: Score, ctx: RewriteContext) -> Score:
-    """Reported here; performed when targets are built (see compile._targets)."""
+    """Reported here; performed by :func:`split_turn` when targets are built."""
     if ctx.robot.torso_yaw_joint is None:
         for s in score.columns.get("torso", ()):
             if isinstance(s.value, Turn) and s.value.degrees:

@@ -23,10 +23,12 @@ from pathlib import Path
 
 import numpy as np
 
+from laban.backends.geometry import angle_deg
 from laban.backends.robots.description import Robot
 from laban.lang.directions import WELL_DEFINED_DIRECTIONS, Direction
 
-__all__ = ["SeedTable", "ArmTable", "HeadTable", "seed_table", "build_seed_table", "DIRECTIONS", "FORMAT_VERSION"]
+__all__ = ["SeedTable", "ArmTable", "HeadTable", "seed_table", "build_seed_table", "ik_starts", "angle_deg", "DIRECTIONS",
+           "FORMAT_VERSION"]
 
 FORMAT_VERSION = 4
 DIRECTIONS: tuple[Direction, ...] = WELL_DEFINED_DIRECTIONS
@@ -134,7 +136,7 @@ def _halton(n: int, dim: int) -> np.ndarray:
     return out
 
 
-def _starts(kin, joints: list[str], n: int) -> list[np.ndarray]:
+def ik_starts(kin, joints: list[str], n: int) -> list[np.ndarray]:
     """Rest, plus a quasi-random spread of the group's joints inside their limits."""
     idx = [kin.index[j] for j in joints]
     lo, hi = kin.lower[idx], kin.upper[idx]
@@ -174,7 +176,7 @@ def _build_arm(kin, side: str) -> ArmTable:
     n = len(DIRECTIONS)
     upper_floor = np.zeros(n)
     upper: list[list[list[float]]] = []
-    starts = _starts(kin, joints, 10)
+    starts = ik_starts(kin, joints, 10)
     upper_sols: list[list[np.ndarray]] = []
     for u in range(n):
         tgt = {upper_col: VECTORS[u]}
@@ -192,7 +194,7 @@ def _build_arm(kin, side: str) -> ArmTable:
     if not has_fore:
         return table
     pair_err = np.zeros((n, n, 2))
-    elbow_starts = _starts(kin, joints, 3)
+    elbow_starts = ik_starts(kin, joints, 3)
     from laban.backends.collision import self_collision_for
 
     sc = self_collision_for(kin.robot, kin.joint_names)
@@ -254,7 +256,7 @@ def _build_head(kin) -> HeadTable | None:
     n = len(DIRECTIONS)
     floor = np.zeros(n)
     qs = []
-    runs: list[tuple[np.ndarray, tuple[str, ...]]] = [(s, ()) for s in _starts(kin, joints, 6)]
+    runs: list[tuple[np.ndarray, tuple[str, ...]]] = [(s, ()) for s in ik_starts(kin, joints, 6)]
     for d in range(n):
         tgt = {"head": VECTORS[d]}
         cands, errs = [], {}
@@ -357,14 +359,6 @@ def seed_table(robot: Robot, *, build: bool = True) -> SeedTable:
 def nearest_index(v: "np.ndarray | tuple[float, float, float]") -> int:
     """Index of the discrete direction closest to a unit vector."""
     return int(np.argmax(VECTORS @ np.asarray(v, float)))
-
-
-def angle_deg(a, b) -> float:
-    """Angle [deg] between two 3-vectors."""
-    from laban.backends.kinematics import _cross_norm
-
-    a, b = np.asarray(a, float), np.asarray(b, float)
-    return math.degrees(math.atan2(_cross_norm(a, b), float(np.dot(a, b))))
 
 
 def main(argv: list[str] | None = None) -> int:

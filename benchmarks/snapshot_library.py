@@ -5,8 +5,10 @@
 
 The committed snapshot (tests/fixtures/backends/compiled/) was taken from main at
 07e91d0, before the backend restructuring and the compile-speed work, and is what
-tests/test_backends_snapshot.py compares against (1e-6 rad). Writing a snapshot is this
-explicit command only; no test ever writes one."""
+tests/test_backends_library.py compares against, exactly (the same float64 bits, the same
+diagnostics at the same places). Writing a snapshot is this explicit command only; no
+test ever writes one: a change that is meant to change the compiled output rewrites it
+here and says so in its commit."""
 
 from __future__ import annotations
 
@@ -15,6 +17,20 @@ import sys
 from pathlib import Path
 
 import numpy as np
+
+
+FIELDS = ("times", "positions", "joints", "diagnostics")
+
+
+def trajectory_view(name: str, t) -> dict[str, np.ndarray]:
+    """The arrays of one compiled gesture kept in a snapshot (keys ``NAME/FIELD``)."""
+    return {
+        f"{name}/times": np.asarray(t.times, dtype=np.float64),
+        f"{name}/positions": np.asarray(t.positions, dtype=np.float64),
+        f"{name}/joints": np.asarray(t.joints),
+        f"{name}/diagnostics": np.asarray(
+            [f"{d.code}@{d.span.line}:{d.span.col}" if d.span else d.code for d in t.diagnostics]),
+    }
 
 
 def compile_library(robot: str) -> dict[str, np.ndarray]:
@@ -26,12 +42,25 @@ def compile_library(robot: str) -> dict[str, np.ndarray]:
     r = get_robot(robot)
     out: dict[str, np.ndarray] = {}
     for name in library().names():
-        t = compile_score(load_score(name), r)
-        out[f"{name}/times"] = np.asarray(t.times, dtype=np.float64)
-        out[f"{name}/positions"] = np.asarray(t.positions, dtype=np.float64)
-        out[f"{name}/joints"] = np.asarray(t.joints)
-        out[f"{name}/diagnostics"] = np.asarray(
-            [f"{d.code}@{d.span.line}:{d.span.col}" if d.span else d.code for d in t.diagnostics])
+        out.update(trajectory_view(name, compile_score(load_score(name), r)))
+    return out
+
+
+def differences(ref, got: dict[str, np.ndarray], tol: float = 0.0) -> list[str]:
+    """What differs between a snapshot ``ref`` (an npz) and compiled arrays ``got``: every
+    snapshot key must be there with the same shape and values (floats within ``tol``;
+    0: the same bits)."""
+    out = []
+    for key in ref.files:
+        r, g = ref[key], got.get(key)
+        if g is None or r.shape != g.shape:
+            out.append(f"{key}: shape {r.shape} -> {None if g is None else g.shape}")
+        elif r.dtype.kind == "f":
+            err = float(np.max(np.abs(r - g))) if r.size else 0.0
+            if err > tol or (tol == 0.0 and not np.array_equal(r, g)):
+                out.append(f"{key}: max diff {err:.3g}")
+        elif not np.array_equal(r, g):
+            out.append(f"{key}: {list(r)} -> {list(g)}")
     return out
 
 
@@ -42,6 +71,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("dir", type=Path)
     ap.add_argument("--compare", action="store_true")
     ap.add_argument("--robot", action="append")
+    ap.add_argument("--tol", type=float, default=0.0, help="float tolerance of --compare [rad, s] (0: the same bits)")
     a = ap.parse_args(argv)
     robots = a.robot or list_robots()
     bad = 0
@@ -54,19 +84,9 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{robot}: {len(got) // 4} gestures -> {path}")
             continue
         ref = np.load(path)
-        for key in ref.files:
-            r, g = ref[key], got.get(key)
-            if g is None or r.shape != g.shape:
-                print(f"{robot} {key}: shape {r.shape} -> {None if g is None else g.shape}")
-                bad += 1
-            elif r.dtype.kind == "f":
-                err = float(np.max(np.abs(r - g))) if r.size else 0.0
-                if err > 1e-6:
-                    print(f"{robot} {key}: max diff {err:.3g}")
-                    bad += 1
-            elif not np.array_equal(r, g):
-                print(f"{robot} {key}: {list(r)} -> {list(g)}")
-                bad += 1
+        for line in differences(ref, got, a.tol):
+            print(f"{robot} {line}")
+            bad += 1
         print(f"{robot}: compared {len(ref.files) // 4} gestures")
     return 1 if bad else 0
 

@@ -19,6 +19,9 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 from typing import Mapping, Union
 
+# The columns and their joint groups live in one module, the language's (the formatter
+# orders columns by it, validation rejects names not listed, the backends map them to groups).
+from laban.lang.columns import COLUMNS, GROUP_COLUMNS, GROUPS, LIMB_COLUMNS, group_of_column
 from laban.lang.directions import Direction
 from laban.lang.spans import Span
 
@@ -27,6 +30,9 @@ __all__ = [
     "COLUMNS",
     "LIMB_COLUMNS",
     "MIRROR_COLUMN",
+    "GROUPS",
+    "GROUP_COLUMNS",
+    "group_of_column",
     "Turn",
     "Value",
     "Symbol",
@@ -38,24 +44,11 @@ __all__ = [
     "SegmentTarget",
     "KeyPose",
     "key_poses",
+    "slerp",
 ]
 
 Time = Union[int, Fraction]
 """Exact time: integer milliseconds, or a Fraction of beats."""
-
-COLUMNS: tuple[str, ...] = (
-    "head",
-    "right_arm",
-    "right_forearm",
-    "left_arm",
-    "left_forearm",
-    "torso",
-)
-"""Known columns in canonical (staff) order. The grammar accepts any name; validation
-rejects names not listed here, so adding a column (hands, support) is one line."""
-
-LIMB_COLUMNS: tuple[str, ...] = ("head", "right_arm", "right_forearm", "left_arm", "left_forearm")
-"""Columns whose symbols are directions; ``torso`` holds rotations (:class:`Turn`)."""
 
 MIRROR_COLUMN: Mapping[str, str] = {
     "head": "head",
@@ -215,7 +208,14 @@ class KeyPose:
     targets: Mapping[str, SegmentTarget]
 
 
-def _slerp(a: tuple[float, float, float], b: tuple[float, float, float], u: float) -> tuple[float, float, float]:
+def slerp(a: tuple[float, float, float], b: tuple[float, float, float], u: float) -> tuple[float, float, float]:
+    """The unit vector a fraction ``u`` of the way from ``a`` to ``b`` on the great circle
+    (antiparallel: through the vertical, or forward for vertical vectors): how the IR
+    interpolates a symbol in progress, and what the importers and the distance use.
+
+    >>> [round(x, 6) for x in slerp((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), 0.5)]
+    [0.707107, 0.707107, 0.0]
+    """
     dot = max(-1.0, min(1.0, a[0] * b[0] + a[1] * b[1] + a[2] * b[2]))
     om = math.acos(dot)
     if om < 1e-9:
@@ -224,8 +224,8 @@ def _slerp(a: tuple[float, float, float], b: tuple[float, float, float], u: floa
         # Antiparallel: no unique great circle; go through the nearest vertical/forward.
         mid = (0.0, 0.0, 1.0) if abs(a[2]) < 0.9 else (1.0, 0.0, 0.0)
         if u < 0.5:
-            return _slerp(a, mid, 2 * u)
-        return _slerp(mid, b, 2 * u - 1)
+            return slerp(a, mid, 2 * u)
+        return slerp(mid, b, 2 * u - 1)
     s = math.sin(om)
     wa, wb = math.sin((1 - u) * om) / s, math.sin(u * om) / s
     return (wa * a[0] + wb * b[0], wa * a[1] + wb * b[1], wa * a[2] + wb * b[2])
@@ -279,7 +279,7 @@ def _interpolated(prev: Value, s: TimedSymbol, u: float) -> SegmentTarget:
     a, b = _vector(prev), _vector(s.value)
     if a is None or b is None:
         return SegmentTarget(prev, a, False, s)
-    return SegmentTarget(s.value, _slerp(a, b, u), False, s)
+    return SegmentTarget(s.value, slerp(a, b, u), False, s)
 
 
 def _col_order(c: str) -> tuple[int, str]:

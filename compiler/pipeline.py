@@ -9,7 +9,6 @@ from __future__ import annotations
 import functools
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Protocol
 
 from laban.compiler import ir
 from laban.compiler import tree as t
@@ -21,9 +20,11 @@ from laban.compiler.passes.size import check_size
 from laban.compiler.passes.structure import apply_mirror, expand_repeats
 from laban.compiler.passes.validate import validate
 from laban.compiler.passes.variation import apply_variation
+from laban.compiler.sources import ScoreSource, default_library
 from laban.lang import ast
 from laban.lang.errors import Diagnostic, LabanError, Severity
 from laban.lang.parser import parse
+from laban.lang.sources import looks_like_path, read_text
 
 __all__ = [
     "STRUCTURAL_PASSES", "ScoreSource", "BuildResult", "build", "check_document", "check_builds",
@@ -31,14 +32,6 @@ __all__ = [
 ]
 
 STRUCTURAL_PASSES = (check_size, resolve, expand_repeats, apply_mirror, apply_variation)
-
-
-class ScoreSource(Protocol):
-    """Where ``use NAME`` finds scores outside the current file (the gesture library)."""
-
-    def find(self, name: str) -> tuple[str, str] | None: ...  # (text, filename)
-
-    def names(self) -> list[str]: ...
 
 
 @dataclass(frozen=True)
@@ -52,11 +45,7 @@ class BuildResult:
 
 
 def _default_library() -> ScoreSource | None:
-    try:
-        from laban.stdlib_gestures import library
-    except ImportError:
-        return None
-    return library()
+    return default_library()  # the gesture library, registered by laban/__init__.py
 
 
 _USE_DEFAULT = object()
@@ -218,13 +207,8 @@ def _built_score(text: str, filename: str, name: str | None, seed: int, library)
 def read_source(path_or_name: str | Path) -> tuple[str, str, str | None]:
     """(text, filename, score name or None) for a .lab path or a library gesture name."""
     p = Path(path_or_name)
-    if p.suffix == ".lab" or p.exists() or "/" in str(path_or_name):
-        try:
-            return p.read_text(encoding="utf-8"), str(p), None
-        except FileNotFoundError:
-            raise LabanError(Diagnostic("LAB-E020", Severity.ERROR, f"no such file: {p}")) from None
-        except (OSError, UnicodeDecodeError) as e:
-            raise LabanError(Diagnostic("LAB-E021", Severity.ERROR, f"cannot read {p}: {e}")) from None
+    if looks_like_path(str(path_or_name), ".lab"):
+        return read_text(p), str(p), None
     lib = _default_library()
     found = lib.find(str(path_or_name)) if lib is not None else None
     if found is None:

@@ -113,12 +113,14 @@ def _emit(text: str, output: str | None, force: bool) -> None:
 def cmd_fmt(args) -> int:
     from laban.lang.errors import LabanError, render_all
     from laban.lang.formatter import format_source
+    from laban.lang.sources import read_text
 
     files = collect_lab_files(args.paths)
     changed, errors = [], 0
     for f in files:
-        text = f.read_text(encoding="utf-8")
+        text = ""
         try:
+            text = read_text(f)
             out = format_source(text, str(f))
         except LabanError as e:
             print(render_all(e.diagnostics, {str(f): text}), file=sys.stderr)
@@ -169,7 +171,7 @@ def cmd_lint(args) -> int:
         print(json.dumps([{"file": f, **d.to_json()} for f, ds in results.items() for d in ds], indent=2))
     else:
         for f, ds in results.items():
-            text = Path(f).read_text(encoding="utf-8") if ds else ""
+            text = Path(f).read_text(encoding="utf-8", errors="replace") if ds else ""
             for d in ds:
                 print(render(d, text))
         print(f"{n_findings} finding(s) in {len(files)} file(s)", file=sys.stderr)
@@ -182,11 +184,13 @@ def cmd_check(args) -> int:
     from laban.compiler.pipeline import check_document
     from laban.lang.errors import LabanError, render_all
     from laban.lang.parser import parse
+    from laban.lang.sources import read_text
 
     status = 0
     for f in collect_lab_files(args.paths):
-        text = f.read_text(encoding="utf-8")
+        text = ""
         try:
+            text = read_text(f)
             diags = check_document(parse(text, str(f)))
         except LabanError as e:
             print(render_all(e.diagnostics, {str(f): text}), file=sys.stderr)

@@ -14,7 +14,7 @@ from __future__ import annotations
 from dataclasses import replace
 from fractions import Fraction
 
-from laban.compiler.ir import COLUMNS
+from laban.lang.columns import COLUMNS
 from laban.lang import ast
 from laban.lang.errors import Diagnostic, LabanError, Severity
 from laban.lang.parser import parse

@@ -21,6 +21,7 @@ from laban.lang import ast
 from laban.lang.directions import Direction, Horizontal, Level, geodesic_angle
 from laban.lang.errors import Diagnostic, Severity
 from laban.lang.parser import parse
+from laban.lang.sources import read_text
 from laban.lang.spans import Span
 
 __all__ = ["Rule", "RULES", "lint_document", "lint_source", "lint_files"]
@@ -301,12 +302,9 @@ def lint_files(paths: list[Path], *, select=None, ignore=None) -> dict[str, list
     names: dict[str, list[tuple[str, Span | None]]] = {}
     for p in paths:
         try:
-            doc = parse(Path(p).read_text(encoding="utf-8"), str(p))
+            doc = parse(read_text(p), str(p))
         except LabanError as e:
             results[str(p)] = e.diagnostics
-            continue
-        except (OSError, UnicodeDecodeError) as e:
-            results[str(p)] = [Diagnostic("LAB-E021", Severity.ERROR, f"cannot read {p}: {e}")]
             continue
         results[str(p)] = lint_document(doc, select=select, ignore=ignore)
         for s in doc.scores:

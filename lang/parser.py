@@ -48,14 +48,17 @@ def _fast() -> FastLalr:
     return FastLalr(lark, transformer)
 
 
+MAX_NESTING = 64  # blocks (repeat, mirror, variation, phrase, choose) inside each other, at most
+
+
 def parse(text: str, filename: str = "<string>") -> ast.Document:
     """Parse .lab source. Raises :class:`LabanError` with a located diagnostic."""
     lark, transformer = _parser()
     with _LOCK:
         _COMMENT_SINK.clear()
         transformer.f = filename
-        fast = _fast().parse(text)  # lark's tables, less overhead; None: let lark itself say what is wrong
         try:
+            fast = _fast().parse(text)  # lark's tables, less overhead; None: let lark itself say what is wrong
             if fast is not None:
                 doc, comments = fast
                 _COMMENT_SINK.extend(comments)
@@ -66,24 +69,58 @@ def parse(text: str, filename: str = "<string>") -> ast.Document:
         except VisitError as e:
             if isinstance(e.orig_exc, LabanError):
                 raise LabanError(e.orig_exc.diagnostics, {filename: text}) from None
+            if isinstance(e.orig_exc, RecursionError):
+                raise LabanError(_too_deep(None, text, filename), {filename: text}) from None
             raise
+        except RecursionError:
+            raise LabanError(_too_deep(None, text, filename), {filename: text}) from None
         comments = list(_COMMENT_SINK)
         _COMMENT_SINK.clear()
     doc.filename = filename
     doc.source = text
+    deep = _too_deep_node(doc)
+    if deep is not None:
+        raise LabanError(_too_deep(deep.span, text, filename), {filename: text})
     _attach_comments(doc, comments, text.splitlines())
     return doc
 
 
+def _too_deep_node(doc: ast.Document):
+    """The first block nested deeper than MAX_NESTING, or None (an iterative walk: the
+    passes after the parser recurse once per level and must not meet a deeper tree)."""
+    stack = [(n, 0) for n in _children(doc)]
+    while stack:
+        node, depth = stack.pop()
+        if isinstance(node, (ast.Phrase, ast.Repeat, ast.Mirror, ast.Variation, ast.Choose, ast.Block)):
+            depth += 1
+            if depth > MAX_NESTING:
+                return node
+        stack += [(c, depth) for c in _children(node)]
+    return None
+
+
+def _too_deep(span: Span | None, text: str, filename: str) -> Diagnostic:
+    if span is None:  # the grammar's own recursion gave out: point at the deepest brace
+        depth, at = 0, 0
+        for k, ch in enumerate(text):
+            if ch == "{":
+                depth += 1
+                if depth > MAX_NESTING:
+                    at = k
+                    break
+            elif ch == "}":
+                depth -= 1
+        line = text.count("\n", 0, at) + 1
+        col = at - (text.rfind("\n", 0, at) + 1) + 1
+        span = Span(filename, line, col, line, col + 1)
+    return Diagnostic("LAB-E025", Severity.ERROR, f"blocks nested more than {MAX_NESTING} deep", span,
+                      hint="flatten the score: a phrase can be defined once and used (`use NAME`) or repeated")
+
+
 def parse_file(path: str | Path) -> ast.Document:
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise LabanError(Diagnostic("LAB-E020", Severity.ERROR, f"no such file: {p}")) from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise LabanError(Diagnostic("LAB-E021", Severity.ERROR, f"cannot read {p}: {e}")) from None
-    return parse(text, str(path))
+    from laban.lang.sources import read_text
+
+    return parse(read_text(path), str(path))
 
 
 # --------------------------------------------------------------------------- transformer

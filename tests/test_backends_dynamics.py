@@ -65,7 +65,7 @@ def test_gravity_and_inertia_match_the_verifiers_mujoco_model(talos):
     simulates (its own gravity, its own mass matrix with the armature it adds)."""
     import mujoco
 
-    from laban.backends.verify.model import sim_model_for
+    from laban.backends.simmodel import sim_model_for
 
     r, kin, dyn = talos
     sm = sim_model_for(r)

@@ -54,9 +54,10 @@ def test_the_path_checker_counts_an_arm_that_cannot_be_held():
     level[kin.index["arm_left_2_joint"]] = 1.57  # the left arm straight out to the side
     level[kin.index["arm_left_4_joint"]] = 0.0
     base = pc.base(kin.rest)
-    e, row = pc.excess(np.array([kin.rest, level]), base, "left_arm")
-    assert e > 0 and row == 1 and pc.worst_kind[0] == "effort" and pc.worst_kind[1] == "arm_left_2_joint"
+    ex = pc.excess(np.array([kin.rest, level]), base, "left_arm")
+    assert ex.depth > 0 and ex.row == 1 and ex.kind[0] == "effort" and ex.kind[1] == "arm_left_2_joint"
     # a move that starts from that pose is not blamed for what its start already needs
-    assert pc.excess(np.array([level]), pc.add_baseline(dict(base), level), "left_arm")[0] <= 0
+    free = pc.excess(np.array([level]), pc.add_baseline(dict(base), level), "left_arm")
+    assert free.depth <= 0 and free.kind is None
     # the right arm's group does not count the left arm's joints
-    assert pc.excess(np.array([level]), base, "right_arm")[0] <= 0
+    assert pc.excess(np.array([level]), base, "right_arm").depth <= 0

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import pytest
@@ -52,22 +51,17 @@ def test_malformed_input(name, text, expected):
     got = diagnostics_for(text)
     assert got, f"{name}: no diagnostic for malformed input"
     assert all("case.lab:" in g for g in got if "no score" not in g)
-    if os.environ.get("LABAN_UPDATE_GOLDEN"):
-        pytest.skip("updating")
     assert got == expected
 
 
-def _update() -> None:  # python tests/test_lang_diagnostics.py  (after checking by eye)
+def golden_files() -> dict:
+    """The golden table as it would be written now (tests/update_goldens.py writes it)."""
     out = ["# Golden table of malformed inputs: each case is \"=== name\", the input, then",
            "# \"--- expect\" and the first line of each expected diagnostic (file is case.lab).",
-           "# Regenerate with `python tests/test_lang_diagnostics.py` after checking the new messages by eye."]
+           "# Regenerate with `python tests/update_goldens.py` after checking the new messages by eye."]
     for name, text, _ in CASES:
         out.append(f"=== {name}")
         out.extend(text.rstrip("\n").splitlines())
         out.append("--- expect")
         out.extend(diagnostics_for(text))
-    TABLE.write_text("\n".join(out) + "\n")
-
-
-if __name__ == "__main__":
-    _update()
+    return {TABLE: "\n".join(out) + "\n"}

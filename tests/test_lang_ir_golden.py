@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import pytest
@@ -14,14 +13,25 @@ DIR = Path(__file__).parent / "fixtures" / "lang" / "ir"
 CASES = sorted(p.stem for p in DIR.glob("*.lab"))
 
 
+def _dump(name: str) -> str:
+    text = (DIR / f"{name}.lab").read_text()
+    return dump_score(score_from_source(text, f"{name}.lab", seed=0, library=None))
+
+
+def golden_files() -> dict[Path, str]:
+    """Every golden file of this module and its content now (tests/update_goldens.py writes them)."""
+    return {DIR / f"{name}.ir.txt": _dump(name) for name in CASES}
+
+
+def test_there_are_cases():
+    assert len(CASES) >= 3, CASES  # an empty glob would pass every golden vacuously
+
+
 @pytest.mark.parametrize("name", CASES)
 def test_ir_golden(name):
-    text = (DIR / f"{name}.lab").read_text()
-    got = dump_score(score_from_source(text, f"{name}.lab", seed=0, library=None))
     expected_path = DIR / f"{name}.ir.txt"
-    if os.environ.get("LABAN_UPDATE_GOLDEN") or not expected_path.exists():
-        expected_path.write_text(got)
-    assert got == expected_path.read_text()
+    assert expected_path.exists(), f"missing golden {expected_path.name}: write it with `python tests/update_goldens.py`"
+    assert _dump(name) == expected_path.read_text()
 
 
 def test_use_finds_library_gestures():

@@ -148,7 +148,7 @@ def test_effort_override_root_up_and_geometry_keys(tmp_path):
 
     joint = re.search(r'<joint name="RShoulderPitch".*?</joint>', r.urdf_text(), re.S).group(0)
     assert 'effort="9.5"' in joint
-    from laban.backends.verify.model import build_model
+    from laban.backends.simmodel import build_model
 
     sm = build_model(r)
     assert np.allclose(sm.model.opt.gravity, [0.0, -9.81, 0.0])

@@ -7,7 +7,7 @@ import struct
 import numpy as np
 import pytest
 
-from laban.backends.verify.capsules import _fit, fit_capsules, read_mesh_vertices
+from laban.backends.capsules import _fit, fit_capsules, read_mesh_vertices
 
 
 def _cylinder(r=0.04, h=0.2, n=400, seed=0):

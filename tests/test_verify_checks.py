@@ -13,7 +13,7 @@ from laban.backends.compile import compile_gesture
 from laban.backends.robots import get_robot
 from laban.backends.trajectory import Keyframe, Trajectory
 from laban.backends.verify import verify_gesture, verify_trajectory
-from laban.backends.verify.model import build_model, sim_model_for
+from laban.backends.simmodel import build_model, sim_model_for
 from laban.lang.errors import Severity
 from laban.lang.spans import Span
 
@@ -174,7 +174,7 @@ def test_gravity_compensation_holds_the_arm_still():
 
 
 def test_without_feedforward_tracking_is_worse():
-    from laban.backends.verify.model import ControllerConfig
+    from laban.backends.simmodel import ControllerConfig
 
     base = verify_gesture("hello", "pepper").tracking["rms_deg"]
     noff = verify_gesture("hello", "pepper", controller=ControllerConfig(velocity_feedforward=False)).tracking["rms_deg"]

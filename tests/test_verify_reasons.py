@@ -13,7 +13,7 @@ import pytest
 from laban.backends.robots import get_robot
 from laban.backends.trajectory import Keyframe, Trajectory
 from laban.backends.verify import verify_trajectory
-from laban.backends.verify.model import build_model
+from laban.backends.simmodel import build_model
 from laban.backends.verify.report import summary_table
 from laban.lang.errors import Diagnostic, Severity
 from laban.lang.spans import Span

@@ -11,8 +11,8 @@ def _world_cloud(robot, link: str) -> np.ndarray:
     """The link's collision vertices in the world at the rest pose (pinocchio FK)."""
     import pinocchio as pin
 
-    from laban.backends.verify.capsules import link_clouds
-    from laban.backends.verify.model import _package_roots
+    from laban.backends.capsules import link_clouds
+    from laban.backends.simmodel import _package_roots
 
     pts = link_clouds(robot.urdf_path, _package_roots())[link]
     model = pin.buildModelFromXML(robot.urdf_text())
@@ -34,7 +34,7 @@ def test_romeo_body_and_torso_carry_the_same_trunk_shell():
 
 
 def test_dropped_shell_is_not_in_the_model_and_arms_are_clear_at_rest():
-    from laban.backends.verify.model import sim_model_for
+    from laban.backends.simmodel import sim_model_for
 
     r = get_robot("romeo")
     assert [link for link, _ in r.drop_shapes] == ["body"] and all(why for _, why in r.drop_shapes)

@@ -53,7 +53,7 @@ class SimBody:
 
     def __init__(self, robot: Any = "pepper", *, realtime: bool = True) -> None:
         from laban.backends.robots import get_robot
-        from laban.backends.verify.model import build_model
+        from laban.backends.simmodel import build_model
 
         base = get_robot(robot)
         joints = tuple(j for j in base.model_joints if j not in base.mimic)

@@ -28,7 +28,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def cmd_naoqi_sim(args: argparse.Namespace) -> int:
     if args.render:
-        from laban.backends.verify.render import select_gl
+        from laban.backends.simmodel import select_gl
 
         select_gl()  # before mujoco is imported: the offscreen GL backend is chosen then
     from .joints import NaoqiError

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
+from laban.lang import columns as ir  # the column -> group map
 from laban.lang.errors import Diagnostic, LabanError, Severity
 
 __all__ = [
@@ -39,7 +40,7 @@ __all__ = [
 
 SEGMENT_COLUMNS: tuple[str, ...] = ("head", "right_arm", "right_forearm", "left_arm", "left_forearm")
 ARM_COLUMNS: tuple[str, ...] = ("right_arm", "right_forearm", "left_arm", "left_forearm")
-GROUPS: tuple[str, ...] = ("head", "right_arm", "left_arm", "torso")
+GROUPS: tuple[str, ...] = ir.GROUPS
 """Joint groups: a column drives the group of its limb (forearm columns drive the arm group)."""
 
 REWRITE_RULES: dict[str, str] = {
@@ -162,7 +163,7 @@ class Robot:
         return rule in self.rewrite
 
     def group_of_column(self, column: str) -> str:
-        return {"right_forearm": "right_arm", "left_forearm": "left_arm"}.get(column, column)
+        return ir.group_of_column(column)
 
     def fingerprint(self) -> str:
         """Hash of everything the IK seed table depends on (model + segments + groups)."""
@@ -494,7 +495,7 @@ def load_robot(path: str | Path) -> Robot:
             raise r.fail(f"groups.{g}", "expected a list of joint names")
         groups[g] = tuple(joint(f"groups.{g}", j) for j in js)
     for col in segments:
-        g = {"right_forearm": "right_arm", "left_forearm": "left_arm"}.get(col, col)
+        g = ir.group_of_column(col)
         if not groups.get(g):
             raise r.fail(f"groups.{g}", f"segment {col!r} is declared but group {g!r} has no joints")
     shared = set(groups.get("right_arm", ())) & set(groups.get("left_arm", ()))
@@ -508,7 +509,7 @@ def load_robot(path: str | Path) -> Robot:
             raise r.fail(f"segments.{b}", f"the same frames as segments.{a}: one limb cannot perform two columns",
                          hint="declare the one arm once and add the rewrite rule 'one_arm'")
     for col, seg in segments.items():
-        g = {"right_forearm": "right_arm", "left_forearm": "left_arm"}.get(col, col)
+        g = ir.group_of_column(col)
         end = seg.frame if seg.is_axis else seg.end
         above = set(info.ancestors(end))  # type: ignore[arg-type]
         if not seg.is_axis:

@@ -159,8 +159,8 @@ def _geometry(t: UrdfTree, urdf: Path) -> str:
     if not _has_meshes(t):
         # primitives on most links: use them; (almost) none: capsules along the tree
         return "urdf" if len(shaped) >= 0.5 * max(len(heavy), 1) else "capsule"
-    from laban.backends.verify.capsules import link_clouds
-    from laban.backends.verify.model import _package_roots
+    from laban.backends.capsules import link_clouds
+    from laban.backends.simmodel import _package_roots
 
     try:
         clouds = link_clouds(urdf, _package_roots())
@@ -255,7 +255,7 @@ class _Contacts:
     def __init__(self, robot, kin):
         import mujoco
 
-        from laban.backends.verify.model import build_model
+        from laban.backends.simmodel import build_model
 
         self.mj = mujoco
         sm = build_model(robot)

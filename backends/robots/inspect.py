@@ -69,7 +69,7 @@ def cmd_inspect(args: argparse.Namespace) -> int:
 def description_lines(robot) -> list[str]:
     """Columns, collision geometry in use, reach per column (builds the seed table)."""
     from laban.backends.seeds import seed_table
-    from laban.backends.verify.model import sim_model_for
+    from laban.backends.simmodel import sim_model_for
 
     out = [f"{robot.name}: {robot.description}"]
     for col, seg in robot.segments.items():

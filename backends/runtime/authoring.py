@@ -193,7 +193,7 @@ _PACKAGE = re.compile(r'filename="package://([^"]+)"')
 def robot_urdf(robot: Any, base: str) -> tuple[str, dict[str, Path]]:
     """The URDF with ``package://`` mesh URIs rewritten to ``base/<n>/<file>`` (served by
     the files endpoint), and the map of those served names to files on disk."""
-    from laban.backends.verify.model import _package_roots  # noqa: PLC2701 - the verifier knows where packages are
+    from laban.backends.simmodel import _package_roots  # noqa: PLC2701 - the verifier knows where packages are
 
     text = Path(robot.urdf_path).read_text(encoding="utf-8")
     roots = _package_roots()

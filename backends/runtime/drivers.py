@@ -255,12 +255,11 @@ class MujocoDriver(Driver):
         self.realtime, self.render_path, self.size, self.fps = realtime, render, size, fps
         self.speech = speech or NullSpeech()
         try:
-            from laban.backends.verify.render import select_gl
+            from laban.backends.simmodel import select_gl, sim_model_for
 
             select_gl()  # offscreen GL is chosen when mujoco is first imported: EGL unless set
-            from laban.backends.verify.model import sim_model_for
         except ImportError as e:
-            raise _err("RUN-E012", f"the mujoco driver needs laban.backends.verify: {e}") from None
+            raise _err("RUN-E012", f"the mujoco driver needs mujoco: {e}") from None
         self.sm = sim_model_for(self.robot)
         self.last: dict[str, Any] = {}
 

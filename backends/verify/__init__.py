@@ -15,7 +15,8 @@ __all__ = ["verify_gesture", "verify_trajectory", "verify_many", "VerifyReport",
 
 _WHERE = {
     "verify_gesture": "verifier", "verify_trajectory": "verifier", "verify_many": "verifier",
-    "VerifyReport": "report", "build_model": "model", "sim_model_for": "model", "ControllerConfig": "model",
+    "VerifyReport": "report", "build_model": "laban.backends.simmodel", "sim_model_for": "laban.backends.simmodel",
+    "ControllerConfig": "laban.backends.simmodel",
     "simulate": "playback", "Tolerances": "checks", "render_motion": "render",
 }
 
@@ -26,4 +27,4 @@ def __getattr__(name: str):
         raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
     import importlib
 
-    return getattr(importlib.import_module(f"{__name__}.{mod}"), name)
+    return getattr(importlib.import_module(mod if "." in mod else f"{__name__}.{mod}"), name)

@@ -26,11 +26,15 @@ from typing import Any, Iterable
 
 import numpy as np
 
+from laban.backends.contact import body_joints, excess, penetrations, raise_baseline
+from laban.backends.geometry import rot_z
+from laban.backends.rewrite import split_turn
 from laban.backends.robots import Robot
 from laban.backends.trajectory import Trajectory, check_limits
-from laban.backends.verify.model import SimModel
+from laban.backends.simmodel import SimModel
 from laban.backends.verify.playback import SimResult
 from laban.backends.verify.report import Finding
+from laban.compiler.ir import GROUP_COLUMNS
 from laban.lang.directions import Direction, geodesic_angle, nearest_direction
 from laban.lang.errors import Diagnostic, Severity
 from laban.lang.spans import Span
@@ -56,8 +60,6 @@ class Tolerances:
 
 
 DEFAULT_TOLERANCES = Tolerances()
-_GROUP_COLUMNS = {"head": ("head",), "right_arm": ("right_arm", "right_forearm"),
-                  "left_arm": ("left_arm", "left_forearm"), "torso": ("torso",)}
 
 
 # -- time -> symbol --------------------------------------------------------------------------
@@ -97,7 +99,7 @@ class Timeline:
             return None
         for g, js in self.robot.groups.items():
             if joint in js:
-                cols = _GROUP_COLUMNS.get(g, (g,))
+                cols = GROUP_COLUMNS.get(g, (g,))
                 if g == "head" and self.robot.has_rule("torso_turn_to_head"):
                     cols = cols + ("torso",)
                 return cols
@@ -222,32 +224,12 @@ def check_force(sm: SimModel, sim: SimResult, tl: Timeline, tol: Tolerances) -> 
 # -- self-collision ------------------------------------------------------------------------------
 
 
-def _body_joints(m, body: int) -> list[str]:
-    out = []
-    b = body
-    while b > 0:
-        for k in range(m.body_jntnum[b]):
-            out.append(m.joint(m.body_jntadr[b] + k).name)
-        b = m.body_parentid[b]
-    return out
-
-
 def collision_baseline(sm: SimModel, d, q0: np.ndarray) -> dict[tuple[str, str], float]:
     """Penetration [m] per body pair already present at the rest pose or at the gesture's
     start pose ``q0``: it belongs to the shapes (convex hulls fill the concavity under a
     shoulder, fitted capsules are round), so only contact deeper than that counts.
     ``d`` is scratch MjData; contacts must be enabled on ``sm.model``."""
-    import mujoco
-
-    m = sm.model
-    base = dict(sm.rest_depth)
-    d.qpos[sm.qpos_adr] = q0
-    mujoco.mj_kinematics(m, d)
-    mujoco.mj_collision(m, d)
-    for c in d.contact[: d.ncon]:
-        pair = tuple(sorted((sm.geom_body[c.geom1], sm.geom_body[c.geom2])))
-        base[pair] = max(base.get(pair, 0.0), -float(c.dist))
-    return base
+    return raise_baseline(dict(sm.rest_depth), penetrations(sm.model, d, sm.qpos_adr, sm.geom_body, q0))
 
 
 def check_collisions(sm: SimModel, sim: SimResult, tl: Timeline, tol: Tolerances) -> tuple[list[Finding], list[Diagnostic]]:
@@ -270,7 +252,7 @@ def check_collisions(sm: SimModel, sim: SimResult, tl: Timeline, tol: Tolerances
         depth = worst[pair]
         msg = f"self-collision between {pair[0]} and {pair[1]} (penetration up to {depth * 1000:.0f} mm)"
         findings.append(Finding("collision", t, msg, links=pair, value=depth))
-        joints = _body_joints(m, m.body(pair[0]).id) + _body_joints(m, m.body(pair[1]).id)
+        joints = body_joints(m, m.body(pair[0]).id) + body_joints(m, m.body(pair[1]).id)
         cols: set[str] = set()
         for j in joints:
             cols |= set(tl.columns_of_joint(j) or ())
@@ -279,28 +261,13 @@ def check_collisions(sm: SimModel, sim: SimResult, tl: Timeline, tol: Tolerances
 
 
 def _contacts(sm, m, d, sim, step, tol, base):
-    import mujoco
-
+    """Per pair deeper than the tolerance beyond its baseline: (first time, depth) and the worst depth."""
     first: dict[tuple[str, str], tuple[float, float]] = {}
     worst: dict[tuple[str, str], float] = {}
     qpos = sim.q
     for k in range(0, len(sim.times), step):
-        d.qpos[sm.qpos_adr] = qpos[k]
-        mujoco.mj_kinematics(m, d)
-        mujoco.mj_collision(m, d)
-        n = d.ncon
-        if not n:
-            continue
-        depth = -d.contact.dist[:n]  # struct-of-arrays views: no Python object per contact
-        deep = np.nonzero(depth > tol.collision_depth)[0]
-        if not len(deep):
-            continue
-        geoms = d.contact.geom[:n]
-        for c in deep:
-            b1, b2 = sm.geom_body[geoms[c, 0]], sm.geom_body[geoms[c, 1]]
-            pair = (b1, b2) if b1 <= b2 else (b2, b1)
-            dc = float(depth[c])
-            if dc <= tol.collision_depth + base.get(pair, 0.0):
+        for pair, dc in penetrations(m, d, sm.qpos_adr, sm.geom_body, qpos[k], tol.collision_depth):
+            if excess(dc, pair, base, tol.collision_depth) <= 0:
                 continue  # touching at rest / at the start already: only deeper contact counts
             if pair not in first:
                 first[pair] = (float(sim.times[k]), dc)
@@ -311,22 +278,9 @@ def _contacts(sm, m, d, sim, step, tol, base):
 # -- legibility -----------------------------------------------------------------------------------
 
 
-def _rot_z(v: np.ndarray, deg: float) -> np.ndarray:
-    a = math.radians(deg)
-    c, s = math.cos(a), math.sin(a)
-    return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1], v[2]])
-
-
 def _head_turn_deg(robot: Robot, turn: float) -> float:
     """Degrees of a torso turn the head performs (the compiler's torso_turn_to_head rule)."""
-    if not robot.has_rule("torso_turn_to_head"):
-        return 0.0
-    if robot.torso_yaw_joint is None:
-        return turn
-    lim = robot.limits[robot.torso_yaw_joint]
-    want = robot.torso_yaw_sign * math.radians(turn)
-    got = min(max(want, lim.lower), lim.upper)
-    return math.degrees((want - got) * robot.torso_yaw_sign)
+    return split_turn(robot, turn).head_deg
 
 
 def _parse_turn(text: str) -> float | None:
@@ -379,7 +333,7 @@ def check_legibility(sm: SimModel, traj: Trajectory, sim: SimResult, tl: Timelin
         for col in kin.segments:
             v = kin.segment_vector(col)
             if col == "head" and abs(head_rot) > 1e-9:
-                v = _rot_z(v, -head_rot)  # read the head in the turned body's frame
+                v = rot_z(v, -head_rot)  # read the head in the turned body's frame
             measured[col] = nearest_direction(tuple(v))
         for s in kf.symbols:
             col = s["column"]

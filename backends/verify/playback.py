@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from laban.backends.trajectory import Trajectory
-from laban.backends.verify.model import SimModel
+from laban.backends.simmodel import SimModel
 
 __all__ = ["SimResult", "simulate", "reference"]
 

@@ -56,7 +56,8 @@ import numpy as np
 
 from laban.backends.trajectory import Trajectory
 from laban.backends.verify.checks import Timeline, Tolerances, check_legibility, collision_baseline
-from laban.backends.verify.model import SimModel
+from laban.backends.contact import body_joints, penetrations, raise_baseline
+from laban.backends.simmodel import SimModel
 from laban.backends.verify.playback import SimResult
 from laban.lang.errors import Diagnostic, Severity
 
@@ -227,12 +228,10 @@ class _Evidence:
     def limb(self, link: str) -> str:
         """The robot group (left_arm, head, ...) of the nearest driven joint above
         ``link``; ``"base"`` for links no driven joint moves."""
-        from laban.backends.verify.checks import _body_joints
-
         if link not in self._limbs:
             m = self.sm.model
             group = {j: g for g, js in self.sm.robot.groups.items() for j in js}
-            self._limbs[link] = next((group[j] for j in _body_joints(m, m.body(link).id) if j in group), "base")
+            self._limbs[link] = next((group[j] for j in body_joints(m, m.body(link).id) if j in group), "base")
         return self._limbs[link]
 
     def limb_pair(self, pair: tuple[str, str]) -> tuple[str, str]:
@@ -255,11 +254,9 @@ class _Evidence:
         return self._kf_hits[k]
 
     def distal_first(self, pair: tuple[str, str]) -> tuple[str, str]:
-        from laban.backends.verify.checks import _body_joints
-
         m = self.sm.model
         a, b = pair
-        return (b, a) if len(_body_joints(m, m.body(b).id)) > len(_body_joints(m, m.body(a).id)) else (a, b)
+        return (b, a) if len(body_joints(m, m.body(b).id)) > len(body_joints(m, m.body(a).id)) else (a, b)
 
     # legibility ------------------------------------------------------------------------------
     def commanded_illegible(self) -> set[tuple[float, str]]:
@@ -279,25 +276,7 @@ def _nm(x: float) -> str:
 
 def _pair_depths(sm: SimModel, d, Q: np.ndarray) -> list[dict[tuple[str, str], float]]:
     """For each configuration, the deepest penetration [m] of every touching body pair."""
-    import mujoco
-
-    m = sm.model
-    out = []
-    for q in Q:
-        d.qpos[sm.qpos_adr] = q
-        mujoco.mj_kinematics(m, d)
-        mujoco.mj_collision(m, d)
-        n = d.ncon
-        row: dict[tuple[str, str], float] = {}
-        if n:
-            depth = -d.contact.dist[:n]
-            geoms = d.contact.geom[:n]
-            for c in np.nonzero(depth > 0)[0]:
-                b1, b2 = sm.geom_body[geoms[c, 0]], sm.geom_body[geoms[c, 1]]
-                pair = (b1, b2) if b1 <= b2 else (b2, b1)
-                row[pair] = max(row.get(pair, 0.0), float(depth[c]))
-        out.append(row)
-    return out
+    return [raise_baseline({}, penetrations(sm.model, d, sm.qpos_adr, sm.geom_body, q)) for q in Q]
 
 
 def _intervals(mask: np.ndarray) -> list[tuple[int, int]]:
@@ -338,9 +317,8 @@ def _collision(ev: _Evidence, d: Diagnostic) -> Reason:
     dk = [row.get(pair, 0.0) for row in scan["kf"]]
     kfs = ev.traj.keyframes
     m = ev.sm.model
-    from laban.backends.verify.checks import _body_joints
 
-    above = _body_joints(m, m.body(a).id) + _body_joints(m, m.body(b).id)
+    above = body_joints(m, m.body(a).id) + body_joints(m, m.body(b).id)
     a, b = ev.distal_first(pair)  # "puts r_wrist into torso"
     cols: set[str] = set()
     for j in above:

@@ -11,26 +11,17 @@ picture.
 from __future__ import annotations
 
 import os
-import sys
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from laban.backends.simmodel import select_gl
 from laban.lang.errors import Diagnostic, LabanError, Severity
 
 __all__ = ["render_motion", "select_gl", "render_frames", "write_video"]
 
 _SUFFIXES = (".png", ".gif", ".mp4")
-
-
-def select_gl() -> str:
-    """The GL backend for offscreen rendering (``MUJOCO_GL``), set to ``egl`` if unset."""
-    if "mujoco" in sys.modules and "MUJOCO_GL" not in os.environ:
-        return "unknown"
-    os.environ.setdefault("MUJOCO_GL", "egl")
-    os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"] if os.environ["MUJOCO_GL"] != "glfw" else "")
-    return os.environ["MUJOCO_GL"]
 
 
 APT_EGL = "apt-get install -y --no-install-recommends libegl1 libegl-mesa0 libopengl0 libgl1-mesa-dri libgbm1"
@@ -204,7 +195,7 @@ def render_motion(source: Any, robot: str = "pepper", output: "str | Path" = "mo
         raise _no_gl(e) from None
     from laban.backends.compile import DEFAULT_RATE, compile_score, load_score
     from laban.backends.robots import get_robot
-    from laban.backends.verify.model import sim_model_for
+    from laban.backends.simmodel import sim_model_for
     from laban.backends.verify.playback import simulate
 
     rob = get_robot(robot)

@@ -32,6 +32,7 @@ from typing import Any, Iterable, Mapping
 from laban.compiler.ir import COLUMNS, Meta, Score, Symbol, Timing, Turn, Value
 from laban.lang.directions import Direction, Horizontal, Level, nearest_direction
 from laban.lang.errors import Diagnostic, LabanError, Severity
+from laban.lang.sources import decode
 from laban.lang.spans import Span
 
 __all__ = [
@@ -323,13 +324,14 @@ def _read(path_or_text: str | os.PathLike, filename: str | None) -> tuple[str, s
         p = Path(path_or_text)
         name = filename or str(p)
         try:
-            return p.read_text(encoding="utf-8-sig"), name, p
-        except (OSError, UnicodeDecodeError) as e:
-            reason = e.strerror if isinstance(e, OSError) and e.strerror else str(e)
+            data = p.read_bytes()
+        except OSError as e:
+            reason = e.strerror if e.strerror else str(e)
             raise LabanError(Diagnostic(
                 "LAB-I007", Severity.ERROR, f"cannot read {p}: {reason}",
                 hint="give the path of a LabanotationSuite .json file (or its text)",
             )) from None
+        return decode(data, name, "utf-8-sig"), name, p  # LAB-E024 (located) when it is not UTF-8
     if not isinstance(path_or_text, str):
         raise LabanError(Diagnostic("LAB-I006", Severity.ERROR,
                                     f"expected a path or JSON text, got {type(path_or_text).__name__}"))
@@ -860,9 +862,9 @@ def _partial(prev: Value, target: Value, u: float) -> Value:
     b = target.vector()
     if a is None or b is None:
         return target
-    from laban.compiler.ir import _slerp  # the IR's own interpolation
+    from laban.compiler.ir import slerp  # the IR's own interpolation
 
-    return nearest_direction(_slerp(a, b, u))
+    return nearest_direction(slerp(a, b, u))
 
 
 def _num(x: float) -> int | float:

@@ -59,7 +59,7 @@ def _vec(v) -> tuple[float, float, float]:
 def _slerp(a, b, u: float):
     if not any(a) or not any(b):
         return b if u >= 1.0 else a
-    return ir._slerp(a, b, u)
+    return ir.slerp(a, b, u)
 
 
 def pose_samples(score: ir.Score, n: int = DEFAULT_SAMPLES) -> np.ndarray:

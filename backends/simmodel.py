@@ -33,6 +33,8 @@
 from __future__ import annotations
 
 import math
+import os
+import sys
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -41,7 +43,7 @@ import numpy as np
 from laban.backends.robots import Robot
 from laban.lang.errors import Diagnostic, LabanError, Severity
 
-__all__ = ["SimModel", "ControllerConfig", "build_model", "DEFAULT_CONTROLLER"]
+__all__ = ["SimModel", "ControllerConfig", "build_model", "sim_model_for", "select_gl", "DEFAULT_CONTROLLER"]
 
 
 @dataclass(frozen=True)
@@ -96,6 +98,15 @@ class SimModel:
     @property
     def timestep(self) -> float:
         return float(self.model.opt.timestep)
+
+
+def select_gl() -> str:
+    """The GL backend for offscreen rendering (``MUJOCO_GL``), set to ``egl`` if unset."""
+    if "mujoco" in sys.modules and "MUJOCO_GL" not in os.environ:
+        return "unknown"
+    os.environ.setdefault("MUJOCO_GL", "egl")
+    os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"] if os.environ["MUJOCO_GL"] != "glfw" else "")
+    return os.environ["MUJOCO_GL"]
 
 
 # -- helpers -------------------------------------------------------------------------------
@@ -188,7 +199,7 @@ def _mesh_hulls(spec, robot: Robot, n_mass_bodies: int, max_points: int = 2000, 
     vertices), when at least ``min_share`` of the links with mass get one."""
     import mujoco
 
-    from laban.backends.verify.capsules import link_clouds
+    from laban.backends.capsules import link_clouds
 
     clouds = link_clouds(robot.urdf_path, _package_roots())
     bodies = {b.name: b for b in spec.bodies if b.name != "world"}
@@ -218,7 +229,7 @@ def _mesh_capsules(spec, robot: Robot, n_mass_bodies: int, min_share: float = 0.
     import mujoco
 
     from laban.backends.robots.description import example_robot_data_dir
-    from laban.backends.verify.capsules import fit_capsules
+    from laban.backends.capsules import fit_capsules
 
     try:
         roots = {"example-robot-data": example_robot_data_dir().parent}
@@ -380,7 +391,7 @@ def _mesh_capsules_for(spec, robot: Robot, links: set[str]) -> None:
     """Fitted capsules (capsules.py) on ``links`` only."""
     import mujoco
 
-    from laban.backends.verify.capsules import fit_capsules
+    from laban.backends.capsules import fit_capsules
 
     caps = fit_capsules(robot.urdf_path, _package_roots())
     bodies = {b.name: b for b in spec.bodies if b.name != "world"}
@@ -415,16 +426,8 @@ def _compile(spec, robot: Robot):
 # -- the builder ---------------------------------------------------------------------------
 
 
-def build_model(robot: Robot, controller: ControllerConfig = DEFAULT_CONTROLLER, collision: str = "hulls") -> SimModel:
-    """Build the MuJoCo model of ``robot`` (see the module docstring). ~5-20 ms."""
-    import mujoco
-
-    from laban.backends.kinematics import kinematics_for
-
-    kin = kinematics_for(robot)
-    spec = _load_spec(robot)
-    driven = [j for j in robot.joints if j not in robot.mimic]
-    frozen = _freeze(spec, robot, set(driven))
+def _collision_geometry(spec, robot: Robot, kin, collision: str) -> tuple[bool, str]:
+    """The collision shapes (see the module docstring): (generated, which geometry)."""
     bodies = [b for b in spec.bodies if b.name != "world"]
     n_geom_bodies = sum(1 for b in bodies if len(b.geoms))
     n_mass_bodies = sum(1 for b in bodies if b.mass > 1e-3)
@@ -436,9 +439,14 @@ def build_model(robot: Robot, controller: ControllerConfig = DEFAULT_CONTROLLER,
         g.margin = 0.0
         g.contype, g.conaffinity = 1, 1
         g.condim = 1  # frictionless: contacts are a finding, not something to simulate finely
+    return generated, geometry
+
+
+def _drive(spec, robot: Robot, bodies: list, driven: list[str], controller: ControllerConfig) -> tuple[dict, float]:
+    """Gravity compensation on ``bodies``, armature and damping (scaled with the robot's
+    mass) on the driven joints: (joints by name, the damping)."""
     for b in bodies:
         b.gravcomp = 1.0 if controller.gravity_compensation else 0.0
-
     m0 = _compile(spec, robot)
     mass = float(m0.body_subtreemass[0])
     armature = controller.armature_per_kg * mass
@@ -446,8 +454,6 @@ def build_model(robot: Robot, controller: ControllerConfig = DEFAULT_CONTROLLER,
     by_name = {j.name: j for j in spec.joints}
     missing = [j for j in driven if j not in by_name]
     if missing:
-        from laban.lang.errors import Diagnostic, LabanError, Severity
-
         raise LabanError(Diagnostic("VER-E001", Severity.ERROR,
                                     f"{robot.name}: the MuJoCo model has no joint {missing[0]!r}"))
     for name in driven:
@@ -455,8 +461,22 @@ def build_model(robot: Robot, controller: ControllerConfig = DEFAULT_CONTROLLER,
         j.armature = armature
         j.damping = np.array([damping, 0.0, 0.0]) if np.ndim(j.damping) else damping
         j.actgravcomp = controller.gravity_compensation
+    return by_name, damping
 
-    # Effective inertia at rest for the gains.
+
+@dataclass
+class _Gains:
+    qadr: np.ndarray
+    dadr: np.ndarray
+    kp: np.ndarray
+    kv: np.ndarray
+    effort: np.ndarray
+
+
+def _gains(spec, robot: Robot, driven: list[str], controller: ControllerConfig, by_name: dict) -> _Gains:
+    """PD gains from the effective inertia at rest (armature included), URDF efforts."""
+    import mujoco
+
     m1 = _compile(spec, robot)
     d1 = mujoco.MjData(m1)
     qadr = np.array([m1.jnt_qposadr[m1.joint(n).id] for n in driven], int)
@@ -471,16 +491,23 @@ def build_model(robot: Robot, controller: ControllerConfig = DEFAULT_CONTROLLER,
     kv = 2 * controller.damping_ratio * np.sqrt(kp * inertia)
     effort = np.array([float(by_name[n].actfrcrange[1]) if by_name[n].actfrclimited != mujoco.mjtLimited.mjLIMITED_FALSE
                        and by_name[n].actfrcrange[1] > 0 else math.inf for n in driven])
+    return _Gains(qadr, dadr, kp, kv, effort)
+
+
+def _actuate(spec, robot: Robot, driven: list[str], g: _Gains, by_name: dict, controller: ControllerConfig) -> None:
+    """A position actuator (force-limited by the effort) and pos/vel/force sensors per driven joint."""
+    import mujoco
+
     for i, name in enumerate(driven):
         a = spec.add_actuator()
         a.name = f"act_{name}"
         a.target = name
         a.trntype = mujoco.mjtTrn.mjTRN_JOINT
-        a.set_to_position(kp=float(kp[i]), kv=float(kv[i]))
+        a.set_to_position(kp=float(g.kp[i]), kv=float(g.kv[i]))
         j = by_name[name]
-        if math.isfinite(effort[i]):
+        if math.isfinite(g.effort[i]):
             j.actfrclimited = mujoco.mjtLimited.mjLIMITED_TRUE
-            j.actfrcrange = np.array([-effort[i], effort[i]])
+            j.actfrcrange = np.array([-g.effort[i], g.effort[i]])
         else:
             j.actfrclimited = mujoco.mjtLimited.mjLIMITED_FALSE
     for kind, t in (("pos", mujoco.mjtSensor.mjSENS_JOINTPOS), ("vel", mujoco.mjtSensor.mjSENS_JOINTVEL),
@@ -499,6 +526,9 @@ def build_model(robot: Robot, controller: ControllerConfig = DEFAULT_CONTROLLER,
     # finding in itself, and contact forces would turn it into tracking errors too.
     spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
 
+
+def _exclude(spec, robot: Robot) -> list[tuple[str, str]]:
+    """Contacts excluded: adjacent links, and the pairs the description ignores."""
     excluded = _adjacent_pairs(spec)
     bodies = {b.name for b in spec.bodies}
     for a_name, b_name, _why in robot.ignore_contacts:  # declared in robot.toml [collision]
@@ -512,9 +542,14 @@ def build_model(robot: Robot, controller: ControllerConfig = DEFAULT_CONTROLLER,
     for a_name, b_name in excluded:
         e = spec.add_exclude()
         e.bodyname1, e.bodyname2 = a_name, b_name
-    m2 = _compile(spec, robot)
-    # Pairs already touching at the rest pose: their rest penetration is part of the
-    # shapes (fitted capsules are a little fat), so only deeper contact counts.
+    return excluded
+
+
+def _rest_depth(m2, robot: Robot, driven: list[str], qadr: np.ndarray) -> dict[tuple[str, str], float]:
+    """Pairs already touching at the rest pose: their rest penetration is part of the
+    shapes (fitted capsules are a little fat), so only deeper contact counts."""
+    import mujoco
+
     d2 = mujoco.MjData(m2)
     d2.qpos[qadr] = [robot.rest.get(n, 0.0) for n in driven]
     m2.opt.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
@@ -526,10 +561,28 @@ def build_model(robot: Robot, controller: ControllerConfig = DEFAULT_CONTROLLER,
         b2 = m2.body(m2.geom_bodyid[c.geom2]).name
         key = tuple(sorted((b1, b2)))
         rest_depth[key] = max(rest_depth.get(key, 0.0), -float(c.dist))
-    model = m2
-    geom_body = [model.body(model.geom_bodyid[g]).name for g in range(model.ngeom)]
-    return SimModel(robot=robot, model=model, joints=driven, qpos_adr=qadr, dof_adr=dadr, kp=kp, kv=kv,
-                    damping=np.full(len(driven), damping), effort=effort, frozen=frozen, geom_body=geom_body,
+    return rest_depth
+
+
+def build_model(robot: Robot, controller: ControllerConfig = DEFAULT_CONTROLLER, collision: str = "hulls") -> SimModel:
+    """Build the MuJoCo model of ``robot`` (see the module docstring). ~5-20 ms."""
+    from laban.backends.kinematics import kinematics_for
+
+    kin = kinematics_for(robot)
+    spec = _load_spec(robot)
+    driven = [j for j in robot.joints if j not in robot.mimic]
+    frozen = _freeze(spec, robot, set(driven))
+    bodies = [b for b in spec.bodies if b.name != "world"]
+    generated, geometry = _collision_geometry(spec, robot, kin, collision)
+    by_name, damping = _drive(spec, robot, bodies, driven, controller)
+    g = _gains(spec, robot, driven, controller, by_name)
+    _actuate(spec, robot, driven, g, by_name, controller)
+    excluded = _exclude(spec, robot)
+    model = _compile(spec, robot)
+    rest_depth = _rest_depth(model, robot, driven, g.qadr)
+    geom_body = [model.body(model.geom_bodyid[i]).name for i in range(model.ngeom)]
+    return SimModel(robot=robot, model=model, joints=driven, qpos_adr=g.qadr, dof_adr=g.dadr, kp=g.kp, kv=g.kv,
+                    damping=np.full(len(driven), damping), effort=g.effort, frozen=frozen, geom_body=geom_body,
                     excluded_pairs=sorted({tuple(sorted(p)) for p in excluded}), rest_depth=rest_depth,
                     generated_geometry=generated, geometry=geometry, controller=controller, spec_xml=None)
 
