@@ -113,7 +113,7 @@ def _too_deep(span: Span | None, text: str, filename: str) -> Diagnostic:
         line = text.count("\n", 0, at) + 1
         col = at - (text.rfind("\n", 0, at) + 1) + 1
         span = Span(filename, line, col, line, col + 1)
-    return Diagnostic("LAB-E025", Severity.ERROR, f"blocks nested more than {MAX_NESTING} deep", span,
+    return Diagnostic("LAB-E027", Severity.ERROR, f"blocks nested more than {MAX_NESTING} deep", span,
                       hint="flatten the score: a phrase can be defined once and used (`use NAME`) or repeated")
 
 

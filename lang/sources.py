@@ -1,7 +1,7 @@
 """Reading score files: the one place a .lab (or an imported score's) file is read.
 
 A file that is not UTF-8 is bad input like any other: a located error (the line and
-column of the first byte that does not decode, LAB-E024), never a traceback.
+column of the first byte that does not decode, LAB-E026), never a traceback.
 
 >>> import tempfile, pathlib
 >>> p = pathlib.Path(tempfile.mkdtemp()) / "x.lab"
@@ -10,7 +10,7 @@ column of the first byte that does not decode, LAB-E024), never a traceback.
 ...     read_text(p)
 ... except Exception as e:
 ...     print(e.diagnostics[0].code, e.diagnostics[0].span.line, e.diagnostics[0].span.col)
-LAB-E024 2 28
+LAB-E026 2 28
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ __all__ = ["read_text", "decode", "looks_like_path"]
 
 
 def decode(data: bytes, filename: str, encoding: str = "utf-8") -> str:
-    """``data`` as text; LabanError LAB-E024 at the first byte that does not decode."""
+    """``data`` as text; LabanError LAB-E026 at the first byte that does not decode."""
     try:
         return data.decode(encoding)
     except UnicodeDecodeError as e:
@@ -34,14 +34,14 @@ def decode(data: bytes, filename: str, encoding: str = "utf-8") -> str:
         col = len(before[before.rfind(b"\n") + 1:].decode(encoding, errors="replace")) + 1
         span = Span(filename, line, col, line, col + 1)
         raise LabanError(Diagnostic(
-            "LAB-E024", Severity.ERROR, f"{filename} is not {encoding.upper()} text: byte 0x{data[e.start]:02x} "
+            "LAB-E026", Severity.ERROR, f"{filename} is not {encoding.upper().removesuffix('-SIG')} text: byte 0x{data[e.start]:02x} "
             f"at line {line}, column {col} does not decode", span,
             hint="save the file as UTF-8 (e.g. `iconv -f latin1 -t utf-8`)")) from None
 
 
 def read_text(path: str | Path, encoding: str = "utf-8") -> str:
     """The text of a score file; LabanError LAB-E020 (missing), LAB-E021 (unreadable) or
-    LAB-E024 (not ``encoding``, located)."""
+    LAB-E026 (not ``encoding``, located)."""
     p = Path(path)
     try:
         data = p.read_bytes()

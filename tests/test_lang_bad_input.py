@@ -27,7 +27,7 @@ def test_deep_nesting_is_a_located_error(depth):
     with pytest.raises(LabanError) as e:
         parse(nested(depth), "deep.lab")
     d = e.value.diagnostics[0]
-    assert d.code == "LAB-E025" and d.span is not None
+    assert d.code == "LAB-E027" and d.span is not None
     assert (d.span.file, d.span.line) == ("deep.lab", MAX_NESTING + 2)  # the first block too deep
 
 
@@ -45,7 +45,7 @@ def test_cli_deep_and_non_utf8_exit_2(cmd, tmp_path, capsys):
     deep.write_text(nested(400))
     latin = tmp_path / "latin.lab"
     latin.write_bytes("score x {\n  pose 500 { head: forward high }  # déjà\n}\n".encode("latin-1"))
-    for path, code, where in ((deep, "LAB-E025", f"deep.lab:{MAX_NESTING + 2}:3"), (latin, "LAB-E024", "latin.lab:2:39")):
+    for path, code, where in ((deep, "LAB-E027", f"deep.lab:{MAX_NESTING + 2}:3"), (latin, "LAB-E026", "latin.lab:2:39")):
         argv = [c.replace("{out}", str(tmp_path / "o.json")) for c in cmd] + [str(path)]
         assert main(argv) == 2, argv
         err = capsys.readouterr()
@@ -60,7 +60,7 @@ def test_non_utf8_file_is_located():
         with pytest.raises(LabanError) as e:
             parse_file(p)
     d0 = e.value.diagnostics[0]
-    assert d0.code == "LAB-E024" and (d0.span.line, d0.span.col) == (3, 18)
+    assert d0.code == "LAB-E026" and (d0.span.line, d0.span.col) == (3, 18)
 
 
 # -- fuzzing on bytes -----------------------------------------------------------------------

@@ -331,7 +331,7 @@ def _read(path_or_text: str | os.PathLike, filename: str | None) -> tuple[str, s
                 "LAB-I007", Severity.ERROR, f"cannot read {p}: {reason}",
                 hint="give the path of a LabanotationSuite .json file (or its text)",
             )) from None
-        return decode(data, name, "utf-8-sig"), name, p  # LAB-E024 (located) when it is not UTF-8
+        return decode(data, name, "utf-8-sig"), name, p  # LAB-E026 (located) when it is not UTF-8
     if not isinstance(path_or_text, str):
         raise LabanError(Diagnostic("LAB-I006", Severity.ERROR,
                                     f"expected a path or JSON text, got {type(path_or_text).__name__}"))
