@@ -29,9 +29,12 @@ LAYERS: tuple[tuple[str, int, tuple[str, ...]], ...] = (
     ("verify", 3, ("laban.backends.verify",)),
     ("runtime", 4, ("laban.backends.runtime",)),
     # on top: the tools built on all of it, and what wires it up (CLI, the package root)
+    # (the HTTP service with its authoring studio, the simulated NAOqi robot, the language server)
     ("tools", 5, ("laban", "laban.cli", "laban.lang.notation", "laban.lang.interop", "laban.lang.lint",
                   "laban.lang.commands", "laban.backends.commands", "laban.backends.verify.commands",
-                  "laban.backends.runtime.commands", "laban.stdlib_gestures.commands", "laban.stdlib_gestures.rebuild")),
+                  "laban.backends.runtime.commands", "laban.stdlib_gestures.commands", "laban.stdlib_gestures.rebuild",
+                  "laban.backends.runtime.server", "laban.backends.runtime.authoring", "laban.backends.runtime.studio",
+                  "laban.backends.naoqi_sim", "laban.lsp")),
 )
 RANK = {name: rank for name, rank, _ in LAYERS}
 
@@ -111,11 +114,12 @@ def test_the_walk_sees_the_package():
 @pytest.mark.parametrize("source,target", [
     ("laban.lang.parser", "laban.compiler.ir"),
     ("laban.compiler.pipeline", "laban.stdlib_gestures"),
-    ("laban.backends.paths", "laban.backends.simmodel"),
+    ("laban.backends.paths", "laban.backends.verify.checks"),
     ("laban.backends.compile", "laban.stdlib_gestures"),
     ("laban.stdlib_gestures.engine", "laban.backends.robots"),
     ("laban.backends.verify.checks", "laban.backends.runtime.server"),
-    ("laban.backends.runtime.server", "laban.cli"),
+    ("laban.backends.runtime.edge", "laban.cli"),
+    ("laban.backends.runtime.drivers", "laban.backends.runtime.server"),
 ])
 def test_an_upward_import_is_caught(source, target):
     """The check itself can fail: each of these imports (all were in the code once) is refused."""

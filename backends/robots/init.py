@@ -283,7 +283,7 @@ class _Contacts:
 def _rest_posture(robot, an: Anatomy, rest: dict[str, float]) -> tuple[dict[str, float], list[str]]:
     from laban.backends.dynamics import dynamics_for
     from laban.backends.kinematics import kinematics_for
-    from laban.backends.seeds import _starts
+    from laban.backends.seeds import ik_starts
 
     kin = kinematics_for(robot)
     con = _Contacts(robot, kin)
@@ -302,7 +302,7 @@ def _rest_posture(robot, an: Anatomy, rest: dict[str, float]) -> tuple[dict[str,
                  ("low forward", (0.45, 0.3 * s, -1.0), (1.0, 0.2 * s, -0.5)),
                  ("forward", (1.0, 0.3 * s, -0.6), (1.0, 0.1 * s, 0.0)),
                  ("forward, elbow up", (1.0, 0.2 * s, -0.8), (0.6, 0.0, 0.8))]
-        starts = [q] + _starts(kin, list(group), 6)[1:]
+        starts = [q] + ik_starts(kin, list(group), 6)[1:]
         chosen, best = None, None
         for label, u, f in cands:
             tgt = {f"{side}_arm": np.asarray(u) / np.linalg.norm(u)}
