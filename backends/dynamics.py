@@ -53,6 +53,7 @@ overshoots the ideal torque by ~1.5x). Measured on Talos (docs/backends.md): 1.0
 open_two_arms saturating (tracking); 0.6-0.8 passed the same 62/92 gestures (at 0.6 a
 changed timeline made paths.py stage one thanks move differently: path)."""
 
+M_PER_SHARE = 0.1  # [m] an effort 10 % of a joint's limit beyond HOLD_SHARE weighs like 10 mm of contact
 HOLD_SHARE = 0.9
 """A key pose is holdable when gravity takes at most this share of each actuated joint's
 URDF effort (keyposes.py): the rest is the controller's headroom to hold it against its

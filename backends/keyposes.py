@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from laban.backends.contact import DEPTH_TOL, excess
-from laban.backends.dynamics import HOLD_SHARE, dynamics_for
+from laban.backends.dynamics import HOLD_SHARE, M_PER_SHARE, dynamics_for
 from laban.backends.kinematics import KEY_POSE_ITERATIONS, KEY_POSE_TOL, Kinematics
 from laban.backends.robots import Robot
 from laban.backends.seeds import SeedTable, angle_deg, ik_starts, nearest_index
@@ -46,7 +46,6 @@ __all__ = ["FreedPose", "free_key_pose", "KEY_POSE_EXTRA_DEG", "TILT_TIERS_DEG"]
 KEY_POSE_EXTRA_DEG = 0.5  # [deg] extra direction error allowed to pick a collision-free key pose
 TILT_TIERS_DEG = (5.0, 10.0, 15.0, 20.0, 30.0, 45.0, 60.0)  # tried in turn, up to the robot's collision_tilt_deg
 _RESEEDS = 6  # quasi-random IK starts per arm tried when the table's alternatives all touch
-_M_PER_SHARE = 0.1  # ranking only: 10 mm of penetration weighs like 10 % of a joint's effort
 SAME_SOLUTION_RAD = 0.05  # [rad] an alternative within this of the solution we have is that solution
 REACHED_DEG = 1.0  # [deg] a target solved within this is tilted about itself, else about where the segment points
 
@@ -95,7 +94,7 @@ class _PoseCheck:
         return max(float(np.max(sh, initial=0.0)), 0.0)
 
     def badness(self, q: np.ndarray, group: str | None = None) -> float:
-        return max(self.collision(q, group) / _M_PER_SHARE, self.overload(q, group))
+        return max(self.collision(q, group) / M_PER_SHARE, self.overload(q, group))
 
     def involved(self, q: np.ndarray) -> set[str]:
         """Groups with a link in a contact, or an overloaded joint."""

@@ -30,7 +30,7 @@ __all__ = ["Move", "plan_timing", "required_duration", "sample", "evaluate", "PE
 
 PEAK_VEL = 1.875
 PEAK_ACC = 5.773502691896258  # 10 / sqrt(3)
-_MARGIN = 0.995  # retime to 99.5 % of a limit: sampled values stay strictly inside
+LIMIT_MARGIN = 0.995  # retime to 99.5 % of a limit: sampled values stay strictly inside
 
 
 @dataclass
@@ -73,8 +73,8 @@ def _required_duration(m: Move, vmax: np.ndarray, amax: AccelLimits) -> tuple[fl
         return 0.0, None
     if callable(amax):
         amax = amax(m)
-    tv = PEAK_VEL * dq / (vmax[m.idx] * _MARGIN)
-    ta = np.sqrt(PEAK_ACC * dq / (amax[m.idx] * _MARGIN))
+    tv = PEAK_VEL * dq / (vmax[m.idx] * LIMIT_MARGIN)
+    ta = np.sqrt(PEAK_ACC * dq / (amax[m.idx] * LIMIT_MARGIN))
     t = np.maximum(tv, ta)
     j = int(np.argmax(t))
     return float(t[j]), int(m.idx[j])

@@ -59,6 +59,7 @@ from typing import Any, Callable
 import numpy as np
 
 from laban.backends.contact import DEPTH_TOL, ContactModel, contact_model_for, excess, raise_baseline
+from laban.backends.dynamics import M_PER_SHARE
 from laban.backends.motion import Move, evaluate, plan_timing
 from laban.backends.robots import Robot
 
@@ -89,7 +90,6 @@ STRATEGIES: tuple[tuple[str, tuple[tuple[str, float, float, str], ...]], ...] = 
     ("waits for the other arm", (("A", 0.5, 1.0, "target"),)),
     ("goes before the other arm", (("A", 0.0, 0.5, "target"),)),
 )
-M_PER_SHARE = 0.1  # [m] an arm needing 10 % of a joint's effort more than HOLD_SHARE weighs like 10 mm of contact
 MEMO_SIZE = 50_000  # remembered contact answers at most (a library gesture needs a few hundred to 2000)
 TORQUE_PROBES = 64  # quasi-random arm poses that decide whether the effort check is on for a robot
 TORQUE_PROBE_SEED = 0

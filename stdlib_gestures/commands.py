@@ -69,12 +69,9 @@ def _engine(args: argparse.Namespace):
 
 # ---------------------------------------------------------------------- library
 def _library_names() -> list[str] | None:
-    try:
-        from laban.stdlib_gestures import library
+    from laban.stdlib_gestures import library
 
-        return library().names()
-    except Exception:  # the library not built yet: list the index alone
-        return None
+    return library().names()
 
 
 def cmd_library(args: argparse.Namespace) -> int:

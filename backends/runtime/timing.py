@@ -17,6 +17,8 @@ import re
 from dataclasses import dataclass, replace
 from typing import Any, Iterable, Sequence
 
+from laban.backends.motion import LIMIT_MARGIN
+
 __all__ = [
     "WordMark", "parse_word_marks", "estimate_utterance", "utterance_end", "count_words", "find_trigger",
     "stroke_pose", "stroke_keyframe", "min_scale", "scale_trajectory", "warp_trajectory", "DEFAULT_WPM", "VELOCITY_MARGIN",
@@ -24,8 +26,8 @@ __all__ = [
 ]
 
 DEFAULT_WPM = 150.0  # [words/min] a typical conversational TTS rate
-VELOCITY_MARGIN = 0.995  # scaled velocities stay at most 99.5 % of a limit (as the compiler)
-ACCELERATION_MARGIN = 0.995  # peak acceleration estimated from the samples (finite differences)
+VELOCITY_MARGIN = LIMIT_MARGIN  # scaled velocities stay at most 99.5 % of a limit (as the compiler)
+ACCELERATION_MARGIN = LIMIT_MARGIN  # peak acceleration estimated from the samples (finite differences)
 
 _WORD = re.compile(r"[A-Za-z0-9\u00C0-\uFFFF]+(?:['\u2019][A-Za-z]+)?")
 
