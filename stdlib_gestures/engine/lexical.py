@@ -443,6 +443,12 @@ class LexicalEngine(Engine):
                     if h.concept not in best or h.weight > best[h.concept].weight:
                         best[h.concept] = h
                 vhits = sorted(best.values(), key=lambda h: h.pos)
+            if o.topics:  # a noun after a determiner or preposition names the topic ("the shop" ~ restaurant)
+                nominal = DETERMINERS | PREPOSITIONS
+                for h in vhits:
+                    if h.pos > 0 and toks[h.pos - 1] in nominal:
+                        h.weight *= o.w_topic
+                        h.detail += f", after {toks[h.pos - 1]!r}: names the topic"
             hits.extend(vhits)
         return hits, toks
 
