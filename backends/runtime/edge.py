@@ -106,7 +106,7 @@ class Performance:
         for i, m in enumerate(self.word_marks):
             w: dict[str, Any] = {"word": m.word, "start": round(s.speech_start + m.start, 4),
                                  "end": None if m.end is None else round(s.speech_start + m.end, 4)}
-            if self.speech is not None and i < len(self.speech.words):
+            if self.speech is not None and i < len(self.speech.words) and self.speech.words[i].stressed is not None:
                 w["stressed"] = self.speech.words[i].stressed
             words.append(w)
         d = self.to_json(trajectory=True)
@@ -343,15 +343,23 @@ class EdgeRuntime:
                                    "word_times: [(word, start_s), ...] or [{'word', 'start', 'end'}], starts increasing"))
         t0 = time.perf_counter()
         diags: list[Diagnostic] = []
-        synth = None
         if (self.speak if speak is None else speak) and word_times is None:
-            synth = self.synthesize(text, diags)
+            from . import espeak
+
+            espeak.check_text(text)  # bad text is refused before anything is chosen
+            sel, score, h, source, more = self.choose(text)
+            ts = time.perf_counter()
+            synth = self.synthesize(text, diags, stress=self._is_beat(sel.get("concept")))
             if synth is not None:
                 marks = [WordMark(w.word, w.start, w.end) for w in synth.words]
-        ts = time.perf_counter()
+            t1 = time.perf_counter()
+            diags.extend(more)
+            # on the clock of _timed: the synthesis first, then the choice (it ran first here)
+            return self._timed(text, sel, score, h, source, marks, synth, diags, (t0, t0 + (t1 - ts), t1))
         sel, score, h, source, more = self.choose(text)
         diags.extend(more)
-        return self._timed(text, sel, score, h, source, marks, synth, diags, (t0, ts, time.perf_counter()))
+        t1 = time.perf_counter()
+        return self._timed(text, sel, score, h, source, marks, None, diags, (t0, t0, t1))
 
     def perform_score(self, text: str, sel: dict[str, Any], lab: str, *, speak: bool = True) -> Performance:
         """Time an already chosen gesture (``lab``: its score as .lab text; ``sel``:
@@ -359,12 +367,12 @@ class EdgeRuntime:
         ``speak`` (what the service's ``/v1/gesture`` timeline does: no engine history)."""
         t0 = time.perf_counter()
         diags: list[Diagnostic] = []
-        synth = self.synthesize(text, diags) if speak else None
+        sel = {"concept": sel.get("concept"), "gesture": sel.get("gesture"), "trigger_word": sel.get("trigger_word"),
+               "rule": str(sel.get("rule") or "given")}
+        synth = self.synthesize(text, diags, stress=self._is_beat(sel["concept"])) if speak else None
         marks = [WordMark(w.word, w.start, w.end) for w in synth.words] if synth is not None else []
         ts = time.perf_counter()
         score, h = self.text_score(lab)
-        sel = {"concept": sel.get("concept"), "gesture": sel.get("gesture"), "trigger_word": sel.get("trigger_word"),
-               "rule": str(sel.get("rule") or "given")}
         return self._timed(text, sel, score, h, "given", marks, synth, diags, (t0, ts, time.perf_counter()))
 
     def _timed(self, text: str, sel: dict[str, Any], score: Any, h: str, source: str, marks: list[WordMark],
@@ -396,7 +404,7 @@ class EdgeRuntime:
         return Performance(text, sel["concept"], sel["gesture"], sel["trigger_word"], sel["rule"], traj, schedule,
                            marks, diags, source, hit, timings, synth, strokes)
 
-    def synthesize(self, text: str, diags: list[Diagnostic] | None = None) -> Any:
+    def synthesize(self, text: str, diags: list[Diagnostic] | None = None, *, stress: bool = True) -> Any:
         """espeak-ng's audio and word times for ``text`` at the runtime's voice, rate and
         pitch, or None when the library is missing (RUN-N006 the first time: open loop).
         Bad text (empty, too long, control characters) raises LabanError RUN-E04x."""
@@ -410,7 +418,8 @@ class EdgeRuntime:
                                    f"no speech synthesis ({espeak.unavailable_reason()}): speech and motion run open "
                                    "loop from now on", "apt-get install espeak-ng libespeak-ng1"))
             return None
-        return espeak.synthesize(text, voice=self.voice, rate=int(min(max(round(self.wpm), 80), 450)), pitch=self.pitch)
+        return espeak.synthesize(text, voice=self.voice, rate=int(min(max(round(self.wpm), 80), 450)), pitch=self.pitch,
+                                 stress=stress)
 
     def _is_beat(self, concept: str | None) -> bool:
         if self._beat is None:
@@ -435,8 +444,8 @@ class EdgeRuntime:
         if self._is_beat(sel.get("concept")) and not sel.get("trigger_word"):
             from .align import segment_min_scale
 
-            stressed = ([w.stressed for w in synth.words] if synth is not None
-                        else _stress([(m.word, m.start) for m in marks], []))
+            stressed = ([bool(w.stressed) for w in synth.words] if synth is not None and synth.words
+                        and synth.words[0].stressed is not None else _stress([(m.word, m.start) for m in marks], []))
             kfs = beat_strokes(len(tr.keyframes), cg.stroke_index)
             s1 = tr.keyframes[kfs[0]].time
             fastest = segment_min_scale(cg.T, cg.V, 0.0, s1, self._vmax, self._amax)[0] * s1

@@ -25,7 +25,6 @@ import threading
 import wave
 from dataclasses import dataclass, field
 from typing import Any, Sequence
-from xml.sax.saxutils import escape
 
 from laban.lang.errors import Diagnostic, LabanError, Severity
 
@@ -71,7 +70,7 @@ class SpokenWord:
     word: str
     start: float
     end: float
-    stressed: bool = False
+    stressed: bool | None = None  # None: not asked for (``synthesize(stress=False)``)
 
     def to_json(self) -> dict[str, Any]:
         return {"word": self.word, "start": round(self.start, 4), "end": round(self.end, 4), "stressed": self.stressed}
@@ -271,27 +270,25 @@ def check_text(text: Any) -> str:
     return text
 
 
+_ESCAPES = {"&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;", "'": "&apos;"}
+
+
 def _ssml(text: str, marks: Sequence[tuple[int, str]]) -> tuple[str, list[int]]:
     """(the SSML document, ``starts``) with ``marks`` ``(char index, name)`` placed before
     those characters; ``starts[i]`` is where the text's character ``i`` begins in the
     document (espeak-ng reports positions in characters of what it was given), and its
     last entry is where the text ends."""
+    import itertools
+
     at = dict(marks)
-    parts: list[str] = ["<speak>"]
-    starts: list[int] = []
-    n = len(parts[0])
-    for i, ch in enumerate(text):
-        if i in at:
-            m = f'<mark name="{at[i]}"/>'
-            parts.append(m)
-            n += len(m)
-        starts.append(n)
-        e = escape(ch, {'"': "&quot;", "'": "&apos;"})
-        parts.append(e)
-        n += len(e)
-    starts.append(n)
-    parts.append("</speak>")
-    return "".join(parts), starts
+    pieces = [_ESCAPES.get(ch, ch) for ch in text]
+    for i, name in at.items():
+        pieces[i] = f'<mark name="{name}"/>' + pieces[i]
+    head = "<speak>"
+    ends = list(itertools.accumulate(map(len, pieces), initial=len(head)))
+    starts = [e + (len(pieces[i]) - len(_ESCAPES.get(text[i], text[i])) if i in at else 0)
+              for i, e in enumerate(ends[:-1])] + [ends[-1]]
+    return head + "".join(pieces) + "</speak>", starts
 
 
 def _word_span(starts: list[int], pos: int) -> int | None:
@@ -332,12 +329,14 @@ _FUNCTION = frozenset(
 
 
 def synthesize(text: str, *, voice: str = "en", rate: int = 175, pitch: int = 50,
-               marks: Sequence[tuple[int, str]] = ()) -> Synthesis:
+               marks: Sequence[tuple[int, str]] = (), stress: bool = True) -> Synthesis:
     """Speak ``text`` with espeak-ng into memory.
 
     voice: an espeak-ng voice name (``en``, ``en-us``, ``fr``...; :func:`list_voices`);
     rate [words/min] 80-450; pitch 0-99. marks: ``(character index, name)`` pairs, an SSML
     ``<mark>`` before that character of ``text`` (names: letters, digits, ``_.-``).
+    stress: also find which words espeak-ng stresses (a second pass over the text, a few
+    ms; ``stressed`` is None without it).
     Raises LabanError RUN-E04x on bad input or when the library is missing (RUN-E044)."""
     check_text(text)
     if not isinstance(rate, int) or isinstance(rate, bool) or not 80 <= rate <= 450:
@@ -356,7 +355,7 @@ def synthesize(text: str, *, voice: str = "en", rate: int = 175, pitch: int = 50
         lib.espeak_SetParameter(_RATE, rate, 0)
         lib.espeak_SetParameter(_PITCH, pitch, 0)
         pcm, events = _LIB.run(doc.encode("utf-8"))
-        phon = _LIB.phonemes(text)
+        phon = _LIB.phonemes(text) if stress else None
         sr = _LIB.rate
     duration = len(pcm) / 2 / sr
     found: list[tuple[int, float]] = []
@@ -370,7 +369,7 @@ def synthesize(text: str, *, voice: str = "en", rate: int = 175, pitch: int = 50
         elif typ == _MARK:
             out_marks.append(Mark(name, t))
     words = [(_token(text, a, found[i + 1][0] if i + 1 < len(found) else len(text)), t) for i, (a, t) in enumerate(found)]
-    stressed = _stress(words, phon)
+    stressed = _stress(words, phon) if phon is not None else [None] * len(words)
     spoken = [SpokenWord(w, t, words[i + 1][1] if i + 1 < len(words) else duration, stressed[i])
               for i, (w, t) in enumerate(words)]
     return Synthesis(text, pcm, sr, spoken, out_marks, voice, rate, pitch)

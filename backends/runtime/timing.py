@@ -12,6 +12,7 @@ by ``1/k^2``, so the fastest scale a robot allows is known exactly from the traj
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 from dataclasses import dataclass, replace
@@ -101,14 +102,13 @@ def find_trigger(marks: Sequence[WordMark], trigger: str | None) -> int | None:
     mark ``"cannot"`` and ``"do not like"`` matches ``"don't", "like"``."""
     if not trigger or not marks:
         return None
-    from laban.stdlib_gestures.engine.text import normalize
 
-    want = normalize(trigger).split()
+    want = _normalized(trigger)
     if not want:
         return None
     stream: list[tuple[str, int]] = []
     for i, m in enumerate(marks):
-        stream.extend((tok, i) for tok in normalize(m.word).split())
+        stream.extend((tok, i) for tok in _normalized(m.word))
     toks = [t for t, _ in stream]
     for j in range(len(toks) - len(want) + 1):
         if toks[j:j + len(want)] == want:
@@ -117,6 +117,14 @@ def find_trigger(marks: Sequence[WordMark], trigger: str | None) -> int | None:
         if t == want[0]:
             return stream[j][1]
     return None
+
+
+@functools.lru_cache(maxsize=8192)
+def _normalized(word: str) -> tuple[str, ...]:
+    """The engine's normalised tokens of ``word`` (cached: the same words come back)."""
+    from laban.stdlib_gestures.engine.text import normalize
+
+    return tuple(normalize(word).split())
 
 
 # -- the stroke ----------------------------------------------------------------------------
