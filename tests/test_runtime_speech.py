@@ -159,7 +159,10 @@ def test_stroke_lands_on_the_trigger_words_onset_in_the_trajectory(rt, text):
     i = int(np.argmin(np.abs(np.array(p.trajectory.times) - (arrived - s.motion_start))))
     assert np.allclose(p.trajectory.positions[i], p.trajectory.keyframes[kf].positions, atol=1e-3)
     assert check_limits(p.trajectory, rt.robot) == []
-    if s.speech_start > 0:  # the preparation was longer than the time before the word: said
+    T, V = np.array(p.trajectory.times), np.array(p.trajectory.velocities)  # the parts meet without a jolt
+    acc = np.abs(np.diff(V, axis=0) / np.diff(T)[:, None]).max(axis=0)
+    assert (acc <= rt._amax).all(), dict(zip(p.trajectory.joints, acc / rt._amax))
+    if s.speech_start > 1.0 / p.trajectory.rate:  # the preparation was longer than the time before the word: said
         assert "RUN-N003" in [d.code for d in p.diagnostics]
 
 

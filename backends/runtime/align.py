@@ -11,9 +11,10 @@ preparation pose and the final one) fall on stressed words instead.
 Each part's time scale stays within ``[k_min, max_stretch]``: ``k_min`` is the fastest
 the robot can play that part (peak velocity and acceleration against the limits,
 exactly as :func:`~laban.backends.runtime.timing.min_scale`), ``max_stretch`` a bound
-against motion so slow it stops reading as a gesture. When the preparation cannot be
-fast enough, the speech waits for the shortfall (RUN-N003) rather than the stroke
-landing late; a bound that clips a part is said (RUN-N005; RUN-N007 when the retraction
+against motion so slow it stops reading as a gesture. A preparation that one scale
+cannot make short enough is compressed move by move (each move between its key poses
+down to its own fastest, the slowest ones first at their bound); when even that is too
+slow, the speech waits for the shortfall (RUN-N003) rather than the stroke landing late; a bound that clips a part is said (RUN-N005; RUN-N007 when the retraction
 ends well after the speech).
 
 The stroke's new time is put on the trajectory's sample grid, so the sampled trajectory
@@ -32,6 +33,7 @@ from .timing import ACCELERATION_MARGIN, VELOCITY_MARGIN, WordMark, utterance_en
 
 __all__ = ["Alignment", "align", "segment_min_scale", "beat_strokes", "stroke_arrival", "DEFAULT_MAX_STRETCH"]
 
+MIN_SCALE = 0.05  # a hold (no velocity, so no bound from the limits) is compressed at most to 5 %
 DEFAULT_MAX_STRETCH = 3.0  # a preparation or retraction slower than 3x its written timing stops reading as a gesture
 
 
@@ -88,12 +90,32 @@ def segment_min_scale(T: Any, V: Any, a: float, b: float, vmax: Any, amax: Any) 
     return float(k[j]), j
 
 
-def beat_strokes(n_keyframes: int, stroke_index: int) -> list[int]:
+def beat_strokes(keyframes: Sequence[Any], stroke_index: int, *, moved: float = 0.01) -> list[int]:
     """Key frame indices of a beat gesture's strokes: the poses after the first one
-    reached (its preparation) and before the last (its retraction); the pose of greatest
-    extent when the gesture is too short for that."""
-    inner = list(range(2, n_keyframes - 1))
+    reached (its preparation) and before the last (its retraction) that move some joint
+    more than ``moved`` [rad] from the pose before (a pose the robot holds is no stroke:
+    Pepper cannot show a forearm ``place middle``); the pose of greatest extent when
+    none does."""
+    inner = [i for i in range(2, len(keyframes) - 1)
+             if max((abs(a - b) for a, b in zip(keyframes[i].positions, keyframes[i - 1].positions)), default=0.0) > moved]
     return inner or [stroke_index]
+
+
+def _fill(lows: Sequence[float], durs: Sequence[float], total: float) -> list[float]:
+    """Scales ``max(lows[i], c)`` of parts lasting ``durs[i]`` that add up to ``total``
+    [s] (``total`` at least the fastest sum): the slowest moves keep their bound, the
+    others are compressed alike (bisection on ``c``)."""
+    lo, hi = 0.0, max(max(lows), total / max(sum(durs), 1e-12)) + 1.0
+    for _ in range(60):
+        c = 0.5 * (lo + hi)
+        if sum(max(k, c) * d for k, d in zip(lows, durs)) < total:
+            lo = c
+        else:
+            hi = c
+    ks = [max(k, hi) for k in lows]
+    err = total - sum(k * d for k, d in zip(ks, durs))  # exact total: the last part absorbs the rounding
+    ks[-1] += err / durs[-1]
+    return ks
 
 
 def _on_grid(x: float, rate: float, up: bool) -> float:
@@ -119,36 +141,51 @@ def align(cg: Any, marks: Sequence[WordMark], targets: Sequence[int], stroke_kfs
     s1 = kfs[stroke_kfs[0]].time
     o1 = marks[targets[0]].start
     # -- the preparation -------------------------------------------------------------------
-    k_lo, j_lo = segment_min_scale(T, V, 0.0, s1, vmax, amax) if s1 > 0 else (0.0, None)
     speech_start = motion_start = 0.0
     if s1 <= 1e-9:
-        prep, k0 = 0.0, 1.0
+        prep = 0.0
         motion_start = o1
+        breaks, scales = [0.0, s1], [1.0]
     else:
+        k_lo = max(segment_min_scale(T, V, 0.0, s1, vmax, amax)[0], MIN_SCALE)
         lo, hi = k_lo * s1, max_stretch * s1
-        if o1 < lo:  # the robot cannot get there in time: the speech waits for the shortfall
-            prep = _on_grid(lo, rate, up=True)
-            speech_start = prep - o1
-            why = f" ({joints[j_lo]})" if j_lo is not None else ""
-            diags.append(_diag("RUN-N003", Severity.NOTE,
-                               f"speech starts {speech_start:.2f} s after the motion so the stroke lands on "
-                               f"{marks[targets[0]].word!r}: the preparation takes {lo:.2f} s at the fastest{why}, "
-                               f"the word comes at {o1:.2f} s"))
-        elif o1 > hi:  # stretched to the bound; the robot waits at its start pose, then moves
+        if o1 > hi:  # stretched to the bound; the robot waits at its start pose, then moves
             prep = hi
             motion_start = o1 - hi
             diags.append(_diag("RUN-N005", Severity.NOTE,
                                f"preparation stretched at most {max_stretch:g}x ({hi:.2f} s): the motion starts "
                                f"{motion_start:.2f} s into the speech"))
-        else:
+            breaks, scales = [0.0, s1], [prep / s1]
+        elif o1 >= lo:  # the whole preparation scaled alike: it keeps its rhythm
             prep = _on_grid(o1, rate, up=False)
             if prep < lo - 1e-9:
                 prep = _on_grid(o1, rate, up=True)
                 speech_start = prep - o1
             else:
                 motion_start = o1 - prep
-        k0 = prep / s1
-    breaks, scales = [0.0, s1], [k0]
+            breaks, scales = [0.0, s1], [prep / s1]
+        else:  # faster than one scale allows: each move of the preparation as fast as it can go
+            cuts = sorted({0.0, s1} | {k.time for k in kfs[:stroke_kfs[0]] if 0.0 < k.time < s1})
+            lows = [(max(k, MIN_SCALE), j) for k, j in (segment_min_scale(T, V, x, y, vmax, amax)
+                                                         for x, y in zip(cuts, cuts[1:]))]
+            durs = [y - x for x, y in zip(cuts, cuts[1:])]
+            fastest = sum(k * d for (k, _), d in zip(lows, durs))
+            prep = _on_grid(max(o1, fastest), rate, up=o1 < fastest)
+            if prep < fastest - 1e-9:
+                prep = _on_grid(fastest, rate, up=True)
+            ks = _fill([k for k, _ in lows], durs, prep)
+            if prep > o1 + 1e-9:  # the robot cannot get there in time: the speech waits for the shortfall
+                speech_start = prep - o1
+            if speech_start > 1.0 / rate:
+                j = max(range(len(lows)), key=lambda i: lows[i][0] * durs[i])
+                why = f" ({joints[lows[j][1]]})" if lows[j][1] is not None else ""
+                diags.append(_diag("RUN-N003", Severity.NOTE,
+                                   f"speech starts {speech_start:.2f} s after the motion so the stroke lands on "
+                                   f"{marks[targets[0]].word!r}: the preparation takes {fastest:.2f} s at the "
+                                   f"fastest{why}, the word comes at {o1:.2f} s"))
+            if speech_start == 0.0:
+                motion_start = o1 - prep
+            breaks, scales = cuts, ks
     anchors = [(stroke_kfs[0], targets[0])]
     new_t = motion_start + prep  # performance clock of the last anchored stroke
     strokes, words_at = [new_t], [speech_start + o1]
@@ -158,7 +195,7 @@ def align(cg: Any, marks: Sequence[WordMark], targets: Sequence[int], stroke_kfs
         a, b = breaks[-1], kfs[kf].time
         if b <= a + 1e-9:
             continue
-        k_lo_i, _ = segment_min_scale(T, V, a, b, vmax, amax)
+        k_lo_i = max(segment_min_scale(T, V, a, b, vmax, amax)[0], MIN_SCALE)
         while cand:
             w = cand.pop(0)
             at = speech_start + marks[w].start
@@ -178,6 +215,7 @@ def align(cg: Any, marks: Sequence[WordMark], targets: Sequence[int], stroke_kfs
     if D - a > 1e-9:
         R = D - a
         k_lo_r, j_r = segment_min_scale(T, V, a, D, vmax, amax)
+        k_lo_r = max(k_lo_r, MIN_SCALE)
         want = (speech_start + utterance_end(marks, wpm) - new_t) / R
         k = min(max(want, k_lo_r), max_stretch)
         if want > max_stretch + 1e-9:

@@ -446,7 +446,7 @@ class EdgeRuntime:
 
             stressed = ([bool(w.stressed) for w in synth.words] if synth is not None and synth.words
                         and synth.words[0].stressed is not None else _stress([(m.word, m.start) for m in marks], []))
-            kfs = beat_strokes(len(tr.keyframes), cg.stroke_index)
+            kfs = beat_strokes(tr.keyframes, cg.stroke_index)
             s1 = tr.keyframes[kfs[0]].time
             fastest = segment_min_scale(cg.T, cg.V, 0.0, s1, self._vmax, self._amax)[0] * s1
             targets = [i for i in range(len(marks)) if stressed[i]] or [trig]
