@@ -55,13 +55,14 @@ def _runtime(robot: str) -> Any:
 
 
 def _isolated(rt: Any) -> Any:
-    def synthesize(text: str, diags: Any = None) -> Any:
+    def synthesize(text: str, diags: Any = None, *, stress: bool = True) -> Any:
         from . import espeak
 
         espeak.check_text(text)
         if not espeak.available():
             raise SpeechUnavailable(espeak.unavailable_reason())
-        return synth_worker.synthesize(text, voice=rt.voice, rate=int(min(max(round(rt.wpm), 80), 450)), pitch=rt.pitch)
+        return synth_worker.synthesize(text, voice=rt.voice, rate=int(min(max(round(rt.wpm), 80), 450)), pitch=rt.pitch,
+                                       stress=stress)
 
     return synthesize
 

@@ -40,11 +40,11 @@ def _watch_parent(parent: int) -> None:
     threading.Thread(target=watch, daemon=True).start()
 
 
-def _child(text: str, voice: str, rate: int, pitch: int) -> tuple[str, Any]:
+def _child(text: str, voice: str, rate: int, pitch: int, stress: bool = True) -> tuple[str, Any]:
     from laban.backends.runtime import espeak
 
     try:
-        return "ok", espeak.synthesize(text, voice=voice, rate=rate, pitch=pitch)
+        return "ok", espeak.synthesize(text, voice=voice, rate=rate, pitch=pitch, stress=stress)
     except LabanError as e:  # its diagnostics, not the exception: it does not pickle as itself
         d = e.diagnostics[0] if e.diagnostics else None
         return "error", (d.code if d else "RUN-E043", d.message if d else str(e), d.hint if d else None)
@@ -62,13 +62,13 @@ def _pool() -> ProcessPoolExecutor:
     return _POOL
 
 
-def synthesize(text: str, voice: str = "en", rate: int = 175, pitch: int = 50) -> Any:
+def synthesize(text: str, voice: str = "en", rate: int = 175, pitch: int = 50, stress: bool = True) -> Any:
     """``espeak.synthesize`` in the child process (same result, same LabanErrors); a crash
     of the child is LabanError RUN-E043."""
     global _POOL
     with _LOCK:  # one synthesis at a time (the library is one per process anyway)
         try:
-            kind, value = _pool().submit(_child, text, voice, rate, pitch).result(timeout=TIMEOUT)
+            kind, value = _pool().submit(_child, text, voice, rate, pitch, stress).result(timeout=TIMEOUT)
         except BrokenProcessPool:
             _POOL = None
             raise LabanError(Diagnostic("RUN-E043", Severity.ERROR,
