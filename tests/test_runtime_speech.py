@@ -176,13 +176,17 @@ def test_stretch_is_bounded_and_said(rt):
     assert "RUN-N005" in [d.code for d in p.diagnostics]
 
 
-def test_beat_strokes_fall_on_stressed_words(rt):
+@pytest.mark.parametrize("gesture", ["beat", "beat3"])
+def test_beat_strokes_fall_on_stressed_words(rt, gesture):
     from laban.backends.runtime.align import stroke_arrival
+    from laban.compiler.emit import score_to_lab
+    from laban.stdlib_gestures import library
 
-    p = rt.perform("The meeting is on Tuesday at noon")
-    if p.concept != "beat":
-        pytest.skip(f"the engine chose {p.concept}")
+    lab = score_to_lab(library().get(gesture))
+    sel = {"concept": "beat", "gesture": gesture, "trigger_word": None, "rule": "beat"}
+    p = rt.perform_score("The meeting is on Tuesday at noon, in the big room upstairs", sel, lab)
     s = p.schedule
+    assert p.strokes and all(w.stressed is not None for w in p.speech.words)
     words = {round(s.speech_start + w.start, 4): w for w in p.speech.words}
     for st in p.strokes:
         w = words[st["word_time"]]
