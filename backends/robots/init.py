@@ -31,7 +31,8 @@ from laban.lang.errors import Diagnostic, LabanError, Severity
 
 __all__ = ["InitReport", "init_robot", "draft_toml"]
 
-REST_EFFORT_SHARE = 0.8  # a rest pose must hold within this share of each arm joint's effort
+REST_EFFORT_SHARE = 0.8
+REST_CLEARANCE = 0.03  # [m] a rest pose keeps the arm this far from links it is not that close to at q = 0  # a rest pose must hold within this share of each arm joint's effort
 STRUCTURAL_SHARE = 0.9  # a pair touching in this share of sampled postures overlaps by construction
 N_SAMPLES = 48
 
@@ -252,7 +253,7 @@ def _trunk_rest(an: Anatomy) -> dict[str, float]:
 class _Contacts:
     """Contacts on the verifier's model (the shapes of robot.toml [collision])."""
 
-    def __init__(self, robot, kin):
+    def __init__(self, robot, kin, clearance: float = 0.0):
         import mujoco
 
         from laban.backends.simmodel import build_model
@@ -261,8 +262,11 @@ class _Contacts:
         sm = build_model(robot)
         m = sm.model
         m.opt.disableflags = int(m.opt.disableflags) & ~int(mujoco.mjtDisableBit.mjDSBL_CONTACT)
+        if clearance > 0:  # report pairs closer than this as (negative-depth) contacts
+            m.geom_margin[:] = clearance / 2
         self.m, self.d, self.sm = m, mujoco.MjData(m), sm
         self.kin_idx = np.array([kin.index[j] for j in sm.joints])
+        self.clearance = clearance
 
     def at(self, q_kin: np.ndarray) -> dict[tuple[str, str], float]:
         mj, m, d = self.mj, self.m, self.d
@@ -272,7 +276,7 @@ class _Contacts:
         out: dict[tuple[str, str], float] = {}
         for c in range(d.ncon):
             depth = -float(d.contact.dist[c])
-            if depth <= 0:
+            if depth <= -self.clearance:
                 continue
             g1, g2 = d.contact.geom[c]
             a, b = sorted((self.sm.geom_body[g1], self.sm.geom_body[g2]))
@@ -286,7 +290,7 @@ def _rest_posture(robot, an: Anatomy, rest: dict[str, float]) -> tuple[dict[str,
     from laban.backends.seeds import ik_starts
 
     kin = kinematics_for(robot)
-    con = _Contacts(robot, kin)
+    con = _Contacts(robot, kin, clearance=REST_CLEARANCE)
     dyn = dynamics_for(robot, kin.joint_names)
     q = kin.rest.copy()
     base = con.at(q)
@@ -319,7 +323,9 @@ def _rest_posture(robot, an: Anatomy, rest: dict[str, float]) -> tuple[dict[str,
                 mine = [k for k, i in enumerate(dyn.usable_idx) if i in gi]
                 if mine and float(np.max(share[mine])) > REST_EFFORT_SHARE:
                     continue
-                depth = max([dc - base.get(p, 0.0) for p, dc in con.at(qs).items()] + [0.0])
+                # closer than REST_CLEARANCE to a link it is not that close to at q = 0
+                depth = max([dc - max(base.get(p, -REST_CLEARANCE), -REST_CLEARANCE)
+                             for p, dc in con.at(qs).items()] + [0.0])
                 if best is None or depth < best[0]:
                     best = (depth, label, qs)
                 if depth <= 0.001:
@@ -327,8 +333,9 @@ def _rest_posture(robot, an: Anatomy, rest: dict[str, float]) -> tuple[dict[str,
                     break
             if chosen is not None:
                 break
-        if chosen is None and best is not None and best[0] < 0.02:
-            chosen = (f"{best[1]} (touches {best[0] * 1000:.0f} mm: the least contact found; CHECK)", best[2])
+        if chosen is None and best is not None and best[0] < REST_CLEARANCE + 0.02:
+            chosen = (f"{best[1]} ({(REST_CLEARANCE - best[0]) * 1000:.0f} mm from the body: the most clearance "
+                      "found; CHECK)", best[2])
         if chosen is None:
             notes.append(f"{side} arm rest: no candidate pose is free and holdable; the zero pose is kept (CHECK)")
             continue
