@@ -9,6 +9,7 @@ and the layers below, never one above."""
 from __future__ import annotations
 
 import ast
+import functools
 from pathlib import Path
 
 import pytest
@@ -59,6 +60,7 @@ def package_modules() -> list[Path]:
             if not ({"tests", "benchmarks", ".git", "docs"} & set(p.relative_to(ROOT).parts))]
 
 
+@functools.lru_cache(maxsize=None)
 def imports_of(path: Path) -> list[tuple[str, int]]:
     """Every laban module ``path`` imports (absolute names), with the line."""
     mod = module_name(path)
