@@ -71,8 +71,9 @@ def penetrations(m: Any, d: Any, qpos_adr: np.ndarray, geom_body: Sequence[str],
     n = d.ncon
     if not n:
         return []
-    depth = -d.contact.dist[:n]  # struct-of-arrays views: no Python object per contact
-    geoms = d.contact.geom[:n]
+    con = d.contact  # one view (building it costs about as much as the collision query itself)
+    depth = -con.dist[:n]  # struct-of-arrays views: no Python object per contact
+    geoms = con.geom[:n]
     out = []
     for c in np.nonzero(depth > min_depth)[0]:
         b1, b2 = geom_body[geoms[c, 0]], geom_body[geoms[c, 1]]

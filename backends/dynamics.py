@@ -40,6 +40,7 @@ from typing import Callable, Sequence
 import numpy as np
 import pinocchio as pin
 
+from laban.backends.memo import Memo
 from laban.backends.motion import PEAK_ACC, Move
 from laban.backends.robots.description import Robot
 
@@ -63,6 +64,8 @@ HOLD_FLOOR = 0.01
 """Joints with less than this share of their effort left after gravity cannot be helped by
 slowing down (the pose itself is the problem): their description's limit applies. 5 % left
 Talos' thanks saturating: a shoulder at 97 % of its effort still needs a slow move."""
+SHARES_MEMO_SIZE = 100_000  # gravity shares remembered per robot (LRU)
+TORQUE_MEMO_SIZE = 50_000  # torque-model answers remembered per robot (LRU; the library: ~9000 moves)
 
 
 class Dynamics:
@@ -117,7 +120,8 @@ class Dynamics:
         self.actuated = np.array([j in actuated and self._mapped[k] for k, j in enumerate(self.joint_names)])
         self.usable = self.actuated & np.isfinite(eff)  # joints whose torque is limited
         self.usable_idx = np.flatnonzero(self.usable)
-        self._shares: dict[bytes, np.ndarray] = {}  # configuration -> effort_shares (read-only arrays)
+        self.torque_memo = Memo("torque model", TORQUE_MEMO_SIZE)  # see TorqueAwareAccel._compute
+        self._shares = Memo("gravity shares", SHARES_MEMO_SIZE)  # configuration -> effort_shares (read-only)
 
     def _full(self, q: np.ndarray) -> np.ndarray:
         qf = self.q_fixed.copy()
@@ -133,16 +137,15 @@ class Dynamics:
 
     def effort_shares(self, q: np.ndarray) -> np.ndarray:
         """|gravity torque| / URDF effort of each effort-limited joint (``usable_idx`` order):
-        above 1 the joint cannot hold the pose. Remembered per configuration until
-        :meth:`forget` (the key-pose check asks again for the poses it already judged)."""
+        above 1 the joint cannot hold the pose. Remembered per configuration (an LRU kept
+        across compiles: the key-pose check asks again for the poses it already judged, and
+        gestures share key poses)."""
         key = np.asarray(q, float).tobytes()
         hit = self._shares.get(key)
         if hit is None:
             hit = np.abs(self.gravity(q)[self.usable_idx]) / self.effort[self.usable_idx]
             hit.flags.writeable = False
-            if len(self._shares) >= 50_000:
-                self._shares.clear()
-            self._shares[key] = hit
+            self._shares.put(key, hit)
         return hit
 
     def forget(self) -> None:
@@ -250,12 +253,26 @@ class TorqueAwareAccel:
         dyn = self.dyn
         if not len(dyn.usable_idx):  # no effort in the URDF: nothing to check
             return self.base, None
+        bodies = np.empty((len(_PHASES), len(self.base)))
+        for p, (u, s, _, _) in enumerate(_PHASES):
+            bodies[p] = self.body_at(m.t0 + u * (m.t1 - m.t0))
+            bodies[p, idx] = m.q0 + s * dq
+        # The answer is a function of these inputs alone: remembered across moves and
+        # compiles (gestures repeat moves between the same poses with the body still).
+        key = (idx.tobytes(), np.asarray(m.q0, float).tobytes(), dq.tobytes(), bodies.tobytes(),
+               self.base.tobytes(), self.safety, self.hold_floor)
+        hit = dyn.torque_memo.get(key)
+        if hit is None:
+            hit = self._torque(idx, dq, bodies)
+            dyn.torque_memo.put(key, hit)
+        return hit
+
+    def _torque(self, idx: np.ndarray, dq: np.ndarray, bodies: np.ndarray) -> tuple[np.ndarray, TorqueLimit | None]:
+        dyn = self.dyn
         G = np.empty((len(_PHASES), len(self.base)))
         H = np.empty_like(G)
         for p, (u, s, ds, dds) in enumerate(_PHASES):
-            q = self.body_at(m.t0 + u * (m.t1 - m.t0)).copy()
-            q[idx] = m.q0 + s * dq
-            G[p], H[p] = dyn.gravity_and_motion(q, idx, ds * dq, dds * dq)
+            G[p], H[p] = dyn.gravity_and_motion(bodies[p].copy(), idx, ds * dq, dds * dq)
         # H: inertial + velocity-product torque of the move over T = 1 s (both scale as
         # 1/T^2). Gravity helps (opposite signs) or takes from (same signs) what is left.
         cols = dyn.usable_idx

@@ -58,6 +58,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from laban.backends.memo import Memo
 from laban.backends.contact import DEPTH_TOL, ContactModel, contact_model_for, excess, raise_baseline
 from laban.backends.dynamics import M_PER_SHARE
 from laban.backends.motion import Move, evaluate, plan_timing
@@ -90,7 +91,7 @@ STRATEGIES: tuple[tuple[str, tuple[tuple[str, float, float, str], ...]], ...] = 
     ("waits for the other arm", (("A", 0.5, 1.0, "target"),)),
     ("goes before the other arm", (("A", 0.0, 0.5, "target"),)),
 )
-MEMO_SIZE = 50_000  # remembered contact answers at most (a library gesture needs a few hundred to 2000)
+MEMO_SIZE = 200_000  # remembered contact answers at most, LRU (the library needs ~30 000 per robot; ~300 B each)
 TORQUE_PROBES = 64  # quasi-random arm poses that decide whether the effort check is on for a robot
 TORQUE_PROBE_SEED = 0
 OVERSHOOT = 0.5  # "over": target + 0.5 x the shoulder change; "lift": start - 0.5 x (clipped to the limits)
@@ -118,7 +119,7 @@ class PathChecker:
         self.body_groups = contact.body_groups
         self.rest_depth = contact.rest_depth
         self.active = contact.active
-        self._memo: dict[bytes, tuple] = {}  # configuration -> contacts (see contacts())
+        self._memo = Memo("contacts", MEMO_SIZE)  # configuration -> contacts (see contacts())
         self.split = _split_arm_joints(robot, kin)
         self.rest = kin.rest.copy()
         self.lower, self.upper = np.asarray(kin.lower, float).copy(), np.asarray(kin.upper, float).copy()
@@ -169,23 +170,22 @@ class PathChecker:
     def contacts(self, q_kin: np.ndarray) -> list[tuple[tuple[str, str], float]]:
         """(link pair, penetration depth [m]) of every contact at ``q_kin`` (compiler order).
 
-        Remembered per configuration until :meth:`forget` (the compiler calls it after
-        each gesture): a compile asks for the same configurations again and again (the
-        key poses as baselines of every move and check, the rows of a move on a timeline
-        that staging did not change, the settle rounds), about 40 % of its queries on the
-        library. The answer is a function of the configuration alone, so it is the same."""
+        Remembered per configuration (an LRU of MEMO_SIZE, kept across compiles): a
+        compile asks for the same configurations again and again (the key poses as
+        baselines of every move and check, the rows of a move on a timeline that staging
+        did not change, the settle rounds), and the gestures of a library share key poses
+        and moves (the rest and start poses, the same arm directions). The answer is a
+        function of the configuration alone, so it is the same."""
         key = q_kin.tobytes()
         hit = self._memo.get(key)
         if hit is not None:
             return list(hit)
         out = self._contacts(q_kin)
-        if len(self._memo) >= MEMO_SIZE:
-            self._memo.clear()
-        self._memo[key] = tuple(out)
+        self._memo.put(key, tuple(out))
         return out
 
     def forget(self) -> None:
-        """Drop the remembered contacts and gravity shares (end of a compile)."""
+        """Drop the remembered contacts and gravity shares."""
         self._memo.clear()
         self.dyn.forget()
 
@@ -830,7 +830,6 @@ def avoid_collisions(robot: Robot, kin, moves: list[Move], q_start: np.ndarray, 
         return _avoid_collisions(Staging(robot, kin, pc, q_start, end, vmax, amax), moves)
     finally:
         _PLANS.memo = None
-        pc.forget()  # the gesture's configurations (key poses included) are of no use to the next one
 
 
 def _avoid_collisions(st: Staging, moves: list[Move]) -> tuple[list[Move], Callable[[float], float], float,

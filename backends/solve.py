@@ -20,6 +20,7 @@ import numpy as np
 
 from laban.backends.geometry import rot_z
 from laban.backends.keyposes import FreedPose, free_key_pose
+from laban.backends.memo import Memo
 from laban.backends.kinematics import KEY_POSE_ITERATIONS, KEY_POSE_TOL, UNREACHABLE_FOREARM_WEIGHT, Kinematics
 from laban.backends.reach import Reach
 from laban.backends.rewrite import split_turn
@@ -184,6 +185,30 @@ def plan_arm(kin: Kinematics, table: SeedTable, side: str,
     return [None if v is None else (idx, v) for v in path]
 
 
+_POSE_MEMO_SIZE = 4096  # key-pose solutions remembered per kinematic model (a library needs ~1000)
+_POSE_MEMOS: "dict[int, tuple[Kinematics, Memo]]" = {}
+
+
+def _pose_memo(kin: Kinematics) -> Memo:
+    hit = _POSE_MEMOS.get(id(kin))
+    if hit is None or hit[0] is not kin:
+        hit = (kin, Memo("key poses", _POSE_MEMO_SIZE))
+        _POSE_MEMOS[id(kin)] = hit
+    return hit[1]
+
+
+def _arr_key(a: np.ndarray | None) -> bytes | None:
+    return None if a is None else np.ascontiguousarray(a, float).tobytes()
+
+
+def _pose_key(plan: PoseTargets, seeds: dict[str, ArmSeed | None], q_prev: np.ndarray, hold_idle_arms: bool,
+              q_base: np.ndarray | None, start: bool) -> tuple:
+    """Everything the IK and the freeing of one key pose read (besides the robot's models)."""
+    return (tuple((c, _arr_key(t)) for c, t in plan.targets.items()), plan.yaw, tuple(plan.arriving),
+            tuple((s, None if v is None else (tuple(int(i) for i in v[0]), _arr_key(v[1]))) for s, v in seeds.items()),
+            _arr_key(q_prev), hold_idle_arms, _arr_key(q_base), start)
+
+
 # -- one key pose ------------------------------------------------------------------------------
 
 
@@ -273,18 +298,38 @@ def _freed_groups(robot: Robot, kin: Kinematics, q: np.ndarray, q_first: np.ndar
 def solve_pose(robot: Robot, kin: Kinematics, table: SeedTable, plan: PoseTargets, seeds: dict[str, ArmSeed | None],
                previous: list[SolvedPose], q_prev: np.ndarray, span: Any) -> tuple[SolvedPose, list[Diagnostic]]:
     """One key pose: IK, then (when a symbol arrives, or at the start) freed of
-    self-collision and of efforts it cannot hold; ROB-W008 for what that tilted."""
+    self-collision and of efforts it cannot hold; ROB-W008 for what that tilted.
+
+    The IK and the freeing are remembered per kinematic model, keyed on everything they
+    read (:func:`_pose_key`): library gestures repeat key poses from the same previous
+    pose, and a hit gives the configurations the solve would give."""
     kp = plan.key_pose
-    ik = _ik(robot, kin, table, plan, seeds, q_prev, hold_idle_arms=bool(previous))
-    q, freed, moved, diags = ik.q, frozenset(), {}, []
+    hold = bool(previous)
     start = not previous and kp.time <= START_EPS
-    if plan.arriving or start:
-        # the start pose's contact is tolerated (the robot is there when the gesture
-        # begins), not an effort it cannot hold
-        q_base = q if start else (previous[0].q if previous and previous[0].time <= START_EPS else kin.rest)
-        q_first = q
-        fp = free_key_pose(robot, kin, table, plan.targets, q, q_prev, ik.fixed, ik.weights, q_base,
-                           contacts=not start)
+    check = bool(plan.arriving or start)
+    # the start pose's contact is tolerated (the robot is there when the gesture
+    # begins), not an effort it cannot hold
+    q_base = None if start or not check else (previous[0].q if previous and previous[0].time <= START_EPS else kin.rest)
+    memo = _pose_memo(kin)
+    key = _pose_key(plan, seeds, q_prev, hold, q_base, start)
+    hit = memo.get(key)
+    if hit is None:
+        ik = _ik(robot, kin, table, plan, seeds, q_prev, hold_idle_arms=hold)
+        fp = None
+        if check:
+            fp = free_key_pose(robot, kin, table, plan.targets, ik.q, q_prev, ik.fixed, ik.weights,
+                               ik.q if start else q_base, contacts=not start)
+        memo.put(key, (ik.q.copy(), None if fp is None else FreedPose(fp.q.copy(), dict(fp.moved), dict(fp.why)),
+                       fp is not None and fp.q is ik.q))
+    else:
+        q_ik, fp_memo, same = hit
+        ik_q = q_ik.copy()
+        fp = None if fp_memo is None else FreedPose(ik_q if same else fp_memo.q.copy(), dict(fp_memo.moved),
+                                                    dict(fp_memo.why))
+        ik = _IK(ik_q, [], None)
+    q, freed, moved, diags = ik.q, frozenset(), {}, []
+    if fp is not None:
+        q_first = ik.q
         q, moved = fp.q, fp.moved
         if q is not q_first:
             freed = _freed_groups(robot, kin, q, q_first)

@@ -17,6 +17,14 @@ timings measured under load are inflated. The work table counts what load does n
 distort: IK solves (``Kinematics.solve``), exact contact queries (MuJoCo kinematics +
 collision of one configuration), RNEA evaluations of the torque model and gravity
 evaluations, per gesture (one extra sweep with counting wrappers, not timed).
+
+The compiler remembers exact sub-results across compiles (``laban.backends.memo``: contact
+answers and gravity shares per configuration, torque-model answers per move, key-pose
+solutions per inputs). So that a repeat never times a remembered compile, every memo is
+emptied before each timed compile of the ``cold`` table (nothing remembered but the
+robot's models) and once at the start of each round of the ``sweep`` table (the library
+compiled once in its order: a gesture benefits from what the gestures before it
+computed, as in a long-running process). The work table counts both ways.
 """
 
 from __future__ import annotations
@@ -35,8 +43,17 @@ def _pct(xs: list[float], p: float) -> float:
     return xs[lo] + (xs[hi] - xs[lo]) * (k - lo)
 
 
-def _count_work(robot, scores, compile_score) -> dict:
-    """Work per gesture over the library, counted by wrapping the functions that do it."""
+def _clear_memos() -> None:
+    try:
+        from laban.backends.memo import clear_all
+    except ImportError:  # a compiler without memos (before issue 17's second session)
+        return
+    clear_all()
+
+
+def _count_work(robot, scores, compile_score, cold: bool) -> dict:
+    """Work per gesture over the library, counted by wrapping the functions that do it;
+    ``cold``: the memos emptied before each gesture, else once before the sweep."""
     from laban.backends import dynamics, kinematics, paths
 
     counts = {"ik": 0, "contacts": 0, "rnea": 0, "gravity": 0}
@@ -55,7 +72,10 @@ def _count_work(robot, scores, compile_score) -> dict:
     try:
         for cls, name, key in patched:
             setattr(cls, name, counting(getattr(cls, name), key))
+        _clear_memos()
         for s in scores:
+            if cold:
+                _clear_memos()
             before = counts["contacts"]
             compile_score(s, robot)
             per_gesture.append(counts["contacts"] - before)
@@ -80,6 +100,7 @@ def _edge_miss(n: int) -> None:
     rt.perform("hello")  # models loaded once: a cache miss is not a cold start
     lat = []
     for i in range(n):
+        _clear_memos()  # nothing remembered from the compiles before: a cold miss
         rt.cache.clear()
         for attr in ("_scores", "_strokes"):
             cache = getattr(rt, attr, None)
@@ -117,7 +138,7 @@ def main() -> int:
 
     print()
     print(f"{'robot':<11} {'first':>7} {'median':>7} {'p95':>7} {'max':>7} {'cpu.med':>7} {'cpu.p95':>7} {'cpu.max':>7}"
-          f"   (ms, warm, best of {args.repeat} per gesture; 'best round' = min over {args.rounds} rounds)")
+          f"   (ms, warm; cold: memos emptied, best of {args.repeat} per gesture; sweep: the library once in order; 'best round' = min over {args.rounds} rounds)")
     fid_rows = []
     work_rows = []
     for rn in robots:
@@ -125,12 +146,13 @@ def main() -> int:
         t = time.perf_counter()
         compile_score(scores[0], robot)  # loads the model and the seed table
         first = (time.perf_counter() - t) * 1e3
-        stats = []  # per round: (median, p95, max, cpu median, cpu p95, cpu max)
+        stats, sweeps = [], []  # per round: (median, p95, max, cpu median, cpu p95, cpu max)
         for _ in range(args.rounds):
             times, cpus = [], []
             for s in scores:
                 best = best_cpu = float("inf")
                 for _ in range(args.repeat):
+                    _clear_memos()
                     t, c = time.perf_counter(), time.thread_time()
                     traj = compile_score(s, robot)
                     best = min(best, (time.perf_counter() - t) * 1e3)
@@ -139,12 +161,23 @@ def main() -> int:
                 cpus.append(best_cpu)
             stats.append((statistics.median(times), _pct(times, 95), max(times),
                           statistics.median(cpus), _pct(cpus, 95), max(cpus)))
-        med = [statistics.median(col) for col in zip(*stats)]
-        best_round = [min(col) for col in zip(*stats)]
-        print(f"{rn:<11} {first:7.1f} " + " ".join(f"{v:7.2f}" for v in med) + "   median round")
-        if args.rounds > 1:
-            print(f"{'':<11} {'':>7} " + " ".join(f"{v:7.2f}" for v in best_round) + "   best round")
-        work_rows.append((rn, _count_work(robot, scores, compile_score)))
+            _clear_memos()
+            times, cpus = [], []
+            for s in scores:
+                t, c = time.perf_counter(), time.thread_time()
+                compile_score(s, robot)
+                times.append((time.perf_counter() - t) * 1e3)
+                cpus.append((time.thread_time() - c) * 1e3)
+            sweeps.append((statistics.median(times), _pct(times, 95), max(times),
+                           statistics.median(cpus), _pct(cpus, 95), max(cpus)))
+        for label, st in (("cold", stats), ("sweep", sweeps)):
+            med = [statistics.median(col) for col in zip(*st)]
+            best_round = [min(col) for col in zip(*st)]
+            print(f"{rn:<11} {first:7.1f} " + " ".join(f"{v:7.2f}" for v in med) + f"   {label}, median round")
+            if args.rounds > 1:
+                print(f"{'':<11} {'':>7} " + " ".join(f"{v:7.2f}" for v in best_round) + f"   {label}, best round")
+        work_rows.append((rn + " cold", _count_work(robot, scores, compile_score, cold=True)))
+        work_rows.append((rn + " sweep", _count_work(robot, scores, compile_score, cold=False)))
         if args.no_fidelity:
             continue
         errs, within, reach, unreach, dropped, worst = [], 0, 0, 0, 0, 0.0
@@ -166,10 +199,10 @@ def main() -> int:
                          unreach, dropped))
 
     print()
-    print(f"{'robot':<11} {'IK solves':>10} {'contacts':>9} {'(median':>8} {'max)':>6} {'RNEA':>7} {'gravity':>8}"
+    print(f"{'robot':<17} {'IK solves':>10} {'contacts':>9} {'(median':>8} {'max)':>6} {'RNEA':>7} {'gravity':>8}"
           "   (work per gesture, mean over the library; contacts = exact MuJoCo queries)")
     for rn, w in work_rows:
-        print(f"{rn:<11} {w['ik']:10.1f} {w['contacts']:9.1f} {w['contacts_median']:8.0f} {w['contacts_max']:6.0f} "
+        print(f"{rn:<17} {w['ik']:10.1f} {w['contacts']:9.1f} {w['contacts_median']:8.0f} {w['contacts_max']:6.0f} "
               f"{w['rnea']:7.1f} {w['gravity']:8.1f}")
 
     if args.edge_calls and "pepper" in robots:
@@ -196,6 +229,8 @@ def main() -> int:
         if r.returncode != 0:
             print(r.stderr)
             return 1
+    if not walls:
+        return 0
     print(f"fresh process `laban compile hello4 --robot pepper -o /dev/null`: median {statistics.median(walls):.2f} s "
           f"(runs: {', '.join(f'{w:.2f}' for w in walls)}; target <= 2 s)")
     return 0
