@@ -146,6 +146,21 @@ def bookmarked_text(text: str, words: "list[str] | None" = None) -> str:
 
 
 
+def _reachable(url: str, timeout: float = 3.0) -> None:
+    """RUN-E011 unless something accepts TCP connections at ``tcp://HOST:PORT``."""
+    import socket
+    from urllib.parse import urlsplit
+
+    parts = urlsplit(url)
+    if parts.scheme != "tcp" or not parts.hostname or parts.port is None:
+        raise _err("RUN-E011", f"cannot connect to NAOqi at {url}: expected tcp://HOST:PORT")
+    try:
+        socket.create_connection((parts.hostname, parts.port), timeout=timeout).close()
+    except OSError as e:
+        raise _err("RUN-E011", f"cannot connect to NAOqi at {url}: {e.strerror or e}",
+                   "is the robot (or `laban naoqi-sim`) running and reachable on that port?") from None
+
+
 class NaoqiDriver(Driver):
     """The robot's own motion and speech services through the ``qi`` SDK.
 
@@ -176,6 +191,7 @@ class NaoqiDriver(Driver):
                 except ImportError:
                     raise _err("RUN-E010", "the naoqi driver needs the NAOqi Python SDK (module `qi`)",
                                "pip install qi (on the robot's network), or use --driver jsonl / mujoco") from None
+            _reachable(url)  # before qi: its connect to a closed port can abort the process
             session = qi_module.Session()
             try:
                 session.connect(url)
