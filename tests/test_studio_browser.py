@@ -175,3 +175,39 @@ def test_a_sentence_is_performed_with_its_speech(page):
         start = page.evaluate("window.studio.player.audio.start")
         assert start >= 0 and page.evaluate("window.studio.player.duration") >= start
     assert _joints_change(page)
+
+
+def test_with_a_token_the_page_asks_for_it_once(tmp_path):
+    """`laban studio --token-file F`: the pages load without it, every API call needs it; the
+    page asks once (a prompt) and sends `Authorization: Bearer` from then on."""
+    import uvicorn
+
+    from laban.backends.runtime.server import ServiceConfig, create_app
+
+    token = "studio-test-token-0123456789"
+    (tmp_path / "wave_test.lab").write_text(GOOD, encoding="utf-8")
+    app = create_app(ServiceConfig(workspace=str(tmp_path), token=token))
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
+    threading.Thread(target=server.run, daemon=True).start()
+    while not server.started:
+        time.sleep(0.05)
+    asked = []
+    try:
+        with playwright.sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+            pg = browser.new_page()
+
+            def answer(dialog):
+                asked.append(dialog.message)
+                dialog.accept(token)
+
+            pg.on("dialog", answer)
+            pg.goto(f"http://127.0.0.1:{port}/studio/?robot=pepper&file=wave_test.lab")
+            pg.wait_for_function("window.studio && Number(document.body.dataset.compiles || 0) >= 1", timeout=60000)
+            assert len(asked) == 1 and "token" in asked[0]
+            browser.close()
+    finally:
+        server.should_exit = True

@@ -16,6 +16,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="a .lab file or a folder of them (the workspace; default: the current folder)")
     p.add_argument("--robot", "-r", default="pepper", help="bundled robot name or a robot.toml path (default pepper)")
     p.add_argument("--port", type=int, default=8710, help="port on 127.0.0.1 (default 8710)")
+    p.add_argument("--token-file", metavar="F", help="require this bearer token (default: $LABAN_TOKEN if set; the page asks for it)")
     p.set_defaults(handler=cmd_studio)
 
 
@@ -40,11 +41,15 @@ def cmd_studio(args: argparse.Namespace) -> int:
     is_path = args.robot.endswith(".toml") or "/" in args.robot
     import uvicorn
 
+    from laban.backends.runtime.auth import load_token
     from laban.backends.runtime.server import ServiceConfig, create_app
 
+    token = load_token(args.token_file)
     root = path.resolve() if path.is_dir() else path.resolve().parent
-    app = create_app(ServiceConfig(workspace=str(root), robots=(str(Path(args.robot).resolve()),) if is_path else ()))
+    app = create_app(ServiceConfig(workspace=str(root), robots=(str(Path(args.robot).resolve()),) if is_path else (),
+                                   token=token))
     print(f"laban studio: {studio_url(args.port, robot.name, path.name if path.is_file() else None)}  "
-          f"(workspace {root}; Ctrl-C to stop)", file=sys.stderr, flush=True)
+          f"(workspace {root}{'; token required: the page asks for it' if token else ''}; Ctrl-C to stop)",
+          file=sys.stderr, flush=True)
     uvicorn.run(app, host="127.0.0.1", port=args.port, log_level="warning")
     return 0

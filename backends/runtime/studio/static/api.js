@@ -17,10 +17,18 @@ export class ApiError extends Error {
   }
 }
 
-async function call(method, path, body) {
+// A service started with a token answers 401 without it: ask once, keep it for the tab.
+export function askToken() {
+  const t = window.prompt('This laban service needs its access token (laban serve --token-file):');
+  if (t) sessionStorage.setItem('laban-token', t.trim());
+  return Boolean(t);
+}
+
+async function call(method, path, body, retried = false) {
   const init = { method, headers: headers(body === undefined ? {} : { 'Content-Type': 'application/json' }) };
   if (body !== undefined) init.body = JSON.stringify(body);
   const r = await fetch(path, init);
+  if (r.status === 401 && !retried && askToken()) return call(method, path, body, true);
   const type = r.headers.get('content-type') || '';
   const data = type.includes('json') ? await r.json() : await r.text();
   if (!r.ok) throw new ApiError(r.status, data);

@@ -5,7 +5,7 @@ import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
 import { STLLoader } from 'three/examples/jsm/loaders/STLLoader.js';
 import { ColladaLoader } from 'three/examples/jsm/loaders/ColladaLoader.js';
 import URDFLoader from './vendor/urdf-loader/src/URDFLoader.js';
-import { headers } from './api.js';
+import { askToken, headers } from './api.js';
 
 export class RobotView {
   constructor(el) {
@@ -57,7 +57,10 @@ export class RobotView {
         }
       }).catch((e) => done(null, e));
     };
-    const urdf = await (await fetch(`/v1/robots/${encodeURIComponent(name)}/urdf`, { headers: headers() })).text();
+    const url = `/v1/robots/${encodeURIComponent(name)}/urdf`;
+    let res = await fetch(url, { headers: headers() });
+    if (res.status === 401 && askToken()) res = await fetch(url, { headers: headers() });
+    const urdf = await res.text();
     const robot = loader.parse(urdf);
     await new Promise((resolve) => { manager.onLoad = resolve; setTimeout(resolve, 3000); if (!manager.itemsTotal) resolve(); });
     if (this.robot) this.scene.remove(this.robot);
