@@ -25,10 +25,12 @@ export function askToken() {
 }
 
 async function call(method, path, body, retried = false) {
+  const used = token();
   const init = { method, headers: headers(body === undefined ? {} : { 'Content-Type': 'application/json' }) };
   if (body !== undefined) init.body = JSON.stringify(body);
   const r = await fetch(path, init);
-  if (r.status === 401 && !retried && askToken()) return call(method, path, body, true);
+  // several calls may meet the 401 at once: only the first asks, the others retry with its answer
+  if (r.status === 401 && !retried && (token() !== used || askToken())) return call(method, path, body, true);
   const type = r.headers.get('content-type') || '';
   const data = type.includes('json') ? await r.json() : await r.text();
   if (!r.ok) throw new ApiError(r.status, data);

@@ -58,8 +58,9 @@ export class RobotView {
       }).catch((e) => done(null, e));
     };
     const url = `/v1/robots/${encodeURIComponent(name)}/urdf`;
+    const used = headers().Authorization;
     let res = await fetch(url, { headers: headers() });
-    if (res.status === 401 && askToken()) res = await fetch(url, { headers: headers() });
+    if (res.status === 401 && (headers().Authorization !== used || askToken())) res = await fetch(url, { headers: headers() });
     const urdf = await res.text();
     const robot = loader.parse(urdf);
     await new Promise((resolve) => { manager.onLoad = resolve; setTimeout(resolve, 3000); if (!manager.itemsTotal) resolve(); });
