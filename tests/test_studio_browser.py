@@ -62,17 +62,23 @@ def service(tmp_path_factory):
 
 
 @pytest.fixture(scope="module")
-def page(service):
+def browser():
     with playwright.sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
-        pg = browser.new_page(viewport={"width": 1280, "height": 860})
-        errors: list[str] = []
-        pg.on("pageerror", lambda e: errors.append(str(e)))
-        pg.goto(f"{service[0]}/studio/?robot=pepper&file=wave_test.lab")
-        pg.wait_for_function("window.studio && Number(document.body.dataset.compiles || 0) >= 1", timeout=60000)
-        pg.errors = errors  # type: ignore[attr-defined]
-        yield pg
-        browser.close()
+        b = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+        yield b
+        b.close()
+
+
+@pytest.fixture(scope="module")
+def page(service, browser):
+    pg = browser.new_page(viewport={"width": 1280, "height": 860})
+    errors: list[str] = []
+    pg.on("pageerror", lambda e: errors.append(str(e)))
+    pg.goto(f"{service[0]}/studio/?robot=pepper&file=wave_test.lab")
+    pg.wait_for_function("window.studio && Number(document.body.dataset.compiles || 0) >= 1", timeout=60000)
+    pg.errors = errors  # type: ignore[attr-defined]
+    yield pg
+    pg.close()
 
 
 def _type_score(pg, text: str) -> None:
@@ -177,7 +183,7 @@ def test_a_sentence_is_performed_with_its_speech(page):
     assert _joints_change(page)
 
 
-def test_with_a_token_the_page_asks_for_it_once(tmp_path):
+def test_with_a_token_the_page_asks_for_it_once(tmp_path, browser):
     """`laban studio --token-file F`: the pages load without it, every API call needs it; the
     page asks once (a prompt) and sends `Authorization: Bearer` from then on."""
     import uvicorn
@@ -196,18 +202,16 @@ def test_with_a_token_the_page_asks_for_it_once(tmp_path):
         time.sleep(0.05)
     asked = []
     try:
-        with playwright.sync_playwright() as p:
-            browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
-            pg = browser.new_page()
+        pg = browser.new_page()
 
-            def answer(dialog):
-                asked.append(dialog.message)
-                dialog.accept(token)
+        def answer(dialog):
+            asked.append(dialog.message)
+            dialog.accept(token)
 
-            pg.on("dialog", answer)
-            pg.goto(f"http://127.0.0.1:{port}/studio/?robot=pepper&file=wave_test.lab")
-            pg.wait_for_function("window.studio && Number(document.body.dataset.compiles || 0) >= 1", timeout=60000)
-            assert len(asked) == 1 and "token" in asked[0]
-            browser.close()
+        pg.on("dialog", answer)
+        pg.goto(f"http://127.0.0.1:{port}/studio/?robot=pepper&file=wave_test.lab")
+        pg.wait_for_function("window.studio && Number(document.body.dataset.compiles || 0) >= 1", timeout=60000)
+        assert len(asked) == 1 and "token" in asked[0]
+        pg.close()
     finally:
         server.should_exit = True
