@@ -22,7 +22,9 @@ def _modules_with_examples() -> list[str]:
     out = []
     for p in sorted(ROOT.rglob("*.py")):
         rel = p.relative_to(ROOT)
-        if SKIP_DIRS & set(rel.parts) or ">>> " not in p.read_text(encoding="utf-8"):
+        # .venv (CI makes it inside the checkout), .git, build/: not the package
+        if SKIP_DIRS & set(rel.parts) or any(x.startswith(".") or x == "build" for x in rel.parts[:-1]) \
+                or ">>> " not in p.read_text(encoding="utf-8"):
             continue
         parts = ["laban", *rel.with_suffix("").parts]
         out.append(".".join(parts[:-1] if parts[-1] == "__init__" else parts))

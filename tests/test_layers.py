@@ -56,8 +56,10 @@ def module_name(path: Path) -> str:
 
 
 def package_modules() -> list[Path]:
+    # .venv (CI makes it inside the checkout), .git, build/: not the package
     return [p for p in sorted(ROOT.rglob("*.py"))
-            if not ({"tests", "benchmarks", ".git", "docs"} & set(p.relative_to(ROOT).parts))]
+            if not ({"tests", "benchmarks", "docs", "build"} & set(p.relative_to(ROOT).parts))
+            and not any(x.startswith(".") for x in p.relative_to(ROOT).parts[:-1])]
 
 
 @functools.lru_cache(maxsize=None)
