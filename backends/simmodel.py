@@ -36,6 +36,7 @@ import math
 import os
 import sys
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -43,7 +44,8 @@ import numpy as np
 from laban.backends.robots import Robot
 from laban.lang.errors import Diagnostic, LabanError, Severity
 
-__all__ = ["SimModel", "ControllerConfig", "build_model", "sim_model_for", "select_gl", "DEFAULT_CONTROLLER"]
+__all__ = ["SimModel", "ControllerConfig", "build_model", "sim_model_for", "select_gl", "DEFAULT_CONTROLLER",
+           "package_roots"]
 
 
 @dataclass(frozen=True)
@@ -185,7 +187,9 @@ def _shoulder_width(robot: Robot, kin) -> float:
     return max(float(np.linalg.norm(a - b)), 0.05)
 
 
-def _package_roots() -> dict:
+def package_roots() -> dict[str, Path]:
+    """Where ``package://NAME/...`` URIs of the bundled URDFs resolve: {NAME: folder}
+    (empty when example-robot-data is not installed)."""
     from laban.backends.robots.description import example_robot_data_dir
 
     try:
@@ -201,7 +205,7 @@ def _mesh_hulls(spec, robot: Robot, n_mass_bodies: int, max_points: int = 2000, 
 
     from laban.backends.capsules import link_clouds
 
-    clouds = link_clouds(robot.urdf_path, _package_roots())
+    clouds = link_clouds(robot.urdf_path, package_roots())
     bodies = {b.name: b for b in spec.bodies if b.name != "world"}
     dropped = {link for link, _why in robot.drop_shapes}  # declared in robot.toml [collision] drop
     hits = [(n, v) for n, v in clouds.items()
@@ -393,7 +397,7 @@ def _mesh_capsules_for(spec, robot: Robot, links: set[str]) -> None:
 
     from laban.backends.capsules import fit_capsules
 
-    caps = fit_capsules(robot.urdf_path, _package_roots())
+    caps = fit_capsules(robot.urdf_path, package_roots())
     bodies = {b.name: b for b in spec.bodies if b.name != "world"}
     for c in caps.values():
         if c.link not in links or c.link not in bodies or len(bodies[c.link].geoms):

@@ -12,9 +12,9 @@ def _world_cloud(robot, link: str) -> np.ndarray:
     import pinocchio as pin
 
     from laban.backends.capsules import link_clouds
-    from laban.backends.simmodel import _package_roots
+    from laban.backends.simmodel import package_roots
 
-    pts = link_clouds(robot.urdf_path, _package_roots())[link]
+    pts = link_clouds(robot.urdf_path, package_roots())[link]
     model = pin.buildModelFromXML(robot.urdf_text())
     data = model.createData()
     q = pin.neutral(model)

@@ -161,10 +161,10 @@ def _geometry(t: UrdfTree, urdf: Path) -> str:
         # primitives on most links: use them; (almost) none: capsules along the tree
         return "urdf" if len(shaped) >= 0.5 * max(len(heavy), 1) else "capsule"
     from laban.backends.capsules import link_clouds
-    from laban.backends.simmodel import _package_roots
+    from laban.backends.simmodel import package_roots
 
     try:
-        clouds = link_clouds(urdf, _package_roots())
+        clouds = link_clouds(urdf, package_roots())
     except Exception:  # noqa: BLE001 - an unreadable mesh only means: no hulls
         return "urdf"
     users = [ln for ln in t.links.values() if "mesh" in ln.shapes]

@@ -29,7 +29,13 @@ from typing import Any
 from fastapi import Response
 from pydantic import BaseModel, ConfigDict, Field
 
-__all__ = ["Workspace", "register_authoring_routes", "LintRequest", "FormatRequest", "StaffRequest"]
+from laban.lang.errors import LabanError
+
+from .contract import ErrorResponse
+from .server import ApiError
+
+__all__ = ["Workspace", "register_authoring_routes", "FieldError", "LintRequest", "FormatRequest", "StaffRequest",
+           "lint_text", "staff_of", "robot_urdf"]
 
 # Texts have no maxLength: the service's body limit bounds them (413), as for /v1/compile.
 
@@ -193,10 +199,10 @@ _PACKAGE = re.compile(r'filename="package://([^"]+)"')
 def robot_urdf(robot: Any, base: str) -> tuple[str, dict[str, Path]]:
     """The URDF with ``package://`` mesh URIs rewritten to ``base/<n>/<file>`` (served by
     the files endpoint), and the map of those served names to files on disk."""
-    from laban.backends.simmodel import _package_roots  # noqa: PLC2701 - the verifier knows where packages are
+    from laban.backends.simmodel import package_roots
 
     text = Path(robot.urdf_path).read_text(encoding="utf-8")
-    roots = _package_roots()
+    roots = package_roots()
     served: dict[str, Path] = {}
 
     def sub(m: re.Match) -> str:
@@ -212,23 +218,35 @@ def robot_urdf(robot: Any, base: str) -> tuple[str, dict[str, Path]]:
     return _PACKAGE.sub(sub, text), served
 
 
+class FieldError(ApiError):
+    """``ApiError`` with the field first (the authoring routes' spelling): 422 unless
+    ``status`` says otherwise."""
+
+    def __init__(self, field: str | None, err: LabanError | None = None, code: str = "RUN-E100", message: str = "",
+                 hint: str | None = None, status: int = 422):
+        super().__init__(status, code, message, field, err, hint)
+
+
+def _json(body: Any) -> Response:
+    return Response(json.dumps(body), media_type="application/json")
+
+
 def register_authoring_routes(api: Any, svc: Any, *, workspace: Workspace | None = None, errors: dict | None = None) -> None:
     """Add the authoring endpoints to the service's FastAPI app ``api``."""
-    from laban.lang.errors import LabanError
-
-    from .server import _FieldError  # noqa: PLC2701 - the service's one error type
-
-    from .server import ErrorResponse
-
     errors = {**(errors or {}), 404: {"model": ErrorResponse, "description": "no such gesture, robot, file or workspace"}}
-    urdfs: dict[str, tuple[str, dict[str, Path]]] = {}
     lint_text("score warm {\n  pose 500 { head: forward middle }\n}\n", "<warm>")  # imports: not on a keystroke
+    _text_routes(api, svc, errors)
+    _robot_routes(api, svc, errors)
+    _workspace_routes(api, workspace, errors)
+
+
+def _text_routes(api: Any, svc: Any, errors: dict) -> None:
+    """lint, format, staff and a library gesture's source."""
 
     @api.post("/v1/lint", response_model=LintResponse, responses=errors, summary="laban lint on a score's text")
     async def lint(req: LintRequest) -> Response:
         loop = asyncio.get_running_loop()
-        body = await loop.run_in_executor(None, lint_text, req.text, req.filename)
-        return Response(json.dumps(body), media_type="application/json")
+        return _json(await loop.run_in_executor(None, lint_text, req.text, req.filename))
 
     @api.post("/v1/format", response_model=FormatResponse, responses=errors, summary="laban fmt on a score's text")
     async def format_(req: FormatRequest) -> Response:
@@ -237,8 +255,8 @@ def register_authoring_routes(api: Any, svc: Any, *, workspace: Workspace | None
         try:
             out = format_source(req.text, "<studio>")
         except LabanError as e:
-            raise _FieldError("text", e)
-        return Response(json.dumps({"text": out, "changed": out != req.text}), media_type="application/json")
+            raise FieldError("text", e)
+        return _json({"text": out, "changed": out != req.text})
 
     @api.post("/v1/staff", response_model=StaffResponse, responses=errors, summary="the score as a Labanotation staff (SVG)")
     async def staff(req: StaffRequest) -> Response:
@@ -247,8 +265,8 @@ def register_authoring_routes(api: Any, svc: Any, *, workspace: Workspace | None
         from .limits import check_source
 
         if (req.text is None) == (req.gesture is None):
-            raise _FieldError("text" if req.text is None else "gesture", code="RUN-E103",
-                              message="give exactly one of text and gesture")
+            raise FieldError("text" if req.text is None else "gesture", code="RUN-E103",
+                             message="give exactly one of text and gesture")
         try:
             if req.text is not None:
                 check_source(req.text, "<studio>")
@@ -256,31 +274,32 @@ def register_authoring_routes(api: Any, svc: Any, *, workspace: Workspace | None
             else:
                 score = svc.library.get(req.gesture, seed=req.seed)
         except LabanError as e:
-            raise _FieldError("text" if req.text is not None else "gesture", e)
-        return Response(json.dumps(staff_of(score)), media_type="application/json")
+            raise FieldError("text" if req.text is not None else "gesture", e)
+        return _json(staff_of(score))
 
     @api.get("/v1/gestures/{name}", response_model=GestureSource, responses=errors, summary="a library gesture's source file")
     async def gesture_source(name: str) -> Response:
         found = svc.library.find(name)
         if found is None:
-            raise _FieldError("name", code="RUN-E110", message=f"no library gesture {name!r}", status=404,
-                              hint="GET /v1/gestures lists them")
+            raise FieldError("name", code="RUN-E110", message=f"no library gesture {name!r}", status=404,
+                             hint="GET /v1/gestures lists them")
         path = svc.library.path(name)
         concepts = [c.name for c in svc.engine.index if name in c.gestures]
-        return Response(json.dumps({"name": name, "concepts": concepts, "file": path.name,
-                                    "source": path.read_text(encoding="utf-8")}), media_type="application/json")
+        return _json({"name": name, "concepts": concepts, "file": path.name, "source": path.read_text(encoding="utf-8")})
 
-    def _robot(name: str) -> Any:
-        from laban.backends.robots import get_robot
 
-        if name not in svc.robot_names:
-            raise _FieldError("name", code="ROB-E001", message=f"unknown robot {name!r}; robots are "
-                              + ", ".join(svc.robot_names), status=404)
-        return get_robot(svc.robot_ref(name) if hasattr(svc, "robot_ref") else name)
+def _robot_routes(api: Any, svc: Any, errors: dict) -> None:
+    """A robot's URDF (mesh URIs rewritten to the files route) and its mesh files."""
+    urdfs: dict[str, tuple[str, dict[str, Path]]] = {}
 
     def _urdf(name: str) -> tuple[str, dict[str, Path]]:
+        from laban.backends.robots import get_robot
+
         if name not in urdfs:
-            urdfs[name] = robot_urdf(_robot(name), f"/v1/robots/{name}/files")
+            if name not in svc.robot_names:
+                raise FieldError("name", code="ROB-E001", message=f"unknown robot {name!r}; robots are "
+                                 + ", ".join(svc.robot_names), status=404)
+            urdfs[name] = robot_urdf(get_robot(svc.robot_ref(name)), f"/v1/robots/{name}/files")
         return urdfs[name]
 
     @api.get("/v1/robots/{name}/urdf", responses={**errors, 200: {"content": {"application/xml": {}},
@@ -295,19 +314,23 @@ def register_authoring_routes(api: Any, svc: Any, *, workspace: Workspace | None
     async def urdf_file(name: str, key: str) -> Response:
         path = _urdf(name)[1].get(key)
         if path is None or not path.is_file():
-            raise _FieldError("key", code="RUN-E110", message=f"{name} has no model file {key!r}", status=404)
+            raise FieldError("key", code="RUN-E110", message=f"{name} has no model file {key!r}", status=404)
         return Response(path.read_bytes(), media_type="application/octet-stream")
+
+
+def _workspace_routes(api: Any, workspace: Workspace | None, errors: dict) -> None:
+    """List, read and (atomically) write the workspace's .lab files; 404 without one."""
 
     def _ws() -> Workspace:
         if workspace is None:
-            raise _FieldError(None, code="RUN-E111", message="this service has no workspace",
-                              hint="start it with `laban studio DIR` to edit files", status=404)
+            raise FieldError(None, code="RUN-E111", message="this service has no workspace",
+                             hint="start it with `laban studio DIR` to edit files", status=404)
         return workspace
 
     @api.get("/v1/workspace", response_model=WorkspaceListing, responses=errors, summary="the workspace's .lab files")
     async def ws_list() -> Response:
         ws = _ws()
-        return Response(json.dumps({"root": str(ws.root), "files": ws.listing()}), media_type="application/json")
+        return _json({"root": str(ws.root), "files": ws.listing()})
 
     @api.get("/v1/workspace/files/{path:path}", response_model=WorkspaceFile, responses=errors,
              summary="a workspace file's text")
@@ -316,10 +339,10 @@ def register_authoring_routes(api: Any, svc: Any, *, workspace: Workspace | None
         try:
             p = ws.resolve(path)
         except ValueError as e:
-            raise _FieldError("path", code="RUN-E112", message=str(e), status=422)
+            raise FieldError("path", code="RUN-E112", message=str(e), status=422)
         if not p.is_file():
-            raise _FieldError("path", code="RUN-E110", message=f"no file {path!r} in the workspace", status=404)
-        return Response(json.dumps({"path": path, "text": p.read_text(encoding="utf-8")}), media_type="application/json")
+            raise FieldError("path", code="RUN-E110", message=f"no file {path!r} in the workspace", status=404)
+        return _json({"path": path, "text": p.read_text(encoding="utf-8")})
 
     @api.put("/v1/workspace/files/{path:path}", response_model=WorkspaceFile, responses=errors,
              summary="write a workspace file (atomically)")
@@ -328,5 +351,5 @@ def register_authoring_routes(api: Any, svc: Any, *, workspace: Workspace | None
         try:
             ws.save(path, req.text)
         except ValueError as e:
-            raise _FieldError("path", code="RUN-E112", message=str(e), status=422)
-        return Response(json.dumps({"path": path, "text": req.text}), media_type="application/json")
+            raise FieldError("path", code="RUN-E112", message=str(e), status=422)
+        return _json({"path": path, "text": req.text})

@@ -75,6 +75,20 @@ def _is_json(media: bytes) -> bool:
     return m == b"application/json" or (m.startswith(b"application/") and m.endswith(b"+json"))
 
 
+def _length_and_media(headers: Any) -> tuple[int | None, bytes | None]:
+    """The declared ``Content-Length`` (-1 when it is not a number) and ``Content-Type``."""
+    length, media = None, None
+    for k, v in headers:
+        if k == b"content-length":
+            try:
+                length = int(v)
+            except ValueError:
+                length = -1
+        elif k == b"content-type":
+            media = v
+    return length, media
+
+
 def guard(app: ASGIApp, cfg: GuardConfig) -> ASGIApp:
     """``app`` behind the checks of the module docstring."""
     token = cfg.token.encode() if cfg.token else None
@@ -90,15 +104,7 @@ def guard(app: ASGIApp, cfg: GuardConfig) -> ASGIApp:
             given = _bearer(headers)
             if given is None or not hmac.compare_digest(given, token):
                 return await send_error(send, 401, unauthorized if given is None else wrong, challenge)
-        length, media = None, None
-        for k, v in headers:
-            if k == b"content-length":
-                try:
-                    length = int(v)
-                except ValueError:
-                    length = -1
-            elif k == b"content-type":
-                media = v
+        length, media = _length_and_media(headers)
         if length is not None and (length < 0 or length > cfg.max_body):
             return await send_error(send, 413, error_body(
                 "RUN-E101", f"request body is {length if length >= 0 else 'of no valid'} bytes; the limit is "
@@ -117,32 +123,39 @@ def guard(app: ASGIApp, cfg: GuardConfig) -> ASGIApp:
                 "RUN-E101", f"request body over the limit of {cfg.max_body} bytes", "body"), close=True)
         if body is None:
             return  # the client went away
-        replayed = False
-
-        async def replay_receive() -> dict:
-            nonlocal replayed
-            if not replayed:
-                replayed = True
-                return {"type": "http.request", "body": body, "more_body": False}
-            return await receive()
-
-        started = False
-
-        async def tracking_send(msg: dict) -> None:
-            nonlocal started
-            if msg["type"] == "http.response.start":
-                started = True
-            await send(msg)
-
-        try:
-            await asyncio.wait_for(app(scope, replay_receive, tracking_send), cfg.timeout)
-        except asyncio.TimeoutError:
-            if not started:
-                retry = str(max(1, round(cfg.timeout))).encode()
-                await send_error(send, 503, error_body("RUN-E102", f"request took longer than {cfg.timeout:g} s", None),
-                                 [(b"retry-after", retry)])
+        await _answer_in_time(app, scope, body, receive, send, cfg.timeout)
 
     return guarded
+
+
+async def _answer_in_time(app: ASGIApp, scope: dict, body: bytes, receive: Callable[[], Awaitable[dict]],
+                          send: Callable[[dict], Awaitable[None]], timeout: float) -> None:
+    """Run ``app`` on the already read ``body``; a 503 with ``Retry-After`` if it has not
+    started its answer within ``timeout`` [s]."""
+    replayed = False
+
+    async def replay_receive() -> dict:
+        nonlocal replayed
+        if not replayed:
+            replayed = True
+            return {"type": "http.request", "body": body, "more_body": False}
+        return await receive()
+
+    started = False
+
+    async def tracking_send(msg: dict) -> None:
+        nonlocal started
+        if msg["type"] == "http.response.start":
+            started = True
+        await send(msg)
+
+    try:
+        await asyncio.wait_for(app(scope, replay_receive, tracking_send), timeout)
+    except asyncio.TimeoutError:
+        if not started:
+            retry = str(max(1, round(timeout))).encode()
+            await send_error(send, 503, error_body("RUN-E102", f"request took longer than {timeout:g} s", None),
+                             [(b"retry-after", retry)])
 
 
 class _TooLarge(Exception):

@@ -232,14 +232,6 @@ class ApiError(Exception):
         self.err, self.hint, self.headers = err, hint, headers or {}
 
 
-class _FieldError(ApiError):
-    """``ApiError`` with the field first (the authoring routes' spelling)."""
-
-    def __init__(self, field: str | None, err: LabanError | None = None, code: str = "RUN-E100", message: str = "",
-                 hint: str | None = None, status: int = 422):
-        super().__init__(status, code, message, field, err, hint)
-
-
 def _error_response(status: int, body: dict, headers: dict[str, str] | None = None) -> Response:
     return Response(json.dumps(body), status_code=status, media_type="application/json", headers=headers)
 
