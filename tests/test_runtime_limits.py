@@ -21,6 +21,8 @@ SIZES = [
     ("score x {\n" + P + "mirror { variation jitter 10% { repeat 3 { play w } } }\n}", 6),
     ("score x {\n  staff {\n    head: forward middle 500, hold 500\n    left_arm: left high 1000\n  }\n}", 3),
     ("score x {\n  phrase a { play b }\n  phrase b { play a }\n  play a\n}", 0),  # a cycle: resolve reports it
+    ("score x {\n  use wave\n  hold 500\n}", 501),  # a library gesture counts as its bound; a hold as one
+    ("score x {\n  repeat 3 { use y }\n}\nscore y { pose 1 { head: forward middle } }", 3),
 ]
 
 

@@ -18,85 +18,35 @@ __all__ = ["MAX_SYMBOLS", "MAX_DURATION", "MAX_SAMPLES", "check_source", "check_
 MAX_SYMBOLS = 2000  # symbols after repeat expansion (a library gesture has < 100)
 MAX_DURATION = 120.0  # [s] of motion
 MAX_SAMPLES = 60000  # trajectory samples (duration x rate)
-_LIBRARY_SCORE_BOUND = 500  # `use`/`play` of a name not defined here: a library gesture
+_LIBRARY_SCORE_BOUND = 500  # `use` of a score not defined here: a library gesture
 
 
 def expanded_symbols(doc: Any, name: str | None = None) -> tuple[int, Any]:
     """Upper bound of the symbols score ``name`` (default: the first) expands to, and the
-    span of the node that contributes most (for the diagnostic)."""
-    from laban.lang import ast
+    span of the node that contributes most (for the diagnostic): the compiler's
+    :func:`~laban.compiler.passes.size.expanded_size` on the lowered scores of ``doc``, a
+    ``use`` of a score not in ``doc`` (a library gesture) counted as
+    ``_LIBRARY_SCORE_BOUND`` symbols."""
+    from laban.compiler.lower import lower_score
+    from laban.compiler.passes.context import PassContext
+    from laban.compiler.passes.size import expanded_size
 
-    scores = {s.name: s for s in doc.scores}
-    if not doc.scores:
-        return 0, None
-    root = scores.get(name) if name else doc.scores[0]
+    first: dict[str, Any] = {}
+    for s in doc.scores:
+        first.setdefault(s.name, s)
+    root = first.get(name) if name else (doc.scores[0] if doc.scores else None)
     if root is None:
         return 0, None
-    phrases: dict[str, list[Any]] = {}
+    trees: dict[str, Any] = {}
 
-    def collect(node: Any) -> None:
-        if isinstance(node, ast.Phrase):
-            phrases.setdefault(node.name, []).append(node.body)
-        for child in _children(node):
-            collect(child)
+    def lookup(n: str) -> Any:
+        if n not in trees and n in first:
+            trees[n] = lower_score(first[n])[0]
+        return trees.get(n)
 
-    for s in doc.scores:
-        collect(s)
-    memo: dict[str, int] = {}
-    active: set[str] = set()
-    worst: list[Any] = [None, 0]
-
-    def named(n: str) -> int:
-        if n in memo:
-            return memo[n]
-        if n in active:  # a cycle: the resolve pass reports it; count nothing here
-            return 0
-        active.add(n)
-        if n in phrases:
-            v = max(size(b) for b in phrases[n])
-        elif n in scores:
-            v = sum(size(i) for i in scores[n].items)
-        else:
-            v = _LIBRARY_SCORE_BOUND
-        active.discard(n)
-        memo[n] = v
-        return v
-
-    def size(node: Any) -> int:
-        if isinstance(node, ast.Pose):
-            return len(node.assigns)
-        if isinstance(node, ast.Staff):
-            return sum(len(c.entries) for c in node.columns)
-        if isinstance(node, ast.Block):
-            return sum(size(i) for i in node.items)
-        if isinstance(node, ast.Repeat):
-            n = max(int(node.count.value), 0)
-            inner = size(node.body)
-            v = n * inner
-            if v > worst[1]:
-                worst[0], worst[1] = node.span, v
-            return v
-        if isinstance(node, (ast.Mirror, ast.Variation)):
-            return size(node.body)
-        if isinstance(node, ast.Choose):
-            return max((size(b) for b in node.alternatives), default=0)
-        if isinstance(node, (ast.Play, ast.Use)):
-            return named(node.name)
-        return 0
-
-    total = sum(size(i) for i in root.items)
-    return total, worst[0] if worst[0] is not None else root.span
-
-
-def _children(node: Any):
-    from laban.lang import ast
-
-    if isinstance(node, (ast.Score, ast.Block)):
-        yield from node.items
-    elif isinstance(node, (ast.Repeat, ast.Mirror, ast.Variation, ast.Phrase)):
-        yield node.body
-    elif isinstance(node, ast.Choose):
-        yield from node.alternatives
+    total, culprit = expanded_size(lookup(root.name), PassContext(seed=None, lookup=lookup),
+                                   unknown_score=_LIBRARY_SCORE_BOUND)
+    return total, getattr(culprit, "span", None) or root.span
 
 
 def check_source(text: str, filename: str = "<request>", name: str | None = None) -> Any:

@@ -17,8 +17,19 @@ __all__ = ["MAX_SYMBOLS", "check_size", "expanded_size"]
 MAX_SYMBOLS = 100_000
 
 
-def expanded_size(tree: t.ScoreTree, ctx: PassContext) -> tuple[int, t.Node | None]:
-    """(number of symbols after expansion, the repeat/play that contributes most)."""
+def expanded_size(tree: t.ScoreTree, ctx: PassContext, *, unknown_score: int = 0) -> tuple[int, t.Node | None]:
+    """(number of symbols after expansion, the repeat/play/use that contributes most).
+
+    ``unknown_score``: what a ``use`` of a score ``ctx.lookup`` does not find counts (0
+    for the compiler, which reports it; the runtime's bound gives library gestures a size
+    without loading the library). Unknown and cyclic phrases count 0 (resolve reports them).
+
+    >>> from laban.compiler.lower import lower_score
+    >>> from laban.lang.parser import parse
+    >>> doc = parse("score x { phrase w { pose 1 { head: forward middle } } repeat 10 { play w } use wave }")
+    >>> expanded_size(lower_score(doc.scores[0])[0], PassContext(), unknown_score=500)[0]
+    510
+    """
     memo: dict[tuple, int] = {}
     active: set[tuple] = set()
     worst: list = [0, None]
@@ -48,7 +59,7 @@ def expanded_size(tree: t.ScoreTree, ctx: PassContext) -> tuple[int, t.Node | No
             size = ref(("phrase", owner.name, n.name), owner.phrases.get(n.name), owner)
         elif isinstance(n, t.UseNode):
             other = ctx.lookup(n.name)
-            size = ref(("score", n.name), other.body if other else None, other) if other else 0
+            size = ref(("score", n.name), other.body, other) if other else unknown_score
         elif isinstance(n, t.RepeatNode):
             size = n.count * seq(n.body, owner)
         elif isinstance(n, (t.MirrorNode, t.VaryNode)):
