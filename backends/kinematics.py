@@ -254,21 +254,7 @@ class Kinematics:
         active_groups = {self.robot.group_of_column(c) for c in targets}
         movable = {j for g in active_groups for j in self.robot.groups.get(g, ())} - set(fixed)
         self._mask_only(movable)
-        for col, task in self.tasks.items():
-            w = (weights.get(col, COLUMN_WEIGHTS[col]) if weights else COLUMN_WEIGHTS[col]) if col in targets else 0.0
-            if col in targets:
-                tw = Rwl @ np.asarray(targets[col], float)
-                task.targetAxis_world = tw / math.sqrt(float(tw @ tw))
-                self._parked.discard(col)
-            elif col not in self._parked:
-                # A weight-0 task still enters the QP, and an axis exactly on its (stale)
-                # target has a NaN error (0 x NaN is NaN): park it on a direction no
-                # segment points at exactly.
-                task.targetAxis_world = _PARKED_AXIS
-                self._parked.add(col)
-            if self._weights.get(col) != w:  # configure() only when the weight changes
-                task.configure(f"align_{col}", "soft", w)
-                self._weights[col] = w
+        self._aim_tasks(targets, Rwl, weights)
         ref = posture if posture is not None else q_seed
         self.posture.set_joints({j: float(ref[self.index[j]]) for j in movable})
         q_prev = self.get_q()
@@ -304,6 +290,26 @@ class Kinematics:
         if best_q is not state_q:
             self.set_q(best_q)
         return np.clip(best_q, self.lower, self.upper)
+
+    def _aim_tasks(self, targets: Mapping[str, np.ndarray], Rwl: np.ndarray,
+                   weights: Mapping[str, float] | None) -> None:
+        """Point each targeted segment's task at its target (world frame) with its weight;
+        the others get weight 0 and a parked axis."""
+        for col, task in self.tasks.items():
+            w = (weights.get(col, COLUMN_WEIGHTS[col]) if weights else COLUMN_WEIGHTS[col]) if col in targets else 0.0
+            if col in targets:
+                tw = Rwl @ np.asarray(targets[col], float)
+                task.targetAxis_world = tw / math.sqrt(float(tw @ tw))
+                self._parked.discard(col)
+            elif col not in self._parked:
+                # A weight-0 task still enters the QP, and an axis exactly on its (stale)
+                # target has a NaN error (0 x NaN is NaN): park it on a direction no
+                # segment points at exactly.
+                task.targetAxis_world = _PARKED_AXIS
+                self._parked.add(col)
+            if self._weights.get(col) != w:  # configure() only when the weight changes
+                task.configure(f"align_{col}", "soft", w)
+                self._weights[col] = w
 
     def _drop_settled(self, targets: Mapping[str, np.ndarray], Rwl: np.ndarray) -> Mapping[str, np.ndarray]:
         """``targets`` without the segments that are already exactly on their target and
