@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 from laban.lang.errors import Diagnostic, Severity
 
@@ -123,6 +123,25 @@ def _on_grid(x: float, rate: float, up: bool) -> float:
     return (math.ceil(f - 1e-9) if up else math.floor(f + 1e-9)) / rate
 
 
+@dataclass
+class _Parts:
+    """The alignment as :func:`align` builds it, part by part (``last``: the performance
+    clock [s] of the last anchored stroke)."""
+
+    speech_start: float = 0.0
+    motion_start: float = 0.0
+    breaks: list[float] = field(default_factory=list)
+    scales: list[float] = field(default_factory=list)
+    anchors: list[tuple[int, int]] = field(default_factory=list)
+    strokes: list[float] = field(default_factory=list)
+    words_at: list[float] = field(default_factory=list)
+    diags: list[Diagnostic] = field(default_factory=list)
+    last: float = 0.0
+
+
+Fastest = Callable[[float, float], "tuple[float, int | None]"]  # segment_min_scale on one trajectory
+
+
 def align(cg: Any, marks: Sequence[WordMark], targets: Sequence[int], stroke_kfs: Sequence[int], *,
           vmax: Any, amax: Any, joints: Sequence[str], max_stretch: float = DEFAULT_MAX_STRETCH,
           stressed: Sequence[bool] | None = None, wpm: float = 150.0) -> Alignment:
@@ -135,102 +154,129 @@ def align(cg: Any, marks: Sequence[WordMark], targets: Sequence[int], stroke_kfs
     candidate it can reach within its part's bounds (strokes left over are not anchored)."""
     traj = cg.trajectory
     T, V, rate = cg.T, cg.V, traj.rate
-    D = traj.duration
-    diags: list[Diagnostic] = []
     kfs = traj.keyframes
-    s1 = kfs[stroke_kfs[0]].time
-    o1 = marks[targets[0]].start
-    # -- the preparation -------------------------------------------------------------------
-    speech_start = motion_start = 0.0
+
+    def fastest(a: float, b: float) -> tuple[float, int | None]:
+        return segment_min_scale(T, V, a, b, vmax, amax)
+
+    p = _Parts()
+    prep = _preparation(p, fastest, kfs, stroke_kfs[0], marks, targets[0], rate, joints, max_stretch)
+    p.anchors.append((stroke_kfs[0], targets[0]))
+    p.last = p.motion_start + prep
+    p.strokes.append(p.last)
+    p.words_at.append(p.speech_start + marks[targets[0]].start)
+    _later_strokes(p, fastest, kfs, stroke_kfs[1:], list(targets[1:]), marks, rate, max_stretch)
+    _retraction(p, fastest, traj.duration, marks, wpm, joints, max_stretch)
+    return Alignment(p.speech_start, p.motion_start, tuple(p.breaks), tuple(p.scales), tuple(p.anchors),
+                     tuple(p.strokes), tuple(p.words_at), p.diags)
+
+
+def _preparation(p: _Parts, fastest: Fastest, kfs: Sequence[Any], kf: int, marks: Sequence[WordMark], w: int,
+                 rate: float, joints: Sequence[str], max_stretch: float) -> float:
+    """The preparation's part (start pose -> first stroke ``kf`` on word ``w``); returns
+    its duration [s] on the performance clock."""
+    s1, o1 = kfs[kf].time, marks[w].start
     if s1 <= 1e-9:
-        prep = 0.0
-        motion_start = o1
-        breaks, scales = [0.0, s1], [1.0]
-    else:
-        k_lo = max(segment_min_scale(T, V, 0.0, s1, vmax, amax)[0], MIN_SCALE)
-        lo, hi = k_lo * s1, max_stretch * s1
-        if o1 > hi:  # stretched to the bound; the robot waits at its start pose, then moves
-            prep = hi
-            motion_start = o1 - hi
-            diags.append(_diag("RUN-N005", Severity.NOTE,
-                               f"preparation stretched at most {max_stretch:g}x ({hi:.2f} s): the motion starts "
-                               f"{motion_start:.2f} s into the speech"))
-            breaks, scales = [0.0, s1], [prep / s1]
-        elif o1 >= lo:  # the whole preparation scaled alike: it keeps its rhythm
-            prep = _on_grid(o1, rate, up=False)
-            if prep < lo - 1e-9:
-                prep = _on_grid(o1, rate, up=True)
-                speech_start = prep - o1
-            else:
-                motion_start = o1 - prep
-            breaks, scales = [0.0, s1], [prep / s1]
-        else:  # faster than one scale allows: each move of the preparation as fast as it can go
-            cuts = sorted({0.0, s1} | {k.time for k in kfs[:stroke_kfs[0]] if 0.0 < k.time < s1})
-            lows = [(max(k, MIN_SCALE), j) for k, j in (segment_min_scale(T, V, x, y, vmax, amax)
-                                                         for x, y in zip(cuts, cuts[1:]))]
-            durs = [y - x for x, y in zip(cuts, cuts[1:])]
-            fastest = sum(k * d for (k, _), d in zip(lows, durs))
-            prep = _on_grid(max(o1, fastest), rate, up=o1 < fastest)
-            if prep < fastest - 1e-9:
-                prep = _on_grid(fastest, rate, up=True)
-            ks = _fill([k for k, _ in lows], durs, prep)
-            if prep > o1 + 1e-9:  # the robot cannot get there in time: the speech waits for the shortfall
-                speech_start = prep - o1
-            if speech_start > 1.0 / rate:
-                j = max(range(len(lows)), key=lambda i: lows[i][0] * durs[i])
-                why = f" ({joints[lows[j][1]]})" if lows[j][1] is not None else ""
-                diags.append(_diag("RUN-N003", Severity.NOTE,
-                                   f"speech starts {speech_start:.2f} s after the motion so the stroke lands on "
-                                   f"{marks[targets[0]].word!r}: the preparation takes {fastest:.2f} s at the "
-                                   f"fastest{why}, the word comes at {o1:.2f} s"))
-            if speech_start == 0.0:
-                motion_start = o1 - prep
-            breaks, scales = cuts, ks
-    anchors = [(stroke_kfs[0], targets[0])]
-    new_t = motion_start + prep  # performance clock of the last anchored stroke
-    strokes, words_at = [new_t], [speech_start + o1]
-    # -- later strokes (beats) ----------------------------------------------------------------
-    cand = list(targets[1:])
-    for kf in stroke_kfs[1:]:
-        a, b = breaks[-1], kfs[kf].time
+        p.motion_start = o1
+        p.breaks, p.scales = [0.0, s1], [1.0]
+        return 0.0
+    k_lo = max(fastest(0.0, s1)[0], MIN_SCALE)
+    lo, hi = k_lo * s1, max_stretch * s1
+    if o1 > hi:  # stretched to the bound; the robot waits at its start pose, then moves
+        prep = hi
+        p.motion_start = o1 - hi
+        p.diags.append(_diag("RUN-N005", Severity.NOTE,
+                             f"preparation stretched at most {max_stretch:g}x ({hi:.2f} s): the motion starts "
+                             f"{p.motion_start:.2f} s into the speech"))
+    elif o1 >= lo:  # the whole preparation scaled alike: it keeps its rhythm
+        prep = _on_grid(o1, rate, up=False)
+        if prep < lo - 1e-9:
+            prep = _on_grid(o1, rate, up=True)
+            p.speech_start = prep - o1
+        else:
+            p.motion_start = o1 - prep
+    else:  # faster than one scale allows: each move of the preparation as fast as it can go
+        return _compressed_preparation(p, fastest, kfs, kf, marks, w, rate, joints)
+    p.breaks, p.scales = [0.0, s1], [prep / s1]
+    return prep
+
+
+def _compressed_preparation(p: _Parts, fastest: Fastest, kfs: Sequence[Any], kf: int, marks: Sequence[WordMark],
+                            w: int, rate: float, joints: Sequence[str]) -> float:
+    """A preparation too short for one scale: each of its moves at its own bound (the
+    slowest at theirs, see :func:`_fill`); the speech waits for what is still missing."""
+    s1, o1 = kfs[kf].time, marks[w].start
+    cuts = sorted({0.0, s1} | {k.time for k in kfs[:kf] if 0.0 < k.time < s1})
+    lows = [(max(k, MIN_SCALE), j) for k, j in (fastest(x, y) for x, y in zip(cuts, cuts[1:]))]
+    durs = [y - x for x, y in zip(cuts, cuts[1:])]
+    quickest = sum(k * d for (k, _), d in zip(lows, durs))
+    prep = _on_grid(max(o1, quickest), rate, up=o1 < quickest)
+    if prep < quickest - 1e-9:
+        prep = _on_grid(quickest, rate, up=True)
+    ks = _fill([k for k, _ in lows], durs, prep)
+    if prep > o1 + 1e-9:  # the robot cannot get there in time: the speech waits for the shortfall
+        p.speech_start = prep - o1
+    if p.speech_start > 1.0 / rate:
+        j = max(range(len(lows)), key=lambda i: lows[i][0] * durs[i])
+        why = f" ({joints[lows[j][1]]})" if lows[j][1] is not None else ""
+        p.diags.append(_diag("RUN-N003", Severity.NOTE,
+                             f"speech starts {p.speech_start:.2f} s after the motion so the stroke lands on "
+                             f"{marks[w].word!r}: the preparation takes {quickest:.2f} s at the "
+                             f"fastest{why}, the word comes at {o1:.2f} s"))
+    if p.speech_start == 0.0:
+        p.motion_start = o1 - prep
+    p.breaks, p.scales = cuts, ks
+    return prep
+
+
+def _later_strokes(p: _Parts, fastest: Fastest, kfs: Sequence[Any], stroke_kfs: Sequence[int], cand: list[int],
+                   marks: Sequence[WordMark], rate: float, max_stretch: float) -> None:
+    """A beat's later strokes, each on the first candidate word of ``cand`` its part can
+    reach within its bounds; the first stroke that reaches none ends the anchoring."""
+    for kf in stroke_kfs:
+        a, b = p.breaks[-1], kfs[kf].time
         if b <= a + 1e-9:
             continue
-        k_lo_i = max(segment_min_scale(T, V, a, b, vmax, amax)[0], MIN_SCALE)
+        k_lo_i = max(fastest(a, b)[0], MIN_SCALE)
         while cand:
             w = cand.pop(0)
-            at = speech_start + marks[w].start
-            gap = _on_grid(at - new_t, rate, up=False) if at > new_t else 0.0
+            at = p.speech_start + marks[w].start
+            gap = _on_grid(at - p.last, rate, up=False) if at > p.last else 0.0
             if gap >= k_lo_i * (b - a) - 1e-9 and gap <= max_stretch * (b - a) + 1e-9 and gap > 0:
-                breaks.append(b)
-                scales.append(gap / (b - a))
-                anchors.append((kf, w))
-                new_t += gap
-                strokes.append(new_t)
-                words_at.append(at)
+                p.breaks.append(b)
+                p.scales.append(gap / (b - a))
+                p.anchors.append((kf, w))
+                p.last += gap
+                p.strokes.append(p.last)
+                p.words_at.append(at)
                 break
         else:
             break
-    # -- the retraction -----------------------------------------------------------------------
-    a = breaks[-1]
-    if D - a > 1e-9:
-        R = D - a
-        k_lo_r, j_r = segment_min_scale(T, V, a, D, vmax, amax)
-        k_lo_r = max(k_lo_r, MIN_SCALE)
-        want = (speech_start + utterance_end(marks, wpm) - new_t) / R
-        k = min(max(want, k_lo_r), max_stretch)
-        if want > max_stretch + 1e-9:
-            diags.append(_diag("RUN-N005", Severity.NOTE,
-                               f"retraction stretched at most {max_stretch:g}x ({k * R:.2f} s): the robot is at rest "
-                               f"{(want - k) * R:.2f} s before the speech ends"))
-        elif want < k_lo_r - 1e-9 and (k_lo_r - want) * R > 0.5:
-            why = f" ({joints[j_r]})" if j_r is not None else ""
-            diags.append(_diag("RUN-N007", Severity.NOTE,
-                               f"the retraction takes {k_lo_r * R:.2f} s at the fastest{why}: the motion ends "
-                               f"{(k_lo_r - max(want, 0)) * R:.2f} s after the speech"))
-        breaks.append(D)
-        scales.append(max(k, 1e-3))
-    return Alignment(speech_start, motion_start, tuple(breaks), tuple(scales), tuple(anchors), tuple(strokes),
-                     tuple(words_at), diags)
+
+
+def _retraction(p: _Parts, fastest: Fastest, D: float, marks: Sequence[WordMark], wpm: float,
+                joints: Sequence[str], max_stretch: float) -> None:
+    """The last stroke -> the end ``D`` [s], stretched to end with the utterance within
+    its bounds (RUN-N005 / RUN-N007 say when a bound decides)."""
+    a = p.breaks[-1]
+    if D - a <= 1e-9:
+        return
+    R = D - a
+    k_lo_r, j_r = fastest(a, D)
+    k_lo_r = max(k_lo_r, MIN_SCALE)
+    want = (p.speech_start + utterance_end(marks, wpm) - p.last) / R
+    k = min(max(want, k_lo_r), max_stretch)
+    if want > max_stretch + 1e-9:
+        p.diags.append(_diag("RUN-N005", Severity.NOTE,
+                             f"retraction stretched at most {max_stretch:g}x ({k * R:.2f} s): the robot is at rest "
+                             f"{(want - k) * R:.2f} s before the speech ends"))
+    elif want < k_lo_r - 1e-9 and (k_lo_r - want) * R > 0.5:
+        why = f" ({joints[j_r]})" if j_r is not None else ""
+        p.diags.append(_diag("RUN-N007", Severity.NOTE,
+                             f"the retraction takes {k_lo_r * R:.2f} s at the fastest{why}: the motion ends "
+                             f"{(k_lo_r - max(want, 0)) * R:.2f} s after the speech"))
+    p.breaks.append(D)
+    p.scales.append(max(k, 1e-3))
 
 
 def stroke_arrival(traj: Any, kf_index: int, *, tol: float = 3e-5) -> float:
