@@ -11,6 +11,12 @@ Prints
 Each as the minimum over runs of the per-run median (wall clock), and the server's own
 CPU time for the same span (from /proc: what the figure would be on an idle core).
 
+The server runs as an installed package does: Python may keep bytecode (a
+``PYTHONDONTWRITEBYTECODE`` in the caller's environment is removed for the server, since
+pip writes ``.pyc`` files at install time), and one untimed start before the timed ones
+fills the caches a first start leaves behind (the ``.pyc`` files and
+:mod:`laban.lsp.codecache`'s file). ``--cold`` times the very first start as well.
+
     python benchmarks/bench_lsp.py [--runs 3] [--changes 20] [--cpu N]
 
 --cpu pins the server to one core with taskset. On a shared machine say "under load".
@@ -59,7 +65,9 @@ def score_200_lines(seed: int = 0) -> str:
 class Client:
     def __init__(self, cmd: list[str]):
         self.t_spawn = time.perf_counter()
-        self.proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
+        env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+        self.proc = subprocess.Popen(cmd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+                                     env=env)
         self.inbox: queue.Queue = queue.Queue()
         self.next_id = 0
         threading.Thread(target=self._read, daemon=True).start()
@@ -152,6 +160,7 @@ def main() -> int:
     ap.add_argument("--runs", type=int, default=3)
     ap.add_argument("--changes", type=int, default=20)
     ap.add_argument("--cpu", type=int, default=None, help="pin the server to this core (taskset)")
+    ap.add_argument("--cold", action="store_true", help="no untimed first start (time the caches' filling too)")
     args = ap.parse_args()
     cmd = [sys.executable, "-m", "laban.cli", "lsp"]
     if args.cpu is not None and shutil.which("taskset"):
@@ -159,6 +168,8 @@ def main() -> int:
     text = score_200_lines()
     assert len(text.splitlines()) == 200
     starts, start_cpus, med_change, med_change_cpu, p95 = [], [], [], [], []
+    if not args.cold:
+        one_run(cmd, text, 1)  # what an installed package has after its first start
     for _ in range(args.runs):
         sw, sc, walls, cpus = one_run(cmd, text, args.changes)
         starts.append(sw)

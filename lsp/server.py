@@ -20,8 +20,11 @@ from dataclasses import dataclass
 from functools import partial
 from urllib.parse import unquote, urlparse
 
-from lsprotocol import types as T
-from pygls.lsp.server import LanguageServer
+from laban.lsp.codecache import import_lsprotocol_types
+
+T = import_lsprotocol_types()  # before pygls imports it: attrs' generated code from the cache
+
+from pygls.lsp.server import LanguageServer  # noqa: E402
 
 from laban import __version__
 from laban.lang.errors import Diagnostic, Severity
