@@ -292,6 +292,29 @@ def _parse_turn(text: str) -> float | None:
     return float(parts[2]) * (1 if parts[1] == "left" else -1)
 
 
+@dataclass
+class _Legibility:
+    """What :func:`check_legibility` counts, symbol by symbol."""
+
+    per: list[dict] = field(default_factory=list)
+    diags: list[Diagnostic] = field(default_factory=list)
+    n_reach: int = 0
+    n_match: int = 0
+    n_all: int = 0
+    n_all_match: int = 0
+    D: float = 0.0
+    D_reach: float = 0.0
+
+    def summary(self) -> dict:
+        return {"match_rate": round(self.n_match / self.n_reach, 4) if self.n_reach else None,
+                "matched": self.n_match, "reachable": self.n_reach,
+                "match_rate_all": round(self.n_all_match / self.n_all, 4) if self.n_all else None,
+                "symbols": len(self.per),
+                "distance_rad": round(self.D, 4),
+                "distance_reachable_rad": round(self.D_reach, 4),
+                "per_symbol": self.per}
+
+
 def check_legibility(sm: SimModel, traj: Trajectory, sim: SimResult, tl: Timeline,
                      tol: Tolerances) -> tuple[dict, list[Diagnostic]]:
     """Re-notate the simulated motion at each key frame: each arriving symbol's segment
@@ -312,12 +335,7 @@ def check_legibility(sm: SimModel, traj: Trajectory, sim: SimResult, tl: Timelin
         status[(e["column"], e.get("line"), e.get("col"), round(float(e["time"]), 3))] = e.get("status", "ok")
     current: dict[str, Direction] = {}
     turn = 0.0
-    per: list[dict] = []
-    diags: list[Diagnostic] = []
-    D = 0.0
-    D_reach = 0.0
-    n_reach = n_match = 0
-    n_all = n_all_match = 0
+    out = _Legibility()
     yaw_i = sm.joints.index(robot.torso_yaw_joint) if robot.torso_yaw_joint in sm.joints else None
     for kf in traj.keyframes:
         for s in kf.symbols:
@@ -325,58 +343,13 @@ def check_legibility(sm: SimModel, traj: Trajectory, sim: SimResult, tl: Timelin
                 tv = _parse_turn(str(s["value"]))
                 if tv is not None:
                     turn = tv
-        q = kin.rest.copy()
-        q[kin_idx] = sim.q_at(kf.time)
-        kin.set_q(q)
-        head_rot = _head_turn_deg(robot, turn)
-        measured: dict[str, Direction] = {}
-        for col in kin.segments:
-            v = kin.segment_vector(col)
-            if col == "head" and abs(head_rot) > 1e-9:
-                v = rot_z(v, -head_rot)  # read the head in the turned body's frame
-            measured[col] = nearest_direction(tuple(v))
+        measured = _renotate(kin, kin_idx, sim.q_at(kf.time), _head_turn_deg(robot, turn))
         for s in kf.symbols:
-            col = s["column"]
-            if col == "torso":
-                tv = _parse_turn(str(s["value"]))
-                if tv is None or yaw_i is None:
-                    continue
-                got = math.degrees(robot.torso_yaw_sign * sim.q_at(kf.time)[yaw_i]) + _head_turn_deg(robot, tv)
-                reach = abs(_head_turn_deg(robot, tv)) < 1e-9 or robot.has_rule("torso_turn_to_head")
-                ok = abs(got - tv) <= tol.turn_deg
-                entry = {"column": col, "score": s["value"], "performed": f"turn {got:+.0f}", "time": round(kf.time, 4),
-                         "line": s.get("line"), "col": s.get("col"), "match": ok, "reachable": reach, "angle_rad": 0.0}
-                per.append(entry)
-                if reach:
-                    n_reach += 1
-                    n_match += ok
-                continue
-            try:
-                want = Direction.parse(str(s["value"]))
-            except Exception:
-                continue
-            if not want.is_defined or col not in measured:
-                continue
-            got_d = measured[col]
-            ang = float(geodesic_angle(want.vector(), got_d.vector()))
-            st = status.get((col, s.get("line"), s.get("col"), round(kf.time, 3)), "ok")
-            reach = st == "ok"
-            ok = got_d == want
-            per.append({"column": col, "score": str(want), "performed": str(got_d), "time": round(kf.time, 4),
-                        "line": s.get("line"), "col": s.get("col"), "match": ok, "reachable": reach,
-                        "status": st, "angle_rad": round(ang, 4)})
-            n_all += 1
-            n_all_match += ok
-            if reach:
-                n_reach += 1
-                n_match += ok
-                D_reach += ang
-            if not ok:
-                msg = (f"{col} `{want}` is performed as `{got_d}` ({math.degrees(ang):.0f} deg away)"
-                       + ("" if reach else f" (symbol {st} on this robot)"))
-                sev, code = (Severity.ERROR, "VER-E106") if reach else (Severity.NOTE, "VER-N106")
-                diags.append(Diagnostic(code, sev, f"{robot.name} at t={kf.time:.2f} s: {msg}", tl.span(s),
-                                        extra={"robot": robot.name, "time": round(kf.time, 4), "column": col}))
+            if s["column"] == "torso":
+                if yaw_i is not None:
+                    _score_turn(out, robot, sim.q_at(kf.time)[yaw_i], kf.time, s, tol)
+            else:
+                _score_direction(out, robot, measured, status, kf.time, s, tl)
         for s in kf.symbols:
             try:
                 dv = Direction.parse(str(s["value"]))
@@ -387,13 +360,70 @@ def check_legibility(sm: SimModel, traj: Trajectory, sim: SimResult, tl: Timelin
         # D: every segment with a current direction at this key frame.
         for col, want in current.items():
             if col in measured:
-                D += float(geodesic_angle(want.vector(), measured[col].vector()))
+                out.D += float(geodesic_angle(want.vector(), measured[col].vector()))
     kin.set_q(kin.rest)
-    out = {"match_rate": round(n_match / n_reach, 4) if n_reach else None,
-           "matched": n_match, "reachable": n_reach,
-           "match_rate_all": round(n_all_match / n_all, 4) if n_all else None,
-           "symbols": len(per),
-           "distance_rad": round(D, 4),
-           "distance_reachable_rad": round(D_reach, 4),
-           "per_symbol": per}
-    return out, diags
+    return out.summary(), out.diags
+
+
+def _renotate(kin: Any, kin_idx: np.ndarray, q_sim: np.ndarray, head_rot: float) -> dict[str, Direction]:
+    """Each segment's direction at the simulated joints ``q_sim`` (the others at rest);
+    the head read in the body's frame turned by ``head_rot`` [deg]."""
+    q = kin.rest.copy()
+    q[kin_idx] = q_sim
+    kin.set_q(q)
+    measured: dict[str, Direction] = {}
+    for col in kin.segments:
+        v = kin.segment_vector(col)
+        if col == "head" and abs(head_rot) > 1e-9:
+            v = rot_z(v, -head_rot)  # read the head in the turned body's frame
+        measured[col] = nearest_direction(tuple(v))
+    return measured
+
+
+def _score_turn(out: _Legibility, robot: Robot, yaw: float, t: float, s: dict, tol: Tolerances) -> None:
+    """A torso turn symbol against the simulated torso yaw ``yaw`` [rad] (plus what the
+    head performs of the turn)."""
+    tv = _parse_turn(str(s["value"]))
+    if tv is None:
+        return
+    got = math.degrees(robot.torso_yaw_sign * yaw) + _head_turn_deg(robot, tv)
+    reach = abs(_head_turn_deg(robot, tv)) < 1e-9 or robot.has_rule("torso_turn_to_head")
+    ok = abs(got - tv) <= tol.turn_deg
+    out.per.append({"column": "torso", "score": s["value"], "performed": f"turn {got:+.0f}", "time": round(t, 4),
+                    "line": s.get("line"), "col": s.get("col"), "match": ok, "reachable": reach, "angle_rad": 0.0})
+    if reach:
+        out.n_reach += 1
+        out.n_match += ok
+
+
+def _score_direction(out: _Legibility, robot: Robot, measured: dict[str, Direction], status: dict, t: float,
+                     s: dict, tl: Timeline) -> None:
+    """A limb or head symbol against its re-notated direction; VER-E106 when a reachable
+    one is performed as another direction (VER-N106 for one the compiler could not reach)."""
+    col = s["column"]
+    try:
+        want = Direction.parse(str(s["value"]))
+    except Exception:
+        return
+    if not want.is_defined or col not in measured:
+        return
+    got_d = measured[col]
+    ang = float(geodesic_angle(want.vector(), got_d.vector()))
+    st = status.get((col, s.get("line"), s.get("col"), round(t, 3)), "ok")
+    reach = st == "ok"
+    ok = got_d == want
+    out.per.append({"column": col, "score": str(want), "performed": str(got_d), "time": round(t, 4),
+                    "line": s.get("line"), "col": s.get("col"), "match": ok, "reachable": reach,
+                    "status": st, "angle_rad": round(ang, 4)})
+    out.n_all += 1
+    out.n_all_match += ok
+    if reach:
+        out.n_reach += 1
+        out.n_match += ok
+        out.D_reach += ang
+    if not ok:
+        msg = (f"{col} `{want}` is performed as `{got_d}` ({math.degrees(ang):.0f} deg away)"
+               + ("" if reach else f" (symbol {st} on this robot)"))
+        sev, code = (Severity.ERROR, "VER-E106") if reach else (Severity.NOTE, "VER-N106")
+        out.diags.append(Diagnostic(code, sev, f"{robot.name} at t={t:.2f} s: {msg}", tl.span(s),
+                                    extra={"robot": robot.name, "time": round(t, 4), "column": col}))
