@@ -44,10 +44,8 @@ def _pct(xs: list[float], p: float) -> float:
 
 
 def _clear_memos() -> None:
-    try:
-        from laban.backends.memo import clear_all
-    except ImportError:  # a compiler without memos (before issue 17's second session)
-        return
+    from laban.backends.memo import clear_all
+
     clear_all()
 
 

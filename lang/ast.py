@@ -25,10 +25,6 @@ __all__ = [
 ]
 
 
-def _span() -> Span | None:
-    return field(default=None, compare=False, repr=False)  # type: ignore[return-value]
-
-
 @dataclass
 class Node:
     comments: list[str] = field(default_factory=list, kw_only=True)

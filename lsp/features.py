@@ -73,10 +73,8 @@ def _line_col(text: str, offset: int) -> tuple[int, int]:
 
 @functools.lru_cache(maxsize=1)
 def _library():
-    try:
-        from laban.stdlib_gestures import library
-    except ImportError:
-        return None
+    from laban.stdlib_gestures import library
+
     return library()
 
 

@@ -109,10 +109,8 @@ def speech_timing(t: Tagged, *, wpm: float = 150.0, synthesise: bool = True) -> 
 def _espeak_timing(t: Tagged) -> Timing | None:
     """espeak-ng's own word and mark times (laban.backends.runtime.espeak), None when the
     library is not installed. NAOqi's speed 100 % is espeak-ng's default 175 words/min."""
-    try:
-        from laban.backends.runtime import espeak
-    except ImportError:
-        return None
+    from laban.backends.runtime import espeak
+
     if not espeak.available():
         return None
     rate = int(min(max(round(175 * t.speed / 100.0), 80), 450))

@@ -16,7 +16,6 @@ Everything guessed is printed, with what a person should check.
 
 from __future__ import annotations
 
-import math
 import os
 import re
 from dataclasses import dataclass, field
@@ -380,7 +379,3 @@ def _structural_pairs(robot) -> tuple[list[tuple[str, str, str]], list[tuple[str
         else:
             touching.append((p[0], p[1], d))
     return ignore, touching
-
-
-def _fmt_deg(x: float) -> str:
-    return f"{math.degrees(x):.0f} deg"

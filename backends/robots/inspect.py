@@ -10,7 +10,6 @@ within the description's threshold, from the seed table).
 from __future__ import annotations
 
 import argparse
-import math
 from pathlib import Path
 
 import numpy as np
@@ -120,7 +119,3 @@ def cmd_init(args: argparse.Namespace) -> int:
             print(line)
     print(f"next: laban compile GESTURE --robot {rep.path}   |   laban verify --all --robot {rep.path}")
     return 0
-
-
-def _deg(x: float) -> str:
-    return f"{math.degrees(x):.0f}"

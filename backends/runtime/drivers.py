@@ -270,12 +270,9 @@ class MujocoDriver(Driver):
         self.robot = get_robot(robot)
         self.realtime, self.render_path, self.size, self.fps = realtime, render, size, fps
         self.speech = speech or NullSpeech()
-        try:
-            from laban.backends.simmodel import select_gl, sim_model_for
+        from laban.backends.simmodel import select_gl, sim_model_for
 
-            select_gl()  # offscreen GL is chosen when mujoco is first imported: EGL unless set
-        except ImportError as e:
-            raise _err("RUN-E012", f"the mujoco driver needs mujoco: {e}") from None
+        select_gl()  # offscreen GL is chosen when mujoco is first imported: EGL unless set
         self.sm = sim_model_for(self.robot)
         self.last: dict[str, Any] = {}
 

@@ -129,7 +129,6 @@ def _normalized(word: str) -> tuple[str, ...]:
 
 # -- the stroke ----------------------------------------------------------------------------
 
-_DOWN = (0.0, 0.0, -1.0)
 _EXTENT_COLUMNS = {"right_arm": 1.0, "left_arm": 1.0, "right_forearm": 0.5, "left_forearm": 0.5, "head": 0.25}
 
 

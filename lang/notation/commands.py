@@ -201,10 +201,6 @@ def cmd_cluster(args) -> int:
 
 
 def cmd_plot(args) -> int:
-    try:
-        import laban.backends.compile  # noqa: F401  (the robot compiler is built)
-    except ImportError:
-        raise _usage_error("LAB-I250", "`laban plot` needs the robot compiler (laban.backends.compile), which is not installed yet") from None
     from laban.lang.notation.plot import plot_gesture
 
     score = _load(args.score, args.name)

@@ -48,10 +48,6 @@ _LABELS = {
 }
 
 
-def _side(col: str) -> str:
-    return "left" if col.startswith("left") else "right"
-
-
 def _shape(d: Direction, x: float, y: float, w: float, h: float, side: str) -> list[tuple[float, float]]:
     """Polygon of a direction symbol in the box (x, y) - (x + w, y + h), SVG y down."""
     s = min(w * 0.55, h * 0.4)  # size of the cut or point
