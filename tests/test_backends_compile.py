@@ -166,11 +166,17 @@ def test_place_middle_holds():
 # -- timing ---------------------------------------------------------------------------------
 
 
-def test_too_fast_move_is_slowed_with_a_diagnostic():
-    s = score(right_arm=[sym(0, 60, "right high", 7, 5)], left_arm=[sym(0, 60, "left high")])
+@pytest.mark.parametrize("fast", ["right_arm", "left_arm"])
+def test_too_fast_move_is_slowed_with_a_diagnostic(fast):
+    """The warning points at the symbol of the move that is too fast (the other arm takes
+    its time), whichever side it is."""
+    slow = "left_arm" if fast == "right_arm" else "right_arm"
+    side = fast.split("_")[0]
+    s = score(**{fast: [sym(0, 60, f"{side} high", 7, 5)], slow: [sym(0, 1500, f"{slow.split('_')[0]} low", 3, 2)]})
     t = compile_gesture(s, "pepper")
     slowed = [d for d in t.diagnostics if d.code == "ROB-W002"]
-    assert slowed and slowed[0].span.line in (1, 7)
+    assert [(d.span.line, d.span.col) for d in slowed] == [(7, 5)]
+    assert slowed[0].message.startswith(f"{fast} movement slowed from 0.06 s")
     assert t.duration > 0.2
     assert check_limits(t, get_robot("pepper")) == []
 
@@ -220,7 +226,10 @@ def test_json_schema(traj):
     assert {"column", "value", "line", "col"} <= set(k["symbols"][0])
     f = d["fidelity"]
     assert {"mean_deg", "max_deg", "per_symbol"} <= set(f)
-    assert {"code", "severity", "message", "line", "col"} <= set(d["diagnostics"][0]) if d["diagnostics"] else True
+    assert d["diagnostics"], "the fixture's moves are too fast for Pepper: it has ROB-W002 warnings"
+    assert all({"code", "severity", "message", "line", "col"} <= set(x) for x in d["diagnostics"])
+    assert [(x["code"], x["line"], x["col"]) for x in d["diagnostics"]] == \
+        [(g.code, g.span.line, g.span.col) for g in traj.diagnostics]
     assert Trajectory.from_dict(d).joints == traj.joints
 
 

@@ -1,14 +1,7 @@
 """Collision-free key poses: a key pose that self-collides is re-solved (table
 alternatives, re-seeded IK, then, where the description allows, tilted targets)."""
-import importlib.util
-
-import pytest
-
 from laban.backends.compile import compile_gesture
 from laban.backends.robots import get_robot
-
-# not imported here: MUJOCO_GL is fixed when mujoco is imported (the render tests need it unset)
-pytestmark = pytest.mark.skipif(importlib.util.find_spec("mujoco") is None, reason="no MuJoCo")
 
 
 def test_crossed_forearms_tilted_on_g1():
@@ -31,7 +24,7 @@ def test_pepper_tilts_crossed_forearms_and_reports_them_blocked():
     w8 = [d for d in t.diagnostics if d.code == "ROB-W008"]
     assert w8 and t.fidelity["blocked"] >= 1
     blocked = [e for e in t.fidelity["per_symbol"] if e["status"] == "blocked"]
-    assert all(0.5 < e["tilt_deg"] <= limit + 0.5 for e in blocked)
+    assert blocked and all(0.5 < e["tilt_deg"] <= limit + 0.5 for e in blocked)
     assert verify_gesture("please4", "pepper").collisions == []
 
 

@@ -100,8 +100,7 @@ def test_library_show_concept_by_alias(capsys):
 def test_library_show_gesture(capsys):
     from laban.stdlib_gestures import library
 
-    if "open_two_arms" not in library().names():
-        pytest.skip("the library .lab files are not built")
+    assert "open_two_arms" in library().names()
     code, out, _ = run(capsys, "library", "show", "open_two_arms")
     assert code == 0 and out.startswith("gesture open_two_arms") and "concepts: surprise" in out
     assert "score open_two_arms {" in out

@@ -18,8 +18,7 @@ NOT_CHOSEN = {"dummy", "test", "initialize", "relax_hand", "look_at", "away4"}  
 @pytest.fixture(scope="module")
 def lib():
     lib = library()
-    if not lib.names():
-        pytest.skip("the library .lab files are not built")
+    assert lib.names(), "the library's .lab files are part of the repository"
     return lib
 
 

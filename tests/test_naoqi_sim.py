@@ -19,7 +19,7 @@ from laban.backends.naoqi_sim.joints import JointCatalog, NaoqiError
 from laban.backends.naoqi_sim.speech import estimate_timing, parse_tagged
 from laban.backends.robots import get_robot
 
-qi = pytest.importorskip("qi", reason="the qi SDK is in the dev extra (laban[naoqi])")
+import qi  # the dev extra installs the qi SDK (laban[naoqi])
 
 ROOT = Path(__file__).resolve().parents[1]
 PEPPER = ("HeadYaw", "HeadPitch", "LShoulderPitch", "LShoulderRoll", "LElbowYaw", "LElbowRoll", "LWristYaw", "LHand",

@@ -12,8 +12,6 @@ from laban.cli import main
 FIX = Path(__file__).parent / "fixtures" / "notation"
 NS = "{http://www.w3.org/2000/svg}"
 
-pytest.importorskip("laban.backends.compile")
-
 
 @pytest.fixture(scope="module")
 def traj():

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-pytest.importorskip("fastapi")
+import fastapi  # noqa: F401  # the dev extra: a hard dependency of the suite
 from fastapi.testclient import TestClient  # noqa: E402
 
 from laban.backends.runtime.server import ServiceConfig, create_app  # noqa: E402

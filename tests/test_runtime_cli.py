@@ -44,7 +44,7 @@ def test_perform_synchronized_json(tmp_path, capsys):
 
 
 def test_perform_render(tmp_path, capsys):
-    pytest.importorskip("imageio")
+    import imageio  # noqa: F401  # the dev extra: a hard dependency of the suite
     out = tmp_path / "hello.gif"
     try:
         code = main(["perform", "I cannot do that", "--wpm", "600", "--render", str(out), "--no-speech"])
@@ -62,13 +62,9 @@ def test_perform_render(tmp_path, capsys):
     (["perform", "hi", "--word-times", "[oops", "--driver", "jsonl"], 2, "RUN-E002"),
     (["perform", "hi", "--driver", "naoqi"], 2, "RUN-E010"),
 ])
-def test_perform_errors(argv, code, needle, capsys):
-    if "naoqi" in argv:
-        try:
-            import qi  # noqa: F401
-            pytest.skip("qi installed")
-        except ImportError:
-            pass
+def test_perform_errors(argv, code, needle, capsys, monkeypatch):
+    if "naoqi" in argv:  # the dev extra installs qi: hide it (None in sys.modules: import fails)
+        monkeypatch.setitem(sys.modules, "qi", None)
     assert main(argv) == code
     assert needle in capsys.readouterr().err
 
@@ -138,7 +134,7 @@ def _free_port() -> int:
 
 
 def test_serve_and_edge_processes(tmp_path):
-    pytest.importorskip("uvicorn")
+    import uvicorn  # noqa: F401  # the dev extra: a hard dependency of the suite
     port = _free_port()
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     srv = subprocess.Popen([sys.executable, "-m", "laban.cli", "serve", "--port", str(port)], env=env,

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-pytest.importorskip("fastapi")
+import fastapi  # noqa: F401  # the dev extra: a hard dependency of the suite
 
 import warnings  # noqa: E402
 

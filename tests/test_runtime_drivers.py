@@ -103,7 +103,7 @@ def test_naoqi_without_the_sdk_is_a_clear_error(monkeypatch):
 
 
 def test_naoqi_unreachable_robot_is_a_clear_error():
-    pytest.importorskip("qi")
+    import qi  # noqa: F401  # the dev extra: a hard dependency of the suite
     with pytest.raises(LabanError) as e:
         NaoqiDriver("tcp://127.0.0.1:1")
     assert e.value.diagnostics[0].code == "RUN-E011" and "127.0.0.1:1" in e.value.diagnostics[0].message
@@ -132,7 +132,7 @@ def test_mujoco_realtime(rt, short):
 
 
 def test_mujoco_render(rt, short, tmp_path):
-    pytest.importorskip("imageio")
+    import imageio  # noqa: F401  # the dev extra: a hard dependency of the suite
     p = short
     out = tmp_path / "go.gif"
     d = get_driver("mujoco", rt.robot, realtime=False, render=str(out), size=(96, 128), fps=10)

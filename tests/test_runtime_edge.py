@@ -248,7 +248,7 @@ def test_a_slow_server_costs_one_timeout_then_is_retried_later():
 
 
 def test_with_the_real_service():
-    uvicorn = pytest.importorskip("uvicorn")
+    import uvicorn  # the dev extra: a hard dependency of the suite
     from laban.backends.runtime.server import create_app
 
     port = _free_port()

@@ -24,7 +24,7 @@ import urllib.request
 
 import pytest
 
-pytest.importorskip("uvicorn")
+import uvicorn  # noqa: F401  # the dev extra: a hard dependency of the suite
 
 SENTENCES = ["Hello, nice to meet you", "Thank you very much", "I don't like that at all", "Let's go over there",
              "Goodbye, see you tomorrow", "I am so happy today", "Come here please", "Go away!"]

@@ -28,8 +28,8 @@ from pathlib import Path
 
 import pytest
 
-pytest.importorskip("schemathesis")
-pytest.importorskip("uvicorn")
+import schemathesis  # noqa: F401  # the dev extra: a hard dependency of the suite
+import uvicorn  # noqa: F401
 
 ROOT = Path(__file__).resolve().parents[1]
 ST = shutil.which("st", path=str(Path(sys.executable).parent)) or shutil.which("st")
@@ -81,8 +81,8 @@ def _get(url: str, token: str | None = None) -> tuple[int, dict]:
         return e.code, json.loads(e.read())
 
 
-@pytest.mark.skipif(ST is None, reason="schemathesis' `st` command is not installed")
 def test_st_run_checks_all_finds_nothing(live, tmp_path):
+    assert ST is not None, "schemathesis (the dev extra) installs the `st` command"
     url, token = live
     status, doc = _get(url + "/openapi.json", token)
     assert status == 200

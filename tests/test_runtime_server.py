@@ -8,7 +8,7 @@ import json
 
 import pytest
 
-pytest.importorskip("fastapi")
+import fastapi  # noqa: F401  # the dev extra: a hard dependency of the suite
 
 import warnings  # noqa: E402
 

@@ -261,7 +261,7 @@ def test_perform_speak_render_wav_timeline(tmp_path, capsys):
 
 @pytest.fixture(scope="module")
 def client():
-    pytest.importorskip("fastapi")
+    import fastapi  # noqa: F401  # the dev extra: a hard dependency of the suite
     import warnings
 
     with warnings.catch_warnings():

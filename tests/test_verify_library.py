@@ -16,6 +16,28 @@ def pepper_reports():
     return verify_many(library().names(), ["pepper"])
 
 
+@pytest.fixture(scope="module")
+def weak_pepper_reports():
+    """Two library gestures on a test-local Pepper whose shoulders hold 0.3 N m: they fail
+    (the library passes on Pepper, so the failure checks below would otherwise see none)."""
+    from laban.backends.compile import compile_score, load_score
+    from laban.backends.robots import get_robot
+    from laban.backends.simmodel import build_model
+    from laban.backends.verify import verify_trajectory
+
+    rob = get_robot("pepper")
+    sm = build_model(rob)
+    for j in ("LShoulderPitch", "RShoulderPitch"):
+        sm.effort[sm.joints.index(j)] = 0.3
+        sm.model.jnt_actfrcrange[sm.model.joint(j).id] = [-0.3, 0.3]
+    out = []
+    for name in ("many", "please4"):
+        score = load_score(name)
+        out.append(verify_trajectory(compile_score(score, rob), rob, score=score, model=sm))
+    assert not any(r.passed for r in out)
+    return out
+
+
 def test_every_gesture_runs(pepper_reports):
     assert len(pepper_reports) == len(library().names())
     assert all(r.sim for r in pepper_reports)  # none rejected by the compiler
@@ -36,10 +58,10 @@ def test_tracking_within_one_degree_unless_a_motor_saturates(pepper_reports):
         assert r.tracking["rms_deg"] <= 1.0, (r.gesture, r.tracking)
 
 
-def test_every_failure_is_named_and_located(pepper_reports):
-    for r in pepper_reports:
-        if r.passed:
-            continue
+def test_every_failure_is_named_and_located(pepper_reports, weak_pepper_reports):
+    failed = [r for r in pepper_reports + weak_pepper_reports if not r.passed]
+    assert len(failed) >= len(weak_pepper_reports)
+    for r in failed:
         errs = [d for d in r.diagnostics if d.severity is Severity.ERROR]
         assert errs, r.gesture
         for d in errs:
@@ -47,10 +69,10 @@ def test_every_failure_is_named_and_located(pepper_reports):
             assert d.span is not None and d.span.file.endswith(".lab"), (r.gesture, d.message)
 
 
-def test_every_failure_has_a_computed_reason(pepper_reports):
+def test_every_failure_has_a_computed_reason(pepper_reports, weak_pepper_reports):
     from laban.backends.verify.reasons import CATEGORIES
 
-    for r in pepper_reports:
+    for r in pepper_reports + weak_pepper_reports:
         errs = [d for d in r.diagnostics if d.severity is Severity.ERROR]
         assert len(r.reasons) == len(errs), r.gesture
         assert all(d.extra.get("reason") in CATEGORIES for d in errs), r.gesture
