@@ -230,33 +230,34 @@ def _mesh_hulls(spec, robot: Robot, n_mass_bodies: int, max_points: int = 2000, 
 def _mesh_capsules(spec, robot: Robot, n_mass_bodies: int, min_share: float = 0.5) -> bool:
     """Capsules fitted to the model's own collision meshes (capsules.py), when at least
     half of the links with mass get one. Returns whether they were added."""
-    import mujoco
-
-    from laban.backends.robots.description import example_robot_data_dir
     from laban.backends.capsules import fit_capsules
 
-    try:
-        roots = {"example-robot-data": example_robot_data_dir().parent}
-    except Exception:
-        roots = {}
-    caps = fit_capsules(robot.urdf_path, roots)
+    caps = fit_capsules(robot.urdf_path, package_roots())
     bodies = {b.name: b for b in spec.bodies if b.name != "world"}
     dropped = {link for link, _why in robot.drop_shapes}
     hits = [c for c in caps.values() if c.link in bodies and c.link not in dropped and not len(bodies[c.link].geoms)]
     if not hits or len(hits) < min_share * max(n_mass_bodies, 1):
         return False
     for c in hits:
-        g = bodies[c.link].add_geom()
-        p0, p1 = np.asarray(c.p0), np.asarray(c.p1)
-        if np.linalg.norm(p1 - p0) < 1e-4:
-            g.type = mujoco.mjtGeom.mjGEOM_SPHERE
-            g.pos = 0.5 * (p0 + p1)
-        else:
-            g.type = mujoco.mjtGeom.mjGEOM_CAPSULE
-            g.fromto = np.concatenate([p0, p1])
-        g.size = np.array([c.radius, 0.0, 0.0])
-        g.name = f"cap_{c.link}"
+        _add_capsule(bodies[c.link], c, f"cap_{c.link}")
     return True
+
+
+def _add_capsule(body: Any, c: Any, name: str) -> None:
+    """The fitted capsule ``c`` (capsules.py) as a geom of ``body``: a sphere when its two
+    ends coincide."""
+    import mujoco
+
+    g = body.add_geom()
+    p0, p1 = np.asarray(c.p0), np.asarray(c.p1)
+    if np.linalg.norm(p1 - p0) < 1e-4:
+        g.type = mujoco.mjtGeom.mjGEOM_SPHERE
+        g.pos = 0.5 * (p0 + p1)
+    else:
+        g.type = mujoco.mjtGeom.mjGEOM_CAPSULE
+        g.fromto = np.concatenate([p0, p1])
+    g.size = np.array([c.radius, 0.0, 0.0])
+    g.name = name
 
 
 def _generate_capsules(spec, robot: Robot, kin, width: float, only: "set[str] | None" = None,
@@ -393,8 +394,6 @@ def _declared_geometry(spec, robot: Robot, kin, n_mass_bodies: int) -> tuple[boo
 
 def _mesh_capsules_for(spec, robot: Robot, links: set[str]) -> None:
     """Fitted capsules (capsules.py) on ``links`` only."""
-    import mujoco
-
     from laban.backends.capsules import fit_capsules
 
     caps = fit_capsules(robot.urdf_path, package_roots())
@@ -402,16 +401,7 @@ def _mesh_capsules_for(spec, robot: Robot, links: set[str]) -> None:
     for c in caps.values():
         if c.link not in links or c.link not in bodies or len(bodies[c.link].geoms):
             continue
-        g = bodies[c.link].add_geom()
-        p0, p1 = np.asarray(c.p0), np.asarray(c.p1)
-        if np.linalg.norm(p1 - p0) < 1e-4:
-            g.type = mujoco.mjtGeom.mjGEOM_SPHERE
-            g.pos = 0.5 * (p0 + p1)
-        else:
-            g.type = mujoco.mjtGeom.mjGEOM_CAPSULE
-            g.fromto = np.concatenate([p0, p1])
-        g.size = np.array([c.radius, 0.0, 0.0])
-        g.name = f"fallback_{c.link}"
+        _add_capsule(bodies[c.link], c, f"fallback_{c.link}")
 
 
 def _rejected(robot: Robot, e: Exception) -> LabanError:

@@ -104,26 +104,6 @@ def bench_reference() -> None:
               f"{statistics.mean(p for _, p in per['total']):.3f}")
 
 
-def _random_score(rng):
-    """1-3 arm segments move per key pose (to any direction), then a brief hold."""
-    from laban.compiler import ir
-    from laban.lang.directions import WELL_DEFINED_DIRECTIONS, Direction
-
-    init = {c: Direction.parse("place low") for c in ir.LIMB_COLUMNS}
-    init["head"] = Direction.parse("forward middle")
-    cols = {c: [] for c in ir.LIMB_COLUMNS}
-    cur, t, poses = dict(init), 0, [dict(init)]
-    for _ in range(rng.randint(2, 5)):
-        dur = rng.choice([500, 700, 900])
-        for c in rng.sample(ir.LIMB_COLUMNS[1:], rng.randint(1, 3)):
-            d = rng.choice([d for d in WELL_DEFINED_DIRECTIONS if d != cur[c]])
-            cols[c].append(ir.Symbol(t, dur, d))
-            cur[c] = d
-        t += dur + rng.choice([300, 400])
-        poses.append(dict(cur))
-    return ir.Score("r", initial=init, columns={c: tuple(v) for c, v in cols.items() if v}), poses
-
-
 def bench_robustness() -> None:
     """Known scores performed by a synthetic performer with sensor noise: how much of
     the truth each method gets back (the issue's sequence measure against the score's
@@ -133,7 +113,7 @@ def bench_robustness() -> None:
     from laban.lang.notation.capture import read_capture
     from laban.lang.notation.compare import RefPose, sequence_agreement
     from laban.lang.notation.notate import notate
-    from laban.lang.notation.synth import capture_from_score
+    from laban.lang.notation.synth import capture_from_score, random_held_score
 
     print()
     print("== robustness: 30 random held scores, synthetic performer at a random facing, noise [m] ==")
@@ -143,7 +123,8 @@ def bench_robustness() -> None:
             vals = []
             for seed in range(30):
                 rng = random.Random(seed)
-                score, truth = _random_score(rng)
+                score, poses = random_held_score(rng)
+                truth = [dict(score.initial), *poses]
                 cap = capture_from_score(score, yaw=rng.uniform(-90, 90), noise=noise, seed=seed)
                 n = notate(cap, method=method)
                 vals.append(sequence_agreement(n.key_poses, [RefPose(i, p) for i, p in enumerate(truth)])["mean"])

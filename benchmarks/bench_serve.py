@@ -28,8 +28,6 @@ import argparse
 import asyncio
 import json
 import os
-import socket
-import subprocess
 import sys
 import time
 import urllib.request
@@ -42,12 +40,6 @@ SENTENCES = [
     "Me? I did nothing", "Well, that is good news", "Please wait a moment", "Hmm, I am confused",
     "That was a bad idea", "Look at that", "I want to dance", "Yes, exactly", "No, never",
 ]
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _pct(xs: list[float], p: float) -> float:
@@ -124,70 +116,57 @@ def bench_service(args) -> list[dict]:
     import secrets
     import tempfile
 
-    port = _free_port()
+    from laban.backends.runtime.local_service import serve_process
+
     env = {k: v for k, v in os.environ.items() if k != "LABAN_TOKEN"}
     env["PYTHONUNBUFFERED"] = "1"
     token = None if args.no_auth else secrets.token_urlsafe(32)
-    tmp = tempfile.TemporaryDirectory()
-    cmd = [sys.executable, "-m", "laban.cli", "serve", "--host", "127.0.0.1", "--port", str(port),
-           "--workers", str(args.workers)]
-    if token:
-        tf = os.path.join(tmp.name, "token")
-        with open(tf, "w") as f:
-            f.write(token)
-        cmd += ["--token-file", tf]
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    with tempfile.TemporaryDirectory() as tmp:
+        extra = ["--workers", str(args.workers)]
+        if token:
+            tf = os.path.join(tmp, "token")
+            with open(tf, "w") as f:
+                f.write(token)
+            extra += ["--token-file", tf]
+        with serve_process(extra, env=env, timeout=60) as sp:
+            out = _phases(int(sp.url.rsplit(":", 1)[1]), args, token)
+    if token and token in sp.log:
+        raise SystemExit("the token appeared in the server's log")
+    return out
+
+
+def _phases(port: int, args, token: str | None) -> list[dict]:
     auth = {"Authorization": f"Bearer {token}"} if token else {}
-    try:
-        deadline = time.time() + 60
-        while True:
-            try:
-                urllib.request.urlopen(f"http://127.0.0.1:{port}/healthz", timeout=1).read()
-                break
-            except OSError:
-                if proc.poll() is not None or time.time() > deadline:
-                    raise SystemExit("laban serve did not start:\n" + proc.stderr.read().decode())
-                time.sleep(0.2)
-        gesture_bodies = [json.dumps({"text": s}).encode() for s in SENTENCES]
-        names = json.loads(urllib.request.urlopen(urllib.request.Request(
-            f"http://127.0.0.1:{port}/v1/gestures", headers=auth)).read())["gestures"]
-        compile_bodies = [json.dumps({"gesture": g["name"], "robot": r}).encode()
-                          for g in names[:24] for r in ("pepper", "nao")]
-        out = []
-        print(f"authentication: {'on (bearer token)' if token else 'off'}")
-        asyncio.run(_phase(port, "/v1/gesture", gesture_bodies, 4, 200, 10, token=token))  # warm up the server's caches
-        best = None
-        for _ in range(args.repeats):  # the minimum p99 over repeats: the machine is shared
-            r = asyncio.run(_phase(port, "/v1/gesture", gesture_bodies, args.clients, args.requests, args.seconds,
-                                   args.rate, token))
-            _print(r)
-            out.append(r)
-            best = r if best is None or r["p99_ms"] < best["p99_ms"] else best
-        ok = best["throughput"] >= 0.97 * args.rate and best["p99_ms"] <= 10
-        print(f"{'':<13} best of {args.repeats}: p99 {best['p99_ms']:.2f} ms at {best['throughput']:.1f} req/s "
-              f"[target at {args.rate:.0f} req/s offered, p99 <= 10 ms: {'PASS' if ok else 'FAIL'}]")
-        r = asyncio.run(_phase(port, "/v1/gesture", gesture_bodies, args.clients, args.requests, args.seconds, token=token))
-        _print(r, "[saturation: the most this server does; latency is queueing]")
+    gesture_bodies = [json.dumps({"text": s}).encode() for s in SENTENCES]
+    names = json.loads(urllib.request.urlopen(urllib.request.Request(
+        f"http://127.0.0.1:{port}/v1/gestures", headers=auth)).read())["gestures"]
+    compile_bodies = [json.dumps({"gesture": g["name"], "robot": r}).encode()
+                      for g in names[:24] for r in ("pepper", "nao")]
+    out = []
+    print(f"authentication: {'on (bearer token)' if token else 'off'}")
+    asyncio.run(_phase(port, "/v1/gesture", gesture_bodies, 4, 200, 10, token=token))  # warm up the server's caches
+    best = None
+    for _ in range(args.repeats):  # the minimum p99 over repeats: the machine is shared
+        r = asyncio.run(_phase(port, "/v1/gesture", gesture_bodies, args.clients, args.requests, args.seconds,
+                               args.rate, token))
+        _print(r)
         out.append(r)
-        cold = asyncio.run(_phase(port, "/v1/compile", compile_bodies, args.clients, len(compile_bodies), args.seconds,
-                                  token=token))
-        _print(cold, "[first compile of each gesture/robot: cold caches]")
-        out.append(cold)
-        r = asyncio.run(_phase(port, "/v1/compile", compile_bodies, args.clients, args.requests // 2, args.seconds,
-                               token=token))
-        _print(r, "[warm response cache]")
-        out.append(r)
-        return out
-    finally:
-        proc.terminate()
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-        log = proc.stderr.read().decode(errors="replace")
-        if token and token in log:
-            raise SystemExit("the token appeared in the server's log")
-        tmp.cleanup()
+        best = r if best is None or r["p99_ms"] < best["p99_ms"] else best
+    ok = best["throughput"] >= 0.97 * args.rate and best["p99_ms"] <= 10
+    print(f"{'':<13} best of {args.repeats}: p99 {best['p99_ms']:.2f} ms at {best['throughput']:.1f} req/s "
+          f"[target at {args.rate:.0f} req/s offered, p99 <= 10 ms: {'PASS' if ok else 'FAIL'}]")
+    r = asyncio.run(_phase(port, "/v1/gesture", gesture_bodies, args.clients, args.requests, args.seconds, token=token))
+    _print(r, "[saturation: the most this server does; latency is queueing]")
+    out.append(r)
+    cold = asyncio.run(_phase(port, "/v1/compile", compile_bodies, args.clients, len(compile_bodies), args.seconds,
+                              token=token))
+    _print(cold, "[first compile of each gesture/robot: cold caches]")
+    out.append(cold)
+    r = asyncio.run(_phase(port, "/v1/compile", compile_bodies, args.clients, args.requests // 2, args.seconds,
+                           token=token))
+    _print(r, "[warm response cache]")
+    out.append(r)
+    return out
 
 
 def bench_edge(n: int) -> dict:

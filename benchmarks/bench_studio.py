@@ -16,11 +16,8 @@ from __future__ import annotations
 
 import argparse
 import shutil
-import socket
 import statistics
 import tempfile
-import threading
-import time
 from pathlib import Path
 
 ARGS = ["--no-sandbox", "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--disable-background-networking",
@@ -33,22 +30,6 @@ def long_score(lines: int = 100) -> str:
     while len(body) < lines - 6:
         body.append(f"  pose 300 {{ right_arm: {dirs[len(body) % 5]}, head: forward middle }}")
     return "score long_one {\n  concept hello\n  timing ms\n  start { right_arm: place low }\n\n" + "\n".join(body) + "\n}\n"
-
-
-def serve(ws: Path) -> tuple[str, object]:
-    import uvicorn
-
-    from laban.backends.runtime.server import ServiceConfig, create_app
-
-    app = create_app(ServiceConfig(workspace=str(ws)))
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
-    threading.Thread(target=server.run, daemon=True).start()
-    while not server.started:
-        time.sleep(0.05)
-    return f"http://127.0.0.1:{port}", server
 
 
 LINT_JS = """async (text) => {
@@ -72,15 +53,17 @@ MOVE_JS = """async (text) => {
 def main() -> None:
     from playwright.sync_api import sync_playwright
 
+    from laban.backends.runtime.local_service import serve_in_thread
+    from laban.backends.runtime.server import ServiceConfig, create_app
+
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--runs", type=int, default=10)
     a = ap.parse_args()
     ws = Path(tempfile.mkdtemp())
     score = long_score()
     (ws / "long.lab").write_text(score, encoding="utf-8")
-    url, server = serve(ws)
     chromium = shutil.which("chromium")
-    with sync_playwright() as p:
+    with serve_in_thread(create_app(ServiceConfig(workspace=str(ws)))) as url, sync_playwright() as p:
         b = p.chromium.launch(executable_path=chromium, args=ARGS)
         pg = b.new_page(viewport={"width": 1280, "height": 860})
         pg.goto(f"{url}/studio/?robot=pepper&file=long.lab")
@@ -103,7 +86,6 @@ def main() -> None:
         pg.wait_for_timeout(3500)
         print(f"playback: {pg.evaluate('window.studio.fps'):.1f} fps with pepper, 1280x860 page, SwiftShader (target >= 30)")
         b.close()
-    server.should_exit = True
 
 
 if __name__ == "__main__":

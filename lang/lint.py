@@ -9,6 +9,7 @@ with ``# lint: ignore-file LAB-L001``.
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
@@ -83,30 +84,33 @@ JUMP_WINDOW_S = 0.3
 ELBOW_MAX_DEG = 150.0
 
 
+def _moves(score):
+    """(column, the value before, symbol) of every symbol of ``score``, in column order."""
+    for col, syms in score.columns.items():
+        prev = score.initial.get(col)
+        for s in syms:
+            yield col, prev, s
+            prev = s.value
+
+
 @rule("LAB-L001", "movement-too-short", f"a movement under {MIN_MOVE_S * 1000:.0f} ms is faster than robots and people can perform; the compiler will slow it down")
 def _too_short(c: LintContext):
     if c.score is None:
         return
-    for col, syms in c.score.columns.items():
-        prev = c.score.initial.get(col)
-        for s in syms:
-            if _seconds(c.score, s.duration) < MIN_MOVE_S and s.value != prev:
-                yield f"'{col}' moves in {_seconds(c.score, s.duration) * 1000:.0f} ms (under {MIN_MOVE_S * 1000:.0f} ms)", s.span
-            prev = s.value
+    for col, prev, s in _moves(c.score):
+        if _seconds(c.score, s.duration) < MIN_MOVE_S and s.value != prev:
+            yield f"'{col}' moves in {_seconds(c.score, s.duration) * 1000:.0f} ms (under {MIN_MOVE_S * 1000:.0f} ms)", s.span
 
 
 @rule("LAB-L002", "implausible-jump", f"a segment swinging more than {JUMP_DEG:.0f} degrees in under {JUMP_WINDOW_S * 1000:.0f} ms reads as a glitch, not a gesture")
 def _jump(c: LintContext):
     if c.score is None:
         return
-    for col, syms in c.score.columns.items():
-        prev = c.score.initial.get(col)
-        for s in syms:
-            if isinstance(prev, Direction) and isinstance(s.value, Direction) and prev.is_defined and s.value.is_defined:
-                ang = geodesic_angle(prev.vector(), s.value.vector()) * 57.29577951308232
-                if ang > JUMP_DEG and _seconds(c.score, s.duration) < JUMP_WINDOW_S:
-                    yield f"'{col}' turns {ang:.0f} degrees in {_seconds(c.score, s.duration) * 1000:.0f} ms", s.span
-            prev = s.value
+    for col, prev, s in _moves(c.score):
+        if isinstance(prev, Direction) and isinstance(s.value, Direction) and prev.is_defined and s.value.is_defined:
+            ang = math.degrees(geodesic_angle(prev.vector(), s.value.vector()))
+            if ang > JUMP_DEG and _seconds(c.score, s.duration) < JUMP_WINDOW_S:
+                yield f"'{col}' turns {ang:.0f} degrees in {_seconds(c.score, s.duration) * 1000:.0f} ms", s.span
 
 
 @rule("LAB-L003", "missing-concept", "without a concept the gesture engine can never choose this score")
@@ -195,7 +199,7 @@ def _elbow(c: LintContext):
         for side in ("left", "right"):
             up, fo = kp.targets.get(f"{side}_arm"), kp.targets.get(f"{side}_forearm")
             if up and fo and up.vector and fo.vector and fo.arriving:
-                ang = geodesic_angle(up.vector, fo.vector) * 57.29577951308232
+                ang = math.degrees(geodesic_angle(up.vector, fo.vector))
                 if ang > ELBOW_MAX_DEG:
                     yield f"{side} elbow bends {ang:.0f} degrees at t={kp.time:.2f} s", fo.symbol.span if fo.symbol else None
 

@@ -97,20 +97,20 @@ def _only_laban_errors(call) -> None:
 FUZZ = settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 
+def _on_file(data: bytes, name: str, fn) -> None:
+    """``fn(path)`` on ``data`` written to a file ``name``: only LabanErrors may come out."""
+    with tempfile.TemporaryDirectory() as d:
+        p = Path(d) / name
+        p.write_bytes(data)
+        _only_laban_errors(lambda: fn(p))
+
+
 @FUZZ
 @given(damaged(SAMPLE_LAB))
 def test_parser_and_passes_on_bytes(data):
     from laban.compiler.pipeline import check_document
 
-    with tempfile.TemporaryDirectory() as d:
-        p = Path(d) / "fuzz.lab"
-        p.write_bytes(data)
-
-        def run():
-            doc = parse_file(p)
-            check_document(doc, library=None)
-
-        _only_laban_errors(run)
+    _on_file(data, "fuzz.lab", lambda p: check_document(parse_file(p), library=None))
 
 
 @FUZZ
@@ -118,7 +118,4 @@ def test_parser_and_passes_on_bytes(data):
 def test_json_importer_on_bytes(data):
     from laban.lang.interop import import_json
 
-    with tempfile.TemporaryDirectory() as d:
-        p = Path(d) / "fuzz.json"
-        p.write_bytes(data)
-        _only_laban_errors(lambda: import_json(p))
+    _on_file(data, "fuzz.json", import_json)

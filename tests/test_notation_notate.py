@@ -17,7 +17,7 @@ from laban.lang.errors import LabanError
 from laban.lang.notation.capture import KINECT_JOINTS, read_capture, read_generic, read_kinect_csv
 from laban.lang.notation.compare import agreement, read_v1_json, v1_direction
 from laban.lang.notation.notate import notate, quantize
-from laban.lang.notation.synth import capture_from_score, write_kinect_csv
+from laban.lang.notation.synth import capture_from_score, random_held_score, write_kinect_csv
 
 FIX = Path(__file__).parent / "fixtures" / "notation"
 SHARED = Path(__file__).resolve().parents[2] / "shared"
@@ -363,31 +363,11 @@ def _golden_text(stem: str) -> str:
         "(Microsoft, MIT license); golden output of tests/test_notation_notate.py."])
 
 
-def _random_held_score(rng: random.Random):
-    """1-3 arm segments move per key pose (to any direction), then a brief hold."""
-    from laban.compiler import ir
-    from laban.lang.directions import WELL_DEFINED_DIRECTIONS
-
-    cols = {c: [] for c in ir.LIMB_COLUMNS}
-    init = {c: Direction.parse("place low") for c in ir.LIMB_COLUMNS}
-    init["head"] = Direction.parse("forward middle")
-    cur, t, expected = dict(init), 0, []
-    for _ in range(rng.randint(2, 5)):
-        dur = rng.choice([500, 700, 900])
-        for c in rng.sample(ir.LIMB_COLUMNS[1:], rng.randint(1, 3)):
-            d = rng.choice([d for d in WELL_DEFINED_DIRECTIONS if d != cur[c]])
-            cols[c].append(ir.Symbol(t, dur, d))
-            cur[c] = d
-        t += dur + rng.choice([300, 400])
-        expected.append(dict(cur))
-    return ir.Score("r", initial=init, columns={c: tuple(v) for c, v in cols.items() if v}), expected
-
-
 @pytest.mark.parametrize("seed", range(12))
 def test_random_scores_round_trip(seed):
     """Any sequence of held key poses, one small move or several big ones, any facing."""
     rng = random.Random(seed)
-    score, expected = _random_held_score(rng)
+    score, expected = random_held_score(rng)
     n = notate(capture_from_score(score, yaw=rng.uniform(-90, 90), noise=0.004, seed=seed), method="stops")
     got = []
     for kp in n.key_poses:

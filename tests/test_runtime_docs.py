@@ -7,10 +7,7 @@ from __future__ import annotations
 import fnmatch
 import re
 import shutil
-import socket
 import subprocess
-import threading
-import time
 import tomllib
 from pathlib import Path
 
@@ -66,35 +63,19 @@ def test_pages_and_assets_are_local_and_need_no_token(app):
             assert r.status_code == 404 and "import" not in r.text, (escape, r.status_code)
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser") or shutil.which("google-chrome")
 
 
 @pytest.mark.skipif(CHROMIUM is None, reason="no Chromium to render the pages")
 def test_pages_render_offline(app):
-    import uvicorn
+    from laban.backends.runtime.local_service import serve_in_thread
 
-    port = _free_port()
-    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="error"))
-    th = threading.Thread(target=server.run, daemon=True)
-    th.start()
-    try:
-        deadline = time.time() + 60
-        while not server.started and time.time() < deadline:
-            time.sleep(0.05)
+    with serve_in_thread(app, log_level="error") as url:
         for page, marker in (("docs", 'class="opblock-summary-path"'), ("redoc", "choose the gesture for a sentence")):
             # every host but the service's is unresolvable: a CDN reference would leave the page blank
             run = subprocess.run([CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
                                   "--host-resolver-rules=MAP * ~NOTFOUND, EXCLUDE 127.0.0.1",
-                                  "--virtual-time-budget=10000", "--dump-dom", f"http://127.0.0.1:{port}/{page}"],
+                                  "--virtual-time-budget=10000", "--dump-dom", f"{url}/{page}"],
                                  capture_output=True, text=True, timeout=90)
             assert marker in run.stdout, (page, run.stdout[-2000:], run.stderr[-2000:])
             assert "/v1/compile" in run.stdout
-    finally:
-        server.should_exit = True
-        th.join(10)

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import io
 import json
-import socket
 import threading
 import time
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
@@ -16,6 +15,7 @@ import pytest
 
 from laban.backends.runtime import EdgeRuntime
 from laban.backends.runtime.drivers import JsonlDriver
+from laban.backends.runtime.local_service import free_port
 from laban.backends.trajectory import check_limits
 from laban.lang.errors import LabanError
 
@@ -153,12 +153,6 @@ def test_play_rechecks_every_trajectory(rt):
 # -- the server --------------------------------------------------------------------------------
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 class _Scripted:
     """A real HTTP server on loopback answering /v1/gesture with a scripted reply."""
 
@@ -226,7 +220,7 @@ def test_server_answer_or_local_fallback(reply, status, delay, code):
 
 
 def test_no_server_listening_falls_back():
-    edge = EdgeRuntime("pepper", server=f"http://127.0.0.1:{_free_port()}", server_timeout=0.3, warm=False)
+    edge = EdgeRuntime("pepper", server=f"http://127.0.0.1:{free_port()}", server_timeout=0.3, warm=False)
     p = edge.perform("Thank you very much")
     assert p.source == "local" and "RUN-W003" in codes(p)
 
@@ -248,23 +242,13 @@ def test_a_slow_server_costs_one_timeout_then_is_retried_later():
 
 
 def test_with_the_real_service():
-    import uvicorn  # the dev extra: a hard dependency of the suite
+    from laban.backends.runtime.local_service import serve_in_thread
     from laban.backends.runtime.server import create_app
 
-    port = _free_port()
-    server = uvicorn.Server(uvicorn.Config(create_app(), host="127.0.0.1", port=port, log_level="error"))
-    th = threading.Thread(target=server.run, daemon=True)
-    th.start()
-    try:
-        deadline = time.time() + 30
-        while not server.started and time.time() < deadline:
-            time.sleep(0.05)
-        edge = EdgeRuntime("pepper", server=f"http://127.0.0.1:{port}", server_timeout=2.0, warm=False)
+    with serve_in_thread(create_app(), log_level="error") as url:
+        edge = EdgeRuntime("pepper", server=url, server_timeout=2.0, warm=False)
         local = EdgeRuntime("pepper", warm=False)
         for text in ("Hello, nice to meet you", "I don't like that"):
             p, q = edge.perform(text), local.perform(text)
             assert p.source == "server" and (p.concept, p.gesture, p.trigger_word) == (q.concept, q.gesture, q.trigger_word)
             np.testing.assert_allclose(p.trajectory.positions, q.trajectory.positions, atol=1e-9)
-    finally:
-        server.should_exit = True
-        th.join(10)

@@ -19,10 +19,8 @@ import os
 import re
 import secrets
 import shutil
-import socket
 import subprocess
 import sys
-import time
 import urllib.request
 from pathlib import Path
 
@@ -35,41 +33,18 @@ ROOT = Path(__file__).resolve().parents[1]
 ST = shutil.which("st", path=str(Path(sys.executable).parent)) or shutil.which("st")
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 @pytest.fixture(scope="module")
 def live(tmp_path_factory):
     """A `laban serve` process on 127.0.0.1 with a token file: (base URL, token)."""
+    from laban.backends.runtime.local_service import serve_process
+
     token = secrets.token_urlsafe(24)
     tf = tmp_path_factory.mktemp("serve") / "token"
     tf.write_text(token + "\n")
-    port = _free_port()
     env = {k: v for k, v in os.environ.items() if k != "LABAN_TOKEN"}
-    proc = subprocess.Popen([sys.executable, "-m", "laban.cli", "serve", "--port", str(port), "--token-file", str(tf),
-                             "--timeout", "20"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
-    url = f"http://127.0.0.1:{port}"
-    try:
-        deadline = time.time() + 90
-        while True:
-            try:
-                urllib.request.urlopen(url + "/healthz", timeout=1).read()
-                break
-            except OSError:
-                assert proc.poll() is None and time.time() < deadline, proc.stderr.read().decode()
-                time.sleep(0.2)
-        yield url, token
-    finally:
-        proc.terminate()
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-        log = proc.stderr.read().decode(errors="replace")
-        assert token not in log  # the token never reaches a log line
+    with serve_process(["--token-file", str(tf), "--timeout", "20"], env=env) as sp:
+        yield sp.url, token
+    assert token not in sp.log  # the token never reaches a log line
 
 
 def _get(url: str, token: str | None = None) -> tuple[int, dict]:

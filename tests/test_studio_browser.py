@@ -9,8 +9,6 @@ test artifact (out/test-artifacts/studio.png) and checked to be non-blank."""
 from __future__ import annotations
 
 import shutil
-import socket
-import threading
 import time
 from pathlib import Path
 
@@ -39,26 +37,13 @@ GOOD = """score wave_test {
 
 @pytest.fixture(scope="module")
 def service(tmp_path_factory):
-    import uvicorn
-
+    from laban.backends.runtime.local_service import serve_in_thread
     from laban.backends.runtime.server import ServiceConfig, create_app
 
     ws = tmp_path_factory.mktemp("workspace")
     (ws / "wave_test.lab").write_text(GOOD, encoding="utf-8")
-    app = create_app(ServiceConfig(workspace=str(ws)))
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
-    th = threading.Thread(target=server.run, daemon=True)
-    th.start()
-    for _ in range(200):
-        if server.started:
-            break
-        time.sleep(0.05)
-    yield f"http://127.0.0.1:{port}", ws
-    server.should_exit = True
-    th.join(timeout=5)
+    with serve_in_thread(create_app(ServiceConfig(workspace=str(ws)))) as url:
+        yield url, ws
 
 
 @pytest.fixture(scope="module")
@@ -186,22 +171,13 @@ def test_a_sentence_is_performed_with_its_speech(page):
 def test_with_a_token_the_page_asks_for_it_once(tmp_path, browser):
     """`laban studio --token-file F`: the pages load without it, every API call needs it; the
     page asks once (a prompt) and sends `Authorization: Bearer` from then on."""
-    import uvicorn
-
+    from laban.backends.runtime.local_service import serve_in_thread
     from laban.backends.runtime.server import ServiceConfig, create_app
 
     token = "studio-test-token-0123456789"
     (tmp_path / "wave_test.lab").write_text(GOOD, encoding="utf-8")
-    app = create_app(ServiceConfig(workspace=str(tmp_path), token=token))
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
-    threading.Thread(target=server.run, daemon=True).start()
-    while not server.started:
-        time.sleep(0.05)
     asked = []
-    try:
+    with serve_in_thread(create_app(ServiceConfig(workspace=str(tmp_path), token=token))) as url:
         pg = browser.new_page()
 
         def answer(dialog):
@@ -209,9 +185,7 @@ def test_with_a_token_the_page_asks_for_it_once(tmp_path, browser):
             dialog.accept(token)
 
         pg.on("dialog", answer)
-        pg.goto(f"http://127.0.0.1:{port}/studio/?robot=pepper&file=wave_test.lab")
+        pg.goto(f"{url}/studio/?robot=pepper&file=wave_test.lab")
         pg.wait_for_function("window.studio && Number(document.body.dataset.compiles || 0) >= 1", timeout=60000)
         assert len(asked) == 1 and "token" in asked[0]
         pg.close()
-    finally:
-        server.should_exit = True

@@ -260,19 +260,11 @@ def _text_routes(api: Any, svc: Any, errors: dict) -> None:
 
     @api.post("/v1/staff", response_model=StaffResponse, responses=errors, summary="the score as a Labanotation staff (SVG)")
     async def staff(req: StaffRequest) -> Response:
-        from laban.compiler.pipeline import score_from_source
-
-        from .limits import check_source
-
         if (req.text is None) == (req.gesture is None):
             raise FieldError("text" if req.text is None else "gesture", code="RUN-E103",
                              message="give exactly one of text and gesture")
         try:
-            if req.text is not None:
-                check_source(req.text, "<studio>")
-                score = score_from_source(req.text, "<studio>", seed=req.seed)
-            else:
-                score = svc.library.get(req.gesture, seed=req.seed)
+            score = svc.score_of(req.text, req.gesture, req.seed, "<studio>")
         except LabanError as e:
             raise FieldError("text" if req.text is not None else "gesture", e)
         return _json(staff_of(score))

@@ -299,6 +299,18 @@ class _Service:
         self.engine.warm()
         self.gesture_body("Hello, nice to meet you", None)
 
+    def score_of(self, text: str | None, gesture: str | None, seed: int, filename: str) -> Any:
+        """A request's score: ``text`` (refused past the size limits before it is built) or
+        the library's ``gesture``. Raises LabanError."""
+        from laban.compiler.pipeline import score_from_source
+
+        from .limits import check_source
+
+        if text is not None:
+            check_source(text, filename)
+            return score_from_source(text, filename, seed=seed)
+        return self.library.get(gesture, seed=seed)
+
     def robot_ref(self, name: str) -> str:
         """What get_robot takes for a served robot name: a bundled name or a robot.toml path."""
         return self.robot_paths.get(name, name)
@@ -343,17 +355,12 @@ class _Service:
         from laban.backends.compile import compile_score
         from laban.backends.robots import get_robot
         from laban.compiler.passes.retime import retime
-        from laban.compiler.pipeline import score_from_source
 
-        from .limits import check_score, check_source
+        from .limits import check_score
 
         field = "score_lab" if req.score_lab is not None else "gesture"
         try:
-            if req.score_lab is not None:
-                check_source(req.score_lab, "<score_lab>")
-                score = score_from_source(req.score_lab, "<score_lab>", seed=req.seed)
-            else:
-                score = self.library.get(req.gesture, seed=req.seed)
+            score = self.score_of(req.score_lab, req.gesture, req.seed, "<score_lab>")
             check_score(score, rate=req.rate, target_duration=req.duration)
         except LabanError as e:
             raise ApiError(422, field=field, err=e)

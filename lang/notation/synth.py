@@ -12,6 +12,7 @@ a person does. A torso turn carries the chest, shoulders, arms and head about th
 from __future__ import annotations
 
 import math
+import random
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +22,7 @@ from laban.compiler import ir
 from .capture import KINECT_JOINTS, TRACKED, Capture
 from .distance import DISTANCE_COLUMNS, REST, poses_at
 
-__all__ = ["capture_from_score", "write_kinect_csv"]
+__all__ = ["capture_from_score", "write_kinect_csv", "random_held_score"]
 
 # Body in the Laban frame (x forward, y left, z up) [m], origin at spine_base.
 _BODY = {
@@ -117,3 +118,25 @@ def write_kinect_csv(cap: Capture, path: str | Path) -> Path:
         lines.append(",".join(fields) + ",")
     p.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return p
+
+
+def random_held_score(rng: random.Random) -> tuple[ir.Score, list[dict]]:
+    """A random score of held key poses (tests and benchmarks of `laban notate`): 2-5
+    key poses, each moving 1-3 arm segments to any other direction (500-900 ms), then a
+    300-400 ms hold. Returns the score and its key poses after each move (column ->
+    Direction; the start pose not included)."""
+    from laban.lang.directions import WELL_DEFINED_DIRECTIONS, Direction
+
+    init = {c: Direction.parse("place low") for c in ir.LIMB_COLUMNS}
+    init["head"] = Direction.parse("forward middle")
+    cols: dict[str, list[ir.Symbol]] = {c: [] for c in ir.LIMB_COLUMNS}
+    cur, t, poses = dict(init), 0, []
+    for _ in range(rng.randint(2, 5)):
+        dur = rng.choice([500, 700, 900])
+        for c in rng.sample(ir.LIMB_COLUMNS[1:], rng.randint(1, 3)):
+            d = rng.choice([d for d in WELL_DEFINED_DIRECTIONS if d != cur[c]])
+            cols[c].append(ir.Symbol(t, dur, d))
+            cur[c] = d
+        t += dur + rng.choice([300, 400])
+        poses.append(dict(cur))
+    return ir.Score("r", initial=init, columns={c: tuple(v) for c, v in cols.items() if v}), poses
