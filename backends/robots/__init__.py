@@ -20,6 +20,7 @@ from laban.backends.robots.description import (
     load_robot,
 )
 from laban.lang.errors import Diagnostic, LabanError, Severity
+from laban.lang.sources import looks_like_path
 
 __all__ = ["Robot", "Segment", "JointLimits", "REWRITE_RULES", "get_robot", "list_robots", "robot_dir", "load_robot"]
 
@@ -48,7 +49,7 @@ def get_robot(name_or_path: "str | Path | Robot") -> Robot:
         return name_or_path
     s = str(name_or_path)
     p = Path(s)
-    if s.endswith(".toml") or p.is_file() or "/" in s:
+    if looks_like_path(s, ".toml"):
         if p.is_dir():
             p = p / "robot.toml"
         if not p.is_file():

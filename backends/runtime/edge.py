@@ -433,7 +433,7 @@ class EdgeRuntime:
         """(schedule, warped trajectory, strokes) with the stroke on the trigger word, or a
         beat's strokes on stressed words (:func:`.align.align`)."""
         from .align import DEFAULT_MAX_STRETCH, align, beat_strokes
-        from .espeak import _stress
+        from .espeak import stressed_words
 
         tr = cg.trajectory
         speech = utterance_end(marks, self.wpm)
@@ -445,7 +445,7 @@ class EdgeRuntime:
             from .align import segment_min_scale
 
             stressed = ([bool(w.stressed) for w in synth.words] if synth is not None and synth.words
-                        and synth.words[0].stressed is not None else _stress([(m.word, m.start) for m in marks], []))
+                        and synth.words[0].stressed is not None else stressed_words([(m.word, m.start) for m in marks], []))
             kfs = beat_strokes(tr.keyframes, cg.stroke_index)
             s1 = tr.keyframes[kfs[0]].time
             fastest = segment_min_scale(cg.T, cg.V, 0.0, s1, self._vmax, self._amax)[0] * s1

@@ -28,7 +28,7 @@ from typing import Any, Sequence
 
 from laban.lang.errors import Diagnostic, LabanError, Severity
 
-__all__ = ["Synthesis", "SpokenWord", "Mark", "Voice", "synthesize", "available", "list_voices", "unavailable_reason",
+__all__ = ["stressed_words", "Synthesis", "SpokenWord", "Mark", "Voice", "synthesize", "available", "list_voices", "unavailable_reason",
            "MAX_TEXT_CHARS", "SAMPLE_RATE"]
 
 MAX_TEXT_CHARS = 5000  # a robot's utterance; 100 kB of text is a mistake, not a sentence
@@ -369,7 +369,7 @@ def synthesize(text: str, *, voice: str = "en", rate: int = 175, pitch: int = 50
         elif typ == _MARK:
             out_marks.append(Mark(name, t))
     words = [(_token(text, a, found[i + 1][0] if i + 1 < len(found) else len(text)), t) for i, (a, t) in enumerate(found)]
-    stressed = _stress(words, phon) if phon is not None else [None] * len(words)
+    stressed = stressed_words(words, phon) if phon is not None else [None] * len(words)
     spoken = [SpokenWord(w, t, words[i + 1][1] if i + 1 < len(words) else duration, stressed[i])
               for i, (w, t) in enumerate(words)]
     return Synthesis(text, pcm, sr, spoken, out_marks, voice, rate, pitch)
@@ -397,7 +397,7 @@ def _list_voices_locked(lib: Any) -> list[Voice]:
     return out
 
 
-def _stress(words: list[tuple[str, float]], phonemes: list[str]) -> list[bool]:
+def stressed_words(words: list[tuple[str, float]], phonemes: list[str]) -> list[bool]:
     """Which words carry a primary stress. espeak-ng's sentence-level phonemes give it
     (``'``) when they split into as many words as it spoke; otherwise content words
     (not in a short function-word list) count as stressed."""

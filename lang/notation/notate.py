@@ -34,7 +34,7 @@ from laban.lang.errors import Diagnostic, LabanError, Severity
 
 from .capture import INFERRED, NOT_TRACKED, Capture
 
-__all__ = ["METHODS", "SEGMENT_COLUMNS", "Notation", "notate", "quantize"]
+__all__ = ["METHODS", "SEGMENT_COLUMNS", "Notation", "notate", "quantize", "build_score", "score_name"]
 
 METHODS: tuple[str, ...] = ("total", "parallel", "naive", "stops")
 """``total``, ``parallel``, ``naive``: the reference tool's algorithms
@@ -403,8 +403,8 @@ def _motion_span(s: np.ndarray, a: int, b: int, rest: float = 0.2) -> tuple[int,
     return max(a, i - 1), min(b, j + 1)
 
 
-def _build_score(name: str, times: np.ndarray, frames: list[int], poses: list[dict[str, Direction]],
-                 turns: list[float], meta: Meta, grid_ms: int, speed: np.ndarray | None = None) -> Score:
+def build_score(name: str, times: np.ndarray, frames: list[int], poses: list[dict[str, Direction]],
+                turns: list[float], meta: Meta, grid_ms: int, speed: np.ndarray | None = None) -> Score:
     """Symbols where a column's direction changes. With ``speed`` (T, 6: the five
     segments then the torso turn) a symbol lasts while the columns that change move
     (the rest of the interval is a hold); without, from key frame to key frame."""
@@ -480,17 +480,18 @@ def notate(cap: Capture, *, method: str = "total", name: str | None = None, sigm
     turns = [float(round(tw[i] / turn_step) * turn_step) + 0.0 if turn_step else 0.0 for i in frames]
     import os
 
-    nm = name or _score_name(os.path.basename(cap.source))
+    nm = name or score_name(os.path.basename(cap.source))
     meta = meta or Meta(source=f"{os.path.basename(cap.source)} (skeleton capture)",
                         description=f"notated by laban notate --method {method}")
-    score = _build_score(nm, times, frames, poses, turns, meta, grid_ms, np.column_stack([speed, turn_speed]))
+    score = build_score(nm, times, frames, poses, turns, meta, grid_ms, np.column_stack([speed, turn_speed]))
     if not score.columns:
         diags.append(Diagnostic("LAB-I213", Severity.NOTE,
                                 f"{cap.source}: no movement between key frames: the score is only a start pose"))
     return Notation(score, times, vec, speed, frames, poses, turns, diags)
 
 
-def _score_name(stem: str) -> str:
+def score_name(stem: str) -> str:
+    """A score name from a file name: its stem, lower case, other characters as ``_``."""
     import re
 
     stem = stem.rsplit(".", 1)[0]

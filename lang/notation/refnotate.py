@@ -31,7 +31,7 @@ from laban.lang.errors import Diagnostic, Severity
 
 from . import reference as ref
 from .capture import Capture
-from .notate import SEGMENT_COLUMNS, Notation, _build_score, _score_name, clean, segment_vectors
+from .notate import SEGMENT_COLUMNS, Notation, build_score, score_name, clean, segment_vectors
 
 __all__ = ["REFERENCE_METHODS", "notate_reference"]
 
@@ -70,10 +70,10 @@ def notate_reference(cap: Capture, method: str = "total", *, name: str | None = 
     frames = sorted({0, n - 1, *keys})
     frame_poses = [dict(zip(SEGMENT_COLUMNS, row)) for row in zip([_HEAD] * n, *labels)]
     poses = [frame_poses[i] for i in frames]
-    nm = name or _score_name(os.path.basename(cap.source))
+    nm = name or score_name(os.path.basename(cap.source))
     meta = meta or Meta(source=f"{os.path.basename(cap.source)} (skeleton capture)",
                         description=f"notated by laban notate --method {method} (the reference tool's algorithm)")
-    score = _build_score(nm, times, frames, poses, [0.0] * len(frames), meta, grid_ms)
+    score = build_score(nm, times, frames, poses, [0.0] * len(frames), meta, grid_ms)
     if not score.columns:
         diags.append(Diagnostic("LAB-I213", Severity.NOTE,
                                 f"{cap.source}: no movement between key frames: the score is only a start pose"))

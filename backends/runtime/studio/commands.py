@@ -29,6 +29,7 @@ def studio_url(port: int, robot: str, file: str | None) -> str:
 
 def cmd_studio(args: argparse.Namespace) -> int:
     from laban.backends.robots import get_robot
+    from laban.lang.sources import looks_like_path
 
     path = Path(args.path)
     if not path.exists():
@@ -38,7 +39,7 @@ def cmd_studio(args: argparse.Namespace) -> int:
         print(f"laban studio: {path}: not a .lab file", file=sys.stderr)
         return 2
     robot = get_robot(args.robot)  # a clear error (exit 2) for an unknown robot, before the server starts
-    is_path = args.robot.endswith(".toml") or "/" in args.robot
+    is_path = looks_like_path(args.robot, ".toml")  # get_robot's rule: then it is served by its path
     import uvicorn
 
     from laban.backends.runtime.auth import load_token
