@@ -6,7 +6,8 @@ in count and time):
 - a request that outlives the timeout is a 503 with the error model and Retry-After;
 - the server SIGKILLed during a load of 32 edge clients: every utterance is performed
   (the edges choose locally while it is down), no 5xx, and once restarted the service
-  answers the edges again within 2 s.
+  answers a fresh client within 2 s; every utterance an edge begins `server_retry` after
+  that is the server's again (the edges' retry policy).
 """
 
 from __future__ import annotations
@@ -185,6 +186,9 @@ def test_request_timeout_is_503_with_the_error_model(served):
     assert _post(served, "/v1/gesture", {"text": "Hello"})[0] == 200  # the loop never blocked
 
 
+RETRY = 0.5  # [s] the edges' server_retry
+
+
 def test_server_killed_and_restarted_under_32_edge_clients(served):
     from laban.backends.runtime import EdgeRuntime
 
@@ -196,12 +200,14 @@ def test_server_killed_and_restarted_under_32_edge_clients(served):
     template.precompile(sorted({g for c in engine.index if c.name in concepts for g in c.gestures}))
     edges = []
     for _ in range(32):
-        e = EdgeRuntime("pepper", wpm=60, server=served.url, server_timeout=1.0, server_retry=0.3,
+        # A killed server refuses at once, so the timeout only bounds a live answer: it is
+        # generous because the 32 edges share this one interpreter (a real edge has its own).
+        e = EdgeRuntime("pepper", wpm=60, server=served.url, server_timeout=5.0, server_retry=RETRY,
                         server_token=served.token, warm=False)
         e.cache, e._scores, e._strokes = template.cache, template._scores, template._strokes
         edges.append(e)
     phase = {"name": "up"}
-    done: list[tuple[int, str, str, float]] = []
+    done: list[tuple[int, str, str, float]] = []  # (edge, phase at its end, source, when the perform began)
     errors: list[str] = []
     stop = threading.Event()
 
@@ -210,9 +216,10 @@ def test_server_killed_and_restarted_under_32_edge_clients(served):
         while not stop.is_set() and n < 400:
             text = SENTENCES[(i + n) % len(SENTENCES)]
             try:
+                began = time.monotonic()
                 p = edge.perform(text)
                 edge.validate(p.trajectory)
-                done.append((i, phase["name"], p.source, time.monotonic()))
+                done.append((i, phase["name"], p.source, began))
                 assert p.text == text and p.trajectory.times
             except Exception as e:  # an utterance lost
                 errors.append(f"{type(e).__name__}: {e}")
@@ -229,12 +236,15 @@ def test_server_killed_and_restarted_under_32_edge_clients(served):
         time.sleep(1.0)
         phase["name"] = "restarting"
         served.start()
-        ready = time.monotonic()
+        ready = time.monotonic()  # the restarted server answered /healthz (it may have been up a little earlier)
         phase["name"] = "restarted"
-        deadline = ready + 30  # every edge: see the bound below
-        while time.monotonic() < deadline:  # until every edge got an answer from the new server
-            back = {i for i, ph, src, t in done if ph == "restarted" and src == "server"}
-            if len(back) == 32:
+        probe = time.monotonic()
+        code, _, body = _post(served, "/v1/gesture", {"text": "Hello"}, timeout=2.0)  # a fresh client, a fresh connection
+        probe = time.monotonic() - probe
+        due = ready + RETRY  # from here on, every utterance an edge begins asks the server (its retry policy)
+        deadline = ready + 60  # only the harness's pace: each edge must begin one utterance after `due`
+        while time.monotonic() < deadline:
+            if len({i for i, _, _, began in done if began >= due}) == 32:
                 break
             time.sleep(0.05)
     finally:
@@ -242,16 +252,17 @@ def test_server_killed_and_restarted_under_32_edge_clients(served):
         for t in threads:
             t.join(30)
     assert not errors, errors[:5]  # no utterance lost
+    assert code == 200 and body["concept"] and probe <= 2.0, (code, body, probe)
     by_phase = {ph: [src for _, p2, src, _ in done if p2 == ph] for ph in ("up", "down", "restarted")}
     assert by_phase["up"].count("server") > 0
     assert by_phase["down"] and set(by_phase["down"]) <= {"local", "server"} and "local" in by_phase["down"]
-    first_back = {}
-    for i, ph, src, t in done:
-        if ph == "restarted" and src == "server":
-            first_back.setdefault(i, t - ready)
-    assert len(first_back) == 32, f"{32 - len(first_back)} edges never got the service back"
-    # The service answers again within 2 s of its restart. Each of the 32 edges then gets it
-    # back when its own next request goes out: in this one Python process on 2 cores the
-    # edges' threads share one interpreter, so the last of them may take several seconds
-    # (measured here: the first 0.2-0.3 s, the last 6-12 s); every one must within 30 s.
-    assert min(first_back.values()) <= 2.0, sorted(first_back.values())[:5]
+    # Each edge's last failed ask went out before the server was back (a killed server
+    # refuses at once), so it backs off until at most RETRY after `ready`: every utterance
+    # it began after that was the server's, however slowly this shared interpreter ran it.
+    after = {}
+    for i, _, src, began in done:
+        if began >= due:
+            after.setdefault(i, []).append(src)
+    assert len(after) == 32, f"{32 - len(after)} edges began no utterance after the restart"
+    local = {i: srcs.count("local") for i, srcs in after.items() if "local" in srcs}
+    assert not local, f"edges that chose locally {RETRY} s after the server was back: {local}"

@@ -166,8 +166,11 @@ class EdgeRuntime:
     trajectories. cache_size: compiled gestures kept (LRU). precompile: compile the whole
     library at start-up (True) or lazily (False). server: URL of `laban serve` to ask
     first; server_timeout [s] before falling back to the local engine; server_retry [s]:
-    after a failure, how long the edge uses its local engine before asking again (so a
-    dead server costs one timeout, not one per sentence); server_token: the server's
+    after a failed ask, the edge chooses locally until ``server_retry`` after the moment
+    that ask went out, then its next utterance asks again (so a dead server costs one
+    timeout, not one per sentence, and a server that is back is used by every utterance
+    that starts ``server_retry`` after it answers: an ask that went out before it was
+    back was refused at once); server_token: the server's
     bearer token (``laban serve --token-file``). max_stretch: cap on
     how much slower than compiled a gesture may be stretched (None = fit the utterance in
     open loop; each part at most ``align.DEFAULT_MAX_STRETCH`` when aligned to words).
@@ -305,6 +308,7 @@ class EdgeRuntime:
         elif self.client is not None:
             from .client import ServerUnavailable
 
+            asked = time.monotonic()  # the back-off counts from the ask, not from when its failure was seen
             try:
                 reply = self.client.gesture(text, self.seed)
                 score, h = self.text_score(reply["score_lab"])
@@ -312,7 +316,7 @@ class EdgeRuntime:
                 sel["rule"] = str(reply.get("rule") or "server")
                 return sel, score, h, "server", diags
             except ServerUnavailable as e:
-                self._server_down_until = time.monotonic() + self.server_retry
+                self._server_down_until = asked + self.server_retry
                 diags.append(_diag("RUN-W003", Severity.WARNING, f"{e}: the local engine chose the gesture"))
             except LabanError as e:
                 first = e.diagnostics[0] if e.diagnostics else None
