@@ -7,6 +7,70 @@ import { ColladaLoader } from 'three/examples/jsm/loaders/ColladaLoader.js';
 import URDFLoader from './vendor/urdf-loader/src/URDFLoader.js';
 import { askToken, headers } from './api.js';
 
+// A software GL (SwiftShader, llvmpipe) pays mostly per draw call: a robot of 20 links drawn
+// as 20 meshes costs 20 calls a frame. ``onePiece`` draws it in one: every shown mesh's
+// triangles, placed in its link's frame, in one skinned geometry whose bones are the links
+// (a bone is a child of its link, so it follows the joints with no per-frame work here).
+const SEGMENTS = { SphereGeometry: () => new THREE.SphereGeometry(1, 18, 12), CylinderGeometry: () => new THREE.CylinderGeometry(1, 1, 1, 18) };
+function shown(o, root) {
+  for (let p = o; p && p !== root; p = p.parent) if (!p.visible) return false;
+  return true;
+}
+function linkOf(o) {
+  let p = o.parent;
+  while (p && !p.isURDFLink) p = p.parent;
+  return p;
+}
+export function onePiece(robot, material) {
+  robot.updateMatrixWorld(true);
+  const parts = [], bones = [], boneOf = new Map();
+  robot.traverse((o) => {
+    if (!o.isMesh || !shown(o, robot)) return;
+    const link = linkOf(o) || robot;
+    if (!boneOf.has(link)) {
+      const bone = new THREE.Bone();
+      link.add(bone);
+      boneOf.set(link, bones.length);
+      bones.push(bone);
+    }
+    // the primitives urdf-loader makes are 30x30 spheres and 30-gons: a coarser mesh looks the same at this size
+    const g = (SEGMENTS[o.geometry.type] ? SEGMENTS[o.geometry.type]() : o.geometry.clone());
+    const inLink = new THREE.Matrix4().copy(link.matrixWorld).invert().multiply(o.matrixWorld);
+    g.applyMatrix4(inLink);
+    if (!g.attributes.normal) g.computeVertexNormals();
+    parts.push([g, boneOf.get(link)]);
+    o.visible = false;  // drawn by the one piece from now on
+  });
+  let nv = 0, ni = 0;
+  for (const [g] of parts) { nv += g.attributes.position.count; ni += g.index ? g.index.count : g.attributes.position.count; }
+  const pos = new Float32Array(nv * 3), nor = new Float32Array(nv * 3), idx = new Uint32Array(ni);
+  const si = new Uint16Array(nv * 4), sw = new Float32Array(nv * 4);
+  let v = 0, i = 0;
+  for (const [g, b] of parts) {
+    const n = g.attributes.position.count;
+    for (let k = 0; k < n; k++) {
+      const q = v + k;
+      pos[3 * q] = g.attributes.position.getX(k); pos[3 * q + 1] = g.attributes.position.getY(k); pos[3 * q + 2] = g.attributes.position.getZ(k);
+      nor[3 * q] = g.attributes.normal.getX(k); nor[3 * q + 1] = g.attributes.normal.getY(k); nor[3 * q + 2] = g.attributes.normal.getZ(k);
+      si[4 * q] = b; sw[4 * q] = 1;
+    }
+    if (g.index) for (let k = 0; k < g.index.count; k++) idx[i++] = v + g.index.getX(k);
+    else for (let k = 0; k < n; k++) idx[i++] = v + k;
+    v += n;
+    g.dispose();
+  }
+  const geom = new THREE.BufferGeometry();
+  geom.setAttribute('position', new THREE.BufferAttribute(pos, 3));
+  geom.setAttribute('normal', new THREE.BufferAttribute(nor, 3));
+  geom.setAttribute('skinIndex', new THREE.Uint16BufferAttribute(si, 4));
+  geom.setAttribute('skinWeight', new THREE.BufferAttribute(sw, 4));
+  geom.setIndex(new THREE.BufferAttribute(idx, 1));
+  const mesh = new THREE.SkinnedMesh(geom, material);
+  mesh.frustumCulled = false;  // the bones move it: its bind-pose bounds are not where it is
+  mesh.bind(new THREE.Skeleton(bones, bones.map(() => new THREE.Matrix4())), new THREE.Matrix4());
+  return mesh;
+}
+
 export class RobotView {
   constructor(el) {
     this.el = el;
@@ -25,7 +89,7 @@ export class RobotView {
     const sun = new THREE.DirectionalLight(0xffffff, 1.5);
     sun.position.set(2, 4, 3);
     this.scene.add(sun);
-    this.grid = new THREE.GridHelper(4, 20, 0x99a, 0xccd);
+    this.grid = new THREE.GridHelper(4, 20, 0x9999aa, 0xccccdd);
     this.scene.add(this.grid);
     this.robot = null;
     new ResizeObserver(() => this.resize()).observe(el);
@@ -69,11 +133,10 @@ export class RobotView {
     // Show visuals when the model has them, else its collision shapes.
     let visuals = 0;
     robot.traverse((o) => { if (o.isURDFVisual && o.children.length) visuals++; });
-    const body = new THREE.MeshPhongMaterial({ color: 0xd8d8d8 });
-    robot.traverse((o) => {
-      if (o.isURDFCollider) o.visible = visuals === 0;
-      if (o.isMesh) o.material = body;
-    });
+    robot.traverse((o) => { if (o.isURDFCollider) o.visible = visuals === 0; });
+    if (this.body) { this.scene.remove(this.body); this.body.geometry.dispose(); }
+    this.body = onePiece(robot, new THREE.MeshLambertMaterial({ color: 0xd8d8d8 }));
+    this.scene.add(this.body);
     this.scene.add(robot);
     this.robot = robot;
     this.frame();

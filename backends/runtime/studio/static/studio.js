@@ -10,7 +10,7 @@ const DRAFT = 'laban-studio:draft:';
 
 const state = {
   robot: params.get('robot') || 'pepper', doc: null, traj: null, staff: null, keymap: [],
-  lintMs: null, buildMs: null, compiles: 0, lastLintAt: 0, fps: 0,
+  lintMs: null, buildMs: null, compiles: 0, lastLintAt: 0, fps: 0, frames: 0, firstFrameAt: 0, compiledAt: 0,
 };
 const status = (msg, bad = false) => { $('status').textContent = msg; $('status').className = bad ? 'bad' : ''; };
 
@@ -47,47 +47,92 @@ async function openId(id) {
   if ([...sel.options].some((o) => o.value === id)) sel.value = id;
 }
 
-// -- live analysis: lint as you type, then staff + compile --------------------------------------
-let lintTimer = null, buildTimer = null, lintSeq = 0, buildSeq = 0;
+// -- live analysis: lint, compile and staff as you type -------------------------------------------
+// The three requests go out together (the service runs them concurrently); the trajectory is
+// applied as soon as the compile and the lint are back (no lint error: a compile of a text with
+// errors is not shown), the staff whenever it arrives. Each kind has at most one request in
+// flight: a keystroke meanwhile queues only the latest text (a fast typist never piles up compiles).
+const DEBOUNCE_MS = 25;
+let editTimer = null;
 function changed() {
   keepDraft();
-  clearTimeout(lintTimer);
-  lintTimer = setTimeout(lint, 40);
+  clearTimeout(editTimer);
+  editTimer = setTimeout(analyse, DEBOUNCE_MS);
 }
-async function lint() {
-  const seq = ++lintSeq, t0 = performance.now(), text = editor.text;
+/** ``fn(text)`` with at most one call in flight; calls meanwhile keep only the latest text. */
+function latestOnly(fn) {
+  let busy = false, next = null;
+  const run = async (text) => {
+    if (busy) { next = text; return; }
+    busy = true;
+    try { await fn(text); } finally {
+      busy = false;
+      if (next !== null) { const t = next; next = null; run(t); }
+    }
+  };
+  return run;
+}
+let lintSeq = 0, lintFor = null, compiled = null;
+function analyse() {
+  const text = editor.text;
+  lintNow(text);
+  compileNow(text);
+  staffNow(text);
+}
+const lintNow = latestOnly(async (text) => {
+  const seq = ++lintSeq, t0 = performance.now();
   try {
     const r = await api.lint(text, state.doc?.path || 'studio.lab');
-    if (seq !== lintSeq) return;
+    if (text !== editor.text) return;
     editor.show(r.diagnostics);
     state.lintMs = performance.now() - t0;
     state.lastLintAt = performance.now();
     document.body.dataset.lint = String(seq);
-    if (!r.diagnostics.some((d) => d.severity === 'error')) {
-      clearTimeout(buildTimer);
-      buildTimer = setTimeout(build, 20);
-    } else status(`${r.diagnostics.filter((d) => d.severity === 'error').length} error(s)`, true);
+    lintFor = { text, errors: r.diagnostics.filter((d) => d.severity === 'error').length };
+    if (lintFor.errors) status(`${lintFor.errors} error(s)`, true);
+    applyCompiled();
   } catch (e) { status(`lint: ${e.message}`, true); }
-}
-async function build() {
-  const seq = ++buildSeq, t0 = performance.now(), text = editor.text;
+});
+const compileNow = latestOnly(async (text) => {
+  const t0 = performance.now(), robot = state.robot;
   try {
-    const [staff, traj] = await Promise.all([api.staff(text), api.compile({ score_lab: text, robot: state.robot })]);
-    if (seq !== buildSeq) return;
-    showStaff(staff);
-    if (state.performance && state.performance.text === text) attachPerformance(state.performance);
-    else { player.audio = null; showTrajectory(traj); }
-    state.buildMs = performance.now() - t0;
-    state.compiles += 1;
-    document.body.dataset.compiles = String(state.compiles);
-    status(`${traj.gesture} on ${traj.robot}: ${traj.duration.toFixed(2)} s, ${traj.joints.length} joints`);
+    compiled = { text, robot, traj: await api.compile({ score_lab: text, robot }), t0 };
   } catch (e) {
-    if (seq !== buildSeq) return;
-    const diags = e instanceof ApiError ? (e.body?.error?.diagnostics || []) : [];
+    compiled = { text, robot, error: e, t0 };
+  }
+  applyCompiled();
+});
+const staffNow = latestOnly(async (text) => {
+  try {
+    const staff = await api.staff(text);
+    if (text !== editor.text) return;
+    showStaff(staff);
+    if (state.traj && state.trajText === text) { keymapOf(state.traj); colourFidelity(state.traj.fidelity?.per_symbol); }
+  } catch (e) { /* the lint says what is wrong with the text */ }
+});
+/** The compile of the current text, once the lint of that same text says it has no error. */
+function applyCompiled() {
+  const c = compiled, text = editor.text;
+  if (!c || c.text !== text || c.robot !== state.robot || !lintFor || lintFor.text !== text || c.applied) return;
+  c.applied = true;
+  if (lintFor.errors) return;  // the lint's diagnostics are on screen; the compile would only repeat them
+  if (c.error) {
+    const e = c.error, diags = e instanceof ApiError ? (e.body?.error?.diagnostics || []) : [];
     showCompileDiagnostics(diags.length ? diags : [{ code: e.body?.error?.code || 'ERR', severity: 'error', message: e.message }]);
     status(`compile: ${e.message}`, true);
+    return;
   }
+  const traj = c.traj;
+  state.trajText = text;
+  if (state.performance && state.performance.text === text) attachPerformance(state.performance);
+  else { player.audio = null; showTrajectory(traj); }
+  state.buildMs = performance.now() - c.t0;
+  state.compiles += 1;
+  state.compiledAt = performance.now();
+  document.body.dataset.compiles = String(state.compiles);
+  status(`${traj.gesture} on ${traj.robot}: ${traj.duration.toFixed(2)} s, ${traj.joints.length} joints`);
 }
+function build() { compileNow(editor.text); }  // the same text for another robot
 
 // -- staff ----------------------------------------------------------------------------------
 function showStaff(staff) {
@@ -136,8 +181,7 @@ function scoreTime(t) {
 }
 
 // -- trajectory, diagnostics, playback -----------------------------------------------------------
-function showTrajectory(traj, { offset = 0 } = {}) {
-  state.traj = traj;
+function keymapOf(traj) {
   const ends = new Map((state.staff?.symbols || []).map((s) => [`${s.line}:${s.col}`, s.end]));
   state.keymap = [[0, 0]];
   for (const k of traj.keyframes || []) {
@@ -145,7 +189,12 @@ function showTrajectory(traj, { offset = 0 } = {}) {
     if (e.length) state.keymap.push([k.time, Math.max(...e)]);
   }
   state.keymap.sort((a, b) => a[0] - b[0]);
+}
+function showTrajectory(traj, { offset = 0 } = {}) {
+  state.traj = traj;
   player.load(traj, { offset });
+  state.drawnTraj = null;  // the loop notes when the first frame posed from it is drawn
+  keymapOf(traj);
   showCompileDiagnostics(traj.diagnostics || []);
   colourFidelity(traj.fidelity?.per_symbol);
 }
@@ -208,6 +257,14 @@ const player = new Player();
 const view = new RobotView($('viewport'));
 let last = performance.now(), frames = 0, fpsAt = last, lastQ = [];
 const jointsShown = () => $('joints').parentElement.open;
+// What the loop last wrote to the page: an unchanged value is not written again (every write
+// is a style, layout and paint of the page, and with a software GL each painted frame counts).
+const shownText = new Map();
+function show(id, text, prop = 'textContent') {
+  if (shownText.get(id + prop) === text) return;
+  shownText.set(id + prop, text);
+  $(id)[prop] = text;
+}
 function loop(now) {
   const dt = Math.min((now - last) / 1000, 0.25);  // a tab in the background: no big jump
   last = now;
@@ -216,16 +273,24 @@ function loop(now) {
   if (player.traj) {
     lastQ = player.sample(player.t);
     view.setJoints(player.traj.joints, lastQ);
-    $('scrub').value = String(Math.round(1000 * player.t / Math.max(player.duration, 1e-6)));
-    $('clock').textContent = `${player.t.toFixed(2)} / ${player.duration.toFixed(2)} s`;
+    show('scrub', String(Math.round(1000 * player.t / Math.max(player.duration, 1e-6))), 'value');
+    show('clock', `${player.t.toFixed(2)} / ${player.duration.toFixed(2)} s`);
     cursorAt(player.t - player.offset);
-    if (jointsShown()) $('joints').textContent = player.traj.joints.map((j, i) => `${j.padEnd(16)} ${lastQ[i].toFixed(4)}`).join('\n');
+    if (jointsShown()) show('joints', player.traj.joints.map((j, i) => `${j.padEnd(16)} ${lastQ[i].toFixed(4)}`).join('\n'));
   }
-  $('play').innerHTML = player.playing ? '&#10074;&#10074;' : '&#9654;';
-  if (view.render(player.playing)) frames++;  // while playing, every frame is drawn (the frame rate is honest)
+  show('play', player.playing ? '\u275A\u275A' : '\u25B6');
+  if (view.render(player.playing)) {  // while playing, every frame is drawn: the frame rate counts draws
+    frames++;
+    state.frames += 1;
+    if (player.traj && state.drawnTraj !== player.traj) {  // the first frame posed from a new trajectory
+      state.drawnTraj = player.traj;
+      state.firstFrameAt = performance.now();
+      document.body.dataset.drawn = String(state.compiles);
+    }
+  }
   if (now - fpsAt >= 1000) {
     state.fps = frames * 1000 / (now - fpsAt); frames = 0; fpsAt = now;
-    $('fps').textContent = player.playing ? `${state.fps.toFixed(0)} fps` : '';
+    show('fps', player.playing ? `${state.fps.toFixed(0)} fps` : '');
   }
   requestAnimationFrame(loop);
 }
