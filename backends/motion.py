@@ -26,7 +26,8 @@ from typing import Callable, Union
 
 import numpy as np
 
-__all__ = ["Move", "plan_timing", "required_duration", "sample", "evaluate", "PEAK_VEL", "PEAK_ACC", "AccelLimits"]
+__all__ = ["Move", "plan_timing", "required_duration", "sample", "evaluate", "PEAK_VEL", "PEAK_ACC", "LIMIT_MARGIN",
+           "AccelLimits"]
 
 PEAK_VEL = 1.875
 PEAK_ACC = 5.773502691896258  # 10 / sqrt(3)
