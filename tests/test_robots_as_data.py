@@ -26,8 +26,7 @@ PEPPER = ROOT / "backends" / "robots" / "pepper" / "robot.toml"
 
 def erd(rel: str) -> Path:
     p = example_robot_data_dir() / rel
-    if not p.is_file():
-        pytest.skip(f"{rel} not in this example-robot-data")
+    assert p.is_file(), f"{rel} is not in example-robot-data (pyproject pins the version that has it)"
     return p
 
 
