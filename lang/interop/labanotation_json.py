@@ -416,79 +416,100 @@ def _import_keyframes(ctx: _Ctx, data: list, name: str) -> Score:
     if not data:
         ctx.error("LAB-I008", "empty key frame list: expected at least one entry")
         ctx.check()
-    # Parse every entry: (index, start_ms, {column: (dur_ms, value)}).
-    rows: list[tuple[int, int, dict[str, tuple[int, Value]]]] = []
+    rows: list[tuple[int, int, dict[str, tuple[int, Value]]]] = []  # (index, start_ms, {column: (dur_ms, value)})
     extra: list[tuple[str, str]] = []
     for i, e in enumerate(data):
-        if not isinstance(e, dict):
-            ctx.error("LAB-I006", f"entry {i}: expected an object {{\"time\": s, \"head\": {{...}}, ...}}, "
-                      f"got {type(e).__name__}", [i])
-            continue
-        try:
-            t = _number(ctx, e.get("time"), [i, "time"] if "time" in e else [i], f"entry {i} time [s]")
-            start = _ms(ctx, t, 1000, [i, "time"], f"entry {i} time")
-        except _Bad:
-            continue
-        has_parts = any(p in e for p in KEYFRAME_PARTS) or KEYFRAME_ROTATION in e
-        for k in e:
-            if k not in KEYFRAME_PARTS and k not in (KEYFRAME_ROTATION, "time", "text", "midi", "audio"):
-                ctx.warn("LAB-I036", f"entry {i}: unknown key {json.dumps(k)} ignored", [i, k])
-        if "text" in e:
-            tx = e["text"]
-            phrase = tx.get("phrase") if isinstance(tx, dict) else None
-            if isinstance(phrase, str):
-                try:
-                    d = _ms(ctx, _number(ctx, tx.get("dur", 0), [i, "text", "dur"], f"entry {i} text dur"),
-                            1000, [i, "text", "dur"], f"entry {i} text dur")
-                    extra.append(("text", f"at {start} ms for {d} ms: {phrase}"))
-                except _Bad:
-                    pass
-            else:
-                ctx.warn("LAB-I036", f"entry {i}: text track without a \"phrase\" string ignored", [i, "text"])
-        for track in ("midi", "audio"):
-            if track in e:
-                ctx.warn("LAB-I034", f"entry {i}: {track} track dropped (a score keeps no {track})", [i, track])
-        if not has_parts:
-            ctx.warn("LAB-I033", f"entry {i} has only a time ({t:g} s) and no body parts: read as an end "
-                     "marker and ignored", [i], severity=Severity.NOTE)
-            continue
-        parts: dict[str, tuple[int, Value]] = {}
-        missing = [f"\"{p}\" ({c})" for p, c in KEYFRAME_PARTS.items() if p not in e]
-        if missing:
-            ctx.error("LAB-I005", f"entry {i}: missing part{'s' if len(missing) > 1 else ''} {', '.join(missing)}; "
-                      "every entry needs head, relbow, rwrist, lelbow and lwrist", [i])
-        for part, col in KEYFRAME_PARTS.items():
-            if part not in e:
-                continue
-            pv = e[part]
-            if not isinstance(pv, dict):
-                ctx.error("LAB-I006", f"entry {i} {part}: expected {{\"dur\": s, \"dir\": word, \"lvl\": word}}", [i, part])
-                continue
-            try:
-                dur = _number(ctx, pv.get("dur"), [i, part, "dur"] if "dur" in pv else [i, part], f"entry {i} {part} dur [s]")
-                d = _ms(ctx, dur, 1000, [i, part, "dur"], f"entry {i} {part} dur")
-                val = _direction(ctx, pv.get("dir"), pv.get("lvl"), [i, part, "dir"], [i, part, "lvl"])
-                parts[col] = (d, val)
-            except _Bad:
-                pass
-        if KEYFRAME_ROTATION in e:
-            rv = e[KEYFRAME_ROTATION]
-            if not isinstance(rv, dict):
-                ctx.error("LAB-I009", f"entry {i} rotation: expected {{\"dur\": s, \"dir\": \"ToLeft\"|\"ToRight\", "
-                          "\"deg\": number}}", [i, KEYFRAME_ROTATION])
-            else:
-                try:
-                    dur = _number(ctx, rv.get("dur"), [i, KEYFRAME_ROTATION], f"entry {i} rotation dur [s]")
-                    d = _ms(ctx, dur, 1000, [i, KEYFRAME_ROTATION, "dur"], f"entry {i} rotation dur")
-                    parts["torso"] = (d, _turn(ctx, rv.get("dir"), rv.get("deg"), [i, KEYFRAME_ROTATION]))
-                except _Bad:
-                    pass
-        rows.append((i, start, parts))
+        row = _keyframe_row(ctx, i, e, extra)
+        if row is not None:
+            rows.append(row)
     ctx.check()
     if not rows:
         ctx.error("LAB-I008", "no entry with body parts: nothing to import")
         ctx.check()
+    initial, cols = _keyframe_symbols(ctx, rows)
+    return Score(name, Meta(extra=tuple(extra)), Timing("ms"), _initial(initial), _columns(cols))
 
+
+def _keyframe_row(ctx: _Ctx, i: int, e: Any, extra: list[tuple[str, str]]) -> tuple[int, int, dict] | None:
+    """Entry ``i``: (i, start_ms, {column: (dur_ms, value)}), or None when it has no body
+    parts or no readable time (reported); its text track goes to ``extra``."""
+    if not isinstance(e, dict):
+        ctx.error("LAB-I006", f"entry {i}: expected an object {{\"time\": s, \"head\": {{...}}, ...}}, "
+                  f"got {type(e).__name__}", [i])
+        return None
+    try:
+        t = _number(ctx, e.get("time"), [i, "time"] if "time" in e else [i], f"entry {i} time [s]")
+        start = _ms(ctx, t, 1000, [i, "time"], f"entry {i} time")
+    except _Bad:
+        return None
+    has_parts = any(p in e for p in KEYFRAME_PARTS) or KEYFRAME_ROTATION in e
+    for k in e:
+        if k not in KEYFRAME_PARTS and k not in (KEYFRAME_ROTATION, "time", "text", "midi", "audio"):
+            ctx.warn("LAB-I036", f"entry {i}: unknown key {json.dumps(k)} ignored", [i, k])
+    if "text" in e:
+        _text_track(ctx, i, e["text"], start, extra)
+    for track in ("midi", "audio"):
+        if track in e:
+            ctx.warn("LAB-I034", f"entry {i}: {track} track dropped (a score keeps no {track})", [i, track])
+    if not has_parts:
+        ctx.warn("LAB-I033", f"entry {i} has only a time ({t:g} s) and no body parts: read as an end "
+                 "marker and ignored", [i], severity=Severity.NOTE)
+        return None
+    return i, start, _entry_parts(ctx, i, e)
+
+
+def _text_track(ctx: _Ctx, i: int, tx: Any, start: int, extra: list[tuple[str, str]]) -> None:
+    phrase = tx.get("phrase") if isinstance(tx, dict) else None
+    if isinstance(phrase, str):
+        try:
+            d = _ms(ctx, _number(ctx, tx.get("dur", 0), [i, "text", "dur"], f"entry {i} text dur"),
+                    1000, [i, "text", "dur"], f"entry {i} text dur")
+            extra.append(("text", f"at {start} ms for {d} ms: {phrase}"))
+        except _Bad:
+            pass
+    else:
+        ctx.warn("LAB-I036", f"entry {i}: text track without a \"phrase\" string ignored", [i, "text"])
+
+
+def _entry_parts(ctx: _Ctx, i: int, e: dict) -> dict[str, tuple[int, Value]]:
+    """Entry ``i``'s body parts and rotation: {column: (dur_ms, value)} (bad ones reported, left out)."""
+    parts: dict[str, tuple[int, Value]] = {}
+    missing = [f"\"{p}\" ({c})" for p, c in KEYFRAME_PARTS.items() if p not in e]
+    if missing:
+        ctx.error("LAB-I005", f"entry {i}: missing part{'s' if len(missing) > 1 else ''} {', '.join(missing)}; "
+                  "every entry needs head, relbow, rwrist, lelbow and lwrist", [i])
+    for part, col in KEYFRAME_PARTS.items():
+        if part not in e:
+            continue
+        pv = e[part]
+        if not isinstance(pv, dict):
+            ctx.error("LAB-I006", f"entry {i} {part}: expected {{\"dur\": s, \"dir\": word, \"lvl\": word}}", [i, part])
+            continue
+        try:
+            dur = _number(ctx, pv.get("dur"), [i, part, "dur"] if "dur" in pv else [i, part], f"entry {i} {part} dur [s]")
+            d = _ms(ctx, dur, 1000, [i, part, "dur"], f"entry {i} {part} dur")
+            val = _direction(ctx, pv.get("dir"), pv.get("lvl"), [i, part, "dir"], [i, part, "lvl"])
+            parts[col] = (d, val)
+        except _Bad:
+            pass
+    if KEYFRAME_ROTATION in e:
+        rv = e[KEYFRAME_ROTATION]
+        if not isinstance(rv, dict):
+            ctx.error("LAB-I009", f"entry {i} rotation: expected {{\"dur\": s, \"dir\": \"ToLeft\"|\"ToRight\", "
+                      "\"deg\": number}}", [i, KEYFRAME_ROTATION])
+        else:
+            try:
+                dur = _number(ctx, rv.get("dur"), [i, KEYFRAME_ROTATION], f"entry {i} rotation dur [s]")
+                d = _ms(ctx, dur, 1000, [i, KEYFRAME_ROTATION, "dur"], f"entry {i} rotation dur")
+                parts["torso"] = (d, _turn(ctx, rv.get("dir"), rv.get("deg"), [i, KEYFRAME_ROTATION]))
+            except _Bad:
+                pass
+    return parts
+
+
+def _keyframe_symbols(ctx: _Ctx, rows: list[tuple[int, int, dict]]) -> tuple[dict[str, Value], dict[str, list[Symbol]]]:
+    """The start pose (the first entry's parts without a duration) and each column's
+    symbols; overlaps clamped (LAB-I031), empty ones dropped (LAB-I032)."""
     initial: dict[str, Value] = {}
     cols: dict[str, list[Symbol]] = {}
     last_end: dict[str, int] = {}
@@ -529,7 +550,7 @@ def _import_keyframes(ctx: _Ctx, data: list, name: str) -> Score:
         if dropped:
             ctx.warn("LAB-I032", f"entry {i}: no positive duration left ({_which(dropped, parts)}); "
                      "a movement needs one, dropped", [i])
-    return Score(name, Meta(extra=tuple(extra)), Timing("ms"), _initial(initial), _columns(cols))
+    return initial, cols
 
 
 def _which(cols: list[str], parts: Mapping[str, Any]) -> str:
