@@ -7,7 +7,10 @@ Starts `laban serve` in a subprocess on 127.0.0.1 (a free port; nothing leaves t
 machine), then N concurrent keep-alive clients (raw HTTP/1.1 on asyncio, so the client
 costs little of the 2 cores) send POST /v1/gesture, then POST /v1/compile. Prints
 throughput and p50/p99 latency; asserts zero 5xx and zero dropped requests (every
-request sent got a complete response). Bounded: at most --requests per phase and
+request sent got a complete response). Each answer's ``Server-Timing`` (the service's
+own time, runtime.guard) splits the latency: the line under each phase says how much of
+the slowest 1 % was spent in the service, and for the paced phases what the machine
+did meanwhile (load, CPU steal, how late a 1 ms sleeper in another process woke up). Bounded: at most --requests per phase and
 --seconds per phase.
 
 Then the edge (in process, no server): EdgeRuntime.perform p50/p99 on a warm cache and
@@ -47,7 +50,7 @@ def _pct(xs: list[float], p: float) -> float:
     return xs[min(len(xs) - 1, int(round(p / 100 * (len(xs) - 1))))] if xs else float("nan")
 
 
-async def _client(port: int, path: str, bodies: list[bytes], budget: dict, lat: list[float], status: dict, deadline: float,
+async def _client(port: int, path: str, bodies: list[bytes], budget: dict, lat: list[tuple[float, float]], status: dict, deadline: float,
                   interval: float = 0.0, offset: float = 0.0, token: str | None = None):
     reader, writer = await asyncio.open_connection("127.0.0.1", port)
     i = 0
@@ -73,15 +76,18 @@ async def _client(port: int, path: str, bodies: list[bytes], budget: dict, lat: 
             try:
                 head = await asyncio.wait_for(reader.readuntil(b"\r\n\r\n"), 30)
                 code = int(head.split(b" ", 2)[1])
-                length = 0
+                length, served = 0, float("nan")
                 for line in head.split(b"\r\n"):
-                    if line.lower().startswith(b"content-length:"):
+                    low = line.lower()
+                    if low.startswith(b"content-length:"):
                         length = int(line.split(b":", 1)[1])
+                    elif low.startswith(b"server-timing:") and b"dur=" in low:  # the service's own time [ms]
+                        served = float(low.split(b"dur=", 1)[1].split(b";")[0].split(b",")[0])
                 await asyncio.wait_for(reader.readexactly(length), 30)
             except (asyncio.TimeoutError, asyncio.IncompleteReadError, ConnectionError):
                 budget["dropped"] += 1
                 return
-            lat.append(time.perf_counter() - t0)
+            lat.append((time.perf_counter() - t0, served / 1000))
             status[code] = status.get(code, 0) + 1
     finally:
         writer.close()
@@ -92,17 +98,27 @@ async def _phase(port: int, path: str, bodies: list[bytes], clients: int, reques
     """Closed loop (each client sends as soon as it has its answer) or, with ``rate``
     [req/s], paced: the clients together offer ``rate`` requests a second."""
     budget = {"left": requests, "sent": 0, "dropped": 0}
-    lat: list[float] = []
+    lat: list[tuple[float, float]] = []  # (client latency, the service's Server-Timing) [s]
     status: dict[int, int] = {}
     t0 = time.perf_counter()
     interval = clients / rate if rate else 0.0
     await asyncio.gather(*(_client(port, path, bodies, budget, lat, status, t0 + seconds, interval, interval * i / clients,
                                    token) for i in range(clients)))
     wall = time.perf_counter() - t0
+    total = [t for t, _ in lat]
+    p99 = _pct(total, 99)
+    tail = [(t, s) for t, s in lat if t >= p99 and s == s]  # the p99 and slower, with the service's time
     return {"path": path, "clients": clients, "offered": rate or None, "sent": budget["sent"], "ok": sum(v for k, v in status.items() if k < 400),
             "status": status, "dropped": budget["dropped"], "wall_s": wall,
             "throughput": len(lat) / wall if wall else 0.0,
-            "p50_ms": _pct(lat, 50) * 1000, "p99_ms": _pct(lat, 99) * 1000, "max_ms": max(lat) * 1000 if lat else 0.0}
+            "p50_ms": _pct(total, 50) * 1000, "p99_ms": p99 * 1000, "max_ms": max(total) * 1000 if lat else 0.0,
+            "server_p50_ms": _pct([s for _, s in lat if s == s], 50) * 1000,
+            "server_p99_ms": _pct([s for _, s in lat if s == s], 99) * 1000,
+            # of the time the slowest 1 % spent, the share inside the service (Server-Timing):
+            # the rest is waiting before the service saw them (its event loop busy with others,
+            # the process not scheduled, uvicorn's parsing) and the client's own delays
+            "tail_n": len(tail), "tail_server_share": sum(s for _, s in tail) / sum(t for t, _ in tail) if tail else float("nan"),
+            "tail_server_max_ms": max((s for _, s in tail), default=float("nan")) * 1000}
 
 
 def _print(r: dict, target: str = "") -> None:
@@ -110,6 +126,76 @@ def _print(r: dict, target: str = "") -> None:
     print(f"{r['path']:<13} {mode:<15} {r['clients']:>3} clients  {r['sent']:>6} sent  {r['throughput']:8.1f} req/s  "
           f"p50 {r['p50_ms']:6.2f} ms  p99 {r['p99_ms']:6.2f} ms  max {r['max_ms']:7.2f} ms  "
           f"status {dict(sorted(r['status'].items()))}  dropped {r['dropped']}  {target}")
+    if r.get("tail_n"):
+        print(f"{'':<13} in the service (Server-Timing): p50 {r['server_p50_ms']:.2f} ms  p99 {r['server_p99_ms']:.2f} ms; "
+              f"the {r['tail_n']} requests at or over the p99: {100 * r['tail_server_share']:.0f} % of their time in the "
+              f"service (at most {r['tail_server_max_ms']:.2f} ms), the rest waiting to be read")
+    if r.get("server_cpu_ms_per_request") is not None:
+        print(f"{'':<13} the service's CPU: {r['server_cpu_ms_per_request']:.2f} ms a request (all its processes; "
+              f"at {r['throughput']:.0f} req/s {r['server_cpu_ms_per_request'] * r['throughput'] / 10:.0f} % of one core)")
+    if r.get("machine"):
+        m = r["machine"]
+        print(f"{'':<13} machine meanwhile: load {m['load']}, steal {m['steal_pct']:.1f} % of CPU time; a 1 ms sleeper "
+              f"beside woke up to {m['hiccup_max_ms']:.1f} ms late (p99 {m['hiccup_p99_ms']:.2f} ms, "
+              f"{m['hiccups_over_5ms']} times > 5 ms)")
+
+
+HICCUP = """
+import sys, time, json
+end = time.perf_counter() + float(sys.argv[1]); late = []
+while time.perf_counter() < end:
+    t = time.perf_counter(); time.sleep(0.001); late.append(time.perf_counter() - t - 0.001)
+late.sort()
+print(json.dumps({"max": late[-1], "p99": late[int(0.99 * (len(late) - 1))], "over5": sum(x > 0.005 for x in late)}))
+"""
+
+
+def _tree_cpu(pid: int) -> float:
+    """CPU seconds (user + system) used so far by process ``pid`` and its children
+    (``--workers N``), from /proc; 0 where there is no /proc."""
+    stats = {}
+    for d in os.listdir("/proc") if os.path.isdir("/proc") else ():
+        if d.isdigit():
+            try:
+                with open(f"/proc/{d}/stat") as f:
+                    v = f.read().rsplit(")", 1)[1].split()
+                stats[int(d)] = (int(v[1]), (int(v[11]) + int(v[12])) / os.sysconf("SC_CLK_TCK"))
+            except (OSError, IndexError, ValueError):
+                pass
+    tree, todo = set(), [pid]
+    while todo:
+        p = todo.pop()
+        tree.add(p)
+        todo += [c for c, (ppid, _) in stats.items() if ppid == p and c not in tree]
+    return sum(stats[p][1] for p in tree if p in stats)
+
+
+def _steal() -> tuple[int, int]:
+    try:
+        with open("/proc/stat") as f:
+            v = [int(x) for x in f.readline().split()[1:]]
+        return v[7] if len(v) > 7 else 0, sum(v)
+    except OSError:
+        return 0, 0
+
+
+def _paced_with_machine(port: int, bodies: list[bytes], args, token: str | None, pid: int) -> dict:
+    """The paced phase, and what the machine did meanwhile: load average, CPU steal (a
+    virtual machine's host running others) and how late a 1 ms sleeper in its own process
+    woke up (a stall there is the machine's, not the service's)."""
+    import subprocess
+
+    st0, cpu0 = _steal(), _tree_cpu(pid)
+    meter = subprocess.Popen([sys.executable, "-c", HICCUP, str(min(args.seconds, args.requests / args.rate + 1))],
+                             stdout=subprocess.PIPE, text=True)
+    r = asyncio.run(_phase(port, "/v1/gesture", bodies, args.clients, args.requests, args.seconds, args.rate, token))
+    st1, cpu1 = _steal(), _tree_cpu(pid)
+    r["server_cpu_ms_per_request"] = 1000 * (cpu1 - cpu0) / max(1, r["sent"])
+    h = json.loads(meter.communicate(timeout=args.seconds + 30)[0])
+    r["machine"] = {"load": " ".join(f"{x:.2f}" for x in os.getloadavg()),
+                    "steal_pct": 100 * (st1[0] - st0[0]) / max(1, st1[1] - st0[1]),
+                    "hiccup_max_ms": h["max"] * 1000, "hiccup_p99_ms": h["p99"] * 1000, "hiccups_over_5ms": h["over5"]}
+    return r
 
 
 def bench_service(args) -> list[dict]:
@@ -129,13 +215,13 @@ def bench_service(args) -> list[dict]:
                 f.write(token)
             extra += ["--token-file", tf]
         with serve_process(extra, env=env, timeout=60) as sp:
-            out = _phases(int(sp.url.rsplit(":", 1)[1]), args, token)
+            out = _phases(int(sp.url.rsplit(":", 1)[1]), args, token, sp.proc.pid)
     if token and token in sp.log:
         raise SystemExit("the token appeared in the server's log")
     return out
 
 
-def _phases(port: int, args, token: str | None) -> list[dict]:
+def _phases(port: int, args, token: str | None, pid: int) -> list[dict]:
     auth = {"Authorization": f"Bearer {token}"} if token else {}
     gesture_bodies = [json.dumps({"text": s}).encode() for s in SENTENCES]
     names = json.loads(urllib.request.urlopen(urllib.request.Request(
@@ -147,14 +233,15 @@ def _phases(port: int, args, token: str | None) -> list[dict]:
     asyncio.run(_phase(port, "/v1/gesture", gesture_bodies, 4, 200, 10, token=token))  # warm up the server's caches
     best = None
     for _ in range(args.repeats):  # the minimum p99 over repeats: the machine is shared
-        r = asyncio.run(_phase(port, "/v1/gesture", gesture_bodies, args.clients, args.requests, args.seconds,
-                               args.rate, token))
+        r = _paced_with_machine(port, gesture_bodies, args, token, pid)
         _print(r)
         out.append(r)
         best = r if best is None or r["p99_ms"] < best["p99_ms"] else best
     ok = best["throughput"] >= 0.97 * args.rate and best["p99_ms"] <= 10
-    print(f"{'':<13} best of {args.repeats}: p99 {best['p99_ms']:.2f} ms at {best['throughput']:.1f} req/s "
-          f"[target at {args.rate:.0f} req/s offered, p99 <= 10 ms: {'PASS' if ok else 'FAIL'}]")
+    print(f"TARGET (issue 20) /v1/gesture, {args.clients} clients, {args.rate:.0f} req/s offered, "
+          f"{'token on' if token else 'NO TOKEN'}: best of {args.repeats} p99 {best['p99_ms']:.2f} ms at "
+          f"{best['throughput']:.1f} req/s, {100 * best['tail_server_share']:.0f} % of the tail in the service "
+          f"[p99 <= 10 ms: {'PASS' if ok else 'FAIL'}]")
     r = asyncio.run(_phase(port, "/v1/gesture", gesture_bodies, args.clients, args.requests, args.seconds, token=token))
     _print(r, "[saturation: the most this server does; latency is queueing]")
     out.append(r)

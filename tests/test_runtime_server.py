@@ -5,6 +5,7 @@ TestClient; no network."""
 from __future__ import annotations
 
 import json
+import re
 
 import pytest
 
@@ -110,6 +111,7 @@ def test_gesture(client):
     assert cols and all({"start", "duration", "value", "line", "col"} <= set(s) for c in cols.values() for s in c)
     again = client.post("/v1/gesture", json={"text": "Hello, nice to meet you"}).json()
     assert again == d  # stateless: no history between requests
+    assert re.fullmatch(r"app;dur=\d+\.\d{3}", r.headers["server-timing"])  # the service's own time [ms]
 
 
 def test_gesture_seed_is_reproducible(client):
@@ -168,6 +170,7 @@ def test_request_timeout_then_still_serving():
         r = c.post("/v1/compile", json={"score_lab": slow})
         assert r.status_code == 503 and r.json()["error"]["code"] == "RUN-E102"
         assert int(r.headers["retry-after"]) >= 1
+        assert float(r.headers["server-timing"].split("dur=")[1]) >= 50  # it waited its timeout [ms]
         assert c.get("/healthz").status_code == 200
 
 
@@ -194,6 +197,7 @@ def test_every_path_but_healthz_needs_the_token(locked, method, path, auth):
     r = locked.request(method, path, headers=headers, json={"text": "hi"} if method == "POST" else None)
     assert r.status_code == 401, r.text
     assert r.headers["www-authenticate"].startswith("Bearer")
+    assert "server-timing" not in r.headers  # a refusal says nothing of how long the check took
     err = r.json()["error"]
     assert err["code"] == "RUN-E106" and err["field"] == "Authorization"
     assert TOKEN not in r.text and "wrong-token" not in r.text  # nothing of what was sent comes back

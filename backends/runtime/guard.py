@@ -15,6 +15,13 @@ In order, for every HTTP request:
 5. **timeout**: the handler must start its answer within ``timeout`` [s]; otherwise 503
    with ``Retry-After``.
 
+Every answer past the token check carries ``Server-Timing: app;dur=MS``: the
+milliseconds from the request reaching the guard to its answer starting (the W3C
+header browsers' developer tools show; benchmarks/bench_serve.py splits a client's
+latency with it into the service's time and the wait before it). Both deadlines are
+``asyncio.timeout`` scopes on the request's own task (``wait_for`` would start a task
+per deadline, two per request).
+
 Every refusal has the error model of ``runtime.contract``.
 """
 
@@ -23,6 +30,7 @@ from __future__ import annotations
 import asyncio
 import hmac
 import json
+import time
 from dataclasses import dataclass, field
 from typing import Any, Awaitable, Callable
 
@@ -99,6 +107,7 @@ def guard(app: ASGIApp, cfg: GuardConfig) -> ASGIApp:
     async def guarded(scope: dict, receive: Callable[[], Awaitable[dict]], send: Callable[[dict], Awaitable[None]]) -> None:
         if scope["type"] != "http":
             return await app(scope, receive, send)
+        t0 = time.perf_counter()
         headers = scope.get("headers", ())
         if token is not None and not _is_public(scope["path"], cfg.public):
             given = _bearer(headers)
@@ -114,8 +123,9 @@ def guard(app: ASGIApp, cfg: GuardConfig) -> ASGIApp:
                 "RUN-E108", f"the body must be application/json, not {media.decode('latin-1')[:60]!r}", "body"),
                 close=True)
         try:
-            body = await asyncio.wait_for(_read_body(receive, cfg.max_body), cfg.body_timeout)
-        except asyncio.TimeoutError:
+            async with asyncio.timeout(cfg.body_timeout):
+                body = await _read_body(receive, cfg.max_body)
+        except TimeoutError:
             return await send_error(send, 408, error_body(
                 "RUN-E107", f"the request body did not arrive within {cfg.body_timeout:g} s", "body"), close=True)
         except _TooLarge:
@@ -123,15 +133,16 @@ def guard(app: ASGIApp, cfg: GuardConfig) -> ASGIApp:
                 "RUN-E101", f"request body over the limit of {cfg.max_body} bytes", "body"), close=True)
         if body is None:
             return  # the client went away
-        await _answer_in_time(app, scope, body, receive, send, cfg.timeout)
+        await _answer_in_time(app, scope, body, receive, send, cfg.timeout, t0)
 
     return guarded
 
 
 async def _answer_in_time(app: ASGIApp, scope: dict, body: bytes, receive: Callable[[], Awaitable[dict]],
-                          send: Callable[[dict], Awaitable[None]], timeout: float) -> None:
+                          send: Callable[[dict], Awaitable[None]], timeout: float, t0: float) -> None:
     """Run ``app`` on the already read ``body``; a 503 with ``Retry-After`` if it has not
-    started its answer within ``timeout`` [s]."""
+    started its answer within ``timeout`` [s]. The answer says its time since ``t0``
+    (``time.perf_counter``) in ``Server-Timing``."""
     replayed = False
 
     async def replay_receive() -> dict:
@@ -147,15 +158,21 @@ async def _answer_in_time(app: ASGIApp, scope: dict, body: bytes, receive: Calla
         nonlocal started
         if msg["type"] == "http.response.start":
             started = True
+            msg = {**msg, "headers": [*msg.get("headers", ()), _timing(t0)]}
         await send(msg)
 
     try:
-        await asyncio.wait_for(app(scope, replay_receive, tracking_send), timeout)
-    except asyncio.TimeoutError:
+        async with asyncio.timeout(timeout):
+            await app(scope, replay_receive, tracking_send)
+    except TimeoutError:
         if not started:
             retry = str(max(1, round(timeout))).encode()
             await send_error(send, 503, error_body("RUN-E102", f"request took longer than {timeout:g} s", None),
-                             [(b"retry-after", retry)])
+                             [(b"retry-after", retry), _timing(t0)])
+
+
+def _timing(t0: float) -> tuple[bytes, bytes]:
+    return b"server-timing", b"app;dur=%.3f" % ((time.perf_counter() - t0) * 1000)
 
 
 class _TooLarge(Exception):
