@@ -292,18 +292,15 @@ def _parse_turn(text: str) -> float | None:
     return float(parts[2]) * (1 if parts[1] == "left" else -1)
 
 
-@dataclass
 class _Legibility:
     """What :func:`check_legibility` counts, symbol by symbol."""
 
-    per: list[dict] = field(default_factory=list)
-    diags: list[Diagnostic] = field(default_factory=list)
-    n_reach: int = 0
-    n_match: int = 0
-    n_all: int = 0
-    n_all_match: int = 0
-    D: float = 0.0
-    D_reach: float = 0.0
+    def __init__(self) -> None:
+        self.per: list[dict] = []
+        self.diags: list[Diagnostic] = []
+        self.n_reach = self.n_match = 0  # symbols the robot can reach, and those performed as written
+        self.n_all = self.n_all_match = 0  # every direction symbol, and those performed as written
+        self.D = self.D_reach = 0.0  # [rad] geodesic distances: every segment at every key frame; reachable symbols
 
     def summary(self) -> dict:
         return {"match_rate": round(self.n_match / self.n_reach, 4) if self.n_reach else None,
