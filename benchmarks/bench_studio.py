@@ -70,15 +70,21 @@ def load() -> str:
     return f"load {os.getloadavg()[0]:.1f}"
 
 
-def playback_fps(b, pg, seconds: float = 3.0) -> tuple[float, float]:
-    """(WebGL frames drawn per second, frames swapped per second) over ``seconds`` of playback."""
-    pg.evaluate("window.studio.player.loop = true; window.studio.player.playing = true")
+CEILING_PAGE = """<!doctype html><body style="margin:0;font:13px sans-serif"><span id="x"></span><script>
+window.frames_ = 0; const x = document.getElementById('x');
+const f = () => { x.textContent = String(window.frames_++ % 10); requestAnimationFrame(f); }; requestAnimationFrame(f);
+</script></body>"""
+
+
+def frame_rates(b, pg, counter: str, seconds: float = 3.0) -> tuple[float, float]:
+    """(frames the page drew per second, as counted by the JS expression ``counter``; frames
+    the display compositor swapped per second) over ``seconds``."""
     pg.wait_for_timeout(1000)
     b.start_tracing(page=pg, categories=["viz", "__metadata"])
     pg.wait_for_timeout(200)
-    f0, c0 = pg.evaluate("[window.studio.state.frames, performance.now() + performance.timeOrigin]")
+    f0, c0 = pg.evaluate(f"[{counter}, performance.now()]")
     pg.wait_for_timeout(int(seconds * 1000))
-    f1, c1 = pg.evaluate("[window.studio.state.frames, performance.now() + performance.timeOrigin]")
+    f1, c1 = pg.evaluate(f"[{counter}, performance.now()]")
     trace = b.stop_tracing()
     drawn = (f1 - f0) * 1000 / (c1 - c0)
     events = json.loads(trace)
@@ -118,23 +124,35 @@ def measure(p, setup: str, url: str, score: str, runs: int) -> None:
         pg = b.new_page(viewport={"width": 1280, "height": 860})
         pg.goto(f"{url}/studio/?robot=pepper&file=long.lab")
         pg.wait_for_function("window.studio && Number(document.body.dataset.compiles || 0) >= 1", timeout=120000)
-        lint = []
+        lint, rtt = [], []
         for i in range(runs):  # an error that moves: every keystroke changes the diagnostics
             broken = score.replace("forward high", "forwrd high" if i % 2 else "froward high", 1)
             lint.append(pg.evaluate(LINT_JS, broken))
+            rtt.append(pg.evaluate("window.studio.state.lintMs"))
         print(f"keystroke -> diagnostics on screen, {score.count(chr(10))}-line score: median {statistics.median(lint):.0f} ms, "
-              f"max {max(lint):.0f} ms over {runs} (target <= 150 ms; {load()})")
+              f"max {max(lint):.0f} ms over {runs} (target <= 150 ms; of which the /v1/lint round trip: median "
+              f"{statistics.median(rtt):.0f} ms; {load()})")
         lab = (Path(__file__).resolve().parents[1] / "stdlib_gestures" / "hello.lab").read_text(encoding="utf-8")
         pg.evaluate(MOVE_JS, lab)
-        move = []
+        move, rtt = [], []
         for i in range(runs):  # a real edit each time: another duration of the first pose
             move.append(pg.evaluate(MOVE_JS, lab.replace("pose 500", f"pose {510 + 10 * i}", 1)))
+            rtt.append(pg.evaluate("window.studio.state.compileMs"))
         print(f"edit -> robot moving, library gesture hello on pepper: median {statistics.median(move):.0f} ms, "
-              f"max {max(move):.0f} ms over {runs} (target <= 300 ms; {load()})")
+              f"max {max(move):.0f} ms over {runs} (target <= 300 ms; of which the /v1/compile round trip: median "
+              f"{statistics.median(rtt):.0f} ms; {load()})")
         w, h = pg.evaluate("[window.studio.view.renderer.domElement.width, window.studio.view.renderer.domElement.height]")
-        drawn, swapped = playback_fps(b, pg)
+        pg.evaluate("window.studio.player.loop = true; window.studio.player.playing = true")
+        drawn, swapped = frame_rates(b, pg, "window.studio.state.frames")
         print(f"playback: {min(drawn, swapped):.1f} fps with pepper (WebGL frames drawn {drawn:.1f}/s, "
               f"frames swapped {swapped:.1f}/s), 1280x860 page, {w}x{h} canvas (target >= 30; {load()})")
+        pg.close()
+        # what this Chromium can show at all here: a 1280x860 page changing one character a frame
+        blank = b.new_page(viewport={"width": 1280, "height": 860})
+        blank.set_content(CEILING_PAGE)
+        drawn, swapped = frame_rates(b, blank, "window.frames_")
+        print(f"  (this set-up's ceiling: a blank 1280x860 page changing one character a frame runs at "
+              f"{min(drawn, swapped):.1f} fps; {load()})")
     finally:
         b.close()
 

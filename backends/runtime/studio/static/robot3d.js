@@ -9,9 +9,25 @@ import { askToken, headers } from './api.js';
 
 // A software GL (SwiftShader, llvmpipe) pays mostly per draw call: a robot of 20 links drawn
 // as 20 meshes costs 20 calls a frame. ``onePiece`` draws it in one: every shown mesh's
-// triangles, placed in its link's frame, in one skinned geometry whose bones are the links
-// (a bone is a child of its link, so it follows the joints with no per-frame work here).
-const SEGMENTS = { SphereGeometry: () => new THREE.SphereGeometry(1, 18, 12), CylinderGeometry: () => new THREE.CylinderGeometry(1, 1, 1, 18) };
+// triangles, placed in its link's frame, in one geometry whose vertices carry their link's
+// number; the vertex shader places each with its link's world matrix (an array of uniforms,
+// read from the links as three.js updates them: no per-frame work here). Uniforms, not a
+// skinned mesh: three.js skins from a bone texture, re-uploaded every frame, and a software GL
+// stalls on that upload (half the frame rate, measured). At most LINKS links per piece (the
+// uniform space a GL guarantees); a robot with more is drawn in several pieces.
+const LINKS = 48;
+// A software GL's cost also grows with the triangles (measured: half of Pepper's 5.5k took
+// ~40 % of the robot's frame time off). urdf-loader makes every sphere 30x30 and every cylinder
+// a 30-gon; here a primitive gets segments by its size in the robot (200 x its radius over the
+// robot's bounding-box diagonal, 8 to 24: Pepper's head 14, a hand 8), which looks the same at the size the view shows them.
+function coarser(o, size) {
+  const t = o.geometry.type;
+  if (t !== 'SphereGeometry' && t !== 'CylinderGeometry') return null;
+  const r = Math.max(Math.abs(o.scale.x), Math.abs(t === 'SphereGeometry' ? o.scale.y : o.scale.z));
+  const n = Math.min(Math.max(Math.round(200 * r / Math.max(size, 1e-6)), 8), 24);
+  return t === 'SphereGeometry' ? new THREE.SphereGeometry(1, n, Math.max(Math.round(n * 2 / 3), 6))
+    : new THREE.CylinderGeometry(1, 1, 1, n);
+}
 function shown(o, root) {
   for (let p = o; p && p !== root; p = p.parent) if (!p.visible) return false;
   return true;
@@ -21,38 +37,34 @@ function linkOf(o) {
   while (p && !p.isURDFLink) p = p.parent;
   return p;
 }
-export function onePiece(robot, material) {
+/** The shown meshes of ``robot`` as [geometry in its link's frame, link] (the meshes are hidden). */
+function partsOf(robot) {
   robot.updateMatrixWorld(true);
-  const parts = [], bones = [], boneOf = new Map();
+  const size = new THREE.Box3().setFromObject(robot).getSize(new THREE.Vector3()).length();
+  const parts = [];
   robot.traverse((o) => {
     if (!o.isMesh || !shown(o, robot)) return;
     const link = linkOf(o) || robot;
-    if (!boneOf.has(link)) {
-      const bone = new THREE.Bone();
-      link.add(bone);
-      boneOf.set(link, bones.length);
-      bones.push(bone);
-    }
-    // the primitives urdf-loader makes are 30x30 spheres and 30-gons: a coarser mesh looks the same at this size
-    const g = (SEGMENTS[o.geometry.type] ? SEGMENTS[o.geometry.type]() : o.geometry.clone());
-    const inLink = new THREE.Matrix4().copy(link.matrixWorld).invert().multiply(o.matrixWorld);
-    g.applyMatrix4(inLink);
+    const g = coarser(o, size) || o.geometry.clone();
+    g.applyMatrix4(new THREE.Matrix4().copy(link.matrixWorld).invert().multiply(o.matrixWorld));
     if (!g.attributes.normal) g.computeVertexNormals();
-    parts.push([g, boneOf.get(link)]);
-    o.visible = false;  // drawn by the one piece from now on
+    parts.push([g, link]);
+    o.visible = false;  // drawn by a piece from now on
   });
+  return parts;
+}
+function piece(parts, links, material) {
   let nv = 0, ni = 0;
   for (const [g] of parts) { nv += g.attributes.position.count; ni += g.index ? g.index.count : g.attributes.position.count; }
-  const pos = new Float32Array(nv * 3), nor = new Float32Array(nv * 3), idx = new Uint32Array(ni);
-  const si = new Uint16Array(nv * 4), sw = new Float32Array(nv * 4);
+  const pos = new Float32Array(nv * 3), nor = new Float32Array(nv * 3), idx = new Uint32Array(ni), lk = new Float32Array(nv);
   let v = 0, i = 0;
-  for (const [g, b] of parts) {
-    const n = g.attributes.position.count;
+  for (const [g, link] of parts) {
+    const n = g.attributes.position.count, P = g.attributes.position, N = g.attributes.normal, l = links.indexOf(link);
     for (let k = 0; k < n; k++) {
       const q = v + k;
-      pos[3 * q] = g.attributes.position.getX(k); pos[3 * q + 1] = g.attributes.position.getY(k); pos[3 * q + 2] = g.attributes.position.getZ(k);
-      nor[3 * q] = g.attributes.normal.getX(k); nor[3 * q + 1] = g.attributes.normal.getY(k); nor[3 * q + 2] = g.attributes.normal.getZ(k);
-      si[4 * q] = b; sw[4 * q] = 1;
+      pos[3 * q] = P.getX(k); pos[3 * q + 1] = P.getY(k); pos[3 * q + 2] = P.getZ(k);
+      nor[3 * q] = N.getX(k); nor[3 * q + 1] = N.getY(k); nor[3 * q + 2] = N.getZ(k);
+      lk[q] = l;
     }
     if (g.index) for (let k = 0; k < g.index.count; k++) idx[i++] = v + g.index.getX(k);
     else for (let k = 0; k < n; k++) idx[i++] = v + k;
@@ -62,13 +74,31 @@ export function onePiece(robot, material) {
   const geom = new THREE.BufferGeometry();
   geom.setAttribute('position', new THREE.BufferAttribute(pos, 3));
   geom.setAttribute('normal', new THREE.BufferAttribute(nor, 3));
-  geom.setAttribute('skinIndex', new THREE.Uint16BufferAttribute(si, 4));
-  geom.setAttribute('skinWeight', new THREE.BufferAttribute(sw, 4));
+  geom.setAttribute('link', new THREE.BufferAttribute(lk, 1));
   geom.setIndex(new THREE.BufferAttribute(idx, 1));
-  const mesh = new THREE.SkinnedMesh(geom, material);
-  mesh.frustumCulled = false;  // the bones move it: its bind-pose bounds are not where it is
-  mesh.bind(new THREE.Skeleton(bones, bones.map(() => new THREE.Matrix4())), new THREE.Matrix4());
+  const mat = material.clone();
+  const uniforms = { links: { value: links.map((l) => l.matrixWorld) } };  // the links' own matrices, kept current by three.js
+  mat.onBeforeCompile = (shader) => {
+    shader.uniforms.links = uniforms.links;
+    shader.vertexShader = shader.vertexShader
+      .replace('#include <common>', `#include <common>\nattribute float link;\nuniform mat4 links[${links.length}];`)
+      .replace('#include <beginnormal_vertex>', '#include <beginnormal_vertex>\nobjectNormal = mat3(links[int(link)]) * objectNormal;')
+      .replace('#include <begin_vertex>', '#include <begin_vertex>\ntransformed = (links[int(link)] * vec4(transformed, 1.0)).xyz;');
+  };
+  mat.customProgramCacheKey = () => `laban-links-${links.length}`;
+  const mesh = new THREE.Mesh(geom, mat);
+  mesh.frustumCulled = false;  // the links move it: its geometry's bounds are not where it is
   return mesh;
+}
+/** The shown meshes of ``robot`` as few meshes (one for up to LINKS links), in world coordinates. */
+export function onePiece(robot, material) {
+  const parts = partsOf(robot), links = [...new Set(parts.map(([, l]) => l))];
+  const group = new THREE.Group();
+  for (let k = 0; k < links.length; k += LINKS) {
+    const ls = links.slice(k, k + LINKS);
+    group.add(piece(parts.filter(([, l]) => ls.includes(l)), ls, material));
+  }
+  return group;
 }
 
 export class RobotView {
@@ -134,7 +164,7 @@ export class RobotView {
     let visuals = 0;
     robot.traverse((o) => { if (o.isURDFVisual && o.children.length) visuals++; });
     robot.traverse((o) => { if (o.isURDFCollider) o.visible = visuals === 0; });
-    if (this.body) { this.scene.remove(this.body); this.body.geometry.dispose(); }
+    if (this.body) { this.scene.remove(this.body); this.body.traverse((o) => o.geometry?.dispose()); }
     this.body = onePiece(robot, new THREE.MeshLambertMaterial({ color: 0xd8d8d8 }));
     this.scene.add(this.body);
     this.scene.add(robot);

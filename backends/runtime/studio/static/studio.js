@@ -10,7 +10,7 @@ const DRAFT = 'laban-studio:draft:';
 
 const state = {
   robot: params.get('robot') || 'pepper', doc: null, traj: null, staff: null, keymap: [],
-  lintMs: null, buildMs: null, compiles: 0, lastLintAt: 0, fps: 0, frames: 0, firstFrameAt: 0, compiledAt: 0,
+  lintMs: null, buildMs: null, compileMs: null, compiles: 0, lastLintAt: 0, fps: 0, frames: 0, firstFrameAt: 0, compiledAt: 0,
 };
 const status = (msg, bad = false) => { $('status').textContent = msg; $('status').className = bad ? 'bad' : ''; };
 
@@ -100,6 +100,7 @@ const compileNow = latestOnly(async (text) => {
   } catch (e) {
     compiled = { text, robot, error: e, t0 };
   }
+  compiled.ms = performance.now() - t0;  // the round trip (the service's time and the transfer)
   applyCompiled();
 });
 const staffNow = latestOnly(async (text) => {
@@ -127,6 +128,7 @@ function applyCompiled() {
   if (state.performance && state.performance.text === text) attachPerformance(state.performance);
   else { player.audio = null; showTrajectory(traj); }
   state.buildMs = performance.now() - c.t0;
+  state.compileMs = c.ms;
   state.compiles += 1;
   state.compiledAt = performance.now();
   document.body.dataset.compiles = String(state.compiles);
