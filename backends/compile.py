@@ -38,7 +38,7 @@ import numpy as np
 
 from laban.backends.dynamics import TorqueAwareAccel, TorqueLimit, dynamics_for
 from laban.backends.kinematics import Kinematics, kinematics_for
-from laban.backends.motion import PEAK_ACC, PEAK_VEL, Move, evaluate, sample
+from laban.backends.motion import PEAK_ACC, PEAK_VEL, Move, positions, sample
 from laban.backends.paths import StagingReport, avoid_collisions
 from laban.backends.reach import Reach
 from laban.backends.rewrite import RewriteContext, SymbolRecord, apply_rules
@@ -376,7 +376,7 @@ def _accel_limits(robot: Robot, kin: Kinematics, moves: list[Move], q_start: np.
     unwarped = [replace(m, w0=m.t0, w1=m.t1) for m in moves]
     end = max((m.t1 for m in moves), default=0.0)
     step = max(ACCEL_GRID_MIN_S, end / ACCEL_GRID_STEPS)  # [s] of score time; one vectorized evaluation
-    grid, _ = evaluate(unwarped, q_start, np.arange(int(end / step) + 2) * step)
+    grid = positions(unwarped, q_start, np.arange(int(end / step) + 2) * step)
     last = len(grid) - 1
 
     def body_at(t: float) -> np.ndarray:
@@ -488,7 +488,7 @@ def sample_stage(b: Backend, st: Staged) -> tuple[Sampled, list[Diagnostic]]:
     times, Q, V = sample(st.moves, q_start, st.end, b.rate)
     out_idx = [b.kin.index[j] for j in b.robot.joints]
     kf_times = np.array([st.warp(p.time) for p in poses])
-    kf_q, _ = evaluate(st.moves, q_start, kf_times)
+    kf_q = positions(st.moves, q_start, kf_times)
     keyframes = []
     for p, t_kf, q_kf in zip(poses, kf_times, kf_q):
         syms = tuple({"column": c, "value": str(s.value), "line": s.span.line if s.span else None,

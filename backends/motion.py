@@ -21,13 +21,14 @@ from __future__ import annotations
 
 import math
 from bisect import bisect_left, bisect_right
+from functools import partial
 from dataclasses import dataclass, field
 from typing import Callable, Union
 
 import numpy as np
 
-__all__ = ["Move", "plan_timing", "required_duration", "sample", "evaluate", "PEAK_VEL", "PEAK_ACC", "LIMIT_MARGIN",
-           "AccelLimits"]
+__all__ = ["Move", "plan_timing", "required_duration", "sample", "evaluate", "positions", "PEAK_VEL", "PEAK_ACC",
+           "LIMIT_MARGIN", "AccelLimits"]
 
 PEAK_VEL = 1.875
 PEAK_ACC = 5.773502691896258  # 10 / sqrt(3)
@@ -140,13 +141,26 @@ def sample(moves: list[Move], q_start: np.ndarray, end: float, rate: float) -> t
 
 def evaluate(moves: list[Move], q_start: np.ndarray, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Positions and velocities of every joint at the given (warped) times [s]."""
+    return _evaluate(moves, q_start, times, True)
+
+
+def positions(moves: list[Move], q_start: np.ndarray, times: np.ndarray) -> np.ndarray:
+    """``evaluate(moves, q_start, times)[0]`` without computing the velocities (the path
+    checker's and the retimer's inner loops): the same values."""
+    return _evaluate(moves, q_start, times, False)[0]
+
+
+def _evaluate(moves: list[Move], q_start: np.ndarray, times: np.ndarray,
+              velocities: bool) -> tuple[np.ndarray, np.ndarray | None]:
     times = np.asarray(times, dtype=float)
     Q = np.tile(q_start, (len(times), 1))
-    V = np.zeros_like(Q)
+    V = np.zeros_like(Q) if velocities else None
     if len(times) > 1 and not np.all(times[1:] >= times[:-1]):
         order = np.argsort(times, kind="stable")  # evaluate sorted, then undo the sort
-        Qs, Vs = evaluate(moves, q_start, times[order])
-        Q[order], V[order] = Qs, Vs
+        Qs, Vs = _evaluate(moves, q_start, times[order], velocities)
+        Q[order] = Qs
+        if velocities:
+            V[order] = Vs
         return Q, V
     # The path checker and the retimer call this thousands of times per gesture on a few
     # dozen times: there the index searches run on a Python list (bisect = searchsorted on
@@ -154,8 +168,8 @@ def evaluate(moves: list[Move], q_start: np.ndarray, times: np.ndarray) -> tuple
     n = len(times)
     if n <= 64:
         tl = times.tolist()
-        left = lambda x: bisect_left(tl, x)  # noqa: E731
-        right = lambda x: bisect_right(tl, x)  # noqa: E731
+        left = partial(bisect_left, tl)
+        right = partial(bisect_right, tl)
     else:  # sampling a whole gesture: numpy's search beats converting the times
         left = lambda x: int(np.searchsorted(times, x, "left"))  # noqa: E731
         right = lambda x: int(np.searchsorted(times, x, "right"))  # noqa: E731
@@ -163,7 +177,7 @@ def evaluate(moves: list[Move], q_start: np.ndarray, times: np.ndarray) -> tuple
     for m in moves:
         by_group.setdefault(m.group, []).append(m)
     for ms in by_group.values():
-        ms.sort(key=lambda m: m.w0)
+        ms.sort(key=_by_w0)
         for m in ms:
             w0, w1 = m.w0, m.w1
             T = w1 - w0
@@ -176,9 +190,17 @@ def evaluate(moves: list[Move], q_start: np.ndarray, times: np.ndarray) -> tuple
             i1 = left(w1)  # times < w1
             if i1 <= i0:
                 continue
+            # w0 < t < w1, so 0 < u <= 1 in floating point too (t - w0 <= w1 - w0): the
+            # clip of _minjerk changes nothing here; the same expressions as _minjerk's
             u = (times[i0:i1] - w0) / T
-            s, ds = _minjerk(u)
+            s = u * u * u * (10 - 15 * u + 6 * u * u)
             dq = m.q1 - m.q0
-            Q[i0:i1, m.idx] = m.q0 + np.outer(s, dq)
-            V[i0:i1, m.idx] = np.outer(ds / T, dq)
+            Q[i0:i1, m.idx] = m.q0 + s[:, None] * dq  # = np.outer(s, dq): the same products
+            if velocities:
+                ds = 30 * u * u * (1 - u) * (1 - u)
+                V[i0:i1, m.idx] = (ds / T)[:, None] * dq
     return Q, V
+
+
+def _by_w0(m: Move) -> float:
+    return m.w0

@@ -61,7 +61,7 @@ import numpy as np
 from laban.backends.memo import Memo
 from laban.backends.contact import DEPTH_TOL, ContactModel, contact_model_for, excess, raise_baseline
 from laban.backends.dynamics import M_PER_SHARE
-from laban.backends.motion import Move, evaluate, plan_timing
+from laban.backends.motion import Move, plan_timing, positions
 from laban.backends.robots import Robot
 
 __all__ = ["PathChecker", "Excess", "path_checker_for", "avoid_collisions", "StagingReport", "MIN_MOVE_RAD",
@@ -176,13 +176,19 @@ class PathChecker:
         did not change, the settle rounds), and the gestures of a library share key poses
         and moves (the rest and start poses, the same arm directions). The answer is a
         function of the configuration alone, so it is the same."""
+        return list(self._entry(q_kin)[0])
+
+    def _entry(self, q_kin: np.ndarray) -> tuple[tuple, float]:
+        """(the contacts of ``q_kin`` as a tuple, the deepest of their depths or -inf):
+        the memo's entry. The deepest depth lets :meth:`excess` pass over a configuration
+        without looking at its contacts one by one when none can count (see there)."""
         key = q_kin.tobytes()
         hit = self._memo.get(key)
-        if hit is not None:
-            return list(hit)
-        out = self._contacts(q_kin)
-        self._memo.put(key, tuple(out))
-        return out
+        if hit is None:
+            out = tuple(self._contacts(q_kin))
+            hit = (out, max([dc for _, dc in out], default=-math.inf))
+            self._memo.put(key, hit)
+        return hit
 
     def forget(self) -> None:
         """Drop the remembered contacts and gravity shares."""
@@ -205,20 +211,25 @@ class PathChecker:
         ``first`` is checked first."""
         worst = Excess(0.0, -1)
         order = range(len(Q)) if first is None else [first, *(k for k in range(len(Q)) if k != first)]
+        # A contact's excess is depth - DEPTH_TOL - base(pair) <= depth - DEPTH_TOL when no
+        # baseline is negative (depths are > 0): a configuration whose deepest contact is
+        # within DEPTH_TOL of the worst so far cannot change it (the same floats: x - b <= x
+        # for b >= 0), so only its deepest depth is compared (most rows of most moves).
+        skip = all(v >= 0.0 for v in base.values())
+        entry, moves_with, torque = self._entry, self.contact.moves_with, self.torque_active
         for k in order:
-            worst = self._worst_contact(Q[k], k, base, group, worst)
-            if self.torque_active:
-                worst = self._worst_effort(Q[k], k, base, group, worst)
+            q = Q[k]
+            contacts, top = entry(q)
+            if not (skip and top - DEPTH_TOL <= worst.depth):
+                for pair, dc in contacts:
+                    e = excess(dc, pair, base, DEPTH_TOL)
+                    if e <= worst.depth or not moves_with(pair, group):
+                        continue
+                    worst = Excess(e, k, ("contact", pair))
+            if torque:
+                worst = self._worst_effort(q, k, base, group, worst)
             if worst.depth >= stop:
                 break
-        return worst
-
-    def _worst_contact(self, q: np.ndarray, k: int, base: dict, group: str | None, worst: Excess) -> Excess:
-        for pair, dc in self.contacts(q):
-            e = excess(dc, pair, base, DEPTH_TOL)
-            if e <= worst.depth or not self.contact.moves_with(pair, group):
-                continue
-            worst = Excess(e, k, ("contact", pair))
         return worst
 
     def _worst_effort(self, q: np.ndarray, k: int, base: dict, group: str | None, worst: Excess) -> Excess:
@@ -410,7 +421,7 @@ class Staging:
 
     def rows(self, moves: list[Move], w0: float, w1: float, n: int) -> np.ndarray:
         """The ``n`` checked configurations of the timeline ``moves`` inside (w0, w1)."""
-        return evaluate(moves, self.q_start, sample_times(w0, w1, n))[0]
+        return positions(moves, self.q_start, sample_times(w0, w1, n))
 
     def group_idx(self, g: str) -> np.ndarray:
         return np.array([self.kin.index[j] for j in self.robot.groups[g]])
@@ -457,7 +468,7 @@ def _aside_moves(st: Staging, m: Move, moves: list[Move], g: str) -> list[Move]:
     tm = m.t0 + 0.5 * (m.t1 - m.t0)
     idx = st.group_idx(g)
     S = st.pc.split[g][0]
-    q_hold, _ = evaluate(moves, st.q_start, np.array([m.w0]))
+    q_hold = positions(moves, st.q_start, np.array([m.w0]))
     q_hold = q_hold[0][idx[S]]
     q_side = min(st.pc.side[g], key=lambda c: float(np.sum((c - q_hold) ** 2)))
     q_side = np.clip(q_side, st.pc.lower[idx[S]], st.pc.upper[idx[S]])
@@ -492,7 +503,7 @@ def _arms_via(st: Staging, m: Move, tl: Timeline, mbase: dict, n: int, holding: 
     trial, sub = list(tl.moves), []
     for g in holding:
         idx = st.group_idx(g)
-        q_hold = evaluate(tl.moves, st.q_start, np.array([m.w0]))[0][0][idx]
+        q_hold = positions(tl.moves, st.q_start, np.array([m.w0]))[0][idx]
         hold = Move(g, idx, m.t0, m.t1, q_hold.copy(), q_hold.copy(), m.cause)
         hold.w0, hold.w1 = m.w0, m.w1
         found = via_search(hold, trial, st.pc, st.q_start, warp, mbase, n)
@@ -519,7 +530,7 @@ def _move_excess(st: Staging, m: Move, moves: list[Move], base: dict,
     collides, ROB-W005, is the key pose's); and that baseline."""
     w0, w1 = _window(subs) if subs else (m.w0, m.w1)
     n = n_samples(m)
-    Q, _ = evaluate(moves, st.q_start, np.concatenate([[w0], sample_times(w0, w1, n), [w1]]))
+    Q = positions(moves, st.q_start, np.concatenate([[w0], sample_times(w0, w1, n), [w1]]))
     mbase = dict(base)
     for q in (Q[0], Q[-1]):
         st.pc.add_baseline(mbase, q)
@@ -541,15 +552,15 @@ class _Overlay:
         self.same = [x for x in others if x.group == group]
         self.rest = [x for x in others if x.group != group]
         self.times = [(x.w0, x.w1) for x in self.rest]
-        self.Q, _ = evaluate(self.rest, q_start, rows)
+        self.Q = positions(self.rest, q_start, rows)
         self.rest_cols = set().union(*(map(int, x.idx) for x in self.rest)) if self.rest else set()
 
     def __call__(self, sub: list[Move]) -> np.ndarray:
         own = self.same + sub
         cols = sorted(set().union(*(map(int, x.idx) for x in own))) if own else []
         if self.rest_cols.intersection(cols) or self.times != [(x.w0, x.w1) for x in self.rest]:
-            return evaluate(self.others + sub, self.q_start, self.rows)[0]
-        Qg, _ = evaluate(own, self.q_start, self.rows)
+            return positions(self.others + sub, self.q_start, self.rows)
+        Qg = positions(own, self.q_start, self.rows)
         Q = self.Q.copy()
         Q[:, cols] = Qg[:, cols]
         return Q
@@ -677,7 +688,7 @@ class _MoveStager:
                 x.w0, x.w1 = self.tl.warp(x.t0), self.tl.warp(x.t1)
             rows = sample_times(m.w0, m.w1, self.n)  # the same rows as the check
             Q = overlay(sub) if overlay.rows.tolist() == rows.tolist() else \
-                evaluate(self.others + sub, self.st.q_start, rows)[0]
+                positions(self.others + sub, self.st.q_start, rows)
             e = pc.excess(Q, self.mbase, m.group, stop=best[0] if best else np.inf, first=k0).depth
             if e <= 0:
                 trial = self.retimed(name, sub)
