@@ -107,6 +107,16 @@ class ContactModel:
         self.geom_body = list(sm.geom_body)
         self.rest_depth = dict(sm.rest_depth)
         self.active = m.ngeom > 1
+        # contacts() sets every driven qpos entry at once: when the driven joints are all of
+        # qpos (the usual case), one gather in qpos order into the data's own array (a
+        # view kept: MjData's arrays do not move) instead of a gather and a scatter
+        adr = [int(a) for a in self.qpos_adr]
+        self._qpos = self.d.qpos
+        self._gather = None
+        if sorted(adr) == list(range(m.nq)):
+            perm = np.empty(m.nq, int)
+            perm[adr] = self.q_idx
+            self._gather = perm
         gj = {g: set(js) for g, js in robot.groups.items()}
         self.body_groups: dict[str, set[str]] = {}
         for b in range(m.nbody):
@@ -116,7 +126,25 @@ class ContactModel:
     def contacts(self, q: np.ndarray, min_depth: float = 0.0) -> list[Contact]:
         """Every contact penetrating deeper than ``min_depth`` [m] in configuration ``q``
         (one entry per contact: a pair may appear more than once)."""
-        return penetrations(self.m, self.d, self.qpos_adr, self.geom_body, q[self.q_idx], min_depth, self._mj)
+        if self._gather is None:
+            return penetrations(self.m, self.d, self.qpos_adr, self.geom_body, q[self.q_idx], min_depth, self._mj)
+        # = penetrations(...), with the configuration set in one step (the compiler's inner loop)
+        m, d, mj = self.m, self.d, self._mj
+        self._qpos[:] = q[self._gather]
+        mj.mj_kinematics(m, d)
+        mj.mj_collision(m, d)
+        n = d.ncon
+        if not n:
+            return []
+        con = d.contact
+        depth = -con.dist[:n]
+        geoms = con.geom[:n]
+        gb = self.geom_body
+        out = []
+        for c in np.nonzero(depth > min_depth)[0]:
+            b1, b2 = gb[geoms[c, 0]], gb[geoms[c, 1]]
+            out.append(((b1, b2) if b1 <= b2 else (b2, b1), float(depth[c])))
+        return out
 
     def pair_depths(self, q: np.ndarray) -> dict[Pair, float]:
         """The deepest penetration [m] of every touching body pair in ``q``."""
