@@ -570,7 +570,11 @@ def compile_gesture(
 
 def compile_score(score: ir.Score, robot: Robot, *, rate: float = DEFAULT_RATE) -> Trajectory:
     """The backend proper, on a flat IR score: :data:`STAGES`, then the limit check."""
-    traj, diags = run_stages(Backend.of(robot, rate), score)
-    traj.diagnostics = diags
-    assert_within_limits(traj, robot)
+    b = Backend.of(robot, rate)
+    sampled, diags = run_stages(b, score, STAGES[:-1])
+    traj, more = run_stages(b, sampled, STAGES[-1:])  # report
+    traj.diagnostics = diags + more
+    # the limit gate on the sampled arrays the trajectory's lists were made of (the same
+    # floats; converting the lists back cost more than the rest of the check)
+    assert_within_limits(traj, robot, arrays=(sampled.times, sampled.positions, sampled.velocities))
     return traj

@@ -180,11 +180,15 @@ class LimitViolation:
         return f"{self.joint} {self.kind} {self.value:.4f} {unit} beyond {self.limit:.4f} at t={self.time:.3f} s"
 
 
-def check_limits(traj: Trajectory, robot: Any, *, max_report: int = 20) -> list[LimitViolation]:
+def check_limits(traj: Trajectory, robot: Any, *, max_report: int = 20,
+                 arrays: tuple[Any, Any, Any] | None = None) -> list[LimitViolation]:
     """Every sample within the robot's position limits and every velocity within its
     velocity limit (and finite); times increasing. Returns the violations (empty = ok).
 
-    ``robot`` is a :class:`laban.backends.robots.Robot` or a robot name."""
+    ``robot`` is a :class:`laban.backends.robots.Robot` or a robot name. ``arrays``:
+    (times, positions, velocities) as float64 numpy arrays whose ``tolist()`` the
+    trajectory's lists are (the compiler's own, checked without converting the lists
+    back: the same floats)."""
     if isinstance(robot, str):
         from laban.backends.robots import get_robot
 
@@ -201,15 +205,20 @@ def check_limits(traj: Trajectory, robot: Any, *, max_report: int = 20) -> list[
         return [LimitViolation("shape", "times, positions and velocities differ in length", 0.0, 0.0, 0.0)]
     import numpy as np  # vectorised: ~50x faster than a Python loop over samples
 
-    T = np.asarray(traj.times, dtype=float)
+    if arrays is not None:
+        T, P, V = arrays
+        if T.shape != (len(traj.times),) or P.shape != (len(T), n) or V.shape != P.shape:
+            arrays = None  # not the trajectory's own: check its lists
+    T = np.asarray(traj.times, dtype=float) if arrays is None else T
     if len(T) > 1 and not np.all(np.diff(T) > 0):
         i = int(np.argmin(np.diff(T) > 0)) + 1
         return [LimitViolation("time", f"times not increasing at index {i}", float(T[i]), float(T[i]), float(T[i - 1]))]
-    try:
-        P = np.asarray(traj.positions, dtype=float).reshape(len(T), n)
-        V = np.asarray(traj.velocities, dtype=float).reshape(len(T), n)
-    except ValueError:
-        return [LimitViolation("shape", "a row has the wrong number of joints", 0.0, 0.0, 0.0)]
+    if arrays is None:
+        try:
+            P = np.asarray(traj.positions, dtype=float).reshape(len(T), n)
+            V = np.asarray(traj.velocities, dtype=float).reshape(len(T), n)
+        except ValueError:
+            return [LimitViolation("shape", "a row has the wrong number of joints", 0.0, 0.0, 0.0)]
     lo = np.array([lim.lower for lim in lims]) - POSITION_TOL
     hi = np.array([lim.upper for lim in lims]) + POSITION_TOL
     vm = np.array([lim.velocity for lim in lims]) * (1 + VELOCITY_TOL) + 1e-9
@@ -227,9 +236,10 @@ def check_limits(traj: Trajectory, robot: Any, *, max_report: int = 20) -> list[
     return out
 
 
-def assert_within_limits(traj: Trajectory, robot: Any) -> None:
-    """Raise LabanError ROB-E005 listing the violations, if any."""
-    bad = check_limits(traj, robot)
+def assert_within_limits(traj: Trajectory, robot: Any, arrays: tuple[Any, Any, Any] | None = None) -> None:
+    """Raise LabanError ROB-E005 listing the violations, if any (``arrays``: see
+    :func:`check_limits`)."""
+    bad = check_limits(traj, robot, arrays=arrays)
     if bad:
         msg = "; ".join(str(b) for b in bad[:5])
         raise LabanError(Diagnostic("ROB-E005", Severity.ERROR,

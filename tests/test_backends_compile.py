@@ -10,6 +10,7 @@ import math
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from laban.backends.compile import compile_gesture
@@ -259,8 +260,14 @@ def test_check_limits_catches_violations(traj):
     with pytest.raises(LabanError) as e:
         assert_within_limits(bad, "pepper")
     assert e.value.diagnostics[0].code == "ROB-E005"
+    # the compiler's gate checks its own arrays (what the lists were made of): the same answers
+    arrays = tuple(np.array(x, dtype=float) for x in (bad.times, bad.positions, bad.velocities))
+    assert check_limits(bad, robot, arrays=arrays) == check_limits(bad, robot)
+    with pytest.raises(LabanError):
+        assert_within_limits(bad, "pepper", arrays=arrays)
     bad.times[2] = bad.times[1]
     assert check_limits(bad, robot)[0].kind == "time"
+    assert check_limits(bad, robot, arrays=(np.array(bad.times), *arrays[1:]))[0].kind == "time"
 
 
 def test_unknown_robot_in_compile():
