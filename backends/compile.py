@@ -382,7 +382,10 @@ def _accel_limits(robot: Robot, kin: Kinematics, moves: list[Move], q_start: np.
     def body_at(t: float) -> np.ndarray:
         return grid[min(max(int(round(t / step)), 0), last)]
 
-    return TorqueAwareAccel(dynamics_for(robot, kin.joint_names), base, body_at)
+    def bodies_at(ts: np.ndarray) -> np.ndarray:  # = body_at of each (rint rounds half to even, as round)
+        return grid[np.clip(np.rint(ts / step).astype(int), 0, last)]
+
+    return TorqueAwareAccel(dynamics_for(robot, kin.joint_names), base, body_at, bodies_at=bodies_at)
 
 
 def retime_stage(b: Backend, mv: Moves) -> tuple[Retimed, list[Diagnostic]]:

@@ -213,6 +213,8 @@ def _minjerk_phase(u: float) -> tuple[float, float, float, float]:
 # between that the pose of most gravity on the way is among them (an arm swung through
 # the horizontal at 92 % of its effort: TALOS `dummy` saturated with four phases).
 _PHASES = tuple(_minjerk_phase(u) for u in (0.1, 0.2113, 0.3, 0.4, 0.5, 0.6, 0.7, 0.7887, 0.9))
+_PHASE_U = np.array([p[0] for p in _PHASES])
+_PHASE_S = np.array([p[1] for p in _PHASES])
 
 
 class TorqueLimit:
@@ -230,13 +232,16 @@ class TorqueAwareAccel:
     """``amax(move) -> per-joint acceleration limits [rad/s^2]`` for ``motion.plan_timing``
     (see the module docstring). ``base``: the description's limits (compiler order);
     ``body_at(t)``: the whole configuration at score time ``t`` (other groups' joints are
-    taken from it). Results are cached per (joints, times, q0, q1)."""
+    taken from it); ``bodies_at(ts)``, if given: the same for an array of times at once
+    (rows of a new array). Results are cached per (joints, times, q0, q1)."""
 
     def __init__(self, dyn: Dynamics, base: np.ndarray, body_at: Callable[[float], np.ndarray],
-                 safety: float = SAFETY, hold_floor: float = HOLD_FLOOR):
+                 safety: float = SAFETY, hold_floor: float = HOLD_FLOOR,
+                 bodies_at: Callable[[np.ndarray], np.ndarray] | None = None):
         self.dyn = dyn
         self.base = np.asarray(base, float)
         self.body_at = body_at
+        self.bodies_at = bodies_at
         self.safety = safety
         self.hold_floor = hold_floor
         self._cache: dict[tuple, tuple[np.ndarray, TorqueLimit | None]] = {}
@@ -253,10 +258,14 @@ class TorqueAwareAccel:
         dyn = self.dyn
         if not len(dyn.usable_idx):  # no effort in the URDF: nothing to check
             return self.base, None
-        bodies = np.empty((len(_PHASES), len(self.base)))
-        for p, (u, s, _, _) in enumerate(_PHASES):
-            bodies[p] = self.body_at(m.t0 + u * (m.t1 - m.t0))
-            bodies[p, idx] = m.q0 + s * dq
+        ts = m.t0 + _PHASE_U * (m.t1 - m.t0)  # the same floats as t0 + u * (t1 - t0) phase by phase
+        if self.bodies_at is not None:
+            bodies = self.bodies_at(ts)
+        else:
+            bodies = np.empty((len(_PHASES), len(self.base)))
+            for p, t in enumerate(ts.tolist()):
+                bodies[p] = self.body_at(t)
+        bodies[:, idx] = m.q0 + _PHASE_S[:, None] * dq
         # The answer is a function of these inputs alone: remembered across moves and
         # compiles (gestures repeat moves between the same poses with the body still).
         key = (idx.tobytes(), np.asarray(m.q0, float).tobytes(), dq.tobytes(), bodies.tobytes(),
