@@ -174,6 +174,11 @@ def main() -> int:
             print(f"{rn:<11} {first:7.1f} " + " ".join(f"{v:7.2f}" for v in med) + f"   {label}, median round")
             if args.rounds > 1:
                 print(f"{'':<11} {'':>7} " + " ".join(f"{v:7.2f}" for v in best_round) + f"   {label}, best round")
+        if rn in ("pepper", "nao"):
+            cold_cpu = [statistics.median(col) for col in zip(*stats)][3:]
+            print(f"{'':<11} targets (issue 17): median <= 5, p95 <= 20, max <= 50 ms; cold CPU "
+                  f"{cold_cpu[0]:.1f} / {cold_cpu[1]:.1f} / {cold_cpu[2]:.1f} ms: "
+                  + ("met" if cold_cpu[0] <= 5 and cold_cpu[1] <= 20 and cold_cpu[2] <= 50 else "NOT met"))
         work_rows.append((rn + " cold", _count_work(robot, scores, compile_score, cold=True)))
         work_rows.append((rn + " sweep", _count_work(robot, scores, compile_score, cold=False)))
         if args.no_fidelity:
