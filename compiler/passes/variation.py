@@ -23,42 +23,50 @@ __all__ = ["apply_variation"]
 _BEAT_GRID = 96  # jittered beat durations are rounded to 1/96 beat
 
 
+def _scale(d, f: float, ms: bool):
+    """A duration ``d`` times ``f``: whole milliseconds (at least 1), or beats on the
+    1/_BEAT_GRID grid (at least one step)."""
+    if ms:
+        return max(1, round(d * f))
+    return max(Fraction(1, _BEAT_GRID), Fraction(d * Fraction(f)).limit_denominator(_BEAT_GRID))
+
+
+def _move(v, r: random.Random, amp: int):
+    """``v`` moved up to ``amp`` random steps to neighbouring directions (not a direction: as is)."""
+    if not isinstance(v, Direction) or amp == 0:
+        return v
+    for _ in range(r.randint(0, amp)):
+        nbrs = v.neighbours()
+        if not nbrs:
+            break
+        v = r.choice(nbrs)
+    return v
+
+
 def apply_variation(tree: t.ScoreTree, ctx: PassContext) -> t.ScoreTree:
     counter = [0]
     ms = tree.timing.unit == "ms"
+
+    def scale(d, f: float):
+        return _scale(d, f, ms)
 
     def rng() -> random.Random:
         counter[0] += 1
         return random.Random(f"{ctx.seed}:{tree.name}:{counter[0]}")
 
-    def scale(d, f: float):
-        if ms:
-            return max(1, round(d * f))
-        return max(Fraction(1, _BEAT_GRID), Fraction(d * Fraction(f)).limit_denominator(_BEAT_GRID))
-
     def vary_seq(s: t.Seq, r: random.Random, jitter: Fraction, amp: int) -> t.Seq:
         return t.Seq(tuple(vary(n, r, jitter, amp) for n in s.items), s.span)
-
-    def move(v, r: random.Random, amp: int):
-        if not isinstance(v, Direction) or amp == 0:
-            return v
-        for _ in range(r.randint(0, amp)):
-            nbrs = v.neighbours()
-            if not nbrs:
-                break
-            v = r.choice(nbrs)
-        return v
 
     def vary(n, r: random.Random, jitter: Fraction, amp: int):
         if isinstance(n, t.PoseNode):
             f = 1.0 + float(jitter) * r.uniform(-1.0, 1.0)
-            slots = tuple(t.Slot(s.column, move(s.value, r, amp), s.span) for s in n.slots)
+            slots = tuple(t.Slot(s.column, _move(s.value, r, amp), s.span) for s in n.slots)
             return t.PoseNode(scale(n.duration, f), slots, n.span)
         if isinstance(n, t.RestNode):
             return t.RestNode(scale(n.duration, 1.0 + float(jitter) * r.uniform(-1.0, 1.0)), n.span)
         if isinstance(n, t.StaffNode):
             f = 1.0 + float(jitter) * r.uniform(-1.0, 1.0)  # one factor keeps columns aligned
-            cols = tuple((c, tuple(t.StaffEntryNode(move(e.value, r, amp), scale(e.duration, f),
+            cols = tuple((c, tuple(t.StaffEntryNode(_move(e.value, r, amp), scale(e.duration, f),
                                                      None if e.at is None else (scale(e.at, f) if e.at else e.at), e.span)
                                    for e in es)) for c, es in n.columns)
             return t.StaffNode(cols, n.span)
