@@ -7,7 +7,9 @@
 The robot's models (placo, seed table, MuJoCo, pinocchio) are built by one compile before
 the profiled rounds, so the profile shows the per-gesture cost only. With
 ``--pyinstrument`` the rounds run under pyinstrument and its HTML report is written;
-the top functions by own time are printed either way (cProfile, ``--top``)."""
+the top functions by own time are printed either way (cProfile, ``--top``). With
+``--stages`` no profiler runs: CPU time of each backend stage per gesture (every memo
+emptied first, best of ``--rounds``), median / mean / max over the library."""
 
 from __future__ import annotations
 
@@ -24,6 +26,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--pyinstrument", default=None, help="write pyinstrument's HTML report here")
     ap.add_argument("--top", type=int, default=0, help="print the N functions of most cumulative time (cProfile)")
+    ap.add_argument("--stages", action="store_true", help="CPU time per backend stage instead of a profile")
     a = ap.parse_args(argv)
 
     from laban.backends.compile import compile_score
@@ -40,6 +43,8 @@ def main(argv: list[str] | None = None) -> int:
             for s in scores:
                 compile_score(s, robot)
 
+    if a.stages:
+        return _stages(robot, scores, a.rounds)
     t0 = time.perf_counter()
     if a.pyinstrument:
         from pyinstrument import Profiler
@@ -61,6 +66,38 @@ def main(argv: list[str] | None = None) -> int:
     dt = time.perf_counter() - t0
     print(f"{a.robot}: {a.rounds} x {len(scores)} gestures in {dt:.2f} s "
           f"({dt / a.rounds / len(scores) * 1e3:.2f} ms per gesture, profiler overhead included)")
+    return 0
+
+
+def _stages(robot, scores, rounds: int) -> int:
+    """CPU time [ms] of each stage of :data:`laban.backends.compile.STAGES` per gesture."""
+    import statistics
+
+    from laban.backends import compile as C
+    from laban.backends.memo import clear_all
+
+    names = [n for n, _ in C.STAGES]
+    per: dict[str, list[float]] = {n: [] for n in names}
+    total = []
+    for s in scores:
+        best: list[float] | None = None
+        for _ in range(max(rounds, 1)):
+            clear_all()
+            b = C.Backend.of(robot, C.DEFAULT_RATE)
+            v, ts = s, []
+            for _n, stage in C.STAGES:
+                c = time.thread_time()
+                v, _ = stage(b, v)
+                ts.append((time.thread_time() - c) * 1e3)
+            if best is None or sum(ts) < sum(best):
+                best = ts
+        for n, t in zip(names, best):
+            per[n].append(t)
+        total.append(sum(best))
+    print(f"{'stage':<18} {'median':>7} {'mean':>7} {'max':>7}   (CPU ms per gesture, best of {rounds}, memos emptied)")
+    for n in names + ["total"]:
+        xs = total if n == "total" else per[n]
+        print(f"{n:<18} {statistics.median(xs):7.2f} {statistics.mean(xs):7.2f} {max(xs):7.1f}")
     return 0
 
 
