@@ -104,8 +104,12 @@ export function onePiece(robot, material) {
 export class RobotView {
   constructor(el) {
     this.el = el;
-    // No antialiasing and a pixel ratio of 1: a software GL (SwiftShader, llvmpipe) keeps the frame rate
-    this.renderer = new THREE.WebGLRenderer({ antialias: false, powerPreference: 'high-performance' });
+    // No antialiasing and a pixel ratio of 1: a software GL (SwiftShader, llvmpipe) keeps the frame rate;
+    // an opaque canvas (the scene has a background): the page's compositor draws it without blending
+    // (three.js asks for an alpha channel whatever its options say: the context is made here)
+    const canvas = document.createElement('canvas');
+    const attrs = { alpha: false, antialias: false, depth: true, stencil: false, powerPreference: 'high-performance' };
+    this.renderer = new THREE.WebGLRenderer({ canvas, context: canvas.getContext('webgl2', attrs), antialias: false });
     this.renderer.setPixelRatio(1);
     el.appendChild(this.renderer.domElement);
     this.scene = new THREE.Scene();
