@@ -5,8 +5,13 @@ started here on loopback with a token (bounded: examples per operation and secon
 Zero failures expected from every check (no 5xx, status codes, content types and
 headers as documented, bodies matching the response schemas, schema-valid requests
 accepted, schema-violating ones rejected, undeclared methods answered 405 with `Allow`,
-the token not ignored). The one allowance is in ../schemathesis.toml: a `score_lab` that
-is a string but not a score (the document cannot hold the .lab grammar) is a 422.
+the token not ignored). The one allowance is in ../schemathesis.toml: a `score_lab` (or
+`text`) that is a string but not a score is a 422 on the three operations that take .lab
+text. No schema can say it: positive_data_acceptance compares the status with a fixed list
+(2xx, 3xx, 401, 403, 404, 409, 429, 5xx), not with the responses the document declares, so
+a declared 422 does not help; and which strings are scores is not a JSON Schema string
+constraint (nested braces are not a regular language, `play w` needs an earlier `phrase w`,
+and the sample limit ties the score's duration to the sibling field `rate`).
 
 Also the document itself: every example it gives validates against its schema and is
 accepted by the service, and every operation carries the error responses.
@@ -63,7 +68,13 @@ def test_st_run_checks_all_finds_nothing(live, tmp_path):
     assert status == 200
     n_ops = sum(1 for item in doc["paths"].values() for m in item if m in ("get", "post", "put", "patch", "delete"))
     cmd = [ST, "--config-file", str(ROOT / "schemathesis.toml"), "run", url + "/openapi.json", "--checks", "all",
-           "-H", f"Authorization: Bearer {token}", "--max-examples", "6", "--max-time", "240", "--seed", "20",
+           # Bounded by examples, not by time: with --max-time, fuzzing and stateful testing
+           # repeat until the budget is spent (the run took all of its 240 s). Every phase runs:
+           # examples, coverage (~1000 cases the document fixes: each enum value, boundary,
+           # missing field and undeclared method), fuzzing (6 cases an operation) and stateful.
+           # One worker: hypothesis' lambda-description cache is not thread-safe (-w 2 raised
+           # FlakyFailure in the coverage phase here).
+           "-H", f"Authorization: Bearer {token}", "--max-examples", "6", "--seed", "20",
            "--generation-database", "none", "--no-color", "--request-timeout", "25",
            # ST112's default limit is 10 s: a timing bound, which tests do not hold (the machine
            # sets it; benchmarks/bench_serve.py measures latency). The largest compile the
@@ -75,6 +86,8 @@ def test_st_run_checks_all_finds_nothing(live, tmp_path):
     assert token not in out  # schemathesis filters the header; so does the service
     assert run.returncode == 0, out[-6000:]
     assert re.search(rf"Tested:\s+{n_ops}\b", out), out[-3000:]  # every operation of the document, on every path
+    for phase in ("Examples", "Coverage", "Fuzzing", "Stateful"):  # every phase ran (none skipped for lack of time)
+        assert re.search(rf"\b{phase} \(in [\d.]+s\)", out), (phase, out[-3000:])
     assert re.search(r"\bno issues found\b|\b\d+ passed\b", out, re.I), out[-3000:]
 
 

@@ -31,7 +31,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from laban.lang.errors import LabanError
 
-from .contract import ErrorResponse
+from .contract import Body, ErrorResponse, json_int
 from .server import ApiError
 
 __all__ = ["Workspace", "register_authoring_routes", "FieldError", "LintRequest", "FormatRequest", "StaffRequest",
@@ -53,10 +53,15 @@ class FormatRequest(_Strict):
     text: str = Field(..., description=".lab text")
 
 
-class StaffRequest(_Strict):
-    text: str | None = Field(None, description=".lab text (or give `gesture`)")
-    gesture: str | None = Field(None, max_length=200, description="a library gesture (or give `text`)")
-    seed: int = Field(0, ge=0, le=2**31 - 1, description="seed of the score's variation blocks")
+class StaffRequest(Body):
+    """Exactly one of ``text`` and ``gesture`` (the document's oneOf; RUN-E103 otherwise)."""
+
+    EXAMPLES = ({"gesture": "hello4"}, {"text": "score nod {\n  pose 400 { head: forward low }\n}\n", "seed": 3})
+    ONE_OF = ("text", "gesture")
+    text: str = Field(None, description=".lab text (or give `gesture`): a text that does not build is a 422 with "
+                                        "its diagnostics")
+    gesture: str = Field(None, description="a library gesture (or give `text`)", json_schema_extra={"x-enum": "gestures"})
+    seed: json_int(ge=0, le=2**31 - 1) = Field(0, description="seed of the score's variation blocks")
 
 
 class SaveRequest(_Strict):
@@ -259,10 +264,7 @@ def _text_routes(api: Any, svc: Any, errors: dict) -> None:
         return _json({"text": out, "changed": out != req.text})
 
     @api.post("/v1/staff", response_model=StaffResponse, responses=errors, summary="the score as a Labanotation staff (SVG)")
-    async def staff(req: StaffRequest) -> Response:
-        if (req.text is None) == (req.gesture is None):
-            raise FieldError("text" if req.text is None else "gesture", code="RUN-E103",
-                             message="give exactly one of text and gesture")
+    async def staff(req: StaffRequest) -> Response:  # exactly one of text and gesture: StaffRequest.ONE_OF
         try:
             score = svc.score_of(req.text, req.gesture, req.seed, "<studio>")
         except LabanError as e:
