@@ -52,7 +52,9 @@ async function openId(id) {
 // applied as soon as the compile and the lint are back (no lint error: a compile of a text with
 // errors is not shown), the staff whenever it arrives. Each kind has at most one request in
 // flight: a keystroke meanwhile queues only the latest text (a fast typist never piles up compiles).
-const DEBOUNCE_MS = 25;
+// No debounce beyond the next task (it folds the edits of one event: a paste, Format): keys come
+// 100-200 ms apart, and the one-in-flight rule already drops the texts nobody waits for.
+const DEBOUNCE_MS = 0;
 let editTimer = null;
 function changed() {
   keepDraft();
