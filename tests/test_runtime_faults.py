@@ -49,26 +49,35 @@ class Served:
         self.token_file.write_text(token)
         self.proc: subprocess.Popen | None = None
         self.logs: list[str] = []
+        self._dir, self._err = tmp, None
 
     def start(self) -> float:
         """Start and wait until /healthz answers; returns the seconds that took."""
         env = {k: v for k, v in os.environ.items() if k != "LABAN_TOKEN"}
         t0 = time.monotonic()
+        # Both streams (uvicorn's access lines go to stdout) to a file: a pipe nobody reads until
+        # the end fills (64 KiB, ~900 access lines) and then blocks the server on its next line.
+        self._err = open(self._dir / f"serve-{len(self.logs)}.log", "w+b")
         self.proc = subprocess.Popen([sys.executable, "-m", "laban.cli", "serve", "--port", str(self.port),
                                       "--token-file", str(self.token_file), "--timeout", "1", "--body-timeout", "1",
-                                      "--access-log"], env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+                                      "--access-log"], env=env, stdout=self._err, stderr=subprocess.STDOUT)
         while True:
             try:
                 urllib.request.urlopen(self.url + "/healthz", timeout=1).read()
                 return time.monotonic() - t0
             except OSError:
-                assert self.proc.poll() is None and time.monotonic() - t0 < 120, self.proc.stderr.read().decode()
+                assert self.proc.poll() is None and time.monotonic() - t0 < 120, self._log()
                 time.sleep(0.05)
+
+    def _log(self) -> str:
+        self._err.seek(0)
+        return self._err.read().decode(errors="replace")
 
     def kill(self) -> None:
         self.proc.send_signal(signal.SIGKILL)
         self.proc.wait(10)
-        self.logs.append(self.proc.stderr.read().decode(errors="replace"))
+        self.logs.append(self._log())
+        self._err.close()
 
     def stop(self) -> None:
         if self.proc is not None and self.proc.poll() is None:
@@ -77,7 +86,9 @@ class Served:
                 self.proc.wait(10)
             except subprocess.TimeoutExpired:
                 self.proc.kill()
-            self.logs.append(self.proc.stderr.read().decode(errors="replace"))
+                self.proc.wait(10)
+            self.logs.append(self._log())
+            self._err.close()
 
 
 @pytest.fixture(scope="module")
@@ -87,7 +98,8 @@ def served(tmp_path_factory):
     yield s
     s.stop()
     log = "\n".join(s.logs)
-    assert s.token not in log  # the access log has every request line, never the token
+    assert '"POST /v1/gesture HTTP/1.1" 200' in log  # the access log is on: it has every request line,
+    assert s.token not in log  # never the token
     assert " 500 " not in log and "Traceback" not in log
 
 
