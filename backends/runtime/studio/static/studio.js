@@ -62,13 +62,16 @@ function changed() {
   editTimer = setTimeout(analyse, DEBOUNCE_MS);
 }
 /** ``fn(text)`` with at most one call in flight; calls meanwhile keep only the latest text. */
+let inFlight = 0;  // analysis requests the service is working on
 function latestOnly(fn) {
   let busy = false, next = null;
   const run = async (text) => {
     if (busy) { next = text; return; }
     busy = true;
+    inFlight++;
     try { await fn(text); } finally {
       busy = false;
+      inFlight--;
       if (next !== null) { const t = next; next = null; run(t); }
     }
   };
@@ -259,7 +262,7 @@ const editor = new Editor({ source: $('source'), backdrop: $('backdrop'), gutter
                             count: $('lint-count'), onChange: changed });
 const player = new Player();
 const view = new RobotView($('viewport'));
-let last = performance.now(), frames = 0, fpsAt = last, lastQ = [];
+let last = performance.now(), frames = 0, fpsAt = last, lastQ = [], skipped = false;
 const jointsShown = () => $('joints').parentElement.open;
 // What the loop last wrote to the page: an unchanged value is not written again (every write
 // is a style, layout and paint of the page, and with a software GL each painted frame counts).
@@ -283,7 +286,11 @@ function loop(now) {
     if (jointsShown()) show('joints', player.traj.joints.map((j, i) => `${j.padEnd(16)} ${lastQ[i].toFixed(4)}`).join('\n'));
   }
   show('play', player.playing ? '\u275A\u275A' : '\u25B6');
-  if (view.render(player.playing)) {  // while playing, every frame is drawn: the frame rate counts draws
+  // While playing every frame is drawn (the frame rate counts draws), but every other one while
+  // the service is analysing an edit: `laban studio` runs it on this machine, and a software GL
+  // drawing at the display's rate would take the CPU the compile of the edit needs.
+  const yieldFrame = inFlight > 0 && (skipped = !skipped);
+  if (!yieldFrame && view.render(player.playing)) {
     frames++;
     state.frames += 1;
     if (player.traj && state.drawnTraj !== player.traj) {  // the first frame posed from a new trajectory
