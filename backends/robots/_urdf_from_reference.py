@@ -39,79 +39,88 @@ def gen(ref_path, out_path, robot_name, keep_fixed, shapes, header, mimic_ok=Tru
     keep_links = {"base_link"}
     for j in joints:
         keep_links.add(j.find("parent").get("link")); keep_links.add(j.find("child").get("link"))
-    # children origins for capsules
-    child_origin = {}
-    for j in joints:
-        o = j.find("origin")
-        child_origin.setdefault(j.find("parent").get("link"), []).append(vec(o.get("xyz")) if o is not None else [0,0,0])
     out = ['<?xml version="1.0"?>', header, f'<robot name="{robot_name}">']
     for ln in [l for l in links if l in keep_links]:
-        l = links[ln]
         out.append(f'  <link name="{ln}">')
-        ine = l.find("inertial")
-        if ine is not None:
-            m = float(ine.find("mass").get("value"))
-            if m > 0:
-                o = ine.find("origin"); I = ine.find("inertia")
-                out.append("    <inertial>")
-                out.append(f'      <origin xyz="{fmt(vec(o.get("xyz")))}" rpy="0 0 0"/>' if o is not None else '      <origin xyz="0 0 0" rpy="0 0 0"/>')
-                out.append(f'      <mass value="{m:.6g}"/>')
-                iv = {k: float(I.get(k)) for k in ("ixx","ixy","ixz","iyy","iyz","izz")}
-                import numpy as np
-                M = np.array([[iv["ixx"], iv["ixy"], iv["ixz"]], [iv["ixy"], iv["iyy"], iv["iyz"]], [iv["ixz"], iv["iyz"], iv["izz"]]])
-                w, V = np.linalg.eigh(M)
-                # MuJoCo rejects principal inertias violating A + B >= C (a few NAO links): widen the small ones
-                if w[0] + w[1] < 1.02 * w[2]:
-                    w[0] = w[1] = max(w[1], 0.52 * w[2])
-                    M = V @ np.diag(w) @ V.T
-                    iv = {"ixx": M[0,0], "ixy": M[0,1], "ixz": M[0,2], "iyy": M[1,1], "iyz": M[1,2], "izz": M[2,2]}
-                vals = " ".join(f'{k}="{iv[k]:.6g}"' for k in ("ixx","ixy","ixz","iyy","iyz","izz"))
-                out.append(f"      <inertia {vals}/>")
-                out.append("    </inertial>")
+        out.extend(_inertial(links[ln]))
         for shp in shapes.get(ln, []):
-            kind = shp[0]
-            if kind == "capsule_to":  # capsule from origin to the child joint origin / given point
-                r, end = shp[1], shp[2]
-                L = math.sqrt(sum(c*c for c in end))
-                mid = [c/2 for c in end]
-                # rotate z axis onto end direction
-                ex = [c/L for c in end]
-                pitch = math.atan2(math.hypot(ex[0], ex[1]), ex[2]); yaw = math.atan2(ex[1], ex[0])
-                # a capsule as a cylinder and two spheres: urdfdom (pinocchio) has no capsule type
-                out.append("    <collision>")
-                out.append(f'      <origin xyz="{fmt(mid)}" rpy="0 {pitch:.6g} {yaw:.6g}"/>')
-                out.append(f'      <geometry><cylinder radius="{r}" length="{L:.6g}"/></geometry>')
-                out.append("    </collision>")
-                for p in ([0.0, 0.0, 0.0], end):
-                    out.extend(_collision(fmt(p), f'<sphere radius="{r}"/>'))
-            elif kind == "box":
-                size, xyz = shp[1], shp[2]
-                out.extend(_collision(fmt(xyz), f'<box size="{fmt(size)}"/>'))
-            elif kind == "sphere":
-                r, xyz = shp[1], shp[2]
-                out.extend(_collision(fmt(xyz), f'<sphere radius="{r}"/>'))
+            out.extend(_shape(shp))
         out.append("  </link>")
     for j in joints:
-        t = j.get("type")
-        out.append(f'  <joint name="{j.get("name")}" type="{t}">')
-        out.append(f'    <parent link="{j.find("parent").get("link")}"/>')
-        out.append(f'    <child link="{j.find("child").get("link")}"/>')
-        o = j.find("origin")
-        xyz = vec(o.get("xyz")) if o is not None else [0,0,0]
-        rpy = vec(o.get("rpy")) if o is not None and o.get("rpy") else [0,0,0]
-        out.append(f'    <origin xyz="{fmt(xyz)}" rpy="{fmt(rpy)}"/>')
-        if t == "revolute":
-            a = vec(j.find("axis").get("xyz"))
-            out.append(f'    <axis xyz="{fmt(a)}"/>')
-            lim = j.find("limit")
-            out.append(f'    <limit lower="{float(lim.get("lower")):.6g}" upper="{float(lim.get("upper")):.6g}" '
-                       f'velocity="{float(lim.get("velocity")):.6g}" effort="{float(lim.get("effort")):.6g}"/>')
-            m = j.find("mimic")
-            if m is not None and mimic_ok:
-                out.append(f'    <mimic joint="{m.get("joint")}" multiplier="{m.get("multiplier", "1")}" offset="{m.get("offset", "0")}"/>')
-        out.append("  </joint>")
+        out.extend(_joint(j, mimic_ok))
     out.append("</robot>")
     open(out_path, "w").write("\n".join(out) + "\n")
+
+def _inertial(l):
+    ine = l.find("inertial")
+    if ine is None:
+        return []
+    m = float(ine.find("mass").get("value"))
+    if m <= 0:
+        return []
+    o = ine.find("origin"); I = ine.find("inertia")
+    out = ["    <inertial>"]
+    out.append(f'      <origin xyz="{fmt(vec(o.get("xyz")))}" rpy="0 0 0"/>' if o is not None else '      <origin xyz="0 0 0" rpy="0 0 0"/>')
+    out.append(f'      <mass value="{m:.6g}"/>')
+    iv = {k: float(I.get(k)) for k in ("ixx","ixy","ixz","iyy","iyz","izz")}
+    import numpy as np
+    M = np.array([[iv["ixx"], iv["ixy"], iv["ixz"]], [iv["ixy"], iv["iyy"], iv["iyz"]], [iv["ixz"], iv["iyz"], iv["izz"]]])
+    w, V = np.linalg.eigh(M)
+    # MuJoCo rejects principal inertias violating A + B >= C (a few NAO links): widen the small ones
+    if w[0] + w[1] < 1.02 * w[2]:
+        w[0] = w[1] = max(w[1], 0.52 * w[2])
+        M = V @ np.diag(w) @ V.T
+        iv = {"ixx": M[0,0], "ixy": M[0,1], "ixz": M[0,2], "iyy": M[1,1], "iyz": M[1,2], "izz": M[2,2]}
+    vals = " ".join(f'{k}="{iv[k]:.6g}"' for k in ("ixx","ixy","ixz","iyy","iyz","izz"))
+    out.append(f"      <inertia {vals}/>")
+    out.append("    </inertial>")
+    return out
+
+def _shape(shp):
+    kind = shp[0]
+    if kind == "capsule_to":  # capsule from origin to the child joint origin / given point
+        r, end = shp[1], shp[2]
+        L = math.sqrt(sum(c*c for c in end))
+        mid = [c/2 for c in end]
+        # rotate z axis onto end direction
+        ex = [c/L for c in end]
+        pitch = math.atan2(math.hypot(ex[0], ex[1]), ex[2]); yaw = math.atan2(ex[1], ex[0])
+        # a capsule as a cylinder and two spheres: urdfdom (pinocchio) has no capsule type
+        out = ["    <collision>",
+               f'      <origin xyz="{fmt(mid)}" rpy="0 {pitch:.6g} {yaw:.6g}"/>',
+               f'      <geometry><cylinder radius="{r}" length="{L:.6g}"/></geometry>',
+               "    </collision>"]
+        for p in ([0.0, 0.0, 0.0], end):
+            out.extend(_collision(fmt(p), f'<sphere radius="{r}"/>'))
+        return out
+    if kind == "box":
+        size, xyz = shp[1], shp[2]
+        return _collision(fmt(xyz), f'<box size="{fmt(size)}"/>')
+    if kind == "sphere":
+        r, xyz = shp[1], shp[2]
+        return _collision(fmt(xyz), f'<sphere radius="{r}"/>')
+    return []
+
+def _joint(j, mimic_ok):
+    t = j.get("type")
+    out = [f'  <joint name="{j.get("name")}" type="{t}">',
+           f'    <parent link="{j.find("parent").get("link")}"/>',
+           f'    <child link="{j.find("child").get("link")}"/>']
+    o = j.find("origin")
+    xyz = vec(o.get("xyz")) if o is not None else [0,0,0]
+    rpy = vec(o.get("rpy")) if o is not None and o.get("rpy") else [0,0,0]
+    out.append(f'    <origin xyz="{fmt(xyz)}" rpy="{fmt(rpy)}"/>')
+    if t == "revolute":
+        a = vec(j.find("axis").get("xyz"))
+        out.append(f'    <axis xyz="{fmt(a)}"/>')
+        lim = j.find("limit")
+        out.append(f'    <limit lower="{float(lim.get("lower")):.6g}" upper="{float(lim.get("upper")):.6g}" '
+                   f'velocity="{float(lim.get("velocity")):.6g}" effort="{float(lim.get("effort")):.6g}"/>')
+        m = j.find("mimic")
+        if m is not None and mimic_ok:
+            out.append(f'    <mimic joint="{m.get("joint")}" multiplier="{m.get("multiplier", "1")}" offset="{m.get("offset", "0")}"/>')
+    out.append("  </joint>")
+    return out
 
 def pepper(out):
     S = {

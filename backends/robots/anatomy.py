@@ -226,68 +226,104 @@ def analyse(tree: UrdfTree) -> Anatomy:
         c.kind = _classify(c, size)
     notes: list[str] = []
     checks: list[str] = []
+    up, up_from = _guess_up(tree, pos, chains)
+    _limbs_by_height(tree, pos, chains, up, notes)
+    heads = _pick_head(pos, chains, up, notes)
+    fwd, left, sides = _forward_left(tree, pos, chains, up, notes)
+    chosen = _choose_arms(tree, P, sides, up, notes)
+    head = _head(tree, P, heads[0], up, left) if heads else None
+    # -- torso frame: where the arms (and the head) hang ----------------------------------
+    roots = [a.chain.start for a in chosen.values()] + ([head.chain.start] if head else [])
+    torso = _common_ancestor(tree, roots) if roots else tree.root
+    R = P[torso][:3, :3]
+    axes = tuple(tuple(float(round(x, 6)) for x in _clean(R.T @ a)) for a in (fwd, left, up))
+    trunk = [j for j in tree.chain(torso) if j.actuated]
+    yaw, sign = _torso_yaw(P, trunk, up)
+    if not chosen:
+        checks.append("no arm found: laban needs at least one arm chain (shoulder, elbow words or a long "
+                      "chain of three or more joints)")
+    return Anatomy(tree, chains, chosen, head, torso, up, fwd, axes,  # type: ignore[arg-type]
+                   tuple(float(x) for x in up), up_from, yaw, sign, [j.name for j in trunk], notes, checks)
 
-    def base(c: Chain) -> np.ndarray:
-        return pos[c.joints[0].child]
 
-    # -- up -----------------------------------------------------------------------------
+def _base(pos: dict, c: Chain) -> np.ndarray:
+    return pos[c.joints[0].child]
+
+
+def _guess_up(tree: UrdfTree, pos: dict, chains: list[Chain]) -> tuple[np.ndarray, str]:
+    """Up from the legs' ends to the arms' roots to the head, snapped to a root axis."""
     arms = [c for c in chains if c.kind == "arm"]
     legs = [c for c in chains if c.kind == "leg"]
     heads = [c for c in chains if c.kind == "head"]
-    limbs = [c for c in chains if c.kind == "limb"]
     root = pos[tree.root]
     v = np.zeros(3)
     if arms:
-        v += np.mean([base(c) for c in arms], 0) - root
+        v += np.mean([_base(pos, c) for c in arms], 0) - root
     if legs:
         v += root - np.mean([_tip(tree, pos, c.end) for c in legs], 0)
     if heads and arms:
-        v += np.mean([base(c) for c in heads], 0) - np.mean([base(c) for c in arms], 0)
+        v += np.mean([_base(pos, c) for c in heads], 0) - np.mean([_base(pos, c) for c in arms], 0)
     up = _snap(v) if (arms or legs) else None
-    up_from = "the arms' roots, the legs' ends and the head"
     if up is None:
-        up, up_from = np.array([0.0, 0.0, 1.0]), "default (z, REP 103: nothing in the tree says otherwise)"
-    # limbs without words: arms attach above the middle of the body, legs below
-    if limbs:
-        h = {k: float(p @ up) for k, p in pos.items()}
-        mid = 0.5 * (max(h.values()) + min(h.values()))
-        lo, hi = min(h.values()), max(h.values())
-        for c in limbs:
-            b, tip = float(base(c) @ up), float(_tip(tree, pos, c.end) @ up)
-            # a leg hangs from below the middle down to the floor; anything else is an arm
-            leg = b < mid and tip < b and tip <= lo + 0.15 * (hi - lo)
-            c.kind = "leg" if leg else "arm"
-            notes.append(f"chain {c.joints[0].name}..{c.joints[-1].name}: no body-part words, taken as "
-                         f"{'an arm' if c.kind == 'arm' else 'a leg'} from its height")
-        arms = [c for c in chains if c.kind == "arm"]
+        return np.array([0.0, 0.0, 1.0]), "default (z, REP 103: nothing in the tree says otherwise)"
+    return up, "the arms' roots, the legs' ends and the head"
+
+
+def _limbs_by_height(tree: UrdfTree, pos: dict, chains: list[Chain], up: np.ndarray, notes: list[str]) -> None:
+    """Limbs without words: arms attach above the middle of the body, legs below."""
+    limbs = [c for c in chains if c.kind == "limb"]
+    if not limbs:
+        return
+    h = {k: float(p @ up) for k, p in pos.items()}
+    mid = 0.5 * (max(h.values()) + min(h.values()))
+    lo, hi = min(h.values()), max(h.values())
+    for c in limbs:
+        b, tip = float(_base(pos, c) @ up), float(_tip(tree, pos, c.end) @ up)
+        # a leg hangs from below the middle down to the floor; anything else is an arm
+        leg = b < mid and tip < b and tip <= lo + 0.15 * (hi - lo)
+        c.kind = "leg" if leg else "arm"
+        notes.append(f"chain {c.joints[0].name}..{c.joints[-1].name}: no body-part words, taken as "
+                     f"{'an arm' if c.kind == 'arm' else 'a leg'} from its height")
+
+
+def _pick_head(pos: dict, chains: list[Chain], up: np.ndarray, notes: list[str]) -> list[Chain]:
+    """The head chain (at most one): the highest head-like chain above the arms."""
+    arms = [c for c in chains if c.kind == "arm"]
+    heads = [c for c in chains if c.kind == "head"]
     if not heads:
         cand = [c for c in chains if c.kind == "head?"]
         if cand and arms:
-            top = max(cand, key=lambda c: float(base(c) @ up))
-            if float(base(top) @ up) > max(float(base(a) @ up) for a in arms):
+            top = max(cand, key=lambda c: float(_base(pos, c) @ up))
+            if float(_base(pos, top) @ up) > max(float(_base(pos, a) @ up) for a in arms):
                 top.kind = "head"
                 heads = [top]
                 notes.append(f"chain {top.joints[0].name}..: no head words, taken as the head (short, above the arms)")
     if len(heads) > 1:  # e.g. a laser tilt mount: the head is the highest
-        heads.sort(key=lambda c: -float(base(c) @ up))
+        heads.sort(key=lambda c: -float(_base(pos, c) @ up))
         for c in heads[1:]:
             c.kind = "other"
             notes.append(f"chain {c.joints[0].name}: a second head-like chain, not used (lower than "
                          f"{heads[0].joints[0].name})")
         heads = heads[:1]
+    return heads
 
-    # -- forward / left -------------------------------------------------------------------
+
+def _forward_left(tree: UrdfTree, pos: dict, chains: list[Chain], up: np.ndarray,
+                  notes: list[str]) -> tuple[np.ndarray, np.ndarray, list[tuple[Chain, str | None, float]]]:
+    """(forward, left, per arm chain (chain, side word, offset along left)): forward is the
+    root's x made level, flipped when the arms' names say left is the other way."""
     fwd = np.array([1.0, 0.0, 0.0]) - up * up[0]
     if np.linalg.norm(fwd) < 0.5:
         fwd = np.array([0.0, 1.0, 0.0]) - up * up[1]
     fwd = fwd / np.linalg.norm(fwd)
     left = np.cross(up, fwd)
+    root = pos[tree.root]
 
     def centroid(c: Chain) -> np.ndarray:
         return np.mean([pos[j.child] for j in c.joints] + [_tip(tree, pos, c.end)], 0)
 
     sides: list[tuple[Chain, str | None, float]] = []
-    for c in arms:
+    for c in (c for c in chains if c.kind == "arm"):
         words = [n for n in c.names if not any(w in n.lower() for w in _WORDS["finger"])]  # not a gripper's
         sides.append((c, _side_word(words), float((centroid(c) - root) @ left)))
     agree = sum(1 for _, w, g in sides if w and (g > 0) == (w == "left"))
@@ -296,6 +332,12 @@ def analyse(tree: UrdfTree) -> Anatomy:
         fwd, left = -fwd, -left
         sides = [(c, w, -g) for c, w, g in sides]
         notes.append("the arms' names put left on the root's -y side: forward is the root's -x axis")
+    return fwd, left, sides
+
+
+def _choose_arms(tree: UrdfTree, P: dict, sides: list[tuple[Chain, str | None, float]], up: np.ndarray,
+                 notes: list[str]) -> dict[str, ArmGuess]:
+    """At most one arm per side, the longest chains first."""
     chosen: dict[str, ArmGuess] = {}
     for c, w, g in sorted(sides, key=lambda s: -s[0].extent):
         side = w or ("left" if g > 0 else "right")
@@ -311,26 +353,18 @@ def analyse(tree: UrdfTree) -> Anatomy:
             continue
         guess.side_from = "names" if w else "geometry"
         chosen[side] = guess
-    head = _head(tree, P, heads[0], up, left) if heads else None
+    return chosen
 
-    # -- torso frame: where the arms (and the head) hang ----------------------------------
-    roots = [a.chain.start for a in chosen.values()] + ([head.chain.start] if head else [])
-    torso = _common_ancestor(tree, roots) if roots else tree.root
-    R = P[torso][:3, :3]
-    axes = tuple(tuple(float(round(x, 6)) for x in _clean(R.T @ a)) for a in (fwd, left, up))
-    trunk = [j for j in tree.chain(torso) if j.actuated]
-    yaw, sign = None, 1.0
+
+def _torso_yaw(P: dict, trunk: list, up: np.ndarray) -> tuple[str | None, float]:
+    """The first trunk joint whose axis is vertical, and its sign (+ turns left)."""
     for j in trunk:
         if j.type not in ("revolute", "continuous"):
             continue
         ax = P[j.child][:3, :3] @ np.asarray(j.axis)
-        if abs(float(ax @ up)) > 0.9 and yaw is None:
-            yaw, sign = j.name, math.copysign(1.0, float(ax @ up))
-    if not chosen:
-        checks.append("no arm found: laban needs at least one arm chain (shoulder, elbow words or a long "
-                      "chain of three or more joints)")
-    return Anatomy(tree, chains, chosen, head, torso, up, fwd, axes,  # type: ignore[arg-type]
-                   tuple(float(x) for x in up), up_from, yaw, sign, [j.name for j in trunk], notes, checks)
+        if abs(float(ax @ up)) > 0.9:
+            return j.name, math.copysign(1.0, float(ax @ up))
+    return None, 1.0
 
 
 def _clean(v: np.ndarray) -> np.ndarray:

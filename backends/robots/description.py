@@ -433,223 +433,39 @@ def load_robot(path: str | Path) -> Robot:
         raise LabanError(_err("ROB-E002", f"{path}: invalid TOML: {e}")) from None
     r = _Reader(path, data)
     r.check_keys(data, _TOP_KEYS, "")
-    name = r.get(data, "name", str, "")
-    urdf_ref = r.get(data, "urdf", str, "")
-    if urdf_ref.startswith(_ERD_PREFIX):
-        urdf_path = example_robot_data_dir() / urdf_ref[len(_ERD_PREFIX):]
-        strip_default = True
-    else:
-        urdf_path = (path.parent / urdf_ref).resolve()
-        strip_default = False
-    if not urdf_path.is_file():
-        raise r.fail("urdf", f"model file not found: {urdf_path}",
-                     hint=f"a path relative to {path.name}, or '{_ERD_PREFIX}<path under robots/>'")
-    info = _read_urdf(urdf_path)
-
-    def frame(where: str, v: str) -> str:
-        if v not in info.frames:
-            close = sorted(f for f in info.frames if v.lower()[:4] in f.lower())[:8]
-            raise r.fail(where, f"no frame {v!r} in {urdf_path.name}",
-                         hint=f"close frame names: {', '.join(close)}" if close else None)
-        return v
-
-    def joint(where: str, v: str) -> str:
-        if v not in info.limits:
-            raise r.fail(where, f"no actuated joint {v!r} in {urdf_path.name}",
-                         hint=f"joints: {', '.join(info.joints)}")
-        return v
-
-    frames_t = r.get(data, "frames", dict, "")
-    r.check_keys(frames_t, {"torso", "forward", "left", "up", "root_up"}, "frames.")
-    root_up = r.vec3(frames_t, "root_up", "frames.", (0.0, 0.0, 1.0))
-    torso = frame("frames.torso", r.get(frames_t, "torso", str, "frames."))
-    fwd = r.vec3(frames_t, "forward", "frames.", (1.0, 0.0, 0.0))
-    left = r.vec3(frames_t, "left", "frames.", (0.0, 1.0, 0.0))
-    up = r.vec3(frames_t, "up", "frames.", (0.0, 0.0, 1.0))
-    dots = (sum(a * b for a, b in zip(fwd, left)), sum(a * b for a, b in zip(fwd, up)),
-            sum(a * b for a, b in zip(left, up)))
-    if max(abs(d) for d in dots) > 1e-6:
-        raise r.fail("frames", "forward, left and up must be orthogonal")
-
-    seg_t = r.get(data, "segments", dict, "")
-    r.check_keys(seg_t, set(SEGMENT_COLUMNS), "segments.")
-    segments: dict[str, Segment] = {}
-    for col, st in seg_t.items():
-        where = f"segments.{col}."
-        if not isinstance(st, dict):
-            raise r.fail(f"segments.{col}", "expected a table")
-        if col == "head":
-            r.check_keys(st, {"frame", "facing"}, where)
-            segments[col] = Segment(col, frame=frame(where + "frame", r.get(st, "frame", str, where)),
-                                    facing=r.vec3(st, "facing", where, (1.0, 0.0, 0.0)))
-        else:
-            r.check_keys(st, {"from", "to"}, where)
-            segments[col] = Segment(col, origin=frame(where + "from", r.get(st, "from", str, where)),
-                                    end=frame(where + "to", r.get(st, "to", str, where)))
-
-    groups_t = r.get(data, "groups", dict, "")
-    r.check_keys(groups_t, set(GROUPS), "groups.")
-    groups: dict[str, tuple[str, ...]] = {}
-    for g, js in groups_t.items():
-        if not isinstance(js, list) or not all(isinstance(j, str) for j in js):
-            raise r.fail(f"groups.{g}", "expected a list of joint names")
-        groups[g] = tuple(joint(f"groups.{g}", j) for j in js)
-    for col in segments:
-        g = ir.group_of_column(col)
-        if not groups.get(g):
-            raise r.fail(f"groups.{g}", f"segment {col!r} is declared but group {g!r} has no joints")
-    shared = set(groups.get("right_arm", ())) & set(groups.get("left_arm", ()))
-    if shared:
-        raise r.fail("groups", f"groups.right_arm and groups.left_arm share {', '.join(sorted(shared))}: one set of "
-                     "joints cannot perform two columns",
-                     hint="declare the one arm once and add the rewrite rule 'one_arm'")
-    for a, b in (("right_arm", "left_arm"), ("right_forearm", "left_forearm")):
-        sa, sb = segments.get(a), segments.get(b)
-        if sa is not None and sb is not None and (sa.origin, sa.end) == (sb.origin, sb.end):
-            raise r.fail(f"segments.{b}", f"the same frames as segments.{a}: one limb cannot perform two columns",
-                         hint="declare the one arm once and add the rewrite rule 'one_arm'")
-    for col, seg in segments.items():
-        g = ir.group_of_column(col)
-        end = seg.frame if seg.is_axis else seg.end
-        above = set(info.ancestors(end))  # type: ignore[arg-type]
-        if not seg.is_axis:
-            # a joint above both ends turns the segment only if it is below the torso frame
-            above -= set(info.ancestors(torso)) - {torso}
-        if not any(j in above for j in groups[g]):
-            raise r.fail(f"groups.{g}", f"none of its joints ({', '.join(groups[g])}) is between the torso frame "
-                         f"{torso!r} and {end!r}: they cannot move segment {col!r}",
-                         hint=f"list joints of the chain from {torso!r} to {end!r}")
-
-    rewrite = r.get(data, "rewrite", list, "", [])
-    for rule in rewrite:
-        if rule not in REWRITE_RULES:
-            raise r.fail("rewrite", f"unknown rewrite rule {rule!r}",
-                         hint=f"valid rules: {', '.join(REWRITE_RULES)}")
-    rewrite = tuple(rewrite)
-    # Every column needs a segment or a rule that says what happens to it.
-    for col, rule in (("right_forearm", "forearm_follows_upper_arm"), ("left_forearm", "forearm_follows_upper_arm"),
-                      ("head", "no_head")):
-        if col.endswith("forearm") and col.replace("forearm", "arm") not in segments:
-            continue  # the arm itself is missing: see below
-        if col not in segments and rule not in rewrite:
-            raise r.fail("segments", f"no segment for column {col!r}",
-                         hint=f"declare segments.{col}, or add the rewrite rule {rule!r}")
-    arms = [c for c in ("right_arm", "left_arm") if c in segments]
-    if not arms:
-        raise r.fail("segments", "no arm: declare segments.right_arm or segments.left_arm (or both)")
-    if len(arms) == 1:
-        missing = "left" if arms[0] == "right_arm" else "right"
-        if "one_arm" not in rewrite:
-            raise r.fail("segments", f"no segment for column '{missing}_arm' (a one-arm robot)",
-                         hint=f"declare segments.{missing}_arm, or add the rewrite rule 'one_arm' (the present arm "
-                              "performs the missing arm's symbols when it is free)")
-        for c in (f"{missing}_arm", f"{missing}_forearm"):
-            if c in segments:
-                raise r.fail(f"segments.{c}", f"declared without segments.{missing}_arm")
-    elif "one_arm" in rewrite:
-        raise r.fail("rewrite", "rule 'one_arm' on a robot with two arms", hint="remove it")
-
-    torso_t = r.get(data, "torso", dict, "", {})
-    r.check_keys(torso_t, {"yaw_joint", "yaw_sign"}, "torso.")
-    yaw_joint = torso_t.get("yaw_joint")
-    if yaw_joint is not None:
-        yaw_joint = joint("torso.yaw_joint", r.get(torso_t, "yaw_joint", str, "torso."))
-        groups.setdefault("torso", (yaw_joint,))
-    yaw_sign = r.get(torso_t, "yaw_sign", float, "torso.", 1.0)
-    if yaw_joint is None and "torso_turn_to_head" not in rewrite:
-        raise r.fail("torso", "no torso yaw joint and no rule for torso turns",
-                     hint="set torso.yaw_joint, or add the rewrite rule 'torso_turn_to_head'")
-
+    urdf_path, strip_default = _model_path(r, path, data)
+    d = _Description(r, urdf_path, _read_urdf(urdf_path))
+    torso, axes, root_up = d.frames(data)
+    segments = d.segments(data)
+    groups = d.groups(data, segments, torso)
+    rewrite = d.rewrite(data, segments)
+    yaw_joint, yaw_sign = d.torso(data, groups, rewrite)
     joints_t = r.get(data, "joints", dict, "")
     r.check_keys(joints_t, {"output", "rest", "velocity", "velocity_max", "acceleration", "velocity_scale", "effort"},
                  "joints.")
-    effort_t = r.get(joints_t, "effort", dict, "joints.", {})
-    effort: dict[str, float] = {}
-    for k, v in effort_t.items():
-        joint("joints.effort", k)
-        v = r.get(effort_t, k, float, "joints.effort.")
-        if not v > 0:
-            raise r.fail(f"joints.effort.{k}", f"must be > 0 [N m], got {v}")
-        effort[k] = v
-    output = r.get(joints_t, "output", list, "joints.")
-    output = tuple(joint("joints.output", j) for j in output)
-    if len(set(output)) != len(output):
-        raise r.fail("joints.output", "a joint is listed twice")
-    rest_t = r.get(joints_t, "rest", dict, "joints.", {})
-    vel_t = r.get(joints_t, "velocity", dict, "joints.", {})
-    acc = joints_t.get("acceleration", _DEFAULT_ACCEL)
-    vscale = r.get(joints_t, "velocity_scale", float, "joints.", 1.0)
-    vmax_cap = r.get(joints_t, "velocity_max", float, "joints.", math.inf)
-    if not 0 < vscale <= 1:
-        raise r.fail("joints.velocity_scale", "must be in (0, 1]")
-    limits: dict[str, JointLimits] = {}
-    for j in info.joints:
-        lo, hi, v = info.limits[j]
-        if j in vel_t:
-            v = float(vel_t[j])
-        elif "default" in vel_t and v <= 0:
-            v = float(vel_t["default"])
-        a = float(acc.get(j, acc.get("default", _DEFAULT_ACCEL))) if isinstance(acc, dict) else float(acc)
-        if v <= 0:
-            v = float(vel_t.get("default", 2.0))
-        limits[j] = JointLimits(lo, hi, min(v, vmax_cap) * vscale, a)
-    for k in vel_t:
-        if k != "default":
-            joint("joints.velocity", k)
-    rest: dict[str, float] = {}
-    for j in info.joints:
-        lo, hi = limits[j].lower, limits[j].upper
-        v = float(rest_t.get(j, 0.0))
-        rest[j] = min(max(v, lo), hi)  # pitfall: a joint outside its limits makes the QP infeasible
-    for k, v in rest_t.items():
-        joint("joints.rest", k)
-        lim = limits[k]
-        if not lim.lower - 1e-9 <= float(v) <= lim.upper + 1e-9:
-            raise r.fail(f"joints.rest.{k}", f"{v} is outside the joint limits [{lim.lower:.4g}, {lim.upper:.4g}]")
-
-    coll_t = r.get(data, "collision", dict, "", {})
-    r.check_keys(coll_t, {"ignore", "drop", "geometry", "fallback"}, "collision.")
-    geometry = r.get(coll_t, "geometry", str, "collision.", None)
-    if geometry is not None and geometry not in COLLISION_GEOMETRIES:
-        raise r.fail("collision.geometry", f"unknown geometry {geometry!r}",
-                     hint=f"valid: {', '.join(COLLISION_GEOMETRIES)}")
-    fallback = r.get(coll_t, "fallback", str, "collision.", "capsule")
-    if fallback not in COLLISION_FALLBACKS:
-        raise r.fail("collision.fallback", f"unknown fallback {fallback!r}", hint=f"valid: {', '.join(COLLISION_FALLBACKS)}")
-    ignore: list[tuple[str, str, str]] = []
-    for i, item in enumerate(r.get(coll_t, "ignore", list, "collision.", [])):
-        where = f"collision.ignore[{i}]"
-        if not (isinstance(item, list) and len(item) == 3 and all(isinstance(x, str) for x in item) and item[2].strip()):
-            raise r.fail(where, "each entry is [link, link, reason]",
-                         hint='e.g. ["head", "chest", "convex hull of the concave neck"]')
-        ignore.append((frame(where, item[0]), frame(where, item[1]), item[2]))
-    drop: list[tuple[str, str]] = []
-    for i, item in enumerate(r.get(coll_t, "drop", list, "collision.", [])):
-        where = f"collision.drop[{i}]"
-        if not (isinstance(item, list) and len(item) == 2 and all(isinstance(x, str) for x in item) and item[1].strip()):
-            raise r.fail(where, "each entry is [link, reason]",
-                         hint='e.g. ["body", "carries a second copy of the torso mesh"]')
-        drop.append((frame(where, item[0]), item[1]))
-
+    output = d.output(joints_t)
+    limits = d.limits(joints_t)
+    collision = d.collision(data)
     reach_t = r.get(data, "reach", dict, "", {})
     r.check_keys(reach_t, {"threshold_deg", "collision_tilt_deg"}, "reach.")
     fmt = r.get(data, "output_format", str, "", "json")
     if fmt not in ("json", "csv", "naoqi"):
         raise r.fail("output_format", f"unknown format {fmt!r}", hint="valid formats: json, csv, naoqi")
+    info = d.info
     return Robot(
-        name=name,
+        name=r.get(data, "name", str, ""),
         description=r.get(data, "description", str, "", ""),
         path=path.resolve(),
         urdf_path=urdf_path,
         attribution=r.get(data, "attribution", str, "", ""),
         torso_frame=torso,
-        laban_axes=(fwd, left, up),
+        laban_axes=axes,
         segments=segments,
         groups=groups,
         joints=output,
         model_joints=info.joints,
         limits=limits,
-        rest=rest,
+        rest=d.rest(joints_t, limits),
         rewrite=rewrite,
         torso_yaw_joint=yaw_joint,
         torso_yaw_sign=yaw_sign,
@@ -658,12 +474,256 @@ def load_robot(path: str | Path) -> Robot:
         output_format=fmt,
         strip_meshes=r.get(data, "strip_meshes", bool, "", strip_default),
         mimic=info.mimic,
-        ignore_contacts=tuple(ignore),
-        drop_shapes=tuple(drop),
-        collision_geometry=geometry,
-        collision_fallback=fallback,
         root_up=root_up,
-        effort=effort,
+        effort=d.effort(joints_t),
         urdf_fixes=tuple(f"inertia of {ln!r} is not positive definite: replaced by a 2 cm sphere's"
                          for ln in info.bad_inertia),
+        **collision,
     )
+
+
+def _model_path(r: _Reader, path: Path, data: dict) -> tuple[Path, bool]:
+    """The URDF the description names, and whether meshes are stripped by default."""
+    urdf_ref = r.get(data, "urdf", str, "")
+    if urdf_ref.startswith(_ERD_PREFIX):
+        urdf_path, strip_default = example_robot_data_dir() / urdf_ref[len(_ERD_PREFIX):], True
+    else:
+        urdf_path, strip_default = (path.parent / urdf_ref).resolve(), False
+    if not urdf_path.is_file():
+        raise r.fail("urdf", f"model file not found: {urdf_path}",
+                     hint=f"a path relative to {path.name}, or '{_ERD_PREFIX}<path under robots/>'")
+    return urdf_path, strip_default
+
+
+class _Description:
+    """The tables of one ``robot.toml``, validated against its model, one section each."""
+
+    def __init__(self, r: _Reader, urdf_path: Path, info: _UrdfInfo):
+        self.r, self.urdf_path, self.info = r, urdf_path, info
+
+    def frame(self, where: str, v: str) -> str:
+        if v not in self.info.frames:
+            close = sorted(f for f in self.info.frames if v.lower()[:4] in f.lower())[:8]
+            raise self.r.fail(where, f"no frame {v!r} in {self.urdf_path.name}",
+                              hint=f"close frame names: {', '.join(close)}" if close else None)
+        return v
+
+    def joint(self, where: str, v: str) -> str:
+        if v not in self.info.limits:
+            raise self.r.fail(where, f"no actuated joint {v!r} in {self.urdf_path.name}",
+                              hint=f"joints: {', '.join(self.info.joints)}")
+        return v
+
+    def frames(self, data: dict) -> tuple[str, tuple, tuple[float, float, float]]:
+        """(torso frame, Laban axes (forward, left, up), root up axis)."""
+        r = self.r
+        frames_t = r.get(data, "frames", dict, "")
+        r.check_keys(frames_t, {"torso", "forward", "left", "up", "root_up"}, "frames.")
+        root_up = r.vec3(frames_t, "root_up", "frames.", (0.0, 0.0, 1.0))
+        torso = self.frame("frames.torso", r.get(frames_t, "torso", str, "frames."))
+        fwd = r.vec3(frames_t, "forward", "frames.", (1.0, 0.0, 0.0))
+        left = r.vec3(frames_t, "left", "frames.", (0.0, 1.0, 0.0))
+        up = r.vec3(frames_t, "up", "frames.", (0.0, 0.0, 1.0))
+        dots = (sum(a * b for a, b in zip(fwd, left)), sum(a * b for a, b in zip(fwd, up)),
+                sum(a * b for a, b in zip(left, up)))
+        if max(abs(d) for d in dots) > 1e-6:
+            raise r.fail("frames", "forward, left and up must be orthogonal")
+        return torso, (fwd, left, up), root_up
+
+    def segments(self, data: dict) -> dict[str, Segment]:
+        r = self.r
+        seg_t = r.get(data, "segments", dict, "")
+        r.check_keys(seg_t, set(SEGMENT_COLUMNS), "segments.")
+        segments: dict[str, Segment] = {}
+        for col, st in seg_t.items():
+            where = f"segments.{col}."
+            if not isinstance(st, dict):
+                raise r.fail(f"segments.{col}", "expected a table")
+            if col == "head":
+                r.check_keys(st, {"frame", "facing"}, where)
+                segments[col] = Segment(col, frame=self.frame(where + "frame", r.get(st, "frame", str, where)),
+                                        facing=r.vec3(st, "facing", where, (1.0, 0.0, 0.0)))
+            else:
+                r.check_keys(st, {"from", "to"}, where)
+                segments[col] = Segment(col, origin=self.frame(where + "from", r.get(st, "from", str, where)),
+                                        end=self.frame(where + "to", r.get(st, "to", str, where)))
+        for a, b in (("right_arm", "left_arm"), ("right_forearm", "left_forearm")):
+            sa, sb = segments.get(a), segments.get(b)
+            if sa is not None and sb is not None and (sa.origin, sa.end) == (sb.origin, sb.end):
+                raise r.fail(f"segments.{b}", f"the same frames as segments.{a}: one limb cannot perform two columns",
+                             hint="declare the one arm once and add the rewrite rule 'one_arm'")
+        return segments
+
+    def groups(self, data: dict, segments: dict[str, Segment], torso: str) -> dict[str, tuple[str, ...]]:
+        r = self.r
+        groups_t = r.get(data, "groups", dict, "")
+        r.check_keys(groups_t, set(GROUPS), "groups.")
+        groups: dict[str, tuple[str, ...]] = {}
+        for g, js in groups_t.items():
+            if not isinstance(js, list) or not all(isinstance(j, str) for j in js):
+                raise r.fail(f"groups.{g}", "expected a list of joint names")
+            groups[g] = tuple(self.joint(f"groups.{g}", j) for j in js)
+        for col in segments:
+            g = ir.group_of_column(col)
+            if not groups.get(g):
+                raise r.fail(f"groups.{g}", f"segment {col!r} is declared but group {g!r} has no joints")
+        shared = set(groups.get("right_arm", ())) & set(groups.get("left_arm", ()))
+        if shared:
+            raise r.fail("groups", f"groups.right_arm and groups.left_arm share {', '.join(sorted(shared))}: one set "
+                         "of joints cannot perform two columns",
+                         hint="declare the one arm once and add the rewrite rule 'one_arm'")
+        for col, seg in segments.items():
+            self._check_moves(col, seg, groups[ir.group_of_column(col)], torso)
+        return groups
+
+    def _check_moves(self, col: str, seg: Segment, joints: tuple[str, ...], torso: str) -> None:
+        """A group whose joints cannot turn its segment is an error (not a seed-builder crash)."""
+        g = ir.group_of_column(col)
+        end = seg.frame if seg.is_axis else seg.end
+        above = set(self.info.ancestors(end))  # type: ignore[arg-type]
+        if not seg.is_axis:
+            # a joint above both ends turns the segment only if it is below the torso frame
+            above -= set(self.info.ancestors(torso)) - {torso}
+        if not any(j in above for j in joints):
+            raise self.r.fail(f"groups.{g}", f"none of its joints ({', '.join(joints)}) is between the torso frame "
+                              f"{torso!r} and {end!r}: they cannot move segment {col!r}",
+                              hint=f"list joints of the chain from {torso!r} to {end!r}")
+
+    def rewrite(self, data: dict, segments: dict[str, Segment]) -> tuple[str, ...]:
+        r = self.r
+        rewrite = r.get(data, "rewrite", list, "", [])
+        for rule in rewrite:
+            if rule not in REWRITE_RULES:
+                raise r.fail("rewrite", f"unknown rewrite rule {rule!r}",
+                             hint=f"valid rules: {', '.join(REWRITE_RULES)}")
+        rewrite = tuple(rewrite)
+        # Every column needs a segment or a rule that says what happens to it.
+        for col, rule in (("right_forearm", "forearm_follows_upper_arm"),
+                          ("left_forearm", "forearm_follows_upper_arm"), ("head", "no_head")):
+            if col.endswith("forearm") and col.replace("forearm", "arm") not in segments:
+                continue  # the arm itself is missing: see below
+            if col not in segments and rule not in rewrite:
+                raise r.fail("segments", f"no segment for column {col!r}",
+                             hint=f"declare segments.{col}, or add the rewrite rule {rule!r}")
+        self._check_arms(segments, rewrite)
+        return rewrite
+
+    def _check_arms(self, segments: dict[str, Segment], rewrite: tuple[str, ...]) -> None:
+        r = self.r
+        arms = [c for c in ("right_arm", "left_arm") if c in segments]
+        if not arms:
+            raise r.fail("segments", "no arm: declare segments.right_arm or segments.left_arm (or both)")
+        if len(arms) == 1:
+            missing = "left" if arms[0] == "right_arm" else "right"
+            if "one_arm" not in rewrite:
+                raise r.fail("segments", f"no segment for column '{missing}_arm' (a one-arm robot)",
+                             hint=f"declare segments.{missing}_arm, or add the rewrite rule 'one_arm' (the present "
+                                  "arm performs the missing arm's symbols when it is free)")
+            for c in (f"{missing}_arm", f"{missing}_forearm"):
+                if c in segments:
+                    raise r.fail(f"segments.{c}", f"declared without segments.{missing}_arm")
+        elif "one_arm" in rewrite:
+            raise r.fail("rewrite", "rule 'one_arm' on a robot with two arms", hint="remove it")
+
+    def torso(self, data: dict, groups: dict, rewrite: tuple[str, ...]) -> tuple[str | None, float]:
+        r = self.r
+        torso_t = r.get(data, "torso", dict, "", {})
+        r.check_keys(torso_t, {"yaw_joint", "yaw_sign"}, "torso.")
+        yaw_joint = torso_t.get("yaw_joint")
+        if yaw_joint is not None:
+            yaw_joint = self.joint("torso.yaw_joint", r.get(torso_t, "yaw_joint", str, "torso."))
+            groups.setdefault("torso", (yaw_joint,))
+        yaw_sign = r.get(torso_t, "yaw_sign", float, "torso.", 1.0)
+        if yaw_joint is None and "torso_turn_to_head" not in rewrite:
+            raise r.fail("torso", "no torso yaw joint and no rule for torso turns",
+                         hint="set torso.yaw_joint, or add the rewrite rule 'torso_turn_to_head'")
+        return yaw_joint, yaw_sign
+
+    def output(self, joints_t: dict) -> tuple[str, ...]:
+        output = tuple(self.joint("joints.output", j) for j in self.r.get(joints_t, "output", list, "joints."))
+        if len(set(output)) != len(output):
+            raise self.r.fail("joints.output", "a joint is listed twice")
+        return output
+
+    def effort(self, joints_t: dict) -> dict[str, float]:
+        r = self.r
+        effort_t = r.get(joints_t, "effort", dict, "joints.", {})
+        effort: dict[str, float] = {}
+        for k in effort_t:
+            self.joint("joints.effort", k)
+            v = r.get(effort_t, k, float, "joints.effort.")
+            if not v > 0:
+                raise r.fail(f"joints.effort.{k}", f"must be > 0 [N m], got {v}")
+            effort[k] = v
+        return effort
+
+    def limits(self, joints_t: dict) -> dict[str, JointLimits]:
+        r = self.r
+        vel_t = r.get(joints_t, "velocity", dict, "joints.", {})
+        acc = joints_t.get("acceleration", _DEFAULT_ACCEL)
+        vscale = r.get(joints_t, "velocity_scale", float, "joints.", 1.0)
+        vmax_cap = r.get(joints_t, "velocity_max", float, "joints.", math.inf)
+        if not 0 < vscale <= 1:
+            raise r.fail("joints.velocity_scale", "must be in (0, 1]")
+        limits: dict[str, JointLimits] = {}
+        for j in self.info.joints:
+            lo, hi, v = self.info.limits[j]
+            if j in vel_t:
+                v = float(vel_t[j])
+            elif "default" in vel_t and v <= 0:
+                v = float(vel_t["default"])
+            a = float(acc.get(j, acc.get("default", _DEFAULT_ACCEL))) if isinstance(acc, dict) else float(acc)
+            if v <= 0:
+                v = float(vel_t.get("default", 2.0))
+            limits[j] = JointLimits(lo, hi, min(v, vmax_cap) * vscale, a)
+        for k in vel_t:
+            if k != "default":
+                self.joint("joints.velocity", k)
+        return limits
+
+    def rest(self, joints_t: dict, limits: dict[str, JointLimits]) -> dict[str, float]:
+        rest_t = self.r.get(joints_t, "rest", dict, "joints.", {})
+        rest: dict[str, float] = {}
+        for j in self.info.joints:
+            lo, hi = limits[j].lower, limits[j].upper
+            v = float(rest_t.get(j, 0.0))
+            rest[j] = min(max(v, lo), hi)  # pitfall: a joint outside its limits makes the QP infeasible
+        for k, v in rest_t.items():
+            self.joint("joints.rest", k)
+            lim = limits[k]
+            if not lim.lower - 1e-9 <= float(v) <= lim.upper + 1e-9:
+                raise self.r.fail(f"joints.rest.{k}",
+                                  f"{v} is outside the joint limits [{lim.lower:.4g}, {lim.upper:.4g}]")
+        return rest
+
+    def collision(self, data: dict) -> dict[str, Any]:
+        """The Robot fields of ``[collision]``."""
+        r = self.r
+        coll_t = r.get(data, "collision", dict, "", {})
+        r.check_keys(coll_t, {"ignore", "drop", "geometry", "fallback"}, "collision.")
+        geometry = r.get(coll_t, "geometry", str, "collision.", None)
+        if geometry is not None and geometry not in COLLISION_GEOMETRIES:
+            raise r.fail("collision.geometry", f"unknown geometry {geometry!r}",
+                         hint=f"valid: {', '.join(COLLISION_GEOMETRIES)}")
+        fallback = r.get(coll_t, "fallback", str, "collision.", "capsule")
+        if fallback not in COLLISION_FALLBACKS:
+            raise r.fail("collision.fallback", f"unknown fallback {fallback!r}",
+                         hint=f"valid: {', '.join(COLLISION_FALLBACKS)}")
+        ignore: list[tuple[str, str, str]] = []
+        for i, item in enumerate(r.get(coll_t, "ignore", list, "collision.", [])):
+            where = f"collision.ignore[{i}]"
+            if not (isinstance(item, list) and len(item) == 3 and all(isinstance(x, str) for x in item)
+                    and item[2].strip()):
+                raise r.fail(where, "each entry is [link, link, reason]",
+                             hint='e.g. ["head", "chest", "convex hull of the concave neck"]')
+            ignore.append((self.frame(where, item[0]), self.frame(where, item[1]), item[2]))
+        drop: list[tuple[str, str]] = []
+        for i, item in enumerate(r.get(coll_t, "drop", list, "collision.", [])):
+            where = f"collision.drop[{i}]"
+            if not (isinstance(item, list) and len(item) == 2 and all(isinstance(x, str) for x in item)
+                    and item[1].strip()):
+                raise r.fail(where, "each entry is [link, reason]",
+                             hint='e.g. ["body", "carries a second copy of the torso mesh"]')
+            drop.append((self.frame(where, item[0]), item[1]))
+        return {"ignore_contacts": tuple(ignore), "drop_shapes": tuple(drop), "collision_geometry": geometry,
+                "collision_fallback": fallback}

@@ -78,7 +78,34 @@ def draft_toml(an: Anatomy, name: str, urdf_ref: str, *, strip: bool | None, res
                ignore: list[tuple[str, str, str]], geometry: str) -> str:
     """The text of a robot.toml for the anatomy ``an`` (comments say what was guessed)."""
     t: UrdfTree = an.tree
-    P = t.poses()
+    L = [f"# Drafted by `laban robots init` from {t.path.name}: check the lines marked CHECK.",
+         f"name = {_fmt(name)}",
+         f"description = {_fmt(f'{t.name} ({len(t.actuated)} actuated joints), drafted by laban robots init')}",
+         f"urdf = {_fmt(urdf_ref)}",
+         f"rewrite = {_fmt(_rules(an))}"]
+    if strip is not None:
+        L.append(f"strip_meshes = {_fmt(strip)}")
+    L += ["", "[frames]", f"torso = {_fmt(an.torso_frame)}  # where the arms{' and the head' if an.head else ''} attach",
+          f"forward = {_fmt(list(an.axes_torso[0]))}  # CHECK: the root's x axis made level",
+          f"left = {_fmt(list(an.axes_torso[1]))}",
+          f"up = {_fmt(list(an.axes_torso[2]))}  # from {an.up_from}"]
+    if not np.allclose(an.root_up, (0, 0, 1)):
+        L.append(f"root_up = {_fmt(list(an.root_up))}  # the root frame is not z-up: gravity acts along minus this")
+    L += _segments_groups(an)
+    L += _joints(an, rest)
+    L += ["", "[collision]", f"geometry = {_fmt(geometry)}",
+          'fallback = "capsule"  # links whose only shape is a mesh the geometry cannot use']
+    if ignore:
+        L.append("ignore = [")
+        L += [f"  {_fmt(list(p))}," for p in ignore]
+        L.append("]")
+    L += ["", "[reach]", "collision_tilt_deg = 60.0  # a colliding key pose may leave its symbols by up to this (ROB-W008)",
+          ""]
+    return "\n".join(L)
+
+
+def _rules(an: Anatomy) -> list[str]:
+    """The rewrite rules for the limbs the anatomy lacks."""
     rules = []
     if an.head is None:
         rules.append("no_head")
@@ -90,23 +117,14 @@ def draft_toml(an: Anatomy, name: str, urdf_ref: str, *, strip: bool | None, res
         rules.append("one_arm")
     if any(a.forearm is None for a in an.arms.values()):
         rules.append("forearm_follows_upper_arm")
-    rules += ["torso_turn_to_head", "nearest_reachable"]
-    L = [f"# Drafted by `laban robots init` from {t.path.name}: check the lines marked CHECK.",
-         f"name = {_fmt(name)}",
-         f"description = {_fmt(f'{t.name} ({len(t.actuated)} actuated joints), drafted by laban robots init')}",
-         f"urdf = {_fmt(urdf_ref)}",
-         f"rewrite = {_fmt(rules)}"]
-    if strip is not None:
-        L.append(f"strip_meshes = {_fmt(strip)}")
-    L += ["", "[frames]", f"torso = {_fmt(an.torso_frame)}  # where the arms{' and the head' if an.head else ''} attach",
-          f"forward = {_fmt(list(an.axes_torso[0]))}  # CHECK: the root's x axis made level",
-          f"left = {_fmt(list(an.axes_torso[1]))}",
-          f"up = {_fmt(list(an.axes_torso[2]))}  # from {an.up_from}"]
-    if not np.allclose(an.root_up, (0, 0, 1)):
-        L.append(f"root_up = {_fmt(list(an.root_up))}  # the root frame is not z-up: gravity acts along minus this")
-    L += ["", "[segments]"]
+    return rules + ["torso_turn_to_head", "nearest_reachable"]
+
+
+def _segments_groups(an: Anatomy) -> list[str]:
+    """The [segments], [groups] and [torso] lines."""
+    L = ["", "[segments]"]
     if an.head is not None:
-        R = P[an.head.frame][:3, :3]
+        R = an.tree.poses()[an.head.frame][:3, :3]
         facing = [float(round(x, 4)) + 0.0 for x in (R.T @ an.forward_world)]
         L.append(f"head = {{ frame = {_fmt(an.head.frame)}, facing = {_fmt(facing)} }}  # CHECK: the face looks "
                  "forward at q = 0")
@@ -125,26 +143,23 @@ def draft_toml(an: Anatomy, name: str, urdf_ref: str, *, strip: bool | None, res
             L.append(f"{side}_arm = {_fmt(an.arms[side].group)}")
     if an.torso_yaw:
         L += ["", "[torso]", f"yaw_joint = {_fmt(an.torso_yaw)}", f"yaw_sign = {_fmt(an.torso_yaw_sign)}"]
+    return L
+
+
+def _joints(an: Anatomy, rest: dict[str, float]) -> list[str]:
+    """The [joints] and [joints.rest] lines."""
     output = ([an.torso_yaw] if an.torso_yaw else []) + (an.head.joints if an.head else [])
     for side in ("left", "right"):
         if side in an.arms:
             output += [j for j in an.arms[side].output if j not in output]
-    L += ["", "[joints]", f"output = {_fmt(output)}",
-          "velocity_scale = 0.9",
-          "velocity_max = 3.0  # [rad/s] gestures need no more (some URDFs carry placeholder limits)",
-          "acceleration = 15.0", "", "[joints.rest]  # CHECK: measured by robots init (see its report)"]
+    L = ["", "[joints]", f"output = {_fmt(output)}",
+         "velocity_scale = 0.9",
+         "velocity_max = 3.0  # [rad/s] gestures need no more (some URDFs carry placeholder limits)",
+         "acceleration = 15.0", "", "[joints.rest]  # CHECK: measured by robots init (see its report)"]
     for j, v in rest.items():
         if abs(v) > 1e-9:
             L.append(f"{_key(j)} = {_fmt(float(v))}")
-    L += ["", "[collision]", f"geometry = {_fmt(geometry)}",
-          'fallback = "capsule"  # links whose only shape is a mesh the geometry cannot use']
-    if ignore:
-        L.append("ignore = [")
-        L += [f"  {_fmt(list(p))}," for p in ignore]
-        L.append("]")
-    L += ["", "[reach]", "collision_tilt_deg = 60.0  # a colliding key pose may leave its symbols by up to this (ROB-W008)",
-          ""]
-    return "\n".join(L)
+    return L
 
 
 def _has_meshes(t: UrdfTree) -> bool:
@@ -286,7 +301,6 @@ class _Contacts:
 def _rest_posture(robot, an: Anatomy, rest: dict[str, float]) -> tuple[dict[str, float], list[str]]:
     from laban.backends.dynamics import dynamics_for
     from laban.backends.kinematics import kinematics_for
-    from laban.backends.seeds import ik_starts
 
     kin = kinematics_for(robot)
     con = _Contacts(robot, kin, clearance=REST_CLEARANCE)
@@ -297,44 +311,8 @@ def _rest_posture(robot, an: Anatomy, rest: dict[str, float]) -> tuple[dict[str,
     for side in ("right", "left"):
         if f"{side}_arm" not in robot.segments:
             continue
-        s = 1.0 if side == "left" else -1.0
-        group = robot.groups[f"{side}_arm"]
-        gi = [kin.index[j] for j in group]
-        cands = [("hanging, slightly out", (0.0, 0.25 * s, -1.0), (0.35, 0.25 * s, -1.0)),
-                 ("hanging out, elbow bent", (0.1, 0.5 * s, -1.0), (1.0, 0.3 * s, -0.6)),
-                 ("low forward", (0.45, 0.3 * s, -1.0), (1.0, 0.2 * s, -0.5)),
-                 ("forward", (1.0, 0.3 * s, -0.6), (1.0, 0.1 * s, 0.0)),
-                 ("forward, elbow up", (1.0, 0.2 * s, -0.8), (0.6, 0.0, 0.8))]
-        starts = [q] + ik_starts(kin, list(group), 6)[1:]
-        chosen, best = None, None
-        for label, u, f in cands:
-            tgt = {f"{side}_arm": np.asarray(u) / np.linalg.norm(u)}
-            if f"{side}_forearm" in robot.segments:
-                tgt[f"{side}_forearm"] = np.asarray(f) / np.linalg.norm(f)
-            for st in starts:
-                seed = q.copy()
-                seed[gi] = st[gi]
-                qs = kin.solve(seed, tgt, iterations=80, tol=1e-7)
-                kin.set_q(qs)
-                if kin.errors_deg(tgt)[f"{side}_arm"] > 20.0:
-                    continue
-                share = dyn.effort_shares(qs)
-                mine = [k for k, i in enumerate(dyn.usable_idx) if i in gi]
-                if mine and float(np.max(share[mine])) > REST_EFFORT_SHARE:
-                    continue
-                # closer than REST_CLEARANCE to a link it is not that close to at q = 0
-                depth = max([dc - max(base.get(p, -REST_CLEARANCE), -REST_CLEARANCE)
-                             for p, dc in con.at(qs).items()] + [0.0])
-                if best is None or depth < best[0]:
-                    best = (depth, label, qs)
-                if depth <= 0.001:
-                    chosen = (label, qs)
-                    break
-            if chosen is not None:
-                break
-        if chosen is None and best is not None and best[0] < REST_CLEARANCE + 0.02:
-            chosen = (f"{best[1]} ({(REST_CLEARANCE - best[0]) * 1000:.0f} mm from the body: the most clearance "
-                      "found; CHECK)", best[2])
+        gi = [kin.index[j] for j in robot.groups[f"{side}_arm"]]
+        chosen = _arm_rest(robot, kin, con, dyn, q, base, side)
         if chosen is None:
             notes.append(f"{side} arm rest: no candidate pose is free and holdable; the zero pose is kept (CHECK)")
             continue
@@ -347,6 +325,53 @@ def _rest_posture(robot, an: Anatomy, rest: dict[str, float]) -> tuple[dict[str,
         if abs(v) > 1e-4:
             out[j] = round(v, 4)
     return out, notes
+
+
+def _rest_candidates(side: str) -> list[tuple[str, tuple, tuple]]:
+    """(label, upper-arm direction, forearm direction) of the rest poses tried, in order."""
+    s = 1.0 if side == "left" else -1.0
+    return [("hanging, slightly out", (0.0, 0.25 * s, -1.0), (0.35, 0.25 * s, -1.0)),
+            ("hanging out, elbow bent", (0.1, 0.5 * s, -1.0), (1.0, 0.3 * s, -0.6)),
+            ("low forward", (0.45, 0.3 * s, -1.0), (1.0, 0.2 * s, -0.5)),
+            ("forward", (1.0, 0.3 * s, -0.6), (1.0, 0.1 * s, 0.0)),
+            ("forward, elbow up", (1.0, 0.2 * s, -0.8), (0.6, 0.0, 0.8))]
+
+
+def _arm_rest(robot, kin, con: "_Contacts", dyn, q: np.ndarray, base: dict, side: str) -> tuple[str, np.ndarray] | None:
+    """(label, configuration) of the first candidate rest pose of arm ``side`` that the IK
+    reaches, that keeps REST_CLEARANCE from the body and that the arm holds; else the one
+    with the most clearance when it is nearly enough; else None."""
+    from laban.backends.seeds import ik_starts
+
+    group = robot.groups[f"{side}_arm"]
+    gi = [kin.index[j] for j in group]
+    starts = [q] + ik_starts(kin, list(group), 6)[1:]
+    mine = [k for k, i in enumerate(dyn.usable_idx) if i in gi]
+    best = None
+    for label, u, f in _rest_candidates(side):
+        tgt = {f"{side}_arm": np.asarray(u) / np.linalg.norm(u)}
+        if f"{side}_forearm" in robot.segments:
+            tgt[f"{side}_forearm"] = np.asarray(f) / np.linalg.norm(f)
+        for st in starts:
+            seed = q.copy()
+            seed[gi] = st[gi]
+            qs = kin.solve(seed, tgt, iterations=80, tol=1e-7)
+            kin.set_q(qs)
+            if kin.errors_deg(tgt)[f"{side}_arm"] > 20.0:
+                continue
+            if mine and float(np.max(dyn.effort_shares(qs)[mine])) > REST_EFFORT_SHARE:
+                continue
+            # closer than REST_CLEARANCE to a link it is not that close to at q = 0
+            depth = max([dc - max(base.get(p, -REST_CLEARANCE), -REST_CLEARANCE)
+                         for p, dc in con.at(qs).items()] + [0.0])
+            if best is None or depth < best[0]:
+                best = (depth, label, qs)
+            if depth <= 0.001:
+                return label, qs
+    if best is not None and best[0] < REST_CLEARANCE + 0.02:
+        return (f"{best[1]} ({(REST_CLEARANCE - best[0]) * 1000:.0f} mm from the body: the most clearance "
+                "found; CHECK)", best[2])
+    return None
 
 
 def _structural_pairs(robot) -> tuple[list[tuple[str, str, str]], list[tuple[str, str, float]]]:

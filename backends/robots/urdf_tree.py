@@ -179,59 +179,16 @@ def read_tree(path: str | Path, text: str | None = None) -> UrdfTree:
         raise _fail(path, 0, f"cannot read the robot model: {e.strerror or e}") from None
     except xml.parsers.expat.ExpatError as e:
         raise _fail(path, e.lineno, f"not valid XML: {xml.parsers.expat.ErrorString(e.code)} (column {e.offset + 1})") from None
-
-    def _line(el) -> int:
-        return lines.get(id(el), 0)
-
     if root.tag != "robot":
         raise _fail(path, 1, f"the root element is <{root.tag}>, expected <robot>")
     links: dict[str, Link] = {}
     for ln in root.findall("link"):
-        name = ln.get("name")
-        if not name:
-            raise _fail(path, _line(ln), "a <link> without a name")
-        inertial = ln.find("inertial")
-        m = inertial.find("mass") if inertial is not None else None
-        shapes = []
-        for c in ln.findall("collision"):
-            geo = c.find("geometry")
-            if geo is not None and len(geo):
-                shapes.append(geo[0].tag)
-        ok, note = _inertia_check(inertial)
-        links[name] = Link(name, float(m.get("value", "0")) if m is not None else 0.0, tuple(shapes), ok, note)
+        link = _read_link(path, ln, lines.get(id(ln), 0))
+        links[link.name] = link
     joints: dict[str, Joint] = {}
     for j in root.findall("joint"):
-        name, typ = j.get("name"), j.get("type", "")
-        line = _line(j)
-        if not name:
-            raise _fail(path, line, "a <joint> without a name")
-        par, chi = j.find("parent"), j.find("child")
-        if par is None or chi is None:
-            raise _fail(path, line, f"joint {name!r} needs <parent link=...> and <child link=...>")
-        pl, cl = par.get("link", ""), chi.get("link", "")
-        for ln in (pl, cl):
-            if ln not in links:
-                raise _fail(path, line, f"joint {name!r} names link {ln!r}, which the model does not define")
-        org, ax, lim, mim = j.find("origin"), j.find("axis"), j.find("limit"), j.find("mimic")
-        try:
-            xyz = _vec(org.get("xyz") if org is not None else None, (0.0, 0.0, 0.0))
-            rpy = _vec(org.get("rpy") if org is not None else None, (0.0, 0.0, 0.0))
-            axis = _vec(ax.get("xyz") if ax is not None else None, (1.0, 0.0, 0.0))
-            if typ == "continuous":
-                lo, hi = -math.pi, math.pi
-            else:
-                lo = float(lim.get("lower", "0")) if lim is not None else 0.0
-                hi = float(lim.get("upper", "0")) if lim is not None else 0.0
-            vel = float(lim.get("velocity", "0")) if lim is not None else 0.0
-            eff = float(lim.get("effort", "0")) if lim is not None else 0.0
-        except ValueError as e:
-            raise _fail(path, line, f"joint {name!r}: {e}") from None
-        n = math.sqrt(sum(a * a for a in axis))
-        if typ in _ACTUATED and n < 1e-9:
-            raise _fail(path, line, f"joint {name!r} has a zero axis")
-        axis = tuple(a / n for a in axis) if n > 1e-9 else axis
-        joints[name] = Joint(name, typ, pl, cl, xyz, rpy, axis, lo, hi, vel, eff,  # type: ignore[arg-type]
-                             mim.get("joint") if mim is not None else None, line)
+        joint = _read_joint(path, j, lines.get(id(j), 0), links)
+        joints[joint.name] = joint
     children: dict[str, list[Joint]] = {}
     parent_joint: dict[str, Joint] = {}
     for j in joints.values():
@@ -244,6 +201,54 @@ def read_tree(path: str | Path, text: str | None = None) -> UrdfTree:
     if len(roots) != 1:
         raise _fail(path, 0, f"the model must be one tree: {len(roots)} root links ({', '.join(roots[:5])})")
     return UrdfTree(path, root.get("name", path.stem), links, joints, roots[0], children, parent_joint)
+
+
+def _read_link(path: Path, ln, line: int) -> Link:
+    name = ln.get("name")
+    if not name:
+        raise _fail(path, line, "a <link> without a name")
+    inertial = ln.find("inertial")
+    m = inertial.find("mass") if inertial is not None else None
+    shapes = []
+    for c in ln.findall("collision"):
+        geo = c.find("geometry")
+        if geo is not None and len(geo):
+            shapes.append(geo[0].tag)
+    ok, note = _inertia_check(inertial)
+    return Link(name, float(m.get("value", "0")) if m is not None else 0.0, tuple(shapes), ok, note)
+
+
+def _read_joint(path: Path, j, line: int, links: dict[str, Link]) -> Joint:
+    name, typ = j.get("name"), j.get("type", "")
+    if not name:
+        raise _fail(path, line, "a <joint> without a name")
+    par, chi = j.find("parent"), j.find("child")
+    if par is None or chi is None:
+        raise _fail(path, line, f"joint {name!r} needs <parent link=...> and <child link=...>")
+    pl, cl = par.get("link", ""), chi.get("link", "")
+    for ln in (pl, cl):
+        if ln not in links:
+            raise _fail(path, line, f"joint {name!r} names link {ln!r}, which the model does not define")
+    org, ax, lim, mim = j.find("origin"), j.find("axis"), j.find("limit"), j.find("mimic")
+    try:
+        xyz = _vec(org.get("xyz") if org is not None else None, (0.0, 0.0, 0.0))
+        rpy = _vec(org.get("rpy") if org is not None else None, (0.0, 0.0, 0.0))
+        axis = _vec(ax.get("xyz") if ax is not None else None, (1.0, 0.0, 0.0))
+        if typ == "continuous":
+            lo, hi = -math.pi, math.pi
+        else:
+            lo = float(lim.get("lower", "0")) if lim is not None else 0.0
+            hi = float(lim.get("upper", "0")) if lim is not None else 0.0
+        vel = float(lim.get("velocity", "0")) if lim is not None else 0.0
+        eff = float(lim.get("effort", "0")) if lim is not None else 0.0
+    except ValueError as e:
+        raise _fail(path, line, f"joint {name!r}: {e}") from None
+    n = math.sqrt(sum(a * a for a in axis))
+    if typ in _ACTUATED and n < 1e-9:
+        raise _fail(path, line, f"joint {name!r} has a zero axis")
+    axis = tuple(a / n for a in axis) if n > 1e-9 else axis
+    return Joint(name, typ, pl, cl, xyz, rpy, axis, lo, hi, vel, eff,  # type: ignore[arg-type]
+                 mim.get("joint") if mim is not None else None, line)
 
 
 def _parse_with_lines(text: str):

@@ -305,69 +305,59 @@ def _kf_label(kf, tl: Timeline, cols: set[str]) -> str:
 # -- rules ------------------------------------------------------------------------------------
 
 
-def _collision(ev: _Evidence, d: Diagnostic) -> Reason:
+@dataclass(frozen=True)
+class _Contact:
+    """One VER-E105's evidence: the pair (sorted and distal link first), its threshold
+    [m], the depth series on the scan's times (simulated, commanded) and per key frame,
+    the columns its links' joints drive."""
+
+    pair: tuple[str, str]
+    a: str
+    b: str
+    thr: float
+    T: np.ndarray
+    ds: np.ndarray
+    dc: np.ndarray
+    dk: list[float]
+    cols: set[str]
+    above: list[str]
+
+
+def _contact(ev: _Evidence, d: Diagnostic) -> _Contact:
     a, b = str(d.extra.get("links", "/")).split("/", 1)
     pair = (a, b) if a <= b else (b, a)
-    robot = ev.sm.robot.name
     scan = ev.collision_scan()
-    T = scan["times"]
-    thr = ev.tol.collision_depth + scan["base"].get(pair, 0.0)
-    ds = np.array([row.get(pair, 0.0) for row in scan["sim"]])
-    dc = np.array([row.get(pair, 0.0) for row in scan["cmd"]])
-    dk = [row.get(pair, 0.0) for row in scan["kf"]]
-    kfs = ev.traj.keyframes
     m = ev.sm.model
-
     above = body_joints(m, m.body(a).id) + body_joints(m, m.body(b).id)
-    a, b = ev.distal_first(pair)  # "puts r_wrist into torso"
     cols: set[str] = set()
     for j in above:
         cols |= set(ev.tl.columns_of_joint(j) or ())
+    a, b = ev.distal_first(pair)  # "puts r_wrist into torso"
+    return _Contact(pair, a, b, ev.tol.collision_depth + scan["base"].get(pair, 0.0), scan["times"],
+                    np.array([row.get(pair, 0.0) for row in scan["sim"]]),
+                    np.array([row.get(pair, 0.0) for row in scan["cmd"]]),
+                    [row.get(pair, 0.0) for row in scan["kf"]], cols, above)
+
+
+def _collision(ev: _Evidence, d: Diagnostic) -> Reason:
+    c = _contact(ev, d)
+    T = c.T
     pad = _PAD_STEPS * ev.tol.collision_dt + 1e-6
-    cmd_runs = _intervals(dc > thr)
+    cmd_runs = _intervals(c.dc > c.thr)
     reasons: list[Reason] = []
-    for s0, s1 in _intervals(ds > thr) or [(int(np.argmin(np.abs(T - d.extra.get("time", 0.0)))),) * 2]:
+    for s0, s1 in _intervals(c.ds > c.thr) or [(int(np.argmin(np.abs(T - d.extra.get("time", 0.0)))),) * 2]:
         ta, tb = float(T[s0]), float(T[s1])
-        runs = [(float(T[c0]), float(T[c1]), float(dc[c0:c1 + 1].max())) for c0, c1 in cmd_runs
+        runs = [(float(T[c0]), float(T[c1]), float(c.dc[c0:c1 + 1].max())) for c0, c1 in cmd_runs
                 if T[c0] <= tb + pad and T[c1] >= ta - pad]
         lo = min([ta] + [r[0] for r in runs]) - pad
         hi = max([tb] + [r[1] for r in runs]) + pad
-        hit = [k for k, kf in enumerate(kfs) if lo <= kf.time <= hi and dk[k] > thr]
+        hit = [k for k, kf in enumerate(ev.traj.keyframes) if lo <= kf.time <= hi and c.dk[k] > c.thr]
         if hit:
-            k = max(hit, key=lambda k: dk[k])
-            reasons.append(Reason("body", f"{_kf_label(kfs[k], ev.tl, cols)} puts {a} into {b} on {robot} "
-                                  f"(the pose itself collides: {dk[k] * 1000:.0f} mm, {thr * 1000:.0f} mm "
-                                  "allowed)", d.code, kfs[k].time,
-                                  links=pair))
+            reasons.append(_pose_collides(ev, d, c, max(hit, key=lambda k: c.dk[k])))
         elif runs:
-            c0, c1, depth = max(runs, key=lambda r: r[2])
-            before = [k for k, kf in enumerate(kfs) if kf.time <= c0 + 1e-9][-1:]
-            after = [k for k, kf in enumerate(kfs) if kf.time >= c1 - 1e-9][:1]
-            src = f"{_kf_label(kfs[before[0]], ev.tl, cols)}" if before else "the start"
-            dst = f"{_kf_label(kfs[after[0]], ev.tl, cols)}" if after else "the end"
-            # The move's end (or start) pose has these two limbs in each other: this contact
-            # on the way is part of that pose's collision, not of the path.
-            limbs = ev.limb_pair(pair)
-            end = next(((k, ev.keypose_collisions(k)[limbs]) for k in after + before
-                        if limbs in ev.keypose_collisions(k)), None)
-            if end is not None:
-                k, (p2, d2) = end
-                reasons.append(Reason("body", f"{_kf_label(kfs[k], ev.tl, cols)} puts {p2[0]} into {p2[1]} on {robot} "
-                                      f"(the pose itself collides: {d2 * 1000:.0f} mm); {a} and {b} touch on the way "
-                                      f"({depth * 1000:.0f} mm at {c0:.2f}-{c1:.2f} s)", d.code, kfs[k].time,
-                                      links=pair))
-            else:
-                reasons.append(Reason("path", f"the move from {src} to {dst} sweeps {a} through {b} "
-                                      f"({depth * 1000:.0f} mm at {c0:.2f}-{c1:.2f} s); both key poses are free of it",
-                                      d.code, c0, links=pair))
+            reasons.append(_path_collides(ev, d, c, max(runs, key=lambda r: r[2])))
         else:
-            idx = [ev.sm.joints.index(j) for j in above if j in ev.sm.joints]
-            what = f"the commanded motion keeps {a} and {b} apart, the simulated one brings them together"
-            r = ev.dynamic_cause(idx, ta - _SAT_BEFORE, tb, what)
-            if r is None:
-                r = Reason("tracking", f"{what} ({ds[s0:s1 + 1].max() * 1000:.0f} mm; commanded at most "
-                           f"{dc[s0:s1 + 1].max() * 1000:.0f} mm): the controller lagged", "")
-            reasons.append(replace(r, code=d.code, time=ta, links=pair))
+            reasons.append(_sim_collides(ev, d, c, s0, s1))
     # A laban limitation in any window must not hide behind a robot property elsewhere.
     laban = [r for r in reasons if not r.robot_property]
     r = (laban or reasons)[0]
@@ -376,6 +366,48 @@ def _collision(ev: _Evidence, d: Diagnostic) -> Reason:
         if others:
             r = replace(r, message=f"{r.message} (also {', '.join(others)} at other times)")
     return r
+
+
+def _pose_collides(ev: _Evidence, d: Diagnostic, c: _Contact, k: int) -> Reason:
+    kf = ev.traj.keyframes[k]
+    return Reason("body", f"{_kf_label(kf, ev.tl, c.cols)} puts {c.a} into {c.b} on {ev.sm.robot.name} "
+                  f"(the pose itself collides: {c.dk[k] * 1000:.0f} mm, {c.thr * 1000:.0f} mm allowed)",
+                  d.code, kf.time, links=c.pair)
+
+
+def _path_collides(ev: _Evidence, d: Diagnostic, c: _Contact, run: tuple[float, float, float]) -> Reason:
+    """The commanded motion has the contact and the key poses in the window are free."""
+    c0, c1, depth = run
+    kfs = ev.traj.keyframes
+    before = [k for k, kf in enumerate(kfs) if kf.time <= c0 + 1e-9][-1:]
+    after = [k for k, kf in enumerate(kfs) if kf.time >= c1 - 1e-9][:1]
+    src = f"{_kf_label(kfs[before[0]], ev.tl, c.cols)}" if before else "the start"
+    dst = f"{_kf_label(kfs[after[0]], ev.tl, c.cols)}" if after else "the end"
+    # The move's end (or start) pose has these two limbs in each other: this contact
+    # on the way is part of that pose's collision, not of the path.
+    limbs = ev.limb_pair(c.pair)
+    end = next(((k, ev.keypose_collisions(k)[limbs]) for k in after + before
+                if limbs in ev.keypose_collisions(k)), None)
+    if end is not None:
+        k, (p2, d2) = end
+        return Reason("body", f"{_kf_label(kfs[k], ev.tl, c.cols)} puts {p2[0]} into {p2[1]} on {ev.sm.robot.name} "
+                      f"(the pose itself collides: {d2 * 1000:.0f} mm); {c.a} and {c.b} touch on the way "
+                      f"({depth * 1000:.0f} mm at {c0:.2f}-{c1:.2f} s)", d.code, kfs[k].time, links=c.pair)
+    return Reason("path", f"the move from {src} to {dst} sweeps {c.a} through {c.b} "
+                  f"({depth * 1000:.0f} mm at {c0:.2f}-{c1:.2f} s); both key poses are free of it",
+                  d.code, c0, links=c.pair)
+
+
+def _sim_collides(ev: _Evidence, d: Diagnostic, c: _Contact, s0: int, s1: int) -> Reason:
+    """Only the simulated motion has the contact: a sag (effort) or the controller."""
+    ta, tb = float(c.T[s0]), float(c.T[s1])
+    idx = [ev.sm.joints.index(j) for j in c.above if j in ev.sm.joints]
+    what = f"the commanded motion keeps {c.a} and {c.b} apart, the simulated one brings them together"
+    r = ev.dynamic_cause(idx, ta - _SAT_BEFORE, tb, what)
+    if r is None:
+        r = Reason("tracking", f"{what} ({c.ds[s0:s1 + 1].max() * 1000:.0f} mm; commanded at most "
+                   f"{c.dc[s0:s1 + 1].max() * 1000:.0f} mm): the controller lagged", "")
+    return replace(r, code=d.code, time=ta, links=c.pair)
 
 
 def _joint_error(ev: _Evidence, d: Diagnostic) -> Reason:
