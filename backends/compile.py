@@ -36,6 +36,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from laban.backends.contact import DEPTH_TOL, contact_model_for, excess
 from laban.backends.dynamics import TorqueAwareAccel, TorqueLimit, dynamics_for
 from laban.backends.kinematics import Kinematics, kinematics_for
 from laban.backends.motion import PEAK_ACC, PEAK_VEL, Move, positions, sample
@@ -67,7 +68,7 @@ ACCEL_GRID_STEPS = 4000  # score-time samples of the body for the torque-aware l
 ACCEL_GRID_MIN_S = 0.01  # [s] ... at most this fine
 REPORTED_CONTACT_PAIRS = 3  # link pairs named in a ROB-W005 message
 MM_PER_M = 1000.0
-W007_DEPTH_MM = 4.0  # the contact depth reported by ROB-W007 adds back the compiler's tolerance (contact.DEPTH_TOL)
+W007_DEPTH_MM = DEPTH_TOL * 1000  # the contact depth reported by ROB-W007 adds back the compiler's tolerance
 # Which arriving symbol a diagnostic points at, first match: the key-pose check names the
 # distal segments first, the moves their group's own columns first.
 _CONTACT_CAUSE = ("right_forearm", "left_forearm", "right_arm", "left_arm", "head", "torso")
@@ -277,30 +278,27 @@ def solve_stage(b: Backend, tg: Targeted) -> tuple[Solved, list[Diagnostic]]:
 
 
 def _touching(b: Backend, q_start: np.ndarray) -> Callable[[np.ndarray], list] | None:
-    """The key-pose contact query: the contact model (the verifier's shapes, the start's
-    and the rest pose's contact tolerated) when the robot has one, else the URDF's
-    primitive shapes (pinocchio); None when neither has shapes."""
-    from laban.backends.contact import DEPTH_TOL, excess
+    """The key-pose contact query of the one contact model (contact.py: the verifier's
+    shapes, the start's and the rest pose's contact tolerated, DEPTH_TOL); asked through
+    the path checker when the robot has one (it remembers answers). None when the model
+    has no shapes."""
     from laban.backends.paths import path_checker_for
 
-    pc = path_checker_for(b.robot, b.kin)
-    if pc is not None:
-        base = pc.base(q_start)
+    query: Any = path_checker_for(b.robot, b.kin)
+    if query is None:
+        query = contact_model_for(b.robot, b.kin.joint_names)
+        if not query.active:
+            return None
+    base = query.base(q_start)
 
-        def touching(q: np.ndarray) -> list:
-            out = []
-            for pair, dc in pc.contacts(q):
-                if excess(dc, pair, base, DEPTH_TOL) > 0 and pair not in out:
-                    out.append(pair)
-            return out
+    def touching(q: np.ndarray) -> list:
+        out = []
+        for pair, dc in query.contacts(q):
+            if excess(dc, pair, base, DEPTH_TOL) > 0 and pair not in out:
+                out.append(pair)
+        return out
 
-        return touching
-    from laban.backends.collision import self_collision_for
-
-    sc = self_collision_for(b.robot, b.kin.joint_names)
-    if not sc.active:
-        return None
-    return lambda q: sc.pairs(q) if sc.collides(q) else []
+    return touching
 
 
 def check_key_poses_stage(b: Backend, s: Solved) -> tuple[Solved, list[Diagnostic]]:
@@ -414,14 +412,15 @@ def _staging_diagnostics(robot: Robot, report: list[StagingReport]) -> list[Diag
                 f"{m.group} movement passes a pose whose gravity takes {left[2] * 100:.0f} % of {left[1]}'s effort "
                 f"on {robot.name}" + (f" even staged ({name})" if name else "") + "; no staging keeps it holdable",
                 span, extra={"joint": left[1], "effort_share": round(left[2], 3)}))
-        elif r.excess > 0:
+        depth = r.contact_left if left and left[0] == "effort" else r.excess  # an overload may hide a sweep
+        if r.excess > 0 and depth > 0:
             diags.append(Diagnostic(
                 "ROB-W007", Severity.WARNING,
                 f"{m.group} movement sweeps through the body on {robot.name} "
-                f"(about {r.excess * MM_PER_M + W007_DEPTH_MM:.0f} mm deep)"
+                f"(about {depth * MM_PER_M + W007_DEPTH_MM:.0f} mm deep)"
                 + (f" even staged ({name})" if name else "")
                 + ("; no collision-free staging found" if m.group.endswith("arm") else "; no arm can move aside freely"),
-                span, extra={"depth_m": round(r.excess, 4)}))
+                span, extra={"depth_m": round(depth, 4)}))
     return diags
 
 

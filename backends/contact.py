@@ -27,9 +27,19 @@ import numpy as np
 from laban.backends.robots import Robot
 
 __all__ = ["ContactModel", "contact_model_for", "penetrations", "excess", "raise_baseline", "body_joints", "DEPTH_TOL",
-           "Pair", "Contact"]
+           "CONTACT_TOL", "TRACKING_MARGIN", "Pair", "Contact"]
 
-DEPTH_TOL = 0.004  # [m] penetration the compiler tolerates (verify tolerates 0.01: margin for tracking)
+# The tolerances, owned here and nowhere else. A contact is a penetration deeper than its
+# pair's baseline plus CONTACT_TOL on the motion the verifier simulates (VER-E105; the
+# shapes approximate the links to about a centimetre). The compiler judges its commanded
+# motion (the seed table's solutions, each key pose, the sampled moves between them) by
+# the same shapes and the same baseline with DEPTH_TOL: CONTACT_TOL less TRACKING_MARGIN,
+# what the simulated arm may stray from the commanded one (measured: under 1 deg RMS on
+# every bundled robot, a few mm at the hand), so a motion the compiler passes is not a
+# contact for the verifier.
+CONTACT_TOL = 0.01  # [m] penetration beyond the baseline that the verifier reports (VER-E105)
+DEPTH_TOL = 0.004  # [m] penetration the compiler tolerates
+TRACKING_MARGIN = CONTACT_TOL - DEPTH_TOL  # [m] simulated vs commanded links (6 mm)
 
 Pair = tuple[str, str]  # two body names, sorted
 Contact = tuple[Pair, float]  # (body pair, penetration depth [m])

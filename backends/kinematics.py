@@ -274,9 +274,9 @@ class Kinematics:
             self.wrapper.update_kinematics()
             q = self.get_q()
             state_q = q
-            if not np.all(np.isfinite(q)):
+            if not np.isfinite(q).all():  # (methods, not np.all/np.max: their dispatch was a tenth of a seed table)
                 break
-            step = float(np.max(np.abs(q - q_prev))) if len(q) else 0.0
+            step = float(np.abs(q - q_prev).max()) if len(q) else 0.0
             q_prev = q
             if dynamic or step < tol or it == iterations - 1:
                 # rigid carriers: a proper Gauss-Newton step, check the last iterate only

@@ -71,6 +71,8 @@ MIN_MOVE_RAD = 0.25  # [rad] moves whose largest joint change is smaller are not
 SAMPLE_DT = 0.04  # [s] between checked configurations of a move, at most
 SAMPLE_RAD = 0.1  # [rad] of the move's largest joint change between them, at most
 MAX_SAMPLES = 40  # per move
+DENSE_DT = 0.02  # [s] between the configurations of the last sweeps: the trajectory's samples (50 Hz)
+DENSE_MAX_SAMPLES = 400  # per move, in the last sweeps
 FREE_VARIANTS = 3  # free variants retimed before taking the one that lengthens the gesture least
 # Staged variants: per stage (part, f0, f1, via) with part "S" (shoulder joints) or "E"
 # (forearm joints), f0/f1 fractions of the move's time span, via: where the part goes
@@ -204,7 +206,7 @@ class PathChecker:
         return self.add_baseline(dict(self.rest_depth), q_start)
 
     def excess(self, Q: np.ndarray, base: dict, group: str | None = None, stop: float = np.inf,
-               first: int | None = None) -> Excess:
+               first: int | None = None, effort: bool = True) -> Excess:
         """Largest penetration beyond ``base`` + DEPTH_TOL over the configurations ``Q``,
         counting only contacts that involve a body moved by ``group`` (None: any), where
         it is and what it was (:class:`Excess`). Stops early once it reaches ``stop``; row
@@ -226,7 +228,7 @@ class PathChecker:
                     if e <= worst.depth or not moves_with(pair, group):
                         continue
                     worst = Excess(e, k, ("contact", pair))
-            if torque:
+            if torque and effort:
                 worst = self._worst_effort(q, k, base, group, worst)
             if worst.depth >= stop:
                 break
@@ -414,6 +416,16 @@ class Staging:
     end: float
     vmax: np.ndarray
     amax: Any
+    dense: bool = False  # the last sweeps: moves sampled every DENSE_DT (what the verifier sees)
+
+    def samples(self, m: Move, span: float | None = None) -> int:
+        """Configurations checked on ``m`` (or on the ``span`` [s] standing for it):
+        :func:`n_samples`, or every DENSE_DT when dense."""
+        n = n_samples(m)
+        if self.dense:
+            span = m.w1 - m.w0 if span is None else span
+            n = max(n, min(DENSE_MAX_SAMPLES, math.ceil(span / DENSE_DT)))
+        return n
 
     def replan(self, moves: list[Move]) -> tuple[Callable[[float], float], float]:
         """Retime ``moves`` (their ``w0``/``w1`` change): (warp, new end)."""
@@ -461,6 +473,7 @@ class StagingReport:
     after: float
     why: tuple | None = None
     left: tuple | None = None
+    contact_left: float = 0.0  # [m] contact excess left when what is left is an effort (both are reported)
 
 
 def _aside_moves(st: Staging, m: Move, moves: list[Move], g: str) -> list[Move]:
@@ -523,18 +536,18 @@ def _arms_via(st: Staging, m: Move, tl: Timeline, mbase: dict, n: int, holding: 
 
 
 def _move_excess(st: Staging, m: Move, moves: list[Move], base: dict,
-                 subs: list[Move] | None = None) -> tuple[Excess, dict]:
+                 subs: list[Move] | None = None, effort: bool = True) -> tuple[Excess, dict]:
     """Excess penetration [m] on the current timeline over ``m``'s warped span (or the
     span of the stages ``subs`` standing for it), counting contacts of ``m``'s group (any,
     for a torso move), beyond what the span's two end poses already have (a key pose that
     collides, ROB-W005, is the key pose's); and that baseline."""
     w0, w1 = _window(subs) if subs else (m.w0, m.w1)
-    n = n_samples(m)
+    n = st.samples(m, w1 - w0)
     Q = positions(moves, st.q_start, np.concatenate([[w0], sample_times(w0, w1, n), [w1]]))
     mbase = dict(base)
     for q in (Q[0], Q[-1]):
         st.pc.add_baseline(mbase, q)
-    return st.pc.excess(Q[1:-1], mbase, m.group if m.group in st.pc.split else None), mbase
+    return st.pc.excess(Q[1:-1], mbase, m.group if m.group in st.pc.split else None, effort=effort), mbase
 
 
 class _Overlay:
@@ -653,7 +666,7 @@ class _MoveStager:
 
     def __init__(self, st: Staging, m: Move, tl: Timeline, mbase: dict):
         self.st, self.m, self.tl, self.mbase = st, m, tl, mbase
-        self.n = n_samples(m)
+        self.n = st.samples(m)
         self.others = [x for x in tl.moves if x is not m]
 
     def retimed(self, name: str, sub: list[Move]) -> _Trial:
@@ -735,7 +748,7 @@ def _stage_move(st: Staging, m: Move, tl: Timeline, mbase: dict, e0: float,
     if m.group in st.pc.split:
         return _MoveStager(st, m, tl, mbase).stage(e0, k0)
     before = m.w1 - m.w0
-    staged = _arms_aside(st, m, tl, mbase, n_samples(m))
+    staged = _arms_aside(st, m, tl, mbase, st.samples(m))
     if staged is not None:
         return staged.timeline, StagingReport(m, staged.strategy, staged.excess, before, m.w1 - m.w0), staged.added
     return tl, StagingReport(m, None, e0, before, before), None
@@ -814,9 +827,14 @@ class _Settler:
             if entry is None:
                 continue
             left = None
-            if entry.excess > 0:
+            if entry.excess > 0:  # measured again, densely: the depth ROB-W007 reports is the verifier's
                 put = self.added.get(id(m)) if m.group in self.st.pc.split else None
-                left = _move_excess(self.st, m, self.tl.moves, self.base, put)[0].kind
+                ex = _move_excess(self.st, m, self.tl.moves, self.base, put)[0]
+                left = ex.kind
+                entry = replace(entry, excess=max(entry.excess, ex.depth))
+                if left and left[0] == "effort":
+                    entry = replace(entry, contact_left=max(
+                        0.0, _move_excess(self.st, m, self.tl.moves, self.base, put, effort=False)[0].depth))
             out.append(replace(entry, why=self.first_kind.get(id(m)), left=left))
         return out
 
@@ -850,6 +868,13 @@ def _avoid_collisions(st: Staging, moves: list[Move]) -> tuple[list[Move], Calla
     settler = _Settler(st, Timeline(moves, warp, new_end))
     originals = sorted(moves, key=lambda x: x.t0)
     checked = _checked(pc, originals)
+    for _ in range(1 + SETTLE_ROUNDS):
+        if not settler.sweep(checked):
+            break
+    # The coarse samples can step over a short sweep through the body that the verifier,
+    # checking every 10 ms, finds: every move is checked again on the trajectory's own
+    # samples, and one that collides there is staged again, densely.
+    settler.st = replace(st, dense=True)
     for _ in range(1 + SETTLE_ROUNDS):
         if not settler.sweep(checked):
             break

@@ -30,7 +30,7 @@ from laban.lang.directions import WELL_DEFINED_DIRECTIONS, Direction
 __all__ = ["SeedTable", "ArmTable", "HeadTable", "seed_table", "build_seed_table", "ik_starts", "angle_deg", "DIRECTIONS",
            "FORMAT_VERSION"]
 
-FORMAT_VERSION = 4
+FORMAT_VERSION = 5  # 5: collisions judged by the one contact model (contact.py), not pinocchio's
 DIRECTIONS: tuple[Direction, ...] = WELL_DEFINED_DIRECTIONS
 DIR_INDEX: dict[Direction, int] = {d: i for i, d in enumerate(DIRECTIONS)}
 VECTORS = np.array([d.vector() for d in DIRECTIONS], dtype=float)
@@ -167,12 +167,9 @@ def _finite(x: float) -> float:
 
 
 def _build_arm(kin, side: str) -> ArmTable:
-    from laban.backends.kinematics import UNREACHABLE_FOREARM_WEIGHT
-
     upper_col, fore_col = f"{side}_arm", f"{side}_forearm"
     joints = list(kin.robot.groups[upper_col])
     idx = [kin.index[j] for j in joints]
-    has_fore = fore_col in kin.segments
     n = len(DIRECTIONS)
     upper_floor = np.zeros(n)
     upper: list[list[list[float]]] = []
@@ -191,45 +188,79 @@ def _build_arm(kin, side: str) -> ArmTable:
         upper.append(_distinct(cands, best, idx))
         upper_sols.append([q for e, q in sorted(cands, key=lambda c: c[0]) if e <= best + _TIE_DEG][:4])
     table = ArmTable(joints, upper_floor, upper)
-    if not has_fore:
-        return table
+    if fore_col in kin.segments:
+        _build_pairs(kin, side, table, upper_sols)
+    return table
+
+
+def _collides_for(kin, group: str):
+    """``q -> bool``: ``q`` has a contact beyond the rest pose's (and the shared tolerance,
+    contact.DEPTH_TOL) on a body ``group`` moves, in the one contact model the compiler's
+    key-pose and path checks and the verifier use (backends/contact.py)."""
+    from laban.backends.contact import contact_model_for
+
+    cm = contact_model_for(kin.robot, kin.joint_names)
+    if not cm.active:
+        return lambda q: False
+    base = dict(cm.rest_depth)
+    return lambda q: bool(cm.beyond(q, base, group=group))
+
+
+def _pair_bases(kin, joints: list[str], sols: list[np.ndarray], elbow_starts: list[np.ndarray]) -> list[np.ndarray]:
+    """Starts for a (u, f) pair: the upper arm's best solutions, each with the elbow
+    joints varied (the shoulder solution kept)."""
+    bases = []
+    for qb in sols[:3]:
+        bases.append(qb)
+        for es in elbow_starts[1:]:
+            q = qb.copy()
+            for j in joints[2:]:
+                q[kin.index[j]] = es[kin.index[j]]
+            bases.append(q)
+    return bases
+
+
+def _solve_pair(kin, tgt: dict, bases: list[np.ndarray], upper_col: str, fore_col: str) -> list[tuple]:
+    """(upper error, forearm error, q) from each base."""
+    from laban.backends.kinematics import UNREACHABLE_FOREARM_WEIGHT
+
+    cands = []
+    for s in bases:
+        q = kin.solve(s, tgt, iterations=30, tol=1e-6)
+        kin.set_q(q)
+        e = kin.errors_deg(tgt)
+        cands.append((e[upper_col], e[fore_col], q))
+    if min(c[1] for c in cands) > kin.robot.reach_threshold_deg:
+        # Out of reach: the compiler then weights the forearm down (see
+        # UNREACHABLE_FOREARM_WEIGHT); store solutions made the same way.
+        low = {fore_col: UNREACHABLE_FOREARM_WEIGHT}
+        again = []
+        for _, _, q0 in cands:
+            q = kin.solve(q0, tgt, iterations=40, tol=1e-6, weights=low)
+            kin.set_q(q)
+            e = kin.errors_deg(tgt)
+            again.append((e[upper_col], e[fore_col], q))
+        cands = again
+    return cands
+
+
+def _build_pairs(kin, side: str, table: ArmTable, upper_sols: list[list[np.ndarray]]) -> None:
+    """Fill ``table``'s (upper arm, forearm) pairs: errors, candidates, colliding pairs."""
+    upper_col, fore_col = f"{side}_arm", f"{side}_forearm"
+    joints, idx = table.joints, [kin.index[j] for j in table.joints]
+    n = len(DIRECTIONS)
     pair_err = np.zeros((n, n, 2))
     elbow_starts = ik_starts(kin, joints, 3)
-    from laban.backends.collision import self_collision_for
-
-    sc = self_collision_for(kin.robot, kin.joint_names)
+    collides = _collides_for(kin, upper_col)
     for u in range(n):
-        bases = []
-        for qb in upper_sols[u][:3]:
-            bases.append(qb)
-            for es in elbow_starts[1:]:
-                q = qb.copy()
-                for j in joints[2:]:  # vary the elbow, keep the shoulder solution
-                    q[kin.index[j]] = es[kin.index[j]]
-                bases.append(q)
+        bases = _pair_bases(kin, joints, upper_sols[u], elbow_starts)
         for f in range(n):
             tgt = {upper_col: VECTORS[u], fore_col: VECTORS[f]}
-            cands = []
-            for s in bases:
-                q = kin.solve(s, tgt, iterations=30, tol=1e-6)
-                kin.set_q(q)
-                e = kin.errors_deg(tgt)
-                cands.append((e[upper_col], e[fore_col], q))
-            if min(c[1] for c in cands) > kin.robot.reach_threshold_deg:
-                # Out of reach: the compiler then weights the forearm down (see
-                # UNREACHABLE_FOREARM_WEIGHT); store solutions made the same way.
-                low = {fore_col: UNREACHABLE_FOREARM_WEIGHT}
-                again = []
-                for _, _, q0 in cands:
-                    q = kin.solve(q0, tgt, iterations=40, tol=1e-6, weights=low)
-                    kin.set_q(q)
-                    e = kin.errors_deg(tgt)
-                    again.append((e[upper_col], e[fore_col], q))
-                cands = again
-            ok = [c for c in cands if c[0] <= upper_floor[u] + _TIE_DEG] or cands
-            # Prefer solutions free of self-collision (models with collision shapes): a
-            # colliding one competes as if it were _COLLISION_PENALTY degrees worse.
-            hits = [sc.collides(c[2]) for c in ok]
+            cands = _solve_pair(kin, tgt, bases, upper_col, fore_col)
+            ok = [c for c in cands if c[0] <= table.upper_floor[u] + _TIE_DEG] or cands
+            # Prefer solutions free of self-collision: a colliding one competes as if it
+            # were _COLLISION_PENALTY degrees worse.
+            hits = [collides(c[2]) for c in ok]
             pen = [(_finite(c[1]) + (_COLLISION_PENALTY if hit else 0.0), c) for c, hit in zip(ok, hits)]
             best_f = min(p for p, _ in pen)
             win = min((c for p, c in pen if p <= best_f + 1e-9), key=lambda c: c[0])
@@ -238,7 +269,6 @@ def _build_arm(kin, side: str) -> ArmTable:
                 table.colliding.append((u, f))
             table.pair_q[(u, f)] = _distinct([(p, c[2]) for p, c in pen], best_f, idx, keep=4, min_dist=0.3)
     table.pair_err = pair_err
-    return table
 
 
 def _build_head(kin) -> HeadTable | None:

@@ -316,13 +316,13 @@ def test_self_collision_warned_where_the_description_forbids_a_tilt(tmp_path):
 
 @pytest.mark.parametrize("robot", ["pepper", "nao", "gesturebot"])
 def test_rest_and_open_arms_do_not_collide(robot):
-    from laban.backends.collision import self_collision_for
+    from laban.backends.contact import contact_model_for
     from laban.backends.kinematics import kinematics_for
 
     r = get_robot(robot)
     k = kinematics_for(r)
-    sc = self_collision_for(r, k.joint_names)
-    assert sc.active and not sc.collides(k.rest)
+    cm = contact_model_for(r, k.joint_names)
+    assert cm.active and not cm.beyond(k.rest, {})  # nothing deeper than the tolerance at rest, even with no baseline
     t = compile_gesture(score(right_arm=[sym(0, 800, "right middle")], left_arm=[sym(0, 800, "left middle")]), robot)
     assert "ROB-W005" not in codes(t)
 

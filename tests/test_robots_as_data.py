@@ -94,9 +94,21 @@ def test_init_writes_a_valid_description_and_never_overwrites(tmp_path):
     assert "head_yaw_only" in r.rewrite  # Baxter's head only pans
     assert r.collision_geometry in ("hull", "capsule", "urdf")
     assert all(why for _a, _b, why in r.ignore_contacts)
+    # Baxter's URDF efforts cannot hold its arms straight out (its springs are not modelled):
+    # said as a check, with a commented effort line; nothing is set.
+    assert any("right_s1" in c and "counterbalance" in c for c in rep.check)
+    assert "# effort = { right_s1 = " in rep.path.read_text() and not r.effort
     with pytest.raises(LabanError) as e:
         init_robot(erd("baxter_description/urdf/baxter.urdf"), tmp_path / "baxter")
     assert "not overwritten" in str(e.value)
+
+
+def test_init_rest_rounds_inside_the_limits():
+    from laban.backends.robots.init import _round_inside
+
+    assert _round_inside(0.820305, 0.820305, 5.4629) == 0.8204  # round() would give 0.8203, below the limit
+    assert _round_inside(5.46288, 0.8203, 5.462881) == 5.4628
+    assert _round_inside(-0.12345678, -3.0, 3.0) == -0.1235
 
 
 def test_cli_inspect_and_init_errors(tmp_path, capsys):

@@ -166,7 +166,8 @@ class Robot:
         return ir.group_of_column(column)
 
     def fingerprint(self) -> str:
-        """Hash of everything the IK seed table depends on (model + segments + groups)."""
+        """Hash of everything the IK seed table depends on (model + segments + groups +
+        the collision model its solutions are judged by)."""
         if self._fp:
             return self._fp[0]
         h = hashlib.sha256()
@@ -176,6 +177,8 @@ class Robot:
             h.update(b"continuous-as-revolute")
         h.update(repr((self.torso_frame, self.laban_axes, sorted(self.segments.items()),
                        sorted(self.groups.items()), sorted(self.rest.items()))).encode())
+        h.update(repr(("collision", self.strip_meshes, self.collision_geometry, self.collision_fallback,
+                       sorted(self.ignore_contacts), sorted(self.drop_shapes))).encode())
         self._fp.append(h.hexdigest()[:16])
         return self._fp[0]
 

@@ -75,7 +75,7 @@ def _key(k: str) -> str:
 
 
 def draft_toml(an: Anatomy, name: str, urdf_ref: str, *, strip: bool | None, rest: dict[str, float],
-               ignore: list[tuple[str, str, str]], geometry: str) -> str:
+               ignore: list[tuple[str, str, str]], geometry: str, effort: list[str] = ()) -> str:
     """The text of a robot.toml for the anatomy ``an`` (comments say what was guessed)."""
     t: UrdfTree = an.tree
     L = [f"# Drafted by `laban robots init` from {t.path.name}: check the lines marked CHECK.",
@@ -92,7 +92,7 @@ def draft_toml(an: Anatomy, name: str, urdf_ref: str, *, strip: bool | None, res
     if not np.allclose(an.root_up, (0, 0, 1)):
         L.append(f"root_up = {_fmt(list(an.root_up))}  # the root frame is not z-up: gravity acts along minus this")
     L += _segments_groups(an)
-    L += _joints(an, rest)
+    L += _joints(an, rest, effort)
     L += ["", "[collision]", f"geometry = {_fmt(geometry)}",
           'fallback = "capsule"  # links whose only shape is a mesh the geometry cannot use']
     if ignore:
@@ -146,8 +146,8 @@ def _segments_groups(an: Anatomy) -> list[str]:
     return L
 
 
-def _joints(an: Anatomy, rest: dict[str, float]) -> list[str]:
-    """The [joints] and [joints.rest] lines."""
+def _joints(an: Anatomy, rest: dict[str, float], effort: list[str] = ()) -> list[str]:
+    """The [joints] and [joints.rest] lines (``effort``: comment lines on efforts to check)."""
     output = ([an.torso_yaw] if an.torso_yaw else []) + (an.head.joints if an.head else [])
     for side in ("left", "right"):
         if side in an.arms:
@@ -155,7 +155,8 @@ def _joints(an: Anatomy, rest: dict[str, float]) -> list[str]:
     L = ["", "[joints]", f"output = {_fmt(output)}",
          "velocity_scale = 0.9",
          "velocity_max = 3.0  # [rad/s] gestures need no more (some URDFs carry placeholder limits)",
-         "acceleration = 15.0", "", "[joints.rest]  # CHECK: measured by robots init (see its report)"]
+         "acceleration = 15.0"] + [f"# {e}" for e in effort] + [
+         "", "[joints.rest]  # CHECK: measured by robots init (see its report)"]
     for j, v in rest.items():
         if abs(v) > 1e-9:
             L.append(f"{_key(j)} = {_fmt(float(v))}")
@@ -221,7 +222,9 @@ def init_robot(urdf: str | Path, out_dir: str | Path | None = None, *, name: str
         toml.write_text(draft_toml(an, name, ref, strip=strip, rest=rest, ignore=[], geometry=geometry))
         robot = load_robot(toml)
         ignore, touching = _structural_pairs(robot)
-        toml.write_text(draft_toml(an, name, ref, strip=strip, rest=rest, ignore=ignore, geometry=geometry))
+        effort, effort_checks = _effort_shortfalls(robot)
+        toml.write_text(draft_toml(an, name, ref, strip=strip, rest=rest, ignore=ignore, geometry=geometry,
+                                   effort=effort))
         load_robot(toml)
     except Exception:
         toml.unlink(missing_ok=True)
@@ -229,6 +232,7 @@ def init_robot(urdf: str | Path, out_dir: str | Path | None = None, *, name: str
     report.guessed = _summary(an, geometry, ignore) + report.guessed
     report.check = list(an.checks) + [f"{a} and {b} touch at rest ({d * 1000:.0f} mm) but not in most postures: "
                                       "left to the verifier's rest baseline" for a, b, d in touching]
+    report.check += effort_checks
     report.check += ["the Laban axes: `forward` is the root's x axis; if the robot faces elsewhere, fix [frames]",
                      "the head's `facing` assumes the face looks forward at q = 0"] if an.head else \
         ["the Laban axes: `forward` is the root's x axis; if the robot faces elsewhere, fix [frames]"]
@@ -323,8 +327,19 @@ def _rest_posture(robot, an: Anatomy, rest: dict[str, float]) -> tuple[dict[str,
     for j in robot.driven_joints:
         v = float(q[kin.index[j]])
         if abs(v) > 1e-4:
-            out[j] = round(v, 4)
+            out[j] = _round_inside(v, robot.limits[j].lower, robot.limits[j].upper)
     return out, notes
+
+
+def _round_inside(v: float, lo: float, hi: float) -> float:
+    """``v`` to the 4 decimals robot.toml carries, still inside [lo, hi] (a joint resting at
+    its limit, 0.820305 rad, must not round to 0.8203 below it)."""
+    r = round(v, 4)
+    if r < lo:
+        r = math.ceil(lo * 1e4) / 1e4
+    if r > hi:
+        r = math.floor(hi * 1e4) / 1e4
+    return r
 
 
 def _rest_candidates(side: str) -> list[tuple[str, tuple, tuple]]:
@@ -372,6 +387,51 @@ def _arm_rest(robot, kin, con: "_Contacts", dyn, q: np.ndarray, base: dict, side
         return (f"{best[1]} ({(REST_CLEARANCE - best[0]) * 1000:.0f} mm from the body: the most clearance "
                 "found; CHECK)", best[2])
     return None
+
+
+def _effort_shortfalls(robot) -> tuple[list[str], list[str]]:
+    """Arm joints whose URDF effort cannot hold the arm straight out forward against
+    gravity (the pose of the library's pointing gestures): (commented robot.toml lines
+    with the torque it needs, report lines to check). A real robot that holds that pose
+    has help the URDF does not model (a spring counterbalance, a gearbox's holding
+    torque): a person who knows sets ``[joints] effort``; nothing is guessed here."""
+    from laban.backends.dynamics import dynamics_for
+    from laban.backends.kinematics import kinematics_for
+
+    kin = kinematics_for(robot)
+    dyn = dynamics_for(robot, kin.joint_names)
+    lines: list[str] = []
+    checks: list[str] = []
+    needs: dict[str, float] = {}
+    for side in ("right", "left"):
+        if f"{side}_arm" not in robot.segments:
+            continue
+        tgt = {f"{side}_arm": np.array([1.0, 0.0, 0.0])}
+        if f"{side}_forearm" in robot.segments:
+            tgt[f"{side}_forearm"] = np.array([1.0, 0.0, 0.0])
+        q = kin.solve(kin.rest.copy(), tgt, iterations=80, tol=1e-7)
+        kin.set_q(q)
+        if kin.errors_deg(tgt)[f"{side}_arm"] > 20.0:
+            continue
+        share = dyn.effort_shares(q)
+        g = dyn.gravity(q)
+        group = set(robot.groups[f"{side}_arm"])
+        for k, i in enumerate(dyn.usable_idx):
+            j = kin.joint_names[i]
+            if j in group and share[k] > 1.0:
+                need, have = abs(float(g[i])), float(dyn.effort[i])
+                needs[j] = round(need * 1.25, 1)
+                checks.append(f"{j}: holding the {side} arm straight forward needs {need:.3g} N m against gravity, "
+                              f"the URDF's effort limit is {have:.3g} N m: if the robot holds it (a spring "
+                              "counterbalance the URDF does not model), set [joints] effort (a commented line "
+                              "is in robot.toml); else verify fails those gestures for effort")
+    kin.set_q(kin.rest)
+    if needs:
+        lines = ["CHECK: the URDF's efforts cannot hold the arm straight forward (see the init report); if the robot "
+                 "can (a counterbalance), say what it holds:",
+                 "effort = { " + ", ".join(f"{_key(j)} = {v}" for j, v in needs.items()) + " }  # [N m], 1.25 x the "
+                 "gravity torque of that pose"]
+    return lines, checks
 
 
 def _structural_pairs(robot) -> tuple[list[tuple[str, str, str]], list[tuple[str, str, float]]]:

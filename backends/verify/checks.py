@@ -26,7 +26,7 @@ from typing import Any, Iterable
 
 import numpy as np
 
-from laban.backends.contact import body_joints, excess, penetrations, raise_baseline
+from laban.backends.contact import CONTACT_TOL, body_joints, excess, penetrations, raise_baseline
 from laban.backends.geometry import rot_z
 from laban.backends.rewrite import split_turn
 from laban.backends.robots import Robot
@@ -54,7 +54,7 @@ class Tolerances:
     position_deg: float = 0.5
     velocity_frac: float = 0.10
     saturation_error_deg: float = 2.0
-    collision_depth: float = 0.01
+    collision_depth: float = CONTACT_TOL
     collision_dt: float = 0.01
     turn_deg: float = 22.5
 

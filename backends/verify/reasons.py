@@ -393,8 +393,14 @@ def _path_collides(ev: _Evidence, d: Diagnostic, c: _Contact, run: tuple[float, 
         return Reason("body", f"{_kf_label(kfs[k], ev.tl, c.cols)} puts {p2[0]} into {p2[1]} on {ev.sm.robot.name} "
                       f"(the pose itself collides: {d2 * 1000:.0f} mm); {c.a} and {c.b} touch on the way "
                       f"({depth * 1000:.0f} mm at {c0:.2f}-{c1:.2f} s)", d.code, kfs[k].time, links=c.pair)
+    lines = {s.get("line") for k in before + after for s in kfs[k].symbols} - {None}
+    said = next((w for w in ev.traj.diagnostics if w.code == "ROB-W007" and w.span is not None
+                 and w.span.line in lines and "sweeps" in w.message), None)
+    known = (f"; the compiler said so at line {said.span.line} (ROB-W007: it found no staging of the move that is "
+             "free of it)" if said is not None else
+             "; the compiler's path check did not report it (its sampling or its staging missed it)")
     return Reason("path", f"the move from {src} to {dst} sweeps {c.a} through {c.b} "
-                  f"({depth * 1000:.0f} mm at {c0:.2f}-{c1:.2f} s); both key poses are free of it",
+                  f"({depth * 1000:.0f} mm at {c0:.2f}-{c1:.2f} s); both key poses are free of it{known}",
                   d.code, c0, links=c.pair)
 
 
