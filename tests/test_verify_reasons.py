@@ -157,6 +157,13 @@ def test_commanded_limits_and_illegible_key_poses_are_laban_reasons():
     rep = verify_trajectory(up, PEPPER, file="t.lab")
     r = next(r for r in rep.reasons if r.code == "VER-E106")
     assert r.category == "reach" and r.robot_property
+    # ... or that it tilted the key pose off its direction to keep the body free (ROB-W008)
+    up.diagnostics = [Diagnostic("ROB-W008", Severity.WARNING, "left_arm 40.0 deg off its direction in the key pose "
+                                 "to avoid a self-collision on pepper", Span("t.lab", 7, 5, 7, 6),
+                                 extra={"column": "left_arm", "extra_deg": 40.0})]
+    rep = verify_trajectory(up, PEPPER, file="t.lab")
+    r = next(r for r in rep.reasons if r.code == "VER-E106")
+    assert r.category == "body" and r.robot_property and "ROB-W008" in r.message
 
 
 def test_json_reasons_and_the_summary_footer_counts():

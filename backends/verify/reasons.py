@@ -472,6 +472,12 @@ def _legibility(ev: _Evidence, d: Diagnostic, unreachable: set[tuple[str, int, i
         return Reason("reach", f"the compiler reported {col} here out of {ev.sm.robot.name}'s reach (ROB-W001)",
                       d.code, t)
     if (t, col) in ev.commanded_illegible():
+        tilted = _tilted(ev.traj, col, key)
+        if tilted is not None:  # the written direction collides or overloads on this robot: the compiler said so
+            cat = "body" if "self-collision" in tilted.message else "effort"
+            return Reason(cat, f"the compiler tilted {col} off its direction here (ROB-W008: {tilted.message}): "
+                          f"as written, the pose {'puts the arm into the body' if cat == 'body' else 'needs more than the URDF effort'} "
+                          f"on {ev.sm.robot.name}", d.code, t)
         return Reason("legibility", f"the compiler's own key pose at {t:.2f} s already shows {col} as another "
                       "direction (its IK solution, not the robot's reach)", d.code, t)
     joints = [j for j in ev.sm.joints if col in (ev.tl.columns_of_joint(j) or ())]
@@ -480,6 +486,16 @@ def _legibility(ev: _Evidence, d: Diagnostic, unreachable: set[tuple[str, int, i
     if r is not None:
         return replace(r, code=d.code, time=t)
     return Reason("tracking", f"{what}: the controller did not reach it", d.code, t)
+
+
+def _tilted(traj: Trajectory, col: str, key: tuple) -> Diagnostic | None:
+    """The compiler's ROB-W008 on symbol ``key`` (column, line, col) of column ``col``:
+    its key pose left the written direction to keep the body free or the arm holdable."""
+    for w in traj.diagnostics:
+        if w.code == "ROB-W008" and w.extra.get("column") == col and w.span is not None \
+                and (col, w.span.line, w.span.col) == key:
+            return w
+    return None
 
 
 def _unreachable_symbols(traj: Trajectory) -> set[tuple[str, int, int]]:
