@@ -308,10 +308,44 @@ def build_seed_table(robot: Robot) -> SeedTable:
     t0 = time.perf_counter()
     kin = kinematics_for(robot)
     _check_groups_move(kin)
-    arms = {f"{side}_arm": _build_arm(kin, side) for side in ("right", "left") if f"{side}_arm" in robot.segments}
+    sides = [side for side in ("right", "left") if f"{side}_arm" in robot.segments]
+    arms = _arms_in_parallel(robot, sides) if len(sides) > 1 and _jobs() > 1 else None
+    if arms is None:
+        arms = {f"{side}_arm": _build_arm(kin, side) for side in sides}
     head = _build_head(kin)
     kin.set_q(kin.rest)
     return SeedTable(robot.name, robot.fingerprint(), arms, head, time.perf_counter() - t0)
+
+
+def _jobs() -> int:
+    """Processes for the arms' tables: ``$LABAN_SEED_JOBS``, default the CPUs (at most 2:
+    one per arm)."""
+    try:
+        return max(1, int(os.environ.get("LABAN_SEED_JOBS", "") or min(2, os.cpu_count() or 1)))
+    except ValueError:
+        return 1
+
+
+def _arm_job(path: str, side: str) -> ArmTable:
+    from laban.backends.kinematics import kinematics_for
+    from laban.backends.robots import get_robot
+
+    return _build_arm(kinematics_for(get_robot(path)), side)
+
+
+def _arms_in_parallel(robot: Robot, sides: list[str]) -> dict[str, ArmTable] | None:
+    """Each arm's table in its own process (they are independent: the same tables as one
+    after the other, in half the wall time on two cores). None when processes cannot be
+    started here (the caller builds them in turn)."""
+    import concurrent.futures as cf
+    import multiprocessing as mp
+
+    try:
+        with cf.ProcessPoolExecutor(len(sides), mp_context=mp.get_context("spawn")) as ex:
+            futs = {side: ex.submit(_arm_job, str(robot.path), side) for side in sides}
+            return {f"{side}_arm": f.result() for side, f in futs.items()}
+    except (OSError, cf.process.BrokenProcessPool, RuntimeError):
+        return None
 
 
 def _check_groups_move(kin) -> None:

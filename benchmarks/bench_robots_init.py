@@ -40,6 +40,14 @@ def _resolve(m: str) -> Path:
     return example_robot_data_dir() / m
 
 
+def _cpu() -> float:
+    """CPU seconds of this process and of its finished children (the seed table's arm jobs)."""
+    import resource
+
+    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
 def run_one(urdf: Path, work: Path, verify: bool) -> dict:
     from laban.backends.compile import compile_score
     from laban.backends.robots import get_robot
@@ -50,14 +58,14 @@ def run_one(urdf: Path, work: Path, verify: bool) -> dict:
     from laban.stdlib_gestures import library
 
     out: dict = {"model": str(urdf)}
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), _cpu()
     rep = init_robot(urdf, work / urdf.stem, force=True)
-    out["init_s"] = time.perf_counter() - t0
+    out["init_s"], out["init_cpu_s"] = time.perf_counter() - t0, _cpu() - c0
     robot = get_robot(rep.path)
     out["robot"], out["dof"], out["arms"] = robot.name, robot.dof, sum(c in robot.segments for c in ("left_arm", "right_arm"))
-    t0 = time.perf_counter()
-    build_seed_table(robot)  # the table build alone (compile caches its own)
-    out["seeds_s"] = time.perf_counter() - t0
+    t0, c0 = time.perf_counter(), _cpu()
+    build_seed_table(robot)  # the table build alone (compile caches its own; the arms in parallel processes)
+    out["seeds_s"], out["seeds_cpu_s"] = time.perf_counter() - t0, _cpu() - c0
     ok = located = crashed = 0
     crashes = []
     for name in library().names():
@@ -90,7 +98,9 @@ def main(argv: list[str] | None = None) -> int:
         for m in args.models or MODELS:
             r = run_one(_resolve(m), Path(d), verify=not args.quick)
             print(f"{r['robot']}: {r['dof']} DOF, {r['arms']} arm(s); robots init {r['init_s']:.1f} s, seed table "
-                  f"{r['seeds_s']:.1f} s (init + table {r['init_s'] + r['seeds_s']:.1f} s); library: {r['compiled']} "
+                  f"{r['seeds_s']:.1f} s (init + table {r['init_s'] + r['seeds_s']:.1f} s wall, "
+                  f"{r['init_cpu_s'] + r['seeds_cpu_s']:.1f} s CPU; target < 30 s; load average "
+                  f"{os.getloadavg()[0]:.1f}); library: {r['compiled']} "
                   f"compiled, {r['located_errors']} located errors, {r['crashed']} crashed")
             for c in r["crashes"]:
                 print(f"    crash: {c}")
