@@ -16,6 +16,7 @@ Everything guessed is printed, with what a person should check.
 
 from __future__ import annotations
 
+import math
 import os
 import re
 from dataclasses import dataclass, field
