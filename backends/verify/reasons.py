@@ -407,6 +407,18 @@ def _path_collides(ev: _Evidence, d: Diagnostic, c: _Contact, run: tuple[float, 
 def _sim_collides(ev: _Evidence, d: Diagnostic, c: _Contact, s0: int, s1: int) -> Reason:
     """Only the simulated motion has the contact: a sag (effort) or the controller."""
     ta, tb = float(c.T[s0]), float(c.T[s1])
+    kfs = ev.traj.keyframes
+    before = [k for k, kf in enumerate(kfs) if kf.time <= ta + 1e-9][-1:]
+    after = [k for k, kf in enumerate(kfs) if kf.time >= tb - 1e-9][:1]
+    limbs = ev.limb_pair(c.pair)
+    end = next(((k, ev.keypose_collisions(k)[limbs]) for k in after + before
+                if limbs in ev.keypose_collisions(k)), None)
+    if end is not None:  # the pose next to it puts the same two limbs into each other
+        k, (p2, d2) = end
+        return Reason("body", f"{_kf_label(kfs[k], ev.tl, c.cols)} puts {p2[0]} into {p2[1]} on {ev.sm.robot.name} "
+                      f"(the pose itself collides: {d2 * 1000:.0f} mm); {c.a} and {c.b} touch beside it in the "
+                      f"simulation ({c.ds[s0:s1 + 1].max() * 1000:.0f} mm at {ta:.2f}-{tb:.2f} s)", d.code, kfs[k].time,
+                      links=c.pair)
     idx = [ev.sm.joints.index(j) for j in c.above if j in ev.sm.joints]
     what = f"the commanded motion keeps {c.a} and {c.b} apart, the simulated one brings them together"
     r = ev.dynamic_cause(idx, ta - _SAT_BEFORE, tb, what)
