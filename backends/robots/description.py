@@ -30,6 +30,7 @@ __all__ = [
     "Segment",
     "JointLimits",
     "load_robot",
+    "joint_limits",
     "REWRITE_RULES",
     "SEGMENT_COLUMNS",
     "ARM_COLUMNS",
@@ -387,6 +388,14 @@ def _read_urdf(path: Path) -> _UrdfInfo:
                               hint=f"`laban robots inspect {path}` locates the element")) from None
 
 
+def joint_limits(joint_type: str | None, limit) -> tuple[float, float, float, float]:
+    """(lower, upper, velocity, effort) of a URDF joint from its ``<limit>`` element (or
+    None); a continuous joint turns all the way round. Raises ValueError on a bad number."""
+    get = (lambda key: float(limit.get(key, "0"))) if limit is not None else (lambda key: 0.0)
+    lo, hi = (-math.pi, math.pi) if joint_type == "continuous" else (get("lower"), get("upper"))
+    return lo, hi, get("velocity"), get("effort")
+
+
 def _urdf_info(path: Path, root) -> _UrdfInfo:
     joints: list[str] = []
     limits: dict[str, tuple[float, float, float]] = {}
@@ -403,13 +412,7 @@ def _urdf_info(path: Path, root) -> _UrdfInfo:
         typ = j.get("type")
         if typ not in ("revolute", "continuous", "prismatic"):
             continue
-        lim = j.find("limit")
-        if typ == "continuous":
-            lo, hi = -math.pi, math.pi
-        else:
-            lo = float(lim.get("lower", "0")) if lim is not None else 0.0
-            hi = float(lim.get("upper", "0")) if lim is not None else 0.0
-        vel = float(lim.get("velocity", "0")) if lim is not None else 0.0
+        lo, hi, vel, _effort = joint_limits(typ, j.find("limit"))
         joints.append(name)
         limits[name] = (lo, hi, vel)
         m = j.find("mimic")

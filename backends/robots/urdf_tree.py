@@ -18,6 +18,7 @@ from typing import Mapping
 
 import numpy as np
 
+from laban.backends.robots.description import joint_limits
 from laban.lang.errors import Diagnostic, LabanError, Severity
 
 __all__ = ["Link", "Joint", "UrdfTree", "read_tree", "rpy_matrix"]
@@ -234,13 +235,7 @@ def _read_joint(path: Path, j, line: int, links: dict[str, Link]) -> Joint:
         xyz = _vec(org.get("xyz") if org is not None else None, (0.0, 0.0, 0.0))
         rpy = _vec(org.get("rpy") if org is not None else None, (0.0, 0.0, 0.0))
         axis = _vec(ax.get("xyz") if ax is not None else None, (1.0, 0.0, 0.0))
-        if typ == "continuous":
-            lo, hi = -math.pi, math.pi
-        else:
-            lo = float(lim.get("lower", "0")) if lim is not None else 0.0
-            hi = float(lim.get("upper", "0")) if lim is not None else 0.0
-        vel = float(lim.get("velocity", "0")) if lim is not None else 0.0
-        eff = float(lim.get("effort", "0")) if lim is not None else 0.0
+        lo, hi, vel, eff = joint_limits(typ, lim)
     except ValueError as e:
         raise _fail(path, line, f"joint {name!r}: {e}") from None
     n = math.sqrt(sum(a * a for a in axis))
