@@ -11,6 +11,7 @@ from __future__ import annotations
 import socket
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 import urllib.request
@@ -72,27 +73,36 @@ def serve_process(args: Sequence[str] = (), *, host: str = "127.0.0.1", env: Map
     ``/healthz`` answers (RuntimeError with its stderr if it exits or ``timeout`` [s]
     passes first); terminated (killed after 10 s) on exit."""
     port = free_port(host)
-    proc = subprocess.Popen([sys.executable, "-m", "laban.cli", "serve", "--host", host, "--port", str(port), *args],
-                            env=dict(env) if env is not None else None, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE)
-    sp = ServeProcess(f"http://{host}:{port}", proc)
-    try:
-        deadline = time.monotonic() + timeout
-        while True:
-            try:
-                urllib.request.urlopen(sp.url + "/healthz", timeout=1).read()
-                break
-            except OSError:
-                if proc.poll() is not None or time.monotonic() > deadline:
-                    proc.kill()
-                    raise RuntimeError("laban serve did not start:\n" + proc.stderr.read().decode(errors="replace"))
-                time.sleep(0.2)
-        yield sp
-    finally:
-        proc.terminate()
+    # stderr to a file, not a pipe: nobody reads a pipe while the server runs, and a full
+    # one (64 KiB of log lines) would block the server mid-request
+    with tempfile.TemporaryFile() as err:
+        proc = subprocess.Popen([sys.executable, "-m", "laban.cli", "serve", "--host", host, "--port", str(port),
+                                 *args], env=dict(env) if env is not None else None,
+                                stdout=subprocess.DEVNULL, stderr=err)
+        sp = ServeProcess(f"http://{host}:{port}", proc)
+
+        def stderr_text() -> str:
+            err.seek(0)
+            return err.read().decode(errors="replace")
+
         try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-        sp.log = proc.stderr.read().decode(errors="replace")
+            deadline = time.monotonic() + timeout
+            while True:
+                try:
+                    urllib.request.urlopen(sp.url + "/healthz", timeout=1).read()
+                    break
+                except OSError:
+                    if proc.poll() is not None or time.monotonic() > deadline:
+                        proc.kill()
+                        proc.wait()
+                        raise RuntimeError("laban serve did not start:\n" + stderr_text())
+                    time.sleep(0.2)
+            yield sp
+        finally:
+            proc.terminate()
+            try:
+                proc.wait(10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+            sp.log = stderr_text()
