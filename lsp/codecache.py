@@ -10,8 +10,9 @@ cost between spawning ``laban lsp`` and the first diagnostics.
 results can be kept: during the import, attrs' module-level ``compile`` is shadowed by one
 that looks the code object up in a marshal file keyed by a hash of the source and the
 filename, compiling (and remembering) only what is not there. The file's name carries the
-interpreter's cache tag and the attrs and lsprotocol versions, so an upgrade starts a new
-file; it is written atomically (temp file + rename) and only when something was missed.
+interpreter's cache tag and a fingerprint (size and mtime) of attrs' and lsprotocol's
+source files, so an upgrade starts a new file (read from the files, not from
+``importlib.metadata``, whose import alone costs ~25 ms of the start); it is written atomically (temp file + rename) and only when something was missed.
 Anything unexpected (no cache directory, a corrupt file, an attrs that no longer calls
 ``compile`` this way) falls back to the plain import: the cache can make the start
 faster, never wrong.
@@ -25,7 +26,7 @@ import marshal
 import os
 import sys
 import tempfile
-from importlib import metadata
+import importlib.util
 from pathlib import Path
 from types import CodeType, ModuleType
 
@@ -38,14 +39,23 @@ stats = {"hits": 0, "misses": 0}
 
 
 def cache_path() -> Path | None:
-    """Where the cache lives for this interpreter and these attrs/lsprotocol versions."""
+    """Where the cache lives for this interpreter and these attrs/lsprotocol files."""
     root = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     try:
-        versions = f"{metadata.version('attrs')}-{metadata.version('lsprotocol')}"
-    except metadata.PackageNotFoundError:
+        stamps = [os.stat(_origin(name)) for name in ("attr._make", "lsprotocol.types")]
+    except (OSError, ImportError, ValueError):
         return None
+    fingerprint = hashlib.blake2b(repr([(st.st_size, st.st_mtime_ns) for st in stamps]).encode(),
+                                  digest_size=8).hexdigest()
     tag = sys.implementation.cache_tag or "nocache"
-    return Path(root) / "laban" / f"lsprotocol-{tag}-attrs{versions}.marshal"
+    return Path(root) / "laban" / f"lsprotocol-{tag}-{fingerprint}.marshal"
+
+
+def _origin(module: str) -> str:
+    spec = importlib.util.find_spec(module)
+    if spec is None or not spec.origin:
+        raise ImportError(module)
+    return spec.origin
 
 
 def _load(path: Path) -> dict[bytes, CodeType]:

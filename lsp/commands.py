@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import gc
 
 __all__ = ["register"]
 
@@ -14,6 +15,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def cmd_lsp(args: argparse.Namespace) -> int:
+    # The start-up builds ~550 lsprotocol classes and the parser's tables: hundreds of
+    # thousands of long-lived objects, over which the cyclic GC would run its full
+    # collections again and again (~20 % of the start). It is off until the warm-up is
+    # done; `main` then freezes what the start built and turns it back on.
+    gc.disable()
     from laban.lsp.server import main
 
     return main()

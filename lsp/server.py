@@ -13,6 +13,7 @@ own failures: a request that trips a bug answers empty, it never takes the serve
 from __future__ import annotations
 
 import asyncio
+import gc
 import sys
 import traceback
 from concurrent.futures import ThreadPoolExecutor
@@ -313,6 +314,10 @@ def main() -> int:
     # build what the first diagnostics need (the parser, the library's index) while the
     # client's first messages wait in the pipe
     _warm()
+    # what the start built (protocol classes, parser tables, the library index) lives as
+    # long as the server: out of the GC's generations, so later collections skip it
+    gc.freeze()
+    gc.enable()
     server.start_io()
     return 0
 
