@@ -46,7 +46,7 @@ def test_format_and_its_syntax_error(client):
     r = client.post("/v1/format", json={"text": SCORE.replace("  pose", "pose")})
     assert r.status_code == 200 and r.json() == {"text": SCORE, "changed": True}
     bad = client.post("/v1/format", json={"text": "score s { pose }"})
-    assert bad.status_code == 422 and bad.json()["error"]["line"] == 1
+    assert bad.status_code == 200 and bad.json()["built"] is False and bad.json()["error"]["line"] == 1
 
 
 def test_staff_gives_the_picture_and_its_time_axis(client):
@@ -57,6 +57,9 @@ def test_staff_gives_the_picture_and_its_time_axis(client):
     assert r["duration"] == 1.0 and r["px_per_s"] > 0 and r["y0"] > 0
     assert client.post("/v1/staff", json={"gesture": "hello"}).status_code == 200
     assert client.post("/v1/staff", json={}).json()["error"]["code"] == "RUN-E103"
+    assert client.post("/v1/staff", json={"gesture": "helo"}).status_code == 422  # not in the enum: refused
+    bad = client.post("/v1/staff", json={"text": "score s { pose }"})  # a text that does not build: its diagnostics
+    assert bad.status_code == 200 and bad.json()["built"] is False and bad.json()["error"]["code"].startswith("LAB-")
 
 
 def test_library_source_and_robot_model(client):
@@ -85,7 +88,7 @@ def test_workspace_reads_and_writes_lab_files_inside_it_only(client):
     assert (client.ws / "a.lab").read_text(encoding="utf-8") == new
     for bad in ("notes.txt", "../outside.lab", "%2e%2e/outside.lab"):
         r = client.put(f"/v1/workspace/files/{bad}", json={"text": "x"})
-        assert r.status_code in (404, 422), bad
+        assert r.status_code in (403, 404), bad
     assert not (client.ws.parent / "outside.lab").exists()
     assert (client.ws / "notes.txt").read_text() == "not a score"
 

@@ -1,17 +1,15 @@
 """`laban serve` against its own OpenAPI document, as a client nobody here wrote sees it:
-schemathesis' own command line, ``st run URL --checks all``, against a live `laban serve`
-started here on loopback with a token (bounded: examples per operation and seconds).
+schemathesis' own command line, bare (``st run URL --checks all``: no config file, no
+allowance; bounded only by examples per operation and a seed, and by the subprocess's
+timeout) against a live `laban serve` started here on loopback, as a new user starts it.
 
 Zero failures expected from every check (no 5xx, status codes, content types and
 headers as documented, bodies matching the response schemas, schema-valid requests
-accepted, schema-violating ones rejected, undeclared methods answered 405 with `Allow`,
-the token not ignored). The one allowance is in ../schemathesis.toml: a `score_lab` (or
-`text`) that is a string but not a score is a 422 on the three operations that take .lab
-text. No schema can say it: positive_data_acceptance compares the status with a fixed list
-(2xx, 3xx, 401, 403, 404, 409, 429, 5xx), not with the responses the document declares, so
-a declared 422 does not help; and which strings are scores is not a JSON Schema string
-constraint (nested braces are not a regular language, `play w` needs an earlier `phrase w`,
-and the sample limit ties the score's duration to the sibling field `rate`).
+accepted, schema-violating ones rejected, undeclared methods answered 405 with `Allow`).
+Schema-valid requests are accepted because the service answers what the schema admits:
+a .lab text that does not build is answered 200 with its diagnostics
+(``contract.NotBuilt``), not refused. A second run against a service with a token (the
+header given on the command line, as a user gives it) adds the token checks.
 
 Also the document itself: every example it gives validates against its schema and is
 accepted by the service, and every operation carries the error responses.
@@ -52,6 +50,16 @@ def live(tmp_path_factory):
     assert token not in sp.log  # the token never reaches a log line
 
 
+@pytest.fixture(scope="module")
+def open_live():
+    """`laban serve` as a new user starts it on loopback: no token, default options."""
+    from laban.backends.runtime.local_service import serve_process
+
+    env = {k: v for k, v in os.environ.items() if k != "LABAN_TOKEN"}
+    with serve_process([], env=env) as sp:
+        yield sp.url
+
+
 def _get(url: str, token: str | None = None) -> tuple[int, dict]:
     req = urllib.request.Request(url, headers={"Authorization": f"Bearer {token}"} if token else {})
     try:
@@ -61,34 +69,63 @@ def _get(url: str, token: str | None = None) -> tuple[int, dict]:
         return e.code, json.loads(e.read())
 
 
-def test_st_run_checks_all_finds_nothing(live, tmp_path):
+def _n_ops(doc: dict) -> int:
+    return sum(1 for item in doc["paths"].values() for m in item if m in ("get", "post", "put", "patch", "delete"))
+
+
+def _st(args: list[str], cwd: Path) -> str:
+    """``st ARGS`` in ``cwd`` (a fresh folder: no schemathesis.toml there or above it);
+    its output, after asserting it found nothing."""
     assert ST is not None, "schemathesis (the dev extra) installs the `st` command"
-    url, token = live
-    status, doc = _get(url + "/openapi.json", token)
-    assert status == 200
-    n_ops = sum(1 for item in doc["paths"].values() for m in item if m in ("get", "post", "put", "patch", "delete"))
-    cmd = [ST, "--config-file", str(ROOT / "schemathesis.toml"), "run", url + "/openapi.json", "--checks", "all",
-           # Bounded by examples, not by time: with --max-time, fuzzing and stateful testing
-           # repeat until the budget is spent (the run took all of its 240 s). Every phase runs:
-           # examples, coverage (~1000 cases the document fixes: each enum value, boundary,
-           # missing field and undeclared method), fuzzing (6 cases an operation) and stateful.
-           # One worker: hypothesis' lambda-description cache is not thread-safe (-w 2 raised
-           # FlakyFailure in the coverage phase here).
-           "-H", f"Authorization: Bearer {token}", "--max-examples", "6", "--seed", "20",
-           "--generation-database", "none", "--no-color", "--request-timeout", "25",
-           # ST112's default limit is 10 s: a timing bound, which tests do not hold (the machine
-           # sets it; benchmarks/bench_serve.py measures latency). The largest compile the
-           # limits allow (60000 samples) takes ~11-13 s on this machine under load.
-           "--max-response-time", "60"]
-    env = dict(os.environ, NO_COLOR="1")
-    run = subprocess.run(cmd, capture_output=True, text=True, timeout=400, cwd=tmp_path, env=env)
+    for d in (cwd, *cwd.parents):
+        assert not (d / "schemathesis.toml").exists(), d  # bare: st reads no config file
+    run = subprocess.run([ST, *args], capture_output=True, text=True, timeout=400, cwd=cwd,
+                         env=dict(os.environ, NO_COLOR="1"))
     out = run.stdout + run.stderr
-    assert token not in out  # schemathesis filters the header; so does the service
     assert run.returncode == 0, out[-6000:]
-    assert re.search(rf"Tested:\s+{n_ops}\b", out), out[-3000:]  # every operation of the document, on every path
+    assert re.search(r"\bno issues found\b|\b\d+ passed\b", out, re.I), out[-3000:]
+    return out
+
+
+# Bounds only (no allowance): examples per operation, a seed, no example database in the
+# folder. Every phase runs: examples, coverage (~1000 cases the document fixes: each enum
+# value, boundary, missing field and undeclared method), fuzzing and stateful. (With
+# --max-time, fuzzing and stateful would repeat until the budget is spent.)
+BOUNDS = ["--max-examples", "6", "--seed", "20", "--generation-database", "none", "--no-color"]
+
+
+def test_bare_st_run_checks_all_finds_nothing(open_live, tmp_path):
+    url = open_live
+    status, doc = _get(url + "/openapi.json")
+    assert status == 200
+    out = _st(["run", url + "/openapi.json", "--checks", "all", *BOUNDS], tmp_path)
+    assert re.search(rf"Tested:\s+{_n_ops(doc)}\b", out), out[-3000:]  # every operation of the document
     for phase in ("Examples", "Coverage", "Fuzzing", "Stateful"):  # every phase ran (none skipped for lack of time)
         assert re.search(rf"\b{phase} \(in [\d.]+s\)", out), (phase, out[-3000:])
-    assert re.search(r"\bno issues found\b|\b\d+ passed\b", out, re.I), out[-3000:]
+
+
+def test_st_run_with_the_token_finds_nothing(live, tmp_path):
+    url, token = live
+    status, doc = _get(url + "/openapi.json", token)
+    assert status == 200 and doc["components"]["securitySchemes"]
+    out = _st(["run", url + "/openapi.json", "--checks", "all", "-H", f"Authorization: Bearer {token}",
+               "--phases", "examples,fuzzing", "--max-examples", "3", "--seed", "20", "--generation-database", "none",
+               "--no-color"], tmp_path)
+    assert token not in out  # schemathesis filters the header; so does the service
+    assert re.search(rf"Tested:\s+{_n_ops(doc)}\b", out), out[-3000:]
+
+
+def test_the_client_tells_a_trajectory_from_a_score_that_does_not_build(open_live):
+    from laban.backends.runtime.client import GestureClient, ScoreNotBuilt
+
+    c = GestureClient(open_live, timeout=30)
+    traj = c.compile(gesture="hello4", robot="nao", rate=25)
+    assert traj["robot"] == "nao" and traj["joints"] and "built" not in traj
+    with pytest.raises(ScoreNotBuilt) as e:
+        c.compile(score_lab="score x {\n  pose 500 { left_arm: lefty high }\n}\n")
+    assert (e.value.error["code"], e.value.error["line"], e.value.error["col"]) == ("LAB-E008", 2, 24)
+    assert "line 2, col 24" in str(e.value)
+    c.close()
 
 
 def test_every_example_validates_and_is_accepted(live):
@@ -123,7 +160,7 @@ def test_every_operation_has_the_error_model(live):
     from laban.backends.runtime.contract import ERRORS
 
     responses = doc["components"]["responses"]
-    assert sorted(ERRORS) == [400, 401, 404, 405, 408, 413, 415, 422, 429, 503]
+    assert sorted(ERRORS) == [400, 401, 403, 404, 405, 408, 413, 415, 422, 429, 503]
     for status, (name, _, _) in ERRORS.items():
         r = responses[name]
         assert r["content"]["application/json"]["schema"] == {"$ref": "#/components/schemas/ErrorResponse"}

@@ -51,10 +51,17 @@ ERRORS = [
     ("/v1/compile", {"gesture": "hello4", "format": "xml"}, 422, "RUN-E100", "format", None, None),
     ("/v1/compile", {"gesture": "hello4", "rate": 0}, 422, "RUN-E100", "rate", None, None),
     ("/v1/compile", {"gesture": "hello4", "duration": -1}, 422, "RUN-E100", "duration", None, None),
-    ("/v1/compile", {"score_lab": BAD_LAB}, 422, "LAB-E008", "score_lab", 2, 24),
-    ("/v1/compile", {"score_lab": "score x {\n  pose 500 { left_arm: left high }\n"}, 422, "LAB-E011", "score_lab", 2, 35),
-    ("/v1/compile", {"score_lab": BOMB}, 422, "RUN-E020", "score_lab", 3, 3),
-    ("/v1/compile", {"score_lab": LONG}, 422, "RUN-E021", "score_lab", None, None),
+]
+
+# Well-formed requests whose score does not build (or is too big): answered 200 with the
+# diagnostics (contract.NotBuilt), whatever the format: (body, error code, field, line, col)
+NOT_BUILT = [
+    ({"score_lab": BAD_LAB}, "LAB-E008", "score_lab", 2, 24),
+    ({"score_lab": BAD_LAB, "format": "csv"}, "LAB-E008", "score_lab", 2, 24),
+    ({"score_lab": "score x {\n  pose 500 { left_arm: left high }\n"}, "LAB-E011", "score_lab", 2, 35),
+    ({"score_lab": BOMB}, "RUN-E020", "score_lab", 3, 3),
+    ({"score_lab": LONG}, "RUN-E021", "score_lab", None, None),
+    ({"score_lab": WAVE, "rate": 1000, "duration": 100}, "RUN-E022", "score_lab", None, None),
 ]
 
 
@@ -72,6 +79,21 @@ def test_errors_name_the_field(client, path, body, status, code, field, line, co
     if line is not None:
         assert (err["line"], err["col"]) == (line, col), err
         assert err["diagnostics"][0]["line"] == line
+
+
+@pytest.mark.parametrize("body,code,field,line,col", NOT_BUILT)
+def test_a_score_that_does_not_build_is_answered_with_its_diagnostics(client, body, code, field, line, col):
+    r = client.post("/v1/compile", json=body)
+    assert r.status_code == 200 and r.headers["content-type"].startswith("application/json"), r.text
+    d = r.json()
+    assert set(d) == {"built", "error"} and d["built"] is False
+    err = d["error"]
+    assert (err["code"], err["field"]) == (code, field) and err["message"], err
+    assert err["diagnostics"] and err["diagnostics"][0]["code"] == code
+    if line is not None:
+        assert (err["line"], err["col"]) == (line, col), err
+        assert err["diagnostics"][0]["line"] == line
+    assert client.post("/v1/compile", json=body).json() == d  # the same answer (cached)
 
 
 def test_unknown_path_and_method_are_json(client):

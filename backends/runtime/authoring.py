@@ -4,6 +4,7 @@ picture, library sources, robot models for a 3D view, and an optional workspace 
     POST /v1/lint     {"text", "filename"?}      -> {"diagnostics": [...]}   (laban lint's engine)
     POST /v1/format   {"text"}                   -> {"text", "changed"}      (laban fmt)
     POST /v1/staff    {"text" | "gesture", "seed"?} -> {"svg", "symbols", "y0", "px_per_s", "duration"}
+                      (a text that does not build: {"built": false, "error": {...}}, contract.NotBuilt)
     GET  /v1/gestures/{name}                     -> {"name", "concept", "file", "source"}
     GET  /v1/robots/{name}/urdf                  -> the URDF, mesh URIs pointing at /files
     GET  /v1/robots/{name}/files/{path}          -> a mesh the URDF names
@@ -31,7 +32,7 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from laban.lang.errors import LabanError
 
-from .contract import Body, ErrorResponse, json_int
+from .contract import Body, ErrorResponse, NotBuilt, json_int, not_built
 from .server import ApiError
 
 __all__ = ["Workspace", "register_authoring_routes", "FieldError", "LintRequest", "FormatRequest", "StaffRequest",
@@ -50,7 +51,8 @@ class LintRequest(_Strict):
 
 
 class FormatRequest(_Strict):
-    text: str = Field(..., description=".lab text")
+    text: str = Field(..., description=".lab text: one that does not parse is answered 200 with `NotBuilt` "
+                                       "(its diagnostics)")
 
 
 class StaffRequest(Body):
@@ -58,8 +60,8 @@ class StaffRequest(Body):
 
     EXAMPLES = ({"gesture": "hello4"}, {"text": "score nod {\n  pose 400 { head: forward low }\n}\n", "seed": 3})
     ONE_OF = ("text", "gesture")
-    text: str = Field(None, description=".lab text (or give `gesture`): a text that does not build is a 422 with "
-                                        "its diagnostics")
+    text: str = Field(None, description=".lab text (or give `gesture`): a text that does not build is answered "
+                                        "200 with `NotBuilt` (its diagnostics)")
     gesture: str = Field(None, description="a library gesture (or give `text`)", json_schema_extra={"x-enum": "gestures"})
     seed: json_int(ge=0, le=2**31 - 1) = Field(0, description="seed of the score's variation blocks")
 
@@ -253,22 +255,25 @@ def _text_routes(api: Any, svc: Any, errors: dict) -> None:
         loop = asyncio.get_running_loop()
         return _json(await loop.run_in_executor(None, lint_text, req.text, req.filename))
 
-    @api.post("/v1/format", response_model=FormatResponse, responses=errors, summary="laban fmt on a score's text")
+    @api.post("/v1/format", response_model=FormatResponse | NotBuilt, responses=errors, summary="laban fmt on a score's text")
     async def format_(req: FormatRequest) -> Response:
         from laban.lang.formatter import format_source
 
         try:
             out = format_source(req.text, "<studio>")
-        except LabanError as e:
-            raise FieldError("text", e)
+        except LabanError as e:  # a text that does not parse: its diagnostics, 200 (contract.NotBuilt)
+            return Response(not_built(e, "text"), media_type="application/json")
         return _json({"text": out, "changed": out != req.text})
 
-    @api.post("/v1/staff", response_model=StaffResponse, responses=errors, summary="the score as a Labanotation staff (SVG)")
+    @api.post("/v1/staff", response_model=StaffResponse | NotBuilt, responses=errors, summary="the score as a Labanotation staff (SVG)")
     async def staff(req: StaffRequest) -> Response:  # exactly one of text and gesture: StaffRequest.ONE_OF
+        if req.gesture is not None and svc.library.find(req.gesture) is None:  # not in the document's enum
+            raise FieldError("gesture", code="LAB-E022", message=f"no library gesture {req.gesture!r}",
+                             hint="GET /v1/gestures lists them")
         try:
             score = svc.score_of(req.text, req.gesture, req.seed, "<studio>")
-        except LabanError as e:
-            raise FieldError("text" if req.text is not None else "gesture", e)
+        except LabanError as e:  # a text that does not build: its diagnostics, 200 (contract.NotBuilt)
+            return Response(not_built(e, "text" if req.text is not None else "gesture"), media_type="application/json")
         return _json(staff_of(score))
 
     @api.get("/v1/gestures/{name}", response_model=GestureSource, responses=errors, summary="a library gesture's source file")
@@ -326,24 +331,27 @@ def _workspace_routes(api: Any, workspace: Workspace | None, errors: dict) -> No
         ws = _ws()
         return _json({"root": str(ws.root), "files": ws.listing()})
 
-    @api.get("/v1/workspace/files/{path:path}", response_model=WorkspaceFile, responses=errors,
+    file_errors = {**errors, 403: {"model": ErrorResponse, "description": "a path that leaves the workspace or is "
+                                                                          "not a .lab file"}}
+
+    @api.get("/v1/workspace/files/{path:path}", response_model=WorkspaceFile, responses=file_errors,
              summary="a workspace file's text")
     async def ws_read(path: str) -> Response:
         ws = _ws()
         try:
             p = ws.resolve(path)
         except ValueError as e:
-            raise FieldError("path", code="RUN-E112", message=str(e), status=422)
+            raise FieldError("path", code="RUN-E112", message=str(e), status=403)
         if not p.is_file():
             raise FieldError("path", code="RUN-E110", message=f"no file {path!r} in the workspace", status=404)
         return _json({"path": path, "text": p.read_text(encoding="utf-8")})
 
-    @api.put("/v1/workspace/files/{path:path}", response_model=WorkspaceFile, responses=errors,
+    @api.put("/v1/workspace/files/{path:path}", response_model=WorkspaceFile, responses=file_errors,
              summary="write a workspace file (atomically)")
     async def ws_write(path: str, req: SaveRequest) -> Response:
         ws = _ws()
         try:
             ws.save(path, req.text)
         except ValueError as e:
-            raise FieldError("path", code="RUN-E112", message=str(e), status=422)
+            raise FieldError("path", code="RUN-E112", message=str(e), status=403)
         return _json({"path": path, "text": req.text})

@@ -14,7 +14,7 @@ import threading
 from typing import Any
 from urllib.parse import urlsplit
 
-__all__ = ["GestureClient", "ServerUnavailable", "ServerRejected"]
+__all__ = ["GestureClient", "ServerUnavailable", "ServerRejected", "ScoreNotBuilt"]
 
 
 class ServerUnavailable(Exception):
@@ -27,6 +27,16 @@ class ServerRejected(ServerUnavailable):
     def __init__(self, status: int, body: Any):
         self.status, self.body = status, body
         super().__init__(f"server rejected the request ({status}): {body}")
+
+
+class ScoreNotBuilt(Exception):
+    """``/v1/compile`` answered ``{"built": false, "error": {...}}``: the request was good,
+    the score does not build. ``error``: code, message, field, line, col, hint, diagnostics."""
+
+    def __init__(self, error: dict[str, Any]):
+        self.error = error
+        where = f" (line {error['line']}, col {error['col']})" if error.get("line") is not None else ""
+        super().__init__(f"{error.get('code')}: {error.get('message')}{where}")
 
 
 class GestureClient:
@@ -112,4 +122,20 @@ class GestureClient:
         for key, types in (("concept", str), ("gesture", str), ("score_lab", str), ("trigger_word", (str, type(None)))):
             if not isinstance(reply.get(key), types):
                 raise ServerUnavailable(f"gesture reply has no valid {key!r}")
+        return reply
+
+    def compile(self, *, score_lab: str | None = None, gesture: str | None = None, **options: Any) -> dict[str, Any]:
+        """``POST /v1/compile`` with exactly one of ``score_lab`` and ``gesture`` (``options``:
+        robot, format ``json``/``naoqi``, seed, rate, duration): the trajectory's JSON, or
+        :class:`ScoreNotBuilt` with the score's diagnostics."""
+        if (score_lab is None) == (gesture is None):
+            raise ValueError("give exactly one of score_lab and gesture")
+        if options.get("format", "json") not in ("json", "naoqi"):
+            raise ValueError("this client reads JSON: format 'json' or 'naoqi'")
+        body: dict[str, Any] = {"score_lab": score_lab} if score_lab is not None else {"gesture": gesture}
+        reply = self.request("POST", "/v1/compile", {**body, **options})
+        if not isinstance(reply, dict):
+            raise ServerUnavailable("compile reply is not a JSON object")
+        if reply.get("built") is False:
+            raise ScoreNotBuilt(reply.get("error") or {})
         return reply

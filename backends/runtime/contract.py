@@ -20,17 +20,28 @@ Conventions of request bodies (:class:`Body`):
   document, RUN-E103 naming the field otherwise);
 - ``EXAMPLES = ({...}, ...)``: request examples, in the document (and valid: a test
   sends each one and expects a 2xx).
+
+Texts that are .lab source (``score_lab`` of /v1/compile, ``text`` of /v1/format and
+/v1/staff) are strings to the schema: any string matches it, so any string is accepted,
+and one that does not build is answered 200 with :class:`NotBuilt` (``{"built": false,
+"error": {...diagnostics}}``), the way ``/v1/lint`` answers with its findings. A 422 is
+for a request that does not match its schema (a wrong type, an unknown field, a gesture
+or robot not in the enum, neither or both of a oneOf).
 """
 
 from __future__ import annotations
 
+import json
 import math
-from typing import Annotated, Any, ClassVar, Iterable
+from typing import Annotated, Any, ClassVar, Iterable, Literal
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
 from pydantic_core import PydanticCustomError
 
-__all__ = ["ERRORS", "Body", "JsonInt", "json_int", "ErrorResponse", "errors", "finish_openapi", "ONE_OF_ERROR"]
+from .wire import error_body
+
+__all__ = ["ERRORS", "Body", "JsonInt", "json_int", "ErrorResponse", "NotBuilt", "not_built", "errors", "finish_openapi",
+           "ONE_OF_ERROR"]
 
 
 # -- the error model --------------------------------------------------------------------------
@@ -65,11 +76,39 @@ class ErrorResponse(BaseModel):
     error: ErrorDetail
 
 
+class NotBuilt(BaseModel):
+    """The answer (200) of an operation that builds .lab text, when that text is not a
+    score that builds. The request was well formed (it matched its schema, and JSON
+    Schema has no grammar for .lab), so it is not refused: the service did what was asked,
+    and what came out is the compiler's diagnostics, with line and col, as ``laban
+    compile`` prints them. ``built`` is always ``false`` (what a client tests); ``error``
+    has the fields of the error model. Requests that do not match their schema are
+    still refused (422)."""
+
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{"built": False, "error": {
+        "code": "LAB-E008", "message": "'lefty' is not a direction", "field": "score_lab", "line": 2, "col": 24,
+        "hint": "did you mean 'left'?", "diagnostics": [
+            {"code": "LAB-E008", "severity": "error", "message": "'lefty' is not a direction", "line": 2, "col": 24}]}}]})
+    built: Literal[False] = Field(..., description="always false: the text did not build (a product has no `built`)")
+    error: ErrorDetail
+
+
+def not_built(err: Any, field: str) -> bytes:
+    """The :class:`NotBuilt` body (JSON bytes) for ``err``, a ``LabanError`` raised while
+    building the text of ``field``."""
+    d = err.diagnostics[0] if err.diagnostics else None
+    body = error_body(d.code if d else "RUN-E100", d.message if d else str(err), field, err.diagnostics,
+                      d.hint if d else None)
+    return json.dumps({"built": False, **body}).encode()
+
+
 # status -> (name of the reusable response, description, example error code)
 ERRORS: dict[int, tuple[str, str, str]] = {
     400: ("BadRequest", "the body is not JSON (or not UTF-8): error.field is `body`", "RUN-E105"),
     401: ("Unauthorized", "no `Authorization: Bearer TOKEN` header, or a wrong token (`WWW-Authenticate: Bearer`)",
           "RUN-E106"),
+    403: ("Forbidden", "understood and refused: a workspace path that leaves the workspace or is not a .lab file",
+          "RUN-E112"),
     404: ("NotFound", "no such path", "RUN-H404"),
     405: ("MethodNotAllowed", "the path does not take this method; the `Allow` header lists those it takes",
           "RUN-H405"),

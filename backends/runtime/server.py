@@ -41,7 +41,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from laban.lang.errors import LabanError
 
 from .cache import LRUCache
-from .contract import ONE_OF_ERROR, Body, ErrorResponse, errors, finish_openapi, json_int
+from .contract import ONE_OF_ERROR, Body, ErrorResponse, NotBuilt, errors, finish_openapi, json_int, not_built
 from .guard import GuardConfig, guard
 from .wire import error_body, score_to_json
 
@@ -158,7 +158,7 @@ class CompileRequest(Body):
     ONE_OF = ("score_lab", "gesture")
     # No maxLength: the body limit bounds it (413), and limits.check_source bounds what it expands to.
     score_lab: str = Field(None, description=".lab text of the score (or give `gesture`): a score that does not "
-                                             "build is a 422 with its diagnostics")
+                                             "build is answered 200 with `NotBuilt` (its diagnostics)")
     gesture: str = Field(None, description="a library gesture (or give `score_lab`)",
                          json_schema_extra={"x-enum": "gestures"})
     robot: str = Field("pepper", description="a bundled robot (GET /v1/robots)", json_schema_extra={"x-enum": "robots"})
@@ -358,19 +358,23 @@ class _Service:
 
         from .limits import check_score
 
+        if req.gesture is not None and self.library.find(req.gesture) is None:  # not in the document's enum
+            try:
+                self.library.get(req.gesture)
+            except LabanError as e:
+                raise ApiError(422, field="gesture", err=e)
         field = "score_lab" if req.score_lab is not None else "gesture"
-        try:
+        try:  # a well-formed request whose score does not build (or is too big): NotBuilt, 200
             score = self.score_of(req.score_lab, req.gesture, req.seed, "<score_lab>")
             check_score(score, rate=req.rate, target_duration=req.duration)
-        except LabanError as e:
-            raise ApiError(422, field=field, err=e)
-        robot = get_robot(self.robot_ref(req.robot))
-        try:
+            robot = get_robot(self.robot_ref(req.robot))
             if req.duration is not None and score.duration:
                 score = retime(score, req.duration)
             traj = compile_score(score, robot, rate=req.rate)
         except LabanError as e:
-            raise ApiError(422, field=field, err=e)
+            out = (not_built(e, field), "application/json")
+            self.compiled.put(key, out)
+            return out
         if req.format == "csv":
             out = (traj.to_csv().encode(), "text/csv")
         elif req.format == "naoqi":
@@ -515,9 +519,11 @@ def _routes(api: Any, svc: _Service) -> None:
                                                  req.text, req.voice, req.rate, req.pitch, req.format)
         return Response(body, media_type=media)
 
-    compile_200 = {"description": "the trajectory: `laban compile`'s JSON, the naoqi lists, or CSV",
+    compile_200 = {"description": "the trajectory: `laban compile`'s JSON, the naoqi lists, or CSV; or, when the "
+                                  "score does not build, `NotBuilt` (JSON, whatever the `format`): its diagnostics",
                    "content": {"application/json": {"schema": {"anyOf": [
-                       {"$ref": "#/components/schemas/TrajectoryResponse"}, {"$ref": "#/components/schemas/NaoqiResponse"}]}},
+                       {"$ref": "#/components/schemas/TrajectoryResponse"}, {"$ref": "#/components/schemas/NaoqiResponse"},
+                       {"$ref": "#/components/schemas/NotBuilt"}]}},
                        "text/csv": {"schema": {"type": "string"}, "example": "time,HeadYaw,HeadPitch\n0.0,0.0,0.0\n"}}}
 
     @api.post("/v1/compile", response_model=None, summary="compile a score for a robot",
@@ -558,7 +564,7 @@ def _openapi(api: Any, svc: _Service, config: ServiceConfig) -> None:
 
             _, defs = models_json_schema([(TrajectoryResponse, "serialization"), (NaoqiResponse, "serialization"),
                                           (SpeechResponse, "serialization"),
-                                          (ErrorResponse, "serialization")],
+                                          (ErrorResponse, "serialization"), (NotBuilt, "serialization")],
                                          ref_template="#/components/schemas/{model}")
             doc.setdefault("components", {}).setdefault("schemas", {}).update(defs.get("$defs", {}))
             api.openapi_schema = finish_openapi(doc, auth=config.token is not None, public=PUBLIC_PATHS, enums={

@@ -101,7 +101,9 @@ const lintNow = latestOnly(async (text) => {
 const compileNow = latestOnly(async (text) => {
   const t0 = performance.now(), robot = state.robot;
   try {
-    compiled = { text, robot, traj: await api.compile({ score_lab: text, robot }), t0 };
+    const r = await api.compile({ score_lab: text, robot });
+    // a score that does not build is an answer, not a refusal: {built: false, error: {..., diagnostics}}
+    compiled = r.built === false ? { text, robot, notBuilt: r.error, t0 } : { text, robot, traj: r, t0 };
   } catch (e) {
     compiled = { text, robot, error: e, t0 };
   }
@@ -111,7 +113,7 @@ const compileNow = latestOnly(async (text) => {
 const staffNow = latestOnly(async (text) => {
   try {
     const staff = await api.staff(text);
-    if (text !== editor.text) return;
+    if (text !== editor.text || staff.built === false) return;  // not built: the lint says what is wrong
     showStaff(staff);
     if (state.traj && state.trajText === text) { keymapOf(state.traj); colourFidelity(state.traj.fidelity?.per_symbol); }
   } catch (e) { /* the lint says what is wrong with the text */ }
@@ -122,6 +124,12 @@ function applyCompiled() {
   if (!c || c.text !== text || c.robot !== state.robot || !lintFor || lintFor.text !== text || c.applied) return;
   c.applied = true;
   if (lintFor.errors) return;  // the lint's diagnostics are on screen; the compile would only repeat them
+  if (c.notBuilt) {
+    const e = c.notBuilt;
+    showCompileDiagnostics(e.diagnostics?.length ? e.diagnostics : [{ code: e.code, severity: 'error', message: e.message }]);
+    status(`compile: ${e.message}`, true);
+    return;
+  }
   if (c.error) {
     const e = c.error, diags = e instanceof ApiError ? (e.body?.error?.diagnostics || []) : [];
     showCompileDiagnostics(diags.length ? diags : [{ code: e.body?.error?.code || 'ERR', severity: 'error', message: e.message }]);
@@ -321,7 +329,12 @@ $('save').addEventListener('click', async () => {
   } catch (e) { status(`save: ${e.message}`, true); }
 });
 $('format').addEventListener('click', async () => {
-  try { const r = await api.format(editor.text); if (r.changed) { editor.text = r.text; changed(); } status(r.changed ? 'formatted' : 'already formatted'); }
+  try {
+    const r = await api.format(editor.text);
+    if (r.built === false) { status(`format: ${r.error.message} (line ${r.error.line ?? '?'})`, true); return; }
+    if (r.changed) { editor.text = r.text; changed(); }
+    status(r.changed ? 'formatted' : 'already formatted');
+  }
   catch (e) { status(`format: ${e.message}`, true); }
 });
 $('robot-select').addEventListener('change', async (e) => { await setRobot(e.target.value); build(); });
