@@ -23,18 +23,23 @@ EXIT_FINDINGS = 1
 EXIT_USAGE = 2
 EXIT_INTERNAL = 3
 
-# Order is the order of `laban --help`.
-COMMAND_MODULES: tuple[str, ...] = (
-    "laban.lang.commands",  # fmt, lint, check, import, export
-    "laban.stdlib_gestures.commands",  # library, say, eval-engine
-    "laban.backends.commands",  # robots, compile, plot
-    "laban.backends.verify.commands",  # verify, render-motion
-    "laban.lang.notation.commands",  # notate, render, distance, cluster
-    "laban.backends.runtime.commands",  # serve, edge, perform
-    "laban.lsp.commands",  # lsp
-    "laban.backends.naoqi_sim.commands",  # naoqi-sim
-    "laban.backends.runtime.studio.commands",  # studio
-)
+# The modules that register subcommands and the subcommands each registers; the order is
+# the order of `laban --help`. `laban CMD ...` imports CMD's module only (a fresh `laban
+# fmt --check` imports none of the engine's, robots' or service's command modules and
+# what they import); `laban`, `laban --help` and an unknown command build the whole parser.
+# tests/test_cli_lang.py checks the table against what the modules register.
+COMMANDS: dict[str, tuple[str, ...]] = {
+    "laban.lang.commands": ("fmt", "lint", "check", "import", "export", "explain"),
+    "laban.stdlib_gestures.commands": ("library", "say", "eval-engine"),
+    "laban.backends.commands": ("robots", "compile"),
+    "laban.backends.verify.commands": ("verify", "render-motion"),
+    "laban.lang.notation.commands": ("notate", "render", "distance", "cluster", "plot"),
+    "laban.backends.runtime.commands": ("serve", "edge", "perform"),
+    "laban.lsp.commands": ("lsp",),
+    "laban.backends.naoqi_sim.commands": ("naoqi-sim",),
+    "laban.backends.runtime.studio.commands": ("studio",),
+}
+COMMAND_MODULES: tuple[str, ...] = tuple(COMMANDS)
 
 
 # Optional packages and the extra that brings them (pyproject [project.optional-dependencies]).
@@ -49,11 +54,15 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv: Sequence[str] | None = None) -> argparse.ArgumentParser:
+    """The `laban` parser; given the command line, only with the subcommand it names
+    (when it names one)."""
     parser = _Parser(prog="laban", description="Labanotation gestures for robots.")
     parser.add_argument("--version", action="version", version=_version())
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    for mod_name in COMMAND_MODULES:
+    first = argv[0] if argv else None
+    modules = [m for m, cmds in COMMANDS.items() if first in cmds] or COMMAND_MODULES
+    for mod_name in modules:
         importlib.import_module(mod_name).register(sub)
     return parser
 
@@ -67,7 +76,8 @@ def _version() -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     from laban.lang.errors import LabanError
 
-    parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser(argv)
     args = parser.parse_args(argv)
     if not getattr(args, "handler", None):
         parser.print_help()

@@ -23,6 +23,7 @@ from typing import Mapping, Union
 # orders columns by it, validation rejects names not listed, the backends map them to groups).
 from laban.lang.columns import COLUMNS, GROUP_COLUMNS, GROUPS, LIMB_COLUMNS, group_of_column
 from laban.lang.directions import Direction
+from laban.lang.fastinit import fast_init
 from laban.lang.spans import Span
 
 __all__ = [
@@ -60,6 +61,7 @@ MIRROR_COLUMN: Mapping[str, str] = {
 }
 
 
+@fast_init
 @dataclass(frozen=True, order=True)
 class Turn:
     """A torso rotation about the up axis [deg]; positive turns to the left
@@ -86,6 +88,7 @@ def _turn_text(deg: float) -> str:
 Value = Union[Direction, Turn]
 
 
+@fast_init
 @dataclass(frozen=True)
 class Symbol:
     """One symbol in one column: the segment moves to ``value`` during
@@ -101,6 +104,7 @@ class Symbol:
         return self.start + self.duration
 
 
+@fast_init
 @dataclass(frozen=True)
 class Meta:
     """Score metadata. ``words`` are words and multi-word phrases for the gesture engine."""
@@ -114,6 +118,7 @@ class Meta:
     extra: tuple[tuple[str, str], ...] = ()
 
 
+@fast_init
 @dataclass(frozen=True)
 class Timing:
     """``unit`` is ``"ms"`` (integer durations) or ``"beats"`` with ``tempo_bpm``."""
@@ -128,6 +133,7 @@ class Timing:
         return float(Fraction(t) * 60 / self.tempo_bpm)
 
 
+@fast_init
 @dataclass(frozen=True)
 class Score:
     """A flattened score: exact time, one sorted symbol tuple per column."""
@@ -152,6 +158,7 @@ class Score:
         return out
 
 
+@fast_init
 @dataclass(frozen=True)
 class TimedSymbol:
     """A symbol with time in seconds."""
@@ -166,6 +173,7 @@ class TimedSymbol:
         return self.start + self.duration
 
 
+@fast_init
 @dataclass(frozen=True)
 class TimedScore:
     """The output of the ``timing`` pass: like :class:`Score`, time in seconds."""
@@ -182,6 +190,7 @@ class TimedScore:
         return max(ends) if ends else 0.0
 
 
+@fast_init
 @dataclass(frozen=True)
 class SegmentTarget:
     """Where one column should be at one key time.
@@ -199,6 +208,7 @@ class SegmentTarget:
     symbol: TimedSymbol | None
 
 
+@fast_init
 @dataclass(frozen=True)
 class KeyPose:
     """Targets of every column that has one at ``time`` [s]. Columns with no symbol

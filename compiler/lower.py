@@ -20,6 +20,7 @@ from laban.lang.spans import Span
 __all__ = ["lower_score", "KNOWN_META_KEYS"]
 
 KNOWN_META_KEYS = ("concept", "words", "source", "license", "author", "description")
+_LIMBS = frozenset(LIMB_COLUMNS)
 
 
 def lower_score(score: ast.Score) -> tuple[t.ScoreTree, list[Diagnostic]]:
@@ -102,8 +103,8 @@ class _Lowerer:
 
     # ------------------------------------------------------------------ time
     def duration(self, n: ast.Number, *, allow_zero: bool = False, what: str = "duration") -> Time:
-        v = n.value
-        if v < 0 or (v == 0 and not allow_zero):
+        sign = n.value.numerator  # a Fraction's sign (its denominator is positive), without Fraction's slow compare
+        if sign < 0 or (sign == 0 and not allow_zero):
             self.err("LAB-E104", f"a {what} must be positive, got {n.text}", n.span)
         return self._time(n)
 
@@ -113,7 +114,7 @@ class _Lowerer:
                 self.err("LAB-E103", f"milliseconds are whole numbers, got {n.text}", n.span,
                          "use 'timing beats TEMPO' for fractional durations")
                 return int(round(n.value))
-            return int(n.value)
+            return n.value.numerator
         return n.value
 
     # ------------------------------------------------------------------ symbols
@@ -131,6 +132,8 @@ class _Lowerer:
         return out
 
     def symbol(self, column: str, sym: ast.SymbolSyntax, span: Span | None) -> Value | t.Hold | None:
+        if type(sym) is ast.DirectionSym and column in _LIMBS:  # the common case first
+            return sym.direction
         if column not in COLUMNS:
             close = difflib.get_close_matches(column, COLUMNS, n=1)
             hint = f"did you mean '{close[0]}'?" if close else "columns: " + ", ".join(COLUMNS)

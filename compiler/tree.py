@@ -12,12 +12,13 @@ from fractions import Fraction
 from typing import Mapping, Union
 
 from laban.compiler.ir import Meta, Time, Timing, Value
+from laban.lang.fastinit import fast_init
 from laban.lang.spans import Span
 
 __all__ = [
     "HOLD", "Hold", "Slot", "PoseNode", "RestNode", "StaffEntryNode", "StaffNode", "PlayNode",
     "UseNode", "RepeatNode", "MirrorNode", "VaryNode", "ChooseNode", "Seq", "Node", "ScoreTree", "map_bodies",
-    "with_body",
+    "with_body", "kinds",
 ]
 
 
@@ -29,6 +30,7 @@ class Hold:
 HOLD = Hold()
 
 
+@fast_init
 @dataclass(frozen=True)
 class Slot:
     """One column's symbol inside a pose."""
@@ -38,6 +40,7 @@ class Slot:
     span: Span | None = field(default=None, compare=False)
 
 
+@fast_init
 @dataclass(frozen=True)
 class PoseNode:
     duration: Time
@@ -45,12 +48,14 @@ class PoseNode:
     span: Span | None = field(default=None, compare=False)
 
 
+@fast_init
 @dataclass(frozen=True)
 class RestNode:
     duration: Time
     span: Span | None = field(default=None, compare=False)
 
 
+@fast_init
 @dataclass(frozen=True)
 class StaffEntryNode:
     value: Value | Hold
@@ -59,24 +64,28 @@ class StaffEntryNode:
     span: Span | None = field(default=None, compare=False)
 
 
+@fast_init
 @dataclass(frozen=True)
 class StaffNode:
     columns: tuple[tuple[str, tuple[StaffEntryNode, ...]], ...]
     span: Span | None = field(default=None, compare=False)
 
 
+@fast_init
 @dataclass(frozen=True)
 class PlayNode:
     name: str
     span: Span | None = field(default=None, compare=False)
 
 
+@fast_init
 @dataclass(frozen=True)
 class UseNode:
     name: str
     span: Span | None = field(default=None, compare=False)
 
 
+@fast_init
 @dataclass(frozen=True)
 class RepeatNode:
     count: int
@@ -84,12 +93,14 @@ class RepeatNode:
     span: Span | None = field(default=None, compare=False)
 
 
+@fast_init
 @dataclass(frozen=True)
 class MirrorNode:
     body: "Seq"
     span: Span | None = field(default=None, compare=False)
 
 
+@fast_init
 @dataclass(frozen=True)
 class VaryNode:
     """Seeded, bounded changes: durations scaled by up to +/- ``jitter`` (a fraction),
@@ -101,6 +112,7 @@ class VaryNode:
     span: Span | None = field(default=None, compare=False)
 
 
+@fast_init
 @dataclass(frozen=True)
 class ChooseNode:
     alternatives: tuple["Seq", ...]
@@ -110,6 +122,7 @@ class ChooseNode:
 Node = Union[PoseNode, RestNode, StaffNode, PlayNode, UseNode, RepeatNode, MirrorNode, VaryNode, ChooseNode, "Seq"]
 
 
+@fast_init
 @dataclass(frozen=True)
 class Seq:
     """Items played one after another."""
@@ -118,6 +131,7 @@ class Seq:
     span: Span | None = field(default=None, compare=False)
 
 
+@fast_init
 @dataclass(frozen=True)
 class ScoreTree:
     name: str
@@ -150,3 +164,25 @@ def map_bodies(n: Node, fn) -> Node:
 
 def with_body(tree: "ScoreTree", body: Seq) -> "ScoreTree":
     return ScoreTree(tree.name, tree.meta, tree.timing, tree.initial, tree.phrases, body, tree.span, tree.initial_spans)
+
+
+def kinds(s: Seq) -> frozenset[type]:
+    """The node types inside ``s`` (at any depth, bodies included; phrases and other
+    scores a reference names are not). A pass with nothing of its kind to rewrite
+    returns the tree as it is. Remembered on the Seq itself (it is immutable; the cache is
+    no field: equality, hashing and repr do not see it)."""
+    got = s.__dict__.get("_kinds")
+    if got is None:
+        found: set[type] = set()
+        for n in s.items:
+            found.add(type(n))
+            if type(n) is Seq:
+                found |= kinds(n)
+            elif isinstance(n, (RepeatNode, MirrorNode, VaryNode)):
+                found |= kinds(n.body)
+            elif type(n) is ChooseNode:
+                for a in n.alternatives:
+                    found |= kinds(a)
+        got = frozenset(found)
+        s.__dict__["_kinds"] = got
+    return got

@@ -15,6 +15,7 @@ from fractions import Fraction
 from typing import Union
 
 from laban.lang.directions import Direction
+from laban.lang.fastinit import fast_init
 from laban.lang.spans import Span
 
 __all__ = [
@@ -25,6 +26,7 @@ __all__ = [
 ]
 
 
+@fast_init
 @dataclass
 class Node:
     comments: list[str] = field(default_factory=list, kw_only=True)
@@ -33,6 +35,7 @@ class Node:
     span: Span | None = field(default=None, compare=False, repr=False, kw_only=True)
 
 
+@fast_init
 @dataclass
 class Number:
     """A numeric literal: exact value; ``text`` keeps the written form for messages."""
@@ -42,12 +45,14 @@ class Number:
     span: Span | None = field(default=None, compare=False, repr=False)
 
 
+@fast_init
 @dataclass
 class DirectionSym:
     direction: Direction
     span: Span | None = field(default=None, compare=False, repr=False)
 
 
+@fast_init
 @dataclass
 class TurnSym:
     """Signed degrees, positive = to the left."""
@@ -56,6 +61,7 @@ class TurnSym:
     span: Span | None = field(default=None, compare=False, repr=False)
 
 
+@fast_init
 @dataclass
 class HoldSym:
     span: Span | None = field(default=None, compare=False, repr=False)
@@ -64,35 +70,41 @@ class HoldSym:
 SymbolSyntax = Union[DirectionSym, TurnSym, HoldSym]
 
 
+@fast_init
 @dataclass
 class Assign(Node):
     column: str
     symbol: SymbolSyntax
 
 
+@fast_init
 @dataclass
 class Meta(Node):
     key: str
     values: list[str | Number]
 
 
+@fast_init
 @dataclass
 class TimingDecl(Node):
     unit: str  # "ms" | "beats"
     tempo: Number | None = None
 
 
+@fast_init
 @dataclass
 class StartPose(Node):
     assigns: list[Assign]
 
 
+@fast_init
 @dataclass
 class Pose(Node):
     duration: Number
     assigns: list[Assign]
 
 
+@fast_init
 @dataclass
 class Rest(Node):
     """``hold 500`` at body level: every column holds."""
@@ -100,6 +112,7 @@ class Rest(Node):
     duration: Number
 
 
+@fast_init
 @dataclass
 class StaffEntry(Node):
     symbol: SymbolSyntax
@@ -107,12 +120,14 @@ class StaffEntry(Node):
     at: Number | None = None
 
 
+@fast_init
 @dataclass
 class StaffColumn(Node):
     column: str
     entries: list[StaffEntry]
 
 
+@fast_init
 @dataclass
 class Staff(Node):
     columns: list[StaffColumn]
@@ -120,6 +135,7 @@ class Staff(Node):
     opener: str | None = None  # a comment after the opening brace
 
 
+@fast_init
 @dataclass
 class Block(Node):
     items: list["BodyItem"]
@@ -127,27 +143,32 @@ class Block(Node):
     opener: str | None = None  # a comment after the opening brace
 
 
+@fast_init
 @dataclass
 class Play(Node):
     name: str
 
 
+@fast_init
 @dataclass
 class Use(Node):
     name: str
 
 
+@fast_init
 @dataclass
 class Repeat(Node):
     count: Number
     body: Block
 
 
+@fast_init
 @dataclass
 class Mirror(Node):
     body: Block
 
 
+@fast_init
 @dataclass
 class Variation(Node):
     jitter: Number | None  # percent
@@ -155,6 +176,7 @@ class Variation(Node):
     body: Block
 
 
+@fast_init
 @dataclass
 class Choose(Node):
     alternatives: list[Block]
@@ -163,6 +185,7 @@ class Choose(Node):
 BodyItem = Union[Pose, Rest, Staff, Play, Use, Repeat, Mirror, Variation, Choose]
 
 
+@fast_init
 @dataclass
 class Phrase(Node):
     name: str
@@ -172,6 +195,7 @@ class Phrase(Node):
 ScoreItem = Union[Meta, TimingDecl, StartPose, Phrase, BodyItem]
 
 
+@fast_init
 @dataclass
 class Score(Node):
     name: str
@@ -181,6 +205,7 @@ class Score(Node):
     name_span: Span | None = field(default=None, compare=False, repr=False)
 
 
+@fast_init
 @dataclass
 class Document(Node):
     scores: list[Score]

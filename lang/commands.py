@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import difflib
-import json
 import os
 import sys
-import tempfile
 from pathlib import Path
+
+# difflib, json and tempfile are imported where they are used: `laban fmt --check` starts
+# as a fresh process and needs none of them.
 
 __all__ = ["register", "collect_lab_files", "write_atomic"]
 
@@ -76,6 +76,8 @@ def collect_lab_files(paths: list[str]) -> list[Path]:
 
 def write_atomic(path: Path, text: str) -> None:
     """Write via a temporary file in the same folder and rename: never a half file."""
+    import tempfile
+
     fd, tmp = tempfile.mkstemp(dir=str(path.parent), prefix=f".{path.name}.", suffix=".tmp")
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as f:
@@ -132,6 +134,8 @@ def cmd_fmt(args) -> int:
             if out != text:
                 print(f"would reformat {f}", file=sys.stderr)
         elif args.diff:
+            import difflib
+
             sys.stdout.writelines(difflib.unified_diff(text.splitlines(True), out.splitlines(True), f"{f}", f"{f} (formatted)"))
         elif args.write:
             if out != text:
@@ -168,6 +172,8 @@ def cmd_lint(args) -> int:
     n_findings = sum(1 for ds in results.values() for d in ds if d.severity.value != "note")
     syntax = any(d.code.startswith("LAB-E0") for ds in results.values() for d in ds)
     if args.format == "json":
+        import json
+
         print(json.dumps([{"file": f, **d.to_json()} for f, ds in results.items() for d in ds], indent=2))
     else:
         for f, ds in results.items():
@@ -254,6 +260,8 @@ def cmd_explain(args) -> int:
     for code in args.codes:
         info = lookup(code)
         if info is None:
+            import difflib
+
             close = difflib.get_close_matches(code.upper(), list(registry()), n=3)
             raise LabanError(Diagnostic("LAB-E024", Severity.ERROR, f"unknown diagnostic code {code!r}", None,
                                         f"did you mean {', '.join(close)}?" if close else "laban explain --list prints every code"))

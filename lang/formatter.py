@@ -95,7 +95,8 @@ class _Writer:
 
 
 def format_document(doc: ast.Document) -> str:
-    doc = canonicalize(doc)
+    if not is_canonical(doc):
+        doc = canonicalize(doc)
     w = _Writer()
     for i, s in enumerate(doc.scores):
         if i:
@@ -124,6 +125,47 @@ def canonicalize(doc: ast.Document) -> ast.Document:
     formatter prints this; "same AST after reparsing" means equal to this."""
     # Copy only the nodes whose child lists change order; leaves are shared, unchanged.
     return replace(doc, scores=[_canon_score(s) for s in doc.scores], comments=list(doc.comments))
+
+
+def is_canonical(doc: ast.Document) -> bool:
+    """``doc == canonicalize(doc)``, without building the copy: every list that
+    canonicalize sorts is in order already (a stable sort leaves a list in order as it is,
+    and two items of different keys are never equal: the key is part of the item)."""
+    return all(_canon_score_ok(s) for s in doc.scores)
+
+
+def _in_order(items: list, key) -> bool:
+    keys = [key(it) for it in items]
+    return all(a <= b for a, b in zip(keys, keys[1:]))
+
+
+def _canon_score_ok(s: ast.Score) -> bool:
+    n = 0
+    for it in s.items:
+        if not isinstance(it, _HEADER):
+            break
+        n += 1
+    if any(isinstance(it, _HEADER) for it in s.items[n:]) or not _in_order(s.items[:n], _header_key):
+        return False
+    return all(_canon_ok(it) for it in s.items)
+
+
+def _assign_key(a) -> tuple[int, str]:
+    return _col_key(a.column)
+
+
+def _canon_ok(node) -> bool:
+    if isinstance(node, (ast.Pose, ast.StartPose)):
+        return _in_order(node.assigns, _assign_key)
+    if isinstance(node, ast.Staff):
+        return _in_order(node.columns, _assign_key)
+    if isinstance(node, ast.Block):
+        return all(_canon_ok(it) for it in node.items)
+    if isinstance(node, (ast.Phrase, ast.Repeat, ast.Mirror, ast.Variation)):
+        return _canon_ok(node.body)
+    if isinstance(node, ast.Choose):
+        return all(_canon_ok(b) for b in node.alternatives)
+    return True
 
 
 def _canon_score(s: ast.Score) -> ast.Score:
@@ -253,7 +295,7 @@ def format_source(text: str, filename: str = "<string>") -> str:
         # already formatted (every file of `fmt --check` on a clean tree): reparsing the
         # output would parse the same text again; parsing and formatting are pure, so the
         # checks below reduce to this one
-        again_ok = doc == canonicalize(doc)
+        again_ok = is_canonical(doc)  # = (doc == canonicalize(doc))
     else:
         again = parse(out, filename)
         again_ok = again == canonicalize(doc) and format_document(again) == out

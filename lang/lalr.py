@@ -1,220 +1,394 @@
-"""A lean driver for lark's own LALR tables: the fast path of :func:`laban.lang.parser.parse`.
+"""A lean LALR driver over tables generated from lark's analysis of the grammar: the fast
+path of :func:`laban.lang.parser.parse`.
 
-lark spends most of a parse of valid .lab text on per-token bookkeeping (its contextual
-lexer re-scans whitespace token by token, builds a state object per token, and its
-parser loop re-reads its configuration on every token): about 20 us per token, 0.5 MB/s
-on the bundled library. This module runs the *same* analysed grammar (lark's parse
-table, lark's per-state lexers, the one transformer) with less overhead (on this 2-core machine, under load: 150-190 ms -> 50-70 ms of CPU for the
-library's 9000 tokens):
+lark stays the grammar's source of truth: :func:`generate` reads lark's own LALR table,
+its per-state (contextual) lexers and its rules, and writes them out as a Python module
+(``lang/grammar_tables.py``, regenerated with ``python -m laban.lang.parser
+--write-tables``; a test checks it is current). Parsing valid text then needs no lark at
+all (importing lark and loading its analysis is most of a fresh ``laban fmt``), and the
+loop does less per token than lark's:
 
 * one master regular expression splits the text into whitespace, comments, strings and
   candidate tokens (numbers, percentages, words, punctuation), a single left-to-right
   pass that never backtracks;
-* the terminal of each candidate in the parser's current state is what lark's own
-  contextual lexer for that state says, asked once per (lexer, text) and remembered
-  (most words of a score are the same few dozen);
-* a plain shift/reduce loop over lark's table calls the transformer's methods with the
-  children lark's tree builder would give them (``_rule`` children spliced in, every
-  token kept: the parser is built with ``keep_all_tokens``).
+* the terminal of each candidate in the parser's current state is what lark's contextual
+  lexer for that state says (the same regular expressions, run the way lark runs them,
+  asked once per lexer and text, then remembered);
+* a plain shift/reduce loop over lark's table; tokens are tuples, positions ride on a
+  parallel stack (a node's span is its first symbol's start and its last symbol's end),
+  punctuation is dropped at the shift, the children of ``_rule`` / ``__rule_star_N``
+  symbols are spliced in by a small generated function per rule (what lark's tree
+  builder does with ``keep_all_tokens``), and the rule's builder gets the rest.
 
-It builds the same tree as lark, or nothing: whenever anything is not
-certain (a candidate that lark's lexer would split or does not know, a terminal the state
-has no action for, a transformer method that raises, a character the master expression does not
-know) it gives up and returns None, and the caller parses with lark itself, which then
+It builds what the builders make of lark's own parse tree, or nothing: whenever anything
+is not certain (a candidate that lark's lexer would split or does not know, a terminal
+the state has no action for, a builder that raises, a character the master expression
+does not know) it returns None and the caller parses with lark itself, which then
 produces the located syntax error. Errors are rare, so they may be slow.
 """
 
 from __future__ import annotations
 
 import re
-from typing import Any
+from bisect import bisect_right
+from types import ModuleType
+from typing import Any, Callable, Mapping
 
-from lark import Lark, Token
-from lark.parsers.lalr_analysis import Shift
-from lark.utils import TextSlice
+__all__ = ["Lalr", "Source", "generate"]
 
-__all__ = ["FastLalr"]
-
-# lark's common.WS, then the grammar's COMMENT (group 1) or one candidate token (group 2):
-# a STRING, a percentage before a number (both start with digits), a word, a punctuation mark.
+# lark's common.WS (group 1), then the grammar's COMMENT (group 2) or one candidate token
+# (group 3): a STRING, a percentage before a number (both start with digits), a word, a
+# punctuation mark. findall() gives the three texts of each match; their lengths add up to
+# the offsets (a character no alternative takes stops the sum short of the text's end).
 _MASTER = re.compile(
-    r'[ \t\f\r\n]*(?:(#[^\n]*)'
+    r'([ \t\f\r\n]*)(?:(#[^\n]*)'
     r'|("(?:[^"\\\n]|\\.)*"|\d+(?:\.\d+)?%|-?\d+(?:\.\d+)?(?:/\d+)?|[A-Za-z_][A-Za-z0-9_]*|[{}:,@]))'
 )
+_WS = " \t\f\r\n"
+_KNOWN_MAX = 4096  # remembered (lexer, text) -> terminal answers per lexer, at most
+
+Builder = Callable[[list, "Source", "tuple[int, int] | None"], Any]
 
 
 class _Unsure(Exception):
     """The fast path cannot vouch for the result: parse with lark instead."""
 
 
-def _reduction(rule: Any, transformer: Any) -> tuple[Any, tuple[int, ...], int] | None:
-    """What lark's tree builder does on reducing ``rule`` with ``keep_all_tokens`` (every
-    token kept): the children of ``_rule`` / ``__rule_star_N`` symbols are spliced in
-    (lark's ChildFilter), then the transformer method named after the rule gets them; a
-    ``_rule`` has no method and hands its children up. (method or None, spliced child
-    positions, size); None if the rule needs more than that (an alias, a template,
-    ``?rule``, a ``_rule`` with a method, a rule without one): then the fast path is off."""
-    o = rule.options
-    if rule.alias or o.template_source or o.expand1 or not o.keep_all_tokens:
-        return None
-    name = rule.origin.name
-    method = getattr(transformer, name, None)
-    inline = name.startswith("_")
-    if inline == (method is not None) or (method is not None and getattr(method, "visit_wrapper", None)):
-        return None
-    spliced = tuple(i for i, sym in enumerate(rule.expansion) if not sym.is_term and sym.name.startswith("_"))
-    return method, spliced, len(rule.expansion)
+class _Lexer:
+    """lark's BasicLexer for one set of terminals, as data: its scanner's terminals in
+    lark's order (a literal, or a regular expression compiled when first needed and shared
+    by every lexer), its ignored terminals and its keyword callbacks (UnlessCallback: a
+    NAME that is a keyword's literal becomes that keyword)."""
 
+    _compiled: dict[str, re.Pattern] = {}
 
-_new_str = str.__new__
+    def __init__(self, terminals, ignore, unless):
+        self._terminals = terminals  # ((name, literal or None, regexp or None), ...)
+        self._ignore = frozenset(ignore)
+        self._unless = {name: dict(words) for name, words in unless}
 
+    def _regexp(self, source: str) -> re.Pattern:
+        got = self._compiled.get(source)
+        if got is None:
+            got = self._compiled[source] = re.compile(source)
+        return got
 
-def _token(type_: str, value: str, start: int, line: int, col: int, end: int) -> Token:
-    """lark's Token with every field lark's lexer sets (without its __new__'s keyword handling)."""
-    t = _new_str(Token, value)
-    t.type, t.value, t.start_pos, t.end_pos = type_, value, start, end
-    t.line, t.column, t.end_line, t.end_column = line, col, line, col + (end - start)
-    return t
-
-
-class FastLalr:
-    """Parse with ``lark``'s analysed LALR grammar (built with ``parser="lalr"``, the
-    contextual lexer, a transformer, ``COMMENT`` ignored with a lexer callback)."""
-
-    def __init__(self, lark: Lark, transformer: Any, start: str = "start"):
-        inner = lark.parser.parser.parser  # ParsingFrontend -> LALR_Parser -> _Parser
-        table = inner.parse_table
-        self._states = table.states
-        self._start = table.start_states[start]
-        self._end = table.end_states[start]
-        self._lexers = lark.parser.lexer.lexers  # parser state -> lark's BasicLexer for it
-        rules = {rule: _reduction(rule, transformer) for st in self._states.values()
-                 for action, rule in st.values() if action is not Shift}
-        self.usable = all(r is not None for r in rules.values()) and not lark.options.postlex
-        # per state: terminal or rule name -> (True, next state) | (False, method, spliced, size, rule name)
-        self._table = {state: {name: (True, arg) if action is Shift else (False, *(rules[arg] or (None, (), 0)), arg.origin.name)
-                               for name, (action, arg) in acts.items()}
-                       for state, acts in self._states.items()}
-        # per state: token text -> terminal ("" if lark's lexer would not take it whole);
-        # shared by the states that share a lexer
-        by_lexer: dict[int, dict[str, str]] = {}
-        self._kinds = {state: by_lexer.setdefault(id(lx), {}) for state, lx in self._lexers.items()}
-
-    @staticmethod
-    def _ask_lark(lexer: Any, value: str) -> str:
-        """The terminal lark's contextual lexer gives ``value`` in a state of ``lexer``,
-        or "" unless it takes the whole of ``value`` as one token."""
-        res = lexer.match(TextSlice(value, 0, len(value)), 0)  # builds lexer.callback too
-        if not res or res[0] != value or res[1] in lexer.ignore_types or res[1] == "COMMENT":
+    def terminal(self, value: str) -> str:
+        """The terminal lark's lexer gives ``value``, or "" unless it takes the whole of
+        ``value`` as one non-ignored token. lark's scanner is one alternation of the
+        terminals in this order: the first that matches at 0 wins (a literal matches
+        where the text starts with it); then the keyword callback."""
+        for name, literal, regexp in self._terminals:
+            if literal is not None:
+                if value.startswith(literal):
+                    found = literal
+                    break
+            else:
+                m = self._regexp(regexp).match(value)
+                if m:
+                    found = m.group(0)
+                    break
+        else:
             return ""
-        tok = Token(res[1], value, 0, 1, 1)
-        cb = lexer.callback.get(tok.type)
-        if cb is not None:
-            tok = cb(tok)  # the keyword check of NAME (lark's UnlessCallback): pure
-        return tok.type
+        if found != value or name in self._ignore:
+            return ""
+        words = self._unless.get(name)
+        return words.get(value, name) if words else name
 
-    def parse(self, text: str) -> tuple[Any, list[Token]] | None:
-        """(the transformer's result, the comment tokens) or None: parse with lark."""
-        try:
-            return self._parse(text)
-        except _Unsure:
-            return None
-        except Exception:  # a transformer method raised: lark reports it the way the caller expects
-            return None
 
-    def _parse(self, text: str) -> tuple[Any, list[Token]] | None:
+class Lalr:
+    """The parser of one generated tables module (see :func:`generate`) with a builder per
+    named rule: ``builders[rule](children, source, (start offset, end offset))``; a token
+    child is (start offset, end offset, text): its position is the first two."""
+
+    def __init__(self, tables: ModuleType, builders: Mapping[str, Builder]):
+        self._actions = tables.ACTIONS
+        self._start = tables.START
+        self._end = tables.END
+        self._keep = tables.KEEP
+        lexers = [_Lexer(*spec) for spec in tables.LEXERS]
+        self._lexer_of = tuple(lexers[i] for i in tables.LEXER_OF)
+        known: list[dict[str, str]] = [{} for _ in lexers]
+        self._kinds = tuple(known[i] for i in tables.LEXER_OF)
+        rules = []
+        self.usable = True
+        for (origin, size), kids in zip(tables.RULES, tables.KIDS):
+            build = None
+            if not origin.startswith("_"):
+                build = builders.get(origin)
+                if build is None:
+                    self.usable = False
+            rules.append((origin, size, kids, build))
+        self._rules = tuple(rules)
+
+    def parse(self, text: str, filename: str) -> tuple[Any, list[tuple[int, int, str]]] | None:
+        """(the start rule's value, the comments as (line, col, text)) or None: parse with lark."""
         if not self.usable:
             return None
-        table, end_state, kinds, new_str = self._table, self._end, self._kinds, _new_str
-        state_stack = [self._start]
-        value_stack: list[Any] = []
-        comments: list[Token] = []
-        line, line_start, pos = 1, 0, 0
-        for m in _MASTER.finditer(text):
-            start = m.start(m.lastindex)
-            nl = text.count("\n", pos, start)  # the whitespace before the token
-            if nl:
-                line += nl
-                line_start = text.rindex("\n", pos, start) + 1
-            if m.start() != pos:
-                raise _Unsure  # a character no token starts with
-            pos = m.end()
-            value = m.group(m.lastindex)
-            col = start - line_start + 1
-            if m.lastindex == 1:
-                comments.append(_token("COMMENT", value, start, line, col, pos))
+        try:
+            return self._parse(text, filename)
+        except _Unsure:
+            return None
+        except Exception:  # a builder raised (e.g. a zero denominator): lark's path reports it
+            return None
+
+    def _terminal(self, state: int, value: str) -> str:
+        type_ = self._lexer_of[state].terminal(value)
+        known = self._kinds[state]
+        if len(known) < _KNOWN_MAX:
+            known[value] = type_
+        return type_
+
+    def _parse(self, text: str, filename: str) -> tuple[Any, list[tuple[int, int, str]]]:
+        acts, rules, kinds, end = self._actions, self._rules, self._kinds, self._end
+        f = Source(filename, text)
+        state = self._start
+        states = [state]
+        vals: list[Any] = []
+        poss: list[Any] = []
+        comments: list[tuple[int, str]] = []
+        pos = 0
+        for ws, comment, value in _MASTER.findall(text):
+            start = pos + len(ws)
+            if comment:
+                pos = start + len(comment)
+                comments.append((start, comment))
                 continue
-            state = state_stack[-1]
-            known = kinds[state]
-            type_ = known.get(value)
-            if type_ is None:
-                type_ = known[value] = self._ask_lark(self._lexers[state], value)
+            pos = start + len(value)
+            type_ = kinds[state].get(value)
             if not type_:
-                raise _Unsure
-            tok = new_str(Token, value)  # = _token(...), inlined: this loop runs once per token
-            tok.type, tok.value, tok.start_pos, tok.end_pos = type_, value, start, pos
-            tok.line, tok.column, tok.end_line, tok.end_column = line, col, line, col + (pos - start)
+                if type_ is None:
+                    type_ = self._terminal(state, value)
+                if not type_:
+                    raise _Unsure
+            # a token is its own position: (start, end, text); the rules' children
+            # functions leave out the punctuation
+            tok = (start, pos, value)
             while True:
-                act = table[state].get(type_)
-                if act is None:
+                a = acts[state].get(type_)
+                if a is None:
                     raise _Unsure
-                if act[0]:  # shift
-                    state_stack.append(act[1])
-                    value_stack.append(tok)
+                if a >= 0:  # shift
+                    state = a
+                    states.append(a)
+                    vals.append(tok)
+                    poss.append(tok)
                     break
-                _, method, spliced, size, origin = act  # = _reduce(...), inlined
-                if size:
-                    s = value_stack[-size:]
-                    del state_stack[-size:]
-                    del value_stack[-size:]
-                    if spliced:
-                        s = _splice(s, spliced)
+                origin, size, kids, build = rules[~a]
+                if kids is None:  # a transparent `_rule: x`: only the state changes
+                    state = acts[states[-2]][origin]
+                    states[-1] = state
+                elif size == 1:  # the top symbol becomes the rule's: nothing else moves
+                    state = acts[states[-2]][origin]
+                    states[-1] = state
+                    vals[-1] = kids(vals) if build is None else build(kids(vals), f, poss[-1])
                 else:
-                    s = []
-                nxt = table[state_stack[-1]].get(origin)
-                if nxt is None or not nxt[0]:
-                    raise _Unsure
-                value_stack.append(method(s) if method is not None else s)
-                state = nxt[1]
-                state_stack.append(state)
-        if text[pos:].strip(" \t\f\r\n"):
-            raise _Unsure
+                    if size:
+                        x = kids(vals)
+                        np = (poss[-size][0], poss[-1][1])
+                        del vals[-size:], poss[-size:], states[-size:]
+                    else:
+                        x, np = [], None
+                    state = acts[states[-1]][origin]
+                    states.append(state)
+                    vals.append(x if build is None else build(x, f, np))
+                    poss.append(np)
+        if text[pos:].strip(_WS):
+            raise _Unsure  # a gap (a character no token starts with) or trailing garbage
         while True:
-            act = table[state_stack[-1]].get("$END")
-            if act is None or act[0]:
+            a = acts[state].get("$END")
+            if a is None or a >= 0:
                 raise _Unsure
-            if _reduce(act, table, state_stack, value_stack) == end_state:
-                return value_stack[-1], comments
+            origin, size, kids, build = rules[~a]
+            if kids is None:
+                state = acts[states[-2]][origin]
+                states[-1] = state
+                continue
+            if size:
+                x = kids(vals)
+                np = (poss[-size][0], poss[-1][1])
+                del vals[-size:], poss[-size:], states[-size:]
+            else:
+                x, np = [], None
+            state = acts[states[-1]][origin]
+            states.append(state)
+            vals.append(x if build is None else build(x, f, np))
+            poss.append(np)
+            if state == end:  # as lark: the start rule reduced on $END
+                return vals[-1], [(*f.line_col(at), c) for at, c in comments]
 
 
-def _reduce(act: tuple, table: dict, state_stack: list[int], value_stack: list[Any]) -> int:
-    _, method, spliced, size, origin = act
-    if size:
-        s = value_stack[-size:]
-        del state_stack[-size:]
-        del value_stack[-size:]
-        if spliced:
-            s = _splice(s, spliced)
-    else:
-        s = []
-    nxt = table[state_stack[-1]].get(origin)
-    if nxt is None or not nxt[0]:
-        raise _Unsure
-    value_stack.append(method(s) if method is not None else s)
-    state_stack.append(nxt[1])
-    return nxt[1]
+class Source:
+    """The file name and text a parse builds spans for: offsets -> (line, col) as lark
+    counts them (1-based; a line ends after its '\\n')."""
+
+    __slots__ = ("name", "starts")
+
+    def __init__(self, name: str, text: str):
+        self.name = name
+        self.starts = [0]
+        if "\n" in text:
+            self.starts += [m.end() for m in _NEWLINE.finditer(text)]
+
+    def line_col(self, offset: int) -> tuple[int, int]:
+        line = bisect_right(self.starts, offset)
+        return line, offset - self.starts[line - 1] + 1
 
 
-def _splice(children: list, spliced: tuple[int, ...]) -> list:
-    if spliced[0] == 0:  # left recursion (`__x_star_N: __x_star_N item`): extend the list in place, as lark does
-        out = children[0]
-        start = 1
-    else:
-        out = children[: spliced[0]]
-        start = spliced[0]
-    for i in range(start, len(children)):
-        if i in spliced:
-            out.extend(children[i])
+_NEWLINE = re.compile("\n")
+
+
+# --------------------------------------------------------------------------- generator
+
+
+def _plan(rule: Any, keep: frozenset[str], transparent: set[str]) -> str:
+    """Per expansion symbol: 'k' keep, 'd' drop (punctuation), 's' splice (a ``_rule``'s
+    list of children; a transparent one hands up its one child as it is)."""
+    out = []
+    for sym in rule.expansion:
+        name = str(sym.name)
+        if sym.is_term:
+            out.append("k" if name in keep else "d")
         else:
-            out.append(children[i])
+            out.append("s" if name.startswith("_") and name not in transparent else "k")
+    return "".join(out)
+
+
+def _transparent(rules: list, keep: frozenset[str]) -> set[str]:
+    """The ``_rule``s whose every alternative is one kept symbol (``_symbol: direction |
+    turn | hold``): lark splices the one child into the parent, so the child itself can
+    stand for the rule's list and reducing it only changes the state."""
+    by_origin: dict[str, list] = {}
+    for r in rules:
+        by_origin.setdefault(str(r.origin.name), []).append(r)
+    out: set[str] = set()
+    changed = True
+    while changed:
+        changed = False
+        for name, alts in by_origin.items():
+            if name in out or not name.startswith("_"):
+                continue
+            if all(len(r.expansion) == 1 and _plan(r, keep, out) == "k" for r in alts):
+                out.add(name)
+                changed = True
     return out
+
+
+def _kids_source(name: str, plan: str) -> str:
+    """A function of the value stack returning the rule's children (its symbols are the
+    top ``len(plan)`` entries). A leading spliced list is extended in place, as lark's
+    ChildFilter does for left recursion (no copy per item of a long list)."""
+    n = len(plan)
+    items = [(c, f"v[{i - n}]") for i, c in enumerate(plan) if c != "d"]
+    if not items:
+        return f"def {name}(v):\n    return []\n"
+    if items[0][0] == "s":
+        head, rest = items[0][1], items[1:]
+        if not rest:
+            return f"def {name}(v):\n    return {head}\n"
+        disp = ", ".join(("*" if c == "s" else "") + e for c, e in rest)
+        return f"def {name}(v):\n    x = {head}\n    x += [{disp}]\n    return x\n"
+    disp = ", ".join(("*" if c == "s" else "") + e for c, e in items)
+    return f"def {name}(v):\n    return [{disp}]\n"
+
+
+def generate(lark: Any, keep: frozenset[str], grammar_text: str) -> str:
+    """The source of a tables module for :class:`Lalr` from an analysed ``lark.Lark``
+    (``parser="lalr"``, contextual lexer, ``keep_all_tokens=True``,
+    ``maybe_placeholders=False``). ``keep``: the terminals the builders receive (the others
+    are punctuation). States are renumbered in a canonical order (breadth first from the
+    start state, symbols by name), so the output does not depend on lark's set order."""
+    from lark.lexer import PatternStr, UnlessCallback
+    from lark.parsers.lalr_analysis import Shift
+
+    if lark.options.postlex is not None:
+        raise ValueError("a postlexer is not supported by the fast path")
+    table = lark.parser.parser.parser.parse_table
+    (start_name,) = table.start_states
+    start = table.start_states[start_name]
+    order, seen = [start], {start}
+    for st in order:
+        for sym in sorted(table.states[st]):
+            action, arg = table.states[st][sym]
+            if action is Shift and arg not in seen:
+                seen.add(arg)
+                order.append(arg)
+    number = {st: i for i, st in enumerate(order)}
+
+    rules = sorted({arg for acts in table.states.values() for action, arg in acts.values() if action is not Shift},
+                   key=lambda r: (str(r.origin.name), tuple(str(s.name) for s in r.expansion)))
+    rule_no = {r: i for i, r in enumerate(rules)}
+    empty = {str(r.origin.name) for r in rules if not r.expansion}
+    for r in rules:
+        o = r.options
+        if r.alias or o.template_source or o.expand1 or not o.keep_all_tokens:
+            raise ValueError(f"rule {r.origin.name}: aliases, templates and ?rules are not supported by the fast path")
+        if any(str(s.name) in empty for s in r.expansion):
+            raise ValueError(f"rule {r.origin.name} holds {sorted(empty)}, which may be empty: a node would have no position")
+
+    actions = []
+    for st in order:
+        acts = {}
+        for sym in sorted(table.states[st]):
+            action, arg = table.states[st][sym]
+            acts[str(sym)] = number[arg] if action is Shift else ~rule_no[arg]
+        actions.append(acts)
+
+    lexer_ids: dict[tuple, int] = {}  # one entry per distinct lexer (lark keeps one per set of accepted terminals)
+    lexers = []
+    lexer_of = []
+    for st in order:
+        lx = lark.parser.lexer.lexers[st]
+        scanner = lx.scanner  # builds lx.callback too
+        if len(scanner._mres) != 1 or lx.g_regex_flags:
+            raise ValueError("a lexer of more than one expression or with flags is not supported by the fast path")
+        unless = []
+        for name in sorted(lx.callback):
+            cb = lx.callback[name]
+            if isinstance(cb, UnlessCallback):
+                words = []
+                for t in cb.scanner.terminals:
+                    if not isinstance(t.pattern, PatternStr) or t.pattern.flags:
+                        raise ValueError(f"keyword {t.name} is not a plain literal: not supported by the fast path")
+                    words.append((t.pattern.value, str(t.name)))
+                unless.append((str(name), tuple(words)))
+            elif name != "COMMENT":
+                raise ValueError(f"lexer callback on {name} is not supported by the fast path")
+        terminals = []
+        for t in scanner.terminals:
+            if isinstance(t.pattern, PatternStr) and not t.pattern.flags:
+                terminals.append((str(t.name), t.pattern.value, None))
+            else:
+                terminals.append((str(t.name), None, t.pattern.to_regexp()))
+        spec = (tuple(terminals), tuple(sorted(map(str, lx.ignore_types))), tuple(unless))
+        if spec not in lexer_ids:
+            lexer_ids[spec] = len(lexers)
+            lexers.append(spec)
+        lexer_of.append(lexer_ids[spec])
+
+    import lark as lark_module
+
+    out = [
+        f'"""Generated by `python -m laban.lang.parser --write-tables` from laban.lark with lark '
+        f'{lark_module.__version__}: do not edit."""\n',
+        "# fmt: off\n",
+        f"GRAMMAR = {grammar_text!r}\n",
+        f"KEEP = frozenset({sorted(keep)!r})\n",
+        f"START = {number[start]}\n",
+        f"END = {number[table.end_states[start_name]]}\n",
+        "ACTIONS = (\n" + "".join(f"    {a!r},\n" for a in actions) + ")\n",
+        f"LEXER_OF = {tuple(lexer_of)!r}\n",
+        "LEXERS = (\n" + "".join(f"    {lx!r},\n" for lx in lexers) + ")\n",
+        "RULES = (\n" + "".join(f"    ({str(r.origin.name)!r}, {len(r.expansion)}),  # {' '.join(str(s.name) for s in r.expansion)}\n"
+                              for r in rules) + ")\n",
+    ]
+    transparent = _transparent(rules, keep)
+    kids = []
+    for i, r in enumerate(rules):
+        if str(r.origin.name) in transparent:
+            kids.append("None")
+        else:
+            out.append("\n\n" + _kids_source(f"_k{i}", _plan(r, keep, transparent)))
+            kids.append(f"_k{i}")
+    out.append("\n\n# None: a transparent rule (the child stands for the rule)\nKIDS = (" + ", ".join(kids) + ")\n")
+    return "".join(out)

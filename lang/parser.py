@@ -1,51 +1,72 @@
-"""Text -> AST. The grammar lives in ``laban.lark``; this module holds the one
-transformer that knows its rule names, the comment attacher, and the translation of
-lark's exceptions into diagnostics that say what was expected."""
+"""Text -> AST. The grammar lives in ``laban.lark``; this module holds the builders (the
+one code that knows its rule names), the comment attacher, and the translation of
+lark's exceptions into diagnostics that say what was expected.
+
+Valid text is parsed by :mod:`laban.lang.lalr` over the tables generated from lark's
+analysis of the grammar (``lang/grammar_tables.py``; ``python -m laban.lang.parser
+--write-tables`` regenerates them), without importing lark. lark itself parses what
+the fast path cannot vouch for (every syntax error among it) and raises the located
+error; the same builders turn its tree into the same AST.
+"""
 
 from __future__ import annotations
 
 import difflib
 import functools
 import threading
+from bisect import bisect_right
 from fractions import Fraction
 from pathlib import Path
-
-from lark import Lark, Token, Transformer, v_args
-from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken, VisitError
 
 from laban.lang import ast
 from laban.lang.directions import Direction, Horizontal, Level
 from laban.lang.errors import Diagnostic, LabanError, Severity
-from laban.lang.lalr import FastLalr
+from laban.lang.lalr import Lalr, Source
 from laban.lang.spans import Span
 
 __all__ = ["parse", "parse_file", "GRAMMAR_PATH"]
 
 GRAMMAR_PATH = Path(__file__).with_name("laban.lark")
 
+# The terminals the builders receive; the others (braces, colons, keywords) are punctuation.
+VALUE_TOKENS = frozenset({"NAME", "NUMBER", "STRING", "PERCENT", "HORIZONTAL", "LEVEL", "SIDE", "TIMING_UNIT",
+                          "JITTER", "AMPLITUDE"})
+_LARK_OPTIONS = dict(parser="lalr", keep_all_tokens=True, maybe_placeholders=False)
 
-# The transformer runs inside the LALR parser (no intermediate tree; spans come from the
-# tokens, hence keep_all_tokens) and comments are collected by a lexer callback. Both are
-# bound when the parser is built, so one parse runs at a time (the lock) with the file
-# name and the comment sink swapped in.
+# lark's path collects comments with a lexer callback bound when the parser is built, so
+# one lark parse runs at a time (the lock). The fast path needs no lock.
 _COMMENT_SINK: list = []
 _LOCK = threading.Lock()
 
 
 @functools.lru_cache(maxsize=1)
-def _parser() -> tuple[Lark, "_ToAst"]:
+def _lark():
     # cache=True: lark keeps the analysed grammar in the temp directory (keyed on the
-    # grammar and the options): 0.165 s -> 0.014 s per fresh process once it is there.
-    transformer = _ToAst("<string>")
-    lark = Lark.open(str(GRAMMAR_PATH), parser="lalr", keep_all_tokens=True, maybe_placeholders=False,
-                     transformer=transformer, lexer_callbacks={"COMMENT": _COMMENT_SINK.append}, cache=True)
-    return lark, transformer
+    # grammar and the options): 0.165 s -> 0.014 s per process that needs lark.
+    from lark import Lark
+
+    return Lark.open(str(GRAMMAR_PATH), lexer_callbacks={"COMMENT": _COMMENT_SINK.append}, cache=True, **_LARK_OPTIONS)
+
+
+def tables_source() -> str:
+    """The source of ``lang/grammar_tables.py`` for the grammar as it is now."""
+    from laban.lang.lalr import generate
+
+    return generate(_lark(), VALUE_TOKENS, GRAMMAR_PATH.read_text(encoding="utf-8"))
 
 
 @functools.lru_cache(maxsize=1)
-def _fast() -> FastLalr:
-    lark, transformer = _parser()
-    return FastLalr(lark, transformer)
+def _fast() -> Lalr:
+    from laban.lang import grammar_tables as tables
+
+    if tables.GRAMMAR != GRAMMAR_PATH.read_text(encoding="utf-8") or tables.KEEP != VALUE_TOKENS:
+        # the grammar changed since the tables were written: generate them now (slower;
+        # tests/test_lang_fastparse.py fails until they are written again)
+        import types
+
+        tables = types.ModuleType("laban.lang.grammar_tables_live")
+        exec(compile(tables_source(), "<grammar tables>", "exec"), tables.__dict__)
+    return Lalr(tables, _BUILDERS)
 
 
 MAX_NESTING = 64  # blocks (repeat, mirror, variation, phrase, choose) inside each other, at most
@@ -53,29 +74,10 @@ MAX_NESTING = 64  # blocks (repeat, mirror, variation, phrase, choose) inside ea
 
 def parse(text: str, filename: str = "<string>") -> ast.Document:
     """Parse .lab source. Raises :class:`LabanError` with a located diagnostic."""
-    lark, transformer = _parser()
-    with _LOCK:
-        _COMMENT_SINK.clear()
-        transformer.f = filename
-        try:
-            fast = _fast().parse(text)  # lark's tables, less overhead; None: let lark itself say what is wrong
-            if fast is not None:
-                doc, comments = fast
-                _COMMENT_SINK.extend(comments)
-            else:
-                doc = lark.parse(text)
-        except UnexpectedInput as e:
-            raise LabanError(_syntax_diagnostic(e, text, filename), {filename: text}) from None
-        except VisitError as e:
-            if isinstance(e.orig_exc, LabanError):
-                raise LabanError(e.orig_exc.diagnostics, {filename: text}) from None
-            if isinstance(e.orig_exc, RecursionError):
-                raise LabanError(_too_deep(None, text, filename), {filename: text}) from None
-            raise
-        except RecursionError:
-            raise LabanError(_too_deep(None, text, filename), {filename: text}) from None
-        comments = list(_COMMENT_SINK)
-        _COMMENT_SINK.clear()
+    res = _fast().parse(text, filename)  # None: let lark itself say what is wrong
+    if res is None:
+        res = _parse_with_lark(text, filename)
+    doc, comments = res
     doc.filename = filename
     doc.source = text
     deep = _too_deep_node(doc)
@@ -85,17 +87,64 @@ def parse(text: str, filename: str = "<string>") -> ast.Document:
     return doc
 
 
+def _parse_with_lark(text: str, filename: str) -> tuple[ast.Document, list[tuple[int, int, str]]]:
+    from lark.exceptions import UnexpectedInput
+
+    lark = _lark()
+    with _LOCK:
+        _COMMENT_SINK.clear()
+        try:
+            tree = lark.parse(text)
+        except UnexpectedInput as e:
+            raise LabanError(_syntax_diagnostic(e, text, filename), {filename: text}) from None
+        except RecursionError:
+            raise LabanError(_too_deep(None, text, filename), {filename: text}) from None
+        finally:
+            comments = [(c.line, c.column, str(c)) for c in _COMMENT_SINK]
+            _COMMENT_SINK.clear()
+    try:
+        doc, _ = _from_lark(tree, Source(filename, text))
+    except LabanError as e:
+        raise LabanError(e.diagnostics, {filename: text}) from None
+    except RecursionError:
+        raise LabanError(_too_deep(None, text, filename), {filename: text}) from None
+    return doc, comments
+
+
+def _from_lark(tree, f: Source):
+    """(the builders' value of a lark tree built with keep_all_tokens, its position): the
+    children the fast path gives a rule (punctuation dropped, ``_rule`` children already
+    spliced by lark), its span from its first token to its last."""
+    kids, first, last = [], None, None
+    for c in tree.children:
+        if hasattr(c, "children"):
+            v, p = _from_lark(c, f)
+            kids.append(v)
+        else:
+            p = (c.start_pos, c.end_pos, str(c))
+            if c.type in VALUE_TOKENS:
+                kids.append(p)
+        if p is not None:
+            first = first or p
+            last = p
+    pos = None if first is None else (first[0], last[1])
+    return _BUILDERS[tree.data](kids, f, pos), pos
+
+
+_BLOCKS = (ast.Phrase, ast.Repeat, ast.Mirror, ast.Variation, ast.Choose, ast.Block)
+
+
 def _too_deep_node(doc: ast.Document):
     """The first block nested deeper than MAX_NESTING, or None (an iterative walk: the
-    passes after the parser recurse once per level and must not meet a deeper tree)."""
-    stack = [(n, 0) for n in _children(doc)]
+    passes after the parser recurse once per level and must not meet a deeper tree).
+    Only blocks hold blocks, so only they are walked into."""
+    stack = [(n, 0) for s in doc.scores for n in s.items if type(n) in _NESTED]
     while stack:
         node, depth = stack.pop()
-        if isinstance(node, (ast.Phrase, ast.Repeat, ast.Mirror, ast.Variation, ast.Choose, ast.Block)):
-            depth += 1
-            if depth > MAX_NESTING:
-                return node
-        stack += [(c, depth) for c in _children(node)]
+        depth += 1
+        if depth > MAX_NESTING:
+            return node
+        stack += [(c, depth) for c in _children(node) if type(c) in _NESTED]
     return None
 
 
@@ -123,206 +172,185 @@ def parse_file(path: str | Path) -> ast.Document:
     return parse(read_text(path), str(path))
 
 
-# --------------------------------------------------------------------------- transformer
-
-
-_VALUE_TOKENS = frozenset({"NAME", "NUMBER", "STRING", "PERCENT", "HORIZONTAL", "LEVEL", "SIDE", "TIMING_UNIT",
-                           "JITTER", "AMPLITUDE"})
-
-
-def _start_of(x) -> tuple[int, int] | None:
-    if isinstance(x, Token):
-        return (x.line, x.column)
-    if isinstance(x, tuple):
-        return _start_of(x[0])
-    s = getattr(x, "span", None)
-    return (s.line, s.col) if s else None
-
-
-def _end_of(x) -> tuple[int, int] | None:
-    if isinstance(x, Token):
-        return (x.end_line, x.end_column)
-    if isinstance(x, tuple):
-        return _end_of(x[-1])
-    s = getattr(x, "span", None)
-    return (s.end_line, s.end_col) if s else None
-
-
-def _tok_span(filename: str, tok: Token) -> Span:
-    return Span(filename, tok.line, tok.column, tok.end_line or tok.line, tok.end_column or tok.column + len(tok))
-
+# --------------------------------------------------------------------------- builders
+# One function per named rule of laban.lark: (children, source, position) -> AST node.
+# Children are nodes, lists and tokens; a position is (start offset, end offset, ...) in the
+# source's text, a token (start offset, end offset, text): it is its own position. Which
+# terminal a token is follows from its place in the rule (and, for a metadata value, from
+# its first character: laban.lark's STRING, NUMBER and NAME start differently).
 
 _FRACTIONS: dict[str, Fraction] = {}  # number text -> value (Fractions are immutable; parsing one is slow)
 _DIRECTIONS: dict[tuple[str, str], Direction] = {}  # (horizontal, level) words -> Direction (frozen)
+_new = object.__new__
+_set = object.__setattr__
 
 
-def _fraction(text: str) -> Fraction:
+def _span(f: Source, p) -> Span | None:
+    """The Span of offsets ``p`` (end exclusive) in ``f``'s text, made without the frozen
+    dataclass's per-field __setattr__ (a third of the cost)."""
+    if p is None:
+        return None
+    starts = f.starts
+    a, b = p[0], p[1]
+    line = bisect_right(starts, a)
+    end_line = bisect_right(starts, b - 1)
+    s = _new(Span)
+    _set(s, "__dict__", {"file": f.name, "line": line, "col": a - starts[line - 1] + 1,
+                         "end_line": end_line, "end_col": b - starts[end_line - 1] + 1})
+    return s
+
+
+def _fraction(tok, f: Source) -> Fraction:
+    text = tok[2]
     v = _FRACTIONS.get(text)
     if v is None:
-        v = Fraction(text)
+        try:
+            v = Fraction(text)
+        except ZeroDivisionError:
+            raise LabanError(Diagnostic("LAB-E014", Severity.ERROR, f"'{text}' is not a number: its denominator is zero",
+                                        _span(f, tok), "write a fraction such as 3/2")) from None
         if len(_FRACTIONS) < 4096:
             _FRACTIONS[text] = v
     return v
 
 
-def _number(filename: str, tok: Token) -> ast.Number:
-    text = str(tok)
-    return ast.Number(_fraction(text), text, _tok_span(filename, tok))
+def _number(tok, f: Source) -> ast.Number:
+    return ast.Number(_fraction(tok, f), tok[2], _span(f, tok))
 
 
-class _ToAst(Transformer):
-    def __init__(self, filename: str):
-        super().__init__()
-        self.f = filename
+def _start(k, f, p):
+    return ast.Document(k, span=_span(f, p))
 
-    def _num(self, tok: Token) -> ast.Number:
-        return _number(self.f, tok)
 
-    def _split(self, raw: list) -> tuple[Span | None, list]:
-        """(span from the first to the last token, children without punctuation)."""
-        if not raw:
-            return None, []
-        first, last = _start_of(raw[0]), _end_of(raw[-1])
-        sp = Span(self.f, first[0], first[1], last[0], last[1]) if first and last else None
-        return sp, [c for c in raw if not (isinstance(c, Token) and c.type not in _VALUE_TOKENS)]
+def _score(k, f, p):
+    name = k[0]
+    return ast.Score(name[2], k[1:], span=_span(f, p), name_span=_span(f, name))
 
-    def start(self, raw):
-        sp, scores = self._split(raw)
-        return ast.Document(list(scores), span=sp)
 
-    def score(self, raw):
-        sp, children = self._split(raw)
-        name, *items = children
-        return ast.Score(str(name), list(items), span=sp, name_span=_tok_span(self.f, name))
+def _meta(k, f, p):
+    values: list[str | ast.Number] = []
+    for v in k[1:]:
+        c = v[2][0]
+        if c == '"':  # STRING
+            values.append(_unquote(v[2]))
+        elif c == "-" or c.isdigit():  # NUMBER
+            values.append(_number(v, f))
+        else:  # NAME
+            values.append(v[2])
+    return ast.Meta(k[0][2], values, span=_span(f, p))
 
-    def meta(self, raw):
-        sp, children = self._split(raw)
-        key, *vals = children
-        values: list[str | ast.Number] = []
-        for v in vals:
-            if v.type == "STRING":
-                values.append(_unquote(str(v)))
-            elif v.type == "NUMBER":
-                values.append(self._num(v))
-            else:
-                values.append(str(v))
-        return ast.Meta(str(key), values, span=sp)
 
-    def timing(self, raw):
-        sp, children = self._split(raw)
-        unit = str(children[0])
-        tempo = self._num(children[1]) if len(children) > 1 else None
-        return ast.TimingDecl(unit, tempo, span=sp)
+def _timing(k, f, p):
+    return ast.TimingDecl(k[0][2], _number(k[1], f) if len(k) > 1 else None, span=_span(f, p))
 
-    def start_pose(self, raw):
-        sp, assigns = self._split(raw)
-        return ast.StartPose(list(assigns), span=sp)
 
-    def phrase(self, raw):
-        sp, children = self._split(raw)
-        name, body = children
-        return ast.Phrase(str(name), body, span=sp)
+def _start_pose(k, f, p):
+    return ast.StartPose(k, span=_span(f, p))
 
-    def pose(self, raw):
-        sp, children = self._split(raw)
-        dur, *assigns = children
-        return ast.Pose(self._num(dur), list(assigns), span=sp)
 
-    def rest(self, raw):
-        sp, children = self._split(raw)
-        return ast.Rest(self._num(children[0]), span=sp)
+def _phrase(k, f, p):
+    return ast.Phrase(k[0][2], k[1], span=_span(f, p))
 
-    def assign(self, raw):  # NAME ":" symbol
-        col, _, sym = raw
-        end = _end_of(sym)
-        return ast.Assign(str(col), sym, span=Span(self.f, col.line, col.column, end[0], end[1]))
 
-    def direction(self, raw):  # HORIZONTAL LEVEL: the most frequent node, built directly
-        h, lvl = raw
-        key = (str(h), str(lvl))
-        d = _DIRECTIONS.get(key)
-        if d is None:
-            d = _DIRECTIONS[key] = Direction(Horizontal(key[0]), Level(key[1]))
-        return ast.DirectionSym(d, Span(self.f, h.line, h.column, lvl.end_line, lvl.end_column))
+def _pose(k, f, p):
+    return ast.Pose(_number(k[0], f), k[1:], span=_span(f, p))
 
-    def turn(self, raw):
-        sp, children = self._split(raw)
-        if len(children) == 2:
-            side, deg = children
-            value = Fraction(str(deg))
-            value = value if str(side) == "left" else -value
+
+def _rest(k, f, p):
+    return ast.Rest(_number(k[0], f), span=_span(f, p))
+
+
+def _assign(k, f, p):  # NAME ":" symbol
+    return ast.Assign(k[0][2], k[1], span=_span(f, p))
+
+
+def _direction(k, f, p):  # HORIZONTAL LEVEL: the most frequent node
+    key = (k[0][2], k[1][2])
+    d = _DIRECTIONS.get(key)
+    if d is None:
+        d = _DIRECTIONS[key] = Direction(Horizontal(key[0]), Level(key[1]))
+    return ast.DirectionSym(d, _span(f, p))
+
+
+def _turn(k, f, p):
+    if len(k) == 2:
+        value = _fraction(k[1], f)
+        value = value if k[0][2] == "left" else -value
+    else:
+        value = _fraction(k[0], f)
+    return ast.TurnSym(value, _span(f, p))
+
+
+def _hold(k, f, p):
+    return ast.HoldSym(_span(f, p))
+
+
+def _staff(k, f, p):
+    return ast.Staff(k, span=_span(f, p))
+
+
+def _staff_column(k, f, p):
+    return ast.StaffColumn(k[0][2], k[1:], span=_span(f, p))
+
+
+def _staff_entry(k, f, p):
+    at = None
+    if isinstance(k[0], ast.Number):
+        at, k = k[0], k[1:]
+    return ast.StaffEntry(k[0], _number(k[1], f), at, span=_span(f, p))
+
+
+def _at(k, f, p):
+    return ast.Number(_fraction(k[0], f), k[0][2], _span(f, p))
+
+
+def _play(k, f, p):
+    return ast.Play(k[0][2], span=_span(f, p))
+
+
+def _use(k, f, p):
+    return ast.Use(k[0][2], span=_span(f, p))
+
+
+def _repeat(k, f, p):
+    return ast.Repeat(_number(k[0], f), k[1], span=_span(f, p))
+
+
+def _mirror(k, f, p):
+    return ast.Mirror(k[0], span=_span(f, p))
+
+
+def _variation(k, f, p):
+    jitter = amplitude = None
+    for kind, value in k[:-1]:
+        if kind == "jitter":
+            jitter = value
         else:
-            value = Fraction(str(children[0]))
-        return ast.TurnSym(value, sp)
+            amplitude = value
+    return ast.Variation(jitter, amplitude, k[-1], span=_span(f, p))
 
-    def hold(self, raw):
-        sp, children = self._split(raw)
-        return ast.HoldSym(sp)
 
-    def staff(self, raw):
-        sp, columns = self._split(raw)
-        return ast.Staff(list(columns), span=sp)
+def _variation_option(k, f, p):
+    kind, value = k
+    if kind[2] == "jitter":  # JITTER PERCENT (else AMPLITUDE NUMBER)
+        text = value[2]
+        return ("jitter", ast.Number(_fraction((value[0], value[1], text[:-1]), f), text, _span(f, value)))
+    return ("amplitude", _number(value, f))
 
-    def staff_column(self, raw):
-        sp, children = self._split(raw)
-        col, *entries = children
-        return ast.StaffColumn(str(col), list(entries), span=sp)
 
-    def staff_entry(self, raw):
-        sp, children = self._split(raw)
-        at = None
-        if isinstance(children[0], ast.Number):
-            at, children = children[0], children[1:]
-        sym, dur = children
-        return ast.StaffEntry(sym, self._num(dur), at, span=sp)
+def _choose(k, f, p):
+    return ast.Choose(k, span=_span(f, p))
 
-    def at(self, raw):
-        sp, kids = self._split(raw)
-        n = self._num(kids[0])
-        return ast.Number(n.value, n.text, sp)
 
-    def play(self, raw):
-        sp, children = self._split(raw)
-        return ast.Play(str(children[0]), span=sp)
+def _block(k, f, p):
+    return ast.Block(k, span=_span(f, p))
 
-    def use(self, raw):
-        sp, children = self._split(raw)
-        return ast.Use(str(children[0]), span=sp)
 
-    def repeat(self, raw):
-        sp, children = self._split(raw)
-        n, body = children
-        return ast.Repeat(self._num(n), body, span=sp)
-
-    def mirror(self, raw):
-        sp, children = self._split(raw)
-        return ast.Mirror(children[0], span=sp)
-
-    def variation(self, raw):
-        sp, children = self._split(raw)
-        *opts, body = children
-        jitter = amplitude = None
-        for kind, value in opts:
-            if kind == "jitter":
-                jitter = value
-            else:
-                amplitude = value
-        return ast.Variation(jitter, amplitude, body, span=sp)
-
-    def variation_option(self, raw):
-        kind, value = self._split(raw)[1]
-        if kind.type == "JITTER":
-            n = ast.Number(Fraction(str(value)[:-1]), str(value), _tok_span(self.f, value))
-            return ("jitter", n)
-        return ("amplitude", self._num(value))
-
-    def choose(self, raw):
-        sp, blocks = self._split(raw)
-        return ast.Choose(list(blocks), span=sp)
-
-    def block(self, raw):
-        sp, items = self._split(raw)
-        return ast.Block(list(items), span=sp)
+_BUILDERS = {name[1:]: fn for name, fn in list(globals().items())
+             if name[1:] in {"start", "score", "meta", "timing", "start_pose", "phrase", "pose", "rest", "assign",
+                             "direction", "turn", "hold", "staff", "staff_column", "staff_entry", "at", "play", "use",
+                             "repeat", "mirror", "variation", "variation_option", "choose", "block"}
+             and name.startswith("_") and callable(fn)}
 
 
 def _unquote(s: str) -> str:
@@ -346,21 +374,22 @@ def _unquote(s: str) -> str:
 
 
 def _children(node) -> list:
-    if isinstance(node, ast.Document):
-        return node.scores
-    if isinstance(node, ast.Score):
-        return node.items
-    if isinstance(node, ast.Block):
-        return node.items
-    if isinstance(node, ast.Staff):
-        return node.columns
-    if isinstance(node, ast.Phrase):
-        return _children(node.body)
-    if isinstance(node, (ast.Repeat, ast.Mirror, ast.Variation)):
-        return _children(node.body)
-    if isinstance(node, ast.Choose):
-        return [it for b in node.alternatives for it in b.items]
-    return []
+    get = _CHILDREN.get(type(node))
+    return get(node) if get is not None else []
+
+
+_CHILDREN = {
+    ast.Document: lambda n: n.scores,
+    ast.Score: lambda n: n.items,
+    ast.Block: lambda n: n.items,
+    ast.Staff: lambda n: n.columns,
+    ast.Phrase: lambda n: n.body.items,
+    ast.Repeat: lambda n: n.body.items,
+    ast.Mirror: lambda n: n.body.items,
+    ast.Variation: lambda n: n.body.items,
+    ast.Choose: lambda n: [it for b in n.alternatives for it in b.items],
+}
+_NESTED = frozenset(_BLOCKS)
 
 
 def _footer_owner(node):
@@ -373,8 +402,8 @@ def _footer_owner(node):
     return None
 
 
-def _attach_comments(doc: ast.Document, comments: list[Token], lines: list[str]) -> None:
-    items = [(c.line, c.column, str(c).rstrip()) for c in comments]
+def _attach_comments(doc: ast.Document, comments: list[tuple[int, int, str]], lines: list[str]) -> None:
+    items = [(line, col, text.rstrip()) for line, col, text in comments]
     _attach(doc, items, lines)
     _mark_blanks(doc, lines)
 
@@ -446,7 +475,8 @@ def _mark_blanks(node, lines: list[str]) -> None:
             continue
         top = k.span.line - len(k.comments)
         k.blank_before = top >= 2 and not lines[top - 2].strip()
-        _mark_blanks(k, lines)
+        if type(k) in _CHILDREN:
+            _mark_blanks(k, lines)
 
 
 # --------------------------------------------------------------------------- syntax errors
@@ -492,11 +522,20 @@ def _describe_expected(expected: set[str]) -> str:
     return words[0] if len(words) == 1 else ", ".join(words[:-1]) + " or " + words[-1]
 
 
-def _tok_text(tok: Token) -> str:
+def _tok_span(filename: str, tok) -> Span:
+    """The span of a lark Token."""
+    return Span(filename, tok.line, tok.column, tok.end_line or tok.line, tok.end_column or tok.column + len(tok))
+
+
+def _tok_text(tok) -> str:
     return "end of file" if tok.type == "$END" else f"'{tok}'"
 
 
-def _syntax_diagnostic(e: UnexpectedInput, text: str, filename: str) -> Diagnostic:
+def _syntax_diagnostic(e, text: str, filename: str) -> Diagnostic:
+    """The diagnostic of one of lark's UnexpectedInput exceptions."""
+    from lark import Token
+    from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedToken
+
     line = getattr(e, "line", None) or 1
     col = getattr(e, "column", None) or 1
     if isinstance(e, UnexpectedEOF) or (isinstance(e, UnexpectedToken) and e.token.type == "$END"):
@@ -594,3 +633,16 @@ def _bad_direction(word: str, span: Span) -> Diagnostic:
     close = difflib.get_close_matches(word.lower().replace("-", "_").replace(" ", "_"), _DIRECTION_WORDS, n=1)
     hint = f"did you mean '{close[0]}'?" if close else "directions: " + ", ".join(_DIRECTION_WORDS)
     return Diagnostic("LAB-E008", Severity.ERROR, f"'{word}' is not a direction", span, hint)
+
+
+if __name__ == "__main__":  # python -m laban.lang.parser --write-tables
+    import argparse
+
+    ap = argparse.ArgumentParser(description="write lang/grammar_tables.py from laban.lark (lark's analysis)")
+    ap.add_argument("--write-tables", action="store_true", help="write the file (default: print it)")
+    args = ap.parse_args()
+    src = tables_source()
+    if args.write_tables:
+        Path(__file__).with_name("grammar_tables.py").write_text(src, encoding="utf-8")
+    else:
+        print(src, end="")

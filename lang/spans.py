@@ -4,9 +4,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from laban.lang.fastinit import fast_init
+
 __all__ = ["Span"]
 
 
+@fast_init
 @dataclass(frozen=True)
 class Span:
     """A region of a source file; lines and columns are 1-based, end is inclusive of the

@@ -93,3 +93,18 @@ def test_missing_optional_package_names_the_extra(capsys, monkeypatch):
     # rebuild the parser so the handler is the patched one
     assert main(["check", "x.lab"]) == 2
     assert "pip install 'laban[media]'" in capsys.readouterr().err
+
+
+def test_command_table_is_what_the_modules_register():
+    """cli.COMMANDS (which module a `laban CMD` imports) lists each module's subcommands."""
+    import argparse
+    import importlib
+
+    from laban import cli
+
+    for mod, cmds in cli.COMMANDS.items():
+        sub = argparse.ArgumentParser().add_subparsers()
+        importlib.import_module(mod).register(sub)
+        assert tuple(sub.choices) == cmds, mod
+    assert sorted(cli.build_parser(["fmt", "--check", "x"])._subparsers._group_actions[0].choices) == \
+        sorted(cli.COMMANDS["laban.lang.commands"])

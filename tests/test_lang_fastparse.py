@@ -1,4 +1,5 @@
-"""The fast LALR driver (lang/lalr.py) builds exactly what lark builds, or steps aside."""
+"""The fast LALR driver (lang/lalr.py, over lang/grammar_tables.py) builds exactly what the
+builders make of lark's own parse, or steps aside; the tables are lark's, current."""
 
 from __future__ import annotations
 
@@ -6,8 +7,6 @@ import dataclasses
 import random
 
 import pytest
-from lark import Token
-
 from laban.lang import parser as P
 from laban.stdlib_gestures import LIBRARY_DIR
 
@@ -16,10 +15,6 @@ def _same(a, b, path="doc") -> str | None:
     """None if equal, spans, tokens and comparison-excluded fields included; else where."""
     if type(a) is not type(b):
         return f"{path}: {type(a).__name__} != {type(b).__name__}"
-    if isinstance(a, Token):
-        fa = (a.type, str(a), a.line, a.column, a.end_line, a.end_column, a.start_pos, a.end_pos)
-        fb = (b.type, str(b), b.line, b.column, b.end_line, b.end_column, b.start_pos, b.end_pos)
-        return None if fa == fb else f"{path}: {fa} != {fb}"
     if dataclasses.is_dataclass(a):
         for f in dataclasses.fields(a):
             d = _same(getattr(a, f.name), getattr(b, f.name), f"{path}.{f.name}")
@@ -38,11 +33,10 @@ def _same(a, b, path="doc") -> str | None:
 
 
 def _both(text: str):
-    lark, transformer = P._parser()
-    transformer.f = "t.lab"
-    fast = P._fast().parse(text)
+    """(the fast path's (document, comments) or None, lark's path's or its exception)."""
+    fast = P._fast().parse(text, "t.lab")
     try:
-        ref = lark.parse(text)
+        ref = P._parse_with_lark(text, "t.lab")
     except Exception as e:  # noqa: BLE001 - any failure of lark's own parse
         ref = e
     return fast, ref
@@ -71,7 +65,7 @@ _CASES = [
 def test_library_files_parse_the_same(path):
     fast, ref = _both(path.read_text())
     assert fast is not None, "the fast path stepped aside on a library file"
-    assert _same(fast[0], ref) is None
+    assert _same(fast, ref) is None
 
 
 @pytest.mark.parametrize("text", _CASES)
@@ -80,12 +74,12 @@ def test_cases_parse_the_same_or_step_aside(text):
     if fast is None:
         return  # lark decides (and raises the located error)
     assert not isinstance(ref, Exception), f"fast path accepted what lark rejects: {ref}"
-    assert _same(fast[0], ref) is None
+    assert _same(fast, ref) is None
 
 
 def test_glued_words_step_aside_and_valid_cases_do_not():
-    assert P._fast().parse("score a { pose 500 { left_arm: lefthigh } }") is None
-    assert P._fast().parse(_CASES[2]) is not None
+    assert P._fast().parse("score a { pose 500 { left_arm: lefthigh } }", "t.lab") is None
+    assert P._fast().parse(_CASES[2], "t.lab") is not None
 
 
 def test_mutated_library_text_never_disagrees():
@@ -100,4 +94,21 @@ def test_mutated_library_text_never_disagrees():
         if fast is None:
             continue
         assert not isinstance(ref, Exception), f"fast path accepted what lark rejects ({ref}) in mutant {i}"
-        assert _same(fast[0], ref) is None, f"mutant {i}"
+        assert _same(fast, ref) is None, f"mutant {i}"
+
+
+def test_tables_are_current():
+    """lang/grammar_tables.py is what lark's analysis of laban.lark gives now (regenerate:
+    python -m laban.lang.parser --write-tables)."""
+    from laban.lang import grammar_tables
+
+    assert grammar_tables.GRAMMAR == P.GRAMMAR_PATH.read_text(encoding="utf-8"), "laban.lark changed: regenerate the tables"
+    assert P.tables_source() == (P.GRAMMAR_PATH.with_name("grammar_tables.py").read_text(encoding="utf-8")), \
+        "lang/grammar_tables.py is stale: python -m laban.lang.parser --write-tables"
+
+
+def test_zero_denominator_is_a_located_error():
+    with pytest.raises(P.LabanError) as e:
+        P.parse("score a {\n  pose 1/0 { head: forward high } }", "z.lab")
+    (d,) = e.value.diagnostics
+    assert (d.code, d.span.line, d.span.col, d.span.end_col) == ("LAB-E014", 2, 8, 11)

@@ -61,3 +61,23 @@ def test_lint_select_and_ignore_and_suppression():
     suppressed = src.replace("pose 40 { left_arm: left middle, left_forearm: left middle }",
                              "pose 40 { left_arm: left middle, left_forearm: left middle }  # lint: ignore LAB-L001")
     assert not any(d.code == "LAB-L001" for d in lint_source(suppressed, "r.lab", library=None))
+
+
+def test_is_canonical_is_equality_with_canonicalize():
+    """formatter.is_canonical(doc) == (doc == canonicalize(doc)), on the library and on
+    scores whose header, pose columns and staff columns are out of order."""
+    from laban.lang.formatter import is_canonical
+    from laban.stdlib_gestures import LIBRARY_DIR
+
+    texts = [p.read_text() for p in sorted(LIBRARY_DIR.glob("*.lab"))[:10]]
+    texts += [
+        "score a { timing ms concept x pose 1 { head: left high } }",
+        "score a { concept x pose 1 { left_arm: left high, head: left high } }",
+        "score a { concept x repeat 2 { staff { left_arm: left high 1\n head: left high 1 } } }",
+        "score a { pose 1 { head: left high } concept x }",
+        "score a { concept x words \"y\" choose { pose 1 { head: left high, torso: turn 0 } } or { hold 1 } }",
+    ]
+    for text in texts:
+        doc = parse(text)
+        assert is_canonical(doc) == (doc == canonicalize(doc)), text
+    assert not is_canonical(parse(texts[-4]))

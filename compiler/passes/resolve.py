@@ -16,7 +16,12 @@ __all__ = ["resolve", "convert_units"]
 
 
 def resolve(tree: t.ScoreTree, ctx: PassContext) -> t.ScoreTree:
+    if not t.kinds(tree.body) & _REFERENCES:
+        return tree
     return t.with_body(tree, _resolve_seq(tree.body, tree, ctx, (("score", tree.name),)))
+
+
+_REFERENCES = frozenset({t.PlayNode, t.UseNode})
 
 
 def _resolve_seq(seq: t.Seq, owner: t.ScoreTree, ctx: PassContext, stack: tuple) -> t.Seq:

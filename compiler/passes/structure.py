@@ -12,6 +12,8 @@ __all__ = ["expand_repeats", "apply_mirror", "mirror_value", "mirror_seq"]
 
 def expand_repeats(tree: t.ScoreTree, ctx: PassContext) -> t.ScoreTree:
     """``repeat N { body }`` -> body, N times."""
+    if t.RepeatNode not in t.kinds(tree.body):
+        return tree
 
     def seq(s: t.Seq) -> t.Seq:
         out: list[t.Node] = []
@@ -50,6 +52,8 @@ def mirror_seq(s: t.Seq) -> t.Seq:
 
 def apply_mirror(tree: t.ScoreTree, ctx: PassContext) -> t.ScoreTree:
     """Replace every ``mirror { body }`` by the reflected body."""
+    if t.MirrorNode not in t.kinds(tree.body):
+        return tree
 
     def seq(s: t.Seq) -> t.Seq:
         return t.Seq(tuple(seq(mirror_seq(n.body)) if isinstance(n, t.MirrorNode) else t.map_bodies(n, seq)

@@ -43,7 +43,12 @@ def _move(v, r: random.Random, amp: int):
     return v
 
 
+_VARIED = frozenset({t.VaryNode, t.ChooseNode})
+
+
 def apply_variation(tree: t.ScoreTree, ctx: PassContext) -> t.ScoreTree:
+    if not t.kinds(tree.body) & _VARIED:
+        return tree  # nothing varies: the score as written, whatever the seed
     counter = [0]
     ms = tree.timing.unit == "ms"
 
