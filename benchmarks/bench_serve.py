@@ -150,9 +150,10 @@ print(json.dumps({"max": late[-1], "p99": late[int(0.99 * (len(late) - 1))], "ov
 """
 
 
-def _tree_cpu(pid: int) -> float:
+def _tree_cpu(pid: int, children: bool = True) -> float:
     """CPU seconds (user + system) used so far by process ``pid`` and its children
-    (``--workers N``), from /proc; 0 where there is no /proc."""
+    (``--workers N``, the compile process; not with ``children=False``), from /proc; 0
+    where there is no /proc."""
     stats = {}
     for d in os.listdir("/proc") if os.path.isdir("/proc") else ():
         if d.isdigit():
@@ -166,7 +167,8 @@ def _tree_cpu(pid: int) -> float:
     while todo:
         p = todo.pop()
         tree.add(p)
-        todo += [c for c, (ppid, _) in stats.items() if ppid == p and c not in tree]
+        if children:
+            todo += [c for c, (ppid, _) in stats.items() if ppid == p and c not in tree]
     return sum(stats[p][1] for p in tree if p in stats)
 
 
@@ -289,6 +291,82 @@ def bench_edge(n: int) -> dict:
     return r
 
 
+def _restart_once(token: str | None, tmp: str) -> dict[str, float]:
+    """Start `laban serve` (a free port, the token file if any) and time, from the moment
+    the process is started, its first answered compile and its first answered gesture
+    (the engine loads after start-up); then SIGKILL it, as the fault test does."""
+    import signal
+    import subprocess
+
+    from laban.backends.runtime.local_service import free_port
+
+    port = free_port()
+    url = f"http://127.0.0.1:{port}"
+    extra = ["--token-file", os.path.join(tmp, "token")] if token else []
+    headers = {"Content-Type": "application/json", **({"Authorization": f"Bearer {token}"} if token else {})}
+    env = {k: v for k, v in os.environ.items() if k != "LABAN_TOKEN"}
+
+    def post(path: str, body: dict) -> int | None:
+        req = urllib.request.Request(url + path, data=json.dumps(body).encode(), method="POST", headers=headers)
+        try:
+            with urllib.request.urlopen(req, timeout=10) as r:
+                r.read()
+                return r.status
+        except urllib.error.HTTPError as e:
+            return e.code
+        except OSError:
+            return None
+
+    t0 = time.perf_counter()
+    proc = subprocess.Popen([sys.executable, "-m", "laban.cli", "serve", "--port", str(port), *extra], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    marks: dict[str, float] = {}
+    try:
+        while "gesture" not in marks and time.perf_counter() - t0 < 120 and proc.poll() is None:
+            if "compile" not in marks and post("/v1/compile", {"gesture": "hello4", "robot": "pepper"}) == 200:
+                marks["compile"] = time.perf_counter() - t0
+                # CPU by then: the server's own process, and its children (the compile process)
+                marks["cpu_main"] = _tree_cpu(proc.pid, children=False)
+                marks["cpu_children"] = _tree_cpu(proc.pid) - marks["cpu_main"]
+            if "compile" in marks and post("/v1/gesture", {"text": "Hello, nice to meet you"}) == 200:
+                marks["gesture"] = time.perf_counter() - t0
+            time.sleep(0.01)
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(10)
+    return marks
+
+
+def bench_restart(n: int, auth: bool) -> list[dict[str, float]]:
+    """``n`` starts of `laban serve` (with a token unless ``--no-auth``): seconds from the
+    process's start to its first compile and first gesture answers. Prints each and the
+    target line (the best of n: the machine is shared)."""
+    import secrets
+    import tempfile
+
+    token = secrets.token_urlsafe(32) if auth else None
+    out = []
+    with tempfile.TemporaryDirectory() as tmp:
+        if token:
+            with open(os.path.join(tmp, "token"), "w") as f:
+                f.write(token)
+        for i in range(n):
+            m = _restart_once(token, tmp)
+            print(f"restart {i + 1}/{n}: process start -> first compile answered {m.get('compile', float('nan')):.2f} s "
+                  f"(by then CPU {m.get('cpu_main', float('nan')):.2f} s in the server's process, "
+                  f"{m.get('cpu_children', float('nan')):.2f} s in its compile process), "
+                  f"-> first gesture answered {m.get('gesture', float('nan')):.2f} s "
+                  f"(load {' '.join(f'{x:.2f}' for x in os.getloadavg())})")
+            out.append(m)
+    best = min((m.get("compile", float("inf")) for m in out), default=float("inf"))
+    best_g = min((m.get("gesture", float("inf")) for m in out), default=float("inf"))
+    med = sorted(m.get("compile", float("inf")) for m in out)[len(out) // 2] if out else float("inf")
+    print(f"TARGET (issue 20) restart, from the process's start: first compile answered best {best:.2f} s "
+          f"(median {med:.2f} s) of {n} [<= 2 s: {'PASS' if best <= 2.0 else 'FAIL'}]; first gesture (word vectors "
+          f"in) best {best_g:.2f} s")
+    return out
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--clients", type=int, default=32)
@@ -301,11 +379,14 @@ def main() -> int:
     ap.add_argument("--no-edge", action="store_true", help="skip the edge's perform figures")
     ap.add_argument("--edge-calls", type=int, default=500)
     ap.add_argument("--json", action="store_true", help="also print the figures as JSON")
+    ap.add_argument("--restarts", type=int, default=3, help="starts of the service timed to their first answers "
+                                                              "(0: skip)")
     args = ap.parse_args()
+    restarts = bench_restart(args.restarts, not args.no_auth) if args.restarts else []
     service = bench_service(args)
     edge = None if args.no_edge else bench_edge(args.edge_calls)
     if args.json:
-        print(json.dumps({"service": service, "edge": edge}, indent=2))
+        print(json.dumps({"restarts": restarts, "service": service, "edge": edge}, indent=2))
     bad = [r for r in service if r["dropped"] or any(code >= 500 for code in r["status"]) or r["ok"] != r["sent"]]
     assert not bad, f"5xx or dropped requests: {bad}"
     print("zero 5xx, zero dropped")

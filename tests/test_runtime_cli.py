@@ -144,7 +144,9 @@ def test_serve_and_edge_processes(tmp_path):
         while True:
             try:
                 health = json.loads(urllib.request.urlopen(f"http://127.0.0.1:{port}/healthz", timeout=1).read())
-                break
+                if health["engine"] == "ready":  # compiles are served before; gestures once the vectors are in
+                    break
+                time.sleep(0.2)
             except OSError:
                 assert srv.poll() is None and time.time() < deadline, srv.stderr.read().decode()
                 time.sleep(0.2)

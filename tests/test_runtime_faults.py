@@ -5,9 +5,13 @@ in count and time):
   clients are served; a trickled body gets 408 and its connection is closed;
 - a request that outlives the timeout is a 503 with the error model and Retry-After;
 - the server SIGKILLed during a load of 32 edge clients: every utterance is performed
-  (the edges choose locally while it is down), no 5xx, and once restarted the service
-  answers a fresh client within 2 s; every utterance an edge begins `server_retry` after
-  that is the server's again (the edges' retry policy).
+  (the edges choose locally while it is down), no 5xx; restarted, the service answers a
+  fresh client's compile before its gesture engine is in (the engine loads on a thread,
+  /v1/gesture says 503 RUN-E113 meanwhile), the times from the process's start to the
+  first compile and the first gesture are printed (the 2 s target is a figure of
+  benchmarks/bench_serve.py --restarts: tests hold no timing bounds); every utterance an
+  edge begins `server_retry` after the gesture answers is the server's again (the edges'
+  retry policy).
 """
 
 from __future__ import annotations
@@ -51,8 +55,10 @@ class Served:
         self.logs: list[str] = []
         self._dir, self._err = tmp, None
 
-    def start(self) -> float:
-        """Start and wait until /healthz answers; returns the seconds that took."""
+    def start(self) -> dict[str, float]:
+        """Start; wait until a compile and then a gesture are answered. Returns the seconds
+        from the process's start to each (``compile``, ``gesture``) and whether /healthz said
+        the engine was still loading when the compile was answered (``loading``: 1 or 0)."""
         env = {k: v for k, v in os.environ.items() if k != "LABAN_TOKEN"}
         t0 = time.monotonic()
         # Both streams (uvicorn's access lines go to stdout) to a file: a pipe nobody reads until
@@ -61,13 +67,29 @@ class Served:
         self.proc = subprocess.Popen([sys.executable, "-m", "laban.cli", "serve", "--port", str(self.port),
                                       "--token-file", str(self.token_file), "--timeout", "1", "--body-timeout", "1",
                                       "--access-log"], env=env, stdout=self._err, stderr=subprocess.STDOUT)
-        while True:
+        marks: dict[str, float] = {}
+        while "gesture" not in marks:
+            assert self.proc.poll() is None and time.monotonic() - t0 < 120, self._log()
             try:
-                urllib.request.urlopen(self.url + "/healthz", timeout=1).read()
-                return time.monotonic() - t0
-            except OSError:
-                assert self.proc.poll() is None and time.monotonic() - t0 < 120, self._log()
-                time.sleep(0.05)
+                if "compile" not in marks:
+                    code, _, body = _post(self, "/v1/compile", {"gesture": "hello4", "robot": "pepper"}, timeout=5)
+                    if code == 200:
+                        marks["compile"] = time.monotonic() - t0
+                        assert body["joints"], body
+                        health = json.loads(urllib.request.urlopen(self.url + "/healthz", timeout=5).read())
+                        marks["loading"] = float(health["engine"] == "loading")
+                    else:
+                        assert code == 503, (code, body)  # the compile process still warming up: never a 4xx
+                        continue
+                code, headers, body = _post(self, "/v1/gesture", {"text": "Hello"}, timeout=5)
+                if code == 200:
+                    marks["gesture"] = time.monotonic() - t0
+                else:  # the engine is loading: 503 with the error model, Retry-After
+                    assert code == 503 and body["error"]["code"] == "RUN-E113" and headers["retry-after"], (code, body)
+                    time.sleep(0.05)
+            except OSError:  # not listening yet
+                time.sleep(0.02)
+        return marks
 
     def _log(self) -> str:
         self._err.seek(0)
@@ -245,14 +267,18 @@ def test_server_killed_and_restarted_under_32_edge_clients(served):
         time.sleep(1.0)
         phase["name"] = "down"
         served.kill()
-        time.sleep(1.0)
+        down_until = time.monotonic() + 60  # only the harness's pace: down until some edge has chosen locally
+        while time.monotonic() < down_until and not any(p2 == "down" and src == "local" for _, p2, src, _ in done):
+            time.sleep(0.05)
+        time.sleep(0.5)
         phase["name"] = "restarting"
-        served.start()
-        ready = time.monotonic()  # the restarted server answered /healthz (it may have been up a little earlier)
+        marks = served.start()  # a fresh client (fresh connections): first a compile, then a gesture
+        ready = time.monotonic()  # the restarted server answered a gesture (it may have been able a little earlier)
         phase["name"] = "restarted"
-        probe = time.monotonic()
-        code, _, body = _post(served, "/v1/gesture", {"text": "Hello"}, timeout=2.0)  # a fresh client, a fresh connection
-        probe = time.monotonic() - probe
+        print(f"restart under 32 edge clients: compile answered {marks['compile']:.2f} s after the process started "
+              f"(engine {'still loading' if marks['loading'] else 'already in'}), gesture {marks['gesture']:.2f} s "
+              f"[the 2 s figure: benchmarks/bench_serve.py --restarts]")
+        code, _, body = _post(served, "/v1/gesture", {"text": "Hello"}, timeout=5.0)
         due = ready + RETRY  # from here on, every utterance an edge begins asks the server (its retry policy)
         deadline = ready + 60  # only the harness's pace: each edge must begin one utterance after `due`
         while time.monotonic() < deadline:
@@ -264,7 +290,8 @@ def test_server_killed_and_restarted_under_32_edge_clients(served):
         for t in threads:
             t.join(30)
     assert not errors, errors[:5]  # no utterance lost
-    assert code == 200 and body["concept"] and probe <= 2.0, (code, body, probe)
+    assert code == 200 and body["concept"], (code, body)
+    assert marks["compile"] <= marks["gesture"]  # compiles do not wait for the gesture engine
     by_phase = {ph: [src for _, p2, src, _ in done if p2 == ph] for ph in ("up", "down", "restarted")}
     assert by_phase["up"].count("server") > 0
     assert by_phase["down"] and set(by_phase["down"]) <= {"local", "server"} and "local" in by_phase["down"]

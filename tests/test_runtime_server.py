@@ -175,7 +175,7 @@ def test_listings(client):
     robots = {r["name"] for r in client.get("/v1/robots").json()["robots"]}
     assert {"pepper", "nao"} <= robots
     h = client.get("/healthz").json()
-    assert h["status"] == "ok" and h["gestures"] == len(names)
+    assert h["status"] == "ok" and h["gestures"] == len(names) and h["engine"] == "ready"
     doc = client.get("/openapi.json").json()
     assert set(doc["paths"]) == {"/v1/gesture", "/v1/compile", "/v1/speech", "/v1/gestures", "/v1/robots", "/healthz",
                                  "/v1/lint", "/v1/format", "/v1/staff", "/v1/gestures/{name}", "/v1/robots/{name}/urdf",

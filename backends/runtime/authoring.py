@@ -238,10 +238,14 @@ def _json(body: Any) -> Response:
     return Response(json.dumps(body), media_type="application/json")
 
 
-def register_authoring_routes(api: Any, svc: Any, *, workspace: Workspace | None = None, errors: dict | None = None) -> None:
-    """Add the authoring endpoints to the service's FastAPI app ``api``."""
+def register_authoring_routes(api: Any, svc: Any, *, workspace: Workspace | None = None, errors: dict | None = None,
+                              warm: bool = True) -> None:
+    """Add the authoring endpoints to the service's FastAPI app ``api``. ``warm``: run a
+    first lint now (its imports: not on a keystroke); the service's background start-up
+    does it itself."""
     errors = {**(errors or {}), 404: {"model": ErrorResponse, "description": "no such gesture, robot, file or workspace"}}
-    lint_text("score warm {\n  pose 500 { head: forward middle }\n}\n", "<warm>")  # imports: not on a keystroke
+    if warm:
+        lint_text("score warm {\n  pose 500 { head: forward middle }\n}\n", "<warm>")
     _text_routes(api, svc, errors)
     _robot_routes(api, svc, errors)
     _workspace_routes(api, workspace, errors)

@@ -75,8 +75,6 @@ def _runtime_args(p: argparse.ArgumentParser) -> None:
 def cmd_serve(args: argparse.Namespace) -> int:
     import os
 
-    import uvicorn
-
     from laban.lang.errors import Diagnostic, LabanError, Severity
 
     from .auth import TOKEN_ENV, check_exposure, load_token
@@ -90,6 +88,13 @@ def cmd_serve(args: argparse.Namespace) -> int:
     check_exposure(args.host, token, args.no_auth)
     if args.no_auth and os.environ.get(TOKEN_ENV):
         print(f"laban serve: --no-auth: ${TOKEN_ENV} is ignored, the service is open", file=sys.stderr)
+    pool = None
+    if args.workers == 1:  # the compile process starts first: it warms up while this one imports (compile_worker)
+        from .compile_worker import start_process
+
+        pool = start_process()
+    import uvicorn
+
     common = dict(host=args.host, port=args.port, log_level="info", access_log=args.access_log,
                   timeout_keep_alive=30)
     if args.workers > 1:  # processes: each builds its own app from the environment
@@ -103,9 +108,13 @@ def cmd_serve(args: argparse.Namespace) -> int:
         return 0
     from .server import ServiceConfig, create_app
 
+    # the gesture engine loads on a thread once the app is built: compiles are served meanwhile
     app = create_app(ServiceConfig(max_body=args.max_body, timeout=args.timeout, body_timeout=args.body_timeout,
-                                   engine=args.engine, token=token))
-    uvicorn.run(app, **common)
+                                   engine=args.engine, token=token), pool=pool, background=True)
+    try:
+        uvicorn.run(app, **common)
+    finally:
+        pool.shutdown(wait=False, cancel_futures=True)
     return 0
 
 

@@ -8,6 +8,7 @@
 
 from __future__ import annotations
 
+import json
 import socket
 import subprocess
 import sys
@@ -70,8 +71,9 @@ class ServeProcess:
 def serve_process(args: Sequence[str] = (), *, host: str = "127.0.0.1", env: Mapping[str, str] | None = None,
                   timeout: float = 90.0) -> Iterator[ServeProcess]:
     """``laban serve --host HOST --port PORT ARGS...`` in a child process; yields once
-    ``/healthz`` answers (RuntimeError with its stderr if it exits or ``timeout`` [s]
-    passes first); terminated (killed after 10 s) on exit."""
+    ``/healthz`` answers with the gesture engine loaded (``"engine": "ready"``; the
+    service answers compiles before that), RuntimeError with its stderr if it exits or
+    ``timeout`` [s] passes first; terminated (killed after 10 s) on exit."""
     port = free_port(host)
     # stderr to a file, not a pipe: nobody reads a pipe while the server runs, and a full
     # one (64 KiB of log lines) would block the server mid-request
@@ -89,8 +91,9 @@ def serve_process(args: Sequence[str] = (), *, host: str = "127.0.0.1", env: Map
             deadline = time.monotonic() + timeout
             while True:
                 try:
-                    urllib.request.urlopen(sp.url + "/healthz", timeout=1).read()
-                    break
+                    if json.loads(urllib.request.urlopen(sp.url + "/healthz", timeout=1).read())["engine"] == "ready":
+                        break
+                    time.sleep(0.1)
                 except OSError:
                     if proc.poll() is not None or time.monotonic() > deadline:
                         proc.kill()

@@ -16,8 +16,11 @@ The contract (error model, error responses, body conventions, the finished OpenA
 document) is ``runtime.contract``; the door in front of the app (token, size, media
 type, slow clients, timeout) is ``runtime.guard``. Nothing a client sends can stop the
 process: scores are size-checked before they are built (``runtime.limits``), compiles
-run on one worker thread (the IK model is not thread-safe) under the request timeout,
-and at most ``max_queue`` of them wait (429 beyond).
+run one at a time (the IK model is not thread-safe) under the request timeout, in a
+process of their own under ``laban serve`` (``runtime.compile_worker``: it warms up in
+parallel with the service's start), and at most ``max_queue`` of them wait (429 beyond).
+Under ``laban serve`` the gesture engine loads on a thread after start-up: /v1/gesture
+answers 503 RUN-E113 until it is in, everything else is served at once.
 
 No state survives a request (caches aside), so any number of workers or machines can
 serve behind a load balancer: ``laban serve --workers N``.
@@ -28,7 +31,8 @@ from __future__ import annotations
 import asyncio
 import json
 import logging
-from concurrent.futures import ThreadPoolExecutor
+import threading
+from concurrent.futures import BrokenExecutor, Executor
 from dataclasses import dataclass
 from typing import Any, Callable, Literal
 
@@ -221,6 +225,9 @@ class Health(BaseModel):
     version: str
     gestures: int
     robots: int
+    engine: Literal["loading", "ready"] = Field(..., description="the gesture engine: `loading` for the first seconds "
+                                                                 "after a start (/v1/gesture answers 503 RUN-E113; "
+                                                                 "compiles are served), then `ready`")
 
 
 class ApiError(Exception):
@@ -240,11 +247,19 @@ def _error_response(status: int, body: dict, headers: dict[str, str] | None = No
 
 
 class _Service:
-    def __init__(self, config: ServiceConfig) -> None:
+    """The app's state. ``pool``: the compile executor (``runtime.compile_worker``: a
+    process under ``laban serve``, else a thread). ``background``: load the gesture
+    engine (gensim and the word vectors) on a thread after start-up instead of before
+    it; until it is in, /v1/gesture answers 503 RUN-E113 (``Retry-After: 1``) and
+    everything else is served."""
+
+    def __init__(self, config: ServiceConfig, pool: Executor | None = None) -> None:
         from laban import __version__
         from laban.backends.robots import list_robots
         from laban.stdlib_gestures import library
         from laban.stdlib_gestures.engine import get_engine
+
+        from . import compile_worker
 
         self.config = config
         self.version = __version__
@@ -261,8 +276,12 @@ class _Service:
                 self.robot_names.append(name)
         self.scores: LRUCache[tuple[str, str]] = LRUCache(config.cache_size)  # (gesture, seed) -> json fragments
         self.compiled: LRUCache[tuple[bytes, str]] = LRUCache(config.cache_size)
-        self.pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="laban-compile")
-        self.waiting = 0  # jobs submitted to the compile thread and not finished
+        self.pool = pool or compile_worker.thread()
+        # what must run in this process (speech alignment builds an IK model here): a thread,
+        # the compile thread itself when compiles run in this process
+        self.local_pool = compile_worker.thread() if compile_worker.is_process(self.pool) else self.pool
+        self.waiting = 0  # jobs submitted to the compile executor and not finished
+        self.ready = threading.Event()  # the gesture engine is loaded
         idx = self.engine.index
         self.gestures_body = json.dumps({
             "gestures": [{"name": n, "concepts": [c.name for c in idx if n in c.gestures]} for n in self.library.names()],
@@ -271,17 +290,36 @@ class _Service:
         self._robots_body: bytes | None = None
         self._voices: list[str] | None = None
 
-    async def on_compile_thread(self, fn: Callable[..., Any], *args: Any) -> Any:
-        """Run ``fn`` on the one compile thread; the loop keeps serving meanwhile. At most
-        ``max_queue`` jobs wait: beyond, a 429 (a timed-out job still runs to its end, so
-        the bound is what keeps a flood of slow compiles from piling up)."""
+    async def on_compile_thread(self, fn: Callable[..., Any], *args: Any, local: bool = False) -> Any:
+        """Run ``fn`` on the compile executor (``local``: on this process's compile thread);
+        the loop keeps serving meanwhile. At most ``max_queue`` jobs wait: beyond, a 429 (a
+        timed-out job still runs to its end, so the bound is what keeps a flood of slow
+        compiles from piling up). A compile process that died is started again (503)."""
         if self.waiting >= self.config.max_queue:
             raise ApiError(429, "RUN-E109", f"{self.waiting} compiles are waiting; try again shortly", None,
                            headers={"Retry-After": "1"})
+        pool = self.local_pool if local else self.pool
         self.waiting += 1
-        fut = asyncio.get_running_loop().run_in_executor(self.pool, fn, *args)
+        try:
+            fut = asyncio.get_running_loop().run_in_executor(pool, fn, *args)
+        except BrokenExecutor:
+            self.waiting -= 1
+            self._restart(pool)
+            raise ApiError(503, "RUN-E114", "the compile process had stopped; it is starting again", None,
+                           headers={"Retry-After": "2"})
         fut.add_done_callback(self._done)
-        return await asyncio.shield(fut)
+        try:
+            return await asyncio.shield(fut)
+        except BrokenExecutor:
+            self._restart(pool)
+            raise ApiError(503, "RUN-E114", "the compile process stopped during this request; it is starting again",
+                           None, headers={"Retry-After": "2"})
+
+    def _restart(self, pool: Executor) -> None:
+        from . import compile_worker
+
+        if pool is self.pool and compile_worker.is_process(pool):
+            self.pool = compile_worker.start_process()
 
     def _done(self, _fut: Any) -> None:
         self.waiting -= 1
@@ -296,8 +334,30 @@ class _Service:
         return self._voices
 
     def warm(self) -> None:
+        """Load the gesture engine (gensim, the word vectors) and answer a first sentence;
+        then /v1/gesture is open (``ready``)."""
         self.engine.warm()
         self.gesture_body("Hello, nice to meet you", None)
+        self.ready.set()
+
+    def warm_in_background(self) -> threading.Thread:
+        def run() -> None:
+            import gc
+
+            try:
+                self.warm()
+                from .authoring import lint_text
+
+                lint_text("score warm {\n  pose 500 { head: forward middle }\n}\n", "<warm>")
+            except Exception:  # noqa: BLE001  # a bug in laban: logged; /v1/gesture keeps saying 503
+                log.exception("the gesture engine did not load")
+                return
+            gc.freeze()  # the engine's objects (vectors' index, matrices) leave the GC's scans
+            log.info("gesture engine ready")
+
+        th = threading.Thread(target=run, name="laban-engine-load", daemon=True)
+        th.start()
+        return th
 
     def score_of(self, text: str | None, gesture: str | None, seed: int, filename: str) -> Any:
         """A request's score: ``text`` (refused past the size limits before it is built) or
@@ -315,12 +375,11 @@ class _Service:
         """What get_robot takes for a served robot name: a bundled name or a robot.toml path."""
         return self.robot_paths.get(name, name)
 
-    def robots_body(self) -> bytes:
+    async def robots_body(self) -> bytes:
         if self._robots_body is None:
-            from laban.backends.robots import get_robot
+            from .compile_worker import robots_job
 
-            self._robots_body = json.dumps({"robots": [get_robot(self.robot_ref(n)).summary()
-                                                       for n in self.robot_names]}).encode()
+            self._robots_body = await self.on_compile_thread(robots_job, [self.robot_ref(n) for n in self.robot_names])
         return self._robots_body
 
     # /v1/gesture: the engine, then the score's two spellings from a cache
@@ -347,40 +406,22 @@ class _Service:
         return (req.score_lab if req.score_lab is not None else "\0" + str(req.gesture), req.robot, req.format, req.seed,
                 req.rate, req.duration)
 
-    def compile_body(self, req: CompileRequest) -> tuple[bytes, str]:
+    async def compile_body(self, req: CompileRequest) -> tuple[bytes, str]:
+        """The answer of /v1/compile (cached): the trajectory, or NotBuilt when the score
+        does not build (``compile_worker.compile_job``)."""
         key = self.compile_key(req)
         hit = self.compiled.get(key)
         if hit is not None:
             return hit
-        from laban.backends.compile import compile_score
-        from laban.backends.robots import get_robot
-        from laban.compiler.passes.retime import retime
-
-        from .limits import check_score
-
         if req.gesture is not None and self.library.find(req.gesture) is None:  # not in the document's enum
             try:
                 self.library.get(req.gesture)
             except LabanError as e:
                 raise ApiError(422, field="gesture", err=e)
-        field = "score_lab" if req.score_lab is not None else "gesture"
-        try:  # a well-formed request whose score does not build (or is too big): NotBuilt, 200
-            score = self.score_of(req.score_lab, req.gesture, req.seed, "<score_lab>")
-            check_score(score, rate=req.rate, target_duration=req.duration)
-            robot = get_robot(self.robot_ref(req.robot))
-            if req.duration is not None and score.duration:
-                score = retime(score, req.duration)
-            traj = compile_score(score, robot, rate=req.rate)
-        except LabanError as e:
-            out = (not_built(e, field), "application/json")
-            self.compiled.put(key, out)
-            return out
-        if req.format == "csv":
-            out = (traj.to_csv().encode(), "text/csv")
-        elif req.format == "naoqi":
-            out = (json.dumps(traj.to_naoqi()).encode(), "application/json")
-        else:
-            out = (traj.to_json().encode(), "application/json")
+        from .compile_worker import compile_job
+
+        out = await self.on_compile_thread(compile_job, req.score_lab, req.gesture, self.robot_ref(req.robot),
+                                           req.format, req.seed, req.rate, req.duration)
         self.compiled.put(key, out)
         return out
 
@@ -426,7 +467,7 @@ async def _with_timings(svc: "_Service", req: GestureRequest, body: bytes) -> by
         return json.dumps(d).encode()
     sel = {k: d[k] for k in ("concept", "gesture", "trigger_word")}
     extra = await svc.on_compile_thread(_speech_call, timing_fields, "text", spoken, sel, d["score_lab"],
-                                        req.robot, req.voice, req.rate, req.pitch)
+                                        req.robot, req.voice, req.rate, req.pitch, local=True)
     d.update(extra)
     return json.dumps(d).encode()
 
@@ -501,6 +542,10 @@ def _routes(api: Any, svc: _Service) -> None:
             raise ApiError(422, "ROB-E001", f"unknown robot {req.robot!r}; robots are " + ", ".join(svc.robot_names),
                            "robot")
         _check_voice(svc, req.voice)
+        if not svc.ready.is_set():
+            raise ApiError(503, "RUN-E113", "the gesture engine is still loading its word vectors (the service "
+                                            "started moments ago); compiles are served", None,
+                           headers={"Retry-After": "1"})
         body = svc.gesture_body(req.text, req.seed)
         if req.timings:
             body = await _with_timings(svc, req, body)
@@ -535,9 +580,7 @@ def _routes(api: Any, svc: _Service) -> None:
             close = difflib.get_close_matches(req.robot, svc.robot_names, n=1)
             raise ApiError(422, "ROB-E001", f"unknown robot {req.robot!r}; robots are " + ", ".join(svc.robot_names),
                            "robot", hint=f"did you mean {close[0]!r}?" if close else None)
-        hit = svc.compiled.get(svc.compile_key(req))
-        if hit is None:
-            hit = await svc.on_compile_thread(svc.compile_body, req)
+        hit = await svc.compile_body(req)
         return Response(hit[0], media_type=hit[1])
 
     @api.get("/v1/gestures", response_model=GesturesResponse, summary="the gesture library and its concepts")
@@ -546,12 +589,14 @@ def _routes(api: Any, svc: _Service) -> None:
 
     @api.get("/v1/robots", response_model=RobotsResponse, summary="the bundled robots", responses=errors(429))
     async def robots() -> Response:
-        return Response(await svc.on_compile_thread(svc.robots_body), media_type="application/json")
+        return Response(await svc.robots_body(), media_type="application/json")
 
     @api.get("/healthz", response_model=Health, summary="liveness (needs no token)")
     async def healthz() -> Response:
         return Response(json.dumps({"status": "ok", "version": svc.version, "gestures": len(svc.library.names()),
-                                    "robots": len(svc.robot_names)}), media_type="application/json")
+                                    "robots": len(svc.robot_names),
+                                    "engine": "ready" if svc.ready.is_set() else "loading"}),
+                        media_type="application/json")
 
 
 def _openapi(api: Any, svc: _Service, config: ServiceConfig) -> None:
@@ -577,14 +622,16 @@ def _openapi(api: Any, svc: _Service, config: ServiceConfig) -> None:
 PUBLIC_PATHS = ("/healthz", "/studio", "/studio/")  # the studio's static pages: no data of the service
 
 
-def create_app(config: ServiceConfig | None = None) -> Any:
+def create_app(config: ServiceConfig | None = None, *, pool: Executor | None = None, background: bool = False) -> Any:
     """The ASGI application: FastAPI behind the guard (token, size, media type, slow
-    clients, timeout; ``runtime.guard``)."""
+    clients, timeout; ``runtime.guard``). ``pool``: the compile executor (default: a
+    thread; ``laban serve`` gives ``compile_worker.start_process()``). ``background``:
+    return before the gesture engine is loaded and load it on a thread (``_Service``)."""
     from .docs_ui import PUBLIC as DOCS_PUBLIC
     from .docs_ui import mount_docs
 
     config = config or ServiceConfig()
-    svc = _Service(config)
+    svc = _Service(config, pool)
     api = FastAPI(title="laban gesture service", version=svc.version, docs_url=None, redoc_url=None,
                   description=DESCRIPTION)
     api.state.service = svc
@@ -593,16 +640,20 @@ def create_app(config: ServiceConfig | None = None) -> Any:
     from .authoring import Workspace, register_authoring_routes
     from .studio import mount_studio
 
-    register_authoring_routes(api, svc, workspace=Workspace.open(config.workspace) if config.workspace else None)
+    register_authoring_routes(api, svc, workspace=Workspace.open(config.workspace) if config.workspace else None,
+                              warm=not background)
     mount_studio(api)
     mount_docs(api)
     _openapi(api, svc, config)
     json_routes = frozenset((m, r.path) for r in api.routes if getattr(r, "body_field", None) is not None
                             for m in getattr(r, "methods", ()))
-    svc.warm()
     import gc
 
-    gc.freeze()  # start-up objects (engine, library, vectors' index) leave the GC's scans
+    if background:
+        svc.warm_in_background()
+    else:
+        svc.warm()
+        gc.freeze()  # start-up objects (engine, library, vectors' index) leave the GC's scans
     app = guard(api, GuardConfig(max_body=config.max_body, timeout=config.timeout, body_timeout=config.body_timeout,
                                  token=config.token, public=frozenset(PUBLIC_PATHS + DOCS_PUBLIC),
                                  json_routes=json_routes))

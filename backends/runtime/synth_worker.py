@@ -18,14 +18,14 @@ from typing import Any
 
 from laban.lang.errors import Diagnostic, LabanError, Severity
 
-__all__ = ["synthesize"]
+__all__ = ["synthesize", "watch_parent"]
 
 _LOCK = threading.Lock()
 _POOL: ProcessPoolExecutor | None = None
 TIMEOUT = 60.0  # [s] a sentence of at most 5000 characters takes a few
 
 
-def _watch_parent(parent: int) -> None:
+def watch_parent(parent: int) -> None:
     """In the child: exit as soon as the service is gone (even SIGKILLed), so no orphan
     keeps its pipes (and a test's stderr) open."""
     import os
@@ -58,7 +58,7 @@ def _pool() -> ProcessPoolExecutor:
         import os
 
         _POOL = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"),
-                                    initializer=_watch_parent, initargs=(os.getpid(),))
+                                    initializer=watch_parent, initargs=(os.getpid(),))
     return _POOL
 
 
