@@ -34,7 +34,8 @@ CODES: dict[str, str] = {
     "ROB-W003": "`place middle` has no direction: the segment holds its previous pose",
     "ROB-W004": "torso turn beyond the robot's range: clamped",
     "ROB-W005": "self-collision in a key pose (models with collision shapes)",
-    "ROB-N007": "one-arm robot: the missing arm's symbol is performed, mirrored, by the present arm (it is free)",
+    "ROB-N007": "one-arm robot: the missing arm's symbol is performed by the present arm (it is free), mirrored "
+                "(one_arm) or as written (one_arm_midline)",
     "ROB-N008": "one-arm robot: the missing arm's symbol is dropped (the present arm is busy then)",
 }
 """Permanent diagnostic codes of the robot backends (docs/backends.md)."""
@@ -93,6 +94,21 @@ def one_arm(score: Score, ctx: RewriteContext) -> Score:
     """The missing arm's symbols (arm and forearm columns) go, mirrored left <-> right, to
     the present arm when it has nothing to do during the symbol's time span; otherwise they
     are dropped. The present arm's own symbols always win."""
+    return _one_arm(score, ctx, mirror=True)
+
+
+def one_arm_midline(score: Score, ctx: RewriteContext) -> Score:
+    """As :func:`one_arm` for an arm on the body's midline (a fixed-base arm turning on its
+    base): nothing to cross, so the missing arm's symbols keep their directions (a pointing
+    to the left still points left)."""
+    return _one_arm(score, ctx, mirror=False)
+
+
+def _one_arm(score: Score, ctx: RewriteContext, *, mirror: bool) -> Score:
+    """The missing arm's symbols to the present arm when it is free (the present arm's
+    own symbols, arm and forearm, make it busy; the missing arm's upper arm and forearm
+    move together), else dropped."""
+    how = "mirrored" if mirror else "as written: an arm on the midline"
     present = "right" if "right_arm" in ctx.robot.segments else "left"
     missing = "left" if present == "right" else "right"
     columns = {c: list(v) for c, v in score.columns.items()}
@@ -105,19 +121,17 @@ def one_arm(score: Score, ctx: RewriteContext) -> Score:
         for i, s in enumerate(columns.pop(src, ())):
             free = all(not (b < s.end and s.start < e) for b, e in busy) or s.duration == 0
             if free and not (part == "forearm" and dst not in ctx.robot.segments):
-                v = s.value.mirrored() if isinstance(s.value, Direction) else s.value
+                v = s.value.mirrored() if mirror and isinstance(s.value, Direction) else s.value
                 moved[dst].append(replace(s, value=v))
                 ctx.record(src, i, s, v, "ROB-N007")
                 ctx.records[(src, i)].performed_by = dst
                 ctx.note("ROB-N007", Severity.NOTE, f"{src} `{s.value}` performed by the {present} arm as `{v}` on "
-                         f"{ctx.robot.name} (one arm; mirrored)", s, column=dst)
+                         f"{ctx.robot.name} (one arm; {how})", s, column=dst)
             else:
                 why = "it has no forearm" if free else "it is busy then"
                 ctx.record(src, i, s, None, "ROB-N008")
                 ctx.note("ROB-N008", Severity.NOTE, f"{src} `{s.value}` dropped on {ctx.robot.name}: one arm, and "
                          f"the {present} arm's own symbols come first ({why})", s)
-        for s in moved[dst]:
-            busy.append((s.start, s.end))
     for dst, syms in moved.items():
         if syms:
             columns[dst] = sorted(columns.get(dst, []) + syms, key=lambda s: (s.start, s.end))
@@ -280,6 +294,7 @@ def _maybe_substitute(ctx: RewriteContext, col: str, i: int, s: Symbol, upper: D
 
 RULES: dict[str, Callable[[Score, RewriteContext], Score]] = {
     "one_arm": one_arm,
+    "one_arm_midline": one_arm_midline,
     "forearm_follows_upper_arm": forearm_follows_upper_arm,
     "no_head": no_head,
     "head_yaw_only": head_yaw_only,

@@ -266,3 +266,62 @@ def test_init_compile_verify_loop(model, tmp_path, monkeypatch):
         assert len(t.times) > 1 and np.all(np.isfinite(np.asarray(t.positions, float)))
     r = verify_gesture(gestures[0], robot)
     assert r.passed or r.failure_kind == "robot property", [d.message for d in r.diagnostics][:3]
+
+
+# -- fewer limbs: a lone arm on a fixed base -------------------------------------------------
+
+
+@pytest.mark.parametrize("model", ["so_arm_description/urdf/so100.urdf", "ur_description/urdf/ur5_robot.urdf"])
+def test_anatomy_fixed_base_arm_is_z_up_on_the_midline(model):
+    """A lone arm on a fixed base: up is the axis its base joint turns about (so100's arm
+    roots sit at the base's -y edge: they said -y), and it stands on the midline (one arm,
+    performing the left arm's symbols as written)."""
+    an = analyse(read_tree(erd(model)))
+    assert list(an.root_up) == [0.0, 0.0, 1.0] and "first joint" in an.up_from
+    assert an.midline and set(an.arms) == {"right"} and an.arms["right"].side_from == "midline"
+
+
+def test_anatomy_side_arm_is_not_on_the_midline():
+    """TIAGo's arm turns on a vertical joint near the middle, but to one side only."""
+    an = analyse(read_tree(erd("tiago_description/robots/tiago.urdf")))
+    assert not an.midline
+
+
+def test_one_arm_rules_are_exclusive(tmp_path):
+    t = _edit(tmp_path, ONEARM, 'rewrite = ["one_arm", ', 'rewrite = ["one_arm", "one_arm_midline", ')
+    with pytest.raises(LabanError) as e:
+        load_robot(t)
+    assert "one_arm_midline" in str(e.value)
+
+
+def test_one_arm_moves_the_forearm_with_its_upper_arm_and_midline_keeps_directions(tmp_path):
+    """The missing arm's forearm goes with its upper arm (its moved upper arm does not make
+    the present arm busy); one_arm_midline keeps the directions as written."""
+    from laban.backends.compile import compile_score
+
+    s = Score("t", columns={
+        "left_arm": (_sym(0, 4, "left high", 1),),
+        "left_forearm": (_sym(0, 4, "left middle", 2),),
+    })
+    for rule, want in (("one_arm", ("right high", "right middle")), ("one_arm_midline", ("left high", "left middle"))):
+        t = compile_score(s, get_robot(_edit(tmp_path, ONEARM, 'rewrite = ["one_arm", ', f'rewrite = ["{rule}", ')))
+        assert t.fidelity["moved"] == 2 and not t.fidelity.get("dropped"), rule
+        moved = sorted(d.message for d in t.diagnostics if d.code == "ROB-N007")
+        assert [f"as `{w}`" in m for m, w in zip(moved, want)] == [True, True], moved
+
+
+def test_verify_reads_a_moved_symbol_under_the_arm_that_performs_it():
+    """A moved symbol the present arm cannot reach is a note (VER-N106) under its fidelity
+    status, not an error: verify looks it up under the column that performs it."""
+    from laban.backends.compile import compile_score
+    from laban.backends.verify import verify_trajectory
+
+    robot = get_robot(ONEARM)
+    s = Score("t", columns={"left_arm": (_sym(0, 4, "right high", 1),)})  # mirrored: across Pepper's body
+    t = compile_score(s, robot)
+    st = [e["status"] for e in t.fidelity["per_symbol"] if e.get("performed_by")]
+    assert st == ["unreachable"]
+    r = verify_trajectory(t, robot)
+    per = [e for e in r.legibility["per_symbol"] if e["column"] == "right_arm"]
+    assert [e["status"] for e in per] == ["unreachable"]
+    assert not any(d.code == "VER-E106" for d in r.diagnostics)

@@ -84,7 +84,7 @@ class ArmGuess:
     forearm: tuple[str, str] | None
     group: list[str]
     output: list[str]
-    side_from: str = "geometry"  # "names" or "geometry"
+    side_from: str = "geometry"  # "names", "geometry" or "midline" (a lone arm on the body's midline)
 
 
 @dataclass
@@ -108,6 +108,7 @@ class Anatomy:
     axes_torso: tuple[tuple[float, ...], tuple[float, ...], tuple[float, ...]]
     root_up: tuple[float, float, float]
     up_from: str
+    midline: bool = False  # one arm, on the body's midline: rule one_arm_midline (not mirrored)
     torso_yaw: str | None = None
     torso_yaw_sign: float = 1.0
     trunk_joints: list[str] = field(default_factory=list)
@@ -226,7 +227,7 @@ def analyse(tree: UrdfTree) -> Anatomy:
         c.kind = _classify(c, size)
     notes: list[str] = []
     checks: list[str] = []
-    up, up_from = _guess_up(tree, pos, chains)
+    up, up_from = _fixed_base_up(tree, P, chains) or _guess_up(tree, pos, chains)
     _limbs_by_height(tree, pos, chains, up, notes)
     heads = _pick_head(pos, chains, up, notes)
     fwd, left, sides = _forward_left(tree, pos, chains, up, notes)
@@ -242,8 +243,76 @@ def analyse(tree: UrdfTree) -> Anatomy:
     if not chosen:
         checks.append("no arm found: laban needs at least one arm chain (shoulder, elbow words or a long "
                       "chain of three or more joints)")
+    midline = len(chosen) == 1 and _on_midline(tree, P, next(iter(chosen.values())), head, torso, up, left)
+    if midline:
+        chosen = _midline_arm(chosen, notes)
     return Anatomy(tree, chains, chosen, head, torso, up, fwd, axes,  # type: ignore[arg-type]
-                   tuple(float(x) for x in up), up_from, yaw, sign, [j.name for j in trunk], notes, checks)
+                   tuple(float(x) for x in up), up_from, midline, yaw, sign, [j.name for j in trunk], notes, checks)
+
+
+MIDLINE_SHARE = 0.1
+"""A lone arm whose base joint is within this share of the arm's length from the body's
+sagittal plane stands on the midline."""
+MIDLINE_RANGE = math.pi
+"""... and whose base joint turns at least this far [rad] (half a turn: it faces either side)."""
+
+
+def _on_midline(tree: UrdfTree, P: dict, arm: ArmGuess, head: HeadGuess | None, torso: str, up: np.ndarray,
+                left: np.ndarray) -> bool:
+    """Whether a lone arm stands on the body's midline, so that it reaches to either side
+    alike (a fixed-base arm turning on its base): its first joint turns about the vertical,
+    at least half a turn, in the sagittal plane (through the head's root on a robot with a
+    head; on a headless fixed base the base joint is the body's centre). An arm mounted at
+    one side, or whose base joint turns to one side only (TIAGo's), is not."""
+    j0 = next((j for j in arm.chain.joints if j.type in ("revolute", "continuous")), None)
+    if j0 is None:
+        return False
+    ax = P[j0.child][:3, :3] @ np.asarray(j0.axis)
+    if abs(float(ax @ up)) < 0.9 or (j0.type == "revolute" and j0.upper - j0.lower < MIDLINE_RANGE):
+        return False
+    if head is None and not any(j.actuated for j in tree.chain(arm.chain.start)):
+        return True
+    centre = P[head.chain.joints[0].child][:3, 3] if head else P[torso][:3, 3]
+    first = P[j0.child][:3, 3]
+    return abs(float((first - centre) @ left)) < MIDLINE_SHARE * max(arm.chain.extent, 1e-6)
+
+
+def _midline_arm(chosen: dict[str, ArmGuess], notes: list[str]) -> dict[str, ArmGuess]:
+    """A lone arm on the midline has no side: it performs the right arm's columns (a
+    convention; the left arm's symbols come to it as written, rule one_arm_midline)."""
+    (side, arm), = chosen.items()
+    notes.append(f"one arm on the body's midline (its base joint {arm.chain.joints[0].name} turns it about the "
+                 "vertical, to either side): it performs the right arm's columns, and the left arm's when free, "
+                 "as written (rule one_arm_midline)" + (f"; its pose at q = 0 leans {side}" if side != "right" else ""))
+    arm.side, arm.side_from = "right", "midline"
+    return {"right": arm}
+
+
+def _fixed_base_up(tree: UrdfTree, P: dict, chains: list[Chain]) -> tuple[np.ndarray, str] | None:
+    """Up for a lone arm on a fixed base (no legs, no head, nothing actuated between the root
+    and the arm): the axis its first joint turns about (a base's pan joint turns about the
+    vertical), signed from the base through the first joints. Where the arm's roots say
+    nothing (they are the base), this is the one evidence; None for other robots, or when
+    that axis is not along an axis of the root frame."""
+    limbs = [c for c in chains if c.kind in ("arm", "limb")]
+    if len(limbs) != 1 or any(c.kind in ("leg", "head") for c in chains):
+        return None
+    c = limbs[0]
+    if any(j.actuated for j in tree.chain(c.start)):
+        return None
+    j0 = next((j for j in c.joints if j.type in ("revolute", "continuous")), None)
+    if j0 is None:
+        return None
+    ax = _snap(P[j0.child][:3, :3] @ np.asarray(j0.axis))
+    if ax is None:
+        return None
+    if abs(ax[2]) > 0.5:  # about the root's z: z up (REP 103), whichever way the axis is written
+        return np.array([0.0, 0.0, 1.0]), f"the fixed base's first joint {j0.name} turns about the root's z"
+    pts = [P[tree.root][:3, 3]] + [P[j.child][:3, 3] for j in c.joints[:2]]
+    if abs(float((pts[-1] - pts[0]) @ ax)) < 1e-6:
+        return None
+    ax = ax * math.copysign(1.0, float((pts[-1] - pts[0]) @ ax))
+    return ax, f"the fixed base's first joint {j0.name} turns about this axis of the root (CHECK: a wall-mounted arm)"
 
 
 def _base(pos: dict, c: Chain) -> np.ndarray:

@@ -52,9 +52,13 @@ REWRITE_RULES: dict[str, str] = {
     "torso_turn_to_head": "no torso rotation joint (or not enough range): the turn goes to head yaw",
     "one_arm": "one arm: the missing arm's symbols are performed, mirrored, by the present arm when it is free, "
                "dropped otherwise",
+    "one_arm_midline": "one arm on the body's midline (a fixed-base arm): the missing arm's symbols are performed "
+                       "as written (not mirrored) by the arm when it is free, dropped otherwise",
     "nearest_reachable": "a direction out of the robot's reach becomes the nearest reachable one",
 }
 """Every rewrite rule a description may declare, with what it does (docs/robots.md)."""
+ONE_ARM_RULES: tuple[str, ...] = ("one_arm", "one_arm_midline")
+"""The rules of a one-arm robot (exactly one of them when one arm is declared)."""
 
 COLLISION_GEOMETRIES: dict[str, str] = {
     "hull": "one convex hull per link of the model's collision meshes; the URDF's primitives where it has them",
@@ -619,17 +623,22 @@ class _Description:
         arms = [c for c in ("right_arm", "left_arm") if c in segments]
         if not arms:
             raise r.fail("segments", "no arm: declare segments.right_arm or segments.left_arm (or both)")
+        one = [x for x in ONE_ARM_RULES if x in rewrite]
+        if len(one) > 1:
+            raise r.fail("rewrite", "rules 'one_arm' and 'one_arm_midline' together: an arm is either at one side "
+                         "(its partner's symbols mirrored) or on the midline (performed as written)",
+                         hint="keep one of them")
         if len(arms) == 1:
             missing = "left" if arms[0] == "right_arm" else "right"
-            if "one_arm" not in rewrite:
+            if not one:
                 raise r.fail("segments", f"no segment for column '{missing}_arm' (a one-arm robot)",
                              hint=f"declare segments.{missing}_arm, or add the rewrite rule 'one_arm' (the present "
                                   "arm performs the missing arm's symbols when it is free)")
             for c in (f"{missing}_arm", f"{missing}_forearm"):
                 if c in segments:
                     raise r.fail(f"segments.{c}", f"declared without segments.{missing}_arm")
-        elif "one_arm" in rewrite:
-            raise r.fail("rewrite", "rule 'one_arm' on a robot with two arms", hint="remove it")
+        elif one:
+            raise r.fail("rewrite", f"rule {one[0]!r} on a robot with two arms", hint="remove it")
 
     def torso(self, data: dict, groups: dict, rewrite: tuple[str, ...]) -> tuple[str | None, float]:
         r = self.r

@@ -115,7 +115,7 @@ def _rules(an: Anatomy) -> list[str]:
     elif an.head.pitch and not an.head.yaw:
         rules.append("head_pitch_only")
     if len(an.arms) == 1:
-        rules.append("one_arm")
+        rules.append("one_arm_midline" if an.midline else "one_arm")
     if any(a.forearm is None for a in an.arms.values()):
         rules.append("forearm_follows_upper_arm")
     return rules + ["torso_turn_to_head", "nearest_reachable"]
@@ -248,7 +248,10 @@ def _summary(an: Anatomy, geometry: str, ignore) -> list[str]:
         fo = f", forearm {a.forearm[0]} -> {a.forearm[1]}" if a.forearm else ", no forearm (rule forearm_follows_upper_arm)"
         out.append(f"{side} arm (side from {a.side_from}): upper arm {a.upper[0]} -> {a.upper[1]}{fo}; "
                    f"group {', '.join(a.group)}")
-    if len(an.arms) == 1:
+    if len(an.arms) == 1 and an.midline:
+        out.append("one arm, on the midline: rule one_arm_midline (it performs the left arm's symbols as written "
+                   "when free)")
+    elif len(an.arms) == 1:
         out.append("one arm: rule one_arm (the present arm performs the missing arm's symbols, mirrored, when free)")
     if an.head:
         out.append(f"head: {an.head.frame}, joints {', '.join(an.head.joints)}")

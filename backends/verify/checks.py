@@ -329,7 +329,9 @@ def check_legibility(sm: SimModel, traj: Trajectory, sim: SimResult, tl: Timelin
     kin_idx = np.array([kin.index[j] for j in sm.joints])
     status = {}
     for e in (traj.fidelity or {}).get("per_symbol", []):
-        status[(e["column"], e.get("line"), e.get("col"), round(float(e["time"]), 3))] = e.get("status", "ok")
+        # a symbol another column performs (one_arm) is in the key frame under that column
+        col = e.get("performed_by") or e["column"]
+        status[(col, e.get("line"), e.get("col"), round(float(e["time"]), 3))] = e.get("status", "ok")
     current: dict[str, Direction] = {}
     turn = 0.0
     out = _Legibility()
