@@ -277,7 +277,7 @@ def test_anatomy_fixed_base_arm_is_z_up_on_the_midline(model):
     roots sit at the base's -y edge: they said -y), and it stands on the midline (one arm,
     performing the left arm's symbols as written)."""
     an = analyse(read_tree(erd(model)))
-    assert list(an.root_up) == [0.0, 0.0, 1.0] and "first joint" in an.up_from
+    assert list(an.root_up) == [0.0, 0.0, 1.0] and "fixed base" in an.up_from
     assert an.midline and set(an.arms) == {"right"} and an.arms["right"].side_from == "midline"
 
 
@@ -325,3 +325,15 @@ def test_verify_reads_a_moved_symbol_under_the_arm_that_performs_it():
     per = [e for e in r.legibility["per_symbol"] if e["column"] == "right_arm"]
     assert [e["status"] for e in per] == ["unreachable"]
     assert not any(d.code == "VER-E106" for d in r.diagnostics)
+
+
+def test_a_hand_is_not_an_arm(tmp_path):
+    """A model that is a hand (like fingers branching from one palm) cannot gesture: init
+    says so in one line, exit 2."""
+    from laban.cli import main
+
+    an = analyse(read_tree(erd("allegro_hand_description/urdf/allegro_right_hand.urdf")))
+    assert not an.arms and "fingers of a hand" in an.hand
+    assert main(["robots", "init", str(erd("allegro_hand_description/urdf/allegro_right_hand.urdf")),
+                 "-o", str(tmp_path / "hand")]) == 2
+    assert not (tmp_path / "hand" / "robot.toml").exists()

@@ -109,6 +109,7 @@ class Anatomy:
     root_up: tuple[float, float, float]
     up_from: str
     midline: bool = False  # one arm, on the body's midline: rule one_arm_midline (not mirrored)
+    hand: str | None = None  # the chains that were taken for a hand's fingers (a model that is a hand)
     torso_yaw: str | None = None
     torso_yaw_sign: float = 1.0
     trunk_joints: list[str] = field(default_factory=list)
@@ -229,6 +230,7 @@ def analyse(tree: UrdfTree) -> Anatomy:
     checks: list[str] = []
     up, up_from = _fixed_base_up(tree, P, chains) or _guess_up(tree, pos, chains)
     _limbs_by_height(tree, pos, chains, up, notes)
+    hand = _fingers_of_a_hand(chains, notes)
     heads = _pick_head(pos, chains, up, notes)
     fwd, left, sides = _forward_left(tree, pos, chains, up, notes)
     chosen = _choose_arms(tree, P, sides, up, notes)
@@ -247,7 +249,8 @@ def analyse(tree: UrdfTree) -> Anatomy:
     if midline:
         chosen = _midline_arm(chosen, notes)
     return Anatomy(tree, chains, chosen, head, torso, up, fwd, axes,  # type: ignore[arg-type]
-                   tuple(float(x) for x in up), up_from, midline, yaw, sign, [j.name for j in trunk], notes, checks)
+                   tuple(float(x) for x in up), up_from, midline, hand, yaw, sign, [j.name for j in trunk], notes,
+                   checks)
 
 
 MIDLINE_SHARE = 0.1
@@ -290,10 +293,10 @@ def _midline_arm(chosen: dict[str, ArmGuess], notes: list[str]) -> dict[str, Arm
 
 def _fixed_base_up(tree: UrdfTree, P: dict, chains: list[Chain]) -> tuple[np.ndarray, str] | None:
     """Up for a lone arm on a fixed base (no legs, no head, nothing actuated between the root
-    and the arm): the axis its first joint turns about (a base's pan joint turns about the
-    vertical), signed from the base through the first joints. Where the arm's roots say
-    nothing (they are the base), this is the one evidence; None for other robots, or when
-    that axis is not along an axis of the root frame."""
+    and the arm): the root's z (REP 103). The arm's roots say nothing there (they are where
+    the base puts them: so100's sit at its -y edge), and its base joint's axis is only
+    evidence when it is z (a pan joint; a shoulder roll at the root, TALOS's lone arm, is
+    not). None for other robots."""
     limbs = [c for c in chains if c.kind in ("arm", "limb")]
     if len(limbs) != 1 or any(c.kind in ("leg", "head") for c in chains):
         return None
@@ -303,16 +306,11 @@ def _fixed_base_up(tree: UrdfTree, P: dict, chains: list[Chain]) -> tuple[np.nda
     j0 = next((j for j in c.joints if j.type in ("revolute", "continuous")), None)
     if j0 is None:
         return None
-    ax = _snap(P[j0.child][:3, :3] @ np.asarray(j0.axis))
-    if ax is None:
-        return None
-    if abs(ax[2]) > 0.5:  # about the root's z: z up (REP 103), whichever way the axis is written
-        return np.array([0.0, 0.0, 1.0]), f"the fixed base's first joint {j0.name} turns about the root's z"
-    pts = [P[tree.root][:3, 3]] + [P[j.child][:3, 3] for j in c.joints[:2]]
-    if abs(float((pts[-1] - pts[0]) @ ax)) < 1e-6:
-        return None
-    ax = ax * math.copysign(1.0, float((pts[-1] - pts[0]) @ ax))
-    return ax, f"the fixed base's first joint {j0.name} turns about this axis of the root (CHECK: a wall-mounted arm)"
+    ax = P[j0.child][:3, :3] @ np.asarray(j0.axis)
+    if abs(float(ax[2])) > 0.9:
+        return np.array([0.0, 0.0, 1.0]), f"z: a lone arm on a fixed base, its base joint {j0.name} turns about z"
+    return np.array([0.0, 0.0, 1.0]), (f"z (REP 103): a lone arm on a fixed base; its first joint {j0.name} does not "
+                                       "turn about z (CHECK: a model that is not z-up needs root_up)")
 
 
 def _base(pos: dict, c: Chain) -> np.ndarray:
@@ -353,6 +351,29 @@ def _limbs_by_height(tree: UrdfTree, pos: dict, chains: list[Chain], up: np.ndar
         c.kind = "leg" if leg else "arm"
         notes.append(f"chain {c.joints[0].name}..{c.joints[-1].name}: no body-part words, taken as "
                      f"{'an arm' if c.kind == 'arm' else 'a leg'} from its height")
+
+
+HAND_FINGERS = 3
+"""A link from which this many like arm-shaped chains branch is a palm: they are fingers
+(a body carries at most two arms on one link; a hand carries three or more fingers)."""
+
+
+def _fingers_of_a_hand(chains: list[Chain], notes: list[str]) -> str | None:
+    """Arm-shaped chains that are the fingers of a hand (three or more of a like length from
+    one link) become fingers; returns what was found, for the report."""
+    by_start: dict[str, list[Chain]] = {}
+    for c in chains:
+        if c.kind == "arm":
+            by_start.setdefault(c.start, []).append(c)
+    found = None
+    for start, cs in by_start.items():
+        ext = [c.extent for c in cs]
+        if len(cs) >= HAND_FINGERS and max(ext) <= 1.5 * min(ext):
+            for c in cs:
+                c.kind = "finger"
+            found = f"{len(cs)} like chains branch from {start}: the fingers of a hand, not arms"
+            notes.append(found)
+    return found
 
 
 def _pick_head(pos: dict, chains: list[Chain], up: np.ndarray, notes: list[str]) -> list[Chain]:

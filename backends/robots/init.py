@@ -206,7 +206,8 @@ def init_robot(urdf: str | Path, out_dir: str | Path | None = None, *, name: str
     an = analyse(tree)
     if not an.arms:
         raise LabanError(Diagnostic("ROB-E012", Severity.ERROR,
-                                    f"{urdf}: no arm found in the kinematic tree ({len(tree.actuated)} actuated joints)",
+                                    f"{urdf}: no arm found in the kinematic tree ({len(tree.actuated)} actuated "
+                                    f"joints{'; ' + an.hand if an.hand else ''})",
                                     hint="laban needs a chain of at least two revolute joints that ends in a hand; "
                                          "`laban robots inspect` prints the tree"))
     out.mkdir(parents=True, exist_ok=True)
