@@ -18,8 +18,8 @@
 - armature and damping on each driven joint (URDF has neither), scaled with the robot's
   mass;
 - one position actuator per driven joint, with ``kp = (M_ii + armature) * omega^2`` and
-  critical damping ``kv = 2 sqrt(kp (M_ii + armature))`` at the rest pose (``omega`` =
-  2 pi 8 Hz), forces limited by the URDF effort; gravity compensation on every body,
+  critical damping ``kv = 2 sqrt(kp (M_ii + armature))`` at the joint's largest inertia over
+  the rest pose and 32 sampled postures (``omega`` = 2 pi 8 Hz), forces limited by the URDF effort; gravity compensation on every body,
   routed through the actuators (``actgravcomp``) so it counts against the effort limit;
 - contacts between *adjacent* links (a link and its nearest ancestor that has geometry,
   and links at most two joints apart) are excluded (``SimModel.excluded_pairs``); pairs
@@ -52,13 +52,15 @@ __all__ = ["SimModel", "ControllerConfig", "build_model", "sim_model_for", "sele
 class ControllerConfig:
     """The documented controller (docs/verify.md).
 
-    ``bandwidth_hz`` [Hz]: natural frequency of each joint's PD loop at the rest pose.
+    ``bandwidth_hz`` [Hz]: natural frequency of each joint's PD loop at its largest inertia
+    over the rest pose and ``gain_samples`` postures (seeded, within the limits; 0: rest only).
     ``damping_ratio``: of that loop. ``timestep`` [s]: MuJoCo step.
     ``armature_per_kg`` [kg m^2 / kg] and ``damping_per_kg`` [N m s / rad / kg]: joint
     armature and viscous damping, times the robot's total mass.
     ``velocity_feedforward``, ``gravity_compensation``: the two feed-forward terms."""
 
     bandwidth_hz: float = 8.0
+    gain_samples: int = 32
     damping_ratio: float = 1.0
     timestep: float = 0.004
     armature_per_kg: float = 5e-4
@@ -467,19 +469,38 @@ class _Gains:
     effort: np.ndarray
 
 
+def _joint_inertia(m, d, qadr: np.ndarray, dadr: np.ndarray, q) -> np.ndarray:
+    """Each driven joint's inertia at ``q`` as its loop sees it: ``sum_j |M_ij|`` over the
+    driven joints (armature included), its own inertia plus the coupling through which the
+    others' accelerations push it (a light wrist at the end of a heavy arm)."""
+    import mujoco
+
+    d.qpos[qadr] = q
+    mujoco.mj_forward(m, d)
+    M = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, M)
+    return np.abs(M[np.ix_(dadr, dadr)]).sum(1)
+
+
 def _gains(spec, robot: Robot, driven: list[str], controller: ControllerConfig, by_name: dict) -> _Gains:
-    """PD gains from the effective inertia at rest (armature included), URDF efforts."""
+    """PD gains from each joint's largest effective inertia over the rest pose and
+    ``controller.gain_samples`` postures within the limits (armature included), URDF efforts."""
     import mujoco
 
     m1 = _compile(spec, robot)
     d1 = mujoco.MjData(m1)
     qadr = np.array([m1.jnt_qposadr[m1.joint(n).id] for n in driven], int)
     dadr = np.array([m1.jnt_dofadr[m1.joint(n).id] for n in driven], int)
-    d1.qpos[qadr] = [robot.rest.get(n, 0.0) for n in driven]
-    mujoco.mj_forward(m1, d1)
-    M = np.zeros((m1.nv, m1.nv))
-    mujoco.mj_fullM(m1, d1, M)
-    inertia = np.maximum(np.diag(M)[dadr], 1e-6)  # includes armature
+    inertia = np.maximum(_joint_inertia(m1, d1, qadr, dadr, [robot.rest.get(n, 0.0) for n in driven]), 1e-6)
+    if controller.gain_samples:
+        # the loop keeps its bandwidth wherever the arm goes: a rest pose that folds the arm
+        # (z1) or lays a link along its roll axis (panda_joint3) has a fraction of the
+        # inertia the joint moves in a gesture, and gains from it alone lag there
+        rng = np.random.default_rng(0)
+        lo = np.array([robot.limits[n].lower for n in driven])
+        hi = np.array([robot.limits[n].upper for n in driven])
+        for _ in range(controller.gain_samples):
+            inertia = np.maximum(inertia, _joint_inertia(m1, d1, qadr, dadr, rng.uniform(lo, hi)))
     w = 2 * math.pi * controller.bandwidth_hz
     kp = inertia * w * w
     kv = 2 * controller.damping_ratio * np.sqrt(kp * inertia)

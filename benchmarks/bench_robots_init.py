@@ -29,6 +29,15 @@ MODELS = (
     "pr2_description/urdf/pr2.urdf",            # two arms, torso lift, laser tilt mount
     "human_description/robots/human.urdf",      # y-up root, 36 DOF
 )
+ONE_ARM = (  # fixed-base arms: no head, no torso, one arm on the midline (rule one_arm_midline)
+    "kinova_description/robots/kinova.urdf",
+    "panda_description/urdf/panda.urdf",
+    "xarm_description/urdf/xarm7.urdf",
+    "so_arm_description/urdf/so100.urdf",
+    "z1_description/urdf/z1.urdf",
+    "ur_description/urdf/ur5_robot.urdf",
+    "tiago_description/robots/tiago.urdf",      # one arm at one side (rule one_arm)
+)
 
 
 def _resolve(m: str) -> Path:
@@ -83,6 +92,8 @@ def run_one(urdf: Path, work: Path, verify: bool) -> dict:
         p = subprocess.run([sys.executable, "-m", "laban.cli", "verify", "--all", "--quiet", "--robot", str(rep.path)],
                            capture_output=True, text=True, env=env)
         m = re.search(r"(\d+) runs: (\d+) passed, (\d+) failed(.*)", p.stdout)
+        out["failures"] = [" ".join(ln.split()[:1] + ln.split()[6:])[:160] for ln in p.stdout.splitlines()
+                           if " FAIL " in ln]  # gesture, primary reason and finding
         out["verify"] = m.group(0) if m else f"exit {p.returncode}: {p.stderr.strip()[-300:]}"
         out["verify_exit"] = p.returncode
     return out
@@ -92,10 +103,12 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("models", nargs="*", help="URDF paths (default: the models in MODELS)")
     ap.add_argument("--quick", action="store_true", help="skip verify --all")
+    ap.add_argument("--one-arm", action="store_true", help="the one-arm models (ONE_ARM) instead of MODELS; "
+                    "target: verify --all >= 80 of 92 on each")
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as d:
         os.environ.setdefault("LABAN_CACHE_DIR", str(Path(d) / "cache"))
-        for m in args.models or MODELS:
+        for m in args.models or (ONE_ARM if args.one_arm else MODELS):
             r = run_one(_resolve(m), Path(d), verify=not args.quick)
             print(f"{r['robot']}: {r['dof']} DOF, {r['arms']} arm(s); robots init {r['init_s']:.1f} s, seed table "
                   f"{r['seeds_s']:.1f} s (init + table {r['init_s'] + r['seeds_s']:.1f} s wall, "
@@ -105,7 +118,13 @@ def main(argv: list[str] | None = None) -> int:
             for c in r["crashes"]:
                 print(f"    crash: {c}")
             if "verify" in r:
-                print(f"    verify --all: {r['verify']}")
+                target = 80 if r["arms"] == 1 else 85
+                m_ = re.match(r"(\d+) runs: (\d+) passed", r["verify"])
+                met = "" if m_ is None else (" (target >= %d of 92: %s)" % (target, "met" if int(m_.group(2)) >= target
+                                                                              else "NOT met"))
+                print(f"    verify --all: {r['verify']}{met}")
+                for line in r.get("failures", ()):
+                    print(f"        {line}")
             sys.stdout.flush()
     return 0
 

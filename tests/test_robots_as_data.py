@@ -239,6 +239,7 @@ LOOP = {  # model -> (arms, a few library gestures)
     "baxter_description/urdf/baxter.urdf": (2, ("come", "away")),
     "pr2_description/urdf/pr2.urdf": (2, ("nod", "come")),
     "human_description/robots/human.urdf": (2, ("away", "nod")),
+    "kinova_description/robots/kinova.urdf": (1, ("deictic_there_h", "come")),  # a fixed-base arm on the midline
 }
 ERD_SEEDS = ROOT / "tests" / "fixtures" / "backends" / "erd_seeds"
 
@@ -337,3 +338,30 @@ def test_a_hand_is_not_an_arm(tmp_path):
     assert main(["robots", "init", str(erd("allegro_hand_description/urdf/allegro_right_hand.urdf")),
                  "-o", str(tmp_path / "hand")]) == 2
     assert not (tmp_path / "hand" / "robot.toml").exists()
+
+
+def test_fixed_base_arm_init_rest_when_no_candidate_is_reached(tmp_path):
+    """z1's upper arm never points below its shoulder: no rest candidate is reached within
+    20 deg, and init rests the arm as near one as it gets (free, holdable) rather than
+    keeping the zero pose, where it lies folded on its base (link02 into link06)."""
+    from laban.backends.robots.init import init_robot
+
+    rep = init_robot(erd("z1_description/urdf/z1.urdf"), tmp_path / "z1")
+    r = load_robot(rep.path)
+    assert r.has_rule("one_arm_midline") and r.has_rule("no_head") and "right_arm" in r.segments
+    assert any("as near" in g and "CHECK" in g for g in rep.guessed), rep.guessed
+    assert any(abs(v) > 0.1 for j, v in r.rest.items() if j in r.groups["right_arm"])
+
+
+def test_controller_gains_hold_their_bandwidth_away_from_rest():
+    """Each joint's PD gains come from its largest inertia over the rest pose and sampled
+    postures: a joint whose rest pose has a fraction of the inertia it moves in a gesture
+    (a folded arm, a link along its roll axis) is not left soft there."""
+    from laban.backends.simmodel import ControllerConfig, build_model
+
+    robot = get_robot("pepper")
+    rest_only = build_model(robot, ControllerConfig(gain_samples=0))
+    sampled = build_model(robot)
+    assert np.all(sampled.kp >= rest_only.kp * (1 - 1e-9))
+    i = sampled.joints.index("RElbowYaw")  # the forearm's mass is off its axis only with the elbow bent
+    assert sampled.kp[i] > 1.2 * rest_only.kp[i]

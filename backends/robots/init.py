@@ -31,8 +31,9 @@ from laban.lang.errors import Diagnostic, LabanError, Severity
 
 __all__ = ["InitReport", "init_robot", "draft_toml"]
 
-REST_EFFORT_SHARE = 0.8
-REST_CLEARANCE = 0.03  # [m] a rest pose keeps the arm this far from links it is not that close to at q = 0  # a rest pose must hold within this share of each arm joint's effort
+REST_EFFORT_SHARE = 0.8  # a rest pose must hold within this share of each arm joint's effort
+REST_CLEARANCE = 0.03  # [m] a rest pose keeps the arm this far from links it is not that close to at q = 0
+REST_ARM_ERROR_DEG = 20.0  # [deg] a rest candidate the upper arm reaches within this is reached
 STRUCTURAL_SHARE = 0.9  # a pair touching in this share of sampled postures overlaps by construction
 N_SAMPLES = 48
 
@@ -368,6 +369,7 @@ def _arm_rest(robot, kin, con: "_Contacts", dyn, q: np.ndarray, base: dict, side
     starts = [q] + ik_starts(kin, list(group), 6)[1:]
     mine = [k for k, i in enumerate(dyn.usable_idx) if i in gi]
     best = None
+    nearest = None  # (upper-arm error, label, q): the free, holdable pose nearest a candidate
     for label, u, f in _rest_candidates(side):
         tgt = {f"{side}_arm": np.asarray(u) / np.linalg.norm(u)}
         if f"{side}_forearm" in robot.segments:
@@ -377,13 +379,16 @@ def _arm_rest(robot, kin, con: "_Contacts", dyn, q: np.ndarray, base: dict, side
             seed[gi] = st[gi]
             qs = kin.solve(seed, tgt, iterations=80, tol=1e-7)
             kin.set_q(qs)
-            if kin.errors_deg(tgt)[f"{side}_arm"] > 20.0:
-                continue
+            err = kin.errors_deg(tgt)[f"{side}_arm"]
             if mine and float(np.max(dyn.effort_shares(qs)[mine])) > REST_EFFORT_SHARE:
                 continue
             # closer than REST_CLEARANCE to a link it is not that close to at q = 0
             depth = max([dc - max(base.get(p, -REST_CLEARANCE), -REST_CLEARANCE)
                          for p, dc in con.at(qs).items()] + [0.0])
+            if err > REST_ARM_ERROR_DEG:
+                if depth <= 0.001 and (nearest is None or err < nearest[0]):
+                    nearest = (err, label, qs)
+                continue
             if best is None or depth < best[0]:
                 best = (depth, label, qs)
             if depth <= 0.001:
@@ -391,6 +396,10 @@ def _arm_rest(robot, kin, con: "_Contacts", dyn, q: np.ndarray, base: dict, side
     if best is not None and best[0] < REST_CLEARANCE + 0.02:
         return (f"{best[1]} ({(REST_CLEARANCE - best[0]) * 1000:.0f} mm from the body: the most clearance "
                 "found; CHECK)", best[2])
+    if nearest is not None:
+        # an arm that reaches none of the candidates (z1's upper arm never points below its
+        # shoulder): the nearest it gets, free and holdable, rather than the zero pose
+        return f"as near {nearest[1]} as the arm gets ({nearest[0]:.0f} deg off; CHECK)", nearest[2]
     return None
 
 
