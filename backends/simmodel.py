@@ -470,16 +470,14 @@ class _Gains:
 
 
 def _joint_inertia(m, d, qadr: np.ndarray, dadr: np.ndarray, q) -> np.ndarray:
-    """Each driven joint's inertia at ``q`` as its loop sees it: ``sum_j |M_ij|`` over the
-    driven joints (armature included), its own inertia plus the coupling through which the
-    others' accelerations push it (a light wrist at the end of a heavy arm)."""
+    """Each driven joint's effective inertia ``M_ii`` (armature included) at ``q``."""
     import mujoco
 
     d.qpos[qadr] = q
     mujoco.mj_forward(m, d)
     M = np.zeros((m.nv, m.nv))
     mujoco.mj_fullM(m, d, M)
-    return np.abs(M[np.ix_(dadr, dadr)]).sum(1)
+    return np.diag(M)[dadr]
 
 
 def _gains(spec, robot: Robot, driven: list[str], controller: ControllerConfig, by_name: dict) -> _Gains:
