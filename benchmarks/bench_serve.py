@@ -10,7 +10,7 @@ throughput and p50/p99 latency; asserts zero 5xx and zero dropped requests (ever
 request sent got a complete response). Each answer's ``Server-Timing`` (the service's
 own time, runtime.guard) splits the latency: the line under each phase says how much of
 the slowest 1 % was spent in the service, and for the paced phases what the machine
-did meanwhile (load, CPU steal, how late a 1 ms sleeper in another process woke up). Bounded: at most --requests per phase and
+did meanwhile (load, CPU steal, how late a 5 ms sleeper in another process woke up). Bounded: at most --requests per phase and
 --seconds per phase.
 
 Then the edge (in process, no server): EdgeRuntime.perform p50/p99 on a warm cache and
@@ -34,6 +34,7 @@ import os
 import sys
 import time
 import urllib.request
+from typing import Any
 
 SENTENCES = [
     "Hello, nice to meet you", "Thank you very much", "I don't like that at all", "Let's go over there",
@@ -50,41 +51,56 @@ def _pct(xs: list[float], p: float) -> float:
     return xs[min(len(xs) - 1, int(round(p / 100 * (len(xs) - 1))))] if xs else float("nan")
 
 
-async def _client(port: int, path: str, bodies: list[bytes], budget: dict, lat: list[tuple[float, float]], status: dict, deadline: float,
-                  interval: float = 0.0, offset: float = 0.0, token: str | None = None):
+def _requests(path: str, bodies: list[bytes], token: str | None) -> list[bytes]:
+    """Each body as the whole HTTP/1.1 request, encoded once (the generator only writes)."""
+    auth = f"Authorization: Bearer {token}\r\n" if token else ""
+    return [(f"POST {path} HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n{auth}"
+             f"Content-Length: {len(b)}\r\n\r\n").encode() + b for b in bodies]
+
+
+async def _client(port: int, requests: list[bytes], budget: dict, lat: list[tuple[float, float]], status: dict,
+                  deadline: float, interval: float = 0.0, start: float = 0.0, lag: list[float] | None = None,
+                  first: int = 0, step: int = 1):
+    """One keep-alive connection. Closed loop (``interval`` 0: the next request as soon as
+    the answer is in) or paced: a request every ``interval`` [s] from ``start``, on its
+    schedule whatever the answers do, and its latency counted from the moment it was
+    *due* (so a slow answer that delays the next send is charged to that next request
+    too: no coordinated omission). ``lag``: how late the generator itself sent each."""
     reader, writer = await asyncio.open_connection("127.0.0.1", port)
-    i = 0
-    next_t = time.perf_counter() + offset
+    i = first  # client k of n sends requests k, k + n, k + 2n...: a phase over N bodies sends each once first
+    due = start
     try:
         while budget["left"] > 0 and time.perf_counter() < deadline:
-            if interval:  # paced: this client's share of the offered rate
-                delay = next_t - time.perf_counter()
+            if interval:
+                delay = due - time.perf_counter()
                 if delay > 0:
                     await asyncio.sleep(delay)
-                next_t += interval
                 if budget["left"] <= 0:
                     break
+                t0 = due
+                due += interval
+            else:
+                t0 = time.perf_counter()
             budget["left"] -= 1
-            body = bodies[i % len(bodies)]
-            i += 1
-            auth = f"Authorization: Bearer {token}\r\n" if token else ""
-            req = (f"POST {path} HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\n{auth}"
-                   f"Content-Length: {len(body)}\r\n\r\n").encode() + body
-            t0 = time.perf_counter()
+            req = requests[i % len(requests)]
+            i += step
             writer.write(req)
+            if lag is not None:
+                lag.append(time.perf_counter() - t0)
             budget["sent"] += 1
             try:
-                head = await asyncio.wait_for(reader.readuntil(b"\r\n\r\n"), 30)
-                code = int(head.split(b" ", 2)[1])
-                length, served = 0, float("nan")
-                for line in head.split(b"\r\n"):
-                    low = line.lower()
-                    if low.startswith(b"content-length:"):
-                        length = int(line.split(b":", 1)[1])
-                    elif low.startswith(b"server-timing:") and b"dur=" in low:  # the service's own time [ms]
-                        served = float(low.split(b"dur=", 1)[1].split(b";")[0].split(b",")[0])
-                await asyncio.wait_for(reader.readexactly(length), 30)
-            except (asyncio.TimeoutError, asyncio.IncompleteReadError, ConnectionError):
+                async with asyncio.timeout(30):
+                    head = await reader.readuntil(b"\r\n\r\n")
+                    code = int(head.split(b" ", 2)[1])
+                    length, served = 0, float("nan")
+                    for line in head.split(b"\r\n"):
+                        low = line.lower()
+                        if low.startswith(b"content-length:"):
+                            length = int(line.split(b":", 1)[1])
+                        elif low.startswith(b"server-timing:") and b"dur=" in low:  # the service's own time [ms]
+                            served = float(low.split(b"dur=", 1)[1].split(b";")[0].split(b",")[0])
+                    await reader.readexactly(length)
+            except (TimeoutError, asyncio.IncompleteReadError, ConnectionError):
                 budget["dropped"] += 1
                 return
             lat.append((time.perf_counter() - t0, served / 1000))
@@ -96,14 +112,22 @@ async def _client(port: int, path: str, bodies: list[bytes], budget: dict, lat: 
 async def _phase(port: int, path: str, bodies: list[bytes], clients: int, requests: int, seconds: float,
                  rate: float = 0.0, token: str | None = None) -> dict:
     """Closed loop (each client sends as soon as it has its answer) or, with ``rate``
-    [req/s], paced: the clients together offer ``rate`` requests a second."""
+    [req/s], open loop: the clients together offer ``rate`` requests a second on a fixed
+    schedule, latency counted from each request's due time (``_client``)."""
+    import gc
+
     budget = {"left": requests, "sent": 0, "dropped": 0}
     lat: list[tuple[float, float]] = []  # (client latency, the service's Server-Timing) [s]
+    lag: list[float] = []
     status: dict[int, int] = {}
+    reqs = _requests(path, bodies, token)
+    gc.collect()
+    gc.freeze()  # the generator's own pauses: nothing of its start-up is scanned again
     t0 = time.perf_counter()
     interval = clients / rate if rate else 0.0
-    await asyncio.gather(*(_client(port, path, bodies, budget, lat, status, t0 + seconds, interval, interval * i / clients,
-                                   token) for i in range(clients)))
+    start = t0 + 0.05  # every connection open before the first is due
+    await asyncio.gather(*(_client(port, reqs, budget, lat, status, t0 + seconds, interval,
+                                   start + interval * i / clients, lag if rate else None, i, clients) for i in range(clients)))
     wall = time.perf_counter() - t0
     total = [t for t, _ in lat]
     p99 = _pct(total, 99)
@@ -118,7 +142,23 @@ async def _phase(port: int, path: str, bodies: list[bytes], clients: int, reques
             # the rest is waiting before the service saw them (its event loop busy with others,
             # the process not scheduled, uvicorn's parsing) and the client's own delays
             "tail_n": len(tail), "tail_server_share": sum(s for _, s in tail) / sum(t for t, _ in tail) if tail else float("nan"),
-            "tail_server_max_ms": max((s for _, s in tail), default=float("nan")) * 1000}
+            "tail_server_max_ms": max((s for _, s in tail), default=float("nan")) * 1000,
+            "send_lag_p50_ms": _pct(lag, 50) * 1000 if lag else None, "send_lag_p99_ms": _pct(lag, 99) * 1000 if lag else None}
+
+
+def _phase_in_process(port: int, path: str, bodies: list[bytes], clients: int, requests: int, seconds: float,
+                      rate: float, token: str | None) -> dict:
+    """``_phase`` in a process of its own (spawned: a fresh interpreter that imports no
+    laban): the generator shares no GIL, heap or GC with anything else of the benchmark."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
+        return pool.submit(_run_phase, port, path, bodies, clients, requests, seconds, rate, token).result()
+
+
+def _run_phase(*args: Any) -> dict:
+    return asyncio.run(_phase(*args))
 
 
 def _print(r: dict, target: str = "") -> None:
@@ -126,6 +166,9 @@ def _print(r: dict, target: str = "") -> None:
     print(f"{r['path']:<13} {mode:<15} {r['clients']:>3} clients  {r['sent']:>6} sent  {r['throughput']:8.1f} req/s  "
           f"p50 {r['p50_ms']:6.2f} ms  p99 {r['p99_ms']:6.2f} ms  max {r['max_ms']:7.2f} ms  "
           f"status {dict(sorted(r['status'].items()))}  dropped {r['dropped']}  {target}")
+    if r.get("send_lag_p99_ms") is not None:
+        print(f"{'':<13} the generator (its own process): sent p50 {r['send_lag_p50_ms']:.2f} ms, p99 "
+              f"{r['send_lag_p99_ms']:.2f} ms after each request was due (counted in the latency)")
     if r.get("tail_n"):
         print(f"{'':<13} in the service (Server-Timing): p50 {r['server_p50_ms']:.2f} ms  p99 {r['server_p99_ms']:.2f} ms; "
               f"the {r['tail_n']} requests at or over the p99: {100 * r['tail_server_share']:.0f} % of their time in the "
@@ -135,7 +178,7 @@ def _print(r: dict, target: str = "") -> None:
               f"at {r['throughput']:.0f} req/s {r['server_cpu_ms_per_request'] * r['throughput'] / 10:.0f} % of one core)")
     if r.get("machine"):
         m = r["machine"]
-        print(f"{'':<13} machine meanwhile: load {m['load']}, steal {m['steal_pct']:.1f} % of CPU time; a 1 ms sleeper "
+        print(f"{'':<13} machine meanwhile: load {m['load']}, steal {m['steal_pct']:.1f} % of CPU time; a 5 ms sleeper "
               f"beside woke up to {m['hiccup_max_ms']:.1f} ms late (p99 {m['hiccup_p99_ms']:.2f} ms, "
               f"{m['hiccups_over_5ms']} times > 5 ms)")
 
@@ -144,7 +187,7 @@ HICCUP = """
 import sys, time, json
 end = time.perf_counter() + float(sys.argv[1]); late = []
 while time.perf_counter() < end:
-    t = time.perf_counter(); time.sleep(0.001); late.append(time.perf_counter() - t - 0.001)
+    t = time.perf_counter(); time.sleep(0.005); late.append(time.perf_counter() - t - 0.005)
 late.sort()
 print(json.dumps({"max": late[-1], "p99": late[int(0.99 * (len(late) - 1))], "over5": sum(x > 0.005 for x in late)}))
 """
@@ -183,14 +226,14 @@ def _steal() -> tuple[int, int]:
 
 def _paced_with_machine(port: int, bodies: list[bytes], args, token: str | None, pid: int) -> dict:
     """The paced phase, and what the machine did meanwhile: load average, CPU steal (a
-    virtual machine's host running others) and how late a 1 ms sleeper in its own process
+    virtual machine's host running others) and how late a 5 ms sleeper in its own process
     woke up (a stall there is the machine's, not the service's)."""
     import subprocess
 
     st0, cpu0 = _steal(), _tree_cpu(pid)
     meter = subprocess.Popen([sys.executable, "-c", HICCUP, str(min(args.seconds, args.requests / args.rate + 1))],
                              stdout=subprocess.PIPE, text=True)
-    r = asyncio.run(_phase(port, "/v1/gesture", bodies, args.clients, args.requests, args.seconds, args.rate, token))
+    r = _phase_in_process(port, "/v1/gesture", bodies, args.clients, args.requests, args.seconds, args.rate, token)
     st1, cpu1 = _steal(), _tree_cpu(pid)
     r["server_cpu_ms_per_request"] = 1000 * (cpu1 - cpu0) / max(1, r["sent"])
     h = json.loads(meter.communicate(timeout=args.seconds + 30)[0])

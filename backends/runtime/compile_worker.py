@@ -24,12 +24,9 @@ WARM = ("hello4", "pepper")  # the default robot's IK model and a first gesture,
 
 
 def warm(gesture: str = WARM[0], robot: str = WARM[1]) -> None:
-    """Import the compiler and build ``robot``'s IK model (a first compile of ``gesture``)."""
-    from laban.backends.compile import compile_score
-    from laban.backends.robots import get_robot
-    from laban.stdlib_gestures import library
-
-    compile_score(library().get(gesture), get_robot(robot))
+    """Import the compiler and build ``robot``'s IK model: a first /v1/compile of
+    ``gesture`` (every import and first call a request would make)."""
+    compile_job(None, gesture, robot, "json", 0, 50.0, None)
 
 
 def start_process() -> Executor:

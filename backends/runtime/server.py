@@ -276,6 +276,7 @@ class _Service:
                 self.robot_names.append(name)
         self.scores: LRUCache[tuple[str, str]] = LRUCache(config.cache_size)  # (gesture, seed) -> json fragments
         self.compiled: LRUCache[tuple[bytes, str]] = LRUCache(config.cache_size)
+        self.inflight: dict[tuple, asyncio.Future] = {}  # compiles running now, by compile_key
         self.pool = pool or compile_worker.thread()
         # what must run in this process (speech alignment builds an IK model here): a thread,
         # the compile thread itself when compiles run in this process
@@ -418,12 +419,22 @@ class _Service:
                 self.library.get(req.gesture)
             except LabanError as e:
                 raise ApiError(422, field="gesture", err=e)
-        from .compile_worker import compile_job
+        job = self.inflight.get(key)
+        if job is None:  # one compile per key at a time: identical requests meanwhile share its answer
+            from .compile_worker import compile_job
 
-        out = await self.on_compile_thread(compile_job, req.score_lab, req.gesture, self.robot_ref(req.robot),
-                                           req.format, req.seed, req.rate, req.duration)
-        self.compiled.put(key, out)
-        return out
+            job = asyncio.ensure_future(self.on_compile_thread(
+                compile_job, req.score_lab, req.gesture, self.robot_ref(req.robot), req.format, req.seed, req.rate,
+                req.duration))
+            self.inflight[key] = job
+
+            def settle(done: asyncio.Future, key: tuple = key) -> None:
+                self.inflight.pop(key, None)
+                if not done.cancelled() and done.exception() is None:
+                    self.compiled.put(key, done.result())
+
+            job.add_done_callback(settle)
+        return await asyncio.shield(job)  # a request that times out leaves the compile to the others
 
 
 def _speech_call(fn: Any, field: str, *args: Any) -> Any:
