@@ -344,7 +344,12 @@ class _Service:
     def warm_in_background(self) -> threading.Thread:
         def run() -> None:
             import gc
+            import sys
 
+            # the loader holds the GIL for most of its seconds of imports: hand it to the
+            # event loop every 0.5 ms instead of 5, so requests meanwhile wait little
+            switch = sys.getswitchinterval()
+            sys.setswitchinterval(min(switch, 0.0005))
             try:
                 self.warm()
                 from .authoring import lint_text
@@ -353,6 +358,8 @@ class _Service:
             except Exception:  # noqa: BLE001  # a bug in laban: logged; /v1/gesture keeps saying 503
                 log.exception("the gesture engine did not load")
                 return
+            finally:
+                sys.setswitchinterval(switch)
             gc.freeze()  # the engine's objects (vectors' index, matrices) leave the GC's scans
             log.info("gesture engine ready")
 
