@@ -147,13 +147,15 @@ class ContactModel:
         if not n:
             return []
         con = d.contact
-        depth = -con.dist[:n]
-        geoms = con.geom[:n]
         gb = self.geom_body
         out = []
-        for c in np.nonzero(depth > min_depth)[0]:
-            b1, b2 = gb[geoms[c, 0]], gb[geoms[c, 1]]
-            out.append(((b1, b2) if b1 <= b2 else (b2, b1), float(depth[c])))
+        # Python floats and ints of the n contacts at once (numpy's per-element indexing
+        # was most of this loop); -dist is the same float as numpy's negation
+        for dist, (g1, g2) in zip(con.dist[:n].tolist(), con.geom[:n].tolist()):
+            depth = -dist
+            if depth > min_depth:
+                b1, b2 = gb[g1], gb[g2]
+                out.append(((b1, b2) if b1 <= b2 else (b2, b1), depth))
         return out
 
     def pair_depths(self, q: np.ndarray) -> dict[Pair, float]:

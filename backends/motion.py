@@ -153,9 +153,12 @@ def positions(moves: list[Move], q_start: np.ndarray, times: np.ndarray) -> np.n
 def _evaluate(moves: list[Move], q_start: np.ndarray, times: np.ndarray,
               velocities: bool) -> tuple[np.ndarray, np.ndarray | None]:
     times = np.asarray(times, dtype=float)
-    Q = np.tile(q_start, (len(times), 1))
+    n = len(times)
+    Q = np.empty((n, len(q_start)), dtype=getattr(q_start, "dtype", float))
+    Q[:] = q_start  # = np.tile(q_start, (n, 1)), without tile's Python overhead
     V = np.zeros_like(Q) if velocities else None
-    if len(times) > 1 and not np.all(times[1:] >= times[:-1]):
+    tl = times.tolist() if n <= 64 else None
+    if n > 1 and not (all(a <= b for a, b in zip(tl, tl[1:])) if tl is not None else np.all(times[1:] >= times[:-1])):
         order = np.argsort(times, kind="stable")  # evaluate sorted, then undo the sort
         Qs, Vs = _evaluate(moves, q_start, times[order], velocities)
         Q[order] = Qs
@@ -165,9 +168,7 @@ def _evaluate(moves: list[Move], q_start: np.ndarray, times: np.ndarray,
     # The path checker and the retimer call this thousands of times per gesture on a few
     # dozen times: there the index searches run on a Python list (bisect = searchsorted on
     # the same floats); the arithmetic is numpy's, in the same order as ever.
-    n = len(times)
-    if n <= 64:
-        tl = times.tolist()
+    if tl is not None:
         left = partial(bisect_left, tl)
         right = partial(bisect_right, tl)
     else:  # sampling a whole gesture: numpy's search beats converting the times

@@ -188,7 +188,11 @@ class PathChecker:
         hit = self._memo.get(key)
         if hit is None:
             out = tuple(self._contacts(q_kin))
-            hit = (out, max([dc for _, dc in out], default=-math.inf))
+            top = -math.inf
+            for _, dc in out:
+                if dc > top:
+                    top = dc
+            hit = (out, top)
             self._memo.put(key, hit)
         return hit
 
