@@ -15,7 +15,6 @@ from fractions import Fraction
 from typing import Union
 
 from laban.lang.directions import Direction
-from laban.lang.fastinit import fast_init
 from laban.lang.spans import Span
 
 __all__ = [
@@ -26,7 +25,6 @@ __all__ = [
 ]
 
 
-@fast_init
 @dataclass
 class Node:
     comments: list[str] = field(default_factory=list, kw_only=True)
@@ -35,7 +33,6 @@ class Node:
     span: Span | None = field(default=None, compare=False, repr=False, kw_only=True)
 
 
-@fast_init
 @dataclass
 class Number:
     """A numeric literal: exact value; ``text`` keeps the written form for messages."""
@@ -45,14 +42,12 @@ class Number:
     span: Span | None = field(default=None, compare=False, repr=False)
 
 
-@fast_init
 @dataclass
 class DirectionSym:
     direction: Direction
     span: Span | None = field(default=None, compare=False, repr=False)
 
 
-@fast_init
 @dataclass
 class TurnSym:
     """Signed degrees, positive = to the left."""
@@ -61,7 +56,6 @@ class TurnSym:
     span: Span | None = field(default=None, compare=False, repr=False)
 
 
-@fast_init
 @dataclass
 class HoldSym:
     span: Span | None = field(default=None, compare=False, repr=False)
@@ -70,41 +64,35 @@ class HoldSym:
 SymbolSyntax = Union[DirectionSym, TurnSym, HoldSym]
 
 
-@fast_init
 @dataclass
 class Assign(Node):
     column: str
     symbol: SymbolSyntax
 
 
-@fast_init
 @dataclass
 class Meta(Node):
     key: str
     values: list[str | Number]
 
 
-@fast_init
 @dataclass
 class TimingDecl(Node):
     unit: str  # "ms" | "beats"
     tempo: Number | None = None
 
 
-@fast_init
 @dataclass
 class StartPose(Node):
     assigns: list[Assign]
 
 
-@fast_init
 @dataclass
 class Pose(Node):
     duration: Number
     assigns: list[Assign]
 
 
-@fast_init
 @dataclass
 class Rest(Node):
     """``hold 500`` at body level: every column holds."""
@@ -112,7 +100,6 @@ class Rest(Node):
     duration: Number
 
 
-@fast_init
 @dataclass
 class StaffEntry(Node):
     symbol: SymbolSyntax
@@ -120,14 +107,12 @@ class StaffEntry(Node):
     at: Number | None = None
 
 
-@fast_init
 @dataclass
 class StaffColumn(Node):
     column: str
     entries: list[StaffEntry]
 
 
-@fast_init
 @dataclass
 class Staff(Node):
     columns: list[StaffColumn]
@@ -135,7 +120,6 @@ class Staff(Node):
     opener: str | None = None  # a comment after the opening brace
 
 
-@fast_init
 @dataclass
 class Block(Node):
     items: list["BodyItem"]
@@ -143,32 +127,27 @@ class Block(Node):
     opener: str | None = None  # a comment after the opening brace
 
 
-@fast_init
 @dataclass
 class Play(Node):
     name: str
 
 
-@fast_init
 @dataclass
 class Use(Node):
     name: str
 
 
-@fast_init
 @dataclass
 class Repeat(Node):
     count: Number
     body: Block
 
 
-@fast_init
 @dataclass
 class Mirror(Node):
     body: Block
 
 
-@fast_init
 @dataclass
 class Variation(Node):
     jitter: Number | None  # percent
@@ -176,7 +155,6 @@ class Variation(Node):
     body: Block
 
 
-@fast_init
 @dataclass
 class Choose(Node):
     alternatives: list[Block]
@@ -185,7 +163,6 @@ class Choose(Node):
 BodyItem = Union[Pose, Rest, Staff, Play, Use, Repeat, Mirror, Variation, Choose]
 
 
-@fast_init
 @dataclass
 class Phrase(Node):
     name: str
@@ -195,7 +172,6 @@ class Phrase(Node):
 ScoreItem = Union[Meta, TimingDecl, StartPose, Phrase, BodyItem]
 
 
-@fast_init
 @dataclass
 class Score(Node):
     name: str
@@ -205,7 +181,6 @@ class Score(Node):
     name_span: Span | None = field(default=None, compare=False, repr=False)
 
 
-@fast_init
 @dataclass
 class Document(Node):
     scores: list[Score]

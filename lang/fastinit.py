@@ -1,15 +1,15 @@
-"""A faster ``__init__`` for dataclasses.
+"""A faster ``__init__`` for frozen dataclasses.
 
 The ``__init__`` that ``@dataclass(frozen=True)`` writes calls ``object.__setattr__`` once
 per field (a frozen class refuses plain assignment); building a 5-field ``Span`` that way
-costs about three times what one assignment of the instance's whole ``__dict__`` does (and
-a plain dataclass's one store per field, default factories included, about twice). The
-front end builds thousands of AST nodes, spans, tree nodes and IR symbols per library
-pass, so :func:`fast_init` replaces the generated ``__init__`` by one with the same
-signature (positional fields, defaults, default factories, keyword-only fields) that sets
-the instance dict in one call. Equality, hashing, ordering, ``repr`` and immutability are
-the dataclass's, unchanged. Classes with ``__post_init__``, ``InitVar`` fields or slots
-are returned as they are.
+costs about twice what one assignment of the instance's whole ``__dict__`` does. The
+front end builds thousands of spans, tree nodes and IR symbols per library pass, so
+:func:`fast_init` replaces the generated ``__init__`` by one with the same signature
+(positional fields, defaults, default factories, keyword-only fields) that sets the
+instance dict in one call. Equality, hashing, ordering, ``repr`` and immutability are the
+dataclass's, unchanged. Classes that are not frozen (their plain stores are fast
+already: measured, the one dict is slower there), with ``__post_init__``, ``InitVar``
+fields or slots are returned as they are.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ _MISSING = object()
 
 def fast_init(cls: T) -> T:
     params = getattr(cls, "__dataclass_params__", None)
-    if params is None or not params.init or hasattr(cls, "__post_init__") \
+    if params is None or not params.frozen or not params.init or hasattr(cls, "__post_init__") \
             or "__slots__" in cls.__dict__:
         return cls
     if any(f._field_type is dataclasses._FIELD_INITVAR for f in cls.__dataclass_fields__.values()):
