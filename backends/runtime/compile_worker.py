@@ -58,8 +58,8 @@ def compile_job(score_lab: str | None, gesture: str | None, robot_ref: str, fmt:
     from laban.lang.errors import LabanError
     from laban.stdlib_gestures import library
 
-    from .contract import not_built
     from .limits import check_score, check_source
+    from .wire import not_built
 
     field = "score_lab" if score_lab is not None else "gesture"
     try:

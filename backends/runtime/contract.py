@@ -31,14 +31,13 @@ or robot not in the enum, neither or both of a oneOf).
 
 from __future__ import annotations
 
-import json
 import math
 from typing import Annotated, Any, ClassVar, Iterable, Literal
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
 from pydantic_core import PydanticCustomError
 
-from .wire import error_body
+from .wire import error_body, not_built  # noqa: F401  # not_built: the NotBuilt body, re-exported here
 
 __all__ = ["ERRORS", "Body", "JsonInt", "json_int", "ErrorResponse", "NotBuilt", "not_built", "errors", "finish_openapi",
            "ONE_OF_ERROR"]
@@ -91,15 +90,6 @@ class NotBuilt(BaseModel):
             {"code": "LAB-E008", "severity": "error", "message": "'lefty' is not a direction", "line": 2, "col": 24}]}}]})
     built: Literal[False] = Field(..., description="always false: the text did not build (a product has no `built`)")
     error: ErrorDetail
-
-
-def not_built(err: Any, field: str) -> bytes:
-    """The :class:`NotBuilt` body (JSON bytes) for ``err``, a ``LabanError`` raised while
-    building the text of ``field``."""
-    d = err.diagnostics[0] if err.diagnostics else None
-    body = error_body(d.code if d else "RUN-E100", d.message if d else str(err), field, err.diagnostics,
-                      d.hint if d else None)
-    return json.dumps({"built": False, **body}).encode()
 
 
 # status -> (name of the reusable response, description, example error code)

@@ -283,6 +283,7 @@ class _Service:
         self.local_pool = compile_worker.thread() if compile_worker.is_process(self.pool) else self.pool
         self.waiting = 0  # jobs submitted to the compile executor and not finished
         self.ready = threading.Event()  # the gesture engine is loaded
+        self.serving = threading.Event()  # the ASGI server has started the app (lifespan startup)
         idx = self.engine.index
         self.gestures_body = json.dumps({
             "gestures": [{"name": n, "concepts": [c.name for c in idx if n in c.gestures]} for n in self.library.names()],
@@ -348,6 +349,7 @@ class _Service:
 
             # the loader holds the GIL for most of its seconds of imports: hand it to the
             # event loop every 0.5 ms instead of 5, so requests meanwhile wait little
+            self.serving.wait(10)  # first the server's own start-up (imports, the socket), uncontended
             switch = sys.getswitchinterval()
             sys.setswitchinterval(min(switch, 0.0005))
             try:
@@ -650,8 +652,15 @@ def create_app(config: ServiceConfig | None = None, *, pool: Executor | None = N
 
     config = config or ServiceConfig()
     svc = _Service(config, pool)
+    import contextlib
+
+    @contextlib.asynccontextmanager
+    async def lifespan(_app: Any) -> Any:
+        svc.serving.set()  # the server is about to listen: the background load may take the CPU
+        yield
+
     api = FastAPI(title="laban gesture service", version=svc.version, docs_url=None, redoc_url=None,
-                  description=DESCRIPTION)
+                  description=DESCRIPTION, lifespan=lifespan)
     api.state.service = svc
     _handlers(api)
     _routes(api, svc)

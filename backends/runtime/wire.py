@@ -8,10 +8,11 @@ what an edge compiles.
 
 from __future__ import annotations
 
+import json
 from fractions import Fraction
 from typing import Any
 
-__all__ = ["score_to_json", "diagnostic_json", "error_body"]
+__all__ = ["score_to_json", "diagnostic_json", "error_body", "not_built"]
 
 
 def _time(t: Any) -> int | float | str:
@@ -61,3 +62,13 @@ def error_body(code: str, message: str, field: str | None = None, diagnostics: l
     if hint:
         err["hint"] = hint
     return {"error": err}
+
+
+def not_built(err: Any, field: str) -> bytes:
+    """The body (JSON bytes) of ``contract.NotBuilt``, ``{"built": false, "error": {...}}``,
+    for ``err``, a ``LabanError`` raised while building the text of ``field``. (Here, not
+    in ``contract``: the compile process builds it and imports no pydantic.)"""
+    d = err.diagnostics[0] if err.diagnostics else None
+    body = error_body(d.code if d else "RUN-E100", d.message if d else str(err), field, err.diagnostics,
+                      d.hint if d else None)
+    return json.dumps({"built": False, **body}).encode()
