@@ -260,8 +260,15 @@ def _rest(k, f, p):
     return ast.Rest(_number(k[0], f), span=_span(f, p))
 
 
-def _assign(k, f, p):  # NAME ":" symbol
-    return ast.Assign(k[0][2], k[1], span=_span(f, p))
+def _assign(k, f, p):  # NAME ":" symbol; _span inlined (this and _direction are half the nodes)
+    starts = f.starts
+    a, b = p[0], p[1]
+    line = bisect_right(starts, a)
+    end_line = bisect_right(starts, b - 1)
+    s = _new(Span)
+    _set(s, "__dict__", {"file": f.name, "line": line, "col": a - starts[line - 1] + 1,
+                         "end_line": end_line, "end_col": b - starts[end_line - 1] + 1})
+    return ast.Assign(k[0][2], k[1], span=s)
 
 
 def _direction(k, f, p):  # HORIZONTAL LEVEL: the most frequent node
@@ -269,7 +276,14 @@ def _direction(k, f, p):  # HORIZONTAL LEVEL: the most frequent node
     d = _DIRECTIONS.get(key)
     if d is None:
         d = _DIRECTIONS[key] = Direction(Horizontal(key[0]), Level(key[1]))
-    return ast.DirectionSym(d, _span(f, p))
+    starts = f.starts  # _span(f, p), inlined
+    a, b = p[0], p[1]
+    line = bisect_right(starts, a)
+    end_line = bisect_right(starts, b - 1)
+    s = _new(Span)
+    _set(s, "__dict__", {"file": f.name, "line": line, "col": a - starts[line - 1] + 1,
+                         "end_line": end_line, "end_col": b - starts[end_line - 1] + 1})
+    return ast.DirectionSym(d, s)
 
 
 def _turn(k, f, p):

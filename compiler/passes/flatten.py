@@ -52,6 +52,22 @@ def flatten(tree: t.ScoreTree, ctx: PassContext) -> ir.Score:
         raise TypeError(f"flatten: unexpected node {type(n).__name__} (run the structural passes first)")
 
     walk(tree.body, 0)
-    cols = {c: tuple(sorted(syms, key=lambda s: (s.start, s.end))) for c, syms in columns.items()}
+    cols = {c: tuple(syms if _in_order(syms) else sorted(syms, key=_order)) for c, syms in columns.items()}
     ordered = {c: cols[c] for c in sorted(cols, key=lambda c: (ir.COLUMNS.index(c) if c in ir.COLUMNS else 99, c))}
     return ir.Score(tree.name, tree.meta, tree.timing, dict(tree.initial), ordered, tree.span)
+
+
+def _order(s: ir.Symbol) -> tuple:
+    return (s.start, s.start + s.duration)  # (start, end)
+
+
+def _in_order(syms: list[ir.Symbol]) -> bool:
+    """Already sorted by (start, end), as poses and most staffs add them: sorted() would
+    return the same order (it is stable)."""
+    prev = None
+    for s in syms:
+        key = (s.start, s.start + s.duration)
+        if prev is not None and key < prev:
+            return False
+        prev = key
+    return True
