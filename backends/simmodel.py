@@ -469,15 +469,19 @@ class _Gains:
     effort: np.ndarray
 
 
-def _joint_inertia(m, d, qadr: np.ndarray, dadr: np.ndarray, q) -> np.ndarray:
-    """Each driven joint's effective inertia ``M_ii`` (armature included) at ``q``."""
+def _joint_inertia(m, d, qadr: np.ndarray, dadr: np.ndarray, held: np.ndarray, q) -> np.ndarray:
+    """Each driven joint's inertia at ``q`` as its loop sees it: ``M_ii`` (armature
+    included) for a joint the gestures move; for a joint no group moves (``held``: a wrist
+    the IK holds) ``sum_j |M_ij|`` over the driven joints, since its loop's one job is to
+    reject the coupling through which the arm's accelerations push it."""
     import mujoco
 
     d.qpos[qadr] = q
     mujoco.mj_forward(m, d)
     M = np.zeros((m.nv, m.nv))
     mujoco.mj_fullM(m, d, M)
-    return np.diag(M)[dadr]
+    Md = M[np.ix_(dadr, dadr)]
+    return np.where(held, np.abs(Md).sum(1), np.diag(Md))
 
 
 def _gains(spec, robot: Robot, driven: list[str], controller: ControllerConfig, by_name: dict) -> _Gains:
@@ -489,7 +493,9 @@ def _gains(spec, robot: Robot, driven: list[str], controller: ControllerConfig, 
     d1 = mujoco.MjData(m1)
     qadr = np.array([m1.jnt_qposadr[m1.joint(n).id] for n in driven], int)
     dadr = np.array([m1.jnt_dofadr[m1.joint(n).id] for n in driven], int)
-    inertia = np.maximum(_joint_inertia(m1, d1, qadr, dadr, [robot.rest.get(n, 0.0) for n in driven]), 1e-6)
+    moved = {j for g in robot.groups.values() for j in g} | ({robot.torso_yaw_joint} if robot.torso_yaw_joint else set())
+    held = np.array([n not in moved for n in driven])
+    inertia = np.maximum(_joint_inertia(m1, d1, qadr, dadr, held, [robot.rest.get(n, 0.0) for n in driven]), 1e-6)
     if controller.gain_samples:
         # the loop keeps its bandwidth wherever the arm goes: a rest pose that folds the arm
         # (z1) or lays a link along its roll axis (panda_joint3) has a fraction of the
@@ -498,7 +504,7 @@ def _gains(spec, robot: Robot, driven: list[str], controller: ControllerConfig, 
         lo = np.array([robot.limits[n].lower for n in driven])
         hi = np.array([robot.limits[n].upper for n in driven])
         for _ in range(controller.gain_samples):
-            inertia = np.maximum(inertia, _joint_inertia(m1, d1, qadr, dadr, rng.uniform(lo, hi)))
+            inertia = np.maximum(inertia, _joint_inertia(m1, d1, qadr, dadr, held, rng.uniform(lo, hi)))
     w = 2 * math.pi * controller.bandwidth_hz
     kp = inertia * w * w
     kv = 2 * controller.damping_ratio * np.sqrt(kp * inertia)

@@ -365,3 +365,18 @@ def test_controller_gains_hold_their_bandwidth_away_from_rest():
     assert np.all(sampled.kp >= rest_only.kp * (1 - 1e-9))
     i = sampled.joints.index("RElbowYaw")  # the forearm's mass is off its axis only with the elbow bent
     assert sampled.kp[i] > 1.2 * rest_only.kp[i]
+    # a joint the gestures move: its own inertia; a held one (the wrist): plus its coupling
+    import mujoco
+
+    m, d = rest_only.model, mujoco.MjData(rest_only.model)
+    d.qpos[rest_only.qpos_adr] = [robot.rest.get(j, 0.0) for j in rest_only.joints]
+    mujoco.mj_forward(m, d)
+    M = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, M)
+    Md = M[np.ix_(rest_only.dof_adr, rest_only.dof_adr)]
+    w2 = (2 * np.pi * 8.0) ** 2
+    for j, want in (("RShoulderPitch", "own"), ("RWristYaw", "coupled")):
+        k = rest_only.joints.index(j)
+        inertia = Md[k, k] if want == "own" else np.abs(Md[k]).sum()
+        assert rest_only.kp[k] == pytest.approx(w2 * inertia, rel=1e-6), j
+    assert np.abs(Md[rest_only.joints.index("RWristYaw")]).sum() > Md[rest_only.joints.index("RWristYaw")].max()
