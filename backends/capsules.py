@@ -3,8 +3,8 @@
 The example-robot-data models are loaded without their meshes (``strip_meshes``: mesh
 loading costs 0.2-1.8 s and ``package://`` paths break MuJoCo), so their collision shapes
 are rebuilt here, once per model: the vertices of each link's collision meshes (STL,
-binary or ASCII, and COLLADA ``.dae`` position arrays with their node transforms, unit
-and up axis) are put in the link frame
+binary or ASCII, COLLADA ``.dae`` position arrays with their node transforms, unit
+and up axis, Wavefront ``.obj`` vertices) are put in the link frame
 (``<origin>`` and ``scale`` of the URDF element) and one capsule is fitted per link: axis =
 principal direction of the vertices, radius = 75th percentile of their distance to the
 axis, end points = the extreme projections pulled in by the radius. Pure numpy + the
@@ -134,14 +134,22 @@ def _read_dae(path: Path) -> np.ndarray:
     return v
 
 
+def _read_obj(path: Path) -> np.ndarray:
+    """The ``v x y z`` lines of a Wavefront OBJ file (faces, normals, textures unused)."""
+    vs = re.findall(rb"^[ \t]*v[ \t]+(\S+)[ \t]+(\S+)[ \t]+(\S+)", path.read_bytes(), re.M)
+    return np.array(vs, float).reshape(-1, 3)
+
+
 def read_mesh_vertices(path: Path) -> np.ndarray:
-    """Vertices (n, 3) [mesh units] of an STL or COLLADA file; empty if unreadable."""
+    """Vertices (n, 3) [mesh units] of an STL, COLLADA or OBJ file; empty if unreadable."""
     try:
         suf = path.suffix.lower()
         if suf == ".stl":
             return _read_stl(path)
         if suf == ".dae":
             return _read_dae(path)
+        if suf == ".obj":
+            return _read_obj(path)
     except (OSError, ET.ParseError, ValueError, struct.error):
         pass
     return np.zeros((0, 3))

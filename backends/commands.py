@@ -79,7 +79,8 @@ def cmd_robots(args: argparse.Namespace) -> int:
         print(f"  rewrite    {', '.join(r.rewrite) or 'none'}")
         print(f"  collision  {r.collision_geometry or 'automatic'} geometry"
               + (f", fallback {r.collision_fallback}" if r.collision_geometry else "")
-              + f"; {len(r.ignore_contacts)} ignored pair(s), {len(r.drop_shapes)} dropped shape(s)")
+              + f"; {len(r.ignore_contacts)} ignored pair(s), {len(r.drop_shapes)} dropped shape(s); "
+              f"start pose {r.collision_start}")
         if tuple(r.root_up) != (0.0, 0.0, 1.0):
             print(f"  root up    {list(r.root_up)}")
         for j, e in r.effort.items():

@@ -307,9 +307,12 @@ def solve_pose(robot: Robot, kin: Kinematics, table: SeedTable, plan: PoseTarget
     hold = bool(previous)
     start = not previous and kp.time <= START_EPS
     check = bool(plan.arriving or start)
-    # the start pose's contact is tolerated (the robot is there when the gesture
-    # begins), not an effort it cannot hold
-    q_base = None if start or not check else (previous[0].q if previous and previous[0].time <= START_EPS else kin.rest)
+    # the start pose: its contact tolerated (it is the gesture's baseline), not an effort it
+    # cannot hold; or, `[collision] start = "checked"`, judged against the rest pose like
+    # every key pose (the robot comes from rest). The later poses: against the start's.
+    start_checked = start and robot.collision_start == "checked"
+    q_base = None if not check or (start and not start_checked) else (
+        previous[0].q if previous and previous[0].time <= START_EPS else kin.rest)
     memo = _pose_memo(kin)
     key = _pose_key(plan, seeds, q_prev, hold, q_base, start)
     hit = memo.get(key)
@@ -318,7 +321,7 @@ def solve_pose(robot: Robot, kin: Kinematics, table: SeedTable, plan: PoseTarget
         fp = None
         if check:
             fp = free_key_pose(robot, kin, table, plan.targets, ik.q, q_prev, ik.fixed, ik.weights,
-                               ik.q if start else q_base, contacts=not start)
+                               ik.q if q_base is None else q_base, contacts=not start or start_checked)
         memo.put(key, (ik.q.copy(), None if fp is None else FreedPose(fp.q.copy(), dict(fp.moved), dict(fp.why)),
                        fp is not None and fp.q is ik.q))
     else:

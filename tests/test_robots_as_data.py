@@ -380,3 +380,69 @@ def test_controller_gains_hold_their_bandwidth_away_from_rest():
         inertia = Md[k, k] if want == "own" else np.abs(Md[k]).sum()
         assert rest_only.kp[k] == pytest.approx(w2 * inertia, rel=1e-6), j
     assert np.abs(Md[rest_only.joints.index("RWristYaw")]).sum() > Md[rest_only.joints.index("RWristYaw")].max()
+# -- what a URDF brings that the first models did not --------------------------------------------
+
+
+def test_obj_collision_meshes_are_read(tmp_path):
+    """Wavefront OBJ meshes (Alex's) are read like STL and COLLADA: without them the model
+    fell back to capsules along the tree."""
+    from laban.backends.capsules import link_clouds, read_mesh_vertices
+
+    obj = tmp_path / "box.obj"
+    obj.write_text("# a box\nmtllib box.mtl\nv 0 0 0\nv 0.1 0 0\n  v 0.1 0.2 0\nv 0 0.2 0.3\n"
+                   "vn 0 0 1\nvt 0.5 0.5\nf 1 2 3\nf 1//1 3//1 4//1\n")
+    v = read_mesh_vertices(obj)
+    assert v.shape == (4, 3) and np.allclose(v.max(axis=0), [0.1, 0.2, 0.3])
+    urdf = tmp_path / "m.urdf"
+    urdf.write_text('<robot name="m"><link name="a"><collision><origin xyz="1 0 0"/><geometry>'
+                    '<mesh filename="box.obj" scale="2 2 2"/></geometry></collision></link></robot>')
+    assert np.allclose(link_clouds(urdf, {})["a"].max(axis=0), [1.2, 0.4, 0.6])
+
+
+def _pepper_with(tmp_path: Path, old: str, new: str) -> Path:
+    """Pepper's description on a copy of its URDF with ``old`` replaced by ``new``."""
+    src = ROOT / "backends" / "robots" / "pepper"
+    text = (src / "pepper.urdf").read_text()
+    assert old in text
+    (tmp_path / "pepper.urdf").write_text(text.replace(old, new))
+    toml = (src / "robot.toml").read_text().replace("name = \"pepper\"", "name = \"frictionbot\"")
+    (tmp_path / "robot.toml").write_text(toml)
+    return tmp_path / "robot.toml"
+
+
+def test_joint_friction_is_compensated_by_the_controller(tmp_path, monkeypatch):
+    """A URDF's dry friction (MuJoCo frictionloss) is fed forward in the direction of the
+    commanded velocity, as gravity is: Centauro's head pitch (10 N m of friction) lagged
+    3.8 deg behind every move, 44 of 92 gestures failed for `tracking`."""
+    import laban.backends.verify.playback as pb
+    from laban.backends.compile import compile_score
+    from laban.backends.simmodel import build_model
+    from laban.compiler.pipeline import load_score
+
+    limit = '<limit lower="-0.706858" upper="0.637045" velocity="9.22756" effort="2.666"/>'
+    robot = get_robot(_pepper_with(tmp_path, limit, limit + '\n    <dynamics friction="1.2"/>'))
+    sm = build_model(robot)
+    j = sm.joints.index("HeadPitch")
+    assert sm.model.dof_frictionloss[sm.dof_adr[j]] == pytest.approx(1.2)
+    traj = compile_score(load_score("nod"), robot)
+
+    def worst_rms() -> float:
+        res = pb.simulate(sm, traj)
+        return float(np.degrees(np.sqrt(np.mean((res.q[:, j] - res.q_ref[:, j]) ** 2))))
+
+    compensated = worst_rms()
+    monkeypatch.setattr(pb, "friction_feedforward", lambda sm, qd: np.zeros_like(qd))
+    uncompensated = worst_rms()
+    assert compensated < 0.5 < uncompensated and compensated < uncompensated / 3, (compensated, uncompensated)
+
+
+def test_collision_start_key(tmp_path):
+    r = get_robot(PEPPER)
+    assert r.collision_start == "tolerated"  # the bundled robots keep their behaviour
+    t = _edit(tmp_path, ONEARM, "[joints]\n", "[joints]\n")
+    t.write_text(t.read_text() + '\n[collision]\nstart = "checked"\n')
+    assert load_robot(t).collision_start == "checked"
+    t.write_text(t.read_text().replace('start = "checked"', 'start = "free"'))
+    with pytest.raises(LabanError) as e:
+        load_robot(t)
+    assert "collision.start" in str(e.value) and "checked" in str(e.value)

@@ -72,6 +72,17 @@ the chosen geometry does not turn into a shape (meshes stripped, or the file unr
 a capsule fitted to the mesh (or along the link to its children when the file cannot be
 read), a sphere, or nothing."""
 
+COLLISION_START: dict[str, str] = {
+    "checked": "the start pose is freed of contact beyond the rest pose's, like every key pose",
+    "tolerated": "the start pose's contact is the gesture's baseline (only deeper contact counts later)",
+}
+"""``[collision] start``: how the compiler judges the gesture's start pose. ``checked`` is
+what `robots init` writes; a description without the key keeps ``tolerated`` (the bundled
+robots' behaviour: a hanging hand inside a thigh's convex hull is the hull's, not the pose's).
+With ``tolerated``, a start pose the IK put deep into the body (Centauro's forearm 75 mm in
+a hip, TIAGo Pro's elbow 101 mm in its base) became every later pose's baseline, and the
+moves out of it swept through the next link (TIAGo Pro: 48 of 92 gestures failed verify)."""
+
 _ERD_PREFIX = "example-robot-data:"
 _DEFAULT_ACCEL = 40.0  # [rad/s^2] when neither the description nor the URDF gives one
 
@@ -144,6 +155,8 @@ class Robot:
     """``hull`` / ``capsule`` / ``urdf`` (COLLISION_GEOMETRIES); None: chosen by the
     verifier from the model (the behaviour before the key existed, kept for the bundled robots)."""
     collision_fallback: str = "capsule"
+    collision_start: str = "tolerated"
+    """``checked`` / ``tolerated`` (COLLISION_START): how the start pose's contact is judged."""
     root_up: tuple[float, float, float] = (0.0, 0.0, 1.0)
     """Which way is up in the root link's frame (gravity acts along minus this)."""
     effort: Mapping[str, float] = field(default_factory=dict)
@@ -715,11 +728,15 @@ class _Description:
         """The Robot fields of ``[collision]``."""
         r = self.r
         coll_t = r.get(data, "collision", dict, "", {})
-        r.check_keys(coll_t, {"ignore", "drop", "geometry", "fallback"}, "collision.")
+        r.check_keys(coll_t, {"ignore", "drop", "geometry", "fallback", "start"}, "collision.")
         geometry = r.get(coll_t, "geometry", str, "collision.", None)
         if geometry is not None and geometry not in COLLISION_GEOMETRIES:
             raise r.fail("collision.geometry", f"unknown geometry {geometry!r}",
                          hint=f"valid: {', '.join(COLLISION_GEOMETRIES)}")
+        start = r.get(coll_t, "start", str, "collision.", "tolerated")
+        if start not in COLLISION_START:
+            raise r.fail("collision.start", f"unknown start rule {start!r}",
+                         hint=f"valid: {', '.join(COLLISION_START)}")
         fallback = r.get(coll_t, "fallback", str, "collision.", "capsule")
         if fallback not in COLLISION_FALLBACKS:
             raise r.fail("collision.fallback", f"unknown fallback {fallback!r}",
@@ -741,4 +758,4 @@ class _Description:
                              hint='e.g. ["body", "carries a second copy of the torso mesh"]')
             drop.append((self.frame(where, item[0]), item[1]))
         return {"ignore_contacts": tuple(ignore), "drop_shapes": tuple(drop), "collision_geometry": geometry,
-                "collision_fallback": fallback}
+                "collision_fallback": fallback, "collision_start": start}

@@ -5,7 +5,12 @@ Per driven joint, a position actuator (``kp``, ``kv``) receives
     ctrl = q_ref + (kv / kp) * qdot_ref        (velocity feed-forward)
 
 so its force is ``kp (q_ref - q) + kv (qdot_ref - qdot)``; gravity compensation is added
-through the actuator (and clipped with it at the URDF effort). ``q_ref``/``qdot_ref`` are
+through the actuator (and clipped with it at the URDF effort), and so is the joint's
+dry friction when the URDF declares one (``<dynamics friction>``, MuJoCo's
+``frictionloss``), in the direction of the commanded velocity: a position loop tuned to
+the link's inertia cannot push through it (Centauro's head pitch, 10 N m of friction on
+a 0.06 kg m^2 joint, lagged 3.8 deg behind every move without it), and a joint
+controller compensates it as it does gravity. ``q_ref``/``qdot_ref`` are
 the trajectory's samples, interpolated at every MuJoCo step with cubic Hermite splines
 (positions and velocities of the trajectory: exact for its minimum-jerk segments up to
 the sampling). The command held during a step is the reference at the step's *end*
@@ -83,6 +88,24 @@ def reference(sm: SimModel, traj: Trajectory, times: np.ndarray) -> tuple[np.nda
     return q, qd
 
 
+FRICTION_VEL = 0.2
+"""[rad/s] below this commanded speed the friction feed-forward fades out linearly (no
+chatter at a held pose, where the friction holds the joint by itself). MuJoCo's
+``frictionloss`` is a soft constraint that reaches its full force only past a small speed:
+on Centauro's head pitch the worst error over four gestures was 1.2 deg with 0.02 rad/s,
+0.5 with 0.1, 0.2-0.3 with 0.2, 1.9 with 0.5 (Talos's 1 N m joints: the same within
+0.05 deg for any of them)."""
+
+
+def friction_feedforward(sm: SimModel, qd_ref: np.ndarray) -> np.ndarray:
+    """[N m] (n, joints): each driven joint's dry friction (the model's ``frictionloss``)
+    in the direction of the commanded velocity ``qd_ref`` (n, joints)."""
+    fl = np.asarray(sm.model.dof_frictionloss, float)[sm.dof_adr]
+    if not fl.any():
+        return np.zeros_like(qd_ref)
+    return fl * np.clip(qd_ref / FRICTION_VEL, -1.0, 1.0)
+
+
 def simulate(sm: SimModel, traj: Trajectory, *, settle: float = 0.3) -> SimResult:
     """Play ``traj`` from its first sample (at rest) and ``settle`` [s] beyond its end."""
     import mujoco
@@ -96,6 +119,7 @@ def simulate(sm: SimModel, traj: Trajectory, *, settle: float = 0.3) -> SimResul
     q_ref_c, qd_ref_c = reference(sm, traj, times)
     ctrl = q_ref_c + (sm.kv / sm.kp) * qd_ref_c if sm.controller.velocity_feedforward else q_ref_c
     ctrl = ctrl + (sm.damping / sm.kp) * qd_ref_c if sm.controller.velocity_feedforward else ctrl
+    ctrl = ctrl + friction_feedforward(sm, qd_ref_c) / sm.kp
     d = mujoco.MjData(m)
     d.qpos[sm.qpos_adr] = reference(sm, traj, np.zeros(1))[0][0]
     mujoco.mj_forward(m, d)
