@@ -21,7 +21,8 @@ and velocity-product terms both scale as 1/T^2): ``h`` is computed by RNEA at ni
 actuated joint (also those that do not move: a torso pitch holding the trunk while the
 torso yaws), with the rest of the body where the score has it then. Gravity's sign counts: decelerating an arm that rises
 into a horizontal pose is *helped* by gravity, so the room is
-``SAFETY * (effort - sign(h) g)``; the shortest T that fits every joint and phase gives
+``SAFETY * (effort - friction - sign(h) g)`` (the URDF's dry friction: the verifier's
+controller pushes through it); the shortest T that fits every joint and phase gives
 each moving joint its acceleration limit ``PEAK_ACC |dq| / T^2`` (min with the
 description's). For a single joint this is ``SAFETY * (effort - |g|) / M_jj``. Joints that
 cannot hold the pose at all (effort - |gravity| <= 1 % of the effort) are left to the
@@ -116,6 +117,11 @@ class Dynamics:
                 eff[k] = e if e > 0 else math.inf
                 arm[k] = self.armature
         self.effort = eff
+        # the URDF's dry friction (<dynamics friction>), which the verifier's controller
+        # pushes through on every move (verify/playback.py): a moving joint has that much less
+        fr = np.zeros(n)
+        fr[self._mapped] = np.asarray(self.model.friction, float)[self._vm]
+        self.friction = np.where([j in actuated for j in self.joint_names], fr, 0.0)
         self._arm = arm
         self.actuated = np.array([j in actuated and self._mapped[k] for k, j in enumerate(self.joint_names)])
         self.usable = self.actuated & np.isfinite(eff)  # joints whose torque is limited
@@ -287,7 +293,7 @@ class TorqueAwareAccel:
         cols = dyn.usable_idx
         eff = dyn.effort[cols]
         Gu, Hu = G[:, cols], H[:, cols]
-        room = self.safety * (eff - np.sign(Hu) * Gu)
+        room = self.safety * (eff - dyn.friction[cols] - np.sign(Hu) * Gu)
         aH = np.abs(Hu)
         aH[(eff - np.abs(Gu) <= self.hold_floor * eff) | (room <= 0)] = 0.0
         t2 = aH / np.maximum(room, 1e-12)  # T^2 the torque at each joint needs

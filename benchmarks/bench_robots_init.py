@@ -28,6 +28,10 @@ MODELS = (
     "baxter_description/urdf/baxter.urdf",      # two arms, pan-only head
     "pr2_description/urdf/pr2.urdf",            # two arms, torso lift, laser tilt mount
     "human_description/robots/human.urdf",      # y-up root, 36 DOF
+    "alex_description/urdf/alex_nub_hands.urdf",  # OBJ collision meshes
+    "centauro_description/urdf/centauro.urdf",  # legs beside the arms, a friction-loaded head pitch
+    "tiago_pro_description/robots/tiago_pro.urdf",  # two arms over a wide mobile base
+    "simple_humanoid_description/urdf/simple_humanoid.urdf",  # no head
 )
 ONE_ARM = (  # fixed-base arms: no head, no torso, one arm on the midline (rule one_arm_midline)
     "kinova_description/robots/kinova.urdf",

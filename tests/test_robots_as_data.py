@@ -234,12 +234,14 @@ def test_continuous_joints_become_revolute_on_their_range():
 
 # -- the loop on models laban does not bundle ---------------------------------------------------
 
-LOOP = {  # model -> (arms, a few library gestures)
+LOOP = {  # model -> (arms, a few library gestures; the first verified, or the first n)
     "tiago_description/robots/tiago.urdf": (1, ("come", "nod")),
     "baxter_description/urdf/baxter.urdf": (2, ("come", "away")),
     "pr2_description/urdf/pr2.urdf": (2, ("nod", "come")),
     "human_description/robots/human.urdf": (2, ("away", "nod")),
     "kinova_description/robots/kinova.urdf": (1, ("deictic_there_h", "come")),  # a fixed-base arm on the midline
+    # 10 N m of friction on the head pitch (tracking, before the controller fed it forward)
+    "centauro_description/urdf/centauro.urdf": (2, ("sorry3", "hungry")),
 }
 ERD_SEEDS = ROOT / "tests" / "fixtures" / "backends" / "erd_seeds"
 
@@ -380,6 +382,30 @@ def test_controller_gains_hold_their_bandwidth_away_from_rest():
         inertia = Md[k, k] if want == "own" else np.abs(Md[k]).sum()
         assert rest_only.kp[k] == pytest.approx(w2 * inertia, rel=1e-6), j
     assert np.abs(Md[rest_only.joints.index("RWristYaw")]).sum() > Md[rest_only.joints.index("RWristYaw")].max()
+def test_checked_start_pose_frees_a_start_deep_in_the_body(tmp_path, monkeypatch):
+    """TIAGo Pro's `place low` start put an elbow 101 mm into its base; with the start
+    tolerated, the move out of it swept the front wheel (verify: `path`); `[collision]
+    start = "checked"` frees the start pose like any key pose (ROB-W008 at the start)."""
+    from laban.backends.robots.init import init_robot
+    from laban.backends.verify import verify_gesture
+
+    cache = tmp_path / "cache"
+    shutil.copytree(ERD_SEEDS, cache / "seeds")
+    monkeypatch.setenv("LABAN_CACHE_DIR", str(cache))
+    rep = init_robot(erd("tiago_pro_description/robots/tiago_pro.urdf"), tmp_path / "robot")
+    text = rep.path.read_text()
+    assert '# start = "checked"' in text
+    rep.path.write_text(text.replace('# start = "checked"', 'start = "checked"'))
+    robot = get_robot(rep.path)
+    r = verify_gesture("thanks", robot)
+    assert r.passed, [d.message for d in r.diagnostics][:3]
+    from laban.backends.compile import compile_score
+    from laban.compiler.pipeline import load_score
+
+    t = compile_score(load_score("thanks"), robot)
+    assert any(d.code == "ROB-W008" and "start pose" in d.message for d in t.diagnostics)
+
+
 # -- what a URDF brings that the first models did not --------------------------------------------
 
 

@@ -76,12 +76,13 @@ COLLISION_START: dict[str, str] = {
     "checked": "the start pose is freed of contact beyond the rest pose's, like every key pose",
     "tolerated": "the start pose's contact is the gesture's baseline (only deeper contact counts later)",
 }
-"""``[collision] start``: how the compiler judges the gesture's start pose. ``checked`` is
-what `robots init` writes; a description without the key keeps ``tolerated`` (the bundled
-robots' behaviour: a hanging hand inside a thigh's convex hull is the hull's, not the pose's).
-With ``tolerated``, a start pose the IK put deep into the body (Centauro's forearm 75 mm in
-a hip, TIAGo Pro's elbow 101 mm in its base) became every later pose's baseline, and the
-moves out of it swept through the next link (TIAGo Pro: 48 of 92 gestures failed verify)."""
+"""``[collision] start``: how the compiler judges the gesture's start pose. Without the key,
+``tolerated`` (a hanging hand inside a thigh's convex hull is the hull's, not the pose's).
+With ``tolerated``, a start pose the IK put deep into the body (TIAGo Pro's elbow 101 mm in
+its base) becomes every later pose's baseline, and the moves out of it sweep through the
+next link (TIAGo Pro: 48 of 92 gestures fail verify for `path`, 1 with ``checked``); but
+``checked`` made TIAGo's start poses tilt and its later returns to them sweep the torso
+column (84 -> 38): `robots init` does not write it (docs/robots.md)."""
 
 _ERD_PREFIX = "example-robot-data:"
 _DEFAULT_ACCEL = 40.0  # [rad/s^2] when neither the description nor the URDF gives one

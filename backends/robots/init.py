@@ -97,7 +97,7 @@ def draft_toml(an: Anatomy, name: str, urdf_ref: str, *, strip: bool | None, res
     L += _joints(an, rest, effort)
     L += ["", "[collision]", f"geometry = {_fmt(geometry)}",
           'fallback = "capsule"  # links whose only shape is a mesh the geometry cannot use',
-          'start = "checked"  # the start pose is freed of contact beyond the rest pose\'s, like every key pose']
+          '# start = "checked"  # free the start pose of contact beyond the rest pose\'s (docs/robots.md)']
     if ignore:
         L.append("ignore = [")
         L += [f"  {_fmt(list(p))}," for p in ignore]
