@@ -96,7 +96,8 @@ def _edge_miss(n: int) -> None:
     words = [ws[0] for _, ws in sorted(concept_words().items()) if ws]
     rt = EdgeRuntime("pepper")
     rt.perform("hello")  # models loaded once: a cache miss is not a cold start
-    lat = []
+    lat: list[float] = []
+    gestures: set[str] = set()
     for i in range(n):
         _clear_memos()  # nothing remembered from the compiles before: a cold miss
         rt.cache.clear()
@@ -104,12 +105,16 @@ def _edge_miss(n: int) -> None:
             cache = getattr(rt, attr, None)
             if hasattr(cache, "clear"):
                 cache.clear()
-        text = f"I say {words[i % len(words)]} to you"
+        # the frame around the word holds no word of any concept: an earlier "I say {w} to
+        # you" chose the concept `say` for all 60 sentences and timed one gesture 60 times
+        text = f"the {words[i % len(words)]} today"
         t0 = time.perf_counter()
-        rt.perform(text)
+        performed = rt.perform(text)
         lat.append((time.perf_counter() - t0) * 1e3)
+        gestures.add(performed.gesture)
     print()
-    print(f"edge `perform` cache miss on pepper ({n} sentences, one word of each concept in turn): p50 {_pct(lat, 50):.1f} ms, "
+    print(f"edge `perform` cache miss on pepper ({n} sentences, one word of each concept in turn, "
+          f"{len(gestures)} different gestures performed): p50 {_pct(lat, 50):.1f} ms, "
           f"p99 {_pct(lat, 99):.1f} ms, max {max(lat):.1f} ms  (target p99 <= 30 ms)")
 
 
