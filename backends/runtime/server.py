@@ -603,6 +603,10 @@ def _routes(api: Any, svc: _Service) -> None:
         hit = await svc.compile_body(req)
         return Response(hit[0], media_type=hit[1])
 
+
+
+def _catalogue_routes(api: Any, svc: _Service) -> None:
+    """What the service holds: the library, the robots, and its health."""
     @api.get("/v1/gestures", response_model=GesturesResponse, summary="the gesture library and its concepts")
     async def gestures() -> Response:
         return Response(svc.gestures_body, media_type="application/json")
@@ -664,6 +668,7 @@ def create_app(config: ServiceConfig | None = None, *, pool: Executor | None = N
     api.state.service = svc
     _handlers(api)
     _routes(api, svc)
+    _catalogue_routes(api, svc)
     from .authoring import Workspace, register_authoring_routes
     from .studio import mount_studio
 
