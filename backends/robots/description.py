@@ -20,7 +20,7 @@ import tomllib
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Collection, Mapping
 
 from laban.lang import columns as ir  # the column -> group map
 from laban.lang.errors import Diagnostic, LabanError, Severity
@@ -730,18 +730,15 @@ class _Description:
         r = self.r
         coll_t = r.get(data, "collision", dict, "", {})
         r.check_keys(coll_t, {"ignore", "drop", "geometry", "fallback", "start"}, "collision.")
-        geometry = r.get(coll_t, "geometry", str, "collision.", None)
-        if geometry is not None and geometry not in COLLISION_GEOMETRIES:
-            raise r.fail("collision.geometry", f"unknown geometry {geometry!r}",
-                         hint=f"valid: {', '.join(COLLISION_GEOMETRIES)}")
-        start = r.get(coll_t, "start", str, "collision.", "tolerated")
-        if start not in COLLISION_START:
-            raise r.fail("collision.start", f"unknown start rule {start!r}",
-                         hint=f"valid: {', '.join(COLLISION_START)}")
-        fallback = r.get(coll_t, "fallback", str, "collision.", "capsule")
-        if fallback not in COLLISION_FALLBACKS:
-            raise r.fail("collision.fallback", f"unknown fallback {fallback!r}",
-                         hint=f"valid: {', '.join(COLLISION_FALLBACKS)}")
+        def choice(key: str, valid: Collection[str], default: str | None, what: str) -> str | None:
+            value = r.get(coll_t, key, str, "collision.", default)
+            if value is not None and value not in valid:
+                raise r.fail(f"collision.{key}", f"unknown {what} {value!r}", hint=f"valid: {', '.join(valid)}")
+            return value
+
+        geometry = choice("geometry", COLLISION_GEOMETRIES, None, "geometry")
+        start = choice("start", COLLISION_START, "tolerated", "start rule")
+        fallback = choice("fallback", COLLISION_FALLBACKS, "capsule", "fallback")
         ignore: list[tuple[str, str, str]] = []
         for i, item in enumerate(r.get(coll_t, "ignore", list, "collision.", [])):
             where = f"collision.ignore[{i}]"
