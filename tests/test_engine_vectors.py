@@ -1,4 +1,4 @@
-"""Word vectors: the embedded GloVe converted once into a gensim cache, loaded memory-mapped;
+"""Word vectors: the embedded GloVe converted once into a cache (numpy, no gensim), loaded memory-mapped;
 user word2vec/GloVe files; clear errors."""
 
 from __future__ import annotations
@@ -38,9 +38,9 @@ def test_embedded_glove_converts_once_then_memory_maps(cache):
     assert isinstance(kv.vectors, np.memmap)
     assert np.allclose(np.linalg.norm(kv.vectors[kv.key_to_index["robot"]]), 1.0, atol=1e-5)
     target = cached_path()
-    stamp = (target / "vectors.kv").stat().st_mtime_ns
+    stamp = (target / "vectors.npy").stat().st_mtime_ns
     kv2 = load_vectors()
-    assert (target / "vectors.kv").stat().st_mtime_ns == stamp  # not converted again
+    assert (target / "vectors.npy").stat().st_mtime_ns == stamp  # not converted again
     assert kv2.key_to_index["robot"] == kv.key_to_index["robot"]
     assert [p.name for p in cache.iterdir()] == [target.name]  # no temporary folders left
 
@@ -110,3 +110,20 @@ def test_vectors_without_concept_words_are_a_clear_error(cache, tmp_path, engine
     with pytest.raises(LabanError) as e:
         engine(vectors=str(src)).decide("xylophone banana")
     assert e.value.diagnostics[0].code == "ENG-E013" and "none of the concept words" in str(e.value)
+
+
+def test_cached_vectors_load_without_gensim(cache):
+    """A process that reads the cache imports neither gensim nor scipy (1-3 s of CPU):
+    what a restarted `laban serve` pays before /v1/gesture answers."""
+    import os
+    import subprocess
+    import sys
+
+    load_vectors()  # converted here
+    code = ("import sys; from laban.stdlib_gestures.engine.vectors import load_vectors; kv = load_vectors(); "
+            "assert kv.vectors.shape == (400000, 50) and kv.key_to_index['robot'] == kv.index_to_key.index('robot'); "
+            "print(sorted(m for m in ('gensim', 'scipy') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                         env={**os.environ, "LABAN_CACHE_DIR": str(cache)})
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[]"
