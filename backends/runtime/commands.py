@@ -29,6 +29,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-auth", action="store_true",
                    help="serve a non-loopback address without a token (refused otherwise)")
     p.add_argument("--access-log", action="store_true", help="log every request (never the token)")
+    p.add_argument("--compile-cache", metavar="DIR",
+                   help="keep compiled answers here across restarts, keyed by the request and a fingerprint of "
+                        "laban's files and the installed packages (default: compiled/ in laban's cache folder)")
+    p.add_argument("--no-compile-cache", action="store_true", help="keep compiled answers in memory only")
     p.set_defaults(handler=cmd_serve)
 
     p = sub.add_parser("edge", help="perform sentences on a robot (stdin lines, or POST /v1/say with --listen)")
@@ -88,18 +92,27 @@ def cmd_serve(args: argparse.Namespace) -> int:
     check_exposure(args.host, token, args.no_auth)
     if args.no_auth and os.environ.get(TOKEN_ENV):
         print(f"laban serve: --no-auth: ${TOKEN_ENV} is ignored, the service is open", file=sys.stderr)
+    if args.no_compile_cache and args.compile_cache:
+        raise LabanError(Diagnostic("RUN-E003", Severity.ERROR, "--no-compile-cache and --compile-cache contradict "
+                                    "each other"))
     pool = None
     if args.workers == 1:  # the compile process starts first: it warms up while this one imports (compile_worker)
         from .compile_worker import start_process
 
         pool = start_process()
+    store = None
+    if not args.no_compile_cache:
+        from .compile_store import default_dir
+
+        store = args.compile_cache or str(default_dir())
     import uvicorn
 
     common = dict(host=args.host, port=args.port, log_level="info", access_log=args.access_log,
                   timeout_keep_alive=30)
     if args.workers > 1:  # processes: each builds its own app from the environment
         os.environ.update(LABAN_MAX_BODY=str(args.max_body), LABAN_TIMEOUT=str(args.timeout),
-                          LABAN_BODY_TIMEOUT=str(args.body_timeout), LABAN_ENGINE=args.engine)
+                          LABAN_BODY_TIMEOUT=str(args.body_timeout), LABAN_ENGINE=args.engine,
+                          LABAN_COMPILE_CACHE=store or "")
         if token is not None:
             os.environ[TOKEN_ENV] = token  # to the workers through the environment, never argv
         else:
@@ -110,7 +123,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
 
     # the gesture engine loads on a thread once the app is built: compiles are served meanwhile
     app = create_app(ServiceConfig(max_body=args.max_body, timeout=args.timeout, body_timeout=args.body_timeout,
-                                   engine=args.engine, token=token), pool=pool, background=True)
+                                   engine=args.engine, token=token, compile_cache=store), pool=pool, background=True)
     try:
         uvicorn.run(app, **common)
     finally:

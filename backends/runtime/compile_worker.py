@@ -18,7 +18,7 @@ import json
 from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor
 from typing import Any
 
-__all__ = ["start_process", "thread", "is_process", "compile_job", "robots_job", "warm"]
+__all__ = ["start_process", "thread", "is_process", "compile_job", "robots_job", "warm", "warming"]
 
 WARM = ("hello4", "pepper")  # the default robot's IK model and a first gesture, at start
 
@@ -35,12 +35,30 @@ def start_process() -> Executor:
     import multiprocessing
     import os
 
+    pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"),
+                               initializer=_child_start, initargs=(os.getpid(),))
+    pool.warmup = pool.submit(warm)  # type: ignore[attr-defined]  # /healthz's "compiler": warming until done
+    return pool
+
+
+def warming(pool: Executor) -> bool:
+    """Whether ``pool``'s warm-up (imports, the default robot's IK model, a first compile)
+    is still running: a compile sent now waits for it."""
+    fut = getattr(pool, "warmup", None)
+    return fut is not None and not fut.done()
+
+
+def _child_start(parent: int) -> None:
+    """In the compile process, before any import: no orphan when the service dies, and no
+    OpenGL. MuJoCo runs here only for the contact model's collision queries; with
+    ``MUJOCO_GL`` unset or ``egl`` its import also loads PyOpenGL's EGL bindings for a
+    renderer this process never makes (0.1-0.2 s of its start-up)."""
+    import os
+
     from .synth_worker import watch_parent
 
-    pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"),
-                               initializer=watch_parent, initargs=(os.getpid(),))  # no orphan when the service dies
-    pool.submit(warm)
-    return pool
+    os.environ["MUJOCO_GL"] = "disable"
+    watch_parent(parent)
 
 
 def thread() -> Executor:

@@ -73,11 +73,13 @@ class ServiceConfig:
     token: str | None = None
     robots: tuple[str, ...] = ()  # robot.toml paths served beside the bundled robots (laban studio --robot)
     workspace: str | None = None  # a folder of .lab files the authoring endpoints may edit (laban studio DIR)
+    compile_cache: str | None = None  # a folder of compiled answers kept across restarts (runtime.compile_store)
 
     def __repr__(self) -> str:  # the token never reaches a log line through a repr
         return (f"ServiceConfig(max_body={self.max_body}, timeout={self.timeout}, body_timeout={self.body_timeout}, "
                 f"engine={self.engine!r}, cache_size={self.cache_size}, max_queue={self.max_queue}, "
-                f"token={'set' if self.token else None}, robots={self.robots!r}, workspace={self.workspace!r})")
+                f"token={'set' if self.token else None}, robots={self.robots!r}, workspace={self.workspace!r}, "
+                f"compile_cache={self.compile_cache!r})")
 
 
 # -- schemas (they are the OpenAPI document; conventions in runtime.contract) ----------------
@@ -228,6 +230,10 @@ class Health(BaseModel):
     engine: Literal["loading", "ready"] = Field(..., description="the gesture engine: `loading` for the first seconds "
                                                                  "after a start (/v1/gesture answers 503 RUN-E113; "
                                                                  "compiles are served), then `ready`")
+    compiler: Literal["warming", "ready"] = Field(..., description="the compile process: `warming` while it imports the "
+                                                                   "compiler and builds the default robot's IK model "
+                                                                   "(a compile not stored on disk waits for it), then "
+                                                                   "`ready`")
 
 
 class ApiError(Exception):
@@ -276,6 +282,12 @@ class _Service:
                 self.robot_names.append(name)
         self.scores: LRUCache[tuple[str, str]] = LRUCache(config.cache_size)  # (gesture, seed) -> json fragments
         self.compiled: LRUCache[tuple[bytes, str]] = LRUCache(config.cache_size)
+        self.store = None  # compiled answers on disk, across restarts (runtime.compile_store)
+        if config.compile_cache:
+            from .compile_store import CompileStore
+
+            self.store = CompileStore(config.compile_cache)
+            self.store.prime()
         self.inflight: dict[tuple, asyncio.Future] = {}  # compiles running now, by compile_key
         self.pool = pool or compile_worker.thread()
         # what must run in this process (speech alignment builds an IK model here): a thread,
@@ -428,6 +440,13 @@ class _Service:
                 self.library.get(req.gesture)
             except LabanError as e:
                 raise ApiError(422, field="gesture", err=e)
+        # a user's robot.toml is outside the store's fingerprint: never stored
+        store = self.store if self.store is not None and req.robot not in self.robot_paths else None
+        if store is not None:
+            hit = store.get(key)  # a small file, in the page cache after the first read: not worth a thread hop
+            if hit is not None:
+                self.compiled.put(key, hit)
+                return hit
         job = self.inflight.get(key)
         if job is None:  # one compile per key at a time: identical requests meanwhile share its answer
             from .compile_worker import compile_job
@@ -441,6 +460,8 @@ class _Service:
                 self.inflight.pop(key, None)
                 if not done.cancelled() and done.exception() is None:
                     self.compiled.put(key, done.result())
+                    if store is not None:
+                        done.get_loop().run_in_executor(None, store.put, key, done.result())
 
             job.add_done_callback(settle)
         return await asyncio.shield(job)  # a request that times out leaves the compile to the others
@@ -607,6 +628,8 @@ def _routes(api: Any, svc: _Service) -> None:
 
 def _catalogue_routes(api: Any, svc: _Service) -> None:
     """What the service holds: the library, the robots, and its health."""
+    from . import compile_worker
+
     @api.get("/v1/gestures", response_model=GesturesResponse, summary="the gesture library and its concepts")
     async def gestures() -> Response:
         return Response(svc.gestures_body, media_type="application/json")
@@ -619,7 +642,8 @@ def _catalogue_routes(api: Any, svc: _Service) -> None:
     async def healthz() -> Response:
         return Response(json.dumps({"status": "ok", "version": svc.version, "gestures": len(svc.library.names()),
                                     "robots": len(svc.robot_names),
-                                    "engine": "ready" if svc.ready.is_set() else "loading"}),
+                                    "engine": "ready" if svc.ready.is_set() else "loading",
+                                    "compiler": "warming" if compile_worker.warming(svc.pool) else "ready"}),
                         media_type="application/json")
 
 
@@ -713,4 +737,5 @@ def app_factory() -> Any:
         body_timeout=float(os.environ.get("LABAN_BODY_TIMEOUT", 5.0)),
         engine=os.environ.get("LABAN_ENGINE", "default"),
         token=load_token(None),
+        compile_cache=os.environ.get("LABAN_COMPILE_CACHE") or None,
     ))
