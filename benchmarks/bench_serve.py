@@ -334,16 +334,17 @@ def bench_edge(n: int) -> dict:
     return r
 
 
-def _restart_once(token: str | None, tmp: str) -> dict[str, float]:
-    """Start `laban serve` (a free port, the token file if any) and time, from the moment
-    the process is started, its first answered compile and its first answered gesture
-    (the engine loads after start-up); then SIGKILL it, as the fault test does."""
+def _restart_once(token: str | None, tmp: str, port: int) -> dict[str, float]:
+    """Start `laban serve` on ``port`` (the token file if any) and time, from the moment
+    the process is started, three answers polled at once: ``compile`` (hello4 on Pepper:
+    the service's compile store has it from an earlier start), ``fresh`` (hello4 at a seed
+    never asked: it waits for the compile process) and ``gesture`` (the engine loads after
+    start-up); then SIGKILL it, as the fault test does."""
+    import secrets
     import signal
     import subprocess
+    import threading
 
-    from laban.backends.runtime.local_service import free_port
-
-    port = free_port()
     url = f"http://127.0.0.1:{port}"
     extra = ["--token-file", os.path.join(tmp, "token")] if token else []
     headers = {"Content-Type": "application/json", **({"Authorization": f"Bearer {token}"} if token else {})}
@@ -364,49 +365,149 @@ def _restart_once(token: str | None, tmp: str) -> dict[str, float]:
     proc = subprocess.Popen([sys.executable, "-m", "laban.cli", "serve", "--port", str(port), *extra], env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     marks: dict[str, float] = {}
-    try:
-        while "gesture" not in marks and time.perf_counter() - t0 < 120 and proc.poll() is None:
-            if "compile" not in marks and post("/v1/compile", {"gesture": "hello4", "robot": "pepper"}) == 200:
-                marks["compile"] = time.perf_counter() - t0
-                # CPU by then: the server's own process, and its children (the compile process)
-                marks["cpu_main"] = _tree_cpu(proc.pid, children=False)
-                marks["cpu_children"] = _tree_cpu(proc.pid) - marks["cpu_main"]
-            if "compile" in marks and post("/v1/gesture", {"text": "Hello, nice to meet you"}) == 200:
-                marks["gesture"] = time.perf_counter() - t0
+
+    def poll(name: str, path: str, body: dict | None) -> None:
+        while time.perf_counter() - t0 < 120 and proc.poll() is None:
+            if body is None:  # GET /healthz: the service listens (its CPU then: the start-up's own)
+                try:
+                    with urllib.request.urlopen(url + path, timeout=10) as r:
+                        r.read()
+                    marks[name] = time.perf_counter() - t0
+                    marks["cpu_listen"] = _tree_cpu(proc.pid, children=False)
+                    return
+                except OSError:
+                    time.sleep(0.01)
+                    continue
+            if post(path, body) == 200:
+                marks[name] = time.perf_counter() - t0
+                if name == "compile":  # CPU by then: the server's own process, and its compile process
+                    marks["cpu_main"] = _tree_cpu(proc.pid, children=False)
+                    marks["cpu_children"] = _tree_cpu(proc.pid) - marks["cpu_main"]
+                return
             time.sleep(0.01)
+
+    pollers = [threading.Thread(target=poll, args=a, daemon=True) for a in (
+        ("listen", "/healthz", None),
+        ("compile", "/v1/compile", {"gesture": "hello4", "robot": "pepper"}),
+        ("fresh", "/v1/compile", {"gesture": "hello4", "robot": "pepper", "seed": secrets.randbelow(2**31 - 2) + 1}),
+        ("gesture", "/v1/gesture", {"text": "Hello, nice to meet you"}))]
+    try:
+        for t in pollers:
+            t.start()
+        for t in pollers:
+            t.join(125)
     finally:
         proc.send_signal(signal.SIGKILL)
         proc.wait(10)
     return marks
 
 
-def bench_restart(n: int, auth: bool) -> list[dict[str, float]]:
-    """``n`` starts of `laban serve` (with a token unless ``--no-auth``): seconds from the
-    process's start to its first compile and first gesture answers. Prints each and the
-    target line (the best of n: the machine is shared)."""
+LOAD_SENTENCES = ["Hello, nice to meet you", "Thank you very much", "I don't like that at all", "Let's go over there",
+                  "Goodbye, see you tomorrow", "I am so happy today", "Come here please", "Go away!"]
+
+
+def edge_load(url: str, token: str | None, clients: int, seconds: float) -> None:
+    """The fault test's load, in this process: ``clients`` edges (threads; their compile
+    caches shared and filled first, so the load is the edges' engine, retiming and
+    limit checks, not 32 IK model builds) each performing the sentences one after another,
+    asking the service at ``url`` first and choosing locally when it does not answer
+    (server_timeout 5 s, server_retry 0.5 s); 20 ms between utterances. Prints ``ready``
+    once running, and at the end the utterances performed by source and those lost.
+    Stops after ``seconds`` or when stdin closes."""
+    import threading
+
+    from laban.backends.runtime import EdgeRuntime
+
+    template = EdgeRuntime("pepper", wpm=60)
+    engine = template.gesturer.engine
+    concepts = {template.gesturer.say(t).concept for t in LOAD_SENTENCES}
+    template.precompile(sorted({g for c in engine.index if c.name in concepts for g in c.gestures}))
+    stop = threading.Event()
+    done: dict[str, int] = {"server": 0, "local": 0}
+    lost: list[str] = []
+    lock = threading.Lock()
+
+    def client(i: int) -> None:
+        e = EdgeRuntime("pepper", wpm=60, server=url, server_timeout=5.0, server_retry=0.5, server_token=token,
+                        warm=False)
+        e.cache, e._scores, e._strokes = template.cache, template._scores, template._strokes
+        n = 0
+        while not stop.is_set() and n < 100000:
+            text = LOAD_SENTENCES[(i + n) % len(LOAD_SENTENCES)]
+            try:
+                p = e.perform(text)
+                e.validate(p.trajectory)
+                with lock:
+                    done[p.source] += 1
+            except Exception as exc:  # noqa: BLE001  # an utterance lost
+                lost.append(f"{type(exc).__name__}: {exc}")
+            n += 1
+            time.sleep(0.02)
+
+    threads = [threading.Thread(target=client, args=(i,), daemon=True) for i in range(clients)]
+    for t in threads:
+        t.start()
+    print("ready", flush=True)
+    threading.Thread(target=lambda: (sys.stdin.read(), stop.set()), daemon=True).start()
+    stop.wait(seconds)
+    stop.set()
+    for t in threads:
+        t.join(30)
+    print(json.dumps({"server": done["server"], "local": done["local"], "lost": len(lost), "errors": lost[:5]}),
+          flush=True)
+
+
+def bench_restart(n: int, auth: bool, load: int = 0) -> list[dict[str, float]]:
+    """``n`` restarts of `laban serve` (with a token unless ``--no-auth``) on one port,
+    each after a SIGKILL of the one before (a first start, not counted, fills the compile
+    store as any earlier run would): seconds from the process's start to its first stored
+    compile, its first compile never asked before, and its first gesture. ``load``: that
+    many edge clients (:func:`edge_load`, another process) perform meanwhile, falling back
+    to their local engine while the service is down. Prints each and the target line."""
     import secrets
+    import subprocess
     import tempfile
 
+    from laban.backends.runtime.local_service import free_port
+
     token = secrets.token_urlsafe(32) if auth else None
+    port = free_port()
     out = []
     with tempfile.TemporaryDirectory() as tmp:
         if token:
             with open(os.path.join(tmp, "token"), "w") as f:
                 f.write(token)
-        for i in range(n):
-            m = _restart_once(token, tmp)
-            print(f"restart {i + 1}/{n}: process start -> first compile answered {m.get('compile', float('nan')):.2f} s "
-                  f"(by then CPU {m.get('cpu_main', float('nan')):.2f} s in the server's process, "
-                  f"{m.get('cpu_children', float('nan')):.2f} s in its compile process), "
-                  f"-> first gesture answered {m.get('gesture', float('nan')):.2f} s "
-                  f"(load {' '.join(f'{x:.2f}' for x in os.getloadavg())})")
-            out.append(m)
-    best = min((m.get("compile", float("inf")) for m in out), default=float("inf"))
-    best_g = min((m.get("gesture", float("inf")) for m in out), default=float("inf"))
-    med = sorted(m.get("compile", float("inf")) for m in out)[len(out) // 2] if out else float("inf")
-    print(f"TARGET (issue 20) restart, from the process's start: first compile answered best {best:.2f} s "
-          f"(median {med:.2f} s) of {n} [<= 2 s: {'PASS' if best <= 2.0 else 'FAIL'}]; first gesture (word vectors "
-          f"in) best {best_g:.2f} s")
+        loader = None
+        if load:
+            loader = subprocess.Popen([sys.executable, __file__, "--edge-load", f"http://127.0.0.1:{port}", str(load)],
+                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+                                      env={**os.environ, "LABAN_BENCH_TOKEN": token or ""})
+            assert loader.stdout.readline().strip() == "ready", "the edge load did not start"
+        try:
+            for i in range(n + 1):
+                m = _restart_once(token, tmp, port)
+                what = "first start (not counted)" if i == 0 else f"restart {i}/{n}"
+                print(f"{what}{f' under {load} edge clients' if load else ''}: process start -> /healthz "
+                      f"{m.get('listen', float('nan')):.2f} s (CPU {m.get('cpu_listen', float('nan')):.2f} s), first "
+                      f"compile answered {m.get('compile', float('nan')):.2f} s (stored; by then CPU "
+                      f"{m.get('cpu_main', float('nan')):.2f} s in the server's process, "
+                      f"{m.get('cpu_children', float('nan')):.2f} s in its compile process), a compile never asked "
+                      f"{m.get('fresh', float('nan')):.2f} s, first gesture {m.get('gesture', float('nan')):.2f} s "
+                      f"(load {' '.join(f'{x:.2f}' for x in os.getloadavg())})", flush=True)
+                if i:
+                    out.append(m)
+                time.sleep(0.5)  # down: the edges choose locally
+        finally:
+            if loader is not None:
+                got, _ = loader.communicate("", timeout=120)
+                print(f"edge load: {got.strip().splitlines()[-1]}")
+    for name, what in (("compile", "first compile answered (stored)"), ("fresh", "first compile never asked before"),
+                       ("gesture", "first gesture answered")):
+        xs = sorted(m.get(name, float("inf")) for m in out)
+        best, med = (xs[0], xs[len(xs) // 2]) if xs else (float("inf"),) * 2
+        tgt = f" [<= 2 s: {'PASS' if med <= 2.0 else 'FAIL'} by the median]"
+        print(f"TARGET (issue 20) restart{f' under {load} edge clients' if load else ''}, from the process's start: "
+              f"{what} best {best:.2f} s, median {med:.2f} s of {len(xs)}{tgt}")
     return out
 
 
@@ -424,8 +525,17 @@ def main() -> int:
     ap.add_argument("--json", action="store_true", help="also print the figures as JSON")
     ap.add_argument("--restarts", type=int, default=3, help="starts of the service timed to their first answers "
                                                               "(0: skip)")
+    ap.add_argument("--restart-load", type=int, default=32, metavar="N",
+                    help="edge clients performing during the restarts, as in the fault test (0: none)")
+    ap.add_argument("--only-restarts", action="store_true", help="the restart figures only")
+    ap.add_argument("--edge-load", nargs=2, metavar=("URL", "N"), help=argparse.SUPPRESS)  # the load's process
     args = ap.parse_args()
-    restarts = bench_restart(args.restarts, not args.no_auth) if args.restarts else []
+    if args.edge_load:
+        edge_load(args.edge_load[0], os.environ.get("LABAN_BENCH_TOKEN") or None, int(args.edge_load[1]), 600.0)
+        return 0
+    restarts = bench_restart(args.restarts, not args.no_auth, args.restart_load) if args.restarts else []
+    if args.only_restarts:
+        return 0
     service = bench_service(args)
     edge = None if args.no_edge else bench_edge(args.edge_calls)
     if args.json:

@@ -56,9 +56,12 @@ class Served:
         self._dir, self._err = tmp, None
 
     def start(self) -> dict[str, float]:
-        """Start; wait until a compile and then a gesture are answered. Returns the seconds
-        from the process's start to each (``compile``, ``gesture``) and whether /healthz said
-        the engine was still loading when the compile was answered (``loading``: 1 or 0)."""
+        """Start; wait until a compile, a compile never answered before and a gesture are
+        answered (three pollers at once). Returns the seconds from the process's start to
+        each (``compile``: hello4 on Pepper, which the service's compile store has from the
+        earlier start; ``fresh``: hello4 at a seed never asked, which waits for the compile
+        process; ``gesture``) and whether /healthz said the engine was still loading when
+        the compile was answered (``loading``: 1 or 0)."""
         env = {k: v for k, v in os.environ.items() if k != "LABAN_TOKEN"}
         t0 = time.monotonic()
         # Both streams (uvicorn's access lines go to stdout) to a file: a pipe nobody reads until
@@ -68,27 +71,40 @@ class Served:
                                       "--token-file", str(self.token_file), "--timeout", "1", "--body-timeout", "1",
                                       "--access-log"], env=env, stdout=self._err, stderr=subprocess.STDOUT)
         marks: dict[str, float] = {}
-        while "gesture" not in marks:
-            assert self.proc.poll() is None and time.monotonic() - t0 < 120, self._log()
+        failures: list[str] = []
+        fresh_seed = secrets.randbelow(2**31 - 1) + 1
+
+        def poll(name: str, path: str, body: dict, busy: tuple[int, str | None]) -> None:
+            """Until ``path`` answers 200; meanwhile only ``busy`` (a 503 with its code) or no answer."""
             try:
-                if "compile" not in marks:
-                    code, _, body = _post(self, "/v1/compile", {"gesture": "hello4", "robot": "pepper"}, timeout=5)
-                    if code == 200:
-                        marks["compile"] = time.monotonic() - t0
-                        assert body["joints"], body
-                        health = json.loads(urllib.request.urlopen(self.url + "/healthz", timeout=5).read())
-                        marks["loading"] = float(health["engine"] == "loading")
-                    else:
-                        assert code == 503, (code, body)  # the compile process still warming up: never a 4xx
+                while time.monotonic() - t0 < 120 and self.proc.poll() is None:
+                    try:
+                        code, headers, got = _post(self, path, body, timeout=10)
+                    except OSError:  # not listening yet
+                        time.sleep(0.02)
                         continue
-                code, headers, body = _post(self, "/v1/gesture", {"text": "Hello"}, timeout=5)
-                if code == 200:
-                    marks["gesture"] = time.monotonic() - t0
-                else:  # the engine is loading: 503 with the error model, Retry-After
-                    assert code == 503 and body["error"]["code"] == "RUN-E113" and headers["retry-after"], (code, body)
+                    if code == 200:
+                        marks[name] = time.monotonic() - t0
+                        if name == "compile":
+                            assert got["joints"], got
+                            health = json.loads(urllib.request.urlopen(self.url + "/healthz", timeout=5).read())
+                            marks["loading"] = float(health["engine"] == "loading")
+                        return
+                    assert code == busy[0] and (busy[1] is None or got["error"]["code"] == busy[1]), (code, got)
+                    assert headers["retry-after"], headers
                     time.sleep(0.05)
-            except OSError:  # not listening yet
-                time.sleep(0.02)
+            except AssertionError as e:
+                failures.append(f"{name}: {e}")
+
+        pollers = [threading.Thread(target=poll, args=a, daemon=True) for a in (
+            ("compile", "/v1/compile", {"gesture": "hello4", "robot": "pepper"}, (503, None)),
+            ("fresh", "/v1/compile", {"gesture": "hello4", "robot": "pepper", "seed": fresh_seed}, (503, None)),
+            ("gesture", "/v1/gesture", {"text": "Hello"}, (503, "RUN-E113")))]  # the engine loading
+        for t in pollers:
+            t.start()
+        for t in pollers:
+            t.join(130)
+        assert not failures and {"compile", "fresh", "gesture"} <= set(marks), (failures, marks, self._log())
         return marks
 
     def _log(self) -> str:
@@ -276,8 +292,9 @@ def test_server_killed_and_restarted_under_32_edge_clients(served):
         ready = time.monotonic()  # the restarted server answered a gesture (it may have been able a little earlier)
         phase["name"] = "restarted"
         print(f"restart under 32 edge clients: compile answered {marks['compile']:.2f} s after the process started "
-              f"(engine {'still loading' if marks['loading'] else 'already in'}), gesture {marks['gesture']:.2f} s "
-              f"[the 2 s figure: benchmarks/bench_serve.py --restarts]")
+              f"(engine {'still loading' if marks['loading'] else 'already in'}), a compile never asked before "
+              f"{marks['fresh']:.2f} s, gesture {marks['gesture']:.2f} s "
+              f"[the 2 s figure: benchmarks/bench_serve.py --restarts --restart-load 32]")
         code, _, body = _post(served, "/v1/gesture", {"text": "Hello"}, timeout=5.0)
         due = ready + RETRY  # from here on, every utterance an edge begins asks the server (its retry policy)
         deadline = ready + 60  # only the harness's pace: each edge must begin one utterance after `due`
