@@ -457,6 +457,25 @@ def edge_load(url: str, token: str | None, clients: int, seconds: float) -> None
           flush=True)
 
 
+def _bytecode_state() -> str:
+    """Whether laban's modules start from cached bytecode (as an installed laban does) or
+    compile their sources on every start (PYTHONDONTWRITEBYTECODE=1, no __pycache__)."""
+    import importlib.util
+
+    import laban
+
+    root = os.path.dirname(laban.__file__)
+    srcs = [os.path.join(root, *p) for p in (("backends", "runtime", "server.py"), ("backends", "compile.py"),
+                                              ("backends", "runtime", "commands.py"), ("cli.py",))]
+    stale = [s for s in srcs if not os.path.exists(importlib.util.cache_from_source(s))
+             or os.path.getmtime(importlib.util.cache_from_source(s)) < os.path.getmtime(s)]
+    if not stale:
+        return "laban's bytecode is cached (as `pip install` leaves it)"
+    how = "PYTHONDONTWRITEBYTECODE is set: " if os.environ.get("PYTHONDONTWRITEBYTECODE") else ""
+    return (f"laban's bytecode is NOT cached for {len(stale)} of {len(srcs)} sampled modules ({how}every start also "
+            f"compiles laban's sources, ~0.6 s of CPU per process; `python -m compileall {root}` as an install does)")
+
+
 def bench_restart(n: int, auth: bool, load: int = 0) -> list[dict[str, float]]:
     """``n`` restarts of `laban serve` (with a token unless ``--no-auth``) on one port,
     each after a SIGKILL of the one before (a first start, not counted, fills the compile
@@ -473,6 +492,7 @@ def bench_restart(n: int, auth: bool, load: int = 0) -> list[dict[str, float]]:
     token = secrets.token_urlsafe(32) if auth else None
     port = free_port()
     out = []
+    print(f"restarts: {_bytecode_state()}")
     with tempfile.TemporaryDirectory() as tmp:
         if token:
             with open(os.path.join(tmp, "token"), "w") as f:

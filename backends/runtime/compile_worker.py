@@ -48,26 +48,19 @@ def warming(pool: Executor) -> bool:
     return fut is not None and not fut.done()
 
 
-NICE = 5  # the compile process's niceness above the service's
-
-
 def _child_start(parent: int) -> None:
-    """In the compile process, before any import: no orphan when the service dies; no
+    """In the compile process, before any import: no orphan when the service dies, and no
     OpenGL (MuJoCo runs here only for the contact model's collision queries; with
     ``MUJOCO_GL`` unset or ``egl`` its import also loads PyOpenGL's EGL bindings for a
-    renderer this process never makes, 0.05-0.1 s of its start-up); and a lower CPU
-    priority than the service (nice +``NICE``): when the cores are contended, the event
-    loop (the guard's deadlines, /v1/gesture, compiles the store has, a restarted
-    service's own start) runs before compile work; on an idle core it changes nothing."""
+    renderer this process never makes, 0.05-0.1 s of its start-up). Same CPU priority as
+    the service: a lower one (tried: nice +5) starved a restart's fresh compiles on a
+    loaded machine (30 s at load average 12, past the request timeout) for no measurable
+    gain in its stored ones."""
     import os
 
     from .synth_worker import watch_parent
 
     os.environ["MUJOCO_GL"] = "disable"
-    try:
-        os.nice(NICE)
-    except OSError:  # a platform without it: same priority
-        pass
     watch_parent(parent)
 
 
