@@ -85,6 +85,14 @@ class Kinematics:
         self._weights: dict[str, float] = {}
         self._parked: set[str] = set()  # untargeted tasks aimed at _PARKED_AXIS
         self.last_iterations = 0
+        # What the current configuration's kinematics give, computed once per configuration
+        # (a solve and its checks ask for the same frames again and again: the torso's for
+        # every segment, the elbow as the upper arm's end and the forearm's origin, each
+        # target's axis three times at the start of a solve); emptied by _moved() whenever
+        # update_kinematics runs. Same calls on the same state: the same floats.
+        self._frames: dict[str, np.ndarray] = {}
+        self._axes: dict[int, np.ndarray] = {}
+        self._torso_R: np.ndarray | None = None
         for j in names:
             if j not in self.driven:
                 self.solver.mask_dof(j)
@@ -119,6 +127,20 @@ class Kinematics:
         full[self.idx] = np.clip(q, self.lower, self.upper)
         self.wrapper.state.q = full
         self.wrapper.update_kinematics()
+        self._moved()
+
+    def _moved(self) -> None:
+        """The configuration changed: forget its frames."""
+        self._frames.clear()
+        self._axes.clear()
+        self._torso_R = None
+
+    def _frame(self, name: str) -> np.ndarray:
+        """``get_T_world_frame(name)`` of the current configuration (read-only)."""
+        T = self._frames.get(name)
+        if T is None:
+            T = self._frames[name] = self.wrapper.get_T_world_frame(name)
+        return T
 
     def get_q(self) -> np.ndarray:
         return np.array(self.wrapper.state.q[self.idx])
@@ -126,24 +148,35 @@ class Kinematics:
     # -- frames -------------------------------------------------------------------------
     def torso_rotation(self) -> np.ndarray:
         """World <- Laban rotation at the current configuration."""
-        T = self.wrapper.get_T_world_frame(self.robot.torso_frame)
-        return T[:3, :3] @ self.R_tl
+        return self._torso().copy()
+
+    def _torso(self) -> np.ndarray:
+        R = self._torso_R
+        if R is None:
+            R = self._torso_R = self._frame(self.robot.torso_frame)[:3, :3] @ self.R_tl
+        return R
 
     def segment_vector(self, column: str) -> np.ndarray:
         """Current direction of a segment, unit vector in the Laban frame."""
         sm = self.segments[column]
         v = self._current_axis(sm)
-        return self.torso_rotation().T @ v
+        return self._torso().T @ v
 
     def _current_axis(self, sm: _SegmentModel) -> np.ndarray:
+        """The segment's unit axis in the world frame, at the current configuration (read-only)."""
+        v = self._axes.get(id(sm))
+        if v is not None:
+            return v
         if sm.facing is not None:
-            T = self.wrapper.get_T_world_frame(sm.carrier)
+            T = self._frame(sm.carrier)
             v = T[:3, :3] @ sm.facing
         else:
-            a = self.wrapper.get_T_world_frame(sm.origin)[:3, 3]
-            b = self.wrapper.get_T_world_frame(sm.end)[:3, 3]
+            a = self._frame(sm.origin)[:3, 3]
+            b = self._frame(sm.end)[:3, 3]
             v = b - a
-        return v / math.sqrt(float(v @ v))
+        v = v / math.sqrt(float(v @ v))
+        self._axes[id(sm)] = v
+        return v
 
     def _segment_model(self, seg) -> _SegmentModel:
         if seg.is_axis:
@@ -179,7 +212,7 @@ class Kinematics:
         return sm
 
     def _measure_axis(self, sm: _SegmentModel) -> np.ndarray:
-        R = self.wrapper.get_T_world_frame(sm.carrier)[:3, :3]
+        R = self._frame(sm.carrier)[:3, :3]
         return R.T @ self._current_axis(sm)
 
     def head_tilt_deg(self) -> float:
@@ -188,8 +221,8 @@ class Kinematics:
         column that is not a frame's axis)."""
         if self._head_left is None:
             return 0.0
-        R = self.wrapper.get_T_world_frame(self.segments["head"].carrier)[:3, :3]
-        up = self.torso_rotation() @ np.array([0.0, 0.0, 1.0])
+        R = self._frame(self.segments["head"].carrier)[:3, :3]
+        up = self._torso() @ np.array([0.0, 0.0, 1.0])
         return math.degrees(math.asin(min(1.0, abs(float((R @ self._head_left) @ up)))))
 
     def head_cost(self, target: np.ndarray) -> float:
@@ -270,8 +303,10 @@ class Kinematics:
             try:
                 self.solver.solve(True)
             except RuntimeError:
+                self._moved()  # (the solver may have left the state changed)
                 break  # infeasible QP: keep the best configuration so far
             self.wrapper.update_kinematics()
+            self._moved()
             q = self.get_q()
             state_q = q
             if not np.isfinite(q).all():  # (methods, not np.all/np.max: their dispatch was a tenth of a seed table)
