@@ -59,7 +59,7 @@ from typing import Any, Callable
 import numpy as np
 
 from laban.backends.memo import Memo
-from laban.backends.contact import DEPTH_TOL, ContactModel, contact_model_for, excess, raise_baseline
+from laban.backends.contact import DEPTH_TOL, ContactModel, contact_model_for, raise_baseline
 from laban.backends.dynamics import M_PER_SHARE
 from laban.backends.motion import Move, plan_timing, positions
 from laban.backends.robots import Robot
@@ -122,6 +122,7 @@ class PathChecker:
         self.rest_depth = contact.rest_depth
         self.active = contact.active
         self._memo = Memo("contacts", MEMO_SIZE)  # configuration -> contacts (see contacts())
+        self._counted: dict[str | None, dict] = {}  # group -> {pair: a body of it moves with the group}
         self.split = _split_arm_joints(robot, kin)
         self.rest = kin.rest.copy()
         self.lower, self.upper = np.asarray(kin.lower, float).copy(), np.asarray(kin.upper, float).copy()
@@ -186,14 +187,17 @@ class PathChecker:
         without looking at its contacts one by one when none can count (see there)."""
         key = q_kin.tobytes()
         hit = self._memo.get(key)
-        if hit is None:
-            out = tuple(self._contacts(q_kin))
-            top = -math.inf
-            for _, dc in out:
-                if dc > top:
-                    top = dc
-            hit = (out, top)
-            self._memo.put(key, hit)
+        return self._miss(q_kin, key) if hit is None else hit
+
+    def _miss(self, q_kin: np.ndarray, key: bytes) -> tuple[tuple, float]:
+        """The exact query of ``q_kin``, remembered under ``key`` (its bytes)."""
+        out = tuple(self._contacts(q_kin))
+        top = -math.inf
+        for _, dc in out:
+            if dc > top:
+                top = dc
+        hit = (out, top)
+        self._memo.put(key, hit)
         return hit
 
     def forget(self) -> None:
@@ -215,28 +219,44 @@ class PathChecker:
         counting only contacts that involve a body moved by ``group`` (None: any), where
         it is and what it was (:class:`Excess`). Stops early once it reaches ``stop``; row
         ``first`` is checked first."""
-        worst = Excess(0.0, -1)
         order = range(len(Q)) if first is None else [first, *(k for k in range(len(Q)) if k != first)]
         # A contact's excess is depth - DEPTH_TOL - base(pair) <= depth - DEPTH_TOL when no
         # baseline is negative (depths are > 0): a configuration whose deepest contact is
         # within DEPTH_TOL of the worst so far cannot change it (the same floats: x - b <= x
         # for b >= 0), so only its deepest depth is compared (most rows of most moves).
         skip = all(v >= 0.0 for v in base.values())
-        entry, moves_with, torque = self._entry, self.contact.moves_with, self.torque_active
+        # the inner loop of the compiler: _entry and contact.excess inlined (the same
+        # arithmetic), whether a pair counts for ``group`` remembered per checker
+        get, miss, base_get = self._memo.get, self._miss, base.get
+        counted = self._counted.get(group)
+        if counted is None:
+            counted = self._counted[group] = {}
+        moves_with = self.contact.moves_with
+        torque = self.torque_active and effort
+        w_depth, w_row, w_kind = 0.0, -1, None
         for k in order:
             q = Q[k]
-            contacts, top = entry(q)
-            if not (skip and top - DEPTH_TOL <= worst.depth):
+            key = q.tobytes()
+            hit = get(key)
+            if hit is None:
+                hit = miss(q, key)
+            contacts, top = hit
+            if not (skip and top - DEPTH_TOL <= w_depth):
                 for pair, dc in contacts:
-                    e = excess(dc, pair, base, DEPTH_TOL)
-                    if e <= worst.depth or not moves_with(pair, group):
+                    e = dc - DEPTH_TOL - base_get(pair, 0.0)  # = contact.excess(dc, pair, base, DEPTH_TOL)
+                    if e <= w_depth:
                         continue
-                    worst = Excess(e, k, ("contact", pair))
-            if torque and effort:
-                worst = self._worst_effort(q, k, base, group, worst)
-            if worst.depth >= stop:
+                    c = counted.get(pair)
+                    if c is None:
+                        c = counted[pair] = moves_with(pair, group)
+                    if c:
+                        w_depth, w_row, w_kind = e, k, ("contact", pair)
+            if torque:
+                w = self._worst_effort(q, k, base, group, Excess(w_depth, w_row, w_kind))
+                w_depth, w_row, w_kind = w.depth, w.row, w.kind
+            if w_depth >= stop:
                 break
-        return worst
+        return Excess(w_depth, w_row, w_kind)
 
     def _worst_effort(self, q: np.ndarray, k: int, base: dict, group: str | None, worst: Excess) -> Excess:
         for j, sh in enumerate(self.shares(q)):
