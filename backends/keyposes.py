@@ -22,7 +22,9 @@ wrong it tries, in order:
    where the arm points), one segment at a time and then each segment's most helpful
    tilt together, smallest tilt first. Only the groups with a link in the contact or an
    overloaded joint move (an arm that holds keeps its values); of the tilts of one size
-   that work, the one nearest the previous key pose is kept.
+   that work, the one nearest the previous key pose is kept. The head is tilted like an
+   arm (a head looking down into a torso column or a raised arm); a torso turn is not:
+   it is a joint value, not a direction, and the arms it carries are tilted instead.
 
 A tilt past about 22 deg reads as a neighbouring direction: the compiler says so
 (ROB-W008) and the symbol's fidelity status is ``blocked``.
@@ -48,6 +50,7 @@ TILT_TIERS_DEG = (5.0, 10.0, 15.0, 20.0, 30.0, 45.0, 60.0)  # tried in turn, up 
 _RESEEDS = 6  # quasi-random IK starts per arm tried when the table's alternatives all touch
 SAME_SOLUTION_RAD = 0.05  # [rad] an alternative within this of the solution we have is that solution
 REACHED_DEG = 1.0  # [deg] a target solved within this is tilted about itself, else about where the segment points
+TILTABLE = ("head", "right_arm", "right_forearm", "left_arm", "left_forearm")  # the columns a tilt may move
 
 
 @dataclass
@@ -205,7 +208,9 @@ class _Search:
     def tilted(self) -> FreedPose | None:
         robot, kin, q, targets = self.robot, self.kin, self.q, self.targets
         involved = self.check.involved(q)
-        self.tiltable = [c for c in self.cols if c.endswith(("arm", "forearm")) and robot.group_of_column(c) in involved]
+        # every segment column: the arms, and the head (a head looking down into a torso
+        # column is tilted up like an arm out of the belly)
+        self.tiltable = [c for c in self.cols if c in TILTABLE and robot.group_of_column(c) in involved]
         self.solved = {c: targets[c] for c in self.cols if robot.group_of_column(c) in involved}
         tiers = [a for a in TILT_TIERS_DEG if a <= robot.collision_tilt_deg + 1e-9]
         kin.set_q(q)

@@ -57,7 +57,10 @@ class ControllerConfig:
     ``damping_ratio``: of that loop. ``timestep`` [s]: MuJoCo step.
     ``armature_per_kg`` [kg m^2 / kg] and ``damping_per_kg`` [N m s / rad / kg]: joint
     armature and viscous damping, times the robot's total mass.
-    ``velocity_feedforward``, ``gravity_compensation``: the two feed-forward terms."""
+    ``velocity_feedforward``, ``gravity_compensation``: the two feed-forward terms.
+    ``friction_deadband_rad`` [rad]: a joint with dry friction gets ``kp`` of at least its
+    friction over this (the error at which the loop still pushes through the friction),
+    up to ``MAX_OMEGA_DT``."""
 
     bandwidth_hz: float = 8.0
     gain_samples: int = 32
@@ -67,6 +70,10 @@ class ControllerConfig:
     damping_per_kg: float = 2e-3
     velocity_feedforward: bool = True
     gravity_compensation: bool = True
+    friction_deadband_rad: float = math.radians(0.5)
+
+
+MAX_OMEGA_DT = 0.6  # a loop's natural frequency [rad/s] times the step [s] stays below this (stable, well damped)
 
 
 DEFAULT_CONTROLLER = ControllerConfig()
@@ -507,6 +514,13 @@ def _gains(spec, robot: Robot, driven: list[str], controller: ControllerConfig, 
             inertia = np.maximum(inertia, _joint_inertia(m1, d1, qadr, dadr, held, rng.uniform(lo, hi)))
     w = 2 * math.pi * controller.bandwidth_hz
     kp = inertia * w * w
+    # stiff enough to hold against the joint's dry friction: a PD loop stops wherever
+    # kp * error is below the friction (z1's wrist roll, 1 N m of friction on a loop of
+    # 18 N m/rad: pushed off by the arm, it stuck 3.0-3.1 deg from its still command);
+    # never so stiff that the step cannot integrate it (omega * timestep <= MAX_OMEGA_DT)
+    friction = np.asarray(m1.dof_frictionloss, float)[dadr]
+    w_max = MAX_OMEGA_DT / controller.timestep
+    kp = np.maximum(kp, np.minimum(friction / controller.friction_deadband_rad, inertia * w_max * w_max))
     kv = 2 * controller.damping_ratio * np.sqrt(kp * inertia)
     effort = np.array([float(by_name[n].actfrcrange[1]) if by_name[n].actfrclimited != mujoco.mjtLimited.mjLIMITED_FALSE
                        and by_name[n].actfrcrange[1] > 0 else math.inf for n in driven])
