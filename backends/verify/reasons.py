@@ -56,7 +56,7 @@ import numpy as np
 
 from laban.backends.trajectory import Trajectory
 from laban.backends.verify.checks import Timeline, Tolerances, check_legibility, collision_baseline
-from laban.backends.contact import body_joints, penetrations, raise_baseline
+from laban.backends.contact import DEPTH_TOL, body_joints, penetrations, raise_baseline
 from laban.backends.simmodel import SimModel
 from laban.backends.verify.playback import SimResult
 from laban.lang.errors import Diagnostic, Severity
@@ -422,6 +422,17 @@ def _sim_collides(ev: _Evidence, d: Diagnostic, c: _Contact, s0: int, s1: int) -
     idx = [ev.sm.joints.index(j) for j in c.above if j in ev.sm.joints]
     what = f"the commanded motion keeps {c.a} and {c.b} apart, the simulated one brings them together"
     r = ev.dynamic_cause(idx, ta - _SAT_BEFORE, tb, what)
+    cmd = float(c.dc[s0:s1 + 1].max())
+    allowed = c.thr - ev.tol.collision_depth + DEPTH_TOL  # what the compiler lets through
+    if r is None and cmd > allowed + 1e-6:
+        # the commanded move is already deeper than the compiler accepts: tracking only
+        # adds the last millimetres (PR2 `sleepy`: 10 mm commanded, 4 allowed, 11 simulated)
+        kfs = ev.traj.keyframes
+        src = _kf_label(kfs[before[0]], ev.tl, c.cols) if before else "the start"
+        dst = _kf_label(kfs[after[0]], ev.tl, c.cols) if after else "the end"
+        r = Reason("path", f"the move from {src} to {dst} brings {c.a} {cmd * 1000:.0f} mm into {c.b} as commanded "
+                   f"(the compiler allows {allowed * 1000:.0f} mm), the simulation "
+                   f"{c.ds[s0:s1 + 1].max() * 1000:.0f} mm: the compiler's move, not the controller", "")
     if r is None:
         r = Reason("tracking", f"{what} ({c.ds[s0:s1 + 1].max() * 1000:.0f} mm; commanded at most "
                    f"{c.dc[s0:s1 + 1].max() * 1000:.0f} mm): the controller lagged", "")
@@ -451,6 +462,27 @@ def _joint_error(ev: _Evidence, d: Diagnostic) -> Reason:
                   "(or the motion's speed) is the limit, not the robot", d.code, t, joint=j)
 
 
+REF_TOL_RAD = 1e-4  # [rad] the interpolated reference may pass a limit by this without being "beyond" it
+
+
+def _commanded_over(ev: _Evidence, d: Diagnostic, i: int, j: str, t: float) -> bool:
+    """The commanded reference goes past the limit the simulated joint passed, on the
+    same side (upper or lower; the same sign of velocity), by more than the splines'
+    rounding (REF_TOL_RAD; the samples themselves passed the compiler's gate). A
+    reference that touches the *lower* limit says nothing about an arm falling past
+    its *upper* one (PR2 `goodbye`: the spline dips 1.2e-6 rad under
+    l_shoulder_lift_joint's lower limit, the shoulder, saturated, overshoots its upper)."""
+    lim = ev.sm.robot.limits[j]
+    k = int(np.clip(np.searchsorted(ev.sim.times, t), 0, len(ev.sim.times) - 1))
+    if d.code == "VER-E102":
+        q = ev.sim.q_ref[:, i]
+        if ev.sim.q[k, i] > lim.upper:
+            return bool((q > lim.upper + REF_TOL_RAD).any())
+        return bool((q < lim.lower - REF_TOL_RAD).any())
+    sign = 1.0 if ev.sim.qd[k, i] >= 0 else -1.0
+    return bool((sign * ev.sim.qd_ref[:, i] > lim.velocity * (1 + 1e-6) + REF_TOL_RAD).any())
+
+
 def _limits(ev: _Evidence, d: Diagnostic) -> Reason:
     j = d.extra.get("joint")
     t = float(d.extra.get("time", 0.0))
@@ -459,12 +491,7 @@ def _limits(ev: _Evidence, d: Diagnostic) -> Reason:
                       "(check_limits) never lets that out, so it did not come from `laban compile` (or the gate "
                       "has a bug)", d.code, t, joint=j)
     i = ev.sm.joints.index(j)
-    lim = ev.sm.robot.limits[j]
-    if d.code == "VER-E102":
-        q = ev.sim.q_ref[:, i]
-        commanded_over = bool(((q < lim.lower - 1e-6) | (q > lim.upper + 1e-6)).any())
-    else:
-        commanded_over = bool((np.abs(ev.sim.qd_ref[:, i]) > lim.velocity * (1 + 1e-6)).any())
+    commanded_over = _commanded_over(ev, d, i, j, t)
     if commanded_over:
         return Reason("limits", f"the simulated {j} follows a commanded motion beyond its limit: the compiler's gate "
                       "(check_limits) never lets that out, so it did not come from `laban compile` (or the gate "
