@@ -36,3 +36,17 @@ def test_torso_turn_moves_a_holding_arm_aside_on_g1():
     t = compile_gesture("deictic_that_rotate", "g1")  # a 60 degree turn: the right arm swings out and back
     assert "ROB-W007" not in [d.code for d in t.diagnostics]
     assert any(d.code == "ROB-W006" and "aside" in d.extra.get("strategy", "") for d in t.diagnostics)
+
+
+def test_head_tilted_out_of_a_collision_like_an_arm():
+    """A key pose whose head is in the contact: the head is tilted like an arm (it was
+    never moved: TIAGo's head looking down stayed in its torso column, verify `body`).
+    Pepper's `bad` puts the hands at the face: the head leaves its symbol by a few
+    degrees, said at the head's own symbol (ROB-W008, located), and the fidelity report
+    counts that symbol `blocked`."""
+    t = compile_gesture("bad", "pepper")
+    w8 = [d for d in t.diagnostics if d.code == "ROB-W008" and d.extra.get("column") == "head"]
+    assert w8 and w8[0].span is not None and (w8[0].span.line, w8[0].span.col) == (13, 15), w8
+    assert 0.5 < w8[0].extra["extra_deg"] <= get_robot("pepper").collision_tilt_deg + 0.5
+    head = [e for e in t.fidelity["per_symbol"] if e["column"] == "head" and e["line"] == 13]
+    assert head and head[0]["status"] == "blocked" and t.fidelity["blocked"] >= 1

@@ -442,12 +442,14 @@ def test_joint_friction_is_compensated_by_the_controller(tmp_path, monkeypatch):
     3.8 deg behind every move, 44 of 92 gestures failed for `tracking`."""
     import laban.backends.verify.playback as pb
     from laban.backends.compile import compile_score
-    from laban.backends.simmodel import build_model
+    from laban.backends.simmodel import ControllerConfig, build_model
     from laban.compiler.pipeline import load_score
 
     limit = '<limit lower="-0.706858" upper="0.637045" velocity="9.22756" effort="2.666"/>'
     robot = get_robot(_pepper_with(tmp_path, limit, limit + '\n    <dynamics friction="1.2"/>'))
-    sm = build_model(robot)
+    # the loop's gains from the inertia alone (the friction's own kp floor, which also
+    # shrinks the lag, is tests/test_verify_robots_as_data.py's): the feed-forward's effect
+    sm = build_model(robot, ControllerConfig(friction_deadband_rad=float("inf")))
     j = sm.joints.index("HeadPitch")
     assert sm.model.dof_frictionloss[sm.dof_adr[j]] == pytest.approx(1.2)
     traj = compile_score(load_score("nod"), robot)

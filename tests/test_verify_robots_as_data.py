@@ -1,0 +1,120 @@
+"""Key poses and the verifier on robots laban does not bundle (issue 12): the head tilted
+out of a collision, a still joint held against its dry friction, and reasons that blame
+the robot only for what is the robot's."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from laban.backends.robots import get_robot
+from laban.backends.robots.description import example_robot_data_dir
+
+ROOT = Path(__file__).resolve().parents[1]
+ERD_SEEDS = ROOT / "tests" / "fixtures" / "backends" / "erd_seeds"
+
+
+def _erd(rel: str) -> Path:
+    p = example_robot_data_dir() / rel
+    if not p.is_file():
+        pytest.skip(f"example-robot-data has no {rel}")
+    return p
+
+
+def test_tiago_head_looking_down_is_tilted_out_of_its_torso_column(tmp_path, monkeypatch):
+    """TIAGo's `think_d_low_l` looks `forward low`: head_2_link went 10-22 mm into
+    torso_fixed_column_link and the key-pose tilt, arms only, left it there (verify
+    `body`). The head is tilted now, said at the head's symbol, and the gesture verifies."""
+    from laban.backends.compile import compile_score
+    from laban.backends.robots.init import init_robot
+    from laban.backends.verify import verify_gesture
+    from laban.compiler.pipeline import load_score
+
+    cache = tmp_path / "cache"
+    if ERD_SEEDS.is_dir():
+        shutil.copytree(ERD_SEEDS, cache / "seeds")
+    monkeypatch.setenv("LABAN_CACHE_DIR", str(cache))
+    robot = get_robot(init_robot(_erd("tiago_description/robots/tiago.urdf"), tmp_path / "tiago").path)
+    t = compile_score(load_score("think_d_low_l"), robot)
+    w8 = [d for d in t.diagnostics if d.code == "ROB-W008" and d.extra.get("column") == "head"]
+    assert w8 and w8[0].span is not None and "self-collision" in w8[0].message, [d.message for d in t.diagnostics]
+    r = verify_gesture("think_d_low_l", robot)
+    assert r.passed, [d.message for d in r.diagnostics if d.severity.value == "error"][:3]
+
+
+def test_a_still_joint_is_held_against_its_dry_friction(tmp_path):
+    """z1's wrist roll (joint6: no group moves it, 1 N m of URDF friction) on a loop of
+    18 N m/rad: the arm's swing pushed it off and the friction kept it there, 3.0-3.1 deg
+    from its still command (kp x error below the friction: the PD loop's dead band).
+    Its kp is now at least friction / 0.5 deg; the same swing keeps it within 1 deg."""
+    from laban.backends.robots.init import init_robot
+    from laban.backends.simmodel import MAX_OMEGA_DT, ControllerConfig, build_model
+    from laban.backends.trajectory import Trajectory
+    from laban.backends.verify.playback import simulate
+
+    robot = get_robot(init_robot(_erd("z1_description/urdf/z1.urdf"), tmp_path / "z1").path)
+    ts = np.arange(0.0, 1.0 + 1e-9, 0.02)
+    s = ts / 1.0
+    mj, dmj = 10 * s**3 - 15 * s**4 + 6 * s**5, 30 * s**2 - 60 * s**3 + 30 * s**4
+    joints = list(robot.joints)
+    q0 = np.zeros(len(joints))
+    q0[joints.index("joint1")], q0[joints.index("joint2")], q0[joints.index("joint3")] = 1.571, 1.571, -2.88
+    P, V = np.repeat(q0[None], len(ts), 0), np.zeros((len(ts), len(joints)))
+    for j, amp in (("joint1", 0.9), ("joint2", -1.3)):  # `interesting`'s swing, the elbow folded
+        P[:, joints.index(j)] += amp * mj
+        V[:, joints.index(j)] = amp * dmj
+    traj = Trajectory(robot.name, "swing", joints, ts.tolist(), P.tolist(), V.tolist())
+    errs = {}
+    for name, cfg in (("now", ControllerConfig()), ("before", ControllerConfig(friction_deadband_rad=1e9))):
+        sm = build_model(robot, cfg)
+        k = sm.joints.index("joint6")
+        friction = float(sm.model.dof_frictionloss[sm.dof_adr[k]])
+        if name == "now":
+            inertia = sm.kv[k] ** 2 / (4 * sm.kp[k])  # kv = 2 sqrt(kp I)
+            assert sm.kp[k] >= min(friction / cfg.friction_deadband_rad,
+                                   inertia * (MAX_OMEGA_DT / cfg.timestep) ** 2) * (1 - 1e-9)
+        res = simulate(sm, traj)
+        errs[name] = float(np.degrees(np.abs(res.q[:, k] - res.q_ref[:, k]).max()))
+    assert friction == pytest.approx(1.0)
+    assert errs["now"] < 1.0 and errs["before"] > 2.0, errs
+
+
+def test_simulated_overshoot_is_limits_only_past_the_same_limit():
+    """A simulated joint past its *upper* limit is `limits` (a commanded motion beyond
+    it) only when the reference passes that upper limit; the splines' 1e-6 rad dip under
+    the *lower* one is not that (PR2 `goodbye`: a saturated shoulder fell past its upper
+    limit and the failure was blamed on laban's limits)."""
+    from types import SimpleNamespace
+
+    from laban.backends.simmodel import sim_model_for
+    from laban.backends.verify.reasons import _commanded_over
+    from laban.lang.errors import Diagnostic, Severity
+
+    robot = get_robot("pepper")
+    sm = sim_model_for(robot)
+    j = "LShoulderPitch"
+    i = sm.joints.index(j)
+    lim = robot.limits[j]
+    n = 50
+    times = np.arange(1, n + 1) * 0.004
+    q = np.zeros((n, len(sm.joints)))
+    q_ref = np.zeros_like(q)
+    q_ref[:, i] = np.linspace(lim.lower - 1.2e-6, lim.upper, n)  # touches both limits, passes neither
+    q[:, i] = q_ref[:, i]
+    q[40:, i] = lim.upper + 0.02  # the simulated joint past the upper limit
+    sim = SimpleNamespace(times=times, q=q, q_ref=q_ref, qd=np.zeros_like(q), qd_ref=np.zeros_like(q))
+    ev = SimpleNamespace(sm=sm, sim=sim)
+    d = Diagnostic("VER-E102", Severity.ERROR, "x", extra={"joint": j, "source": "simulated"})
+    assert not _commanded_over(ev, d, i, j, float(times[40]))
+    q_ref[45:, i] = lim.upper + 0.01  # now the reference itself passes the upper limit
+    assert _commanded_over(ev, d, i, j, float(times[40]))
+    # a velocity overshoot: the reference beyond the limit with the other sign does not count
+    sim.qd[40:, i] = lim.velocity * 1.2
+    sim.qd_ref[:, i] = -lim.velocity * 1.1
+    v = Diagnostic("VER-E103", Severity.ERROR, "x", extra={"joint": j, "source": "simulated"})
+    assert not _commanded_over(ev, v, i, j, float(times[40]))
+    sim.qd_ref[44, i] = lim.velocity * 1.1
+    assert _commanded_over(ev, v, i, j, float(times[40]))
