@@ -13,6 +13,12 @@ the slowest 1 % was spent in the service, and for the paced phases what the mach
 did meanwhile (load, CPU steal, how late a 5 ms sleeper in another process woke up). Bounded: at most --requests per phase and
 --seconds per phase.
 
+First the restarts (``--restarts N``, 0 to skip; ``--only-restarts`` stops after them):
+the CPU of each piece of a restart's path in fresh processes, then N restarts of the
+service on one port, each after a SIGKILL, under ``--restart-load`` edge clients (32, the
+fault test's load, in a process of their own): from the process's start to /healthz, a
+stored compile, a compile never asked and the first gesture (issue 20: <= 2 s).
+
 Then the edge (in process, no server): EdgeRuntime.perform p50/p99 on a warm cache and
 on a cache miss (caches cleared before each call), excluding the driver's playback.
 
@@ -476,6 +482,41 @@ def _bytecode_state() -> str:
             f"compiles laban's sources, ~0.6 s of CPU per process; `python -m compileall {root}` as an install does)")
 
 
+# The pieces of a restart's path, each timed (CPU) in a fresh process: what `laban serve`
+# runs before it listens (without spawning the compile process), the compile process's
+# warm-up (with the MUJOCO_GL it sets), the gesture engine to its first sentence.
+STARTUP_PIECES = {
+    "the service's process to listening": (
+        "import laban.cli\nfrom laban.backends.runtime import commands, compile_worker\nimport uvicorn\n"
+        "from laban.backends.runtime.server import ServiceConfig, create_app\n"
+        "create_app(ServiceConfig(token='x' * 20), pool=compile_worker.thread(), background=True)\n"
+        "import uvicorn.protocols.http.httptools_impl, uvicorn.lifespan.on\n"),
+    "the compile process's warm-up": (
+        "import os\nos.environ['MUJOCO_GL'] = 'disable'\n"
+        "from laban.backends.runtime import compile_worker\ncompile_worker.warm()\n"),
+    "the gesture engine to a first sentence": (
+        "from laban.stdlib_gestures.engine import get_engine, Gesturer\n"
+        "e = get_engine('default'); e.warm(); Gesturer(e).say('Hello, nice to meet you')\n"),
+}
+
+
+def bench_startup_cpu(n: int) -> dict[str, list[float]]:
+    """CPU seconds of each of :data:`STARTUP_PIECES`, ``n`` fresh processes each; prints the
+    median and the range."""
+    import subprocess
+
+    out: dict[str, list[float]] = {k: [] for k in STARTUP_PIECES}
+    for _ in range(n):
+        for name, code in STARTUP_PIECES.items():
+            timed = "import time\n_t0 = time.process_time()\n" + code + "print(time.process_time() - _t0)\n"
+            r = subprocess.run([sys.executable, "-c", timed], capture_output=True, text=True, timeout=300)
+            out[name].append(float(r.stdout.strip().splitlines()[-1]) if r.returncode == 0 else float("nan"))
+    print(f"start-up CPU, fresh processes ({_bytecode_state()}; load {os.getloadavg()[0]:.2f}):")
+    for name, xs in out.items():
+        print(f"  {name}: median {sorted(xs)[len(xs) // 2]:.2f} s CPU (min {min(xs):.2f}, max {max(xs):.2f}, {n} runs)")
+    return out
+
+
 def bench_restart(n: int, auth: bool, load: int = 0) -> list[dict[str, float]]:
     """``n`` restarts of `laban serve` (with a token unless ``--no-auth``) on one port,
     each after a SIGKILL of the one before (a first start, not counted, fills the compile
@@ -547,12 +588,15 @@ def main() -> int:
                                                               "(0: skip)")
     ap.add_argument("--restart-load", type=int, default=32, metavar="N",
                     help="edge clients performing during the restarts, as in the fault test (0: none)")
-    ap.add_argument("--only-restarts", action="store_true", help="the restart figures only")
+    ap.add_argument("--only-restarts", action="store_true", help="the restart figures only (with the start-up's "
+                                                                   "CPU by piece)")
     ap.add_argument("--edge-load", nargs=2, metavar=("URL", "N"), help=argparse.SUPPRESS)  # the load's process
     args = ap.parse_args()
     if args.edge_load:
         edge_load(args.edge_load[0], os.environ.get("LABAN_BENCH_TOKEN") or None, int(args.edge_load[1]), 600.0)
         return 0
+    if args.restarts:
+        bench_startup_cpu(args.restarts)
     restarts = bench_restart(args.restarts, not args.no_auth, args.restart_load) if args.restarts else []
     if args.only_restarts:
         return 0

@@ -18,7 +18,9 @@ type, slow clients, timeout) is ``runtime.guard``. Nothing a client sends can st
 process: scores are size-checked before they are built (``runtime.limits``), compiles
 run one at a time (the IK model is not thread-safe) under the request timeout, in a
 process of their own under ``laban serve`` (``runtime.compile_worker``: it warms up in
-parallel with the service's start), and at most ``max_queue`` of them wait (429 beyond).
+parallel with the service's start), and at most ``max_queue`` of them wait (429 beyond);
+under ``laban serve`` their answers are also kept on disk (``runtime.compile_store``), so a
+restarted service answers the compiles it answered before without its compile process.
 Under ``laban serve`` the gesture engine loads on a thread after start-up: /v1/gesture
 answers 503 RUN-E113 until it is in, everything else is served at once.
 
