@@ -517,6 +517,23 @@ def bench_startup_cpu(n: int) -> dict[str, list[float]]:
     return out
 
 
+def compile_bytecode() -> None:
+    """Write laban's bytecode (``python -m compileall``, as ``pip install`` does) when it is
+    missing or stale, so the restarts measure an installed service, not one that compiles
+    its sources on every start (an editable checkout under PYTHONDONTWRITEBYTECODE=1)."""
+    import subprocess
+
+    import laban
+
+    if _bytecode_state().startswith("laban's bytecode is cached"):
+        return
+    root = os.path.dirname(laban.__file__)
+    r = subprocess.run([sys.executable, "-m", "compileall", "-q", "-x", r"[/\\](tests|benchmarks|docs)[/\\]", root],
+                       capture_output=True, text=True, timeout=300)
+    print(f"restarts: compiled laban's bytecode first (python -m compileall {root}: exit {r.returncode}; "
+          f"--no-compile-bytecode to time source compilation too)")
+
+
 def bench_restart(n: int, auth: bool, load: int = 0) -> list[dict[str, float]]:
     """``n`` restarts of `laban serve` (with a token unless ``--no-auth``) on one port,
     each after a SIGKILL of the one before (a first start, not counted, fills the compile
@@ -590,12 +607,17 @@ def main() -> int:
                     help="edge clients performing during the restarts, as in the fault test (0: none)")
     ap.add_argument("--only-restarts", action="store_true", help="the restart figures only (with the start-up's "
                                                                    "CPU by piece)")
+    ap.add_argument("--no-compile-bytecode", action="store_true",
+                    help="do not write laban's missing bytecode before the restarts (they then include compiling "
+                         "laban's sources on every start)")
     ap.add_argument("--edge-load", nargs=2, metavar=("URL", "N"), help=argparse.SUPPRESS)  # the load's process
     args = ap.parse_args()
     if args.edge_load:
         edge_load(args.edge_load[0], os.environ.get("LABAN_BENCH_TOKEN") or None, int(args.edge_load[1]), 600.0)
         return 0
     if args.restarts:
+        if not args.no_compile_bytecode:
+            compile_bytecode()
         bench_startup_cpu(args.restarts)
     restarts = bench_restart(args.restarts, not args.no_auth, args.restart_load) if args.restarts else []
     if args.only_restarts:
