@@ -118,3 +118,27 @@ def test_simulated_overshoot_is_limits_only_past_the_same_limit():
     assert not _commanded_over(ev, v, i, j, float(times[40]))
     sim.qd_ref[44, i] = lim.velocity * 1.1
     assert _commanded_over(ev, v, i, j, float(times[40]))
+
+
+def test_a_contact_only_on_laban_hulls_is_not_the_body(tmp_path):
+    """tiago_dual's `robot_d` raises the left arm `left high`: the verifier's one convex
+    hull of torso_lift_link's four meshes has arm_left_3_link 129 mm inside it, the
+    meshes themselves are 130 mm away from it (verify called it `body`, a robot property).
+    The mesh check sees the gap, and `shape` is laban's, not the robot's."""
+    from laban.backends.contact import contact_model_for
+    from laban.backends.robots.init import init_robot
+    from laban.backends.verify.meshes import mesh_depth
+    from laban.backends.verify.reasons import ROBOT_PROPERTY
+
+    robot = get_robot(init_robot(_erd("tiago_description/robots/tiago_dual.urdf"), tmp_path / "td").path)
+    pose = {"arm_left_1_joint": -0.1387, "arm_left_2_joint": -0.7366, "arm_left_3_joint": 0.1165,
+            "arm_left_4_joint": 0.895, "arm_left_5_joint": 0.2015}  # robot_d's key pose at 3.30 s
+    values = {**{j: robot.rest.get(j, 0.0) for j in robot.joints}, **pose}
+    names = list(robot.joints)
+    hulls = dict(contact_model_for(robot, names).contacts(np.array([values[j] for j in names])))
+    pair = ("arm_left_3_link", "torso_lift_link")
+    assert hulls.get(pair, 0.0) > 0.1, hulls
+    assert mesh_depth(robot, values, pair) < -0.1  # the meshes: more than 100 mm apart
+    # where the meshes do touch, they say so: the arm folded into its own shoulder link
+    assert mesh_depth(robot, values, ("arm_left_3_link", "arm_left_2_link")) > -0.01
+    assert ROBOT_PROPERTY["shape"] is False and ROBOT_PROPERTY["body"] is True

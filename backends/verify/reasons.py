@@ -39,6 +39,9 @@ reach       yes             VER-E106 on a symbol the compiler reported out of th
 legibility  no              VER-E106 where the compiler's own key pose (commanded positions,
                             re-notated the same way) already shows another direction.
 compile     no              the compiler rejected the gesture for this robot (its codes).
+shape       no              what would be ``body``, on a model whose shapes are laban's hulls
+                            of its meshes, where the link's own meshes (``meshes.py``) do not
+                            collide in that key pose: laban's approximation, not the body.
 ==========  ==============  =================================================================
 
 ``path``, ``tracking``, ``limits``, ``legibility`` and ``compile`` are limits of laban to
@@ -64,7 +67,7 @@ from laban.lang.errors import Diagnostic, Severity
 __all__ = ["Reason", "CATEGORIES", "ROBOT_PROPERTY", "classify", "compile_reasons"]
 
 ROBOT_PROPERTY: dict[str, bool] = {"body": True, "effort": True, "reach": True, "path": False, "tracking": False,
-                                   "limits": False, "legibility": False, "compile": False}
+                                   "limits": False, "legibility": False, "compile": False, "shape": False}
 CATEGORIES = tuple(ROBOT_PROPERTY)
 _SAT_BEFORE = 0.1  # [s] a sag starts before the contact it causes
 _PAD_STEPS = 2  # collision_dt steps of slack between the simulated window and a key frame
@@ -253,6 +256,26 @@ class _Evidence:
             self._kf_hits[k] = out
         return self._kf_hits[k]
 
+    def mesh_verdict(self, k: int, pair: tuple[str, str]) -> tuple[float, float] | None:
+        """(mesh depth, allowed) [m] when key frame ``k``'s contact of ``pair`` exists only
+        on laban's hulls: the links' own meshes penetrate no deeper than the threshold
+        (plus their depth at the gesture's start); None when they do (or cannot tell)."""
+        if "mesh" not in self.sm.geometry:
+            return None
+        from laban.backends.verify.meshes import mesh_depth
+
+        robot = self.sm.robot
+        kf = self.traj.keyframes[k]
+        start = dict(zip(self.traj.joints, self.traj.positions[0]))
+        at = dict(zip(self.traj.joints, kf.positions))
+        rest = {j: robot.rest.get(j, 0.0) for j in robot.joints}
+        d = mesh_depth(robot, {**rest, **at}, pair)
+        if d is None:
+            return None
+        d0 = mesh_depth(robot, {**rest, **start}, pair) or 0.0
+        allowed = self.tol.collision_depth + max(d0, 0.0)
+        return (d, allowed) if d <= allowed else None
+
     def distal_first(self, pair: tuple[str, str]) -> tuple[str, str]:
         m = self.sm.model
         a, b = pair
@@ -368,8 +391,25 @@ def _collision(ev: _Evidence, d: Diagnostic) -> Reason:
     return r
 
 
+def _shape(ev: _Evidence, d: Diagnostic, k: int, pair: tuple[str, str], depth: float, cols: set[str]) -> Reason | None:
+    """``shape`` instead of ``body`` when only laban's hulls collide in key frame ``k``."""
+    v = ev.mesh_verdict(k, pair)
+    if v is None:
+        return None
+    kf = ev.traj.keyframes[k]
+    a, b = ev.distal_first(pair)
+    meshes = f"{-v[0] * 1000:.0f} mm apart" if v[0] < 0 else f"{v[0] * 1000:.0f} mm into each other"
+    return Reason("shape", f"{_kf_label(kf, ev.tl, cols)} puts {a} {depth * 1000:.0f} mm into laban's convex hull "
+                  f"of {b} on {ev.sm.robot.name}, but the links' own meshes are {meshes} ({v[1] * 1000:.0f} mm "
+                  "allowed): the hull fills a space the meshes leave free (laban's shapes, not the body)",
+                  d.code, kf.time, links=tuple(sorted(pair)))
+
+
 def _pose_collides(ev: _Evidence, d: Diagnostic, c: _Contact, k: int) -> Reason:
     kf = ev.traj.keyframes[k]
+    shape = _shape(ev, d, k, c.pair, c.dk[k], c.cols)
+    if shape is not None:
+        return shape
     return Reason("body", f"{_kf_label(kf, ev.tl, c.cols)} puts {c.a} into {c.b} on {ev.sm.robot.name} "
                   f"(the pose itself collides: {c.dk[k] * 1000:.0f} mm, {c.thr * 1000:.0f} mm allowed)",
                   d.code, kf.time, links=c.pair)
@@ -390,6 +430,9 @@ def _path_collides(ev: _Evidence, d: Diagnostic, c: _Contact, run: tuple[float, 
                 if limbs in ev.keypose_collisions(k)), None)
     if end is not None:
         k, (p2, d2) = end
+        shape = _shape(ev, d, k, tuple(sorted(p2)), d2, c.cols)
+        if shape is not None:
+            return replace(shape, time=c0, links=c.pair)
         return Reason("body", f"{_kf_label(kfs[k], ev.tl, c.cols)} puts {p2[0]} into {p2[1]} on {ev.sm.robot.name} "
                       f"(the pose itself collides: {d2 * 1000:.0f} mm); {c.a} and {c.b} touch on the way "
                       f"({depth * 1000:.0f} mm at {c0:.2f}-{c1:.2f} s)", d.code, kfs[k].time, links=c.pair)
@@ -415,6 +458,9 @@ def _sim_collides(ev: _Evidence, d: Diagnostic, c: _Contact, s0: int, s1: int) -
                 if limbs in ev.keypose_collisions(k)), None)
     if end is not None:  # the pose next to it puts the same two limbs into each other
         k, (p2, d2) = end
+        shape = _shape(ev, d, k, tuple(sorted(p2)), d2, c.cols)
+        if shape is not None:
+            return replace(shape, time=ta, links=c.pair)
         return Reason("body", f"{_kf_label(kfs[k], ev.tl, c.cols)} puts {p2[0]} into {p2[1]} on {ev.sm.robot.name} "
                       f"(the pose itself collides: {d2 * 1000:.0f} mm); {c.a} and {c.b} touch beside it in the "
                       f"simulation ({c.ds[s0:s1 + 1].max() * 1000:.0f} mm at {ta:.2f}-{tb:.2f} s)", d.code, kfs[k].time,
