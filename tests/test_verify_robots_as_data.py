@@ -142,3 +142,23 @@ def test_a_contact_only_on_laban_hulls_is_not_the_body(tmp_path):
     # where the meshes do touch, they say so: the arm folded into its own shoulder link
     assert mesh_depth(robot, values, ("arm_left_3_link", "arm_left_2_link")) > -0.01
     assert ROBOT_PROPERTY["shape"] is False and ROBOT_PROPERTY["body"] is True
+
+
+def test_verify_calls_a_hull_only_contact_shape_not_body(tmp_path, monkeypatch):
+    """Baxter's `please4` (both forearms `forward low`): the left upper elbow is 18 mm in
+    laban's hull of the torso meshes, 90 mm from the meshes: that error is `shape`
+    (laban's), so the run is not a robot property; the forearms crossing, which the
+    meshes confirm, stay `body`."""
+    from laban.backends.robots.init import init_robot
+    from laban.backends.verify import verify_gesture
+
+    cache = tmp_path / "cache"
+    if ERD_SEEDS.is_dir():
+        shutil.copytree(ERD_SEEDS, cache / "seeds")
+    monkeypatch.setenv("LABAN_CACHE_DIR", str(cache))
+    robot = get_robot(init_robot(_erd("baxter_description/urdf/baxter.urdf"), tmp_path / "baxter").path)
+    r = verify_gesture("please4", robot)
+    cats = {(x.category, x.links) for x in r.reasons}
+    assert any(c == "shape" and "torso" in (links or ()) for c, links in cats), cats
+    assert any(c == "body" and "right_lower_forearm" in (links or ()) for c, links in cats), cats
+    assert r.failure_kind == "laban"
