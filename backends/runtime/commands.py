@@ -107,8 +107,10 @@ def cmd_serve(args: argparse.Namespace) -> int:
         store = args.compile_cache or str(default_dir())
     import uvicorn
 
+    # ws="none": the service has no WebSocket route, and uvicorn's default imports the
+    # websockets library at start-up (0.04-0.05 s of CPU on a restart's path)
     common = dict(host=args.host, port=args.port, log_level="info", access_log=args.access_log,
-                  timeout_keep_alive=30)
+                  timeout_keep_alive=30, ws="none")
     if args.workers > 1:  # processes: each builds its own app from the environment
         os.environ.update(LABAN_MAX_BODY=str(args.max_body), LABAN_TIMEOUT=str(args.timeout),
                           LABAN_BODY_TIMEOUT=str(args.body_timeout), LABAN_ENGINE=args.engine,
