@@ -30,24 +30,33 @@ produces the located syntax error. Errors are rare, so they may be slow.
 from __future__ import annotations
 
 import re
-from bisect import bisect_right
 from types import ModuleType
 from typing import Any, Callable, Mapping
 
 __all__ = ["Lalr", "Source", "generate"]
 
-# lark's common.WS (group 1), then the grammar's COMMENT (group 2) or one candidate token
-# (group 3): a STRING, a percentage before a number (both start with digits), a word, a
-# punctuation mark. findall() gives the three texts of each match; their lengths add up to
-# the offsets (a character no alternative takes stops the sum short of the text's end).
+# lark's common.WS (group 1), then one candidate token: a word (group 2), with, when an
+# assignment's ``: WORD WORD`` follows it on the same line, that tail
+# (group 3); another candidate (group 4: punctuation, a percentage before a number, both
+# starting with digits, a STRING); or the grammar's COMMENT (group 5). Words come first:
+# they are most tokens, and the alternatives start with different characters, so their
+# order changes nothing but the time. findall() gives the texts of each match; their
+# lengths add up to the offsets (a character no alternative takes stops the sum short of
+# the text's end).
+_WORD = r"[A-Za-z_][A-Za-z0-9_]*"
+_SPACE = r"[ \t\f\r\n]"
+_BLANK = r"[ \t\f\r]"  # a space that does not end the line
 _MASTER = re.compile(
-    r'([ \t\f\r\n]*)(?:(#[^\n]*)'
-    r'|("(?:[^"\\\n]|\\.)*"|\d+(?:\.\d+)?%|-?\d+(?:\.\d+)?(?:/\d+)?|[A-Za-z_][A-Za-z0-9_]*|[{}:,@]))'
+    rf"({_SPACE}*)(?:({_WORD})({_BLANK}*:{_BLANK}*{_WORD}{_BLANK}+{_WORD})?"
+    r'|([{}:,@]|\d+(?:\.\d+)?%|-?\d+(?:\.\d+)?(?:/\d+)?|"(?:[^"\\\n]|\\.)*")|(#[^\n]*))'
 )
+# The pieces of a tail, as offsets: ``:``, the first word, the second word.
+_TAIL = re.compile(rf"{_BLANK}*(:){_BLANK}*({_WORD}){_BLANK}+({_WORD})")
 _WS = " \t\f\r\n"
 _KNOWN_MAX = 4096  # remembered (lexer, text) -> terminal answers per lexer, at most
 
-Builder = Callable[[list, "Source", "tuple[int, int] | None"], Any]
+Position = tuple  # (line, col, end line, end col): 1-based, the end column exclusive, as lark's
+Builder = Callable[[list, "Source", "Position | None"], Any]
 
 
 class _Unsure(Exception):
@@ -98,8 +107,8 @@ class _Lexer:
 
 class Lalr:
     """The parser of one generated tables module (see :func:`generate`) with a builder per
-    named rule: ``builders[rule](children, source, (start offset, end offset))``; a token
-    child is (start offset, end offset, text): its position is the first two."""
+    named rule: ``builders[rule](children, source, (line, col, end line, end col))``; a
+    token child is (line, col, end line, end col, text): its position is the first four."""
 
     def __init__(self, tables: ModuleType, builders: Mapping[str, Builder]):
         self._actions = tables.ACTIONS
@@ -120,6 +129,7 @@ class Lalr:
                     self.usable = False
             rules.append((origin, size, kids, build))
         self._rules = tuple(rules)
+        self._fused: dict[tuple[int, int, str], tuple | bool] = {}  # see _fuse
 
     def parse(self, text: str, filename: str) -> tuple[Any, list[tuple[int, int, str]]] | None:
         """(the start rule's value, the comments as (line, col, text)) or None: parse with lark."""
@@ -141,19 +151,25 @@ class Lalr:
 
     def _parse(self, text: str, filename: str) -> tuple[Any, list[tuple[int, int, str]]]:
         acts, rules, kinds, end = self._actions, self._rules, self._kinds, self._end
-        f = Source(filename, text)
+        fused = self._fused
+        f = Source(filename)
         state = self._start
         states = [state]
         vals: list[Any] = []
         poss: list[Any] = []
-        comments: list[tuple[int, str]] = []
+        comments: list[tuple[int, int, str]] = []
         pos = 0
-        for ws, comment, value in _MASTER.findall(text):
+        line, line_start = 1, 0  # as lark counts: 1-based, a line ends after its '\n'
+        for ws, word, tail, other, comment in _MASTER.findall(text):
             start = pos + len(ws)
+            if "\n" in ws:
+                line += ws.count("\n")
+                line_start = pos + ws.rindex("\n") + 1
             if comment:
                 pos = start + len(comment)
-                comments.append((start, comment))
+                comments.append((line, start - line_start + 1, comment))
                 continue
+            value = word or other
             pos = start + len(value)
             type_ = kinds[state].get(value)
             if not type_:
@@ -161,9 +177,9 @@ class Lalr:
                     type_ = self._terminal(state, value)
                 if not type_:
                     raise _Unsure
-            # a token is its own position: (start, end, text); the rules' children
-            # functions leave out the punctuation
-            tok = (start, pos, value)
+            # a token is its own position: (line, col, end line, end col, text); the
+            # rules' children functions leave out the punctuation
+            tok = (line, start - line_start + 1, line, pos - line_start + 1, value)
             while True:
                 a = acts[state].get(type_)
                 if a is None:
@@ -185,7 +201,8 @@ class Lalr:
                 else:
                     if size:
                         x = kids(vals)
-                        np = (poss[-size][0], poss[-1][1])
+                        first, last = poss[-size], poss[-1]
+                        np = (first[0], first[1], last[2], last[3])
                         del vals[-size:], poss[-size:], states[-size:]
                     else:
                         x, np = [], None
@@ -193,6 +210,36 @@ class Lalr:
                     states.append(state)
                     vals.append(x if build is None else build(x, f, np))
                     poss.append(np)
+            if tail:  # `: WORD WORD` after the word just shifted: one step (see _fuse)
+                key = (states[-2], state, tail)
+                plan = fused.get(key)
+                if plan is None:
+                    plan = self._fuse(key)
+                if not plan:
+                    raise _Unsure
+                program, top = plan
+                col = pos - line_start + 1  # the tail's first column (it is on this line)
+                lv, lp = [vals.pop()], [poss.pop()]
+                for a, b, c, d in program:  # (None, start, end, text): shift; else a rule
+                    if a is None:
+                        tok = (line, col + b, line, col + c, d)
+                        lv.append(tok)
+                        lp.append(tok)
+                    elif b == 1:
+                        lv[-1] = c(lv) if d is None else d(c(lv), f, lp[-1])
+                    else:
+                        x = c(lv)
+                        first, last = lp[-b], lp[-1]
+                        np = (first[0], first[1], last[2], last[3])
+                        del lv[-b:], lp[-b:]
+                        lv.append(x if d is None else d(x, f, np))
+                        lp.append(np)
+                pos += len(tail)
+                vals += lv
+                poss += lp
+                del states[-1]
+                states += top
+                state = top[-1]
         if text[pos:].strip(_WS):
             raise _Unsure  # a gap (a character no token starts with) or trailing garbage
         while True:
@@ -200,42 +247,119 @@ class Lalr:
             if a is None or a >= 0:
                 raise _Unsure
             origin, size, kids, build = rules[~a]
-            if kids is None:
-                state = acts[states[-2]][origin]
+            if kids is not None:
+                _reduce_values(rules[~a], vals, poss, f)
+            state = acts[states[-2 if kids is None or size == 1 else -1 - size]][origin]
+            if kids is None or size == 1:
                 states[-1] = state
-                continue
-            if size:
-                x = kids(vals)
-                np = (poss[-size][0], poss[-1][1])
-                del vals[-size:], poss[-size:], states[-size:]
             else:
-                x, np = [], None
-            state = acts[states[-1]][origin]
-            states.append(state)
-            vals.append(x if build is None else build(x, f, np))
-            poss.append(np)
+                del states[len(states) - size:]
+                states.append(state)
             if state == end:  # as lark: the start rule reduced on $END
-                return vals[-1], [(*f.line_col(at), c) for at, c in comments]
+                return vals[-1], comments
+
+    def _fuse(self, key: tuple[int, int, str]) -> tuple | bool:
+        """The plan for a tail (``: WORD WORD`` after a word, the shape of every
+        assignment of a direction) that the word just shifted left in state ``key[1]``
+        over ``key[0]``: the program that shifts its tokens and reduces what the table
+        says (``(None, start, end, text)``: shift that token, its offsets relative to the
+        tail; a rule: reduce it), and the states the tail leaves on the stack in place of
+        the word's. The
+        program is what the loop would do, found once by running the tables on the
+        token types: the reductions a token's arrival triggers, then, after the last
+        token, the reductions of every state that can only reduce one rule (a
+        "consistent" state: its reduction does not depend on the token that follows, so
+        doing it now is what the loop does on any token it can accept; on one it cannot,
+        both end in a syntax error, for lark to report). False when the tail is not
+        what the loop could take in these states, or a reduction would reach below the
+        word: then lark decides."""
+        below, state, tail = key
+        acts, rules = self._actions, self._rules
+        m = _TAIL.match(tail)
+        plan: tuple | bool = False
+        if m is not None and m.end() == len(tail):
+            offsets = tuple(m.span(g) for g in (1, 2, 3))
+            states = [below, state]  # the word's state over the one below it
+            program: list[Any] = []
+            try:
+                for a, b in offsets:
+                    type_ = self._kinds[states[-1]].get(tail[a:b]) or self._terminal(states[-1], tail[a:b])
+                    if not type_:
+                        raise _Unsure
+                    while True:
+                        act = acts[states[-1]].get(type_)
+                        if act is None:
+                            raise _Unsure
+                        if act >= 0:
+                            states.append(act)
+                            program.append((None, a, b, tail[a:b]))
+                            break
+                        self._simulate(rules[~act], states, program)
+                while True:  # the consistent states' reductions, down to the word
+                    only = set(acts[states[-1]].values())
+                    if len(only) != 1 or min(only) >= 0:
+                        break
+                    rule = rules[~only.pop()]
+                    if not rule[1] or not _within(rule, states):
+                        break
+                    self._simulate(rule, states, program)
+                plan = (tuple(program), tuple(states[1:]))
+            except _Unsure:
+                plan = False
+        if len(self._fused) < _KNOWN_MAX:
+            self._fused[key] = plan
+        return plan
+
+    def _simulate(self, rule: tuple, states: list[int], program: list[Any]) -> None:
+        """Reduce ``rule`` on a stack of states whose first entry (the state below the
+        word) may not be popped; the reduction joins ``program``."""
+        origin, size, kids, _ = rule
+        if not size or not _within(rule, states):
+            raise _Unsure  # an empty rule has no position to give its node here
+        if kids is None or size == 1:  # the top symbol becomes the rule's
+            states[-1] = self._actions[states[-2]][origin]
+        else:
+            del states[len(states) - size:]
+            states.append(self._actions[states[-1]][origin])
+        if kids is not None:
+            program.append(rule)
+
+
+def _within(rule: tuple, states: list[int]) -> bool:
+    """Whether reducing ``rule`` leaves the first state of ``states`` (the one below the
+    word) in place."""
+    _, size, kids, _ = rule
+    return (1 if kids is None or size == 1 else size) <= len(states) - 1
+
+
+def _reduce_values(rule: tuple, vals: list, poss: list, f: "Source") -> None:
+    """A reduction's effect on the value and position stacks (not the states): the rule's
+    children, built by its builder, in place of its symbols. A transparent rule
+    (``kids`` None) changes nothing here."""
+    origin, size, kids, build = rule
+    if kids is None:
+        return
+    if size == 1:
+        vals[-1] = kids(vals) if build is None else build(kids(vals), f, poss[-1])
+        return
+    if size:
+        x = kids(vals)
+        first, last = poss[-size], poss[-1]
+        np = (first[0], first[1], last[2], last[3])
+        del vals[-size:], poss[-size:]
+    else:
+        x, np = [], None
+    vals.append(x if build is None else build(x, f, np))
+    poss.append(np)
 
 
 class Source:
-    """The file name and text a parse builds spans for: offsets -> (line, col) as lark
-    counts them (1-based; a line ends after its '\\n')."""
+    """The file a parse builds spans for (the builders' ``f``)."""
 
-    __slots__ = ("name", "starts")
+    __slots__ = ("name",)
 
-    def __init__(self, name: str, text: str):
+    def __init__(self, name: str):
         self.name = name
-        self.starts = [0]
-        if "\n" in text:
-            self.starts += [m.end() for m in _NEWLINE.finditer(text)]
-
-    def line_col(self, offset: int) -> tuple[int, int]:
-        line = bisect_right(self.starts, offset)
-        return line, offset - self.starts[line - 1] + 1
-
-
-_NEWLINE = re.compile("\n")
 
 
 # --------------------------------------------------------------------------- generator

@@ -14,7 +14,6 @@ from __future__ import annotations
 import difflib
 import functools
 import threading
-from bisect import bisect_right
 from fractions import Fraction
 from pathlib import Path
 
@@ -103,7 +102,7 @@ def _parse_with_lark(text: str, filename: str) -> tuple[ast.Document, list[tuple
             comments = [(c.line, c.column, str(c)) for c in _COMMENT_SINK]
             _COMMENT_SINK.clear()
     try:
-        doc, _ = _from_lark(tree, Source(filename, text))
+        doc, _ = _from_lark(tree, Source(filename))
     except LabanError as e:
         raise LabanError(e.diagnostics, {filename: text}) from None
     except RecursionError:
@@ -121,13 +120,13 @@ def _from_lark(tree, f: Source):
             v, p = _from_lark(c, f)
             kids.append(v)
         else:
-            p = (c.start_pos, c.end_pos, str(c))
+            p = (c.line, c.column, c.end_line, c.end_column, str(c))
             if c.type in VALUE_TOKENS:
                 kids.append(p)
         if p is not None:
             first = first or p
             last = p
-    pos = None if first is None else (first[0], last[1])
+    pos = None if first is None else (first[0], first[1], last[2], last[3])
     return _BUILDERS[tree.data](kids, f, pos), pos
 
 
@@ -174,8 +173,9 @@ def parse_file(path: str | Path) -> ast.Document:
 
 # --------------------------------------------------------------------------- builders
 # One function per named rule of laban.lark: (children, source, position) -> AST node.
-# Children are nodes, lists and tokens; a position is (start offset, end offset, ...) in the
-# source's text, a token (start offset, end offset, text): it is its own position. Which
+# Children are nodes, lists and tokens; a position is (line, col, end line, end col, ...),
+# 1-based with the end column exclusive (lark's), a token (line, col, end line, end col,
+# text): it is its own position. Which
 # terminal a token is follows from its place in the rule (and, for a metadata value, from
 # its first character: laban.lark's STRING, NUMBER and NAME start differently).
 
@@ -186,22 +186,17 @@ _set = object.__setattr__
 
 
 def _span(f: Source, p) -> Span | None:
-    """The Span of offsets ``p`` (end exclusive) in ``f``'s text, made without the frozen
-    dataclass's per-field __setattr__ (a third of the cost)."""
+    """The Span of position ``p`` in ``f``, made without the frozen dataclass's per-field
+    __setattr__ (a third of the cost)."""
     if p is None:
         return None
-    starts = f.starts
-    a, b = p[0], p[1]
-    line = bisect_right(starts, a)
-    end_line = bisect_right(starts, b - 1)
     s = _new(Span)
-    _set(s, "__dict__", {"file": f.name, "line": line, "col": a - starts[line - 1] + 1,
-                         "end_line": end_line, "end_col": b - starts[end_line - 1] + 1})
+    _set(s, "__dict__", {"file": f.name, "line": p[0], "col": p[1], "end_line": p[2], "end_col": p[3]})
     return s
 
 
 def _fraction(tok, f: Source) -> Fraction:
-    text = tok[2]
+    text = tok[4]
     v = _FRACTIONS.get(text)
     if v is None:
         try:
@@ -215,7 +210,7 @@ def _fraction(tok, f: Source) -> Fraction:
 
 
 def _number(tok, f: Source) -> ast.Number:
-    return ast.Number(_fraction(tok, f), tok[2], _span(f, tok))
+    return ast.Number(_fraction(tok, f), tok[4], _span(f, tok))
 
 
 def _start(k, f, p):
@@ -224,24 +219,24 @@ def _start(k, f, p):
 
 def _score(k, f, p):
     name = k[0]
-    return ast.Score(name[2], k[1:], span=_span(f, p), name_span=_span(f, name))
+    return ast.Score(name[4], k[1:], span=_span(f, p), name_span=_span(f, name))
 
 
 def _meta(k, f, p):
     values: list[str | ast.Number] = []
     for v in k[1:]:
-        c = v[2][0]
+        c = v[4][0]
         if c == '"':  # STRING
-            values.append(_unquote(v[2]))
+            values.append(_unquote(v[4]))
         elif c == "-" or c.isdigit():  # NUMBER
             values.append(_number(v, f))
         else:  # NAME
-            values.append(v[2])
-    return ast.Meta(k[0][2], values, span=_span(f, p))
+            values.append(v[4])
+    return ast.Meta(k[0][4], values, span=_span(f, p))
 
 
 def _timing(k, f, p):
-    return ast.TimingDecl(k[0][2], _number(k[1], f) if len(k) > 1 else None, span=_span(f, p))
+    return ast.TimingDecl(k[0][4], _number(k[1], f) if len(k) > 1 else None, span=_span(f, p))
 
 
 def _start_pose(k, f, p):
@@ -249,7 +244,7 @@ def _start_pose(k, f, p):
 
 
 def _phrase(k, f, p):
-    return ast.Phrase(k[0][2], k[1], span=_span(f, p))
+    return ast.Phrase(k[0][4], k[1], span=_span(f, p))
 
 
 def _pose(k, f, p):
@@ -261,35 +256,25 @@ def _rest(k, f, p):
 
 
 def _assign(k, f, p):  # NAME ":" symbol; _span inlined (this and _direction are half the nodes)
-    starts = f.starts
-    a, b = p[0], p[1]
-    line = bisect_right(starts, a)
-    end_line = bisect_right(starts, b - 1)
     s = _new(Span)
-    _set(s, "__dict__", {"file": f.name, "line": line, "col": a - starts[line - 1] + 1,
-                         "end_line": end_line, "end_col": b - starts[end_line - 1] + 1})
-    return ast.Assign(k[0][2], k[1], span=s)
+    _set(s, "__dict__", {"file": f.name, "line": p[0], "col": p[1], "end_line": p[2], "end_col": p[3]})
+    return ast.Assign(k[0][4], k[1], span=s)
 
 
 def _direction(k, f, p):  # HORIZONTAL LEVEL: the most frequent node
-    key = (k[0][2], k[1][2])
+    key = (k[0][4], k[1][4])
     d = _DIRECTIONS.get(key)
     if d is None:
         d = _DIRECTIONS[key] = Direction(Horizontal(key[0]), Level(key[1]))
-    starts = f.starts  # _span(f, p), inlined
-    a, b = p[0], p[1]
-    line = bisect_right(starts, a)
-    end_line = bisect_right(starts, b - 1)
-    s = _new(Span)
-    _set(s, "__dict__", {"file": f.name, "line": line, "col": a - starts[line - 1] + 1,
-                         "end_line": end_line, "end_col": b - starts[end_line - 1] + 1})
+    s = _new(Span)  # _span(f, p), inlined
+    _set(s, "__dict__", {"file": f.name, "line": p[0], "col": p[1], "end_line": p[2], "end_col": p[3]})
     return ast.DirectionSym(d, s)
 
 
 def _turn(k, f, p):
     if len(k) == 2:
         value = _fraction(k[1], f)
-        value = value if k[0][2] == "left" else -value
+        value = value if k[0][4] == "left" else -value
     else:
         value = _fraction(k[0], f)
     return ast.TurnSym(value, _span(f, p))
@@ -304,7 +289,7 @@ def _staff(k, f, p):
 
 
 def _staff_column(k, f, p):
-    return ast.StaffColumn(k[0][2], k[1:], span=_span(f, p))
+    return ast.StaffColumn(k[0][4], k[1:], span=_span(f, p))
 
 
 def _staff_entry(k, f, p):
@@ -315,15 +300,15 @@ def _staff_entry(k, f, p):
 
 
 def _at(k, f, p):
-    return ast.Number(_fraction(k[0], f), k[0][2], _span(f, p))
+    return ast.Number(_fraction(k[0], f), k[0][4], _span(f, p))
 
 
 def _play(k, f, p):
-    return ast.Play(k[0][2], span=_span(f, p))
+    return ast.Play(k[0][4], span=_span(f, p))
 
 
 def _use(k, f, p):
-    return ast.Use(k[0][2], span=_span(f, p))
+    return ast.Use(k[0][4], span=_span(f, p))
 
 
 def _repeat(k, f, p):
@@ -346,9 +331,9 @@ def _variation(k, f, p):
 
 def _variation_option(k, f, p):
     kind, value = k
-    if kind[2] == "jitter":  # JITTER PERCENT (else AMPLITUDE NUMBER)
-        text = value[2]
-        return ("jitter", ast.Number(_fraction((value[0], value[1], text[:-1]), f), text, _span(f, value)))
+    if kind[4] == "jitter":  # JITTER PERCENT (else AMPLITUDE NUMBER)
+        text = value[4]
+        return ("jitter", ast.Number(_fraction((*value[:4], text[:-1]), f), text, _span(f, value)))
     return ("amplitude", _number(value, f))
 
 
