@@ -122,13 +122,18 @@ class _Lowerer:
         seen: set[str] = set()
         out: list[t.Slot] = []
         for a in assigns:
-            if a.column in seen:
-                self.err("LAB-E106", f"column '{a.column}' appears twice in one pose", a.span)
+            column, sym = a.column, a.symbol
+            if column in seen:
+                self.err("LAB-E106", f"column '{column}' appears twice in one pose", a.span)
                 continue
-            seen.add(a.column)
-            value = self.symbol(a.column, a.symbol, a.span)
-            if value is not None:
-                out.append(t.Slot(a.column, value, a.span))
+            seen.add(column)
+            if type(sym) is ast.DirectionSym and column in _LIMBS:  # symbol()'s common case, inlined
+                value = sym.direction
+            else:
+                value = self.symbol(column, sym, a.span)
+                if value is None:
+                    continue
+            out.append(t.Slot(column, value, a.span))
         return out
 
     def symbol(self, column: str, sym: ast.SymbolSyntax, span: Span | None) -> Value | t.Hold | None:

@@ -35,23 +35,23 @@ from typing import Any, Callable, Mapping
 
 __all__ = ["Lalr", "Source", "generate"]
 
-# lark's common.WS (group 1), then one candidate token: a word (group 2), with, when an
-# assignment's ``: WORD WORD`` follows it on the same line, that tail
-# (group 3); another candidate (group 4: punctuation, a percentage before a number, both
-# starting with digits, a STRING); or the grammar's COMMENT (group 5). Words come first:
-# they are most tokens, and the alternatives start with different characters, so their
-# order changes nothing but the time. findall() gives the texts of each match; their
-# lengths add up to the offsets (a character no alternative takes stops the sum short of
-# the text's end).
+# lark's common.WS (group 1), then one candidate token: a word or a comma (group 2), with,
+# when an assignment's ``[WORD] : WORD WORD`` follows on the same line (``head: forward
+# low``, ``, head: forward low``), that tail (group 3); another candidate (group 4:
+# punctuation, a percentage before a number, both starting with digits, a STRING); or the
+# grammar's COMMENT (group 5). Words come first: they are most tokens, and the
+# alternatives start with different characters, so their order changes nothing but the
+# time. findall() gives the texts of each match; their lengths add up to the offsets (a
+# character no alternative takes stops the sum short of the text's end).
 _WORD = r"[A-Za-z_][A-Za-z0-9_]*"
 _SPACE = r"[ \t\f\r\n]"
 _BLANK = r"[ \t\f\r]"  # a space that does not end the line
 _MASTER = re.compile(
-    rf"({_SPACE}*)(?:({_WORD})({_BLANK}*:{_BLANK}*{_WORD}{_BLANK}+{_WORD})?"
-    r'|([{}:,@]|\d+(?:\.\d+)?%|-?\d+(?:\.\d+)?(?:/\d+)?|"(?:[^"\\\n]|\\.)*")|(#[^\n]*))'
+    rf"({_SPACE}*)(?:({_WORD}|,)((?:{_BLANK}*{_WORD})?{_BLANK}*:{_BLANK}*{_WORD}{_BLANK}+{_WORD})?"
+    r'|([{}:@]|\d+(?:\.\d+)?%|-?\d+(?:\.\d+)?(?:/\d+)?|"(?:[^"\\\n]|\\.)*")|(#[^\n]*))'
 )
-# The pieces of a tail, as offsets: ``:``, the first word, the second word.
-_TAIL = re.compile(rf"{_BLANK}*(:){_BLANK}*({_WORD}){_BLANK}+({_WORD})")
+# The pieces of a tail: the word (after a comma), ``:``, the first word, the second word.
+_TAIL = re.compile(rf"{_BLANK}*(?:({_WORD}){_BLANK}*)?(:){_BLANK}*({_WORD}){_BLANK}+({_WORD})")
 _WS = " \t\f\r\n"
 _KNOWN_MAX = 4096  # remembered (lexer, text) -> terminal answers per lexer, at most
 
@@ -160,7 +160,7 @@ class Lalr:
         comments: list[tuple[int, int, str]] = []
         pos = 0
         line, line_start = 1, 0  # as lark counts: 1-based, a line ends after its '\n'
-        for ws, word, tail, other, comment in _MASTER.findall(text):
+        for ws, lead, tail, other, comment in _MASTER.findall(text):
             start = pos + len(ws)
             if "\n" in ws:
                 line += ws.count("\n")
@@ -169,7 +169,7 @@ class Lalr:
                 pos = start + len(comment)
                 comments.append((line, start - line_start + 1, comment))
                 continue
-            value = word or other
+            value = lead or other
             pos = start + len(value)
             type_ = kinds[state].get(value)
             if not type_:
@@ -210,7 +210,7 @@ class Lalr:
                     states.append(state)
                     vals.append(x if build is None else build(x, f, np))
                     poss.append(np)
-            if tail:  # `: WORD WORD` after the word just shifted: one step (see _fuse)
+            if tail:  # `[WORD] : WORD WORD` after the token just shifted: one step (see _fuse)
                 key = (states[-2], state, tail)
                 plan = fused.get(key)
                 if plan is None:
@@ -259,27 +259,27 @@ class Lalr:
                 return vals[-1], comments
 
     def _fuse(self, key: tuple[int, int, str]) -> tuple | bool:
-        """The plan for a tail (``: WORD WORD`` after a word, the shape of every
-        assignment of a direction) that the word just shifted left in state ``key[1]``
-        over ``key[0]``: the program that shifts its tokens and reduces what the table
-        says (``(None, start, end, text)``: shift that token, its offsets relative to the
-        tail; a rule: reduce it), and the states the tail leaves on the stack in place of
-        the word's. The
-        program is what the loop would do, found once by running the tables on the
-        token types: the reductions a token's arrival triggers, then, after the last
-        token, the reductions of every state that can only reduce one rule (a
-        "consistent" state: its reduction does not depend on the token that follows, so
-        doing it now is what the loop does on any token it can accept; on one it cannot,
-        both end in a syntax error, for lark to report). False when the tail is not
-        what the loop could take in these states, or a reduction would reach below the
-        word: then lark decides."""
+        """The plan for a tail (``: WORD WORD`` after a word, ``WORD : WORD WORD`` after
+        a comma: the shape of every assignment of a direction) that the token just
+        shifted (the lead) left in state ``key[1]`` over ``key[0]``: the program that
+        shifts the tail's tokens and reduces what the table says (``(None, start, end,
+        text)``: shift that token, its columns relative to the tail; a rule: reduce it),
+        and the states the tail leaves on the stack in place of the lead's. The program
+        is what the loop would do, found once by running the tables on the token types:
+        the reductions a token's arrival triggers, then, after the last token, the
+        reductions of every state that can only reduce one rule (a "consistent" state:
+        its reduction does not depend on the token that follows, so doing it now is what
+        the loop does on any token it can accept; on one it cannot, both end in a syntax
+        error, for lark to report). False when the tail is not what the loop could take
+        in these states, or a reduction it triggers would reach below the lead: then
+        lark decides."""
         below, state, tail = key
         acts, rules = self._actions, self._rules
         m = _TAIL.match(tail)
         plan: tuple | bool = False
         if m is not None and m.end() == len(tail):
-            offsets = tuple(m.span(g) for g in (1, 2, 3))
-            states = [below, state]  # the word's state over the one below it
+            offsets = tuple(m.span(g) for g in (1, 2, 3, 4) if m.start(g) >= 0)
+            states = [below, state]  # the lead's state over the one below it
             program: list[Any] = []
             try:
                 for a, b in offsets:
@@ -295,7 +295,7 @@ class Lalr:
                             program.append((None, a, b, tail[a:b]))
                             break
                         self._simulate(rules[~act], states, program)
-                while True:  # the consistent states' reductions, down to the word
+                while True:  # the consistent states' reductions, down to the lead
                     only = set(acts[states[-1]].values())
                     if len(only) != 1 or min(only) >= 0:
                         break
@@ -312,7 +312,7 @@ class Lalr:
 
     def _simulate(self, rule: tuple, states: list[int], program: list[Any]) -> None:
         """Reduce ``rule`` on a stack of states whose first entry (the state below the
-        word) may not be popped; the reduction joins ``program``."""
+        lead) may not be popped; the reduction joins ``program``."""
         origin, size, kids, _ = rule
         if not size or not _within(rule, states):
             raise _Unsure  # an empty rule has no position to give its node here
@@ -327,7 +327,7 @@ class Lalr:
 
 def _within(rule: tuple, states: list[int]) -> bool:
     """Whether reducing ``rule`` leaves the first state of ``states`` (the one below the
-    word) in place."""
+    lead) in place."""
     _, size, kids, _ = rule
     return (1 if kids is None or size == 1 else size) <= len(states) - 1
 
