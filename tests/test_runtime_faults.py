@@ -8,8 +8,9 @@ in count and time):
   (the edges choose locally while it is down), no 5xx; restarted, the service answers a
   fresh client's compile before its gesture engine is in (the engine loads on a thread,
   /v1/gesture says 503 RUN-E113 meanwhile), the times from the process's start to the
-  first compile and the first gesture are printed (the 2 s target is a figure of
-  benchmarks/bench_serve.py --restarts: tests hold no timing bounds); every utterance an
+  first compile (from the compile store), a compile never asked before and the first
+  gesture are printed (the 2 s target is a figure of benchmarks/bench_serve.py
+  --restarts --restart-load 32: tests hold no timing bounds); every utterance an
   edge begins `server_retry` after the gesture answers is the server's again (the edges'
   retry policy).
 """
