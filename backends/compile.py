@@ -115,6 +115,10 @@ class Backend:
     table: SeedTable
     reach: Reach
     rate: float
+    start_checked: bool | None = None
+    """The start pose freed of contact beyond the rest pose's (True) or its contact the
+    gesture's baseline (False); None: as the robot's ``[collision] start`` says, ``auto``
+    read as tolerated (:func:`compile_score` applies the rule, startpose.py)."""
 
     @classmethod
     def of(cls, robot: Robot, rate: float = DEFAULT_RATE) -> "Backend":
@@ -267,9 +271,10 @@ def solve_stage(b: Backend, tg: Targeted) -> tuple[Solved, list[Diagnostic]]:
     diags: list[Diagnostic] = []
     q_prev = kin.rest.copy()
     span = tg.timed.rewritten.score.span
+    checked = b.start_checked if b.start_checked is not None else robot.collision_start == "checked"
     for k, plan in enumerate(tg.plans):
         seeds = {side: s[k] for side, s in arm_seeds.items()}
-        pose, d = solve_pose(robot, kin, b.table, plan, seeds, poses, q_prev, span)
+        pose, d = solve_pose(robot, kin, b.table, plan, seeds, poses, q_prev, span, start_checked=checked)
         poses.append(pose)
         diags += d
         q_prev = pose.q
@@ -570,10 +575,29 @@ def compile_gesture(
     return compile_score(score, rob, rate=float(rate))
 
 
+def _stages_with_start_rule(b: Backend, score: ir.Score) -> tuple[Sampled, list[Diagnostic]]:
+    """Every stage but the report, the start pose judged by the robot's ``[collision]
+    start`` rule; ``auto`` (the default): tolerated, and compiled again from the targets
+    with the start checked when a move the start's contact leads into stays unfree
+    (:func:`~laban.backends.startpose.retry_checked`), keeping the better of the two
+    (:func:`~laban.backends.startpose.prefer_checked`)."""
+    from laban.backends import startpose
+
+    rule = b.robot.collision_start
+    n = next(k for k, (name, _) in enumerate(STAGES) if name == "solve key poses")
+    targeted, diags = run_stages(b, score, STAGES[:n])
+    first, d1 = run_stages(replace(b, start_checked=rule == "checked"), targeted, STAGES[n:-1])
+    if rule == "auto" and startpose.retry_checked(b.robot, b.kin, first.staged.retimed.moves.solved.q_start, d1):
+        other, d2 = run_stages(replace(b, start_checked=True), targeted, STAGES[n:-1])
+        if startpose.prefer_checked(d1, d2):
+            return other, diags + d2
+    return first, diags + d1
+
+
 def compile_score(score: ir.Score, robot: Robot, *, rate: float = DEFAULT_RATE) -> Trajectory:
     """The backend proper, on a flat IR score: :data:`STAGES`, then the limit check."""
     b = Backend.of(robot, rate)
-    sampled, diags = run_stages(b, score, STAGES[:-1])
+    sampled, diags = _stages_with_start_rule(b, score)
     traj, more = run_stages(b, sampled, STAGES[-1:])  # report
     traj.diagnostics = diags + more
     # the limit gate on the sampled arrays the trajectory's lists were made of (the same

@@ -296,7 +296,8 @@ def _freed_groups(robot: Robot, kin: Kinematics, q: np.ndarray, q_first: np.ndar
 
 
 def solve_pose(robot: Robot, kin: Kinematics, table: SeedTable, plan: PoseTargets, seeds: dict[str, ArmSeed | None],
-               previous: list[SolvedPose], q_prev: np.ndarray, span: Any) -> tuple[SolvedPose, list[Diagnostic]]:
+               previous: list[SolvedPose], q_prev: np.ndarray, span: Any,
+               start_checked: bool | None = None) -> tuple[SolvedPose, list[Diagnostic]]:
     """One key pose: IK, then (when a symbol arrives, or at the start) freed of
     self-collision and of efforts it cannot hold; ROB-W008 for what that tilted.
 
@@ -310,7 +311,9 @@ def solve_pose(robot: Robot, kin: Kinematics, table: SeedTable, plan: PoseTarget
     # the start pose: its contact tolerated (it is the gesture's baseline), not an effort it
     # cannot hold; or, `[collision] start = "checked"`, judged against the rest pose like
     # every key pose (the robot comes from rest). The later poses: against the start's.
-    start_checked = start and robot.collision_start == "checked"
+    if start_checked is None:
+        start_checked = robot.collision_start == "checked"
+    start_checked = start and start_checked
     q_base = None if not check or (start and not start_checked) else (
         previous[0].q if previous and previous[0].time <= START_EPS else kin.rest)
     memo = _pose_memo(kin)

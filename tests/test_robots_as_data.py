@@ -4,6 +4,7 @@ robot.toml keys for what a URDF gets wrong, and every failure mode as a located 
 from __future__ import annotations
 
 import shutil
+from dataclasses import replace
 import subprocess
 import sys
 from pathlib import Path
@@ -382,28 +383,59 @@ def test_controller_gains_hold_their_bandwidth_away_from_rest():
         inertia = Md[k, k] if want == "own" else np.abs(Md[k]).sum()
         assert rest_only.kp[k] == pytest.approx(w2 * inertia, rel=1e-6), j
     assert np.abs(Md[rest_only.joints.index("RWristYaw")]).sum() > Md[rest_only.joints.index("RWristYaw")].max()
-def test_checked_start_pose_frees_a_start_deep_in_the_body(tmp_path, monkeypatch):
-    """TIAGo Pro's `place low` start put an elbow 101 mm into its base; with the start
-    tolerated, the move out of it swept the front wheel (verify: `path`); `[collision]
-    start = "checked"` frees the start pose like any key pose (ROB-W008 at the start)."""
+def test_start_rule_frees_a_start_deep_in_the_body(tmp_path, monkeypatch):
+    """TIAGo Pro's `place low` start puts an elbow 101 mm into its base. Tolerated (its
+    contact the gesture's baseline), the moves out of it sweep a front wheel: ROB-W007,
+    verify `path`. The start pose rule (`auto`, what init's unedited robot.toml gets)
+    compiles it again with the start freed and keeps that: ROB-W008 at the start, no
+    contact left, and verify, judging the trajectory against the same baseline, passes."""
+    from laban.backends import startpose
+    from laban.backends.compile import STAGES, Backend, compile_score, run_stages
     from laban.backends.robots.init import init_robot
-    from laban.backends.verify import verify_gesture
+    from laban.backends.verify import verify_trajectory
+    from laban.compiler.pipeline import load_score
 
     cache = tmp_path / "cache"
     shutil.copytree(ERD_SEEDS, cache / "seeds")
     monkeypatch.setenv("LABAN_CACHE_DIR", str(cache))
     rep = init_robot(erd("tiago_pro_description/robots/tiago_pro.urdf"), tmp_path / "robot")
-    text = rep.path.read_text()
-    assert '# start = "checked"' in text
-    rep.path.write_text(text.replace('# start = "checked"', 'start = "checked"'))
+    assert '# start = "auto"' in rep.path.read_text()  # the rule is the default: nothing to pick
     robot = get_robot(rep.path)
-    r = verify_gesture("thanks", robot)
-    assert r.passed, [d.message for d in r.diagnostics][:3]
-    from laban.backends.compile import compile_score
-    from laban.compiler.pipeline import load_score
-
-    t = compile_score(load_score("thanks"), robot)
+    assert robot.collision_start == "auto"
+    score = load_score("thanks")
+    b = Backend.of(robot)
+    tolerated, d_tol = run_stages(replace(b, start_checked=False), score, STAGES[:-1])
+    q_start = tolerated.staged.retimed.moves.solved.q_start
+    assert startpose.start_touches(robot, b.kin, q_start)
+    assert startpose.verify_visible(d_tol) > 0 and startpose.retry_checked(robot, b.kin, q_start, d_tol)
+    assert not startpose.start_touches(robot, b.kin, b.kin.rest)  # init's rest is free
+    t = compile_score(score, robot)
     assert any(d.code == "ROB-W008" and "start pose" in d.message for d in t.diagnostics)
+    assert startpose.unfreed(t.diagnostics) == (0, 0.0)
+    r = verify_trajectory(t, robot, score=score)
+    assert r.passed, [d.message for d in r.diagnostics][:3]
+
+
+def test_start_rule_prefers_fewer_then_shallower_unfreed_contacts():
+    """The comparison of the two compiles: fewer sweeps the verifier fails (ROB-W007 beyond
+    the tracking margin) win, then fewer unfreed contacts (ROB-W005 key poses, ROB-W007
+    moves), then the shallower; a tie keeps the tolerated start."""
+    from laban.backends.contact import TRACKING_MARGIN
+    from laban.backends.startpose import prefer_checked, unfreed, verify_visible
+    from laban.lang.errors import Diagnostic, Severity
+
+    def w(code: str, depth: float | None = None) -> Diagnostic:
+        return Diagnostic(code, Severity.WARNING, "x", None, extra={} if depth is None else {"depth_m": depth})
+
+    sweep, deep, key = w("ROB-W007", 0.02), w("ROB-W007", 0.05), w("ROB-W005")
+    graze = w("ROB-W007", TRACKING_MARGIN / 2)  # within what tracking may add: verify passes it
+    assert unfreed([sweep, key, w("ROB-W008"), w("ROB-W006")]) == (2, 0.02)
+    assert verify_visible([sweep, graze, key, deep]) == 2
+    assert prefer_checked([sweep, key], [deep])  # one left instead of two
+    assert not prefer_checked([sweep], [deep, key])
+    assert prefer_checked([deep], [sweep]) and not prefer_checked([sweep], [deep])  # shallower
+    assert prefer_checked([sweep], [graze, key])  # no sweep the verifier fails, though two grazes
+    assert not prefer_checked([sweep], [sweep]) and not prefer_checked([], [])  # a tie: tolerated
 
 
 # -- what a URDF brings that the first models did not --------------------------------------------
@@ -466,11 +498,11 @@ def test_joint_friction_is_compensated_by_the_controller(tmp_path, monkeypatch):
 
 def test_collision_start_key(tmp_path):
     r = get_robot(PEPPER)
-    assert r.collision_start == "tolerated"  # the bundled robots keep their behaviour
+    assert r.collision_start == "auto"  # the start pose rule, backends/startpose.py
     t = _edit(tmp_path, ONEARM, "[joints]\n", "[joints]\n")
     t.write_text(t.read_text() + '\n[collision]\nstart = "checked"\n')
     assert load_robot(t).collision_start == "checked"
     t.write_text(t.read_text().replace('start = "checked"', 'start = "free"'))
     with pytest.raises(LabanError) as e:
         load_robot(t)
-    assert "collision.start" in str(e.value) and "checked" in str(e.value)
+    assert "collision.start" in str(e.value) and "auto, checked, tolerated" in str(e.value)

@@ -73,16 +73,15 @@ a capsule fitted to the mesh (or along the link to its children when the file ca
 read), a sphere, or nothing."""
 
 COLLISION_START: dict[str, str] = {
+    "auto": "tolerated, and checked for a gesture whose moves out of a start deep in the body stay unfree (backends/startpose.py)",
     "checked": "the start pose is freed of contact beyond the rest pose's, like every key pose",
     "tolerated": "the start pose's contact is the gesture's baseline (only deeper contact counts later)",
 }
 """``[collision] start``: how the compiler judges the gesture's start pose. Without the key,
-``tolerated`` (a hanging hand inside a thigh's convex hull is the hull's, not the pose's).
-With ``tolerated``, a start pose the IK put deep into the body (TIAGo Pro's elbow 101 mm in
-its base) becomes every later pose's baseline, and the moves out of it sweep through the
-next link (TIAGo Pro: 48 of 92 gestures fail verify for `path`, 1 with ``checked``); but
-``checked`` made TIAGo's start poses tilt and its later returns to them sweep the torso
-column (84 -> 38): `robots init` does not write it (docs/robots.md)."""
+``auto``: the rule of backends/startpose.py, per gesture (neither fixed reading is right for
+every robot: ``tolerated`` let TIAGo Pro's moves out of an elbow 101 mm in its base sweep a
+wheel, 48 of 92 gestures; ``checked`` made TIAGo's returns to its tilted starts sweep the
+torso column, 84 -> 38). `robots init` does not write the key (docs/robots.md)."""
 
 _ERD_PREFIX = "example-robot-data:"
 _DEFAULT_ACCEL = 40.0  # [rad/s^2] when neither the description nor the URDF gives one
@@ -156,7 +155,7 @@ class Robot:
     """``hull`` / ``capsule`` / ``urdf`` (COLLISION_GEOMETRIES); None: chosen by the
     verifier from the model (the behaviour before the key existed, kept for the bundled robots)."""
     collision_fallback: str = "capsule"
-    collision_start: str = "tolerated"
+    collision_start: str = "auto"
     """``checked`` / ``tolerated`` (COLLISION_START): how the start pose's contact is judged."""
     root_up: tuple[float, float, float] = (0.0, 0.0, 1.0)
     """Which way is up in the root link's frame (gravity acts along minus this)."""
@@ -737,7 +736,7 @@ class _Description:
             return value
 
         geometry = choice("geometry", COLLISION_GEOMETRIES, None, "geometry")
-        start = choice("start", COLLISION_START, "tolerated", "start rule")
+        start = choice("start", COLLISION_START, "auto", "start rule")
         fallback = choice("fallback", COLLISION_FALLBACKS, "capsule", "fallback")
         ignore: list[tuple[str, str, str]] = []
         for i, item in enumerate(r.get(coll_t, "ignore", list, "collision.", [])):

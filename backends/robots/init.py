@@ -97,7 +97,7 @@ def draft_toml(an: Anatomy, name: str, urdf_ref: str, *, strip: bool | None, res
     L += _joints(an, rest, effort)
     L += ["", "[collision]", f"geometry = {_fmt(geometry)}",
           'fallback = "capsule"  # links whose only shape is a mesh the geometry cannot use',
-          '# start = "checked"  # free the start pose of contact beyond the rest pose\'s (docs/robots.md)']
+          '# start = "auto"  # auto (the default) | tolerated | checked: the start pose rule (docs/robots.md)']
     if ignore:
         L.append("ignore = [")
         L += [f"  {_fmt(list(p))}," for p in ignore]
