@@ -31,6 +31,7 @@ MODELS = (
     "alex_description/urdf/alex_nub_hands.urdf",  # OBJ collision meshes
     "centauro_description/urdf/centauro.urdf",  # legs beside the arms, a friction-loaded head pitch
     "tiago_pro_description/robots/tiago_pro.urdf",  # two arms over a wide mobile base
+    "tiago_description/robots/tiago_dual.urdf",  # two arms over TIAGo's base, torso lift
     "simple_humanoid_description/urdf/simple_humanoid.urdf",  # no head
 )
 ONE_ARM = (  # fixed-base arms: no head, no torso, one arm on the midline (rule one_arm_midline)
