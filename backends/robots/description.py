@@ -156,7 +156,7 @@ class Robot:
     verifier from the model (the behaviour before the key existed, kept for the bundled robots)."""
     collision_fallback: str = "capsule"
     collision_start: str = "auto"
-    """``checked`` / ``tolerated`` (COLLISION_START): how the start pose's contact is judged."""
+    """``auto`` / ``checked`` / ``tolerated`` (COLLISION_START): how the start pose's contact is judged (backends/startpose.py)."""
     root_up: tuple[float, float, float] = (0.0, 0.0, 1.0)
     """Which way is up in the root link's frame (gravity acts along minus this)."""
     effort: Mapping[str, float] = field(default_factory=dict)
