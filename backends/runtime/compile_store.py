@@ -50,9 +50,9 @@ def default_dir() -> Path:
 
 
 def _package_root() -> Path:
-    import laban
-
-    return Path(laban.__file__).resolve().parent
+    # this file is <package>/backends/runtime/compile_store.py (importing `laban` itself
+    # from here would go up a layer: tests/test_layers.py)
+    return Path(__file__).resolve().parents[2]
 
 
 def code_fingerprint(root: Path | None = None, paths: list[str] | None = None) -> str:
