@@ -33,7 +33,7 @@ import re
 from types import ModuleType
 from typing import Any, Callable, Mapping
 
-__all__ = ["Lalr", "Source", "generate"]
+__all__ = ["Lalr", "generate"]
 
 # lark's common.WS (group 1), then one candidate token: a word or a comma (group 2), with,
 # when an assignment's ``[WORD] : WORD WORD`` follows on the same line (``head: forward
@@ -56,7 +56,7 @@ _WS = " \t\f\r\n"
 _KNOWN_MAX = 4096  # remembered (lexer, text) -> terminal answers per lexer, at most
 
 Position = tuple  # (line, col, end line, end col): 1-based, the end column exclusive, as lark's
-Builder = Callable[[list, "Source", "Position | None"], Any]
+Builder = Callable[[list, str, "Position | None"], Any]  # (children, file name, position)
 
 
 class _Unsure(Exception):
@@ -107,7 +107,7 @@ class _Lexer:
 
 class Lalr:
     """The parser of one generated tables module (see :func:`generate`) with a builder per
-    named rule: ``builders[rule](children, source, (line, col, end line, end col))``; a
+    named rule: ``builders[rule](children, file name, (line, col, end line, end col))``; a
     token child is (line, col, end line, end col, text): its position is the first four."""
 
     def __init__(self, tables: ModuleType, builders: Mapping[str, Builder]):
@@ -152,7 +152,7 @@ class Lalr:
     def _parse(self, text: str, filename: str) -> tuple[Any, list[tuple[int, int, str]]]:
         acts, rules, kinds, end = self._actions, self._rules, self._kinds, self._end
         fused = self._fused
-        f = Source(filename)
+        f = filename
         state = self._start
         states = [state]
         vals: list[Any] = []
@@ -332,7 +332,7 @@ def _within(rule: tuple, states: list[int]) -> bool:
     return (1 if kids is None or size == 1 else size) <= len(states) - 1
 
 
-def _reduce_values(rule: tuple, vals: list, poss: list, f: "Source") -> None:
+def _reduce_values(rule: tuple, vals: list, poss: list, f: str) -> None:
     """A reduction's effect on the value and position stacks (not the states): the rule's
     children, built by its builder, in place of its symbols. A transparent rule
     (``kids`` None) changes nothing here."""
@@ -351,15 +351,6 @@ def _reduce_values(rule: tuple, vals: list, poss: list, f: "Source") -> None:
         x, np = [], None
     vals.append(x if build is None else build(x, f, np))
     poss.append(np)
-
-
-class Source:
-    """The file a parse builds spans for (the builders' ``f``)."""
-
-    __slots__ = ("name",)
-
-    def __init__(self, name: str):
-        self.name = name
 
 
 # --------------------------------------------------------------------------- generator

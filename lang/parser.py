@@ -20,7 +20,7 @@ from pathlib import Path
 from laban.lang import ast
 from laban.lang.directions import Direction, Horizontal, Level
 from laban.lang.errors import Diagnostic, LabanError, Severity
-from laban.lang.lalr import Lalr, Source
+from laban.lang.lalr import Lalr
 from laban.lang.spans import Span
 
 __all__ = ["parse", "parse_file", "GRAMMAR_PATH"]
@@ -102,7 +102,7 @@ def _parse_with_lark(text: str, filename: str) -> tuple[ast.Document, list[tuple
             comments = [(c.line, c.column, str(c)) for c in _COMMENT_SINK]
             _COMMENT_SINK.clear()
     try:
-        doc, _ = _from_lark(tree, Source(filename))
+        doc, _ = _from_lark(tree, filename)
     except LabanError as e:
         raise LabanError(e.diagnostics, {filename: text}) from None
     except RecursionError:
@@ -110,7 +110,7 @@ def _parse_with_lark(text: str, filename: str) -> tuple[ast.Document, list[tuple
     return doc, comments
 
 
-def _from_lark(tree, f: Source):
+def _from_lark(tree, f: str):
     """(the builders' value of a lark tree built with keep_all_tokens, its position): the
     children the fast path gives a rule (punctuation dropped, ``_rule`` children already
     spliced by lark), its span from its first token to its last."""
@@ -172,7 +172,7 @@ def parse_file(path: str | Path) -> ast.Document:
 
 
 # --------------------------------------------------------------------------- builders
-# One function per named rule of laban.lark: (children, source, position) -> AST node.
+# One function per named rule of laban.lark: (children, file name, position) -> AST node.
 # Children are nodes, lists and tokens; a position is (line, col, end line, end col, ...),
 # 1-based with the end column exclusive (lark's), a token (line, col, end line, end col,
 # text): it is its own position. Which
@@ -185,17 +185,17 @@ _new = object.__new__
 _set = object.__setattr__
 
 
-def _span(f: Source, p) -> Span | None:
-    """The Span of position ``p`` in ``f``, made without the frozen dataclass's per-field
+def _span(f: str, p) -> Span | None:
+    """The Span of position ``p`` in file ``f``, made without the frozen dataclass's per-field
     __setattr__ (a third of the cost)."""
     if p is None:
         return None
     s = _new(Span)
-    _set(s, "__dict__", {"file": f.name, "line": p[0], "col": p[1], "end_line": p[2], "end_col": p[3]})
+    _set(s, "__dict__", {"file": f, "line": p[0], "col": p[1], "end_line": p[2], "end_col": p[3]})
     return s
 
 
-def _fraction(tok, f: Source) -> Fraction:
+def _fraction(tok, f: str) -> Fraction:
     text = tok[4]
     v = _FRACTIONS.get(text)
     if v is None:
@@ -209,7 +209,7 @@ def _fraction(tok, f: Source) -> Fraction:
     return v
 
 
-def _number(tok, f: Source) -> ast.Number:
+def _number(tok, f: str) -> ast.Number:
     return ast.Number(_fraction(tok, f), tok[4], _span(f, tok))
 
 
@@ -257,7 +257,7 @@ def _rest(k, f, p):
 
 def _assign(k, f, p):  # NAME ":" symbol; _span inlined (this and _direction are half the nodes)
     s = _new(Span)
-    _set(s, "__dict__", {"file": f.name, "line": p[0], "col": p[1], "end_line": p[2], "end_col": p[3]})
+    _set(s, "__dict__", {"file": f, "line": p[0], "col": p[1], "end_line": p[2], "end_col": p[3]})
     return ast.Assign(k[0][4], k[1], span=s)
 
 
@@ -267,7 +267,7 @@ def _direction(k, f, p):  # HORIZONTAL LEVEL: the most frequent node
     if d is None:
         d = _DIRECTIONS[key] = Direction(Horizontal(key[0]), Level(key[1]))
     s = _new(Span)  # _span(f, p), inlined
-    _set(s, "__dict__", {"file": f.name, "line": p[0], "col": p[1], "end_line": p[2], "end_col": p[3]})
+    _set(s, "__dict__", {"file": f, "line": p[0], "col": p[1], "end_line": p[2], "end_col": p[3]})
     return ast.DirectionSym(d, s)
 
 

@@ -85,11 +85,11 @@ class MeshModel:
         self.pin.updateGeometryPlacements(self.model, self.data, self.geom, self.gdata, self.configuration(values))
         objs, place = self.geom.geometryObjects, self.gdata.oMg
         best = -np.inf
+        req = coal.CollisionRequest()
+        req.enable_contact = True
+        req.num_max_contacts = 64
         for i in a:
             for k in b:
-                req = coal.CollisionRequest()
-                req.enable_contact = True
-                req.num_max_contacts = 64
                 res = coal.CollisionResult()
                 coal.collide(objs[i].geometry, place[i], objs[k].geometry, place[k], req, res)
                 if res.isCollision():
