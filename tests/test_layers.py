@@ -34,7 +34,8 @@ LAYERS: tuple[tuple[str, int, tuple[str, ...]], ...] = (
     ("tools", 5, ("laban", "laban.cli", "laban.lang.notation", "laban.lang.interop", "laban.lang.lint",
                   "laban.lang.commands", "laban.backends.commands", "laban.backends.verify.commands",
                   "laban.backends.runtime.commands", "laban.stdlib_gestures.commands", "laban.stdlib_gestures.rebuild",
-                  "laban.backends.runtime.server", "laban.backends.runtime.authoring", "laban.backends.runtime.studio",
+                  "laban.backends.runtime.server", "laban.backends.runtime.service", "laban.backends.runtime.front",
+                  "laban.backends.runtime.authoring", "laban.backends.runtime.studio",
                   "laban.backends.naoqi_sim", "laban.lsp")),
 )
 RANK = {name: rank for name, rank, _ in LAYERS}

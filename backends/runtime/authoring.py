@@ -33,7 +33,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from laban.lang.errors import LabanError
 
 from .contract import Body, ErrorResponse, NotBuilt, json_int, not_built
-from .server import ApiError
+from .service import ApiError
 
 __all__ = ["Workspace", "register_authoring_routes", "FieldError", "LintRequest", "FormatRequest", "StaffRequest",
            "lint_text", "staff_of", "robot_urdf"]

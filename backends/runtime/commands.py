@@ -119,18 +119,26 @@ def cmd_serve(args: argparse.Namespace) -> int:
             os.environ[TOKEN_ENV] = token  # to the workers through the environment, never argv
         else:
             os.environ.pop(TOKEN_ENV, None)
-        uvicorn.run("laban.backends.runtime.server:app_factory", factory=True, workers=args.workers, **common)
+        uvicorn.run("laban.backends.runtime.front:app_factory", factory=True, workers=args.workers, **common)
         return 0
-    from .server import ServiceConfig, create_app
+    from .front import Front
+    from .service import ServiceConfig
 
-    # the gesture engine loads on a thread once the app is built: compiles are served meanwhile
-    app = create_app(ServiceConfig(max_body=args.max_body, timeout=args.timeout, body_timeout=args.body_timeout,
-                                   engine=args.engine, token=token, compile_cache=store), pool=pool, background=True)
+    # uvicorn listens with the front at once (runtime.front: /healthz and compiles, no
+    # FastAPI); the app is built on a thread, then the gesture engine loads
+    front = Front(ServiceConfig(max_body=args.max_body, timeout=args.timeout, body_timeout=args.body_timeout,
+                                engine=args.engine, token=token, compile_cache=store), pool=pool)
+    server = uvicorn.Server(uvicorn.Config(front, **common))
+    front.on_failure = lambda: setattr(server, "should_exit", True)
     try:
-        uvicorn.run(app, **common)
+        server.run()
+    except KeyboardInterrupt:
+        pass
     finally:
         pool.shutdown(wait=False, cancel_futures=True)
-    return 0
+    if not server.started:  # as uvicorn.run: the socket could not be bound (port in use...)
+        sys.exit(3)
+    return 1 if front.failed else 0
 
 
 def _runtime(args: argparse.Namespace):

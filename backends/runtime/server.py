@@ -33,10 +33,8 @@ from __future__ import annotations
 import asyncio
 import json
 import logging
-import threading
-from concurrent.futures import BrokenExecutor, Executor
-from dataclasses import dataclass
-from typing import Any, Callable, Literal
+from concurrent.futures import Executor
+from typing import Any, Literal
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
@@ -46,42 +44,18 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from laban.lang.errors import LabanError
 
-from .cache import LRUCache
-from .contract import ONE_OF_ERROR, Body, ErrorResponse, NotBuilt, errors, finish_openapi, json_int, not_built
-from .guard import GuardConfig, guard
-from .wire import error_body, score_to_json
+from .contract import ONE_OF_ERROR, Body, ErrorResponse, NotBuilt, errors, finish_openapi, json_int, not_built  # noqa: F401
+from .guard import guard
+from .service import PUBLIC_PATHS, ApiError, Service, ServiceConfig, api_error_body
+from .wire import error_body
 
-__all__ = ["ServiceConfig", "ApiError", "create_app", "app_factory"]
+__all__ = ["ServiceConfig", "ApiError", "create_app", "build_app", "guard_config", "app_factory"]
+
+_Service = Service  # the name the routes' annotations and older callers use
 
 log = logging.getLogger("laban.serve")
 
 MAX_TEXT = 4000  # characters of one sentence
-
-
-@dataclass(frozen=True)
-class ServiceConfig:
-    """``max_body`` [bytes] of a request; ``timeout`` [s] to start answering a request;
-    ``body_timeout`` [s] to receive its body; ``engine``: the gesture engine;
-    ``cache_size``: entries of each response cache; ``max_queue``: compiles that may
-    wait for the compile thread (429 beyond); ``token``: the bearer token (None: open;
-    ``runtime.auth`` says where it comes from)."""
-
-    max_body: int = 64 * 1024
-    timeout: float = 10.0
-    body_timeout: float = 5.0
-    engine: str = "default"
-    cache_size: int = 1024
-    max_queue: int = 64
-    token: str | None = None
-    robots: tuple[str, ...] = ()  # robot.toml paths served beside the bundled robots (laban studio --robot)
-    workspace: str | None = None  # a folder of .lab files the authoring endpoints may edit (laban studio DIR)
-    compile_cache: str | None = None  # a folder of compiled answers kept across restarts (runtime.compile_store)
-
-    def __repr__(self) -> str:  # the token never reaches a log line through a repr
-        return (f"ServiceConfig(max_body={self.max_body}, timeout={self.timeout}, body_timeout={self.body_timeout}, "
-                f"engine={self.engine!r}, cache_size={self.cache_size}, max_queue={self.max_queue}, "
-                f"token={'set' if self.token else None}, robots={self.robots!r}, workspace={self.workspace!r}, "
-                f"compile_cache={self.compile_cache!r})")
 
 
 # -- schemas (they are the OpenAPI document; conventions in runtime.contract) ----------------
@@ -238,235 +212,11 @@ class Health(BaseModel):
                                                                    "`ready`")
 
 
-class ApiError(Exception):
-    """An error answer of a handler: ``ApiError(422, "RUN-E100", "...", field="robot")``."""
-
-    def __init__(self, status: int, code: str = "RUN-E100", message: str = "", field: str | None = None,
-                 err: LabanError | None = None, hint: str | None = None, headers: dict[str, str] | None = None):
-        self.status, self.code, self.message, self.field = status, code, message, field
-        self.err, self.hint, self.headers = err, hint, headers or {}
-
-
 def _error_response(status: int, body: dict, headers: dict[str, str] | None = None) -> Response:
     return Response(json.dumps(body), status_code=status, media_type="application/json", headers=headers)
 
 
 # -- the service ------------------------------------------------------------------------------
-
-
-class _Service:
-    """The app's state. ``pool``: the compile executor (``runtime.compile_worker``: a
-    process under ``laban serve``, else a thread). ``background``: load the gesture
-    engine (gensim and the word vectors) on a thread after start-up instead of before
-    it; until it is in, /v1/gesture answers 503 RUN-E113 (``Retry-After: 1``) and
-    everything else is served."""
-
-    def __init__(self, config: ServiceConfig, pool: Executor | None = None) -> None:
-        from laban import __version__
-        from laban.backends.robots import list_robots
-        from laban.stdlib_gestures import library
-        from laban.stdlib_gestures.engine import get_engine
-
-        from . import compile_worker
-
-        self.config = config
-        self.version = __version__
-        self.engine = get_engine(config.engine)
-        self.library = library()
-        self.robot_names = list_robots()
-        self.robot_paths: dict[str, str] = {}
-        for path in config.robots:  # a user's robot.toml: served under its own name
-            from laban.backends.robots import get_robot as _get
-
-            name = _get(path).name
-            self.robot_paths[name] = path
-            if name not in self.robot_names:
-                self.robot_names.append(name)
-        self.scores: LRUCache[tuple[str, str]] = LRUCache(config.cache_size)  # (gesture, seed) -> json fragments
-        self.compiled: LRUCache[tuple[bytes, str]] = LRUCache(config.cache_size)
-        self.store = None  # compiled answers on disk, across restarts (runtime.compile_store)
-        if config.compile_cache:
-            from .compile_store import CompileStore
-
-            self.store = CompileStore(config.compile_cache)
-            self.store.prime()
-        self.inflight: dict[tuple, asyncio.Future] = {}  # compiles running now, by compile_key
-        self.pool = pool or compile_worker.thread()
-        # what must run in this process (speech alignment builds an IK model here): a thread,
-        # the compile thread itself when compiles run in this process
-        self.local_pool = compile_worker.thread() if compile_worker.is_process(self.pool) else self.pool
-        self.waiting = 0  # jobs submitted to the compile executor and not finished
-        self.ready = threading.Event()  # the gesture engine is loaded
-        self.serving = threading.Event()  # the ASGI server has started the app (lifespan startup)
-        idx = self.engine.index
-        self.gestures_body = json.dumps({
-            "gestures": [{"name": n, "concepts": [c.name for c in idx if n in c.gestures]} for n in self.library.names()],
-            "concepts": [{"name": c.name, "kind": c.kind, "gestures": list(c.gestures)} for c in idx],
-        }).encode()
-        self._robots_body: bytes | None = None
-        self._voices: list[str] | None = None
-
-    async def on_compile_thread(self, fn: Callable[..., Any], *args: Any, local: bool = False) -> Any:
-        """Run ``fn`` on the compile executor (``local``: on this process's compile thread);
-        the loop keeps serving meanwhile. At most ``max_queue`` jobs wait: beyond, a 429 (a
-        timed-out job still runs to its end, so the bound is what keeps a flood of slow
-        compiles from piling up). A compile process that died is started again (503)."""
-        if self.waiting >= self.config.max_queue:
-            raise ApiError(429, "RUN-E109", f"{self.waiting} compiles are waiting; try again shortly", None,
-                           headers={"Retry-After": "1"})
-        pool = self.local_pool if local else self.pool
-        self.waiting += 1
-        try:
-            fut = asyncio.get_running_loop().run_in_executor(pool, fn, *args)
-        except BrokenExecutor:
-            self.waiting -= 1
-            self._restart(pool)
-            raise ApiError(503, "RUN-E114", "the compile process had stopped; it is starting again", None,
-                           headers={"Retry-After": "2"})
-        fut.add_done_callback(self._done)
-        try:
-            return await asyncio.shield(fut)
-        except BrokenExecutor:
-            self._restart(pool)
-            raise ApiError(503, "RUN-E114", "the compile process stopped during this request; it is starting again",
-                           None, headers={"Retry-After": "2"})
-
-    def _restart(self, pool: Executor) -> None:
-        from . import compile_worker
-
-        if pool is self.pool and compile_worker.is_process(pool):
-            self.pool = compile_worker.start_process()
-
-    def _done(self, _fut: Any) -> None:
-        self.waiting -= 1
-
-    def voices(self) -> list[str]:
-        """espeak-ng's voices here (names and identifiers), [] without the library."""
-        if self._voices is None:
-            from . import espeak
-
-            vs = espeak.list_voices() if espeak.available() else []
-            self._voices = sorted({v.name for v in vs} | {v.identifier.split("/")[-1] for v in vs})
-        return self._voices
-
-    def warm(self) -> None:
-        """Load the gesture engine (gensim, the word vectors) and answer a first sentence;
-        then /v1/gesture is open (``ready``)."""
-        self.engine.warm()
-        self.gesture_body("Hello, nice to meet you", None)
-        self.ready.set()
-
-    def warm_in_background(self) -> threading.Thread:
-        def run() -> None:
-            import gc
-            import sys
-
-            # the loader holds the GIL for most of its seconds of imports: hand it to the
-            # event loop every 0.5 ms instead of 5, so requests meanwhile wait little
-            self.serving.wait(10)  # first the server's own start-up (imports, the socket), uncontended
-            switch = sys.getswitchinterval()
-            sys.setswitchinterval(min(switch, 0.0005))
-            try:
-                self.warm()
-                from .authoring import lint_text
-
-                lint_text("score warm {\n  pose 500 { head: forward middle }\n}\n", "<warm>")
-            except Exception:  # noqa: BLE001  # a bug in laban: logged; /v1/gesture keeps saying 503
-                log.exception("the gesture engine did not load")
-                return
-            finally:
-                sys.setswitchinterval(switch)
-            gc.freeze()  # the engine's objects (vectors' index, matrices) leave the GC's scans
-            log.info("gesture engine ready")
-
-        th = threading.Thread(target=run, name="laban-engine-load", daemon=True)
-        th.start()
-        return th
-
-    def score_of(self, text: str | None, gesture: str | None, seed: int, filename: str) -> Any:
-        """A request's score: ``text`` (refused past the size limits before it is built) or
-        the library's ``gesture``. Raises LabanError."""
-        from laban.compiler.pipeline import score_from_source
-
-        from .limits import check_source
-
-        if text is not None:
-            check_source(text, filename)
-            return score_from_source(text, filename, seed=seed)
-        return self.library.get(gesture, seed=seed)
-
-    def robot_ref(self, name: str) -> str:
-        """What get_robot takes for a served robot name: a bundled name or a robot.toml path."""
-        return self.robot_paths.get(name, name)
-
-    async def robots_body(self) -> bytes:
-        if self._robots_body is None:
-            from .compile_worker import robots_job
-
-            self._robots_body = await self.on_compile_thread(robots_job, [self.robot_ref(n) for n in self.robot_names])
-        return self._robots_body
-
-    # /v1/gesture: the engine, then the score's two spellings from a cache
-    def score_fragments(self, gesture: str, seed: int) -> tuple[str, str]:
-        def make() -> tuple[str, str]:
-            from laban.compiler.emit import score_to_lab
-
-            score = self.library.get(gesture, seed=seed)
-            return json.dumps(score_to_lab(score)), json.dumps(score_to_json(score), separators=(",", ":"))
-
-        return self.scores.get_or_make((gesture, seed), make)[0]
-
-    def gesture_body(self, text: str, seed: int | None) -> bytes:
-        from laban.stdlib_gestures.engine import Gesturer
-
-        sel = Gesturer(self.engine, seed=seed).say(text)  # a fresh history: stateless
-        lab, sj = self.score_fragments(sel.gesture, 0 if seed is None else seed)
-        return ('{"text":%s,"concept":%s,"gesture":%s,"trigger_word":%s,"score_lab":%s,"score_json":%s}' % (
-            json.dumps(text), json.dumps(sel.concept), json.dumps(sel.gesture), json.dumps(sel.trigger_word), lab, sj)).encode()
-
-    # /v1/compile: on the compile thread
-    @staticmethod
-    def compile_key(req: CompileRequest) -> tuple:
-        return (req.score_lab if req.score_lab is not None else "\0" + str(req.gesture), req.robot, req.format, req.seed,
-                req.rate, req.duration)
-
-    async def compile_body(self, req: CompileRequest) -> tuple[bytes, str]:
-        """The answer of /v1/compile (cached): the trajectory, or NotBuilt when the score
-        does not build (``compile_worker.compile_job``)."""
-        key = self.compile_key(req)
-        hit = self.compiled.get(key)
-        if hit is not None:
-            return hit
-        if req.gesture is not None and self.library.find(req.gesture) is None:  # not in the document's enum
-            try:
-                self.library.get(req.gesture)
-            except LabanError as e:
-                raise ApiError(422, field="gesture", err=e)
-        # a user's robot.toml is outside the store's fingerprint: never stored
-        store = self.store if self.store is not None and req.robot not in self.robot_paths else None
-        if store is not None:
-            hit = store.get(key)  # a small file, in the page cache after the first read: not worth a thread hop
-            if hit is not None:
-                self.compiled.put(key, hit)
-                return hit
-        job = self.inflight.get(key)
-        if job is None:  # one compile per key at a time: identical requests meanwhile share its answer
-            from .compile_worker import compile_job
-
-            job = asyncio.ensure_future(self.on_compile_thread(
-                compile_job, req.score_lab, req.gesture, self.robot_ref(req.robot), req.format, req.seed, req.rate,
-                req.duration))
-            self.inflight[key] = job
-
-            def settle(done: asyncio.Future, key: tuple = key) -> None:
-                self.inflight.pop(key, None)
-                if not done.cancelled() and done.exception() is None:
-                    self.compiled.put(key, done.result())
-                    if store is not None:
-                        done.get_loop().run_in_executor(None, store.put, key, done.result())
-
-            job.add_done_callback(settle)
-        return await asyncio.shield(job)  # a request that times out leaves the compile to the others
 
 
 def _speech_call(fn: Any, field: str, *args: Any) -> Any:
@@ -554,13 +304,7 @@ def _handlers(api: Any) -> None:
 
     @api.exception_handler(ApiError)
     async def _api(request: Request, exc: ApiError) -> Response:
-        if exc.err is not None:
-            d = exc.err.diagnostics[0] if exc.err.diagnostics else None
-            body = error_body(d.code if d else exc.code, d.message if d else str(exc.err), exc.field,
-                              exc.err.diagnostics, d.hint if d else None)
-        else:
-            body = error_body(exc.code, exc.message, exc.field, None, exc.hint)
-        return _error_response(exc.status, body, exc.headers)
+        return _error_response(exc.status, api_error_body(exc), exc.headers)
 
     @api.exception_handler(StarletteHTTPException)
     async def _http(request: Request, exc: StarletteHTTPException) -> Response:
@@ -630,7 +374,6 @@ def _routes(api: Any, svc: _Service) -> None:
 
 def _catalogue_routes(api: Any, svc: _Service) -> None:
     """What the service holds: the library, the robots, and its health."""
-    from . import compile_worker
 
     @api.get("/v1/gestures", response_model=GesturesResponse, summary="the gesture library and its concepts")
     async def gestures() -> Response:
@@ -642,11 +385,7 @@ def _catalogue_routes(api: Any, svc: _Service) -> None:
 
     @api.get("/healthz", response_model=Health, summary="liveness (needs no token)")
     async def healthz() -> Response:
-        return Response(json.dumps({"status": "ok", "version": svc.version, "gestures": len(svc.library.names()),
-                                    "robots": len(svc.robot_names),
-                                    "engine": "ready" if svc.ready.is_set() else "loading",
-                                    "compiler": "warming" if compile_worker.warming(svc.pool) else "ready"}),
-                        media_type="application/json")
+        return Response(svc.health_body(), media_type="application/json")
 
 
 def _openapi(api: Any, svc: _Service, config: ServiceConfig) -> None:
@@ -669,19 +408,23 @@ def _openapi(api: Any, svc: _Service, config: ServiceConfig) -> None:
     api.openapi = build
 
 
-PUBLIC_PATHS = ("/healthz", "/studio", "/studio/")  # the studio's static pages: no data of the service
-
-
 def create_app(config: ServiceConfig | None = None, *, pool: Executor | None = None, background: bool = False) -> Any:
     """The ASGI application: FastAPI behind the guard (token, size, media type, slow
     clients, timeout; ``runtime.guard``). ``pool``: the compile executor (default: a
     thread; ``laban serve`` gives ``compile_worker.start_process()``). ``background``:
-    return before the gesture engine is loaded and load it on a thread (``_Service``)."""
-    from .docs_ui import PUBLIC as DOCS_PUBLIC
-    from .docs_ui import mount_docs
+    return before the gesture engine is loaded and load it on a thread (``Service``)."""
+    return build_app(Service(config or ServiceConfig(), pool), engine="thread" if background else "now")
 
-    config = config or ServiceConfig()
-    svc = _Service(config, pool)
+
+def build_app(svc: Service, *, engine: Literal["now", "thread", "later"] = "now") -> Any:
+    """:func:`create_app` on an existing :class:`Service` (``runtime.front`` builds the
+    app on the service it already answers from). ``engine``: load the gesture engine
+    before returning (``now``), on a thread once the server has started (``thread``), or
+    leave it to the caller (``later``: ``svc.load_engine()``)."""
+    from .docs_ui import mount_docs
+    from .service import guard_config
+
+    config = svc.config
     import contextlib
 
     @contextlib.asynccontextmanager
@@ -699,7 +442,7 @@ def create_app(config: ServiceConfig | None = None, *, pool: Executor | None = N
     from .studio import mount_studio
 
     register_authoring_routes(api, svc, workspace=Workspace.open(config.workspace) if config.workspace else None,
-                              warm=not background)
+                              warm=engine == "now")
     mount_studio(api)
     mount_docs(api)
     _openapi(api, svc, config)
@@ -707,15 +450,14 @@ def create_app(config: ServiceConfig | None = None, *, pool: Executor | None = N
                             for m in getattr(r, "methods", ()))
     import gc
 
-    if background:
+    if engine == "thread":
         svc.warm_in_background()
-    else:
+    elif engine == "now":
         svc.warm()
         gc.freeze()  # start-up objects (engine, library, vectors' index) leave the GC's scans
-    app = guard(api, GuardConfig(max_body=config.max_body, timeout=config.timeout, body_timeout=config.body_timeout,
-                                 token=config.token, public=frozenset(PUBLIC_PATHS + DOCS_PUBLIC),
-                                 json_routes=json_routes))
+    app = guard(api, guard_config(config, json_routes))
     app.api = api  # type: ignore[attr-defined]  # tests reach the FastAPI object (OpenAPI)
+    app.json_routes = json_routes  # type: ignore[attr-defined]  # (METHOD, path) of the routes with a JSON body
     return app
 
 
@@ -727,17 +469,4 @@ can answer 404 (no such path) and 405 (with `Allow`). With a token (`laban serve
 every path but `/healthz` and the documentation pages needs `Authorization: Bearer TOKEN`."""
 
 
-def app_factory() -> Any:
-    """For ``uvicorn --factory`` (``laban serve --workers N``): config from the environment."""
-    import os
-
-    from .auth import load_token
-
-    return create_app(ServiceConfig(
-        max_body=int(os.environ.get("LABAN_MAX_BODY", 64 * 1024)),
-        timeout=float(os.environ.get("LABAN_TIMEOUT", 10.0)),
-        body_timeout=float(os.environ.get("LABAN_BODY_TIMEOUT", 5.0)),
-        engine=os.environ.get("LABAN_ENGINE", "default"),
-        token=load_token(None),
-        compile_cache=os.environ.get("LABAN_COMPILE_CACHE") or None,
-    ))
+from .front import app_factory  # noqa: E402  # `uvicorn --factory`'s name of old

@@ -1,0 +1,282 @@
+"""The start-up front of `laban serve`: answers from the first moment the server
+listens, while the FastAPI app is still being imported and built.
+
+Importing FastAPI and building the app's routes, models and OpenAPI pieces is most of a
+restarted service's own start-up CPU (0.6-0.7 s of its 0.8-0.9 s to listening, on this
+machine). The front is a pure ASGI application that imports neither FastAPI nor
+pydantic. uvicorn listens with it at once; the full app (``runtime.server.build_app``)
+is built on a thread from the lifespan's start, then the gesture engine loads on that
+thread; once the app is built, every request goes to it and the front only forwards.
+
+Before that, the front answers two operations itself, on the same
+:class:`~laban.backends.runtime.service.Service` object the app will use (one
+implementation of the work):
+
+- ``GET /healthz``: ``Service.health_body``, the bytes the app's route sends;
+- ``POST /v1/compile`` when the front can tell the body valid without pydantic
+  (:func:`compile_request`: a JSON object with the schema's fields, each of exactly its
+  type and in its range, a library gesture and a bundled robot): ``Service.compile_body``,
+  so a compile the compile store holds is answered at once and one it does not holds
+  until the compile process is warm (the app's route calls the same method, so the
+  caches, single-flight, queue bound (429) and compile-process restart (503) are the
+  same). Anything else (a body the front is not sure of, any other path or method) waits
+  for the app, which answers it with its own validation and errors.
+
+Both run behind the SAME door as the app: ``runtime.guard.guard`` with the same
+:func:`~laban.backends.runtime.service.guard_config` (token in constant time, size,
+media type, slow clients, timeout, ``Server-Timing``), so a refusal is the same bytes
+whichever path gives it. The answers are sent with the headers Starlette's ``Response``
+would (:func:`respond`). ``tests/test_runtime_front.py`` checks that the front's answers
+are the app's (status, body, headers) and that answering them imports no FastAPI.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import logging
+import sys
+import threading
+from concurrent.futures import Executor, Future
+from types import SimpleNamespace
+from typing import Any, Awaitable, Callable
+
+from .guard import guard, send_error
+from .service import ApiError, Service, ServiceConfig, api_error_body, guard_config
+from .wire import error_body
+
+__all__ = ["Front", "THIN_ROUTES", "compile_request", "respond", "app_factory"]
+
+log = logging.getLogger("laban.serve")
+
+# what the front answers before the app is built: (METHOD, path) -> whether the route has a
+# JSON body (the guard's media-type check; a test holds it equal to the app's routes)
+THIN_ROUTES: dict[tuple[str, str], bool] = {("GET", "/healthz"): False, ("POST", "/v1/compile"): True}
+
+# /v1/compile's fields (runtime.server.CompileRequest), as the front checks them
+_FORMATS = ("json", "csv", "naoqi")
+_SEED_MAX = 2**31 - 1
+
+
+async def respond(send: Callable[[dict], Awaitable[None]], status: int, body: bytes, media: str,
+                  headers: dict[str, str] | None = None) -> None:
+    """Send ``body`` with the headers Starlette's ``Response(body, status, headers,
+    media)`` sends: the given ones (lower-cased), then ``content-length``, then
+    ``content-type`` (``; charset=utf-8`` on a ``text/`` type without one)."""
+    raw = [(k.lower().encode("latin-1"), v.encode("latin-1")) for k, v in (headers or {}).items()]
+    raw.append((b"content-length", str(len(body)).encode("latin-1")))
+    if media.startswith("text/") and "charset=" not in media.lower():
+        media += "; charset=utf-8"
+    raw.append((b"content-type", media.encode("latin-1")))
+    await send({"type": "http.response.start", "status": status, "headers": raw})
+    await send({"type": "http.response.body", "body": body})
+
+
+def _text(v: Any) -> bool:
+    if type(v) is not str:
+        return False
+    try:
+        v.encode("utf-8")  # a lone surrogate: left to the app
+    except UnicodeEncodeError:
+        return False
+    return True
+
+
+def _is_json_media(headers: Any) -> bool:
+    """Exactly one ``Content-Type``, ``application/json`` (parameters allowed): the app's
+    FastAPI then parses the body with ``json.loads`` as :func:`compile_request` does."""
+    media = [v for k, v in headers if k == b"content-type"]
+    if len(media) != 1:
+        return False
+    return media[0].decode("latin-1").split(";", 1)[0].strip().lower() == "application/json"
+
+
+def compile_request(body: bytes, headers: Any, svc: Service) -> SimpleNamespace | None:
+    """The /v1/compile request ``body`` as the app's ``CompileRequest`` would hold it
+    (every field, defaults filled), when it is certainly one the app accepts and answers
+    with ``svc.compile_body``; None when it is not or the front cannot be sure (an integer
+    where a float is asked, 3.0 for a seed, an unknown gesture...): the app decides those."""
+    if not _is_json_media(headers):
+        return None
+    try:
+        d = json.loads(body)
+    except (ValueError, RecursionError):
+        return None
+    if type(d) is not dict or not d.keys() <= {"score_lab", "gesture", "robot", "format", "seed", "rate", "duration"}:
+        return None
+    if ("score_lab" in d) == ("gesture" in d):  # exactly one of them (the schema's oneOf)
+        return None
+    score_lab, gesture = d.get("score_lab"), d.get("gesture")
+    if "score_lab" in d and not _text(score_lab):
+        return None
+    if "gesture" in d and not (_text(gesture) and svc.library.find(gesture) is not None):
+        return None
+    robot, fmt = d.get("robot", "pepper"), d.get("format", "json")
+    if not (_text(robot) and robot in svc.robot_names and robot not in svc.robot_paths):
+        return None
+    if not (_text(fmt) and fmt in _FORMATS):
+        return None
+    seed, rate = d.get("seed", 0), d.get("rate", 50.0)
+    if not (type(seed) is int and 0 <= seed <= _SEED_MAX and type(rate) is float and 1.0 <= rate <= 1000.0):
+        return None
+    duration = d.get("duration")
+    if "duration" in d and not (type(duration) is float and 0.0 < duration <= 120.0):
+        return None
+    return SimpleNamespace(score_lab=score_lab, gesture=gesture, robot=robot, format=fmt, seed=seed, rate=rate,
+                           duration=duration)
+
+
+def _replay(body: bytes, receive: Callable[[], Awaitable[dict]]) -> Callable[[], Awaitable[dict]]:
+    sent = False
+
+    async def again() -> dict:
+        nonlocal sent
+        if not sent:
+            sent = True
+            return {"type": "http.request", "body": body, "more_body": False}
+        return await receive()
+
+    return again
+
+
+class Front:
+    """The ASGI application ``laban serve`` runs (see the module docstring). ``pool``:
+    the compile executor; ``on_failure``: called (from the build's thread) when the app
+    cannot be built, after which every request but the front's gets a 500 (``laban
+    serve`` stops the server). ``build()`` builds the app on this thread (tests)."""
+
+    def __init__(self, config: ServiceConfig, pool: Executor | None = None, *,
+                 on_failure: Callable[[], None] | None = None) -> None:
+        self.svc = Service(config, pool)
+        self.app: Any = None  # the app (guard + FastAPI, runtime.server.build_app) once built
+        self.api: Any = None  # its FastAPI object (behind the front's own door)
+        self.failed = False
+        self.on_failure = on_failure
+        self._built: Future = Future()
+        self._started = False
+        self._lock = threading.Lock()
+        self.thin = guard(self._thin, guard_config(config, frozenset(r for r, js in THIN_ROUTES.items() if js)))
+
+    async def __call__(self, scope: dict, receive: Callable[[], Awaitable[dict]],
+                       send: Callable[[dict], Awaitable[None]]) -> None:
+        app = self.app
+        if app is not None:
+            return await app(scope, receive, send)
+        if scope["type"] == "lifespan":
+            return await self._lifespan(receive, send)
+        if scope["type"] == "http" and (scope["method"], scope["path"]) in THIN_ROUTES:
+            return await self.thin(scope, receive, send)
+        if not await self._wait():
+            return await self._unavailable(send)
+        return await self.app(scope, receive, send)
+
+    # -- the app, built on a thread --------------------------------------------------------
+
+    def start(self) -> None:
+        """Build the app on a thread, then load the gesture engine there (once)."""
+        with self._lock:
+            if self._started:
+                return
+            self._started = True
+        threading.Thread(target=self._build_then_load, name="laban-app-build", daemon=True).start()
+
+    def build(self) -> Any:
+        """Build the app on this thread (once) and return it; raises what the build raised."""
+        with self._lock:
+            started, self._started = self._started, True
+        if not started:
+            self._build()
+        return self._built.result()
+
+    def _build_then_load(self) -> None:
+        if self._build():
+            self.svc.load_engine()
+
+    def _build(self) -> bool:
+        # the build holds the GIL for most of its imports: hand it to the event loop every
+        # 0.5 ms instead of 5, so what the front answers meanwhile waits little
+        switch = sys.getswitchinterval()
+        sys.setswitchinterval(min(switch, 0.0005))
+        try:
+            from .server import build_app
+
+            app = build_app(self.svc, engine="later")
+        except BaseException as e:  # noqa: BLE001  # a bug in laban: said, and the server stops
+            log.exception("the service's app could not be built")
+            self.failed = True
+            self._built.set_exception(e)
+            if self.on_failure is not None:
+                self.on_failure()
+            return False
+        finally:
+            sys.setswitchinterval(switch)
+        self.api, self.app = app.api, app
+        self._built.set_result(app)
+        return True
+
+    async def _wait(self) -> bool:
+        """Until the app is built (starting its build if nobody has); False if it failed."""
+        self.start()
+        try:
+            await asyncio.wrap_future(self._built)
+        except Exception:  # noqa: BLE001  # logged by _build
+            return False
+        return True
+
+    @staticmethod
+    async def _unavailable(send: Callable[[dict], Awaitable[None]]) -> None:
+        await send_error(send, 500, error_body("RUN-E500", "internal error: the service did not start", None))
+
+    async def _lifespan(self, receive: Callable[[], Awaitable[dict]], send: Callable[[dict], Awaitable[None]]) -> None:
+        while True:
+            msg = await receive()
+            if msg["type"] == "lifespan.startup":
+                self.svc.serving.set()
+                self.start()
+                await send({"type": "lifespan.startup.complete"})
+            elif msg["type"] == "lifespan.shutdown":
+                await send({"type": "lifespan.shutdown.complete"})
+                return
+
+    # -- what the front answers itself (behind the guard: the body is read) ----------------
+
+    async def _thin(self, scope: dict, receive: Callable[[], Awaitable[dict]],
+                    send: Callable[[dict], Awaitable[None]]) -> None:
+        msg = await receive()  # the guard's replay of the whole body
+        body = msg.get("body", b"")
+        svc = self.svc
+        if scope["path"] == "/healthz":
+            return await respond(send, 200, svc.health_body(), "application/json")
+        req = compile_request(body, scope.get("headers", ()), svc)
+        if req is None:  # the app's validation decides (and words its error)
+            if not await self._wait():
+                return await self._unavailable(send)
+            return await self.api(scope, _replay(body, receive), send)
+        try:
+            data, media = await svc.compile_body(req)
+        except ApiError as e:
+            return await respond(send, e.status, json.dumps(api_error_body(e)).encode(), "application/json", e.headers)
+        except Exception as e:  # noqa: BLE001  # a bug in laban: said as the app's handler says it
+            log.exception("internal error on %s", scope["path"])
+            body = error_body("RUN-E500", f"internal error: {type(e).__name__}", None)
+            return await respond(send, 500, json.dumps(body).encode(), "application/json")
+        return await respond(send, 200, data, media)
+
+
+def app_factory() -> Front:
+    """For ``uvicorn --factory`` (``laban serve --workers N``): config from the environment;
+    each worker listens with the front at once and builds its app on a thread (it stops
+    itself, SIGTERM, if the app cannot be built)."""
+    import os
+    import signal
+
+    from .auth import load_token
+
+    return Front(ServiceConfig(
+        max_body=int(os.environ.get("LABAN_MAX_BODY", 64 * 1024)),
+        timeout=float(os.environ.get("LABAN_TIMEOUT", 10.0)),
+        body_timeout=float(os.environ.get("LABAN_BODY_TIMEOUT", 5.0)),
+        engine=os.environ.get("LABAN_ENGINE", "default"),
+        token=load_token(None),
+        compile_cache=os.environ.get("LABAN_COMPILE_CACHE") or None,
+    ), on_failure=lambda: os.kill(os.getpid(), signal.SIGTERM))
