@@ -483,14 +483,22 @@ def _bytecode_state() -> str:
 
 
 # The pieces of a restart's path, each timed (CPU) in a fresh process: what `laban serve`
-# runs before it listens (without spawning the compile process), the compile process's
-# warm-up (with the MUJOCO_GL it sets), the gesture engine to its first sentence.
+# runs before it listens (without spawning the compile process: the start-up front,
+# runtime.front), the FastAPI app it builds on a thread once listening (what a request the
+# front does not answer waits for), the compile process's warm-up (with the MUJOCO_GL it
+# sets), the gesture engine to its first sentence.
 STARTUP_PIECES = {
-    "the service's process to listening": (
+    "the service's process to listening (the front)": (
         "import laban.cli\nfrom laban.backends.runtime import commands, compile_worker\nimport uvicorn\n"
-        "from laban.backends.runtime.server import ServiceConfig, create_app\n"
-        "create_app(ServiceConfig(token='x' * 20), pool=compile_worker.thread(), background=True)\n"
+        "from laban.backends.runtime.front import Front\nfrom laban.backends.runtime.service import ServiceConfig\n"
+        "import tempfile\nd = tempfile.TemporaryDirectory()\nf = Front(ServiceConfig(token='x' * 20, compile_cache=d.name), "
+        "pool=compile_worker.thread())\nf.svc.store.fingerprint()\n"
         "import uvicorn.protocols.http.httptools_impl, uvicorn.lifespan.on\n"),
+    "the FastAPI app's build, after listening (on a thread)": (
+        "from laban.backends.runtime import compile_worker\n"
+        "from laban.backends.runtime.front import Front\nfrom laban.backends.runtime.service import ServiceConfig\n"
+        "f = Front(ServiceConfig(token='x' * 20), pool=compile_worker.thread())\n_t0 = time.process_time()\n"
+        "f.build()\n"),
     "the compile process's warm-up": (
         "import os\nos.environ['MUJOCO_GL'] = 'disable'\n"
         "from laban.backends.runtime import compile_worker\ncompile_worker.warm()\n"),

@@ -123,6 +123,18 @@ CASES = {
     "unknown field (422)": ("POST", "/v1/compile", AUTH, _compile(colour="red")),
     "duration null (422)": ("POST", "/v1/compile", AUTH, _compile(duration=None)),
 }
+GESTURES = {
+    "gesture": ("POST", "/v1/gesture", AUTH, b'{"text": "Hello, nice to meet you"}'),
+    "gesture with a seed": ("POST", "/v1/gesture", AUTH, b'{"text": "I don\'t like that", "seed": 7}'),
+    "gesture, seed null, timings false": ("POST", "/v1/gesture", AUTH, b'{"text": "Hi", "seed": null, "timings": false}'),
+    "gesture, seed 7.0 (the app decides)": ("POST", "/v1/gesture", AUTH, b'{"text": "Hi", "seed": 7.0}'),
+    "gesture with a voice (the app decides)": ("POST", "/v1/gesture", AUTH, b'{"text": "Hi", "voice": "en"}'),
+    "gesture, text too long (422)": ("POST", "/v1/gesture", AUTH, json.dumps({"text": "a" * 4001}).encode()),
+    "gesture, seed too big (422)": ("POST", "/v1/gesture", AUTH, b'{"text": "Hi", "seed": 2147483648}'),
+    "gesture, no text (422)": ("POST", "/v1/gesture", AUTH, b'{"seed": 1}'),
+    "gesture, no token (401)": ("POST", "/v1/gesture", AUTH[1:], b'{"text": "Hi"}'),
+}
+CASES.update({f"{k}, engine loading": v for k, v in GESTURES.items()})
 
 
 @pytest.fixture(scope="module")
@@ -142,6 +154,14 @@ def test_the_fronts_answers_are_the_apps(built, case):
     full = _call(built.app, method, path, headers, body)
     assert thin == full
     assert thin[0] != 500
+
+
+def test_the_fronts_gestures_are_the_apps_once_the_engine_is_in(built):
+    assert built.svc.load_engine(lint=False)
+    for case, (method, path, headers, body) in GESTURES.items():
+        thin = _call(built.thin, method, path, headers, body)
+        assert thin == _call(built.app, method, path, headers, body), case
+        assert thin[0] in (200, 401, 422), (case, thin)
 
 
 def test_a_stalled_body_is_the_same_408(built):
@@ -178,12 +198,16 @@ async def call(path, method, body):
     return got
 h = asyncio.run(call("/healthz", "GET", b""))
 c = asyncio.run(call("/v1/compile", "POST", {_compile()!r}))
+front.svc.load_engine(lint=False)
+g = asyncio.run(call("/v1/gesture", "POST", b'{{"text": "Hello, nice to meet you"}}'))
 print(json.dumps({{"healthz": h["status"], "compile": c["status"], "same": c["body"] == {answers["json"]!r},
+                  "gesture": g["status"], "gesture_name": json.loads(g["body"])["gesture"],
                   "built": front.app is not None, "fastapi": "fastapi" in sys.modules,
                   "pydantic": "pydantic" in sys.modules, "starlette": "starlette" in sys.modules}}))
 """
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     got = json.loads(r.stdout.strip().splitlines()[-1])
-    assert got == {"healthz": 200, "compile": 200, "same": True, "built": False, "fastapi": False,
+    assert got == {"healthz": 200, "compile": 200, "same": True, "gesture": 200, "gesture_name": "hello",
+                   "built": False, "fastapi": False,
                    "pydantic": False, "starlette": False}, got

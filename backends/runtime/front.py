@@ -4,28 +4,32 @@ listens, while the FastAPI app is still being imported and built.
 Importing FastAPI and building the app's routes, models and OpenAPI pieces is most of a
 restarted service's own start-up CPU (0.6-0.7 s of its 0.8-0.9 s to listening, on this
 machine). The front is a pure ASGI application that imports neither FastAPI nor
-pydantic. uvicorn listens with it at once; the full app (``runtime.server.build_app``)
-is built on a thread from the lifespan's start, then the gesture engine loads on that
-thread; once the app is built, every request goes to it and the front only forwards.
+pydantic. uvicorn listens with it at once; from the lifespan's start a thread loads the
+gesture engine, then builds the full app (``runtime.server.build_app``); once the app is
+built every request goes to it, the front only forwards.
 
-Before that, the front answers two operations itself, on the same
-:class:`~laban.backends.runtime.service.Service` object the app will use (one
-implementation of the work):
+Before that, the front answers three operations itself, on the same
+:class:`~laban.backends.runtime.service.Service` object the app uses (one implementation
+of the work, the app's routes call the same methods):
 
-- ``GET /healthz``: ``Service.health_body``, the bytes the app's route sends;
+- ``GET /healthz``: ``Service.health_body``;
 - ``POST /v1/compile`` when the front can tell the body valid without pydantic
   (:func:`compile_request`: a JSON object with the schema's fields, each of exactly its
   type and in its range, a library gesture and a bundled robot): ``Service.compile_body``,
-  so a compile the compile store holds is answered at once and one it does not holds
-  until the compile process is warm (the app's route calls the same method, so the
-  caches, single-flight, queue bound (429) and compile-process restart (503) are the
-  same). Anything else (a body the front is not sure of, any other path or method) waits
-  for the app, which answers it with its own validation and errors.
+  so a compile the compile store holds is answered at once and one it does not as soon
+  as the compile process is warm (same caches, single-flight, queue bound (429) and
+  compile-process restart (503));
+- ``POST /v1/gesture`` with what an edge sends (:func:`gesture_request`: ``{"text",
+  "seed"?}``): ``Service.gesture_answer`` (503 RUN-E113 until the engine is in, as the
+  app answers).
 
-Both run behind the SAME door as the app: ``runtime.guard.guard`` with the same
+Anything else (a body the front is not sure of, any other path or method) waits for the
+app, which answers it with its own validation and errors.
+
+All of it runs behind the SAME door as the app: ``runtime.guard.guard`` with the same
 :func:`~laban.backends.runtime.service.guard_config` (token in constant time, size,
 media type, slow clients, timeout, ``Server-Timing``), so a refusal is the same bytes
-whichever path gives it. The answers are sent with the headers Starlette's ``Response``
+whichever path gives it. Answers are sent with the headers Starlette's ``Response``
 would (:func:`respond`). ``tests/test_runtime_front.py`` checks that the front's answers
 are the app's (status, body, headers) and that answering them imports no FastAPI.
 """
@@ -42,16 +46,17 @@ from types import SimpleNamespace
 from typing import Any, Awaitable, Callable
 
 from .guard import guard, send_error
-from .service import ApiError, Service, ServiceConfig, api_error_body, guard_config
+from .service import MAX_TEXT, ApiError, Service, ServiceConfig, api_error_body, guard_config
 from .wire import error_body
 
-__all__ = ["Front", "THIN_ROUTES", "compile_request", "respond", "app_factory"]
+__all__ = ["Front", "THIN_ROUTES", "compile_request", "gesture_request", "respond", "app_factory"]
 
 log = logging.getLogger("laban.serve")
 
 # what the front answers before the app is built: (METHOD, path) -> whether the route has a
 # JSON body (the guard's media-type check; a test holds it equal to the app's routes)
-THIN_ROUTES: dict[tuple[str, str], bool] = {("GET", "/healthz"): False, ("POST", "/v1/compile"): True}
+THIN_ROUTES: dict[tuple[str, str], bool] = {("GET", "/healthz"): False, ("POST", "/v1/compile"): True,
+                                             ("POST", "/v1/gesture"): True}
 
 # /v1/compile's fields (runtime.server.CompileRequest), as the front checks them
 _FORMATS = ("json", "csv", "naoqi")
@@ -126,6 +131,26 @@ def compile_request(body: bytes, headers: Any, svc: Service) -> SimpleNamespace 
                            duration=duration)
 
 
+def gesture_request(body: bytes, headers: Any) -> tuple[str, int | None] | None:
+    """The (text, seed) of a /v1/gesture ``body`` an edge sends (``{"text", "seed"?}``,
+    ``timings`` false at most) when it is certainly one the app accepts; None otherwise
+    (voices, robots, timings and anything unsure: the app decides)."""
+    if not _is_json_media(headers):
+        return None
+    try:
+        d = json.loads(body)
+    except (ValueError, RecursionError):
+        return None
+    if type(d) is not dict or "text" not in d or not d.keys() <= {"text", "seed", "timings"}:
+        return None
+    text, seed = d["text"], d.get("seed")
+    if not (_text(text) and len(text) <= MAX_TEXT) or d.get("timings", False) is not False:
+        return None
+    if seed is not None and not (type(seed) is int and 0 <= seed <= _SEED_MAX):
+        return None
+    return text, seed
+
+
 def _replay(body: bytes, receive: Callable[[], Awaitable[dict]]) -> Callable[[], Awaitable[dict]]:
     sent = False
 
@@ -189,8 +214,19 @@ class Front:
         return self._built.result()
 
     def _build_then_load(self) -> None:
+        # the engine first: /v1/gesture (what an edge asks) is the front's once it is in;
+        # then the app, for everything else; then the studio's first lint (the app's modules)
+        self.svc.load_engine(lint=False)
         if self._build():
-            self.svc.load_engine()
+            try:
+                from .authoring import lint_text
+
+                lint_text("score warm {\n  pose 500 { head: forward middle }\n}\n", "<warm>")
+            except Exception:  # noqa: BLE001  # a first lint is a warm-up, not a service
+                log.exception("the first lint failed")
+            import gc
+
+            gc.freeze()  # the app's objects leave the GC's scans
 
     def _build(self) -> bool:
         # the build holds the GIL for most of its imports: hand it to the event loop every
@@ -245,15 +281,19 @@ class Front:
         msg = await receive()  # the guard's replay of the whole body
         body = msg.get("body", b"")
         svc = self.svc
-        if scope["path"] == "/healthz":
+        path, headers = scope["path"], scope.get("headers", ())
+        if path == "/healthz":
             return await respond(send, 200, svc.health_body(), "application/json")
-        req = compile_request(body, scope.get("headers", ()), svc)
+        req = compile_request(body, headers, svc) if path == "/v1/compile" else gesture_request(body, headers)
         if req is None:  # the app's validation decides (and words its error)
             if not await self._wait():
                 return await self._unavailable(send)
             return await self.api(scope, _replay(body, receive), send)
         try:
-            data, media = await svc.compile_body(req)
+            if path == "/v1/gesture":
+                data, media = svc.gesture_answer(*req), "application/json"
+            else:
+                data, media = await svc.compile_body(req)
         except ApiError as e:
             return await respond(send, e.status, json.dumps(api_error_body(e)).encode(), "application/json", e.headers)
         except Exception as e:  # noqa: BLE001  # a bug in laban: said as the app's handler says it

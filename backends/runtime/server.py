@@ -46,7 +46,7 @@ from laban.lang.errors import LabanError
 
 from .contract import ONE_OF_ERROR, Body, ErrorResponse, NotBuilt, errors, finish_openapi, json_int, not_built  # noqa: F401
 from .guard import guard
-from .service import PUBLIC_PATHS, ApiError, Service, ServiceConfig, api_error_body
+from .service import MAX_TEXT, PUBLIC_PATHS, ApiError, Service, ServiceConfig, api_error_body
 from .wire import error_body
 
 __all__ = ["ServiceConfig", "ApiError", "create_app", "build_app", "guard_config", "app_factory"]
@@ -55,7 +55,6 @@ _Service = Service  # the name the routes' annotations and older callers use
 
 log = logging.getLogger("laban.serve")
 
-MAX_TEXT = 4000  # characters of one sentence
 
 
 # -- schemas (they are the OpenAPI document; conventions in runtime.contract) ----------------
@@ -234,13 +233,7 @@ def _speech_call(fn: Any, field: str, *args: Any) -> Any:
 
 
 def _check_voice(svc: "_Service", voice: str) -> None:
-    voices = svc.voices()
-    if voices and voice not in voices:  # exactly the document's enum (without espeak-ng: the 503 says why)
-        import difflib
-
-        close = difflib.get_close_matches(voice, voices, n=3)
-        raise ApiError(422, "RUN-E045", f"unknown espeak-ng voice {voice!r}", "voice",
-                       hint=f"did you mean {', '.join(map(repr, close))}?" if close else "the document's enum lists them")
+    svc.check_voice(voice)
 
 
 async def _with_timings(svc: "_Service", req: GestureRequest, body: bytes) -> bytes:
@@ -325,15 +318,7 @@ def _routes(api: Any, svc: _Service) -> None:
     @api.post("/v1/gesture", response_model=GestureResponse, summary="choose the gesture for a sentence",
               responses=errors(429))
     async def gesture(req: GestureRequest) -> Response:
-        if req.robot is not None and req.robot not in svc.robot_names:  # the document's enum, timings or not
-            raise ApiError(422, "ROB-E001", f"unknown robot {req.robot!r}; robots are " + ", ".join(svc.robot_names),
-                           "robot")
-        _check_voice(svc, req.voice)
-        if not svc.ready.is_set():
-            raise ApiError(503, "RUN-E113", "the gesture engine is still loading its word vectors (the service "
-                                            "started moments ago); compiles are served", None,
-                           headers={"Retry-After": "1"})
-        body = svc.gesture_body(req.text, req.seed)
+        body = svc.gesture_answer(req.text, req.seed, req.voice, req.robot)
         if req.timings:
             body = await _with_timings(svc, req, body)
         return Response(body, media_type="application/json")

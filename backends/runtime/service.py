@@ -30,6 +30,7 @@ __all__ = ["ServiceConfig", "ApiError", "api_error_body", "Service", "PUBLIC_PAT
 log = logging.getLogger("laban.serve")
 
 PUBLIC_PATHS = ("/healthz", "/studio", "/studio/")  # the studio's static pages: no data of the service
+MAX_TEXT = 4000  # characters of one sentence (/v1/gesture's `text`)
 
 
 @dataclass(frozen=True)
@@ -181,6 +182,30 @@ class Service:
             self._voices = sorted({v.name for v in vs} | {v.identifier.split("/")[-1] for v in vs})
         return self._voices
 
+    def check_voice(self, voice: str) -> None:
+        """422 RUN-E045 when ``voice`` is not one of espeak-ng's here (the document's enum;
+        without espeak-ng every voice passes, and speech says why it cannot)."""
+        voices = self.voices()
+        if voices and voice not in voices:
+            import difflib
+
+            close = difflib.get_close_matches(voice, voices, n=3)
+            raise ApiError(422, "RUN-E045", f"unknown espeak-ng voice {voice!r}", "voice",
+                           hint=f"did you mean {', '.join(map(repr, close))}?" if close else "the document's enum lists them")
+
+    def gesture_answer(self, text: str, seed: int | None, voice: str = "en", robot: str | None = None) -> bytes:
+        """/v1/gesture's answer without timings: the robot and voice checked (422), 503
+        RUN-E113 while the engine loads, then :meth:`gesture_body`."""
+        if robot is not None and robot not in self.robot_names:  # the document's enum, timings or not
+            raise ApiError(422, "ROB-E001", f"unknown robot {robot!r}; robots are " + ", ".join(self.robot_names),
+                           "robot")
+        self.check_voice(voice)
+        if not self.ready.is_set():
+            raise ApiError(503, "RUN-E113", "the gesture engine is still loading its word vectors (the service "
+                                            "started moments ago); compiles are served", None,
+                           headers={"Retry-After": "1"})
+        return self.gesture_body(text, seed)
+
     def warm(self) -> None:
         """Load the gesture engine (gensim, the word vectors) and answer a first sentence;
         then /v1/gesture is open (``ready``)."""
@@ -188,11 +213,12 @@ class Service:
         self.gesture_body("Hello, nice to meet you", None)
         self.ready.set()
 
-    def load_engine(self) -> bool:
+    def load_engine(self, lint: bool = True) -> bool:
         """:meth:`warm` on this thread, yielding the GIL to the event loop often (the
         loader holds it for most of its imports: every 0.5 ms instead of 5, so requests
-        meanwhile wait little); then the start-up objects leave the GC's scans. False (and
-        logged) when it fails: /v1/gesture keeps answering 503."""
+        meanwhile wait little); ``lint``: also a first lint (the studio's, which imports
+        the FastAPI app's modules); then the start-up objects leave the GC's scans. False
+        (and logged) when it fails: /v1/gesture keeps answering 503."""
         import gc
         import sys
 
@@ -200,9 +226,10 @@ class Service:
         sys.setswitchinterval(min(switch, 0.0005))
         try:
             self.warm()
-            from .authoring import lint_text
+            if lint:
+                from .authoring import lint_text
 
-            lint_text("score warm {\n  pose 500 { head: forward middle }\n}\n", "<warm>")
+                lint_text("score warm {\n  pose 500 { head: forward middle }\n}\n", "<warm>")
         except Exception:  # noqa: BLE001  # a bug in laban: logged; /v1/gesture keeps saying 503
             log.exception("the gesture engine did not load")
             return False
