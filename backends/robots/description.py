@@ -13,11 +13,8 @@ validation of a description never import placo or pinocchio.
 from __future__ import annotations
 
 import hashlib
-import importlib.metadata
 import math
 import re
-import tomllib
-import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Collection, Mapping
@@ -324,6 +321,8 @@ def strip_meshes(urdf: str) -> str:
 
 def example_robot_data_dir() -> Path:
     """The ``robots/`` folder of the installed example-robot-data package."""
+    import importlib.metadata  # here: `laban serve`'s start lists robots without it (0.02-0.04 s)
+
     try:
         dist = importlib.metadata.distribution("example-robot-data")
     except importlib.metadata.PackageNotFoundError:
@@ -394,6 +393,8 @@ class _UrdfInfo:
 
 
 def _read_urdf(path: Path) -> _UrdfInfo:
+    import xml.etree.ElementTree as ET
+
     try:
         root = ET.parse(path).getroot()
     except (OSError, ET.ParseError) as e:
@@ -447,6 +448,8 @@ def load_robot(path: str | Path) -> Robot:
     """Load and validate a robot description (``robot.toml``).
 
     Raises LabanError (code ROB-E002) naming the file, the key and the valid choices."""
+    import tomllib
+
     path = Path(path)
     try:
         data = tomllib.loads(path.read_text())
