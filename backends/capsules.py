@@ -185,13 +185,72 @@ def _fit(link: str, pts: np.ndarray) -> Capsule | None:
     return Capsule(link, tuple(map(float, p0)), tuple(map(float, p1)), r)
 
 
+_Y_TO_Z = np.array([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]])  # _read_dae's turn of a Y_UP file
+
+
+def _y_up(path: Path) -> bool:
+    """A COLLADA file whose header declares ``<up_axis>Y_UP``."""
+    if path.suffix.lower() != ".dae":
+        return False
+    try:
+        with open(path, "rb") as f:
+            head = f.read(8192)
+    except OSError:
+        return False
+    return re.search(rb"<up_axis>\s*Y_UP\s*</up_axis>", head) is not None
+
+
+def _element_frame(el) -> tuple[np.ndarray, np.ndarray, list[float]]:
+    """(scale, xyz, rpy) of a URDF <collision> or <visual> element's mesh and origin."""
+    mesh = el.find("geometry/mesh")
+    sc = np.array([float(x) for x in ((mesh.get("scale") if mesh is not None else None) or "1 1 1").split()] or [1.0])
+    org = el.find("origin")
+    xyz = np.array([float(x) for x in (org.get("xyz", "0 0 0") if org is not None else "0 0 0").split()])
+    rpy = [float(x) for x in (org.get("rpy", "0 0 0") if org is not None else "0 0 0").split()]
+    return sc, xyz, rpy
+
+
+def _box_overlap(a: np.ndarray, b: np.ndarray) -> float:
+    """Intersection over union of the two point sets' axis-aligned bounding boxes."""
+    lo, hi = np.maximum(a.min(axis=0), b.min(axis=0)), np.minimum(a.max(axis=0), b.max(axis=0))
+    inter = float(np.prod(np.clip(hi - lo, 0.0, None)))
+    va, vb = float(np.prod(a.max(axis=0) - a.min(axis=0))), float(np.prod(b.max(axis=0) - b.min(axis=0)))
+    return inter / max(va + vb - inter, 1e-12)
+
+
+def _visual_cloud(link, urdf_path: Path, package_roots: dict[str, Path], cache: dict) -> np.ndarray | None:
+    """The vertices [m, link frame] of the link's visual meshes whose orientation is not in
+    doubt (not a Y_UP COLLADA file); None when it has none."""
+    clouds = []
+    for vis in link.findall("visual"):
+        mesh = vis.find("geometry/mesh")
+        if mesh is None:
+            continue
+        p = _resolve(mesh.get("filename", ""), urdf_path, package_roots)
+        if p is None or not p.is_file() or _y_up(p):
+            continue
+        if p not in cache:
+            cache[p] = read_mesh_vertices(p)
+        if len(cache[p]):
+            sc, xyz, rpy = _element_frame(vis)
+            clouds.append((cache[p] * sc) @ _rpy(*rpy).T + xyz)
+    return np.concatenate(clouds) if clouds else None
+
+
 def link_clouds(urdf_path: Path, package_roots: dict[str, Path]) -> dict[str, np.ndarray]:
-    """Vertices (n, 3) [m] of each link's readable collision meshes, in the link frame."""
+    """Vertices (n, 3) [m] of each link's readable collision meshes, in the link frame.
+
+    A Y_UP COLLADA collision mesh is turned Y to Z (what iCub's meshes need), unless the
+    link's own visual mesh, in a format without the doubt, lies clearly better along the
+    file's coordinates as they are: TIAGo's ``arm_*_collision.dae`` declare Y_UP but are
+    drawn Z-up (turned, each arm link's hull lay 90 deg off its visual mesh, 0.27 m of
+    forearm sideways; coal, which the mesh second opinion uses, reads them as they are)."""
     root = ET.parse(urdf_path).getroot()
     out: dict[str, np.ndarray] = {}
     cache: dict[Path, np.ndarray] = {}
     for link in root.findall("link"):
         clouds = []
+        visual: np.ndarray | None | bool = False  # not read yet
         for col in link.findall("collision"):
             mesh = col.find("geometry/mesh")
             if mesh is None:
@@ -204,11 +263,16 @@ def link_clouds(urdf_path: Path, package_roots: dict[str, Path]) -> dict[str, np
             v = cache[p]
             if not len(v):
                 continue
-            sc = np.array([float(x) for x in (mesh.get("scale") or "1 1 1").split()] or [1.0])
-            org = col.find("origin")
-            xyz = np.array([float(x) for x in (org.get("xyz", "0 0 0") if org is not None else "0 0 0").split()])
-            rpy = [float(x) for x in (org.get("rpy", "0 0 0") if org is not None else "0 0 0").split()]
-            clouds.append((v * sc) @ _rpy(*rpy).T + xyz)
+            sc, xyz, rpy = _element_frame(col)
+            placed = (v * sc) @ _rpy(*rpy).T + xyz
+            if _y_up(p):
+                if visual is False:
+                    visual = _visual_cloud(link, urdf_path, package_roots, cache)
+                if visual is not None:
+                    as_is = ((v @ _Y_TO_Z) * sc) @ _rpy(*rpy).T + xyz  # undo the turn
+                    if _box_overlap(as_is, visual) > _box_overlap(placed, visual) + 0.2:
+                        placed = as_is
+            clouds.append(placed)
         if clouds:
             out[link.get("name", "")] = np.concatenate(clouds)
     return out
