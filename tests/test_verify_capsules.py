@@ -68,3 +68,40 @@ def test_unreadable_mesh_gives_nothing(tmp_path):
     bad.write_bytes(b"garbage")
     assert read_mesh_vertices(bad).shape == (0, 3)
     assert read_mesh_vertices(tmp_path / "missing.dae").shape == (0, 3)
+
+
+def _y_up_dae(path, pts):
+    arr = " ".join(f"{x:.6f}" for x in pts.ravel())
+    path.write_text(f"""<?xml version="1.0"?>
+<COLLADA xmlns="http://www.collada.org/2005/11/COLLADASchema" version="1.4.1">
+ <asset><up_axis>Y_UP</up_axis></asset>
+ <library_geometries><geometry id="g"><mesh>
+  <source id="g-pos"><float_array id="g-arr" count="{pts.size}">{arr}</float_array></source>
+  <vertices id="g-v"><input semantic="POSITION" source="#g-pos"/></vertices>
+ </mesh></geometry></library_geometries>
+ <library_visual_scenes><visual_scene id="s"><node id="n"><instance_geometry url="#g"/></node></visual_scene>
+ </library_visual_scenes>
+</COLLADA>""")
+
+
+def test_y_up_collision_mesh_follows_the_links_visual_mesh(tmp_path):
+    """A Y_UP COLLADA collision mesh is turned Y to Z, unless the link's visual mesh in a
+    format without an up axis (STL) lies along the file's coordinates as they are (TIAGo's
+    arm_*_collision.dae: Y_UP declared, drawn Z-up)."""
+    from laban.backends.capsules import link_clouds
+
+    pts = _cylinder(r=0.03, h=0.3, n=120)  # along the file's z
+    _y_up_dae(tmp_path / "arm_collision.dae", pts)
+    tri = pts[:120].reshape(-1, 3, 3)
+    with open(tmp_path / "arm.stl", "wb") as f:  # the visual, drawn along z as well
+        f.write(b"\0" * 80 + struct.pack("<I", len(tri)))
+        for t in tri:
+            f.write(struct.pack("<3f", 0, 0, 0) + struct.pack("<9f", *t.ravel()) + b"\0\0")
+    _y_up_dae(tmp_path / "arm_visual.dae", pts)
+    col = '<collision><geometry><mesh filename="arm_collision.dae"/></geometry></collision>'
+    for visual, along_z in (("arm.stl", True), ("arm_visual.dae", False), (None, False)):
+        vis = f'<visual><geometry><mesh filename="{visual}"/></geometry></visual>' if visual else ""
+        urdf = tmp_path / "r.urdf"
+        urdf.write_text(f'<robot name="r"><link name="arm">{vis}{col}</link></robot>')
+        ext = np.ptp(link_clouds(urdf, {})["arm"], axis=0)
+        assert (int(np.argmax(ext)) == 2) == along_z, (visual, ext)
