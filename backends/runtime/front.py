@@ -5,8 +5,10 @@ Importing FastAPI and building the app's routes, models and OpenAPI pieces is mo
 restarted service's own start-up CPU (0.6-0.7 s of its 0.8-0.9 s to listening, on this
 machine). The front is a pure ASGI application that imports neither FastAPI nor
 pydantic. uvicorn listens with it at once; from the lifespan's start a thread loads the
-gesture engine, then builds the full app (``runtime.server.build_app``); once the app is
-built every request goes to it, the front only forwards.
+gesture engine, then builds the full app (``runtime.server.build_app``) as soon as a
+request needs it or the compile process is warm (so a restart's first fresh compile
+does not share the CPU with FastAPI's import; at most :data:`APP_DEFERRAL` s); once the
+app is built every request goes to it, the front only forwards.
 
 Before that, the front answers three operations itself, on the same
 :class:`~laban.backends.runtime.service.Service` object the app uses (one implementation
@@ -41,6 +43,7 @@ import json
 import logging
 import sys
 import threading
+import time
 from concurrent.futures import Executor, Future
 from types import SimpleNamespace
 from typing import Any, Awaitable, Callable
@@ -60,6 +63,8 @@ THIN_ROUTES: dict[tuple[str, str], bool] = {("GET", "/healthz"): False, ("POST",
 
 # /v1/compile's fields (runtime.server.CompileRequest), as the front checks them
 _FORMATS = ("json", "csv", "naoqi")
+# [s] the longest the app's build waits for the compile process's warm-up when no request needs it
+APP_DEFERRAL = 10.0
 _SEED_MAX = 2**31 - 1
 
 
@@ -178,6 +183,7 @@ class Front:
         self.failed = False
         self.on_failure = on_failure
         self._built: Future = Future()
+        self._needed = threading.Event()  # a request waits for the app: build it now
         self._started = False
         self._lock = threading.Lock()
         self.thin = guard(self._thin, guard_config(config, frozenset(r for r, js in THIN_ROUTES.items() if js)))
@@ -215,8 +221,15 @@ class Front:
 
     def _build_then_load(self) -> None:
         # the engine first: /v1/gesture (what an edge asks) is the front's once it is in;
-        # then the app, for everything else; then the studio's first lint (the app's modules)
+        # then the app, for everything else, once the compile process is warm (so a fresh
+        # compile does not share the CPU with it) or a request needs it, whichever is first;
+        # then the studio's first lint (the app's modules)
         self.svc.load_engine(lint=False)
+        from .compile_worker import warming
+
+        deadline = time.monotonic() + APP_DEFERRAL
+        while warming(self.svc.pool) and not self._needed.is_set() and time.monotonic() < deadline:
+            self._needed.wait(0.05)
         if self._build():
             try:
                 from .authoring import lint_text
@@ -252,6 +265,7 @@ class Front:
 
     async def _wait(self) -> bool:
         """Until the app is built (starting its build if nobody has); False if it failed."""
+        self._needed.set()
         self.start()
         try:
             await asyncio.wrap_future(self._built)
