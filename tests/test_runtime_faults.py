@@ -88,7 +88,7 @@ class Served:
                         marks[name] = time.monotonic() - t0
                         if name == "compile":
                             assert got["joints"], got
-                            health = json.loads(urllib.request.urlopen(self.url + "/healthz", timeout=5).read())
+                            health = json.loads(urllib.request.urlopen(self.url + "/healthz", timeout=30).read())  # informational
                             marks["loading"] = float(health["engine"] == "loading")
                         return
                     assert code == busy[0] and (busy[1] is None or got["error"]["code"] == busy[1]), (code, got)

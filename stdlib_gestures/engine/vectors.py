@@ -48,8 +48,7 @@ class WordVectors:
             raise ValueError(f"{len(index_to_key)} words but {len(vectors)} vectors")
         self.vectors = vectors
         self.index_to_key = index_to_key
-        # dict(zip(...)): a fifth faster than the comprehension on 400,000 words (a restart's first gesture waits for it)
-        self.key_to_index = key_to_index if key_to_index is not None else dict(zip(index_to_key, range(len(index_to_key))))
+        self.key_to_index = key_to_index if key_to_index is not None else {w: i for i, w in enumerate(index_to_key)}
 
     @property
     def vector_size(self) -> int:
