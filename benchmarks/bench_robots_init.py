@@ -111,10 +111,17 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--one-arm", action="store_true", help="the one-arm models (ONE_ARM) instead of MODELS; "
                     "target: verify --all >= 80 of 92 on each")
     args = ap.parse_args(argv)
+    from laban.lang.errors import LabanError
+
     with tempfile.TemporaryDirectory() as d:
         os.environ.setdefault("LABAN_CACHE_DIR", str(Path(d) / "cache"))
         for m in args.models or (ONE_ARM if args.one_arm else MODELS):
-            r = run_one(_resolve(m), Path(d), verify=not args.quick)
+            try:
+                r = run_one(_resolve(m), Path(d), verify=not args.quick)
+            except LabanError as e:  # a model init or the loader refuses (no arm, unreadable): said, then the next
+                print(f"{m}: {str(e).splitlines()[0]}")
+                sys.stdout.flush()
+                continue
             print(f"{r['robot']}: {r['dof']} DOF, {r['arms']} arm(s); robots init {r['init_s']:.1f} s, seed table "
                   f"{r['seeds_s']:.1f} s (init + table {r['init_s'] + r['seeds_s']:.1f} s wall, "
                   f"{r['init_cpu_s'] + r['seeds_cpu_s']:.1f} s CPU; target < 30 s; load average "
