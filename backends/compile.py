@@ -587,9 +587,16 @@ def _stages_with_start_rule(b: Backend, score: ir.Score) -> tuple[Sampled, list[
     n = next(k for k, (name, _) in enumerate(STAGES) if name == "solve key poses")
     targeted, diags = run_stages(b, score, STAGES[:n])
     first, d1 = run_stages(replace(b, start_checked=rule == "checked"), targeted, STAGES[n:-1])
-    if rule == "auto" and startpose.retry_checked(b.robot, b.kin, first.staged.retimed.moves.solved.q_start, d1):
+    if rule != "auto":
+        return first, diags + d1
+
+    def outcome(s: Sampled, d: list[Diagnostic]) -> tuple[int, int, float]:
+        return startpose.outcome(b.robot, s.times, s.positions, [k.time for k in s.keyframes], d)
+
+    o1 = outcome(first, d1)
+    if startpose.retry_checked(b.robot, b.kin, first.staged.retimed.moves.solved.q_start, o1):
         other, d2 = run_stages(replace(b, start_checked=True), targeted, STAGES[n:-1])
-        if startpose.prefer_checked(d1, d2):
+        if startpose.prefer_checked(o1, outcome(other, d2)):
             return other, diags + d2
     return first, diags + d1
 

@@ -16,14 +16,23 @@ start makes the moves out of it sweep the next link (TIAGo Pro, 48 of 92 gesture
 freeing every start tilts starts that were only the hulls' and makes the later returns to
 them tilt and sweep too (TIAGo, 84 -> 38 of 92). The rule ``auto`` (the default) asks the
 motion itself: the start is tolerated, and when the gesture compiled that way leaves a
-move sweeping through the body deeper than the verifier allows even on the commanded
-motion (ROB-W007 more than TRACKING_MARGIN beyond DEPTH_TOL: beyond CONTACT_TOL, a
-verify failure however well the arm tracks) while its start pose touches beyond the rest
-pose, it is compiled again with the start checked. The compile that leaves fewer such
-sweeps is kept (then fewer unfreed contacts of any depth, ROB-W005 key poses included,
-then the shallower); a tie keeps the tolerated one. A sweep within the tracking margin is
-no reason to tilt a start off its symbols (G1's 0.2-0.5 mm would have tilted four). The decision is the compiler's; the verifier judges the trajectory that
-comes out against the same baseline (the rest pose's contact raised to the trajectory's
+contact unfreed (ROB-W005, ROB-W007) and its commanded motion sweeps through the body
+deeper than the verifier allows (:func:`commanded_sweeps`: beyond CONTACT_TOL past the
+verifier's own baseline, a verify failure however well the arm tracks) while its start
+pose touches beyond the rest pose, it is compiled again with the start checked.
+
+The sweeps are measured on the sampled trajectory against the verifier's baseline (the
+rest pose's contact raised to the first sample's), not read off ROB-W007's depth: the
+path check judges a move against its own two key poses as well, so a move *back to* a
+start deep in the body (TIAGo Pro `interesting`: `place high` -> `place low`, the end
+pose 1.5 mm deeper in a wheel than the start) is measured from the end pose's depth,
+and a sweep 11 mm past the start's depth (the verifier's `path`) read as 5 mm.
+
+The compile that leaves fewer such sweeps is kept (then fewer unfreed contacts of any
+depth, ROB-W005 key poses included, then the shallower); a tie keeps the tolerated one. A
+sweep within the tracking margin is no reason to tilt a start off its symbols (G1's
+0.2-0.5 mm would have tilted four). The decision is the compiler's; the verifier judges
+the trajectory that comes out against the same baseline (the rest pose's contact raised to the trajectory's
 first sample's: backends/contact.py), so the two still agree on what collides.
 
 ``[collision] start = "tolerated"`` / ``"checked"`` fix one reading for every gesture.
@@ -33,11 +42,14 @@ from __future__ import annotations
 
 from typing import Any, Sequence
 
-from laban.backends.contact import DEPTH_TOL, TRACKING_MARGIN, contact_model_for
+import numpy as np
+
+from laban.backends.contact import CONTACT_TOL, DEPTH_TOL, contact_model_for, excess
 from laban.backends.robots import Robot
 from laban.lang.errors import Diagnostic
 
-__all__ = ["UNFREED_CODES", "start_touches", "unfreed", "verify_visible", "retry_checked", "prefer_checked"]
+__all__ = ["UNFREED_CODES", "start_touches", "unfreed", "commanded_sweeps", "outcome",
+           "retry_checked", "prefer_checked"]
 
 UNFREED_CODES = ("ROB-W005", "ROB-W007")
 """The diagnostics of a contact the compiler could not free: a key pose that touches, a
@@ -57,21 +69,55 @@ def unfreed(diags: Sequence[Diagnostic]) -> tuple[int, float]:
     return len(found), sum(float((d.extra or {}).get("depth_m", 0.0)) for d in found)
 
 
-def verify_visible(diags: Sequence[Diagnostic]) -> int:
-    """The moves left sweeping deeper than CONTACT_TOL beyond the baseline on the commanded
-    motion (ROB-W007's ``depth_m`` is beyond DEPTH_TOL): the verifier fails them whatever
-    the tracking adds."""
-    return sum(1 for d in diags if d.code == "ROB-W007" and float((d.extra or {}).get("depth_m", 0.0)) > TRACKING_MARGIN)
+def commanded_sweeps(robot: Robot, times: Any, positions: Any, keyframe_times: Sequence[float]) -> int:
+    """The moves (spans between consecutive key frames) of a sampled trajectory
+    (``positions``: the robot's output joints, one row per sample of ``times``) whose
+    commanded motion puts a pair deeper than the verifier's baseline (the rest pose's
+    contact raised to the first sample's) plus CONTACT_TOL, where neither key frame at
+    the span's ends has that pair so deep (that is the pose's contact, ROB-W005, not the
+    path's): what ``laban verify`` fails as `path` even if the arm tracked exactly."""
+    cm = contact_model_for(robot, robot.joints)
+    Q = np.asarray(positions, float)
+    T = np.asarray(times, float)
+    if not cm.active or not len(Q):
+        return 0
+    base = cm.base(Q[0])
+    edges = sorted({0.0, *map(float, keyframe_times), float(T[-1])})
+
+    def deep(q: np.ndarray) -> set:
+        return {p for p, dc in cm.contacts(q, CONTACT_TOL) if excess(dc, p, base, CONTACT_TOL) > 0}
+
+    def at(t: float) -> np.ndarray:
+        return Q[int(np.argmin(np.abs(T - t)))]
+
+    n = 0
+    for t0, t1 in zip(edges, edges[1:]):
+        rows = np.nonzero((T > t0 + 1e-9) & (T < t1 - 1e-9))[0]
+        if not len(rows):
+            continue
+        ends = deep(at(t0)) | deep(at(t1))
+        if any(deep(Q[k]) - ends for k in rows):
+            n += 1
+    return n
 
 
-def retry_checked(robot: Robot, kin: Any, q_start: Any, diags: Sequence[Diagnostic]) -> bool:
-    """Under ``auto``: the tolerated compile (its diagnostics ``diags``) left a sweep the
+def outcome(robot: Robot, times: Any, positions: Any, keyframe_times: Sequence[float],
+            diags: Sequence[Diagnostic]) -> tuple[int, int, float]:
+    """(sweeps the verifier fails on the commanded motion, unfreed contacts, their depth)
+    of one compile; the sweeps are measured only when the compiler left a contact unfreed
+    (otherwise every move is within DEPTH_TOL of its key poses, which are free)."""
+    n, depth = unfreed(diags)
+    return (commanded_sweeps(robot, times, positions, keyframe_times) if n else 0), n, depth
+
+
+def retry_checked(robot: Robot, kin: Any, q_start: Any, tolerated: tuple[int, int, float]) -> bool:
+    """Under ``auto``: the tolerated compile (its :func:`outcome`) left a sweep the
     verifier fails and its start pose touches beyond the rest pose: compile it again,
     checked."""
-    return verify_visible(diags) > 0 and start_touches(robot, kin, q_start)
+    return tolerated[0] > 0 and start_touches(robot, kin, q_start)
 
 
-def prefer_checked(tolerated: Sequence[Diagnostic], checked: Sequence[Diagnostic]) -> bool:
-    """The checked compile leaves fewer sweeps the verifier fails, then fewer unfreed
-    contacts, then shallower ones; a tie keeps the tolerated compile."""
-    return (verify_visible(checked), *unfreed(checked)) < (verify_visible(tolerated), *unfreed(tolerated))
+def prefer_checked(tolerated: tuple[int, int, float], checked: tuple[int, int, float]) -> bool:
+    """The checked compile (its :func:`outcome`) leaves fewer sweeps the verifier fails,
+    then fewer unfreed contacts, then shallower ones; a tie keeps the tolerated compile."""
+    return tuple(checked) < tuple(tolerated)

@@ -391,6 +391,7 @@ def test_start_rule_frees_a_start_deep_in_the_body(tmp_path, monkeypatch):
     contact left, and verify, judging the trajectory against the same baseline, passes."""
     from laban.backends import startpose
     from laban.backends.compile import STAGES, Backend, compile_score, run_stages
+    from laban.backends.contact import TRACKING_MARGIN
     from laban.backends.robots.init import init_robot
     from laban.backends.verify import verify_trajectory
     from laban.compiler.pipeline import load_score
@@ -407,7 +408,8 @@ def test_start_rule_frees_a_start_deep_in_the_body(tmp_path, monkeypatch):
     tolerated, d_tol = run_stages(replace(b, start_checked=False), score, STAGES[:-1])
     q_start = tolerated.staged.retimed.moves.solved.q_start
     assert startpose.start_touches(robot, b.kin, q_start)
-    assert startpose.verify_visible(d_tol) > 0 and startpose.retry_checked(robot, b.kin, q_start, d_tol)
+    o_tol = _outcome(robot, tolerated, d_tol)
+    assert o_tol[0] > 0 and startpose.retry_checked(robot, b.kin, q_start, o_tol)
     assert not startpose.start_touches(robot, b.kin, b.kin.rest)  # init's rest is free
     t = compile_score(score, robot)
     assert any(d.code == "ROB-W008" and "start pose" in d.message for d in t.diagnostics)
@@ -415,27 +417,46 @@ def test_start_rule_frees_a_start_deep_in_the_body(tmp_path, monkeypatch):
     r = verify_trajectory(t, robot, score=score)
     assert r.passed, [d.message for d in r.diagnostics][:3]
 
+    # `interesting`: tolerated, only the move *back to* the start (`place high` -> `place
+    # low`) is left sweeping a front wheel, and the path check measures it from the end
+    # pose, 1.5 mm deeper than the start: ROB-W007 within the tracking margin, which read
+    # as no reason to free the start; the verifier, from the start's depth, failed it
+    # (`path`, 58 mm, 11 past the start). Measured as the verifier does, it is a sweep.
+    score = load_score("interesting")
+    tolerated, d_tol = run_stages(replace(b, start_checked=False), score, STAGES[:-1])
+    w007 = [d for d in d_tol if d.code == "ROB-W007"]
+    assert w007 and all(d.extra["depth_m"] <= TRACKING_MARGIN for d in w007)
+    assert _outcome(robot, tolerated, d_tol)[0] > 0
+    t = compile_score(score, robot)
+    assert startpose.unfreed(t.diagnostics) == (0, 0.0)
+    r = verify_trajectory(t, robot, score=score)
+    assert r.passed, [d.message for d in r.diagnostics][:3]
+
+
+def _outcome(robot, sampled, diags):
+    from laban.backends import startpose
+
+    return startpose.outcome(robot, sampled.times, sampled.positions, [k.time for k in sampled.keyframes], diags)
+
 
 def test_start_rule_prefers_fewer_then_shallower_unfreed_contacts():
-    """The comparison of the two compiles: fewer sweeps the verifier fails (ROB-W007 beyond
-    the tracking margin) win, then fewer unfreed contacts (ROB-W005 key poses, ROB-W007
-    moves), then the shallower; a tie keeps the tolerated start."""
-    from laban.backends.contact import TRACKING_MARGIN
-    from laban.backends.startpose import prefer_checked, unfreed, verify_visible
+    """The comparison of the two compiles (their outcomes: sweeps the verifier fails on the
+    commanded motion, unfreed contacts, their depth): fewer sweeps win, then fewer unfreed
+    contacts (ROB-W005 key poses, ROB-W007 moves), then the shallower; a tie keeps the
+    tolerated start."""
+    from laban.backends.startpose import prefer_checked, unfreed
     from laban.lang.errors import Diagnostic, Severity
 
     def w(code: str, depth: float | None = None) -> Diagnostic:
         return Diagnostic(code, Severity.WARNING, "x", None, extra={} if depth is None else {"depth_m": depth})
 
-    sweep, deep, key = w("ROB-W007", 0.02), w("ROB-W007", 0.05), w("ROB-W005")
-    graze = w("ROB-W007", TRACKING_MARGIN / 2)  # within what tracking may add: verify passes it
-    assert unfreed([sweep, key, w("ROB-W008"), w("ROB-W006")]) == (2, 0.02)
-    assert verify_visible([sweep, graze, key, deep]) == 2
-    assert prefer_checked([sweep, key], [deep])  # one left instead of two
-    assert not prefer_checked([sweep], [deep, key])
-    assert prefer_checked([deep], [sweep]) and not prefer_checked([sweep], [deep])  # shallower
-    assert prefer_checked([sweep], [graze, key])  # no sweep the verifier fails, though two grazes
-    assert not prefer_checked([sweep], [sweep]) and not prefer_checked([], [])  # a tie: tolerated
+    assert unfreed([w("ROB-W007", 0.02), w("ROB-W005"), w("ROB-W008"), w("ROB-W006")]) == (2, 0.02)
+    assert prefer_checked((1, 2, 0.02), (0, 1, 0.05))  # no sweep the verifier fails
+    assert prefer_checked((1, 2, 0.02), (1, 1, 0.05))  # one left instead of two
+    assert not prefer_checked((1, 1, 0.02), (1, 2, 0.05))
+    assert prefer_checked((1, 1, 0.05), (1, 1, 0.02)) and not prefer_checked((1, 1, 0.02), (1, 1, 0.05))
+    assert prefer_checked((0, 1, 0.001), (0, 0, 0.0))  # a graze within the tracking margin, then none
+    assert not prefer_checked((1, 1, 0.02), (1, 1, 0.02)) and not prefer_checked((0, 0, 0.0), (0, 0, 0.0))
 
 
 # -- what a URDF brings that the first models did not --------------------------------------------
