@@ -610,10 +610,13 @@ VIA_SEED_PRIME = 7919  # the search's seed: joints x this prime + the move's dur
 VIA_SIGMA_RANGE = 0.25  # the first spread: this share of each joint's range ...
 VIA_SIGMA_MAX = 0.8  # [rad] ... at most
 VIA_SIGMA_MIN = 0.02  # [rad] the spread never narrows below this
+GESTURE_POSE_RAD = 0.05  # [rad] the arm's poses elsewhere in the gesture closer than this to another candidate: one
 
 
-def _via_starts(m: Move, pc: PathChecker, mid: np.ndarray) -> list[np.ndarray]:
-    """The first via-point candidates: the midpoint, the side pose, the clear poses."""
+def _via_starts(m: Move, pc: PathChecker, mid: np.ndarray, others: list[Move] = (),
+                q_start: np.ndarray | None = None) -> list[np.ndarray]:
+    """The first via-point candidates: the midpoint, the side pose, the clear poses, and
+    the arm's own poses elsewhere in the gesture (:func:`_gesture_poses`)."""
     lo, hi = pc.lower[m.idx], pc.upper[m.idx]
     S = pc.split[m.group][0]
     starts = [mid]
@@ -621,7 +624,25 @@ def _via_starts(m: Move, pc: PathChecker, mid: np.ndarray) -> list[np.ndarray]:
         v = mid.copy()
         v[S] = c
         starts.append(v)
-    return starts + [np.clip(c, lo, hi) for c in pc.vias.get(m.group, ())]
+    starts += [np.clip(c, lo, hi) for c in pc.vias.get(m.group, ())]
+    return starts + (_gesture_poses(m, others, q_start) if q_start is not None else [])
+
+
+def _gesture_poses(m: Move, others: list[Move], q_start: np.ndarray) -> list[np.ndarray]:
+    """The arm's configurations where its other moves (key poses and the stage points of
+    moves staged already) begin and end: each was reached, and left, without collision.
+    A move back to the start (the library's last `place low`) through the first pose the
+    arm went to out of it, or through the via point that freed the way out, retraces a
+    free way back (PR2's returns to `place low` past its wide base)."""
+    own = [x for x in others if x.group == m.group]
+    times = sorted({t for x in own for t in (x.w0, x.w1) if not m.w0 - 1e-9 < t < m.w1 + 1e-9})
+    if not times:
+        return []
+    out: list[np.ndarray] = []
+    for q in positions(own, q_start, np.array(times))[:, m.idx]:
+        if min(float(np.max(np.abs(q - p))) for p in (m.q0, m.q1, *out)) > GESTURE_POSE_RAD:
+            out.append(q)
+    return out
 
 
 def via_stages(m: Move, v: np.ndarray, warp) -> list[Move]:
@@ -647,7 +668,7 @@ def via_search(m: Move, others: list[Move], pc: PathChecker, q_start: np.ndarray
     Returns (excess, stages) of the best candidate, or None."""
     lo, hi = pc.lower[m.idx], pc.upper[m.idx]
     mid = 0.5 * (m.q0 + m.q1)
-    starts = _via_starts(m, pc, mid)
+    starts = _via_starts(m, pc, mid, others, q_start)
     rng = np.random.default_rng(len(m.idx) * VIA_SEED_PRIME + int(round(1000 * (m.t1 - m.t0))))
     mean = starts[0]
     sigma = np.minimum(VIA_SIGMA_RANGE * (hi - lo), VIA_SIGMA_MAX)
