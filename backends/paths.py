@@ -613,10 +613,8 @@ VIA_SIGMA_MIN = 0.02  # [rad] the spread never narrows below this
 GESTURE_POSE_RAD = 0.05  # [rad] the arm's poses elsewhere in the gesture closer than this to another candidate: one
 
 
-def _via_starts(m: Move, pc: PathChecker, mid: np.ndarray, others: list[Move] = (),
-                q_start: np.ndarray | None = None) -> list[np.ndarray]:
-    """The first via-point candidates: the midpoint, the side pose, the clear poses, and
-    the arm's own poses elsewhere in the gesture (:func:`_gesture_poses`)."""
+def _via_starts(m: Move, pc: PathChecker, mid: np.ndarray) -> list[np.ndarray]:
+    """The first via-point candidates: the midpoint, the side pose, the clear poses."""
     lo, hi = pc.lower[m.idx], pc.upper[m.idx]
     S = pc.split[m.group][0]
     starts = [mid]
@@ -624,8 +622,7 @@ def _via_starts(m: Move, pc: PathChecker, mid: np.ndarray, others: list[Move] = 
         v = mid.copy()
         v[S] = c
         starts.append(v)
-    starts += [np.clip(c, lo, hi) for c in pc.vias.get(m.group, ())]
-    return starts + (_gesture_poses(m, others, q_start) if q_start is not None else [])
+    return starts + [np.clip(c, lo, hi) for c in pc.vias.get(m.group, ())]
 
 
 def _gesture_poses(m: Move, others: list[Move], q_start: np.ndarray) -> list[np.ndarray]:
@@ -665,34 +662,45 @@ def via_search(m: Move, others: list[Move], pc: PathChecker, q_start: np.ndarray
     table's poses that hold the hand clear of the body (_table_poses); then the search
     spreads around the best with a quarter of each joint's range; each round keeps the
     least colliding few (then the nearest to the straight move among the free ones).
-    Returns (excess, stages) of the best candidate, or None."""
+    When that leaves every candidate colliding (the move would be ROB-W007), the same
+    search runs again from the arm's own poses elsewhere in the gesture
+    (:func:`_gesture_poses`: a return to the start through the way out of it); a move the
+    first search frees comes out as before. Returns (excess, stages) of the best
+    candidate, or None."""
     lo, hi = pc.lower[m.idx], pc.upper[m.idx]
     mid = 0.5 * (m.q0 + m.q1)
-    starts = _via_starts(m, pc, mid, others, q_start)
     rng = np.random.default_rng(len(m.idx) * VIA_SEED_PRIME + int(round(1000 * (m.t1 - m.t0))))
-    mean = starts[0]
-    sigma = np.minimum(VIA_SIGMA_RANGE * (hi - lo), VIA_SIGMA_MAX)
-    rows = sample_times(m.w0, m.w1, n)
-    overlay = _Overlay(others, m.group, q_start, rows)
-    best: tuple[float, float, np.ndarray] | None = None  # (excess, detour, via)
-    for rnd in range(VIA_ROUNDS):
-        cands = list(starts) if rnd == 0 else []
-        cands += [np.clip(mean + sigma * rng.standard_normal(len(m.idx)), lo, hi) for _ in range(VIA_SAMPLES)]
-        scored = []
-        for v in cands:
-            Q = overlay(via_stages(m, v, warp))
-            e = pc.excess(Q, mbase, m.group, stop=best[0] if best and best[0] > 0 else np.inf).depth
-            scored.append((e, float(np.linalg.norm(v - mid)), v))
-        scored.sort(key=lambda x: (max(x[0], 0.0), x[1]))
-        if best is None or (max(scored[0][0], 0.0), scored[0][1]) < (max(best[0], 0.0), best[1]):
-            best = scored[0]
-        elite = np.array([x[2] for x in scored[:VIA_ELITE]])
-        mean = elite.mean(axis=0)
-        sigma = np.maximum(elite.std(axis=0), VIA_SIGMA_MIN)
-        if best[0] <= 0 and rnd >= 1:
-            break
-    if best is None:
-        return None
+    overlay = _Overlay(others, m.group, q_start, sample_times(m.w0, m.w1, n))
+
+    def search(starts: list[np.ndarray]) -> tuple[float, float, np.ndarray]:
+        mean = starts[0]
+        sigma = np.minimum(VIA_SIGMA_RANGE * (hi - lo), VIA_SIGMA_MAX)
+        best: tuple[float, float, np.ndarray] | None = None  # (excess, detour, via)
+        for rnd in range(VIA_ROUNDS):
+            cands = list(starts) if rnd == 0 else []
+            cands += [np.clip(mean + sigma * rng.standard_normal(len(m.idx)), lo, hi) for _ in range(VIA_SAMPLES)]
+            scored = []
+            for v in cands:
+                Q = overlay(via_stages(m, v, warp))
+                e = pc.excess(Q, mbase, m.group, stop=best[0] if best and best[0] > 0 else np.inf).depth
+                scored.append((e, float(np.linalg.norm(v - mid)), v))
+            scored.sort(key=lambda x: (max(x[0], 0.0), x[1]))
+            if best is None or (max(scored[0][0], 0.0), scored[0][1]) < (max(best[0], 0.0), best[1]):
+                best = scored[0]
+            elite = np.array([x[2] for x in scored[:VIA_ELITE]])
+            mean = elite.mean(axis=0)
+            sigma = np.maximum(elite.std(axis=0), VIA_SIGMA_MIN)
+            if best[0] <= 0 and rnd >= 1:
+                break
+        return best
+
+    best = search(_via_starts(m, pc, mid))
+    if best[0] > 0:  # nothing free: search again from the arm's own poses elsewhere in the gesture
+        own = _gesture_poses(m, others, q_start)
+        if own:
+            again = search(own)
+            if again[0] < best[0]:
+                best = again
     return best[0], via_stages(m, best[2], warp)
 
 

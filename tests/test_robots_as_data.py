@@ -391,7 +391,6 @@ def test_start_rule_frees_a_start_deep_in_the_body(tmp_path, monkeypatch):
     contact left, and verify, judging the trajectory against the same baseline, passes."""
     from laban.backends import startpose
     from laban.backends.compile import STAGES, Backend, compile_score, run_stages
-    from laban.backends.contact import TRACKING_MARGIN
     from laban.backends.robots.init import init_robot
     from laban.backends.verify import verify_trajectory
     from laban.compiler.pipeline import load_score
@@ -417,18 +416,22 @@ def test_start_rule_frees_a_start_deep_in_the_body(tmp_path, monkeypatch):
     r = verify_trajectory(t, robot, score=score)
     assert r.passed, [d.message for d in r.diagnostics][:3]
 
-    # `interesting`: tolerated, only the move *back to* the start (`place high` -> `place
-    # low`) is left sweeping a front wheel, and the path check measures it from the end
-    # pose, 1.5 mm deeper than the start: ROB-W007 within the tracking margin, which read
-    # as no reason to free the start; the verifier, from the start's depth, failed it
-    # (`path`, 58 mm, 11 past the start). Measured as the verifier does, it is a sweep.
+    # The sweeps the rule counts are the verifier's: measured on the sampled motion from
+    # its first sample's contact (a move back to a start deep in the body, TIAGo Pro
+    # `interesting`, was read off ROB-W007's depth, which the path check measures from the
+    # move's end pose: 5 mm where the verifier failed it 11 mm past the start). Rest ->
+    # the IK's deep start (an elbow 101 mm into the base) -> rest is one sweep; from the
+    # deep start (the baseline) it is none, nor when a key frame is the deep pose itself.
+    out = [b.kin.index[j] for j in robot.joints]
+    rest, deep = b.kin.rest[out], q_start[out]
+    T = np.arange(5) * 0.1
+    sweep = np.array([rest, rest, deep, rest, rest])
+    assert startpose.commanded_sweeps(robot, T, sweep, [0.0, 0.4]) == 1
+    assert startpose.commanded_sweeps(robot, T, sweep, [0.0, 0.2, 0.4]) == 0  # the key pose's contact
+    assert startpose.commanded_sweeps(robot, T, np.array([deep, rest, deep, rest, deep]), [0.0, 0.4]) == 0
+    assert startpose.outcome(robot, T, sweep, [0.0, 0.4], []) == (0, 0, 0.0)  # the compiler left nothing unfreed
     score = load_score("interesting")
-    tolerated, d_tol = run_stages(replace(b, start_checked=False), score, STAGES[:-1])
-    w007 = [d for d in d_tol if d.code == "ROB-W007"]
-    assert w007 and all(d.extra["depth_m"] <= TRACKING_MARGIN for d in w007)
-    assert _outcome(robot, tolerated, d_tol)[0] > 0
     t = compile_score(score, robot)
-    assert startpose.unfreed(t.diagnostics) == (0, 0.0)
     r = verify_trajectory(t, robot, score=score)
     assert r.passed, [d.message for d in r.diagnostics][:3]
 
@@ -527,3 +530,33 @@ def test_collision_start_key(tmp_path):
     with pytest.raises(LabanError) as e:
         load_robot(t)
     assert "collision.start" in str(e.value) and "auto, checked, tolerated" in str(e.value)
+
+
+def test_return_to_the_start_retraces_a_free_way(tmp_path, monkeypatch):
+    """PR2's hanging hands sit beside its wide base: a move back to `place low` from an arm
+    held forward swept a gripper finger 10-15 mm through `base_link` whichever via point
+    the search drew (verify: `path`). The via-point search now also starts from the arm's
+    own poses elsewhere in the gesture (where its other moves begin and end: each reached
+    and left free), so the return can go back the way the arm came out."""
+    from laban.backends.motion import Move
+    from laban.backends.paths import GESTURE_POSE_RAD, _gesture_poses
+    from laban.backends.robots.init import init_robot
+    from laban.backends.verify import verify_gesture
+
+    q0, a, b = np.zeros(2), np.array([1.0, 0.5]), np.array([0.3, 0.2])
+    out = Move("right_arm", np.array([0, 1]), 0.0, 1.0, q0.copy(), a.copy(), None)
+    there = Move("right_arm", np.array([0, 1]), 1.0, 2.0, a.copy(), b.copy(), None)
+    back = Move("right_arm", np.array([0, 1]), 2.0, 3.0, b.copy(), q0.copy(), None)
+    other = Move("left_arm", np.array([2]), 0.0, 3.0, np.zeros(1), np.ones(1), None)
+    for x in (out, there, back, other):
+        x.w0, x.w1 = x.t0, x.t1
+    got = _gesture_poses(back, [out, there, other], np.zeros(3))
+    assert len(got) == 1 and np.allclose(got[0], a)  # the start and b are the move's own ends
+    assert not _gesture_poses(back, [other], np.zeros(3)) and GESTURE_POSE_RAD > 0
+
+    cache = tmp_path / "cache"
+    shutil.copytree(ERD_SEEDS, cache / "seeds")
+    monkeypatch.setenv("LABAN_CACHE_DIR", str(cache))
+    rep = init_robot(erd("pr2_description/urdf/pr2.urdf"), tmp_path / "robot")
+    r = verify_gesture("sleepy", get_robot(rep.path))
+    assert r.passed, [d.message for d in r.diagnostics][:3]
