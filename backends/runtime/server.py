@@ -21,8 +21,10 @@ process of their own under ``laban serve`` (``runtime.compile_worker``: it warms
 parallel with the service's start), and at most ``max_queue`` of them wait (429 beyond);
 under ``laban serve`` their answers are also kept on disk (``runtime.compile_store``), so a
 restarted service answers the compiles it answered before without its compile process.
-Under ``laban serve`` the gesture engine loads on a thread after start-up: /v1/gesture
-answers 503 RUN-E113 until it is in, everything else is served at once.
+Under ``laban serve`` the server listens with the start-up front (``runtime.front``: no
+FastAPI) that answers /healthz, compiles and gestures from the same ``runtime.service``
+state while a thread loads the gesture engine and then builds this app (``build_app``);
+/v1/gesture answers 503 RUN-E113 until the engine is in.
 
 No state survives a request (caches aside), so any number of workers or machines can
 serve behind a load balancer: ``laban serve --workers N``.
