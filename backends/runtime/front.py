@@ -204,7 +204,7 @@ class Front:
     # -- the app, built on a thread --------------------------------------------------------
 
     def start(self) -> None:
-        """Build the app on a thread, then load the gesture engine there (once)."""
+        """On a thread (once): load the gesture engine, then build the app (``_build_then_load``)."""
         with self._lock:
             if self._started:
                 return
