@@ -834,10 +834,13 @@ class _Settler:
 
     def __init__(self, st: Staging, tl: Timeline):
         self.st, self.tl = st, tl
+        self.dense_st = replace(st, dense=True)
         self.base: dict | None = None
         self.report: dict[int, StagingReport] = {}
         self.first_kind: dict[int, tuple | None] = {}
         self.added: dict[int, list[Move]] = {}
+        self.dense_first = True  # the first sweep checks each move on its dense rows first
+        self.dense_clean = True  # ... and found every one free there
 
     def sweep(self, checked: list[Move]) -> bool:
         """One pass over the checked moves; True if any was (re-)staged."""
@@ -854,6 +857,16 @@ class _Settler:
         st, tl = self.st, self.tl
         arm = m.group in st.pc.split
         put = self.added.get(id(m))
+        if self.dense_first and not put:
+            # dense first: a move free on the trajectory's own samples (what the last
+            # sweeps check) is free; only one that collides there is checked and staged on
+            # the coarse rows. The coarse rows are other times: a contact only they would
+            # have seen is one the dense sweeps do not stage either.
+            # Until the first move that collides there: staging it will change the
+            # timeline, and with it every dense row (then the coarse rows are cheaper).
+            if _move_excess(self.dense_st, m, tl.moves, self.base)[0].depth <= 0:
+                return False
+            self.dense_first = self.dense_clean = False
         ex, mbase = _move_excess(st, m, tl.moves, self.base, put if arm else None)
         if ex.depth <= 0:
             return False
@@ -921,16 +934,23 @@ def _avoid_collisions(st: Staging, moves: list[Move]) -> tuple[list[Move], Calla
     settler = _Settler(st, Timeline(moves, warp, new_end))
     originals = sorted(moves, key=lambda x: x.t0)
     checked = _checked(pc, originals)
+    changed = False
     for _ in range(1 + SETTLE_ROUNDS):
-        if not settler.sweep(checked):
+        swept = settler.sweep(checked)
+        settler.dense_first = False  # later rounds re-check on the coarse rows (the timeline changed)
+        if not swept:
             break
+        changed = True
     # The coarse samples can step over a short sweep through the body that the verifier,
     # checking every 10 ms, finds: every move is checked again on the trajectory's own
-    # samples, and one that collides there is staged again, densely.
-    settler.st = replace(st, dense=True)
-    for _ in range(1 + SETTLE_ROUNDS):
-        if not settler.sweep(checked):
-            break
+    # samples, and one that collides there is staged again, densely. When the first sweep
+    # found every move free on those samples and changed nothing, that check is the one
+    # just made (the same timeline, the same rows): it is not made again.
+    if changed or not settler.dense_clean:
+        settler.st = settler.dense_st
+        for _ in range(1 + SETTLE_ROUNDS):
+            if not settler.sweep(checked):
+                break
     tl = settler.tl
     tl.warp, tl.end = st.replan(tl.moves)
     return tl.moves, tl.warp, tl.end, settler.final(originals)
