@@ -1,6 +1,6 @@
 """Profile the warm compile of the whole library for one robot.
 
-    python benchmarks/profile_compile.py --robot pepper [--rounds 3] [--pyinstrument OUT.html]
+    python benchmarks/profile_compile.py --robot pepper [--rounds 3] [--pyinstrument OUT.html] [--middle]
     py-spy record -r 250 -f flamegraph -o docs/profile/pepper.svg -- \
         python benchmarks/profile_compile.py --robot pepper --rounds 5
 
@@ -9,7 +9,9 @@ the profiled rounds, so the profile shows the per-gesture cost only. With
 ``--pyinstrument`` the rounds run under pyinstrument and its HTML report is written;
 the top functions by own time are printed either way (cProfile, ``--top``). With
 ``--stages`` no profiler runs: CPU time of each backend stage per gesture (every memo
-emptied first, best of ``--rounds``), median / mean / max over the library."""
+emptied first, best of ``--rounds``), median / mean / max over the library. With
+``--middle`` only the middle half of the library by CPU time is profiled (or staged),
+every memo emptied before each compile: what sets the median, not the tail."""
 
 from __future__ import annotations
 
@@ -27,6 +29,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--pyinstrument", default=None, help="write pyinstrument's HTML report here")
     ap.add_argument("--top", type=int, default=0, help="print the N functions of most cumulative time (cProfile)")
     ap.add_argument("--stages", action="store_true", help="CPU time per backend stage instead of a profile")
+    ap.add_argument("--middle", action="store_true",
+                    help="only the middle half of the library by compile time (what sets the median), "
+                         "chosen by one timed pass with the memos emptied before each gesture")
     a = ap.parse_args(argv)
 
     from laban.backends.compile import compile_score
@@ -37,10 +42,17 @@ def main(argv: list[str] | None = None) -> int:
     robot = get_robot(a.robot)
     scores = [load_score(n) for n in library().names()]
     compile_score(scores[0], robot)
+    if a.middle:
+        scores = _middle(robot, scores)
+    clear = None
+    if a.middle:  # the median is a cold compile's (bench_compile's `cold` table): nothing remembered
+        from laban.backends.memo import clear_all as clear
 
     def rounds() -> None:
         for _ in range(a.rounds):
             for s in scores:
+                if clear is not None:
+                    clear()
                 compile_score(s, robot)
 
     if a.stages:
@@ -67,6 +79,24 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{a.robot}: {a.rounds} x {len(scores)} gestures in {dt:.2f} s "
           f"({dt / a.rounds / len(scores) * 1e3:.2f} ms per gesture, profiler overhead included)")
     return 0
+
+
+def _middle(robot, scores: list) -> list:
+    """The gestures between the 25th and the 75th percentile of CPU time per compile."""
+    from laban.backends.compile import compile_score
+    from laban.backends.memo import clear_all
+
+    cpu = []
+    for s in scores:
+        clear_all()
+        c = time.thread_time()
+        compile_score(s, robot)
+        cpu.append(time.thread_time() - c)
+    order = sorted(range(len(scores)), key=cpu.__getitem__)
+    mid = order[len(order) // 4: (3 * len(order)) // 4]
+    print(f"middle half: {len(mid)} gestures of {cpu[mid[0]] * 1e3:.1f}-{cpu[mid[-1]] * 1e3:.1f} ms CPU "
+          f"(median {sorted(cpu)[len(cpu) // 2] * 1e3:.1f} ms)")
+    return [scores[k] for k in sorted(mid)]
 
 
 def _stages(robot, scores, rounds: int) -> int:
