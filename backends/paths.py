@@ -662,8 +662,9 @@ def via_search(m: Move, others: list[Move], pc: PathChecker, q_start: np.ndarray
     table's poses that hold the hand clear of the body (_table_poses); then the search
     spreads around the best with a quarter of each joint's range; each round keeps the
     least colliding few (then the nearest to the straight move among the free ones).
-    When that leaves every candidate colliding (the move would be ROB-W007), the same
-    search runs again from the arm's own poses elsewhere in the gesture
+    When that leaves every candidate sweeping through the body (the move would be
+    ROB-W007 for contact; an effort the arm cannot hold is the robot's), the same search
+    runs again from the arm's own poses elsewhere in the gesture
     (:func:`_gesture_poses`: a return to the start through the way out of it); a move the
     first search frees comes out as before. Returns (excess, stages) of the best
     candidate, or None."""
@@ -695,7 +696,10 @@ def via_search(m: Move, others: list[Move], pc: PathChecker, q_start: np.ndarray
         return best
 
     best = search(_via_starts(m, pc, mid))
-    if best[0] > 0:  # nothing free: search again from the arm's own poses elsewhere in the gesture
+    # nothing free and what is left is a sweep through the body (not a pose the arm cannot
+    # hold: the robot's effort, which no way back frees): search again from the arm's own
+    # poses elsewhere in the gesture
+    if best[0] > 0 and (pc.excess(overlay(via_stages(m, best[2], warp)), mbase, m.group).kind or ("",))[0] == "contact":
         own = _gesture_poses(m, others, q_start)
         if own:
             again = search(own)

@@ -17,9 +17,9 @@ freeing every start tilts starts that were only the hulls' and makes the later r
 them tilt and sweep too (TIAGo, 84 -> 38 of 92). The rule ``auto`` (the default) asks the
 motion itself: the start is tolerated, and when the gesture compiled that way leaves a
 contact unfreed (ROB-W005, ROB-W007) and its commanded motion sweeps through the body
-deeper than the verifier allows (:func:`commanded_sweeps`: beyond CONTACT_TOL past the
-verifier's own baseline, a verify failure however well the arm tracks) while its start
-pose touches beyond the rest pose, it is compiled again with the start checked.
+past the verifier's own baseline by more than the compiler's tolerance and a graze
+(:func:`commanded_sweeps`, SWEEP_TOL) while its start pose touches beyond the rest pose,
+it is compiled again with the start checked.
 
 The sweeps are measured on the sampled trajectory against the verifier's baseline (the
 rest pose's contact raised to the first sample's), not read off ROB-W007's depth: the
@@ -30,7 +30,7 @@ and a sweep 11 mm past the start's depth (the verifier's `path`) read as 5 mm.
 
 The compile that leaves fewer such sweeps is kept (then fewer unfreed contacts of any
 depth, ROB-W005 key poses included, then the shallower); a tie keeps the tolerated one. A
-sweep within the tracking margin is no reason to tilt a start off its symbols (G1's
+graze (SWEEP_TOL: 1 mm past DEPTH_TOL) is no reason to tilt a start off its symbols (G1's
 0.2-0.5 mm would have tilted four). The decision is the compiler's; the verifier judges
 the trajectory that comes out against the same baseline (the rest pose's contact raised to the trajectory's
 first sample's: backends/contact.py), so the two still agree on what collides.
@@ -44,12 +44,19 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from laban.backends.contact import CONTACT_TOL, DEPTH_TOL, contact_model_for, excess
+from laban.backends.contact import DEPTH_TOL, contact_model_for, excess
 from laban.backends.robots import Robot
 from laban.lang.errors import Diagnostic
 
-__all__ = ["UNFREED_CODES", "start_touches", "unfreed", "commanded_sweeps", "outcome",
+__all__ = ["UNFREED_CODES", "SWEEP_TOL", "start_touches", "unfreed", "commanded_sweeps", "outcome",
            "retry_checked", "prefer_checked"]
+
+SWEEP_TOL = DEPTH_TOL + 0.001
+"""[m] beyond the verifier's baseline on the commanded motion: a sweep the start pose rule
+counts. The compiler's tolerance plus a graze (1 mm): the tracking may add up to
+TRACKING_MARGIN (6 mm) to a commanded sweep, and on TIAGo Pro it added 1 mm to one 9.6 mm
+past the start (`drink4`: 10.5 mm simulated, the verifier's `path`), so counting only what
+is beyond CONTACT_TOL as commanded let it through; G1's 0.2-0.5 mm grazes stay below it."""
 
 UNFREED_CODES = ("ROB-W005", "ROB-W007")
 """The diagnostics of a contact the compiler could not free: a key pose that touches, a
@@ -73,9 +80,9 @@ def commanded_sweeps(robot: Robot, times: Any, positions: Any, keyframe_times: S
     """The moves (spans between consecutive key frames) of a sampled trajectory
     (``positions``: the robot's output joints, one row per sample of ``times``) whose
     commanded motion puts a pair deeper than the verifier's baseline (the rest pose's
-    contact raised to the first sample's) plus CONTACT_TOL, where neither key frame at
-    the span's ends has that pair so deep (that is the pose's contact, ROB-W005, not the
-    path's): what ``laban verify`` fails as `path` even if the arm tracked exactly."""
+    contact raised to the first sample's) plus SWEEP_TOL, where neither key frame at the
+    span's ends has that pair so deep (that is the pose's contact, ROB-W005, not the
+    path's): what ``laban verify`` fails as `path` once the tracking adds its millimetres."""
     cm = contact_model_for(robot, robot.joints)
     Q = np.asarray(positions, float)
     T = np.asarray(times, float)
@@ -85,7 +92,7 @@ def commanded_sweeps(robot: Robot, times: Any, positions: Any, keyframe_times: S
     edges = sorted({0.0, *map(float, keyframe_times), float(T[-1])})
 
     def deep(q: np.ndarray) -> set:
-        return {p for p, dc in cm.contacts(q, CONTACT_TOL) if excess(dc, p, base, CONTACT_TOL) > 0}
+        return {p for p, dc in cm.contacts(q, SWEEP_TOL) if excess(dc, p, base, SWEEP_TOL) > 0}
 
     def at(t: float) -> np.ndarray:
         return Q[int(np.argmin(np.abs(T - t)))]
