@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Capsule", "fit_capsules", "link_clouds", "read_mesh_vertices"]
+__all__ = ["Capsule", "LinkMesh", "fit_capsules", "link_clouds", "link_meshes", "read_mesh", "read_mesh_vertices"]
 
 
 @dataclass(frozen=True)
@@ -43,17 +43,19 @@ def _rpy(r: float, p: float, y: float) -> np.ndarray:
                      [-sp, cp * sr, cp * cr]])
 
 
-def _read_stl(path: Path) -> np.ndarray:
+def _read_stl(path: Path) -> tuple[np.ndarray, np.ndarray]:
     data = path.read_bytes()
     if len(data) >= 84:
         n = struct.unpack_from("<I", data, 80)[0]
         if 84 + 50 * n == len(data):
             rec = np.frombuffer(data, dtype=np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")]),
                                 count=n, offset=84)
-            return rec["v"].reshape(-1, 3).astype(float)
+            v = rec["v"].reshape(-1, 3).astype(float)
+            return v, np.arange(len(v)).reshape(-1, 3)
     txt = data.decode("ascii", "ignore")
     vs = re.findall(r"vertex\s+(\S+)\s+(\S+)\s+(\S+)", txt)
-    return np.array(vs, float).reshape(-1, 3)
+    v = np.array(vs, float).reshape(-1, 3)
+    return v, np.arange(len(v) // 3 * 3).reshape(-1, 3)
 
 
 def _dae_positions(mesh, ns: str) -> np.ndarray:
@@ -71,6 +73,33 @@ def _dae_positions(mesh, ns: str) -> np.ndarray:
             a = np.array(fa.text.split(), float)
             return a[: len(a) // 3 * 3].reshape(-1, 3)
     return np.zeros((0, 3))
+
+
+def _dae_faces(mesh, ns: str) -> np.ndarray:
+    """Triangles (m, 3) of a COLLADA <mesh>: its <triangles>, <polylist> and <polygons>
+    (polygons as fans), indices into the mesh's position array."""
+    tris = []
+    for kind in ("triangles", "polylist", "polygons"):
+        for prim in mesh.findall(f"{ns}{kind}"):
+            inputs = prim.findall(f"{ns}input")
+            off = next((int(i.get("offset", "0")) for i in inputs if i.get("semantic") == "VERTEX"), None)
+            if off is None:
+                continue
+            stride = 1 + max(int(i.get("offset", "0")) for i in inputs)
+            polys = [np.array((p.text or "").split(), int)[off::stride] for p in prim.findall(f"{ns}p")]
+            flat = np.concatenate(polys) if polys else np.zeros(0, int)
+            if kind == "triangles":
+                tris.append(flat[: len(flat) // 3 * 3].reshape(-1, 3))
+                continue
+            if kind == "polylist":
+                vc = prim.find(f"{ns}vcount")
+                counts = np.array((vc.text or "").split() if vc is not None else [], int)
+                starts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(int)
+                polys = [flat[a:a + c] for a, c in zip(starts, counts) if a + c <= len(flat)]
+            for poly in polys:  # a fan from the first corner
+                if len(poly) >= 3:
+                    tris.append(np.stack([np.full(len(poly) - 2, poly[0]), poly[1:-1], poly[2:]], axis=1))
+    return np.concatenate(tris).astype(int) if tris else np.zeros((0, 3), int)
 
 
 def _node_matrix(node, ns: str) -> np.ndarray:
@@ -98,7 +127,7 @@ def _node_matrix(node, ns: str) -> np.ndarray:
     return M
 
 
-def _read_dae(path: Path) -> np.ndarray:
+def _read_dae(path: Path) -> tuple[np.ndarray, np.ndarray]:
     root = ET.parse(path).getroot()
     ns = root.tag.split("}")[0] + "}" if root.tag.startswith("{") else ""
     unit = root.find(f"{ns}asset/{ns}unit")
@@ -107,15 +136,15 @@ def _read_dae(path: Path) -> np.ndarray:
     for g in root.iter(f"{ns}geometry"):
         m = g.find(f"{ns}mesh")
         if m is not None:
-            geoms[g.get("id")] = _dae_positions(m, ns)
-    out = []
+            geoms[g.get("id")] = (_dae_positions(m, ns), _dae_faces(m, ns))
+    out: list[tuple[np.ndarray, np.ndarray]] = []
 
     def walk(node, M):
         M = M @ _node_matrix(node, ns)
         for ig in node.findall(f"{ns}instance_geometry"):
-            v = geoms.get(ig.get("url", "").lstrip("#"))
-            if v is not None and len(v):
-                out.append(v @ M[:3, :3].T + M[:3, 3])
+            vf = geoms.get(ig.get("url", "").lstrip("#"))
+            if vf is not None and len(vf[0]):
+                out.append((vf[0] @ M[:3, :3].T + M[:3, 3], vf[1]))
         for ch in node.findall(f"{ns}node"):
             walk(ch, M)
 
@@ -124,24 +153,39 @@ def _read_dae(path: Path) -> np.ndarray:
         for n in sc.findall(f"{ns}node"):
             walk(n, np.eye(4))
     if not scenes:  # no scene graph: the raw position arrays
-        out = [v for v in geoms.values() if len(v)]
-    v = (np.concatenate(out) if out else np.zeros((0, 3))) * scale
+        out = [vf for vf in geoms.values() if len(vf[0])]
+    faces, n = [], 0
+    for v_k, f_k in out:
+        faces.append(f_k[((f_k >= 0) & (f_k < len(v_k))).all(axis=1)] + n)
+        n += len(v_k)
+    v = (np.concatenate([vf[0] for vf in out]) if out else np.zeros((0, 3))) * scale
+    f = np.concatenate(faces).astype(int) if faces else np.zeros((0, 3), int)
     up = root.find(f"{ns}asset/{ns}up_axis")
     if up is not None and (up.text or "").strip().upper() == "Y_UP":
         # what assimp (ROS, pinocchio, hpp-fcl) does with Y_UP files: Y becomes Z
         # (iCub's collision meshes: 84 deg off the arm without it, 6.7 deg with it)
         v = v @ np.array([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]]).T
-    return v
+    return v, f
 
 
-def _read_obj(path: Path) -> np.ndarray:
-    """The ``v x y z`` lines of a Wavefront OBJ file (faces, normals, textures unused)."""
-    vs = re.findall(rb"^[ \t]*v[ \t]+(\S+)[ \t]+(\S+)[ \t]+(\S+)", path.read_bytes(), re.M)
-    return np.array(vs, float).reshape(-1, 3)
+def _read_obj(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """The ``v x y z`` and ``f`` lines of a Wavefront OBJ file (polygons as fans; normals,
+    textures unused)."""
+    data = path.read_bytes()
+    vs = re.findall(rb"^[ \t]*v[ \t]+(\S+)[ \t]+(\S+)[ \t]+(\S+)", data, re.M)
+    v = np.array(vs, float).reshape(-1, 3)
+    tris = []
+    for line in re.findall(rb"^[ \t]*f[ \t]+(.+)$", data, re.M):
+        idx = [int(tok.split(b"/")[0]) for tok in line.split()]
+        idx = [i - 1 if i > 0 else len(v) + i for i in idx]
+        tris += [(idx[0], idx[k], idx[k + 1]) for k in range(1, len(idx) - 1)]
+    f = np.array(tris, int).reshape(-1, 3)
+    return v, f[((f >= 0) & (f < len(v))).all(axis=1)]
 
 
-def read_mesh_vertices(path: Path) -> np.ndarray:
-    """Vertices (n, 3) [mesh units] of an STL, COLLADA or OBJ file; empty if unreadable."""
+def read_mesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (n, 3) [mesh units] and triangles (m, 3) (indices into the vertices) of an
+    STL, COLLADA or OBJ file; both empty if unreadable (the triangles alone: no faces)."""
     try:
         suf = path.suffix.lower()
         if suf == ".stl":
@@ -152,7 +196,12 @@ def read_mesh_vertices(path: Path) -> np.ndarray:
             return _read_obj(path)
     except (OSError, ET.ParseError, ValueError, struct.error):
         pass
-    return np.zeros((0, 3))
+    return np.zeros((0, 3)), np.zeros((0, 3), int)
+
+
+def read_mesh_vertices(path: Path) -> np.ndarray:
+    """Vertices (n, 3) [mesh units] of an STL, COLLADA or OBJ file; empty if unreadable."""
+    return read_mesh(path)[0]
 
 
 def _resolve(filename: str, urdf_path: Path, package_roots: dict[str, Path]) -> Path | None:
@@ -237,20 +286,37 @@ def _visual_cloud(link, urdf_path: Path, package_roots: dict[str, Path], cache: 
     return np.concatenate(clouds) if clouds else None
 
 
-def link_clouds(urdf_path: Path, package_roots: dict[str, Path]) -> dict[str, np.ndarray]:
-    """Vertices (n, 3) [m] of each link's readable collision meshes, in the link frame.
+def _placed(link, col, v: np.ndarray, p: Path, urdf_path: Path, package_roots: dict[str, Path], cache: dict,
+            visual: list) -> np.ndarray:
+    """The vertices ``v`` of collision element ``col``'s mesh file ``p`` in the link frame.
 
-    A Y_UP COLLADA collision mesh is turned Y to Z (what iCub's meshes need), unless the
-    link's own visual mesh, in a format without the doubt, lies clearly better along the
-    file's coordinates as they are: TIAGo's ``arm_*_collision.dae`` declare Y_UP but are
-    drawn Z-up (turned, each arm link's hull lay 90 deg off its visual mesh, 0.27 m of
-    forearm sideways; coal, which the mesh second opinion uses, reads them as they are)."""
+    A Y_UP COLLADA file is turned Y to Z (what iCub's meshes need), unless the link's own
+    visual mesh, in a format without the doubt, lies clearly better along the file's
+    coordinates as they are: TIAGo's ``arm_*_collision.dae`` declare Y_UP but are drawn
+    Z-up (turned, each arm link's hull lay 90 deg off its visual mesh, 0.27 m of forearm
+    sideways; coal, which the mesh second opinion uses, reads them as they are).
+    ``visual``: a one-element list caching the link's visual cloud (empty: not read yet)."""
+    sc, xyz, rpy = _element_frame(col)
+    placed = (v * sc) @ _rpy(*rpy).T + xyz
+    if _y_up(p):
+        if not visual:
+            visual.append(_visual_cloud(link, urdf_path, package_roots, cache))
+        if visual[0] is not None:
+            as_is = ((v @ _Y_TO_Z) * sc) @ _rpy(*rpy).T + xyz  # undo the turn
+            if _box_overlap(as_is, visual[0]) > _box_overlap(placed, visual[0]) + 0.2:
+                placed = as_is
+    return placed
+
+
+def link_clouds(urdf_path: Path, package_roots: dict[str, Path]) -> dict[str, np.ndarray]:
+    """Vertices (n, 3) [m] of each link's readable collision meshes, in the link frame
+    (a Y_UP COLLADA file turned or not: :func:`_placed`)."""
     root = ET.parse(urdf_path).getroot()
     out: dict[str, np.ndarray] = {}
     cache: dict[Path, np.ndarray] = {}
     for link in root.findall("link"):
-        clouds = []
-        visual: np.ndarray | None | bool = False  # not read yet
+        clouds: list[np.ndarray] = []
+        visual: list = []
         for col in link.findall("collision"):
             mesh = col.find("geometry/mesh")
             if mesh is None:
@@ -260,19 +326,8 @@ def link_clouds(urdf_path: Path, package_roots: dict[str, Path]) -> dict[str, np
                 continue
             if p not in cache:
                 cache[p] = read_mesh_vertices(p)
-            v = cache[p]
-            if not len(v):
-                continue
-            sc, xyz, rpy = _element_frame(col)
-            placed = (v * sc) @ _rpy(*rpy).T + xyz
-            if _y_up(p):
-                if visual is False:
-                    visual = _visual_cloud(link, urdf_path, package_roots, cache)
-                if visual is not None:
-                    as_is = ((v @ _Y_TO_Z) * sc) @ _rpy(*rpy).T + xyz  # undo the turn
-                    if _box_overlap(as_is, visual) > _box_overlap(placed, visual) + 0.2:
-                        placed = as_is
-            clouds.append(placed)
+            if len(cache[p]):
+                clouds.append(_placed(link, col, cache[p], p, urdf_path, package_roots, cache, visual))
         if clouds:
             out[link.get("name", "")] = np.concatenate(clouds)
     return out
@@ -285,4 +340,48 @@ def fit_capsules(urdf_path: Path, package_roots: dict[str, Path]) -> dict[str, C
         cap = _fit(name, pts)
         if cap is not None:
             out[name] = cap
+    return out
+
+
+@dataclass(frozen=True)
+class LinkMesh:
+    """One collision mesh of a link, in the link frame: ``vertices`` (n, 3) [m],
+    ``faces`` (m, 3) (indices; empty when the file gives none), ``key``: a digest of the
+    file's bytes and of the placed vertices (scale, origin and orientation included)."""
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    key: str
+
+
+def link_meshes(urdf_path: Path, package_roots: dict[str, Path]) -> dict[str, list[LinkMesh]]:
+    """Each link's readable collision meshes with their triangles, in the link frame (the
+    same vertices as :func:`link_clouds`, mesh by mesh)."""
+    import hashlib
+
+    root = ET.parse(urdf_path).getroot()
+    out: dict[str, list[LinkMesh]] = {}
+    files: dict[Path, tuple[np.ndarray, np.ndarray, str]] = {}
+    cache: dict[Path, np.ndarray] = {}  # the visual meshes' vertices
+    for link in root.findall("link"):
+        meshes = []
+        visual: list = []
+        for col in link.findall("collision"):
+            mesh = col.find("geometry/mesh")
+            if mesh is None:
+                continue
+            p = _resolve(mesh.get("filename", ""), urdf_path, package_roots)
+            if p is None or not p.is_file():
+                continue
+            if p not in files:
+                v, f = read_mesh(p)
+                files[p] = (v, f, hashlib.sha1(p.read_bytes()).hexdigest())
+            v, f, digest = files[p]
+            if not len(v):
+                continue
+            placed = _placed(link, col, v, p, urdf_path, package_roots, cache, visual)
+            key = hashlib.sha1(np.ascontiguousarray(placed, dtype=np.float64).tobytes() + digest.encode()).hexdigest()
+            meshes.append(LinkMesh(placed, f, key))
+        if meshes:
+            out[link.get("name", "")] = meshes
     return out

@@ -11,7 +11,9 @@
   slower);
 - collision shapes: the URDF's primitives where the model has them (the project's Pepper,
   NAO and gestureBot); otherwise one convex hull per link of the model's own collision
-  meshes (example-robot-data's STL/COLLADA files, read by ``capsules.py``), or with
+  meshes (example-robot-data's STL/COLLADA files, read by ``capsules.py``; with
+  ``[collision] geometry = "hull"`` declared, a big link whose hull fills deep
+  concavities is cut into convex pieces, ``pieces.py``), or with
   ``collision="capsules"`` one capsule fitted per link; failing both, capsules along the
   kinematic tree (each link to each child, ends pulled back so capsules of consecutive
   links do not touch at the joint) plus a trunk capsule, sized from the shoulder width;
@@ -45,7 +47,7 @@ from laban.backends.robots import Robot
 from laban.lang.errors import Diagnostic, LabanError, Severity
 
 __all__ = ["SimModel", "ControllerConfig", "build_model", "sim_model_for", "select_gl", "DEFAULT_CONTROLLER",
-           "package_roots"]
+           "package_roots", "piece_links"]
 
 
 @dataclass(frozen=True)
@@ -207,9 +209,13 @@ def package_roots() -> dict[str, Path]:
         return {}
 
 
-def _mesh_hulls(spec, robot: Robot, n_mass_bodies: int, max_points: int = 2000, min_share: float = 0.5) -> bool:
+def _mesh_hulls(spec, robot: Robot, n_mass_bodies: int, max_points: int = 2000, min_share: float = 0.5,
+                pieces: bool = False) -> int | None:
     """Convex hulls of the model's own collision meshes (MuJoCo computes the hull of the
-    vertices), when at least ``min_share`` of the links with mass get one."""
+    vertices), when at least ``min_share`` of the links with mass get one; with ``pieces``,
+    a big link whose one hull fills deep concavities gets the convex pieces of
+    ``pieces.py`` instead (one geom each). Returns how many links were cut into pieces
+    (None: no hulls added)."""
     import mujoco
 
     from laban.backends.capsules import link_clouds
@@ -220,20 +226,36 @@ def _mesh_hulls(spec, robot: Robot, n_mass_bodies: int, max_points: int = 2000, 
     hits = [(n, v) for n, v in clouds.items()
             if n in bodies and n not in dropped and not len(bodies[n].geoms) and len(v) >= 4]
     if not hits or len(hits) < min_share * max(n_mass_bodies, 1):
-        return False
+        return None
+    cut = piece_links(robot, [n for n, _v in hits]) if pieces else {}
     for name, v in hits:
-        if len(v) > max_points:  # the hull only needs the extreme points; thin big clouds evenly
-            v = v[np.linspace(0, len(v) - 1, max_points).astype(int)]
-        mesh = spec.add_mesh()
-        mesh.name = f"hull_{name}"
-        mesh.uservert = np.ascontiguousarray(v, dtype=np.float32).ravel()
-        mesh.maxhullvert = 64
-        g = bodies[name].add_geom()
-        g.type = mujoco.mjtGeom.mjGEOM_MESH
-        g.meshname = mesh.name
-        g.density = 0.0
-        g.name = f"hull_{name}"
-    return True
+        shapes = cut.get(name)
+        if shapes is None:
+            if len(v) > max_points:  # the hull only needs the extreme points; thin big clouds evenly
+                v = v[np.linspace(0, len(v) - 1, max_points).astype(int)]
+            shapes = [v]
+        for k, pts in enumerate(shapes):
+            tag = f"hull_{name}" if len(shapes) == 1 else f"hull_{name}_{k}"
+            mesh = spec.add_mesh()
+            mesh.name = tag
+            mesh.uservert = np.ascontiguousarray(pts, dtype=np.float32).ravel()
+            mesh.maxhullvert = 64
+            g = bodies[name].add_geom()
+            g.type = mujoco.mjtGeom.mjGEOM_MESH
+            g.meshname = mesh.name
+            g.density = 0.0
+            g.name = tag
+    return len(cut)
+
+
+def piece_links(robot: Robot, links: "list[str] | None" = None) -> dict[str, list[np.ndarray]]:
+    """The convex pieces (``pieces.py``) of the robot's links (default: all with collision
+    meshes) whose one hull is not faithful: {link: [vertices (n, 3) of each piece]}."""
+    from laban.backends.capsules import link_meshes
+    from laban.backends.pieces import link_pieces
+
+    meshes = link_meshes(robot.urdf_path, package_roots())
+    return link_pieces(meshes, list(meshes) if links is None else links)
 
 
 def _mesh_capsules(spec, robot: Robot, n_mass_bodies: int, min_share: float = 0.5) -> bool:
@@ -354,7 +376,7 @@ def _automatic_geometry(spec, robot: Robot, kin, n_geom_bodies: int, n_mass_bodi
     links with mass have one, else hulls, else fitted capsules, else tree capsules."""
     if n_geom_bodies >= 0.5 * max(n_mass_bodies, 1):
         return False, "urdf"
-    if collision == "hulls" and _mesh_hulls(spec, robot, n_mass_bodies):
+    if collision == "hulls" and _mesh_hulls(spec, robot, n_mass_bodies) is not None:
         return True, "mesh hulls"
     if _mesh_capsules(spec, robot, n_mass_bodies):
         return True, "mesh capsules"
@@ -376,8 +398,10 @@ def _declared_geometry(spec, robot: Robot, kin, n_mass_bodies: int) -> tuple[boo
     then ``[collision] fallback`` on the mesh-only links still without a shape."""
     geometry = robot.collision_geometry
     added = False
+    cut = None
     if geometry == "hull":
-        added = _mesh_hulls(spec, robot, n_mass_bodies, min_share=0.0)
+        cut = _mesh_hulls(spec, robot, n_mass_bodies, min_share=0.0, pieces=True)
+        added = cut is not None
     elif geometry == "capsule":
         # fitted to the collision meshes; links without any shape: along the tree (and the trunk)
         added = _mesh_capsules(spec, robot, n_mass_bodies, min_share=0.0)
@@ -386,6 +410,8 @@ def _declared_geometry(spec, robot: Robot, kin, n_mass_bodies: int) -> tuple[boo
             _generate_capsules(spec, robot, kin, _shoulder_width(robot, kin))
             added = True
     label = {"hull": "mesh hulls", "capsule": "mesh capsules", "urdf": "urdf"}[geometry or "urdf"]
+    if cut:
+        label += f" ({cut} link{'s' if cut > 1 else ''} in convex pieces)"
     dropped = {link for link, _why in robot.drop_shapes}
     bodies = {b.name: b for b in spec.bodies if b.name != "world"}
     bare = [ln for ln in mesh_only_links(robot) if ln in bodies and ln not in dropped and not len(bodies[ln].geoms)]

@@ -120,12 +120,15 @@ def test_simulated_overshoot_is_limits_only_past_the_same_limit():
     assert _commanded_over(ev, v, i, j, float(times[40]))
 
 
-def test_a_contact_only_on_laban_hulls_is_not_the_body(tmp_path):
-    """tiago_dual's `robot_d` raises the left arm `left high`: the verifier's one convex
-    hull of torso_lift_link's four meshes has arm_left_3_link 129 mm inside it, the
-    meshes themselves are 130 mm away from it (verify called it `body`, a robot property).
-    The mesh check sees the gap, and `shape` is laban's, not the robot's."""
-    from laban.backends.contact import contact_model_for
+def test_a_contact_only_on_laban_hulls_is_not_the_body(tmp_path, monkeypatch):
+    """tiago_dual's `robot_d` raises the left arm `left high`: one convex hull of
+    torso_lift_link's meshes held arm_left_3_link 154 mm inside it (129 mm before the
+    Y_UP fix of the arm meshes), while the meshes themselves are 130 mm apart (verify called
+    it `body`, a robot property). The convex pieces (init's `geometry = "hull"`,
+    backends/pieces.py) leave at most 15 mm of it; the mesh check still sees the gap where
+    a piece keeps some, and `shape` is laban's, not the robot's."""
+    import laban.backends.simmodel as simmodel
+    from laban.backends.contact import ContactModel, contact_model_for
     from laban.backends.robots.init import init_robot
     from laban.backends.verify.meshes import mesh_depth
     from laban.backends.verify.reasons import ROBOT_PROPERTY
@@ -135,8 +138,12 @@ def test_a_contact_only_on_laban_hulls_is_not_the_body(tmp_path):
             "arm_left_4_joint": 0.895, "arm_left_5_joint": 0.2015}  # robot_d's key pose at 3.30 s
     values = {**{j: robot.rest.get(j, 0.0) for j in robot.joints}, **pose}
     names = list(robot.joints)
-    hulls = dict(contact_model_for(robot, names).contacts(np.array([values[j] for j in names])))
+    q = np.array([values[j] for j in names])
+    pieces = dict(contact_model_for(robot, names).contacts(q))
     pair = ("arm_left_3_link", "torso_lift_link")
+    assert pieces.get(pair, 0.0) < 0.015, pieces
+    monkeypatch.setattr(simmodel, "piece_links", lambda robot, links=None: {})  # one hull per link
+    hulls = dict(ContactModel(robot, names, sm=simmodel.build_model(robot)).contacts(q))
     assert hulls.get(pair, 0.0) > 0.1, hulls
     assert mesh_depth(robot, values, pair) < -0.1  # the meshes: more than 100 mm apart
     # where the meshes do touch, they say so: the arm folded into its own shoulder link
@@ -144,13 +151,15 @@ def test_a_contact_only_on_laban_hulls_is_not_the_body(tmp_path):
     assert ROBOT_PROPERTY["shape"] is False and ROBOT_PROPERTY["body"] is True
 
 
-def test_verify_calls_a_hull_only_contact_shape_not_body(tmp_path, monkeypatch):
-    """Baxter's `please4` (both forearms `forward low`): the left upper elbow is 18 mm in
-    laban's hull of the torso meshes, 90 mm from the meshes: that error is `shape`
-    (laban's), so the run is not a robot property; the forearms crossing, which the
-    meshes confirm, stay `body`."""
+def test_baxter_elbow_is_clear_of_the_torso_pieces(tmp_path, monkeypatch):
+    """Baxter's `please4` (both forearms `forward low`): the left upper elbow was 18 mm in
+    laban's one hull of the torso meshes, 90 mm from the meshes (`shape`, laban's). With the
+    torso in convex pieces (init's `geometry = "hull"`, backends/pieces.py) no reason names
+    the torso; the forearms crossing, which the meshes confirm, stay `body`: the run fails
+    for a property of the robot."""
     from laban.backends.robots.init import init_robot
     from laban.backends.verify import verify_gesture
+    from laban.backends.verify.report import ROBOT_PROPERTY as ROBOTS
 
     cache = tmp_path / "cache"
     if ERD_SEEDS.is_dir():
@@ -159,6 +168,6 @@ def test_verify_calls_a_hull_only_contact_shape_not_body(tmp_path, monkeypatch):
     robot = get_robot(init_robot(_erd("baxter_description/urdf/baxter.urdf"), tmp_path / "baxter").path)
     r = verify_gesture("please4", robot)
     cats = {(x.category, x.links) for x in r.reasons}
-    assert any(c == "shape" and "torso" in (links or ()) for c, links in cats), cats
+    assert not any("torso" in (links or ()) for _c, links in cats), cats
     assert any(c == "body" and "right_lower_forearm" in (links or ()) for c, links in cats), cats
-    assert r.failure_kind == "laban"
+    assert r.failure_kind == ROBOTS
