@@ -24,11 +24,14 @@ def _erd(rel: str) -> Path:
     return p
 
 
-def test_tiago_head_looking_down_is_tilted_out_of_its_torso_column(tmp_path, monkeypatch):
+def test_tiago_head_looking_down_clears_its_torso_column(tmp_path, monkeypatch):
     """TIAGo's `think_d_low_l` looks `forward low`: head_2_link went 10-22 mm into
-    torso_fixed_column_link and the key-pose tilt, arms only, left it there (verify
-    `body`). The head is tilted now, said at the head's symbol, and the gesture verifies."""
+    torso_fixed_column_link while its collision mesh was read turned 90 deg (a Y_UP COLLADA
+    file drawn Z-up), and the key-pose tilt had to tilt the head (ROB-W008). Read as drawn,
+    the head clears the column: the pose stays on its symbol and the gesture verifies (the
+    head tilt itself: tests/test_backends_keyposes.py)."""
     from laban.backends.compile import compile_score
+    from laban.backends.contact import contact_model_for
     from laban.backends.robots.init import init_robot
     from laban.backends.verify import verify_gesture
     from laban.compiler.pipeline import load_score
@@ -39,8 +42,11 @@ def test_tiago_head_looking_down_is_tilted_out_of_its_torso_column(tmp_path, mon
     monkeypatch.setenv("LABAN_CACHE_DIR", str(cache))
     robot = get_robot(init_robot(_erd("tiago_description/robots/tiago.urdf"), tmp_path / "tiago").path)
     t = compile_score(load_score("think_d_low_l"), robot)
-    w8 = [d for d in t.diagnostics if d.code == "ROB-W008" and d.extra.get("column") == "head"]
-    assert w8 and w8[0].span is not None and "self-collision" in w8[0].message, [d.message for d in t.diagnostics]
+    assert not [d for d in t.diagnostics if d.code == "ROB-W008" and d.extra.get("column") == "head"]
+    cm = contact_model_for(robot, t.joints)
+    worst = max((dict(cm.contacts(np.asarray(q))).get(("head_2_link", "torso_fixed_column_link"), 0.0)
+                 for q in t.positions), default=0.0)
+    assert worst < 0.004, worst
     r = verify_gesture("think_d_low_l", robot)
     assert r.passed, [d.message for d in r.diagnostics if d.severity.value == "error"][:3]
 
