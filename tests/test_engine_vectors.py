@@ -33,6 +33,9 @@ def test_cache_dir_follows_xdg(monkeypatch, tmp_path):
 
 
 def test_embedded_glove_converts_once_then_memory_maps(cache):
+    for old in ("glove-6b-50d-v1", "glove-6b-50d-v2"):  # earlier formats' caches: deleted once converted
+        (cache / old).mkdir(parents=True)
+        (cache / old / "words.json").write_text("[]")
     kv = load_vectors()
     assert kv.vectors.shape == (400000, 50)
     assert isinstance(kv.vectors, np.memmap)
@@ -42,7 +45,7 @@ def test_embedded_glove_converts_once_then_memory_maps(cache):
     kv2 = load_vectors()
     assert (target / "vectors.npy").stat().st_mtime_ns == stamp  # not converted again
     assert kv2.key_to_index["robot"] == kv.key_to_index["robot"]
-    assert [p.name for p in cache.iterdir()] == [target.name]  # no temporary folders left
+    assert [p.name for p in cache.iterdir()] == [target.name]  # no temporary folders left, no old formats
 
 
 @pytest.mark.parametrize("header", [True, False], ids=["word2vec-text", "glove-text"])
@@ -127,3 +130,24 @@ def test_cached_vectors_load_without_gensim(cache):
                          env={**os.environ, "LABAN_CACHE_DIR": str(cache)})
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "[]"
+
+
+@pytest.mark.parametrize("collide", [False, True], ids=["own-hashes", "one-hash-for-all"])
+def test_word_table_finds_every_word_and_no_other(tmp_path, monkeypatch, collide):
+    """The cache's word table: a word's row by binary search of its hash, checked against
+    its text, so words that share a hash are still told apart."""
+    from laban.stdlib_gestures.engine import vectors as V
+
+    if collide:
+        monkeypatch.setattr(V, "word_hash", lambda w: 7)
+    words = ["the", "robot", "naïve", "日本", "a b", "", "robots", "Robot"]
+    np.savez(tmp_path / "words.npz", **V._word_table(words))
+    got, index = V._read_word_table(tmp_path / "words.npz")
+    assert got == words and list(got) == words and len(index) == len(words)
+    assert [index[w] for w in words] == list(range(len(words)))
+    assert got.index("robots") == 6 and got[-1] == "Robot" and got[1:3] == ["robot", "naïve"]
+    for absent in ("ROBOT", "robo", "the ", "日"):
+        assert index.get(absent) is None and absent not in index
+        with pytest.raises(ValueError):
+            got.index(absent)
+    assert index.get(3) is None  # not a word
