@@ -33,10 +33,23 @@ def columns(draw):
     return cols
 
 
-@pytest.mark.parametrize("robot", ["pepper", "gesturebot", "talos"])
+@pytest.mark.parametrize("robot", ["pepper", "gesturebot"])
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(cols=columns(), initial=st.booleans())
 def test_any_score_stays_within_limits(robot, cols, initial):
+    _check_random_score(robot, cols, initial)
+
+
+# TALOS compiles a random score ~10x slower than Pepper (32 DOF, torso turns staged past
+# the arms): 40 examples were 64 s of the suite, 20 are half. Its 92 library gestures are
+# checked against its limits in test_backends_library as well.
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(cols=columns(), initial=st.booleans())
+def test_any_score_stays_within_limits_on_talos(cols, initial):
+    _check_random_score("talos", cols, initial)
+
+
+def _check_random_score(robot: str, cols, initial: bool) -> None:
     init = {c: ALL_DIRECTIONS[0] for c in ("head", "right_arm", "left_arm")} if initial else {}
     s = Score("random", initial=init, columns=cols)
     t = compile_gesture(s, robot, rate=40)

@@ -248,7 +248,7 @@ ERD_SEEDS = ROOT / "tests" / "fixtures" / "backends" / "erd_seeds"
 
 
 @pytest.mark.parametrize("model", sorted(LOOP))
-def test_init_compile_verify_loop(model, tmp_path, monkeypatch):
+def test_init_compile_verify_loop(model, tmp_path, monkeypatch, shared_pieces):
     """init -> compile -> verify on a model laban does not bundle, with the description
     init wrote (no edits). The seed tables of these descriptions are fixtures (keyed by the
     fingerprint: a changed draft rebuilds its table, slower but the same test)."""
@@ -260,6 +260,7 @@ def test_init_compile_verify_loop(model, tmp_path, monkeypatch):
     cache = tmp_path / "cache"
     if ERD_SEEDS.is_dir():
         shutil.copytree(ERD_SEEDS, cache / "seeds")
+    shared_pieces(cache)
     monkeypatch.setenv("LABAN_CACHE_DIR", str(cache))
     arms, gestures = LOOP[model]
     rep = init_robot(erd(model), tmp_path / "robot")
@@ -383,7 +384,7 @@ def test_controller_gains_hold_their_bandwidth_away_from_rest():
         inertia = Md[k, k] if want == "own" else np.abs(Md[k]).sum()
         assert rest_only.kp[k] == pytest.approx(w2 * inertia, rel=1e-6), j
     assert np.abs(Md[rest_only.joints.index("RWristYaw")]).sum() > Md[rest_only.joints.index("RWristYaw")].max()
-def test_start_rule_frees_a_start_deep_in_the_body(tmp_path, monkeypatch):
+def test_start_rule_frees_a_start_deep_in_the_body(tmp_path, monkeypatch, shared_pieces):
     """TIAGo Pro's `place low` start puts an elbow 101 mm into its base. Tolerated (its
     contact the gesture's baseline), the moves out of it sweep a front wheel: ROB-W007,
     verify `path`. The start pose rule (`auto`, what init's unedited robot.toml gets)
@@ -397,6 +398,7 @@ def test_start_rule_frees_a_start_deep_in_the_body(tmp_path, monkeypatch):
 
     cache = tmp_path / "cache"
     shutil.copytree(ERD_SEEDS, cache / "seeds")
+    shared_pieces(cache)
     monkeypatch.setenv("LABAN_CACHE_DIR", str(cache))
     rep = init_robot(erd("tiago_pro_description/robots/tiago_pro.urdf"), tmp_path / "robot")
     assert '# start = "auto"' in rep.path.read_text()  # the rule is the default: nothing to pick
@@ -532,7 +534,7 @@ def test_collision_start_key(tmp_path):
     assert "collision.start" in str(e.value) and "auto, checked, tolerated" in str(e.value)
 
 
-def test_return_to_the_start_retraces_a_free_way(tmp_path, monkeypatch):
+def test_return_to_the_start_retraces_a_free_way(tmp_path, monkeypatch, shared_pieces):
     """PR2's hanging hands sit beside its wide base: a move back to `place low` from an arm
     held forward swept a gripper finger 10-15 mm through `base_link` whichever via point
     the search drew (verify: `path`). The via-point search now also starts from the arm's
@@ -556,6 +558,7 @@ def test_return_to_the_start_retraces_a_free_way(tmp_path, monkeypatch):
 
     cache = tmp_path / "cache"
     shutil.copytree(ERD_SEEDS, cache / "seeds")
+    shared_pieces(cache)
     monkeypatch.setenv("LABAN_CACHE_DIR", str(cache))
     rep = init_robot(erd("pr2_description/urdf/pr2.urdf"), tmp_path / "robot")
     r = verify_gesture("sleepy", get_robot(rep.path))

@@ -24,7 +24,7 @@ def _erd(rel: str) -> Path:
     return p
 
 
-def test_tiago_head_looking_down_clears_its_torso_column(tmp_path, monkeypatch):
+def test_tiago_head_looking_down_clears_its_torso_column(tmp_path, monkeypatch, shared_pieces):
     """TIAGo's `think_d_low_l` looks `forward low`: head_2_link went 10-22 mm into
     torso_fixed_column_link while its collision mesh was read turned 90 deg (a Y_UP COLLADA
     file drawn Z-up), and the key-pose tilt had to tilt the head (ROB-W008). Read as drawn,
@@ -39,6 +39,7 @@ def test_tiago_head_looking_down_clears_its_torso_column(tmp_path, monkeypatch):
     cache = tmp_path / "cache"
     if ERD_SEEDS.is_dir():
         shutil.copytree(ERD_SEEDS, cache / "seeds")
+    shared_pieces(cache)
     monkeypatch.setenv("LABAN_CACHE_DIR", str(cache))
     robot = get_robot(init_robot(_erd("tiago_description/robots/tiago.urdf"), tmp_path / "tiago").path)
     t = compile_score(load_score("think_d_low_l"), robot)
@@ -157,7 +158,7 @@ def test_a_contact_only_on_laban_hulls_is_not_the_body(tmp_path, monkeypatch):
     assert ROBOT_PROPERTY["shape"] is False and ROBOT_PROPERTY["body"] is True
 
 
-def test_baxter_elbow_is_clear_of_the_torso_pieces(tmp_path, monkeypatch):
+def test_baxter_elbow_is_clear_of_the_torso_pieces(tmp_path, monkeypatch, shared_pieces):
     """Baxter's `please4` (both forearms `forward low`): the left upper elbow was 18 mm in
     laban's one hull of the torso meshes, 90 mm from the meshes (`shape`, laban's). With the
     torso in convex pieces (init's `geometry = "hull"`, backends/pieces.py) no reason names
@@ -170,6 +171,7 @@ def test_baxter_elbow_is_clear_of_the_torso_pieces(tmp_path, monkeypatch):
     cache = tmp_path / "cache"
     if ERD_SEEDS.is_dir():
         shutil.copytree(ERD_SEEDS, cache / "seeds")
+    shared_pieces(cache)
     monkeypatch.setenv("LABAN_CACHE_DIR", str(cache))
     robot = get_robot(init_robot(_erd("baxter_description/urdf/baxter.urdf"), tmp_path / "baxter").path)
     r = verify_gesture("please4", robot)
