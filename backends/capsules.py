@@ -308,6 +308,17 @@ def _placed(link, col, v: np.ndarray, p: Path, urdf_path: Path, package_roots: d
     return placed
 
 
+def _collision_mesh_files(link: ET.Element, urdf_path: Path, package_roots: dict[str, Path]):
+    """(``<collision>`` element, readable mesh file) of each of ``link``'s mesh collisions."""
+    for col in link.findall("collision"):
+        mesh = col.find("geometry/mesh")
+        if mesh is None:
+            continue
+        p = _resolve(mesh.get("filename", ""), urdf_path, package_roots)
+        if p is not None and p.is_file():
+            yield col, p
+
+
 def link_clouds(urdf_path: Path, package_roots: dict[str, Path]) -> dict[str, np.ndarray]:
     """Vertices (n, 3) [m] of each link's readable collision meshes, in the link frame
     (a Y_UP COLLADA file turned or not: :func:`_placed`)."""
@@ -317,13 +328,7 @@ def link_clouds(urdf_path: Path, package_roots: dict[str, Path]) -> dict[str, np
     for link in root.findall("link"):
         clouds: list[np.ndarray] = []
         visual: list = []
-        for col in link.findall("collision"):
-            mesh = col.find("geometry/mesh")
-            if mesh is None:
-                continue
-            p = _resolve(mesh.get("filename", ""), urdf_path, package_roots)
-            if p is None or not p.is_file():
-                continue
+        for col, p in _collision_mesh_files(link, urdf_path, package_roots):
             if p not in cache:
                 cache[p] = read_mesh_vertices(p)
             if len(cache[p]):
@@ -366,13 +371,7 @@ def link_meshes(urdf_path: Path, package_roots: dict[str, Path]) -> dict[str, li
     for link in root.findall("link"):
         meshes = []
         visual: list = []
-        for col in link.findall("collision"):
-            mesh = col.find("geometry/mesh")
-            if mesh is None:
-                continue
-            p = _resolve(mesh.get("filename", ""), urdf_path, package_roots)
-            if p is None or not p.is_file():
-                continue
+        for col, p in _collision_mesh_files(link, urdf_path, package_roots):
             if p not in files:
                 v, f = read_mesh(p)
                 files[p] = (v, f, hashlib.sha1(p.read_bytes()).hexdigest())

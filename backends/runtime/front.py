@@ -48,7 +48,7 @@ from concurrent.futures import Executor, Future
 from types import SimpleNamespace
 from typing import Any, Awaitable, Callable
 
-from .guard import guard, send_error
+from .guard import guard, replay, send_error
 from .service import MAX_TEXT, ApiError, Service, ServiceConfig, api_error_body, guard_config
 from .wire import error_body
 
@@ -101,18 +101,24 @@ def _is_json_media(headers: Any) -> bool:
     return media[0].decode("latin-1").split(";", 1)[0].strip().lower() == "application/json"
 
 
-def compile_request(body: bytes, headers: Any, svc: Service) -> SimpleNamespace | None:
-    """The /v1/compile request ``body`` as the app's ``CompileRequest`` would hold it
-    (every field, defaults filled), when it is certainly one the app accepts and answers
-    with ``svc.compile_body``; None when it is not or the front cannot be sure (an integer
-    where a float is asked, 3.0 for a seed, an unknown gesture...): the app decides those."""
+def _json_object(body: bytes, headers: Any) -> dict | None:
+    """``body`` as a JSON object when it is declared JSON and is one; None otherwise."""
     if not _is_json_media(headers):
         return None
     try:
         d = json.loads(body)
     except (ValueError, RecursionError):
         return None
-    if type(d) is not dict or not d.keys() <= {"score_lab", "gesture", "robot", "format", "seed", "rate", "duration"}:
+    return d if type(d) is dict else None
+
+
+def compile_request(body: bytes, headers: Any, svc: Service) -> SimpleNamespace | None:
+    """The /v1/compile request ``body`` as the app's ``CompileRequest`` would hold it
+    (every field, defaults filled), when it is certainly one the app accepts and answers
+    with ``svc.compile_body``; None when it is not or the front cannot be sure (an integer
+    where a float is asked, 3.0 for a seed, an unknown gesture...): the app decides those."""
+    d = _json_object(body, headers)
+    if d is None or not d.keys() <= {"score_lab", "gesture", "robot", "format", "seed", "rate", "duration"}:
         return None
     if ("score_lab" in d) == ("gesture" in d):  # exactly one of them (the schema's oneOf)
         return None
@@ -140,13 +146,8 @@ def gesture_request(body: bytes, headers: Any) -> tuple[str, int | None] | None:
     """The (text, seed) of a /v1/gesture ``body`` an edge sends (``{"text", "seed"?}``,
     ``timings`` false at most) when it is certainly one the app accepts; None otherwise
     (voices, robots, timings and anything unsure: the app decides)."""
-    if not _is_json_media(headers):
-        return None
-    try:
-        d = json.loads(body)
-    except (ValueError, RecursionError):
-        return None
-    if type(d) is not dict or "text" not in d or not d.keys() <= {"text", "seed", "timings"}:
+    d = _json_object(body, headers)
+    if d is None or "text" not in d or not d.keys() <= {"text", "seed", "timings"}:
         return None
     text, seed = d["text"], d.get("seed")
     if not (_text(text) and len(text) <= MAX_TEXT) or d.get("timings", False) is not False:
@@ -154,19 +155,6 @@ def gesture_request(body: bytes, headers: Any) -> tuple[str, int | None] | None:
     if seed is not None and not (type(seed) is int and 0 <= seed <= _SEED_MAX):
         return None
     return text, seed
-
-
-def _replay(body: bytes, receive: Callable[[], Awaitable[dict]]) -> Callable[[], Awaitable[dict]]:
-    sent = False
-
-    async def again() -> dict:
-        nonlocal sent
-        if not sent:
-            sent = True
-            return {"type": "http.request", "body": body, "more_body": False}
-        return await receive()
-
-    return again
 
 
 class Front:
@@ -302,7 +290,7 @@ class Front:
         if req is None:  # the app's validation decides (and words its error)
             if not await self._wait():
                 return await self._unavailable(send)
-            return await self.api(scope, _replay(body, receive), send)
+            return await self.api(scope, replay(body, receive), send)
         try:
             if path == "/v1/gesture":
                 data, media = svc.gesture_answer(*req), "application/json"

@@ -143,15 +143,7 @@ async def _answer_in_time(app: ASGIApp, scope: dict, body: bytes, receive: Calla
     """Run ``app`` on the already read ``body``; a 503 with ``Retry-After`` if it has not
     started its answer within ``timeout`` [s]. The answer says its time since ``t0``
     (``time.perf_counter``) in ``Server-Timing``."""
-    replayed = False
-
-    async def replay_receive() -> dict:
-        nonlocal replayed
-        if not replayed:
-            replayed = True
-            return {"type": "http.request", "body": body, "more_body": False}
-        return await receive()
-
+    replay_receive = replay(body, receive)
     started = False
 
     async def tracking_send(msg: dict) -> None:
@@ -169,6 +161,21 @@ async def _answer_in_time(app: ASGIApp, scope: dict, body: bytes, receive: Calla
             retry = str(max(1, round(timeout))).encode()
             await send_error(send, 503, error_body("RUN-E102", f"request took longer than {timeout:g} s", None),
                              [(b"retry-after", retry), _timing(t0)])
+
+
+def replay(body: bytes, receive: Callable[[], Awaitable[dict]]) -> Callable[[], Awaitable[dict]]:
+    """An ASGI ``receive`` that gives the already read ``body`` as the request's one
+    message, then whatever ``receive`` gives (a disconnect)."""
+    sent = False
+
+    async def again() -> dict:
+        nonlocal sent
+        if not sent:
+            sent = True
+            return {"type": "http.request", "body": body, "more_body": False}
+        return await receive()
+
+    return again
 
 
 def _timing(t0: float) -> tuple[bytes, bytes]:
