@@ -47,6 +47,7 @@ from typing import Sequence
 import numpy as np
 
 from laban.backends.capsules import LinkMesh
+from laban.cachedir import cache_root
 
 __all__ = ["decompose", "link_pieces", "pieces_cache_dir", "CELLS", "GAP", "MAX_PIECES", "MIN_HULL_VOLUME", "VERSION"]
 
@@ -360,11 +361,8 @@ def decompose(meshes: Sequence[LinkMesh], cells: int = CELLS, gap: float = GAP,
 
 
 def pieces_cache_dir() -> Path:
-    """``$LABAN_CACHE_DIR/pieces``, ``$XDG_CACHE_HOME/laban/pieces`` or ``~/.cache/laban/pieces``."""
-    if os.environ.get("LABAN_CACHE_DIR"):
-        return Path(os.environ["LABAN_CACHE_DIR"]) / "pieces"
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "laban" / "pieces"
+    """``pieces/`` in laban's cache folder (:func:`laban.cachedir.cache_root`)."""
+    return cache_root() / "pieces"
 
 
 def _cache_key(meshes: Sequence[LinkMesh]) -> str:

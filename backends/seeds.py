@@ -8,8 +8,8 @@ direction's *geometric floor* (the best error the robot can achieve), used by th
 ``nearest_reachable`` rule and the fidelity report.
 
 Tables of the bundled robots ship as package data (``robots/<name>/seeds.json``); a user
-robot's table is built on first use and cached in ``$LABAN_CACHE_DIR`` (default
-``~/.cache/laban``). Both are keyed by :meth:`Robot.fingerprint`.
+robot's table is built on first use and cached in ``seeds/`` of laban's cache folder
+(:func:`laban.cachedir.cache_root`). Both are keyed by :meth:`Robot.fingerprint`.
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from laban.backends.geometry import angle_deg
+from laban.cachedir import cache_root
 from laban.backends.robots.description import Robot
 from laban.lang.directions import WELL_DEFINED_DIRECTIONS, Direction
 
@@ -382,7 +383,7 @@ _TABLES: dict[str, SeedTable] = {}
 
 
 def _cache_dir() -> Path:
-    return Path(os.environ.get("LABAN_CACHE_DIR") or Path.home() / ".cache" / "laban")
+    return cache_root()
 
 
 def table_paths(robot: Robot) -> list[Path]:

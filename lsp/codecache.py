@@ -30,6 +30,8 @@ import importlib.util
 from pathlib import Path
 from types import CodeType, ModuleType
 
+from laban.cachedir import cache_root
+
 __all__ = ["cache_path", "import_lsprotocol_types", "stats"]
 
 _MAGIC = b"laban-attrs-code-1\n"
@@ -40,7 +42,6 @@ stats = {"hits": 0, "misses": 0}
 
 def cache_path() -> Path | None:
     """Where the cache lives for this interpreter and these attrs/lsprotocol files."""
-    root = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     try:
         stamps = [os.stat(_origin(name)) for name in ("attr._make", "lsprotocol.types")]
     except (OSError, ImportError, ValueError):
@@ -48,7 +49,7 @@ def cache_path() -> Path | None:
     fingerprint = hashlib.blake2b(repr([(st.st_size, st.st_mtime_ns) for st in stamps]).encode(),
                                   digest_size=8).hexdigest()
     tag = sys.implementation.cache_tag or "nocache"
-    return Path(root) / "laban" / f"lsprotocol-{tag}-{fingerprint}.marshal"
+    return cache_root() / f"lsprotocol-{tag}-{fingerprint}.marshal"
 
 
 def _origin(module: str) -> str:

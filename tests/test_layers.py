@@ -23,6 +23,8 @@ ROOT = Path(__file__).resolve().parents[1]
 # gesture for a text) is built on the compiler alone; the runtime (the service, the
 # drivers) performs library gestures and plays through the verifier's simulation.
 LAYERS: tuple[tuple[str, int, tuple[str, ...]], ...] = (
+    # below everything: where the caches live (it imports nothing of laban)
+    ("support", -1, ("laban.cachedir",)),
     ("lang", 0, ("laban.lang",)),
     ("compiler", 1, ("laban.compiler",)),
     ("library", 2, ("laban.stdlib_gestures",)),

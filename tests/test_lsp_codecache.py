@@ -28,7 +28,8 @@ print(json.dumps({"hits": codecache.stats["hits"], "misses": codecache.stats["mi
 
 
 def _probe(cache_home: Path) -> dict:
-    env = {**os.environ, "XDG_CACHE_HOME": str(cache_home)}
+    env = {k: v for k, v in os.environ.items() if k != "LABAN_CACHE_DIR"}  # it would win over XDG's
+    env["XDG_CACHE_HOME"] = str(cache_home)
     out = subprocess.run([sys.executable, "-c", _PROBE], env=env, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     return json.loads(out.stdout)

@@ -33,6 +33,8 @@ import tempfile
 import threading
 from pathlib import Path
 
+from laban.cachedir import cache_root
+
 __all__ = ["CompileStore", "code_fingerprint", "default_dir"]
 
 # folders of the package a compile never reads
@@ -42,11 +44,8 @@ _FORMAT = "1"  # of the entries' files and of the key
 
 
 def default_dir() -> Path:
-    """``compiled/`` in laban's cache folder ($LABAN_CACHE_DIR, $XDG_CACHE_HOME/laban or
-    ~/.cache/laban)."""
-    from laban.stdlib_gestures.engine.vectors import cache_dir
-
-    return cache_dir() / "compiled"
+    """``compiled/`` in laban's cache folder (:func:`laban.cachedir.cache_root`)."""
+    return cache_root() / "compiled"
 
 
 def _package_root() -> Path:

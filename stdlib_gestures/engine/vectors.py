@@ -29,6 +29,8 @@ import tempfile
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
+from laban.cachedir import cache_root
+
 from .errors import engine_error
 
 __all__ = ["cache_dir", "load_vectors", "EMBEDDED_NAME", "cached_path", "WordVectors", "WordIndex", "WordList",
@@ -191,11 +193,8 @@ class WordVectors:
 
 
 def cache_dir() -> Path:
-    """Where converted vectors live: $LABAN_CACHE_DIR, $XDG_CACHE_HOME/laban or ~/.cache/laban."""
-    if os.environ.get("LABAN_CACHE_DIR"):
-        return Path(os.environ["LABAN_CACHE_DIR"])
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "laban"
+    """Where converted vectors live: laban's cache folder (:func:`laban.cachedir.cache_root`)."""
+    return cache_root()
 
 
 def cached_path(source: str | os.PathLike | None = None) -> Path:
