@@ -96,10 +96,10 @@ def cmd_serve(args: argparse.Namespace) -> int:
         raise LabanError(Diagnostic("RUN-E003", Severity.ERROR, "--no-compile-cache and --compile-cache contradict "
                                     "each other"))
     pool = None
-    if args.workers == 1:  # the compile process starts first: it warms up while this one imports (compile_worker)
+    if args.workers == 1:  # the compile process starts first; its warm-up waits for the engine on a busy machine
         from .compile_worker import start_process
 
-        pool = start_process()
+        pool = start_process(hold=True)
     store = None
     if not args.no_compile_cache:
         from .compile_store import default_dir

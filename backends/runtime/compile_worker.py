@@ -2,11 +2,17 @@
 thread-safe), either a thread of the service's process or a process of its own.
 
 ``laban serve`` uses the process (:func:`start_process`, called first thing, before the
-service imports FastAPI or the gesture engine): it imports the compiler and builds the
+service imports uvicorn or the gesture engine): it imports the compiler and builds the
 default robot's IK model *in parallel* with the server's own start-up, on the other
 core, so a restarted service compiles within its first second or two instead of after
 every import has run in one interpreter; and a compile's CPU never holds the event
 loop's GIL. Tests that build the app in-process use the thread (:func:`thread`).
+
+The process is a plain ``subprocess`` with a pipe each way (:class:`CompileProcess`), not
+``multiprocessing``: a spawned pool also started multiprocessing's resource tracker (a
+third interpreter, 0.05-0.1 s of CPU), imported ``multiprocessing`` in the service
+(0.05-0.1 s) and re-imported ``laban.cli`` in the child as its ``__main__``, all on a
+restart's path, for features a one-job-at-a-time pipe does not use.
 
 The jobs are module functions of plain arguments (picklable), answering bytes: a
 compile's body and media type, or :func:`not_built` JSON when the score does not build.
@@ -15,12 +21,21 @@ compile's body and media type, or :func:`not_built` JSON when the score does not
 from __future__ import annotations
 
 import json
-from concurrent.futures import Executor, ProcessPoolExecutor, ThreadPoolExecutor
-from typing import Any
+import os
+import pickle
+import struct
+import subprocess
+import sys
+import threading
+from collections import deque
+from concurrent.futures import BrokenExecutor, Executor, Future, ThreadPoolExecutor
+from typing import Any, BinaryIO, Callable
 
-__all__ = ["start_process", "thread", "is_process", "compile_job", "robots_job", "warm", "warming"]
+__all__ = ["start_process", "thread", "is_process", "compile_job", "robots_job", "warm", "warming", "CompileProcess",
+           "ping"]
 
 WARM = ("hello4", "pepper")  # the default robot's IK model and a first gesture, at start
+_HEADER = struct.Struct("<Q")  # each message: its length, then a pickle
 
 
 def warm(gesture: str = WARM[0], robot: str = WARM[1]) -> None:
@@ -29,39 +44,192 @@ def warm(gesture: str = WARM[0], robot: str = WARM[1]) -> None:
     compile_job(None, gesture, robot, "json", 0, 50.0, None)
 
 
-def start_process() -> Executor:
-    """A one-process executor (spawned: a fresh interpreter, safe whatever threads this
-    process runs), its warm-up already submitted, so the child starts now."""
-    import multiprocessing
-    import os
+def ping() -> int:
+    """The process's id (a job that imports nothing: tests, and a liveness check)."""
+    return os.getpid()
 
-    pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"),
-                               initializer=_child_start, initargs=(os.getpid(),))
-    pool.warmup = pool.submit(warm)  # type: ignore[attr-defined]  # /healthz's "compiler": warming until done
-    return pool
+
+class CompileProcess(Executor):
+    """A compile process of its own: ``python -c ...`` (this interpreter, laban's folder
+    first on its path), jobs pickled down its stdin, answers (in order: one job at a
+    time) pickled up its stdout, read by a thread here. Only this process talks to it,
+    so the pickles are trusted.
+
+    ``hold``: the warm-up (and any job) is not sent until :meth:`release` (the child's
+    interpreter starts now and waits): ``laban serve`` releases it once its gesture
+    engine is in, or earlier when the machine has an idle core (``runtime.front``), so
+    a restart's first gesture does not share the CPU with the compiler's imports.
+
+    When the child dies, every job not answered, and every later ``submit``, raises
+    :class:`concurrent.futures.BrokenExecutor` (the service starts a new process)."""
+
+    def __init__(self, *, hold: bool = False) -> None:
+        env = dict(os.environ)
+        # the same laban as this process, whatever put it on sys.path here: the folder
+        # holding the package (this file is <folder>/laban/backends/runtime/compile_worker.py;
+        # not resolved, the package may be a link)
+        root = os.path.abspath(__file__)
+        for _ in range(4):
+            root = os.path.dirname(root)
+        env["PYTHONPATH"] = os.pathsep.join([root, *filter(None, [env.get("PYTHONPATH")])])
+        # no OpenGL: MuJoCo runs in the child only for the contact model's collision
+        # queries, and with MUJOCO_GL unset or egl its import also loads PyOpenGL's EGL
+        # bindings for a renderer it never makes (0.05-0.1 s of its start-up)
+        env["MUJOCO_GL"] = "disable"
+        code = f"from laban.backends.runtime.compile_worker import _child_main; _child_main({os.getpid()})"
+        self._proc = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                      env=env, close_fds=True)
+        self._lock = threading.Lock()
+        self._pending: deque[Future] = deque()  # sent, in order
+        self._held: list[tuple[Future, bytes]] | None = [] if hold else None
+        self._broken: str | None = None
+        self._down = False
+        threading.Thread(target=self._read, name="laban-compile-answers", daemon=True).start()
+        self.warmup: Future = self.submit(warm)  # /healthz's "compiler": warming until done
+
+    @property
+    def pid(self) -> int:
+        return self._proc.pid
+
+    @property
+    def held(self) -> bool:
+        return self._held is not None
+
+    def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> Future:
+        msg = pickle.dumps((fn, args, kwargs), protocol=pickle.HIGHEST_PROTOCOL)
+        fut: Future = Future()
+        with self._lock:
+            if self._broken is not None or self._down:
+                raise BrokenExecutor(self._broken or "the compile process was shut down")
+            if self._held is not None:
+                self._held.append((fut, msg))
+            else:
+                self._send(fut, msg)
+        return fut
+
+    def release(self) -> None:
+        """Send what :meth:`submit` held (the warm-up first); later jobs go at once."""
+        with self._lock:
+            held, self._held = self._held, None
+            for fut, msg in held or ():
+                if self._broken is None:
+                    self._send(fut, msg)
+                else:
+                    fut.set_exception(BrokenExecutor(self._broken))
+
+    def _send(self, fut: Future, msg: bytes) -> None:  # under the lock
+        self._pending.append(fut)
+        try:
+            self._proc.stdin.write(_HEADER.pack(len(msg)) + msg)
+            self._proc.stdin.flush()
+        except (OSError, ValueError):  # the child is gone: its answers' reader says so
+            pass
+
+    def _read(self) -> None:
+        out = self._proc.stdout
+        while True:
+            got = _read_message(out)
+            if got is None:
+                break
+            with self._lock:
+                fut = self._pending.popleft() if self._pending else None
+            if fut is None:
+                continue
+            ok, value = got
+            if fut.set_running_or_notify_cancel():
+                (fut.set_result if ok else fut.set_exception)(value)
+        self._proc.wait()
+        with self._lock:
+            self._broken = f"the compile process stopped (exit {self._proc.returncode})"
+            pending, self._pending = list(self._pending), deque()
+            pending += [f for f, _ in self._held or ()]
+            self._held = [] if self._held is not None else None
+        for fut in pending:
+            if not fut.done():
+                fut.set_exception(BrokenExecutor(self._broken))
+
+    def shutdown(self, wait: bool = True, *, cancel_futures: bool = False) -> None:
+        with self._lock:
+            self._down = True
+            if cancel_futures and self._held:
+                for fut, _ in self._held:
+                    fut.cancel()
+                self._held = []
+        try:
+            self._proc.stdin.close()  # the child ends after its job in hand
+        except OSError:
+            pass
+        if cancel_futures:
+            self._proc.kill()
+        if wait:
+            self._proc.wait()
+
+
+def _read_message(f: BinaryIO) -> Any | None:
+    """One message of :class:`CompileProcess`'s pipes, None at their end."""
+    head = f.read(_HEADER.size)
+    if len(head) < _HEADER.size:
+        return None
+    (n,) = _HEADER.unpack(head)
+    body = f.read(n)
+    if len(body) < n:
+        return None
+    return pickle.loads(body)
+
+
+def _watch_parent(parent: int) -> None:
+    """Exit as soon as the service is gone (even SIGKILLed, in the middle of a job: its
+    pipe's end is seen only between jobs). ``synth_worker.watch_parent``, without that
+    module's imports (multiprocessing) on a restart's path."""
+    import time
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(0)
+
+    threading.Thread(target=watch, name="laban-watch-parent", daemon=True).start()
+
+
+def _child_main(parent: int) -> None:
+    """The compile process: no orphan when the service dies (even SIGKILLed), then each
+    job read from stdin answered on stdout (``(True, result)`` or ``(False, error)``).
+    The pipes are kept on file descriptors of their own: stdout and stdin become stderr
+    and /dev/null, so a library's print (C or Python) never enters the answers."""
+    _watch_parent(parent)
+    jobs = os.fdopen(os.dup(0), "rb")
+    answers = os.fdopen(os.dup(1), "wb")
+    os.dup2(os.open(os.devnull, os.O_RDONLY), 0)
+    os.dup2(2, 1)
+    sys.stdout = sys.stderr
+    while True:
+        job = _read_message(jobs)
+        if job is None:
+            return
+        fn, args, kwargs = job
+        try:
+            msg = (True, fn(*args, **kwargs))
+        except BaseException as e:  # noqa: BLE001  # the service's request gets it
+            msg = (False, e)
+        try:
+            data = pickle.dumps(msg, protocol=pickle.HIGHEST_PROTOCOL)
+        except Exception as e:  # noqa: BLE001  # an error that does not pickle: said as one that does
+            data = pickle.dumps((False, RuntimeError(f"{type(msg[1]).__name__}: {msg[1]} ({e})")))
+        answers.write(_HEADER.pack(len(data)) + data)
+        answers.flush()
+
+
+def start_process(*, hold: bool = False) -> Executor:
+    """The compile process (:class:`CompileProcess`), its warm-up already submitted (held
+    until ``release()`` with ``hold``)."""
+    return CompileProcess(hold=hold)
 
 
 def warming(pool: Executor) -> bool:
     """Whether ``pool``'s warm-up (imports, the default robot's IK model, a first compile)
-    is still running: a compile sent now waits for it."""
+    is still to come or running: a compile sent now waits for it."""
     fut = getattr(pool, "warmup", None)
     return fut is not None and not fut.done()
-
-
-def _child_start(parent: int) -> None:
-    """In the compile process, before any import: no orphan when the service dies, and no
-    OpenGL (MuJoCo runs here only for the contact model's collision queries; with
-    ``MUJOCO_GL`` unset or ``egl`` its import also loads PyOpenGL's EGL bindings for a
-    renderer this process never makes, 0.05-0.1 s of its start-up). Same CPU priority as
-    the service: a lower one (tried: nice +5) starved a restart's fresh compiles on a
-    loaded machine (30 s at load average 12, past the request timeout) for no measurable
-    gain in its stored ones."""
-    import os
-
-    from .synth_worker import watch_parent
-
-    os.environ["MUJOCO_GL"] = "disable"
-    watch_parent(parent)
 
 
 def thread() -> Executor:
@@ -111,4 +279,4 @@ def robots_job(robot_refs: list[str]) -> bytes:
 
 
 def is_process(pool: Any) -> bool:
-    return isinstance(pool, ProcessPoolExecutor)
+    return isinstance(pool, CompileProcess)

@@ -63,8 +63,15 @@ THIN_ROUTES: dict[tuple[str, str], bool] = {("GET", "/healthz"): False, ("POST",
 
 # /v1/compile's fields (runtime.server.CompileRequest), as the front checks them
 _FORMATS = ("json", "csv", "naoqi")
-# [s] the longest the app's build waits for the compile process's warm-up when no request needs it
+# [s] the longest the app's build waits for the compile process's warm-up (and the compiles
+# in flight) when no request needs it
 APP_DEFERRAL = 10.0
+# [s] the longest a held compile process (``compile_worker.CompileProcess(hold=True)``)
+# waits for the gesture engine before its warm-up starts anyway
+COMPILER_HOLD = 5.0
+# [cores] idle CPU over the last ~0.2 s that releases a held compile process at once: its
+# warm-up would then run on a core nobody uses, not take the engine's
+IDLE_CORES = 0.75
 _SEED_MAX = 2**31 - 1
 
 
@@ -175,6 +182,9 @@ class Front:
         self._started = False
         self._lock = threading.Lock()
         self.thin = guard(self._thin, guard_config(config, frozenset(r for r, js in THIN_ROUTES.items() if js)))
+        self._engine_done = threading.Event()  # the engine's load ended (in, or failed)
+        if getattr(self.svc.pool, "held", False):
+            threading.Thread(target=self._release_compiler, name="laban-compile-release", daemon=True).start()
 
     async def __call__(self, scope: dict, receive: Callable[[], Awaitable[dict]],
                        send: Callable[[dict], Awaitable[None]]) -> None:
@@ -207,16 +217,38 @@ class Front:
             self._build()
         return self._built.result()
 
+    def _release_compiler(self) -> None:
+        """Release the held compile process's warm-up once the gesture engine is in (or
+        failed), at most :data:`COMPILER_HOLD` s after the start, and at once when the
+        machine has an idle core (:func:`idle_cores`). On a machine with a core to spare
+        the two load in parallel; on a busy one (a restart under its edges' load: every
+        core taken) they would share one core's worth, and the first gesture, what every
+        edge asks, would wait for the compiler's imports too."""
+        deadline = time.monotonic() + COMPILER_HOLD
+        last = _cpu_times()
+        while not self._engine_done.wait(0.2) and time.monotonic() < deadline:
+            now = _cpu_times()
+            if idle_cores(last, now) >= IDLE_CORES:
+                break
+            last = now
+        self.svc.pool.release()
+
     def _build_then_load(self) -> None:
         # the engine first: /v1/gesture (what an edge asks) is the front's once it is in;
-        # then the app, for everything else, once the compile process is warm (so a fresh
-        # compile does not share the CPU with it) or a request needs it, whichever is first;
-        # then the studio's first lint (the app's modules)
-        self.svc.load_engine(lint=False)
+        # then the app, for everything else, once the compile process is warm and no
+        # compile is in flight (so a fresh compile does not share the CPU with it) or a
+        # request needs it, whichever is first; then the studio's first lint (the app's
+        # modules)
+        try:
+            self.svc.load_engine(lint=False)
+        finally:
+            self._engine_done.set()
         from .compile_worker import warming
 
+        svc = self.svc
         deadline = time.monotonic() + APP_DEFERRAL
-        while warming(self.svc.pool) and not self._needed.is_set() and time.monotonic() < deadline:
+        while ((warming(svc.pool) or svc.waiting) and not self._needed.is_set()
+               and time.monotonic() < deadline):
             self._needed.wait(0.05)
         if self._build():
             try:
@@ -303,6 +335,28 @@ class Front:
             body = error_body("RUN-E500", f"internal error: {type(e).__name__}", None)
             return await respond(send, 500, json.dumps(body).encode(), "application/json")
         return await respond(send, 200, data, media)
+
+
+def _cpu_times() -> tuple[int, int] | None:
+    """(idle, total) jiffies of all CPUs from /proc/stat (None where there is none)."""
+    try:
+        with open("/proc/stat", "rb") as f:
+            fields = f.readline().split()
+    except OSError:
+        return None
+    if not fields or fields[0] != b"cpu":
+        return None
+    ticks = [int(x) for x in fields[1:9]]  # user nice system idle iowait irq softirq steal
+    return ticks[3] + ticks[4], sum(ticks)
+
+
+def idle_cores(before: tuple[int, int] | None, after: tuple[int, int] | None) -> float:
+    """Cores' worth of idle CPU between two :func:`_cpu_times` (0 when unknown: hold)."""
+    if before is None or after is None or after[1] <= before[1]:
+        return 0.0
+    import os
+
+    return (os.cpu_count() or 1) * (after[0] - before[0]) / (after[1] - before[1])
 
 
 def app_factory() -> Front:
