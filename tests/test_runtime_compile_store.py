@@ -99,9 +99,11 @@ def test_a_restarted_service_answers_a_stored_compile_without_compiling(tmp_path
         time.sleep(0.02)
     app = create_app(config, pool=_NoCompiles(1))
     with TestClient(app, raise_server_exceptions=False) as c:
+        store = app.api.state.service.store
+        hits = store.hits  # the engine's first sentence's score may be a hit too
         again = c.post("/v1/compile", json=req)
         assert again.status_code == 200 and again.content == first.content
-        assert app.api.state.service.store.hits == 1
+        assert store.hits == hits + 1
         other = c.post("/v1/compile", json={**req, "seed": 1})  # not stored: must compile
         assert other.status_code == 500 and other.json()["error"]["code"] == "RUN-E500"
     fresh, media = compile_job(None, "hello4", "pepper", "naoqi", 0, 50.0, None)
@@ -115,3 +117,22 @@ def test_laban_serve_options():
         main(["serve", "--help"])
     assert e.value.code == 0
     assert main(["serve", "--no-compile-cache", "--compile-cache", "x", "--port", "1"]) == 2
+
+
+def test_a_gesture_score_comes_from_the_store_after_a_restart(tmp_path, monkeypatch):
+    """/v1/gesture's score fragments are kept with the compiles: a restarted service's
+    first gesture neither parses the library's score nor imports the language's parser
+    for it, and answers byte for byte what a service without the store answers."""
+    from laban.backends.runtime.service import Service, ServiceConfig
+
+    text = "Thank you very much"
+    body = Service(ServiceConfig(compile_cache=str(tmp_path))).gesture_body(text, None)
+    assert body == Service(ServiceConfig()).gesture_body(text, None)  # no store: what a service answers
+    again = Service(ServiceConfig(compile_cache=str(tmp_path)))
+
+    def no_parse(*a, **k):
+        raise AssertionError("parsed the score, though it was stored")
+
+    monkeypatch.setattr(again.library, "get", no_parse)  # (the library is shared: after the others)
+    assert again.gesture_body(text, None) == body
+    assert again.store.hits == 1

@@ -55,7 +55,8 @@ class CompileProcess(Executor):
     time) pickled up its stdout, read by a thread here. Only this process talks to it,
     so the pickles are trusted.
 
-    ``hold``: the warm-up (and any job) is not sent until :meth:`release` (the child's
+    ``warmup``: the first job (:func:`warm`: the compiler's imports, the default robot's
+    IK model, a first compile). ``hold``: it (and any job) is not sent until :meth:`release` (the child's
     interpreter starts now and waits): ``laban serve`` releases it once its gesture
     engine is in, or earlier when the machine has an idle core (``runtime.front``), so
     a restart's first gesture does not share the CPU with the compiler's imports.
@@ -63,15 +64,15 @@ class CompileProcess(Executor):
     When the child dies, every job not answered, and every later ``submit``, raises
     :class:`concurrent.futures.BrokenExecutor` (the service starts a new process)."""
 
-    def __init__(self, *, hold: bool = False) -> None:
+    def __init__(self, *, hold: bool = False, warmup: Callable[[], Any] | None = warm) -> None:
         env = dict(os.environ)
-        # the same laban as this process, whatever put it on sys.path here: the folder
-        # holding the package (this file is <folder>/laban/backends/runtime/compile_worker.py;
-        # not resolved, the package may be a link)
-        root = os.path.abspath(__file__)
-        for _ in range(4):
-            root = os.path.dirname(root)
-        env["PYTHONPATH"] = os.pathsep.join([root, *filter(None, [env.get("PYTHONPATH")])])
+        # the same laban as this process: the folder holding the package first on the
+        # child's path when the package is a folder named laban (this file is
+        # <folder>/laban/backends/runtime/compile_worker.py; not resolved, it may be a
+        # link); otherwise (an editable install's finder) the environment finds it as here
+        pkg = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+        if os.path.basename(pkg) == "laban":
+            env["PYTHONPATH"] = os.pathsep.join([os.path.dirname(pkg), *filter(None, [env.get("PYTHONPATH")])])
         # no OpenGL: MuJoCo runs in the child only for the contact model's collision
         # queries, and with MUJOCO_GL unset or egl its import also loads PyOpenGL's EGL
         # bindings for a renderer it never makes (0.05-0.1 s of its start-up)
@@ -85,7 +86,8 @@ class CompileProcess(Executor):
         self._broken: str | None = None
         self._down = False
         threading.Thread(target=self._read, name="laban-compile-answers", daemon=True).start()
-        self.warmup: Future = self.submit(warm)  # /healthz's "compiler": warming until done
+        # /healthz's "compiler": warming until done (``warmup``: the job, None for none)
+        self.warmup: Future | None = self.submit(warmup) if warmup is not None else None
 
     @property
     def pid(self) -> int:
@@ -108,9 +110,20 @@ class CompileProcess(Executor):
         return fut
 
     def release(self) -> None:
-        """Send what :meth:`submit` held (the warm-up first); later jobs go at once."""
+        """Send what :meth:`submit` held; later jobs go at once. When jobs wait behind the
+        warm-up, the warm-up's own compile is not sent: the first of them makes every
+        import and first call it would (it is the warm-up; ``warmup`` is done with it)."""
         with self._lock:
             held, self._held = self._held, None
+            if held and len(held) > 1 and self.warmup is not None and held[0][0] is self.warmup:
+                warmup, _ = held.pop(0)
+                first = held[0][0]
+
+                def done(f: Future, warmup: Future = warmup) -> None:
+                    if warmup.set_running_or_notify_cancel():
+                        warmup.set_result(None)
+
+                first.add_done_callback(done)
             for fut, msg in held or ():
                 if self._broken is None:
                     self._send(fut, msg)

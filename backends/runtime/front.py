@@ -67,8 +67,10 @@ _FORMATS = ("json", "csv", "naoqi")
 # in flight) when no request needs it
 APP_DEFERRAL = 10.0
 # [s] the longest a held compile process (``compile_worker.CompileProcess(hold=True)``)
-# waits for the gesture engine before its warm-up starts anyway
-COMPILER_HOLD = 5.0
+# waits for the gesture engine before its warm-up starts anyway (from the front's
+# creation, ~0.3-0.5 s after the process's): on a quiet machine the engine is in by then;
+# on a loaded one, longer would only delay compiles without bringing the gesture within 2 s
+COMPILER_HOLD = 1.5
 # [cores] idle CPU over the last ~0.2 s that releases a held compile process at once: its
 # warm-up would then run on a core nobody uses, not take the engine's
 IDLE_CORES = 0.75

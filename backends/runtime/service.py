@@ -282,13 +282,27 @@ class Service:
             self._robots_body = await self.on_compile_thread(robots_job, [self.robot_ref(n) for n in self.robot_names])
         return self._robots_body
 
-    # /v1/gesture: the engine, then the score's two spellings from a cache
+    # /v1/gesture: the engine, then the score's two spellings from a cache (and from the
+    # compile store across restarts: building them imports the language's parser and the
+    # compiler's front end, 0.1-0.2 s of CPU on a restart's first gesture otherwise)
+    SCORE_MEDIA = "application/x-laban-score-fragments"
+
     def score_fragments(self, gesture: str, seed: int) -> tuple[str, str]:
         def make() -> tuple[str, str]:
+            key = ("\0score", gesture, seed)  # never a compile's key (those have 6 fields)
+            if self.store is not None:
+                hit = self.store.get(key)
+                if hit is not None and hit[1] == self.SCORE_MEDIA:
+                    lab, sep, sj = hit[0].decode().partition("\n")  # the .lab text is a JSON string: no raw newline
+                    if sep:
+                        return lab, sj
             from laban.compiler.emit import score_to_lab
 
             score = self.library.get(gesture, seed=seed)
-            return json.dumps(score_to_lab(score)), json.dumps(score_to_json(score), separators=(",", ":"))
+            lab, sj = json.dumps(score_to_lab(score)), json.dumps(score_to_json(score), separators=(",", ":"))
+            if self.store is not None:
+                self.store.put(key, (f"{lab}\n{sj}".encode(), self.SCORE_MEDIA))
+            return lab, sj
 
         return self.scores.get_or_make((gesture, seed), make)[0]
 
