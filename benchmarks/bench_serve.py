@@ -587,13 +587,14 @@ def bench_restart(n: int, auth: bool, load: int = 0) -> list[dict[str, float]]:
             if loader is not None:
                 got, _ = loader.communicate("", timeout=120)
                 print(f"edge load: {got.strip().splitlines()[-1]}")
-    for name, what in (("compile", "first compile answered (stored)"), ("fresh", "first compile never asked before"),
-                       ("gesture", "first gesture answered")):
+    for name, what in (("listen", "/healthz answered"), ("compile", "first compile answered (stored)"),
+                       ("fresh", "first compile never asked before"), ("gesture", "first gesture answered")):
         xs = sorted(m.get(name, float("inf")) for m in out)
-        best, med = (xs[0], xs[len(xs) // 2]) if xs else (float("inf"),) * 2
+        lo, med, hi = (xs[0], xs[len(xs) // 2], xs[-1]) if xs else (float("inf"),) * 3
         tgt = f" [<= 2 s: {'PASS' if med <= 2.0 else 'FAIL'} by the median]"
         print(f"TARGET (issue 20) restart{f' under {load} edge clients' if load else ''}, from the process's start: "
-              f"{what} best {best:.2f} s, median {med:.2f} s of {len(xs)}{tgt}")
+              f"{what} min {lo:.2f} s, median {med:.2f} s, max {hi:.2f} s of {len(xs)}{tgt} "
+              f"(load average {os.getloadavg()[0]:.2f})")
     return out
 
 
