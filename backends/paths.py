@@ -841,6 +841,7 @@ class _Settler:
         self.dense_st = replace(st, dense=True)
         self.base: dict | None = None
         self.report: dict[int, StagingReport] = {}
+        self.staged_dense: set[int] = set()  # moves staged on the dense rows (the last sweeps) already
         self.first_kind: dict[int, tuple | None] = {}
         self.added: dict[int, list[Move]] = {}
         self.dense_first = True  # the first sweep checks each move on its dense rows first
@@ -850,8 +851,9 @@ class _Settler:
         """One pass over the checked moves; True if any was (re-)staged."""
         changed = False
         for m in checked:
-            if id(m) in self.report and self.report[id(m)].excess > 0:
-                continue  # no free variant was found for it: nothing new to try
+            if id(m) in self.report and self.report[id(m)].excess > 0 and \
+                    (not self.st.dense or id(m) in self.staged_dense):
+                continue  # no free variant was found for it on these rows: nothing new to try
             if self.base is None:
                 self.base = self.st.pc.base(self.st.q_start)
             changed |= self._check(m)
@@ -874,19 +876,40 @@ class _Settler:
         ex, mbase = _move_excess(st, m, tl.moves, self.base, put if arm else None)
         if ex.depth <= 0:
             return False
+        # A move the coarse rows left sweeping through the body is staged once more on the
+        # dense rows: between coarse samples (a hand moves centimetres between them) a via
+        # point can look free and not be (Baxter `go`: 0 mm there, 15 mm on the trajectory).
+        # Only for contact: an effort is smooth along the move, the coarse rows judge it.
+        retry = id(m) in self.report and self.report[id(m)].excess > 0
+        if retry:
+            self.staged_dense.add(id(m))
+            if (ex.kind or ("",))[0] != "contact":
+                return False
+            kept = (list(tl.moves), tl.warp, tl.end, self.report[id(m)], put)
         self.first_kind.setdefault(id(m), ex.kind)
         if put:  # staged free, but collides on the final timeline: stage anew from the original
             tl.moves = [x for x in tl.moves if not any(x is a for a in put)] + ([m] if arm else [])
             del self.added[id(m)]
             self.report.pop(id(m), None)
             tl.warp, tl.end = st.replan(tl.moves)
-            ex, mbase = _move_excess(st, m, tl.moves, self.base)
-            if ex.depth <= 0:
+            ex2, mbase = _move_excess(st, m, tl.moves, self.base)
+            if ex2.depth <= 0:
                 return True
-        self.tl, entry, put = _stage_move(st, m, tl, mbase, ex.depth, ex.row)
+            # retried: a staging must beat the one we had (its depth on these rows)
+            ex = ex2 if not retry else replace(ex2, depth=ex.depth)
+        self.tl, entry, put2 = _stage_move(st, m, tl, mbase, ex.depth, ex.row)
+        if st.dense:
+            self.staged_dense.add(id(m))
+        if retry and entry.excess >= ex.depth - 1e-9:
+            # no better on the dense rows: the staging we had stays
+            self.tl.moves, self.tl.warp, self.tl.end = kept[0], kept[1], kept[2]
+            self.report[id(m)] = kept[3]
+            if kept[4]:
+                self.added[id(m)] = kept[4]
+            return False
         self.report[id(m)] = entry
-        if put:
-            self.added[id(m)] = put
+        if put2:
+            self.added[id(m)] = put2
         return True
 
     def final(self, originals: list[Move]) -> list[StagingReport]:

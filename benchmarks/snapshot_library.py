@@ -2,6 +2,7 @@
 
     python benchmarks/snapshot_library.py OUT_DIR        # write one .npz per robot
     python benchmarks/snapshot_library.py --compare DIR  # compare against a snapshot
+    ... --robot icub --gesture beat                       # only these (writing: the others kept)
 
 The committed snapshot (tests/fixtures/backends/compiled/) was taken from main at
 07e91d0, before the backend restructuring and the compile-speed work, and is what
@@ -33,7 +34,7 @@ def trajectory_view(name: str, t) -> dict[str, np.ndarray]:
     }
 
 
-def compile_library(robot: str) -> dict[str, np.ndarray]:
+def compile_library(robot: str, gestures: list[str] | None = None) -> dict[str, np.ndarray]:
     from laban.backends.compile import compile_score
     from laban.backends.robots import get_robot
     from laban.compiler.pipeline import load_score
@@ -41,7 +42,7 @@ def compile_library(robot: str) -> dict[str, np.ndarray]:
 
     r = get_robot(robot)
     out: dict[str, np.ndarray] = {}
-    for name in library().names():
+    for name in gestures or library().names():
         out.update(trajectory_view(name, compile_score(load_score(name), r)))
     return out
 
@@ -64,6 +65,16 @@ def differences(ref, got: dict[str, np.ndarray], tol: float = 0.0) -> list[str]:
     return out
 
 
+class _Only:
+    """The keys of a snapshot that belong to ``gestures``."""
+
+    def __init__(self, z, gestures: list[str]):
+        self.z, self.files = z, [k for k in z.files if k.split("/")[0] in gestures]
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        return self.z[key]
+
+
 def main(argv: list[str] | None = None) -> int:
     from laban.backends.robots import list_robots
 
@@ -71,19 +82,26 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("dir", type=Path)
     ap.add_argument("--compare", action="store_true")
     ap.add_argument("--robot", action="append")
+    ap.add_argument("--gesture", action="append", help="only these gestures (writing updates them in the "
+                    "robot's snapshot, the others kept)")
     ap.add_argument("--tol", type=float, default=0.0, help="float tolerance of --compare [rad, s] (0: the same bits)")
     a = ap.parse_args(argv)
     robots = a.robot or list_robots()
     bad = 0
     for robot in robots:
-        got = compile_library(robot)
+        got = compile_library(robot, a.gesture)
         path = a.dir / f"{robot}.npz"
         if not a.compare:
             a.dir.mkdir(parents=True, exist_ok=True)
+            if a.gesture and path.exists():
+                with np.load(path) as old:
+                    got = {**{k: old[k] for k in old.files if k.split("/")[0] not in a.gesture}, **got}
             np.savez_compressed(path, **got)
             print(f"{robot}: {len(got) // 4} gestures -> {path}")
             continue
         ref = np.load(path)
+        if a.gesture:
+            ref = _Only(ref, a.gesture)
         for line in differences(ref, got, a.tol):
             print(f"{robot} {line}")
             bad += 1
