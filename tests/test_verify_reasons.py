@@ -86,6 +86,27 @@ def test_a_key_pose_in_the_body_is_a_body_reason():
     assert rep.failure_kind == "robot property"
 
 
+def test_a_key_pose_the_compiler_could_not_free_is_out_of_reach():
+    """The same pose, reported by the compiler as one it could not free (ROB-W005 at its
+    symbol; Pepper's description lets it tilt poses 60 deg off their symbols): no pose
+    near the written one clears the body, the robot's reach; without the tilt allowed
+    (collision_tilt_deg = 0) it stays the body's."""
+    import dataclasses
+
+    traj = _trajectory(PEPPER, [(1.0, FOLD)], [1.0], end=1.5, symbol={**SYMBOL, "value": "place low"})
+    w005 = Diagnostic("ROB-W005", Severity.WARNING, "self-collision in the key pose at 1.00 s on pepper: "
+                      "LForeArm touches torso", Span("t.lab", 7, 5, 7, 6))
+    traj = dataclasses.replace(traj, diagnostics=[w005])
+    rep = verify_trajectory(traj, PEPPER, file="t.lab")
+    r = next(r for r in rep.reasons if r.links == ("LForeArm", "torso"))
+    assert r.category == "reach" and r.robot_property
+    assert ("the key pose at 1.00 s (left_arm: place low, line 7) puts LForeArm into torso" in r.message
+            and "no pose within 60 deg of its symbols that clears the body (ROB-W005 at line 7)" in r.message)
+    assert rep.failure_kind == "robot property"
+    stiff = dataclasses.replace(PEPPER, collision_tilt_deg=0.0)
+    assert {r.category for r in verify_trajectory(traj, stiff, file="t.lab").reasons} == {"body"}
+
+
 def test_a_move_through_the_body_between_free_key_poses_is_a_path_reason():
     rep = _path_report()
     col = [d for d in _errors(rep) if d.code == "VER-E105" and d.extra["links"] == "LForeArm/torso"]

@@ -35,7 +35,12 @@ limits      no              a *commanded* VER-E102/E103: ``check_limits`` is the
                             gate, so such a trajectory did not come from ``laban compile``
                             (or the gate has a bug).
 reach       yes             VER-E106 on a symbol the compiler reported out of this robot's
-                            reach (ROB-W001 on the same symbol).
+                            reach (ROB-W001 on the same symbol); or what would be ``body``
+                            (or ``shape``) in a key pose the compiler could not free
+                            (ROB-W005 at its symbol, on a robot whose description lets it
+                            tilt poses off their symbols, ``[reach] collision_tilt_deg``)
+                            where the links' own meshes collide: no pose of the arm near the
+                            written one clears its body (an arm that cannot reach around it).
 legibility  no              VER-E106 where the compiler's own key pose (commanded positions,
                             re-notated the same way) already shows another direction.
 compile     no              the compiler rejected the gesture for this robot (its codes).
@@ -134,6 +139,7 @@ class _Evidence:
         self._cmd_leg: set | None = None
         self._limbs: dict[str, str] = {}
         self._kf_hits: dict[int, dict] = {}
+        self._around: dict[int, tuple | None] = {}
         self.sat = np.abs(sim.tau) >= sm.effort * (1 - 1e-6)
 
     # gravity ---------------------------------------------------------------------------------
@@ -276,6 +282,24 @@ class _Evidence:
         allowed = self.tol.collision_depth + max(d0, 0.0)
         return (d, allowed) if d <= allowed else None
 
+    def unfreed(self, k: int) -> tuple[Diagnostic, tuple[str, str], float] | None:
+        """(the compiler's ROB-W005, a link pair, its depth [m]) when key frame ``k`` is a
+        pose the compiler could not free although the description let it tilt poses off
+        their symbols, and its deepest contact that the links' own meshes confirm (not
+        only laban's hulls) is that pair; else None."""
+        if k not in self._around:
+            self._around[k] = None
+            kf = self.traj.keyframes[k]
+            spots = {(s.get("line"), s.get("col")) for s in kf.symbols}
+            w = next((x for x in self.traj.diagnostics if x.code == "ROB-W005" and x.span is not None
+                      and (x.span.line, x.span.col) in spots), None)
+            if w is not None and self.sm.robot.collision_tilt_deg > 0:
+                hits = sorted(self.keypose_collisions(k).values(), key=lambda h: -h[1])
+                real = next((h for h in hits if self.mesh_verdict(k, tuple(sorted(h[0]))) is None), None)
+                if real is not None:
+                    self._around[k] = (w, real[0], real[1])
+        return self._around[k]
+
     def distal_first(self, pair: tuple[str, str]) -> tuple[str, str]:
         m = self.sm.model
         a, b = pair
@@ -405,8 +429,35 @@ def _shape(ev: _Evidence, d: Diagnostic, k: int, pair: tuple[str, str], depth: f
                   d.code, kf.time, links=tuple(sorted(pair)))
 
 
+def _out_of_reach(ev: _Evidence, d: Diagnostic, k: int, pair: tuple[str, str], depth: float,
+                  cols: set[str]) -> Reason | None:
+    """``reach`` for a contact in key frame ``k`` when that pose is one the compiler could
+    not free (:meth:`_Evidence.unfreed`): the written pose is out of the arm's reach
+    around its own body, whatever laban's shapes add to it."""
+    found = ev.unfreed(k)
+    if found is None:
+        return None
+    w, real, real_depth = found
+    kf = ev.traj.keyframes[k]
+    robot = ev.sm.robot
+    a, b = ev.distal_first(pair)
+    ra, rb = ev.distal_first(tuple(sorted(real)))
+    if tuple(sorted(real)) == tuple(sorted(pair)) or ev.mesh_verdict(k, tuple(sorted(pair))) is None:
+        what = f"puts {a} into {b} ({depth * 1000:.0f} mm)"
+    else:  # this pair only on laban's hulls; the pose collides for real elsewhere
+        what = (f"puts {ra} into {rb} ({real_depth * 1000:.0f} mm; {a} is {depth * 1000:.0f} mm into laban's hull "
+                f"of {b} in it too)")
+    return Reason("reach", f"{_kf_label(kf, ev.tl, cols)} {what} on {robot.name}, and the compiler found no pose "
+                  f"within {robot.collision_tilt_deg:.0f} deg of its symbols that clears the body (ROB-W005 at line "
+                  f"{w.span.line}): the written pose is out of {robot.name}'s reach around its own body",
+                  d.code, kf.time, links=tuple(sorted(pair)))
+
+
 def _pose_collides(ev: _Evidence, d: Diagnostic, c: _Contact, k: int) -> Reason:
     kf = ev.traj.keyframes[k]
+    reach = _out_of_reach(ev, d, k, c.pair, c.dk[k], c.cols)
+    if reach is not None:
+        return reach
     shape = _shape(ev, d, k, c.pair, c.dk[k], c.cols)
     if shape is not None:
         return shape
@@ -430,6 +481,10 @@ def _path_collides(ev: _Evidence, d: Diagnostic, c: _Contact, run: tuple[float, 
                 if limbs in ev.keypose_collisions(k)), None)
     if end is not None:
         k, (p2, d2) = end
+        reach = _out_of_reach(ev, d, k, tuple(sorted(p2)), d2, c.cols)
+        if reach is not None:
+            return replace(reach, message=f"{reach.message}; {c.a} and {c.b} touch on the way "
+                           f"({depth * 1000:.0f} mm at {c0:.2f}-{c1:.2f} s)", time=c0, links=c.pair)
         shape = _shape(ev, d, k, tuple(sorted(p2)), d2, c.cols)
         if shape is not None:
             return replace(shape, time=c0, links=c.pair)
@@ -458,6 +513,10 @@ def _sim_collides(ev: _Evidence, d: Diagnostic, c: _Contact, s0: int, s1: int) -
                 if limbs in ev.keypose_collisions(k)), None)
     if end is not None:  # the pose next to it puts the same two limbs into each other
         k, (p2, d2) = end
+        reach = _out_of_reach(ev, d, k, tuple(sorted(p2)), d2, c.cols)
+        if reach is not None:
+            return replace(reach, message=f"{reach.message}; {c.a} and {c.b} touch beside it in the simulation "
+                           f"({c.ds[s0:s1 + 1].max() * 1000:.0f} mm at {ta:.2f}-{tb:.2f} s)", time=ta, links=c.pair)
         shape = _shape(ev, d, k, tuple(sorted(p2)), d2, c.cols)
         if shape is not None:
             return replace(shape, time=ta, links=c.pair)
