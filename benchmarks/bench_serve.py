@@ -514,12 +514,15 @@ def bench_startup_cpu(n: int) -> dict[str, list[float]]:
     import subprocess
 
     out: dict[str, list[float]] = {k: [] for k in STARTUP_PIECES}
+    # as `laban serve` runs them: one OpenBLAS thread (runtime.compile_worker.single_threaded_blas)
+    env = {"OPENBLAS_NUM_THREADS": "1", **os.environ}
     for _ in range(n):
         for name, code in STARTUP_PIECES.items():
             timed = "import time\n_t0 = time.process_time()\n" + code + "print(time.process_time() - _t0)\n"
-            r = subprocess.run([sys.executable, "-c", timed], capture_output=True, text=True, timeout=300)
+            r = subprocess.run([sys.executable, "-c", timed], capture_output=True, text=True, timeout=300, env=env)
             out[name].append(float(r.stdout.strip().splitlines()[-1]) if r.returncode == 0 else float("nan"))
-    print(f"start-up CPU, fresh processes ({_bytecode_state()}; load {os.getloadavg()[0]:.2f}):")
+    print(f"start-up CPU, fresh processes ({_bytecode_state()}; OPENBLAS_NUM_THREADS={env['OPENBLAS_NUM_THREADS']}; "
+          f"load {os.getloadavg()[0]:.2f}):")
     for name, xs in out.items():
         print(f"  {name}: median {sorted(xs)[len(xs) // 2]:.2f} s CPU (min {min(xs):.2f}, max {max(xs):.2f}, {n} runs)")
     return out

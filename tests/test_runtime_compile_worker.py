@@ -126,3 +126,28 @@ def test_the_front_releases_a_held_compiler_at_once_on_an_idle_machine(monkeypat
     _front(pool)
     assert pool.released.wait(5)
     assert pool.engine_in == [False]  # before the engine (nobody started its load)
+
+
+def test_the_compile_process_runs_one_blas_thread(monkeypatch):
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+    p = cw.CompileProcess(warmup=None)
+    try:
+        assert p.submit(os.getenv, "OPENBLAS_NUM_THREADS").result(30) == "1"
+        assert p.submit(os.getenv, "MUJOCO_GL").result(30) == "disable"
+    finally:
+        p.shutdown()
+    env = {"OPENBLAS_NUM_THREADS": "4"}
+    cw.single_threaded_blas(env)
+    assert env == {"OPENBLAS_NUM_THREADS": "4"}  # the user's choice stands
+
+
+def test_laban_serve_imports_no_numpy_before_it_sets_blas_threads():
+    """`laban serve` sets OPENBLAS_NUM_THREADS before numpy's first import (the engine's),
+    or the setting would do nothing: nothing up to the command's start imports numpy."""
+    import subprocess
+    import sys
+
+    code = ("import sys\nfrom laban.cli import build_parser\nargs = build_parser(['serve']).parse_args(['serve'])\n"
+            "from laban.backends.runtime import commands\nprint('numpy' in sys.modules)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.stdout.strip() == "False", out.stderr

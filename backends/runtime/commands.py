@@ -95,6 +95,9 @@ def cmd_serve(args: argparse.Namespace) -> int:
     if args.no_compile_cache and args.compile_cache:
         raise LabanError(Diagnostic("RUN-E003", Severity.ERROR, "--no-compile-cache and --compile-cache contradict "
                                     "each other"))
+    from .compile_worker import single_threaded_blas
+
+    single_threaded_blas()  # before numpy's import (the engine's thread), for this process and its workers
     pool = None
     if args.workers == 1:  # the compile process starts first; its warm-up waits for the engine on a busy machine
         from .compile_worker import start_process

@@ -32,7 +32,7 @@ from concurrent.futures import BrokenExecutor, Executor, Future, ThreadPoolExecu
 from typing import Any, BinaryIO, Callable
 
 __all__ = ["start_process", "thread", "is_process", "compile_job", "robots_job", "warm", "warming", "CompileProcess",
-           "ping"]
+           "ping", "single_threaded_blas"]
 
 WARM = ("hello4", "pepper")  # the default robot's IK model and a first gesture, at start
 _HEADER = struct.Struct("<Q")  # each message: its length, then a pickle
@@ -77,6 +77,7 @@ class CompileProcess(Executor):
         # queries, and with MUJOCO_GL unset or egl its import also loads PyOpenGL's EGL
         # bindings for a renderer it never makes (0.05-0.1 s of its start-up)
         env["MUJOCO_GL"] = "disable"
+        single_threaded_blas(env)
         code = f"from laban.backends.runtime.compile_worker import _child_main; _child_main({os.getpid()})"
         self._proc = subprocess.Popen([sys.executable, "-c", code], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                       env=env, close_fds=True)
@@ -176,6 +177,17 @@ class CompileProcess(Executor):
             self._proc.kill()
         if wait:
             self._proc.wait()
+
+
+def single_threaded_blas(env: dict[str, str] | None = None) -> None:
+    """One OpenBLAS thread (numpy's BLAS) in ``env`` (default: this process's environment,
+    which counts only before numpy is imported), unless the user chose a number. The
+    service's matrices are small (a compile's joints, the engine's 300 x 5000 similarity
+    at start), and OpenBLAS's extra threads spin-wait after each product: on a busy
+    machine that is CPU taken from everything else. Measured: the engine to its first
+    sentence 0.51-0.54 -> 0.36-0.44 s of CPU, the compile process's warm-up 1.23-1.24 ->
+    1.05-1.22 s, a compile 0.09 -> 0.06 s."""
+    (os.environ if env is None else env).setdefault("OPENBLAS_NUM_THREADS", "1")
 
 
 def _read_message(f: BinaryIO) -> Any | None:
