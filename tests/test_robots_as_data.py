@@ -58,6 +58,22 @@ def test_bad_urdf_is_a_located_error(tmp_path):
     assert f"{bad}:3:" in str(e.value) and "not valid XML" in str(e.value)
 
 
+@pytest.mark.parametrize("body,line,words", [
+    # pybullet's extensions: pinocchio's URDF reader refuses both, so laban says so first
+    ('  <link name="a"/>\n  <link name="b"/>\n  <joint name="ball" type="spherical">\n'
+     '    <parent link="a"/><child link="b"/>\n  </joint>\n', 4, ("'ball'", "'spherical'", "three revolute")),
+    ('  <link name="a">\n    <collision><geometry><capsule radius="0.1" length="0.2"/></geometry></collision>\n'
+     '  </link>\n', 2, ("'a'", "<capsule>", "cylinder")),
+])
+def test_what_urdf_does_not_define_is_a_located_error(tmp_path, body, line, words):
+    bad = tmp_path / "ext.urdf"
+    bad.write_text(f'<robot name="x">\n{body}</robot>\n')
+    with pytest.raises(LabanError) as e:
+        read_tree(bad)
+    text = str(e.value)  # the hint is part of it
+    assert f"{bad}:{line}:" in text and all(w in text for w in words), text
+
+
 # -- anatomy on models laban does not bundle -----------------------------------------------------
 
 

@@ -24,6 +24,9 @@ from laban.lang.errors import Diagnostic, LabanError, Severity
 __all__ = ["Link", "Joint", "UrdfTree", "read_tree", "rpy_matrix"]
 
 _ACTUATED = ("revolute", "continuous", "prismatic")
+# what URDF defines (and pinocchio's urdfdom reads): anything else fails to load there
+JOINT_TYPES = (*_ACTUATED, "fixed", "floating", "planar")
+GEOMETRY_TYPES = ("box", "cylinder", "sphere", "mesh")
 
 
 @dataclass(frozen=True)
@@ -211,10 +214,17 @@ def _read_link(path: Path, ln, line: int) -> Link:
     inertial = ln.find("inertial")
     m = inertial.find("mass") if inertial is not None else None
     shapes = []
-    for c in ln.findall("collision"):
-        geo = c.find("geometry")
-        if geo is not None and len(geo):
-            shapes.append(geo[0].tag)
+    for kind in ("collision", "visual"):
+        for c in ln.findall(kind):
+            geo = c.find("geometry")
+            if geo is None or not len(geo):
+                continue
+            if geo[0].tag not in GEOMETRY_TYPES:
+                raise _fail(path, line, f"link {name!r}: <{kind}> geometry <{geo[0].tag}> is not one of URDF's "
+                            f"({', '.join(GEOMETRY_TYPES)}); the model cannot be loaded",
+                            hint="replace it by a cylinder or a mesh (a capsule is a simulator's extension)")
+            if kind == "collision":
+                shapes.append(geo[0].tag)
     ok, note = _inertia_check(inertial)
     return Link(name, float(m.get("value", "0")) if m is not None else 0.0, tuple(shapes), ok, note)
 
@@ -223,6 +233,11 @@ def _read_joint(path: Path, j, line: int, links: dict[str, Link]) -> Joint:
     name, typ = j.get("name"), j.get("type", "")
     if not name:
         raise _fail(path, line, "a <joint> without a name")
+    if typ not in JOINT_TYPES:
+        raise _fail(path, line, f"joint {name!r} has type {typ!r}, which URDF does not define "
+                    f"({', '.join(JOINT_TYPES)}); the model cannot be loaded",
+                    hint="a ball joint is three revolute joints on massless links between the two bodies"
+                    if typ in ("spherical", "ball") else None)
     par, chi = j.find("parent"), j.find("child")
     if par is None or chi is None:
         raise _fail(path, line, f"joint {name!r} needs <parent link=...> and <child link=...>")
