@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -144,10 +145,15 @@ def _body_parent(b) -> Any:
     return p if p is not None and p.name != "world" else None
 
 
+_MIMIC_RE = re.compile(r"<mimic\b[^>]*/>|<mimic\b[^>]*>.*?</mimic>", re.S)
+
+
 def _load_spec(robot: Robot):
     import mujoco
 
-    text = robot.urdf_text()
+    # Without <mimic>: _freeze deletes their joint-coupling equalities anyway, and MuJoCo
+    # warns on every build for a mimic of a joint the model lacks (alex_psyonic_hands).
+    text = _MIMIC_RE.sub("", robot.urdf_text())
     # Fixed links stay bodies: segment frames (wrists, elbows) are often fixed links.
     try:
         spec = mujoco.MjSpec.from_string(text)
