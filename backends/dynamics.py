@@ -192,6 +192,38 @@ class Dynamics:
         to[idx] += self._arm[idx] * qdd
         return go, to
 
+    def phases_gravity_and_motion(self, bodies: np.ndarray, idx: np.ndarray, QD: np.ndarray,
+                                  QDD: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`gravity_and_motion` at each row of ``bodies`` (one configuration per
+        phase; ``QD``/``QDD``: the moving joints' velocities and accelerations, one row per
+        phase): (G, H), one row per phase. The same calls on the same values, without the
+        per-call set-up (the torque model's inner loop: its Python around pinocchio was
+        four fifths of its time)."""
+        n = len(bodies)
+        if not self._identity:
+            G = np.empty((n, len(self.joint_names)))
+            H = np.empty_like(G)
+            for p in range(n):
+                G[p], H[p] = self.gravity_and_motion(bodies[p].copy(), idx, QD[p], QDD[p])
+            return G, H
+        model, data = self.model, self.data
+        gravity, rnea = pin.computeGeneralizedGravity, pin.rnea
+        v, a = self._v, self._a
+        vi = self._vi[idx]
+        v[:] = 0.0
+        a[:] = 0.0
+        G = np.empty((n, model.nv))
+        H = np.empty_like(G)
+        for p in range(n):
+            q = bodies[p]
+            v[vi] = QD[p]
+            a[vi] = QDD[p]
+            G[p] = gravity(model, data, q)
+            H[p] = rnea(model, data, q, v, a)
+        H -= G  # = rnea(...) - g, phase by phase
+        H[:, idx] += self._arm[idx] * QDD  # the armature, as gravity_and_motion adds it
+        return G, H
+
     def torques(self, q: np.ndarray, idx: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
         """Joint torques [N m] (compiler order) when joints ``idx`` move at velocities ``qd``
         and accelerations ``qdd`` at configuration ``q`` (the others still): inverse
@@ -221,6 +253,8 @@ def _minjerk_phase(u: float) -> tuple[float, float, float, float]:
 _PHASES = tuple(_minjerk_phase(u) for u in (0.1, 0.2113, 0.3, 0.4, 0.5, 0.6, 0.7, 0.7887, 0.9))
 _PHASE_U = np.array([p[0] for p in _PHASES])
 _PHASE_S = np.array([p[1] for p in _PHASES])
+_PHASE_DS = np.array([p[2] for p in _PHASES])
+_PHASE_DDS = np.array([p[3] for p in _PHASES])
 
 
 class TorqueLimit:
@@ -284,10 +318,8 @@ class TorqueAwareAccel:
 
     def _torque(self, idx: np.ndarray, dq: np.ndarray, bodies: np.ndarray) -> tuple[np.ndarray, TorqueLimit | None]:
         dyn = self.dyn
-        G = np.empty((len(_PHASES), len(self.base)))
-        H = np.empty_like(G)
-        for p, (u, s, ds, dds) in enumerate(_PHASES):
-            G[p], H[p] = dyn.gravity_and_motion(bodies[p].copy(), idx, ds * dq, dds * dq)
+        # row p: ds * dq and dds * dq of phase p (the same products as phase by phase)
+        G, H = dyn.phases_gravity_and_motion(bodies, idx, _PHASE_DS[:, None] * dq, _PHASE_DDS[:, None] * dq)
         # H: inertial + velocity-product torque of the move over T = 1 s (both scale as
         # 1/T^2). Gravity helps (opposite signs) or takes from (same signs) what is left.
         cols = dyn.usable_idx

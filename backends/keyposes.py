@@ -39,6 +39,7 @@ import numpy as np
 
 from laban.backends.contact import DEPTH_TOL, excess
 from laban.backends.dynamics import HOLD_SHARE, M_PER_SHARE, dynamics_for
+from laban.backends.geometry import cross3
 from laban.backends.kinematics import KEY_POSE_ITERATIONS, KEY_POSE_TOL, Kinematics
 from laban.backends.robots import Robot
 from laban.backends.seeds import SeedTable, angle_deg, ik_starts, nearest_index
@@ -262,9 +263,9 @@ class _Search:
         right to ``fixes``; returns the direction of least (group, whole) badness."""
         group = self.robot.group_of_column(c)
         t = self.axis[c]
-        e1 = np.cross(t, [0.0, 0.0, 1.0] if abs(t[2]) < 0.9 else [1.0, 0.0, 0.0])
+        e1 = cross3(t, (0.0, 0.0, 1.0) if abs(t[2]) < 0.9 else (1.0, 0.0, 0.0))  # = np.cross
         e1 /= np.linalg.norm(e1)
-        e2 = np.cross(t, e1)
+        e2 = cross3(t, e1)
         sa, ca = math.sin(math.radians(a)), math.cos(math.radians(a))
         best = None
         n_dirs = 6 if a <= 20.0 else 12

@@ -177,30 +177,64 @@ def _evaluate(moves: list[Move], q_start: np.ndarray, times: np.ndarray,
     by_group: dict[str, list[Move]] = {}
     for m in moves:
         by_group.setdefault(m.group, []).append(m)
+    # Two passes: the index searches and every move's phase polynomial first (one numpy
+    # expression over the samples of all moves: the same operations on the same floats,
+    # element by element), then the writes, in the order they always had (per group, by
+    # start time: a later move's hold overwrites an earlier one's).
+    plan = []  # (move, columns, a, i0, i1)
+    segs = []
     for ms in by_group.values():
         ms.sort(key=_by_w0)
         for m in ms:
             w0, w1 = m.w0, m.w1
-            T = w1 - w0
             a = left(w1 - 1e-12)  # times >= w1 - 1e-12
-            if a < n:
-                Q[a:, m.idx] = m.q1
-            if T <= 1e-12:
-                continue
-            i0 = right(w0)  # times > w0
-            i1 = left(w1)  # times < w1
-            if i1 <= i0:
-                continue
-            # w0 < t < w1, so 0 < u <= 1 in floating point too (t - w0 <= w1 - w0): the
-            # clip of _minjerk changes nothing here; the same expressions as _minjerk's
+            i0 = i1 = 0
+            if w1 - w0 > 1e-12:
+                i0 = right(w0)  # times > w0
+                i1 = left(w1)  # times < w1
+                if i1 > i0:
+                    segs.append((i0, i1, w0, w1 - w0))
+                else:
+                    i1 = i0
+            plan.append((m, _columns(m), a, i0, i1))
+    if segs:
+        if len(segs) == 1:
+            i0, i1, w0, T = segs[0]
             u = (times[i0:i1] - w0) / T
-            s = u * u * u * (10 - 15 * u + 6 * u * u)
-            dq = m.q1 - m.q0
-            Q[i0:i1, m.idx] = m.q0 + s[:, None] * dq  # = np.outer(s, dq): the same products
-            if velocities:
-                ds = 30 * u * u * (1 - u) * (1 - u)
-                V[i0:i1, m.idx] = (ds / T)[:, None] * dq
+        else:
+            lens = [i1 - i0 for i0, i1, _, _ in segs]
+            tt = np.concatenate([times[i0:i1] for i0, i1, _, _ in segs])
+            u = (tt - np.repeat([x[2] for x in segs], lens)) / np.repeat([x[3] for x in segs], lens)
+        # w0 < t < w1, so 0 < u <= 1 in floating point too (t - w0 <= w1 - w0): the
+        # clip of _minjerk changes nothing here; the same expressions as _minjerk's
+        s_all = u * u * u * (10 - 15 * u + 6 * u * u)
+        ds_all = 30 * u * u * (1 - u) * (1 - u) if velocities else None
+    off = 0
+    for m, cols, a, i0, i1 in plan:
+        if a < n:
+            Q[a:, cols] = m.q1
+        if i1 <= i0:
+            continue
+        k = off + i1 - i0
+        s = s_all[off:k]
+        dq = m.q1 - m.q0
+        Q[i0:i1, cols] = m.q0 + s[:, None] * dq  # = np.outer(s, dq): the same products
+        if velocities:
+            V[i0:i1, cols] = (ds_all[off:k] / (m.w1 - m.w0))[:, None] * dq
+        off = k
     return Q, V
+
+
+def _columns(m: Move):
+    """The columns of ``m``'s joints: a slice when they are consecutive (the same
+    elements as indexing with ``m.idx``, without numpy's fancy indexing)."""
+    hit = m.__dict__.get("_cols")
+    if hit is not None and hit[0] is m.idx:
+        return hit[1]
+    idx = [int(i) for i in m.idx]
+    cols = slice(idx[0], idx[-1] + 1) if idx and idx == list(range(idx[0], idx[-1] + 1)) else m.idx
+    m.__dict__["_cols"] = (m.idx, cols)
+    return cols
 
 
 def _by_w0(m: Move) -> float:

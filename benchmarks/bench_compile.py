@@ -60,6 +60,7 @@ def _count_work(robot, scores, compile_score, cold: bool) -> dict:
     patched = [(kinematics.Kinematics, "solve", "ik"), (paths.PathChecker, exact, "contacts"),
                (dynamics.Dynamics, "gravity_and_motion", "rnea"), (dynamics.Dynamics, "gravity", "gravity")]
     saved = [(cls, name, getattr(cls, name)) for cls, name, _ in patched]
+    batched = getattr(dynamics.Dynamics, "phases_gravity_and_motion", None)
 
     def counting(fn, key):
         def wrapper(*a, **k):
@@ -67,9 +68,18 @@ def _count_work(robot, scores, compile_score, cold: bool) -> dict:
             return fn(*a, **k)
         return wrapper
 
+    def counting_phases(fn):  # the torque model's batch: one RNEA evaluation per phase
+        def wrapper(self, bodies, *a, **k):
+            if self._identity:  # (otherwise it calls gravity_and_motion, counted there)
+                counts["rnea"] += len(bodies)
+            return fn(self, bodies, *a, **k)
+        return wrapper
+
     try:
         for cls, name, key in patched:
             setattr(cls, name, counting(getattr(cls, name), key))
+        if batched is not None:
+            dynamics.Dynamics.phases_gravity_and_motion = counting_phases(batched)
         _clear_memos()
         for s in scores:
             if cold:
@@ -80,6 +90,8 @@ def _count_work(robot, scores, compile_score, cold: bool) -> dict:
     finally:
         for cls, name, fn in saved:
             setattr(cls, name, fn)
+        if batched is not None:
+            dynamics.Dynamics.phases_gravity_and_motion = batched
     n = max(len(scores), 1)
     out = {k: v / n for k, v in counts.items()}
     out["contacts_median"] = statistics.median(per_gesture) if per_gesture else 0

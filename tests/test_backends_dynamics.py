@@ -138,3 +138,23 @@ def test_talos_torso_turn_is_slowed_for_torque_and_tracks():
     assert w2 and w2[0].extra["joint"].startswith("torso_") and "torque" in w2[0].message
     rep = verify_gesture("test", r)
     assert not [x for x in rep.reasons if x.category == "tracking"], [str(x) for x in rep.reasons]
+
+
+def test_phases_batch_is_gravity_and_motion_phase_by_phase():
+    """The torque model's batch over its phases: the same floats as one call per phase."""
+    from laban.backends.dynamics import _PHASE_DDS, _PHASE_DS
+    from laban.backends.geometry import cross3
+
+    robot = get_robot("pepper")
+    kin = kinematics_for(robot)
+    dyn = dynamics_for(robot, kin.joint_names)
+    rng = np.random.default_rng(3)
+    idx = np.array([kin.index[j] for j in robot.groups["right_arm"]])
+    dq = rng.uniform(-1.0, 1.0, len(idx))
+    bodies = np.clip(kin.rest + rng.normal(0.0, 0.3, (9, len(kin.rest))), kin.lower, kin.upper)
+    G, H = dyn.phases_gravity_and_motion(bodies, idx, _PHASE_DS[:, None] * dq, _PHASE_DDS[:, None] * dq)
+    for p in range(9):
+        g, h = dyn.gravity_and_motion(bodies[p].copy(), idx, _PHASE_DS[p] * dq, _PHASE_DDS[p] * dq)
+        assert np.array_equal(G[p], g) and np.array_equal(H[p], h)
+    for a, b in rng.normal(size=(200, 2, 3)):
+        assert np.array_equal(cross3(a, b), np.cross(a, b))
