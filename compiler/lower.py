@@ -15,12 +15,15 @@ from laban.compiler import tree as t
 from laban.compiler.ir import COLUMNS, LIMB_COLUMNS, Meta, Time, Timing, Turn, Value
 from laban.lang import ast
 from laban.lang.errors import Diagnostic, Severity
+from laban.lang.fastinit import makers
 from laban.lang.spans import Span
 
 __all__ = ["lower_score", "KNOWN_META_KEYS"]
 
 KNOWN_META_KEYS = ("concept", "words", "source", "license", "author", "description")
 _LIMBS = frozenset(LIMB_COLUMNS)
+# the most frequent nodes' makers: t.X(...) without the class call (the same node)
+_Slot, _PoseNode, _Seq, _RestNode, _StaffEntryNode = makers(t.Slot, t.PoseNode, t.Seq, t.RestNode, t.StaffEntryNode)
 
 
 def lower_score(score: ast.Score) -> tuple[t.ScoreTree, list[Diagnostic]]:
@@ -66,7 +69,7 @@ class _Lowerer:
                 if it.name in phrases:
                     self.err("LAB-E105", f"phrase '{it.name}' is defined twice", it.span)
                 phrases[it.name] = self.block(it.body)
-        body = t.Seq(tuple(self.item(it) for it in s.items if not isinstance(
+        body = _Seq(tuple(self.item(it) for it in s.items if not isinstance(
             it, (ast.Meta, ast.TimingDecl, ast.StartPose, ast.Phrase))), s.span)
         return t.ScoreTree(s.name, meta, self.timing, initial, phrases, body, s.span, initial_spans)
 
@@ -133,7 +136,7 @@ class _Lowerer:
                 value = self.symbol(column, sym, a.span)
                 if value is None:
                     continue
-            out.append(t.Slot(column, value, a.span))
+            out.append(_Slot(column, value, a.span))
         return out
 
     def symbol(self, column: str, sym: ast.SymbolSyntax, span: Span | None) -> Value | t.Hold | None:
@@ -161,13 +164,13 @@ class _Lowerer:
 
     # ------------------------------------------------------------------ body
     def block(self, b: ast.Block) -> t.Seq:
-        return t.Seq(tuple(self.item(it) for it in b.items), b.span)
+        return _Seq(tuple(self.item(it) for it in b.items), b.span)
 
     def item(self, it: ast.BodyItem) -> t.Node:
         if isinstance(it, ast.Pose):
-            return t.PoseNode(self.duration(it.duration), tuple(self._assigns(it.assigns)), it.span)
+            return _PoseNode(self.duration(it.duration), tuple(self._assigns(it.assigns)), it.span)
         if isinstance(it, ast.Rest):
-            return t.RestNode(self.duration(it.duration), it.span)
+            return _RestNode(self.duration(it.duration), it.span)
         if isinstance(it, ast.Staff):
             cols = []
             seen: set[str] = set()
@@ -183,7 +186,7 @@ class _Lowerer:
                     at = self.duration(e.at, allow_zero=True, what="start time") if e.at is not None else None
                     dur = self.duration(e.duration)
                     if value is not None:
-                        entries.append(t.StaffEntryNode(value, dur, at, e.span))
+                        entries.append(_StaffEntryNode(value, dur, at, e.span))
                 cols.append((c.column, tuple(entries)))
             return t.StaffNode(tuple(cols), it.span)
         if isinstance(it, ast.Play):

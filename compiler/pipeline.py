@@ -23,6 +23,7 @@ from laban.compiler.passes.variation import apply_variation
 from laban.compiler.sources import ScoreSource, default_library
 from laban.lang import ast
 from laban.lang.errors import Diagnostic, LabanError, Severity
+from laban.lang.gcpause import gc_paused
 from laban.lang.parser import parse
 from laban.lang.sources import looks_like_path, read_text
 
@@ -104,6 +105,7 @@ def _context(trees: dict, library, seed) -> PassContext:
     return PassContext(seed=seed, lookup=lookup, known_names=known)
 
 
+@gc_paused  # see laban.lang.gcpause: the trees it builds stay alive until it returns
 def build(doc: ast.Document, name: str | None = None, *, seed: int | None = 0, library=_USE_DEFAULT) -> BuildResult:
     """Build one score of a parsed document into flat IR, collecting all findings."""
     if library is _USE_DEFAULT:

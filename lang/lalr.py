@@ -43,12 +43,17 @@ __all__ = ["Lalr", "generate"]
 # alternatives start with different characters, so their order changes nothing but the
 # time. findall() gives the texts of each match; their lengths add up to the offsets (a
 # character no alternative takes stops the sum short of the text's end).
-_WORD = r"[A-Za-z_][A-Za-z0-9_]*"
+# Every repetition is possessive (``*+``, ``++``, ``?+``: Python 3.11): what one takes is
+# never given back, as no alternative needs it back (a word is followed by a character no
+# word continues with, digits by a non-digit), so the matches are those of the plain
+# quantifiers without the backtracking into a word that a failed tail (``score wave {``)
+# used to try letter by letter.
+_WORD = r"[A-Za-z_][A-Za-z0-9_]*+"
 _SPACE = r"[ \t\f\r\n]"
 _BLANK = r"[ \t\f\r]"  # a space that does not end the line
 _MASTER = re.compile(
-    rf"({_SPACE}*)(?:({_WORD}|,)((?:{_BLANK}*{_WORD})?{_BLANK}*:{_BLANK}*{_WORD}{_BLANK}+{_WORD})?"
-    r'|([{}:@]|\d+(?:\.\d+)?%|-?\d+(?:\.\d+)?(?:/\d+)?|"(?:[^"\\\n]|\\.)*")|(#[^\n]*))'
+    rf"({_SPACE}*+)(?:({_WORD}|,)((?:{_BLANK}*+{_WORD})?+{_BLANK}*+:{_BLANK}*+{_WORD}{_BLANK}++{_WORD})?"
+    r'|([{}:@]|\d++(?:\.\d++)?+%|-?\d++(?:\.\d++)?+(?:/\d++)?+|"(?:[^"\\\n]|\\.)*+")|(#[^\n]*+))'
 )
 # The pieces of a tail: the word (after a comma), ``:``, the first word, the second word.
 _TAIL = re.compile(rf"{_BLANK}*(?:({_WORD}){_BLANK}*)?(:){_BLANK}*({_WORD}){_BLANK}+({_WORD})")

@@ -20,6 +20,8 @@ from pathlib import Path
 from laban.lang import ast
 from laban.lang.directions import Direction, Horizontal, Level
 from laban.lang.errors import Diagnostic, LabanError, Severity
+from laban.lang.fastinit import makers
+from laban.lang.gcpause import gc_paused
 from laban.lang.lalr import Lalr
 from laban.lang.spans import Span
 
@@ -71,6 +73,7 @@ def _fast() -> Lalr:
 MAX_NESTING = 64  # blocks (repeat, mirror, variation, phrase, choose) inside each other, at most
 
 
+@gc_paused  # thousands of objects that all stay alive: no collection passes over them meanwhile
 def parse(text: str, filename: str = "<string>") -> ast.Document:
     """Parse .lab source. Raises :class:`LabanError` with a located diagnostic."""
     res = _fast().parse(text, filename)  # None: let lark itself say what is wrong
@@ -181,18 +184,14 @@ def parse_file(path: str | Path) -> ast.Document:
 
 _FRACTIONS: dict[str, Fraction] = {}  # number text -> value (Fractions are immutable; parsing one is slow)
 _DIRECTIONS: dict[tuple[str, str], Direction] = {}  # (horizontal, level) words -> Direction (frozen)
-_new = object.__new__
-_set = object.__setattr__
+_tuple = tuple.__new__  # Span(...) without its Python __new__: tuple.__new__(Span, fields)
 
 
 def _span(f: str, p) -> Span | None:
-    """The Span of position ``p`` in file ``f``, made without the frozen dataclass's per-field
-    __setattr__ (a third of the cost)."""
+    """The Span of position ``p`` in file ``f``."""
     if p is None:
         return None
-    s = _new(Span)
-    _set(s, "__dict__", {"file": f, "line": p[0], "col": p[1], "end_line": p[2], "end_col": p[3]})
-    return s
+    return _tuple(Span, (f, p[0], p[1], p[2], p[3]))
 
 
 def _fraction(tok, f: str) -> Fraction:
@@ -209,17 +208,23 @@ def _fraction(tok, f: str) -> Fraction:
     return v
 
 
+# The most frequent nodes' makers: ast.X(...) without the class call (the same node; see
+# laban.lang.fastinit.makers). The others are made by their classes.
+(_Assign, _DirectionSym, _Number, _Pose, _Meta, _Score, _StartPose, _TimingDecl, _Rest, _TurnSym, _Document) = makers(
+    ast.Assign, ast.DirectionSym, ast.Number, ast.Pose, ast.Meta, ast.Score, ast.StartPose, ast.TimingDecl, ast.Rest, ast.TurnSym, ast.Document)
+
+
 def _number(tok, f: str) -> ast.Number:
-    return ast.Number(_fraction(tok, f), tok[4], _span(f, tok))
+    return _Number(_fraction(tok, f), tok[4], _span(f, tok))
 
 
 def _start(k, f, p):
-    return ast.Document(k, span=_span(f, p))
+    return _Document(k, span=_span(f, p))
 
 
 def _score(k, f, p):
     name = k[0]
-    return ast.Score(name[4], k[1:], span=_span(f, p), name_span=_span(f, name))
+    return _Score(name[4], k[1:], span=_span(f, p), name_span=_span(f, name))
 
 
 def _meta(k, f, p):
@@ -232,15 +237,15 @@ def _meta(k, f, p):
             values.append(_number(v, f))
         else:  # NAME
             values.append(v[4])
-    return ast.Meta(k[0][4], values, span=_span(f, p))
+    return _Meta(k[0][4], values, span=_span(f, p))
 
 
 def _timing(k, f, p):
-    return ast.TimingDecl(k[0][4], _number(k[1], f) if len(k) > 1 else None, span=_span(f, p))
+    return _TimingDecl(k[0][4], _number(k[1], f) if len(k) > 1 else None, span=_span(f, p))
 
 
 def _start_pose(k, f, p):
-    return ast.StartPose(k, span=_span(f, p))
+    return _StartPose(k, span=_span(f, p))
 
 
 def _phrase(k, f, p):
@@ -248,17 +253,15 @@ def _phrase(k, f, p):
 
 
 def _pose(k, f, p):
-    return ast.Pose(_number(k[0], f), k[1:], span=_span(f, p))
+    return _Pose(_number(k[0], f), k[1:], span=_span(f, p))
 
 
 def _rest(k, f, p):
-    return ast.Rest(_number(k[0], f), span=_span(f, p))
+    return _Rest(_number(k[0], f), span=_span(f, p))
 
 
 def _assign(k, f, p):  # NAME ":" symbol; _span inlined (this and _direction are half the nodes)
-    s = _new(Span)
-    _set(s, "__dict__", {"file": f, "line": p[0], "col": p[1], "end_line": p[2], "end_col": p[3]})
-    return ast.Assign(k[0][4], k[1], span=s)
+    return _Assign(k[0][4], k[1], span=_tuple(Span, (f, p[0], p[1], p[2], p[3])))
 
 
 def _direction(k, f, p):  # HORIZONTAL LEVEL: the most frequent node
@@ -266,9 +269,7 @@ def _direction(k, f, p):  # HORIZONTAL LEVEL: the most frequent node
     d = _DIRECTIONS.get(key)
     if d is None:
         d = _DIRECTIONS[key] = Direction(Horizontal(key[0]), Level(key[1]))
-    s = _new(Span)  # _span(f, p), inlined
-    _set(s, "__dict__", {"file": f, "line": p[0], "col": p[1], "end_line": p[2], "end_col": p[3]})
-    return ast.DirectionSym(d, s)
+    return _DirectionSym(d, _tuple(Span, (f, p[0], p[1], p[2], p[3])))  # _span(f, p), inlined
 
 
 def _turn(k, f, p):
@@ -277,7 +278,7 @@ def _turn(k, f, p):
         value = value if k[0][4] == "left" else -value
     else:
         value = _fraction(k[0], f)
-    return ast.TurnSym(value, _span(f, p))
+    return _TurnSym(value, _span(f, p))
 
 
 def _hold(k, f, p):
@@ -300,7 +301,7 @@ def _staff_entry(k, f, p):
 
 
 def _at(k, f, p):
-    return ast.Number(_fraction(k[0], f), k[0][4], _span(f, p))
+    return _Number(_fraction(k[0], f), k[0][4], _span(f, p))
 
 
 def _play(k, f, p):
@@ -333,7 +334,7 @@ def _variation_option(k, f, p):
     kind, value = k
     if kind[4] == "jitter":  # JITTER PERCENT (else AMPLITUDE NUMBER)
         text = value[4]
-        return ("jitter", ast.Number(_fraction((*value[:4], text[:-1]), f), text, _span(f, value)))
+        return ("jitter", _Number(_fraction((*value[:4], text[:-1]), f), text, _span(f, value)))
     return ("amplitude", _number(value, f))
 
 

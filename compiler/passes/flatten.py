@@ -12,8 +12,11 @@ from laban.compiler import ir
 from laban.compiler import tree as t
 from laban.compiler.passes.context import PassContext
 from laban.lang.errors import Diagnostic, Severity
+from laban.lang.fastinit import makers
 
 __all__ = ["flatten"]
+
+(_Symbol,) = makers(ir.Symbol)  # ir.Symbol(...) without the class call (the same symbol)
 
 
 def flatten(tree: t.ScoreTree, ctx: PassContext) -> ir.Score:
@@ -30,7 +33,7 @@ def flatten(tree: t.ScoreTree, ctx: PassContext) -> ir.Score:
         if isinstance(n, t.PoseNode):
             for s in n.slots:
                 if not isinstance(s.value, t.Hold):
-                    add(s.column, ir.Symbol(now, n.duration, s.value, s.span or n.span))
+                    add(s.column, _Symbol(now, n.duration, s.value, s.span or n.span))
             return now + n.duration
         if isinstance(n, t.RestNode):
             return now + n.duration
@@ -45,7 +48,7 @@ def flatten(tree: t.ScoreTree, ctx: PassContext) -> ir.Score:
                             "LAB-W121", Severity.WARNING, f"gap in column '{col}' before this symbol: the segment holds",
                             e.span, "start it where the previous symbol ends, or write 'hold' for a deliberate pause"))
                     if not isinstance(e.value, t.Hold):
-                        add(col, ir.Symbol(start, e.duration, e.value, e.span))
+                        add(col, _Symbol(start, e.duration, e.value, e.span))
                     c = start + e.duration
                     end = max(end, c)
             return end
