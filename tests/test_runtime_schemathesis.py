@@ -63,7 +63,10 @@ def open_live():
 def _get(url: str, token: str | None = None) -> tuple[int, dict]:
     req = urllib.request.Request(url, headers={"Authorization": f"Bearer {token}"} if token else {})
     try:
-        with urllib.request.urlopen(req, timeout=10) as r:
+        # the first request the start-up front does not answer waits for the FastAPI app's
+        # build, which shares the CPU with the compile process's warm-up once the engine is
+        # in (runtime.front): seconds on a loaded 2-core runner, not a hang
+        with urllib.request.urlopen(req, timeout=60) as r:
             return r.status, json.loads(r.read())
     except urllib.error.HTTPError as e:
         return e.code, json.loads(e.read())
