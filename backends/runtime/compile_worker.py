@@ -186,7 +186,7 @@ def single_threaded_blas(env: dict[str, str] | None = None) -> None:
     at start), and OpenBLAS's extra threads spin-wait after each product: on a busy
     machine that is CPU taken from everything else. Measured: the engine to its first
     sentence 0.51-0.54 -> 0.36-0.44 s of CPU, the compile process's warm-up 1.23-1.24 ->
-    1.05-1.22 s, a compile 0.09 -> 0.06 s."""
+    1.05-1.22 s, a compile 0.09 -> 0.06 s, a /v1/gesture answer 0.27-0.29 -> 0.19-0.26 ms."""
     (os.environ if env is None else env).setdefault("OPENBLAS_NUM_THREADS", "1")
 
 
