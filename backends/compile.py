@@ -577,24 +577,25 @@ def compile_gesture(
 
 def _stages_with_start_rule(b: Backend, score: ir.Score) -> tuple[Sampled, list[Diagnostic]]:
     """Every stage but the report, the start pose judged by the robot's ``[collision]
-    start`` rule; ``auto`` (the default): tolerated, and compiled again from the targets
-    with the start checked when a move the start's contact leads into stays unfree
-    (:func:`~laban.backends.startpose.retry_checked`), keeping the better of the two
-    (:func:`~laban.backends.startpose.prefer_checked`)."""
+    start`` rule; ``auto`` (the default): tolerated, and, when it left a contact unfreed
+    from a start that touches (:func:`~laban.backends.startpose.may_retry`) and the
+    verifier's simulation of it fails for contact, compiled again from the targets with the
+    start checked, keeping the better of the two by that same simulation
+    (:func:`~laban.backends.startpose.outcome`, :func:`~laban.backends.startpose.prefer_checked`)."""
     from laban.backends import startpose
 
     rule = b.robot.collision_start
     n = next(k for k, (name, _) in enumerate(STAGES) if name == "solve key poses")
     targeted, diags = run_stages(b, score, STAGES[:n])
     first, d1 = run_stages(replace(b, start_checked=rule == "checked"), targeted, STAGES[n:-1])
-    if rule != "auto":
+    if rule != "auto" or not startpose.may_retry(b.robot, b.kin, first.staged.retimed.moves.solved.q_start, d1):
         return first, diags + d1
 
-    def outcome(s: Sampled, d: list[Diagnostic]) -> tuple[int, int, float]:
-        return startpose.outcome(b.robot, s.times, s.positions, [k.time for k in s.keyframes], d)
+    def outcome(s: Sampled, d: list[Diagnostic]) -> startpose.Outcome:
+        return startpose.outcome(b.robot, s.times, s.positions, s.velocities, [k.time for k in s.keyframes], d)
 
     o1 = outcome(first, d1)
-    if startpose.retry_checked(b.robot, b.kin, first.staged.retimed.moves.solved.q_start, o1):
+    if o1.contacts:
         other, d2 = run_stages(replace(b, start_checked=True), targeted, STAGES[n:-1])
         if startpose.prefer_checked(o1, outcome(other, d2)):
             return other, diags + d2

@@ -20,14 +20,14 @@ from __future__ import annotations
 
 import copy
 import threading
-from typing import Any, Iterable, Sequence
+from typing import Any, Callable, Iterable, Sequence
 
 import numpy as np
 
 from laban.backends.robots import Robot
 
-__all__ = ["ContactModel", "contact_model_for", "penetrations", "excess", "raise_baseline", "body_joints", "DEPTH_TOL",
-           "CONTACT_TOL", "TRACKING_MARGIN", "Pair", "Contact"]
+__all__ = ["ContactModel", "contact_model_for", "penetrations", "excess", "raise_baseline", "beyond_baseline",
+           "body_joints", "DEPTH_TOL", "CONTACT_TOL", "TRACKING_MARGIN", "COLLISION_DT", "Pair", "Contact"]
 
 # The tolerances, owned here and nowhere else. A contact is a penetration deeper than its
 # pair's baseline plus CONTACT_TOL on the motion the verifier simulates (VER-E105; the
@@ -40,6 +40,7 @@ __all__ = ["ContactModel", "contact_model_for", "penetrations", "excess", "raise
 CONTACT_TOL = 0.01  # [m] penetration beyond the baseline that the verifier reports (VER-E105)
 DEPTH_TOL = 0.004  # [m] penetration the compiler tolerates
 TRACKING_MARGIN = CONTACT_TOL - DEPTH_TOL  # [m] simulated vs commanded links (6 mm)
+COLLISION_DT = 0.01  # [s] between the verifier's contact queries on the simulated motion
 
 Pair = tuple[str, str]  # two body names, sorted
 Contact = tuple[Pair, float]  # (body pair, penetration depth [m])
@@ -55,6 +56,23 @@ def raise_baseline(base: dict, contacts: Iterable[Contact]) -> dict:
     for pair, dc in contacts:
         base[pair] = max(base.get(pair, 0.0), dc)
     return base
+
+
+def beyond_baseline(query: Callable[[np.ndarray, float], list[Contact]], Q: Iterable[np.ndarray], base: dict,
+                    tol: float) -> dict[Pair, tuple[int, float, float]]:
+    """Per body pair that penetrates deeper than ``tol`` beyond its ``base`` depth in some
+    configuration of ``Q``: (index of the first such configuration, its depth there, the
+    worst depth [m] of those). ``query(q, min_depth)``: the contacts of ``q`` deeper than
+    ``min_depth``. The verifier's self-collision check (VER-E105) on the simulated motion,
+    and the start pose rule's judgement of a compile by that same simulation."""
+    out: dict[Pair, tuple[int, float, float]] = {}
+    for k, q in enumerate(Q):
+        for pair, dc in query(q, tol):
+            if excess(dc, pair, base, tol) <= 0:
+                continue  # touching at rest / at the start already: only deeper contact counts
+            hit = out.get(pair)
+            out[pair] = (k, dc, dc) if hit is None else (hit[0], hit[1], max(hit[2], dc))
+    return out
 
 
 def body_joints(m: Any, body: int) -> list[str]:

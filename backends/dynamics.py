@@ -118,7 +118,7 @@ class Dynamics:
                 arm[k] = self.armature
         self.effort = eff
         # the URDF's dry friction (<dynamics friction>), which the verifier's controller
-        # pushes through on every move (verify/playback.py): a moving joint has that much less
+        # pushes through on every move (backends/playback.py): a moving joint has that much less
         fr = np.zeros(n)
         fr[self._mapped] = np.asarray(self.model.friction, float)[self._vm]
         self.friction = np.where([j in actuated for j in self.joint_names], fr, 0.0)

@@ -15,48 +15,49 @@ Neither is right for every robot, nor for every gesture of one robot: tolerating
 start makes the moves out of it sweep the next link (TIAGo Pro, 48 of 92 gestures), and
 freeing every start tilts starts that were only the hulls' and makes the later returns to
 them tilt and sweep too (TIAGo, 84 -> 38 of 92). The rule ``auto`` (the default) asks the
-motion itself: the start is tolerated, and when the gesture compiled that way leaves a
-contact unfreed (ROB-W005, ROB-W007) and its commanded motion sweeps through the body
-past the verifier's own baseline by more than the compiler's tolerance and a graze
-(:func:`commanded_sweeps`, SWEEP_TOL) while its start pose touches beyond the rest pose,
-it is compiled again with the start checked.
+motion itself, as the verifier will: the start is tolerated, and when the gesture
+compiled that way leaves a contact unfreed (ROB-W005, ROB-W007) while its start pose
+touches beyond the rest pose (:func:`may_retry`), the compile is *simulated* by the
+verifier's playback on the verifier's model (:mod:`~laban.backends.playback`) and its
+contacts counted as ``laban verify`` counts them (VER-E105: deeper than CONTACT_TOL beyond
+the rest pose's contact raised to the reference's first sample, every COLLISION_DT:
+:func:`~laban.backends.contact.beyond_baseline`, the verifier's own code). Only when the
+verifier would fail it for contact is it compiled again with the start checked, and the
+checked compile is judged the same way (:func:`outcome`).
 
-The sweeps are measured on the sampled trajectory against the verifier's baseline (the
-rest pose's contact raised to the first sample's), not read off ROB-W007's depth: the
-path check judges a move against its own two key poses as well, so a move *back to* a
-start deep in the body (TIAGo Pro `interesting`: `place high` -> `place low`, the end
-pose 1.5 mm deeper in a wheel than the start) is measured from the end pose's depth,
-and a sweep 11 mm past the start's depth (the verifier's `path`) read as 5 mm.
-
-The compile that leaves fewer such sweeps is kept (then fewer unfreed contacts of any
-depth, ROB-W005 key poses included, then the shallower); a tie keeps the tolerated one. A
-graze (SWEEP_TOL: 1 mm past DEPTH_TOL) is no reason to tilt a start off its symbols (G1's
-0.2-0.5 mm would have tilted four). The decision is the compiler's; the verifier judges
-the trajectory that comes out against the same baseline (the rest pose's contact raised to the trajectory's
-first sample's: backends/contact.py), so the two still agree on what collides.
+The compile whose simulation the verifier fails for fewer body pairs is kept; then the one
+with fewer moves whose *commanded* motion sweeps past that baseline by more than SWEEP_TOL
+(:func:`commanded_sweeps`), then fewer unfreed contacts of any depth, then the shallower;
+a tie keeps the tolerated one. The commanded motion alone misjudged both ways: a sweep 9.6
+mm past the start that the tracking took to 10.5 (TIAGo Pro `drink4`) passed a threshold
+at CONTACT_TOL, and at 1 mm past DEPTH_TOL a commanded 5-10 mm sweep that the simulation
+keeps under CONTACT_TOL retried PR2's `quit` and kept a checked compile the verifier then
+failed (a return to its freed `place low` 11 mm through `base_link`) over a tolerated one
+it passes. The decision is the compiler's; the verifier judges the trajectory that comes
+out by the same simulation and the same contact measure, so the two agree on what
+collides.
 
 ``[collision] start = "tolerated"`` / ``"checked"`` fix one reading for every gesture.
 """
 
 from __future__ import annotations
 
-from typing import Any, Sequence
+from typing import Any, NamedTuple, Sequence
 
 import numpy as np
 
-from laban.backends.contact import DEPTH_TOL, contact_model_for, excess
+from laban.backends.contact import (COLLISION_DT, CONTACT_TOL, DEPTH_TOL, beyond_baseline, contact_model_for,
+                                    excess)
 from laban.backends.robots import Robot
 from laban.lang.errors import Diagnostic
 
-__all__ = ["UNFREED_CODES", "SWEEP_TOL", "start_touches", "unfreed", "commanded_sweeps", "outcome",
-           "retry_checked", "prefer_checked"]
+__all__ = ["UNFREED_CODES", "SWEEP_TOL", "Outcome", "start_touches", "unfreed", "simulated_contacts",
+           "commanded_sweeps", "outcome", "may_retry", "prefer_checked"]
 
 SWEEP_TOL = DEPTH_TOL + 0.001
 """[m] beyond the verifier's baseline on the commanded motion: a sweep the start pose rule
-counts. The compiler's tolerance plus a graze (1 mm): the tracking may add up to
-TRACKING_MARGIN (6 mm) to a commanded sweep, and on TIAGo Pro it added 1 mm to one 9.6 mm
-past the start (`drink4`: 10.5 mm simulated, the verifier's `path`), so counting only what
-is beyond CONTACT_TOL as commanded let it through; G1's 0.2-0.5 mm grazes stay below it."""
+counts when the simulations of the two compiles tie. The compiler's tolerance plus a
+graze (1 mm): G1's 0.2-0.5 mm grazes stay below it."""
 
 UNFREED_CODES = ("ROB-W005", "ROB-W007")
 """The diagnostics of a contact the compiler could not free: a key pose that touches, a
@@ -108,23 +109,60 @@ def commanded_sweeps(robot: Robot, times: Any, positions: Any, keyframe_times: S
     return n
 
 
-def outcome(robot: Robot, times: Any, positions: Any, keyframe_times: Sequence[float],
-            diags: Sequence[Diagnostic]) -> tuple[int, int, float]:
-    """(sweeps the verifier fails on the commanded motion, unfreed contacts, their depth)
-    of one compile; the sweeps are measured only when the compiler left a contact unfreed
-    (otherwise every move is within DEPTH_TOL of its key poses, which are free)."""
+class Outcome(NamedTuple):
+    """How one compile fares, compared in this order (fewer is better): the body pairs the
+    verifier fails on its simulation (:func:`simulated_contacts`), the moves whose commanded
+    motion sweeps past the baseline (:func:`commanded_sweeps`), the unfreed contacts and
+    their total depth [m] (:func:`unfreed`)."""
+
+    contacts: int
+    sweeps: int
+    unfreed: int
+    depth: float
+
+
+def simulated_contacts(robot: Robot, times: Any, positions: Any, velocities: Any) -> int:
+    """The body pairs ``laban verify`` fails for self-collision (VER-E105) on a sampled
+    trajectory (the robot's output joints, one row per sample of ``times``): played by
+    the verifier's controller on the verifier's model, its contacts deeper than
+    CONTACT_TOL beyond the rest pose's contact raised to the reference's first sample's,
+    every COLLISION_DT (the verifier's check_collisions, by the same code)."""
+    from laban.backends.playback import simulate
+    from laban.backends.simmodel import sim_model_for
+    from laban.backends.trajectory import Trajectory
+
+    T = np.asarray(times, float)
+    if len(T) < 2:
+        return 0
+    sm = sim_model_for(robot)
+    traj = Trajectory(robot=robot.name, gesture="", joints=list(robot.joints), times=T.tolist(),
+                      positions=np.asarray(positions, float).tolist(), velocities=np.asarray(velocities, float).tolist())
+    sim = simulate(sm, traj)
+    cm = contact_model_for(robot, sm.joints)
+    if not cm.active:
+        return 0
+    step = max(1, int(round(COLLISION_DT / sm.timestep)))
+    return len(beyond_baseline(cm.contacts, sim.q[::step], cm.base(sim.q_ref[0]), CONTACT_TOL))
+
+
+def outcome(robot: Robot, times: Any, positions: Any, velocities: Any, keyframe_times: Sequence[float],
+            diags: Sequence[Diagnostic]) -> Outcome:
+    """The :class:`Outcome` of one compile (its sampled trajectory and its diagnostics)."""
     n, depth = unfreed(diags)
-    return (commanded_sweeps(robot, times, positions, keyframe_times) if n else 0), n, depth
+    return Outcome(simulated_contacts(robot, times, positions, velocities),
+                   commanded_sweeps(robot, times, positions, keyframe_times) if n else 0, n, depth)
 
 
-def retry_checked(robot: Robot, kin: Any, q_start: Any, tolerated: tuple[int, int, float]) -> bool:
-    """Under ``auto``: the tolerated compile (its :func:`outcome`) left a sweep the
-    verifier fails and its start pose touches beyond the rest pose: compile it again,
-    checked."""
-    return tolerated[0] > 0 and start_touches(robot, kin, q_start)
+def may_retry(robot: Robot, kin: Any, q_start: Any, diags: Sequence[Diagnostic]) -> bool:
+    """Under ``auto``: the tolerated compile left a contact unfreed (``diags``) and its
+    start pose ``q_start`` touches beyond the rest pose: checking the start may help, so
+    the compile is judged (:func:`outcome`; compiled again checked when its simulation
+    fails for contact). Otherwise every move is within DEPTH_TOL of its key poses, which
+    are free of what the start does not already have."""
+    return unfreed(diags)[0] > 0 and start_touches(robot, kin, q_start)
 
 
-def prefer_checked(tolerated: tuple[int, int, float], checked: tuple[int, int, float]) -> bool:
-    """The checked compile (its :func:`outcome`) leaves fewer sweeps the verifier fails,
-    then fewer unfreed contacts, then shallower ones; a tie keeps the tolerated compile."""
+def prefer_checked(tolerated: Outcome | tuple, checked: Outcome | tuple) -> bool:
+    """The checked compile fares better (:class:`Outcome`'s order); a tie keeps the
+    tolerated compile."""
     return tuple(checked) < tuple(tolerated)

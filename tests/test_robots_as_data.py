@@ -425,9 +425,13 @@ def test_start_rule_frees_a_start_deep_in_the_body(tmp_path, monkeypatch, shared
     tolerated, d_tol = run_stages(replace(b, start_checked=False), score, STAGES[:-1])
     q_start = tolerated.staged.retimed.moves.solved.q_start
     assert startpose.start_touches(robot, b.kin, q_start)
+    assert startpose.may_retry(robot, b.kin, q_start, d_tol)
     o_tol = _outcome(robot, tolerated, d_tol)
-    assert o_tol[0] > 0 and startpose.retry_checked(robot, b.kin, q_start, o_tol)
     assert not startpose.start_touches(robot, b.kin, b.kin.rest)  # init's rest is free
+    # the rule's judge is the verifier's: the pairs it fails on the simulated motion
+    traj, _ = run_stages(b, tolerated, STAGES[-1:])
+    rep = verify_trajectory(traj, robot, score=score)
+    assert o_tol.contacts > 0 and o_tol.contacts == len(rep.collisions)
     t = compile_score(score, robot)
     assert any(d.code == "ROB-W008" and "start pose" in d.message for d in t.diagnostics)
     assert startpose.unfreed(t.diagnostics) == (0, 0.0)
@@ -447,7 +451,8 @@ def test_start_rule_frees_a_start_deep_in_the_body(tmp_path, monkeypatch, shared
     assert startpose.commanded_sweeps(robot, T, sweep, [0.0, 0.4]) == 1
     assert startpose.commanded_sweeps(robot, T, sweep, [0.0, 0.2, 0.4]) == 0  # the key pose's contact
     assert startpose.commanded_sweeps(robot, T, np.array([deep, rest, deep, rest, deep]), [0.0, 0.4]) == 0
-    assert startpose.outcome(robot, T, sweep, [0.0, 0.4], []) == (0, 0, 0.0)  # the compiler left nothing unfreed
+    V = np.gradient(sweep, T, axis=0)
+    assert startpose.outcome(robot, T, sweep, V, [0.0, 0.4], [])[1:] == (0, 0, 0.0)  # the compiler left nothing unfreed
     score = load_score("interesting")
     t = compile_score(score, robot)
     r = verify_trajectory(t, robot, score=score)
@@ -457,27 +462,32 @@ def test_start_rule_frees_a_start_deep_in_the_body(tmp_path, monkeypatch, shared
 def _outcome(robot, sampled, diags):
     from laban.backends import startpose
 
-    return startpose.outcome(robot, sampled.times, sampled.positions, [k.time for k in sampled.keyframes], diags)
+    return startpose.outcome(robot, sampled.times, sampled.positions, sampled.velocities,
+                             [k.time for k in sampled.keyframes], diags)
 
 
 def test_start_rule_prefers_fewer_then_shallower_unfreed_contacts():
-    """The comparison of the two compiles (their outcomes: sweeps the verifier fails on the
-    commanded motion, unfreed contacts, their depth): fewer sweeps win, then fewer unfreed
-    contacts (ROB-W005 key poses, ROB-W007 moves), then the shallower; a tie keeps the
-    tolerated start."""
-    from laban.backends.startpose import prefer_checked, unfreed
+    """The comparison of the two compiles (their outcomes: the pairs the verifier fails on
+    the simulated motion, moves whose commanded motion sweeps past the baseline, unfreed
+    contacts, their depth): fewer contacts the verifier fails win, then fewer sweeps, then
+    fewer unfreed contacts (ROB-W005 key poses, ROB-W007 moves), then the shallower; a tie
+    keeps the tolerated start."""
+    from laban.backends.startpose import Outcome, prefer_checked, unfreed
     from laban.lang.errors import Diagnostic, Severity
 
     def w(code: str, depth: float | None = None) -> Diagnostic:
         return Diagnostic(code, Severity.WARNING, "x", None, extra={} if depth is None else {"depth_m": depth})
 
     assert unfreed([w("ROB-W007", 0.02), w("ROB-W005"), w("ROB-W008"), w("ROB-W006")]) == (2, 0.02)
-    assert prefer_checked((1, 2, 0.02), (0, 1, 0.05))  # no sweep the verifier fails
-    assert prefer_checked((1, 2, 0.02), (1, 1, 0.05))  # one left instead of two
-    assert not prefer_checked((1, 1, 0.02), (1, 2, 0.05))
-    assert prefer_checked((1, 1, 0.05), (1, 1, 0.02)) and not prefer_checked((1, 1, 0.02), (1, 1, 0.05))
-    assert prefer_checked((0, 1, 0.001), (0, 0, 0.0))  # a graze within the tracking margin, then none
-    assert not prefer_checked((1, 1, 0.02), (1, 1, 0.02)) and not prefer_checked((0, 0, 0.0), (0, 0, 0.0))
+    assert prefer_checked(Outcome(1, 1, 2, 0.02), Outcome(0, 1, 3, 0.05))  # the verifier passes it
+    # a commanded sweep the simulation keeps under the verifier's threshold is no reason
+    # (PR2 `quit`: checked, a return to the freed start fails; tolerated passes)
+    assert not prefer_checked(Outcome(0, 1, 4, 0.006), Outcome(1, 1, 3, 0.011))
+    assert prefer_checked(Outcome(1, 1, 2, 0.02), Outcome(1, 0, 1, 0.05))  # no sweep on the commanded motion
+    assert prefer_checked(Outcome(1, 1, 2, 0.02), Outcome(1, 1, 1, 0.05))  # one left instead of two
+    assert not prefer_checked(Outcome(1, 1, 1, 0.02), Outcome(1, 1, 2, 0.05))
+    assert prefer_checked(Outcome(1, 1, 1, 0.05), Outcome(1, 1, 1, 0.02))
+    assert not prefer_checked(Outcome(1, 1, 1, 0.02), Outcome(1, 1, 1, 0.02))
 
 
 # -- what a URDF brings that the first models did not --------------------------------------------
@@ -514,7 +524,7 @@ def test_joint_friction_is_compensated_by_the_controller(tmp_path, monkeypatch):
     """A URDF's dry friction (MuJoCo frictionloss) is fed forward in the direction of the
     commanded velocity, as gravity is: Centauro's head pitch (10 N m of friction) lagged
     3.8 deg behind every move, 44 of 92 gestures failed for `tracking`."""
-    import laban.backends.verify.playback as pb
+    import laban.backends.playback as pb
     from laban.backends.compile import compile_score
     from laban.backends.simmodel import ControllerConfig, build_model
     from laban.compiler.pipeline import load_score

@@ -5,6 +5,7 @@ gravity torque is `effort`, and so on; the report, its JSON and the summary tabl
 
 from __future__ import annotations
 
+import dataclasses
 import re
 
 import numpy as np
@@ -145,10 +146,18 @@ def test_an_effort_limit_below_the_pose_gravity_torque_is_an_effort_reason():
     need = float(re.search(r"holding this pose needs ([0-9.]+) N m at LShoulderPitch", r.message).group(1))
     assert g - 0.01 <= need <= 1.1 * g  # the worst commanded sample: about the horizontal arm
     assert f"its URDF effort limit is {low:.3g} N m" in r.message
+    # the robot's as its URDF describes it, and what says otherwise (laban cannot know a spring)
+    assert "counterbalance" in r.message and "[joints] effort = { LShoulderPitch = ... }" in r.message
     # the consequences (tracking, the sagging arm re-notated as another direction) follow the same reason
     assert {r.category for r in rep.reasons} == {"effort"} and rep.failure_kind == "robot property"
     # the untouched model: the same trajectory passes (the reason is the lowered limit)
     assert verify_trajectory(traj, PEPPER).passed
+    # a limit robot.toml set is named as robot.toml's, with no advice to set it
+    told = dataclasses.replace(PEPPER, effort={"LShoulderPitch": low}, _fp=[])
+    rep = verify_trajectory(traj, told, model=build_model(told))
+    r = next(r for r in rep.reasons if r.code == "VER-E104")
+    assert r.category == "effort" and f"robot.toml's [joints] effort gives it is {low:.3g} N m" in r.message
+    assert "counterbalance" not in r.message
 
 
 def test_saturation_while_accelerating_is_tracking_not_effort():

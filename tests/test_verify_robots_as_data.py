@@ -60,7 +60,7 @@ def test_a_still_joint_is_held_against_its_dry_friction(tmp_path):
     from laban.backends.robots.init import init_robot
     from laban.backends.simmodel import MAX_OMEGA_DT, ControllerConfig, build_model
     from laban.backends.trajectory import Trajectory
-    from laban.backends.verify.playback import simulate
+    from laban.backends.playback import simulate
 
     robot = get_robot(init_robot(_erd("z1_description/urdf/z1.urdf"), tmp_path / "z1").path)
     ts = np.arange(0.0, 1.0 + 1e-9, 0.02)

@@ -30,7 +30,7 @@ def write_log(body: SimBody, path: str | Path) -> Path:
 def write_video(body: SimBody, path: str | Path, *, fps: int = 25, size: tuple[int, int] = (360, 480)) -> Path:
     """The recorded motion through the verifier's renderer (offscreen), at ``fps``."""
     from laban.backends.trajectory import Trajectory
-    from laban.backends.verify.playback import SimResult
+    from laban.backends.playback import SimResult
     from laban.backends.verify.render import render_frames, write_video as _write
 
     lg = body.log()

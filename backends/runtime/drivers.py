@@ -280,7 +280,7 @@ class MujocoDriver(Driver):
         import mujoco
         import numpy as np
 
-        from laban.backends.verify.playback import reference
+        from laban.backends.playback import reference
 
         rt = self.realtime if realtime is None else realtime
         sm, tr, sc = self.sm, performance.trajectory, performance.schedule
@@ -331,7 +331,7 @@ class MujocoDriver(Driver):
         import numpy as np
 
         from laban.backends.trajectory import Keyframe
-        from laban.backends.verify.playback import SimResult
+        from laban.backends.playback import SimResult
         from laban.backends.verify.render import render_frames
 
         shift = p.schedule.motion_start

@@ -26,13 +26,13 @@ from typing import Any, Iterable
 
 import numpy as np
 
-from laban.backends.contact import CONTACT_TOL, body_joints, excess, penetrations, raise_baseline
+from laban.backends.contact import COLLISION_DT, CONTACT_TOL, beyond_baseline, body_joints, penetrations, raise_baseline
 from laban.backends.geometry import rot_z
 from laban.backends.rewrite import split_turn
 from laban.backends.robots import Robot
 from laban.backends.trajectory import Trajectory, check_limits
 from laban.backends.simmodel import SimModel
-from laban.backends.verify.playback import SimResult
+from laban.backends.playback import SimResult
 from laban.backends.verify.report import Finding
 from laban.compiler.ir import GROUP_COLUMNS
 from laban.lang.directions import Direction, geodesic_angle, nearest_direction
@@ -55,7 +55,7 @@ class Tolerances:
     velocity_frac: float = 0.10
     saturation_error_deg: float = 2.0
     collision_depth: float = CONTACT_TOL
-    collision_dt: float = 0.01
+    collision_dt: float = COLLISION_DT
     turn_deg: float = 22.5
 
 
@@ -261,17 +261,17 @@ def check_collisions(sm: SimModel, sim: SimResult, tl: Timeline, tol: Tolerances
 
 
 def _contacts(sm, m, d, sim, step, tol, base):
-    """Per pair deeper than the tolerance beyond its baseline: (first time, depth) and the worst depth."""
-    first: dict[tuple[str, str], tuple[float, float]] = {}
-    worst: dict[tuple[str, str], float] = {}
-    qpos = sim.q
-    for k in range(0, len(sim.times), step):
-        for pair, dc in penetrations(m, d, sm.qpos_adr, sm.geom_body, qpos[k], tol.collision_depth):
-            if excess(dc, pair, base, tol.collision_depth) <= 0:
-                continue  # touching at rest / at the start already: only deeper contact counts
-            if pair not in first:
-                first[pair] = (float(sim.times[k]), dc)
-            worst[pair] = max(worst.get(pair, 0.0), dc)
+    """Per pair deeper than the tolerance beyond its baseline: (first time, depth) and the
+    worst depth (:func:`~laban.backends.contact.beyond_baseline`, the start pose rule's
+    measure too)."""
+    ks = np.arange(0, len(sim.times), step)
+
+    def query(q: np.ndarray, min_depth: float) -> list:
+        return penetrations(m, d, sm.qpos_adr, sm.geom_body, q, min_depth)
+
+    hits = beyond_baseline(query, sim.q[ks], base, tol.collision_depth)
+    first = {pair: (float(sim.times[ks[k]]), dc) for pair, (k, dc, _) in hits.items()}
+    worst = {pair: w for pair, (_, _, w) in hits.items()}
     return first, worst
 
 

@@ -66,7 +66,7 @@ from laban.backends.trajectory import Trajectory
 from laban.backends.verify.checks import Timeline, Tolerances, check_legibility, collision_baseline
 from laban.backends.contact import DEPTH_TOL, body_joints, penetrations, raise_baseline
 from laban.backends.simmodel import SimModel
-from laban.backends.verify.playback import SimResult
+from laban.backends.playback import SimResult
 from laban.lang.errors import Diagnostic, Severity
 
 __all__ = ["Reason", "CATEGORIES", "ROBOT_PROPERTY", "classify", "compile_reasons"]
@@ -179,10 +179,17 @@ class _Evidence:
         return bool(self.sat[sel, i].any())
 
     def effort_sentence(self, i: int) -> str:
+        """The shortfall of joint ``i``, and whose number the limit is: the URDF's (a robot
+        whose arm has help the URDF does not model, a spring counterbalance, holds more:
+        robot.toml's ``[joints] effort`` says so; laban cannot know it) or robot.toml's."""
         g, t = self.shortfall(i)
         j = self.sm.joints[i]
-        return (f"holding this pose needs {_nm(g)} N m at {j} (t={t:.2f} s), its URDF effort limit is "
-                f"{_nm(self.sm.effort[i])} N m")
+        need = f"holding this pose needs {_nm(g)} N m at {j} (t={t:.2f} s)"
+        if j in self.sm.robot.effort:
+            return f"{need}, the effort robot.toml's [joints] effort gives it is {_nm(self.sm.effort[i])} N m"
+        return (f"{need}, its URDF effort limit is {_nm(self.sm.effort[i])} N m: the robot as its URDF describes "
+                f"it cannot hold it (if the real one does, with a spring counterbalance the URDF does not model, "
+                f"set [joints] effort = {{ {j} = ... }} in robot.toml)")
 
     def group_joints(self, joints: Iterable[str]) -> list[int]:
         """Indices of ``joints`` and of every driven joint in the same robot group."""

@@ -196,7 +196,7 @@ def render_motion(source: Any, robot: str = "pepper", output: "str | Path" = "mo
     from laban.backends.compile import DEFAULT_RATE, compile_score, load_score
     from laban.backends.robots import get_robot
     from laban.backends.simmodel import sim_model_for
-    from laban.backends.verify.playback import simulate
+    from laban.backends.playback import simulate
 
     rob = get_robot(robot)
     score = load_score(source, seed=seed)

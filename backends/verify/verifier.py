@@ -16,7 +16,7 @@ from laban.backends.trajectory import Trajectory
 from laban.backends.verify import checks, reasons
 from laban.backends.verify.checks import DEFAULT_TOLERANCES, Timeline, Tolerances
 from laban.backends.simmodel import DEFAULT_CONTROLLER, ControllerConfig, SimModel, sim_model_for
-from laban.backends.verify.playback import simulate
+from laban.backends.playback import simulate
 from laban.backends.verify.report import VerifyReport
 from laban.lang.errors import Diagnostic, LabanError, Severity
 
