@@ -560,7 +560,7 @@ def test_collision_start_key(tmp_path):
     assert "collision.start" in str(e.value) and "auto, checked, tolerated" in str(e.value)
 
 
-def test_return_to_the_start_retraces_a_free_way(tmp_path, monkeypatch, shared_pieces):
+def test_return_to_the_start_retraces_a_free_way(pr2, monkeypatch):
     """PR2's hanging hands sit beside its wide base: a move back to `place low` from an arm
     held forward swept a gripper finger 10-15 mm through `base_link` whichever via point
     the search drew (verify: `path`). The via-point search now also starts from the arm's
@@ -568,7 +568,6 @@ def test_return_to_the_start_retraces_a_free_way(tmp_path, monkeypatch, shared_p
     and left free), so the return can go back the way the arm came out."""
     from laban.backends.motion import Move
     from laban.backends.paths import GESTURE_POSE_RAD, _gesture_poses
-    from laban.backends.robots.init import init_robot
     from laban.backends.verify import verify_gesture
 
     q0, a, b = np.zeros(2), np.array([1.0, 0.5]), np.array([0.3, 0.2])
@@ -582,10 +581,51 @@ def test_return_to_the_start_retraces_a_free_way(tmp_path, monkeypatch, shared_p
     assert len(got) == 1 and np.allclose(got[0], a)  # the start and b are the move's own ends
     assert not _gesture_poses(back, [other], np.zeros(3)) and GESTURE_POSE_RAD > 0
 
-    cache = tmp_path / "cache"
+    robot, cache = pr2
+    monkeypatch.setenv("LABAN_CACHE_DIR", str(cache))
+    r = verify_gesture("sleepy", robot)
+    assert r.passed, [d.message for d in r.diagnostics][:3]
+
+
+@pytest.fixture(scope="module")
+def pr2(tmp_path_factory, shared_pieces):
+    """PR2 as `robots init` drafts it (its seed table a fixture), and its cache folder."""
+    from laban.backends.robots.init import init_robot
+
+    cache = tmp_path_factory.mktemp("pr2") / "cache"
     shutil.copytree(ERD_SEEDS, cache / "seeds")
     shared_pieces(cache)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("LABAN_CACHE_DIR", str(cache))
+        rep = init_robot(erd("pr2_description/urdf/pr2.urdf"), cache.parent / "robot")
+        return get_robot(rep.path), cache
+
+
+def test_a_hull_only_contact_beside_a_contact_the_meshes_confirm_is_the_body(pr2, monkeypatch):
+    """PR2 `sorry2`'s `forward low` arms with crossed forearms put a gripper finger 60 mm
+    into `base_link` (the meshes agree) and its fingertip 46 mm into laban's hull of it
+    where the meshes are 2-6 mm in: the pose fails on the body whatever the hull of the
+    fingertip does, so that contact is `body` too, not laban's `shape`."""
+    from laban.backends.trajectory import Keyframe, Trajectory
+    from laban.backends.verify import verify_trajectory
+
+    robot, cache = pr2
     monkeypatch.setenv("LABAN_CACHE_DIR", str(cache))
-    rep = init_robot(erd("pr2_description/urdf/pr2.urdf"), tmp_path / "robot")
-    r = verify_gesture("sleepy", get_robot(rep.path))
-    assert r.passed, [d.message for d in r.diagnostics][:3]
+    pose = {"head_tilt_joint": 0.7854, "l_shoulder_pan_joint": 0.0, "r_shoulder_pan_joint": 0.0, "l_shoulder_lift_joint": 0.7854, "l_upper_arm_roll_joint": 2.1864,
+            "l_elbow_flex_joint": -1.0472, "l_forearm_roll_joint": -0.6854, "r_shoulder_lift_joint": 0.7854,
+            "r_upper_arm_roll_joint": -2.1864, "r_elbow_flex_joint": -1.0474, "r_forearm_roll_joint": -2.0563}
+    rest = np.array([robot.rest.get(j, 0.0) for j in robot.joints])
+    q = np.array([pose.get(j, robot.rest.get(j, 0.0)) for j in robot.joints])
+    rate, t_move, end = 50.0, 2.0, 2.5
+    T = np.arange(int(end * rate) + 1) / rate
+    s = np.clip(T / t_move, 0.0, 1.0)[:, None]
+    P = rest + (q - rest) * (10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5)
+    V = (q - rest) * (30 * s ** 2 - 60 * s ** 3 + 30 * s ** 4) / t_move
+    sym = {"column": "left_arm", "value": "forward low", "line": 1, "col": 1}
+    kfs = [Keyframe(0.0, tuple(P[0]), ()), Keyframe(t_move, tuple(P[int(t_move * rate)]), (sym,))]
+    traj = Trajectory(robot.name, "test", list(robot.joints), T.tolist(), P.tolist(), V.tolist(), kfs, [], {}, rate)
+    rep = verify_trajectory(traj, robot)
+    cats = {r.category for r in rep.reasons}
+    assert "shape" not in cats, [str(r) for r in rep.reasons if r.category == "shape"]
+    tip = [r for r in rep.reasons if "into laban's convex hull of base_link there" in r.message]
+    assert tip and all(r.category == "body" and "the links' own meshes too" in r.message for r in tip)

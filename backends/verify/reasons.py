@@ -46,7 +46,10 @@ legibility  no              VER-E106 where the compiler's own key pose (commande
 compile     no              the compiler rejected the gesture for this robot (its codes).
 shape       no              what would be ``body``, on a model whose shapes are laban's hulls
                             of its meshes, where the link's own meshes (``meshes.py``) do not
-                            collide in that key pose: laban's approximation, not the body.
+                            collide in that key pose: laban's approximation, not the body
+                            (``body`` after all when another link pair of the same two limbs
+                            collides in that pose and its meshes confirm it: the pose fails
+                            on the body whatever the hull of one link does).
 ==========  ==============  =================================================================
 
 ``path``, ``tracking``, ``limits``, ``legibility`` and ``compile`` are limits of laban to
@@ -307,6 +310,29 @@ class _Evidence:
                     self._around[k] = (w, real[0], real[1])
         return self._around[k]
 
+    def mesh_confirmed(self, k: int, limbs: tuple[str, str], but: tuple[str, str]) -> tuple[tuple[str, str], float] | None:
+        """(link pair, depth [m]) of the deepest contact other than ``but`` between the two
+        limbs ``limbs`` (:meth:`limb_pair`) in key frame ``k``'s commanded configuration,
+        over the threshold, that the links' own meshes confirm (deeper than the threshold
+        plus their depth at the start); None when there is none (or the meshes cannot tell)."""
+        if "mesh" not in self.sm.geometry:
+            return None
+        from laban.backends.verify.meshes import mesh_depth
+
+        scan = self.collision_scan()
+        robot = self.sm.robot
+        rest = {j: robot.rest.get(j, 0.0) for j in robot.joints}
+        start = {**rest, **dict(zip(self.traj.joints, self.traj.positions[0]))}
+        at = {**rest, **dict(zip(self.traj.joints, self.traj.keyframes[k].positions))}
+        for p2, depth in sorted(scan["kf"][k].items(), key=lambda kv: -kv[1]):
+            if p2 == but or depth <= self.tol.collision_depth + scan["base"].get(p2, 0.0) \
+                    or self.limb_pair(p2) != limbs:
+                continue
+            d = mesh_depth(robot, at, p2)
+            if d is not None and d > self.tol.collision_depth + max(mesh_depth(robot, start, p2) or 0.0, 0.0):
+                return self.distal_first(p2), depth
+        return None
+
     def distal_first(self, pair: tuple[str, str]) -> tuple[str, str]:
         m = self.sm.model
         a, b = pair
@@ -430,6 +456,16 @@ def _shape(ev: _Evidence, d: Diagnostic, k: int, pair: tuple[str, str], depth: f
     kf = ev.traj.keyframes[k]
     a, b = ev.distal_first(pair)
     meshes = f"{-v[0] * 1000:.0f} mm apart" if v[0] < 0 else f"{v[0] * 1000:.0f} mm into each other"
+    body = ev.mesh_confirmed(k, ev.limb_pair(pair), tuple(sorted(pair)))
+    if body is not None:
+        # the same two limbs collide in this pose where the meshes agree: the pose fails on
+        # the body whatever laban's hull of this one link does (PR2 `sorry2`: a finger 60 mm
+        # into the base, the meshes too; its fingertip 46 mm into the hull, 6 mm in the meshes)
+        (a2, b2), d2 = body
+        return Reason("body", f"{_kf_label(kf, ev.tl, cols)} puts {a2} into {b2} on {ev.sm.robot.name} (the pose "
+                      f"itself collides: {d2 * 1000:.0f} mm, the links' own meshes too); {a} is {depth * 1000:.0f} mm "
+                      f"into laban's convex hull of {b} there (its meshes {meshes})", d.code, kf.time,
+                      links=tuple(sorted(pair)))
     return Reason("shape", f"{_kf_label(kf, ev.tl, cols)} puts {a} {depth * 1000:.0f} mm into laban's convex hull "
                   f"of {b} on {ev.sm.robot.name}, but the links' own meshes are {meshes} ({v[1] * 1000:.0f} mm "
                   "allowed): the hull fills a space the meshes leave free (laban's shapes, not the body)",
