@@ -402,13 +402,15 @@ def test_controller_gains_hold_their_bandwidth_away_from_rest():
     assert np.abs(Md[rest_only.joints.index("RWristYaw")]).sum() > Md[rest_only.joints.index("RWristYaw")].max()
 def test_start_rule_frees_a_start_deep_in_the_body(tmp_path, monkeypatch, shared_pieces):
     """TIAGo Pro's `place low` start puts an elbow 101 mm into its base. Tolerated (its
-    contact the gesture's baseline), the moves out of it sweep a front wheel: ROB-W007,
+    contact the gesture's baseline), the moves out of it swept a front wheel: ROB-W007,
     verify `path`. The start pose rule (`auto`, what init's unedited robot.toml gets)
-    compiles it again with the start freed and keeps that: ROB-W008 at the start, no
-    contact left, and verify, judging the trajectory against the same baseline, passes."""
+    judges the tolerated compile by the verifier's own simulation and contact count, and
+    compiles it again with the start freed only when the verifier would fail it: either
+    way the trajectory that comes out passes verify."""
     from laban.backends import startpose
     from laban.backends.compile import STAGES, Backend, compile_score, run_stages
     from laban.backends.robots.init import init_robot
+    from laban.backends.trajectory import Keyframe, Trajectory
     from laban.backends.verify import verify_trajectory
     from laban.compiler.pipeline import load_score
 
@@ -431,10 +433,12 @@ def test_start_rule_frees_a_start_deep_in_the_body(tmp_path, monkeypatch, shared
     # the rule's judge is the verifier's: the pairs it fails on the simulated motion
     traj, _ = run_stages(b, tolerated, STAGES[-1:])
     rep = verify_trajectory(traj, robot, score=score)
-    assert o_tol.contacts > 0 and o_tol.contacts == len(rep.collisions)
+    assert o_tol.contacts == len(rep.collisions)
     t = compile_score(score, robot)
-    assert any(d.code == "ROB-W008" and "start pose" in d.message for d in t.diagnostics)
-    assert startpose.unfreed(t.diagnostics) == (0, 0.0)
+    if o_tol.contacts:  # the verifier fails the tolerated compile: the start is checked, freed
+        assert any(d.code == "ROB-W008" and "start pose" in d.message for d in t.diagnostics)
+    else:  # it passes it for contact (a commanded sweep under CONTACT_TOL simulated): kept
+        assert t.positions == traj.positions
     r = verify_trajectory(t, robot, score=score)
     assert r.passed, [d.message for d in r.diagnostics][:3]
 
@@ -453,6 +457,16 @@ def test_start_rule_frees_a_start_deep_in_the_body(tmp_path, monkeypatch, shared
     assert startpose.commanded_sweeps(robot, T, np.array([deep, rest, deep, rest, deep]), [0.0, 0.4]) == 0
     V = np.gradient(sweep, T, axis=0)
     assert startpose.outcome(robot, T, sweep, V, [0.0, 0.4], [])[1:] == (0, 0, 0.0)  # the compiler left nothing unfreed
+    # rest -> the deep start -> rest, played: the rule counts the pairs the verifier fails
+    rate = 50.0
+    T = np.arange(int(3.0 * rate) + 1) / rate
+    s = np.clip(np.minimum(T - 0.5, 2.5 - T), 0.0, 1.0)[:, None]  # 0 -> 1 (at 1.5 s) -> 0
+    P = rest + (deep - rest) * (10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5)
+    V = np.gradient(P, T, axis=0)
+    n = startpose.simulated_contacts(robot, T, P, V)
+    there = Trajectory(robot.name, "t", list(robot.joints), T.tolist(), P.tolist(), V.tolist(),
+                       [Keyframe(0.0, tuple(P[0]), ())], [], {}, rate)
+    assert n > 0 and n == len(verify_trajectory(there, robot).collisions)
     score = load_score("interesting")
     t = compile_score(score, robot)
     r = verify_trajectory(t, robot, score=score)
