@@ -12,13 +12,20 @@ PYTHONPYCACHEPREFIX, written by one unmeasured run first), as an installed packa
 it: this environment sets PYTHONDONTWRITEBYTECODE, and compiling every laban module from
 source would add ~0.3 s to each fresh process that no user sees.
 
-    python benchmarks/bench_lang.py [--rounds 5] [--repeat 10] [--fresh-runs 5]
+    python benchmarks/bench_lang.py [--rounds 5] [--repeat 10] [--fresh-runs 5] [--instructions]
+
+``--instructions`` also counts the instructions of one library pass (parse + lower +
+passes, and parse alone) with valgrind's callgrind, which the machine's load does not
+change: the process warms up, then only what runs inside ``functools.reduce`` over the
+passes is counted (``--toggle-collect=functools_reduce``), averaged over two passes.
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import os
+import shutil
 import statistics
 import subprocess
 import sys
@@ -58,6 +65,8 @@ def main() -> int:
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--repeat", type=int, default=10)
     ap.add_argument("--fresh-runs", type=int, default=5)
+    ap.add_argument("--instructions", action="store_true", help="count a pass's instructions with callgrind")
+    ap.add_argument("--_passes", default=None, help=argparse.SUPPRESS)  # (the process callgrind runs)
     a = ap.parse_args()
 
     files = sorted(LIBRARY_DIR.glob("*.lab"))
@@ -82,6 +91,10 @@ def main() -> int:
 
     front_end()  # warm: grammar, imports
     fmt_all()
+    if a._passes:  # under callgrind: two counted passes of one kind
+        fn = front_end if a._passes == "front" else parse_all
+        functools.reduce(lambda *_: fn(), range(3))
+        return 0
     print(f"library: {len(files)} files, {n_scores} scores, {n_bytes / 1024:.0f} KiB; "
           f"{a.rounds} rounds x {a.repeat} runs")
     fw, fc = _rounds(front_end, a.rounds, a.repeat)
@@ -107,12 +120,26 @@ def main() -> int:
             cpus.append((after.children_user - before.children_user) + (after.children_system - before.children_system))
     print(f"fresh `laban fmt --check stdlib_gestures`: wall median {statistics.median(walls):.3f} s, best "
           f"{min(walls):.3f} s | cpu median {statistics.median(cpus):.3f} s, best {min(cpus):.3f} s  target <= 0.3 s")
+    if a.instructions:
+        _instructions()
     try:
         with open("/proc/loadavg") as f:
             print(f"load average: {f.read().split()[0]} (2 vCPU shared)")
     except OSError:
         pass
     return 0
+
+
+def _instructions() -> None:
+    if shutil.which("valgrind") is None:
+        print("instructions: valgrind is not installed")
+        return
+    for kind, label in (("front", "parse + lower + passes"), ("parse", "  of which parse")):
+        out = subprocess.run(["valgrind", "--tool=callgrind", "--toggle-collect=functools_reduce",
+                              "--callgrind-out-file=/dev/null", sys.executable, __file__, "--_passes", kind],
+                             capture_output=True, text=True, check=True).stderr
+        counted = [int(line.rsplit(":", 1)[1]) for line in out.splitlines() if "Collected :" in line]
+        print(f"{label:<34} {counted[-1] / 2 / 1e6:6.1f} M instructions per library pass (callgrind)")
 
 
 if __name__ == "__main__":

@@ -6,6 +6,9 @@ the parser: ``comments`` are the full-line comments just above a node, ``trailin
 the comment at the end of the node's last line; blocks keep comments that stand before
 their closing brace in ``footer`` and a comment right after their opening brace in
 ``opener``.
+
+Every class has a docstring: ``dataclass()`` computes one from ``inspect.signature`` for
+a class without, at import time, which a fresh ``laban fmt`` paid for 21 times.
 """
 
 from __future__ import annotations
@@ -27,6 +30,8 @@ __all__ = [
 
 @dataclass
 class Node:
+    """What every statement node has: comments above it, a trailing comment, layout, its span."""
+
     comments: list[str] = field(default_factory=list, kw_only=True)
     trailing: str | None = field(default=None, kw_only=True)
     blank_before: bool = field(default=False, compare=False, repr=False, kw_only=True)
@@ -44,6 +49,8 @@ class Number:
 
 @dataclass
 class DirectionSym:
+    """A direction symbol: ``forward high``."""
+
     direction: Direction
     span: Span | None = field(default=None, compare=False, repr=False)
 
@@ -58,6 +65,8 @@ class TurnSym:
 
 @dataclass
 class HoldSym:
+    """``hold`` in a column: the segment keeps its direction."""
+
     span: Span | None = field(default=None, compare=False, repr=False)
 
 
@@ -66,29 +75,39 @@ SymbolSyntax = Union[DirectionSym, TurnSym, HoldSym]
 
 @dataclass
 class Assign(Node):
+    """``column: symbol`` inside a pose or the start pose."""
+
     column: str
     symbol: SymbolSyntax
 
 
 @dataclass
 class Meta(Node):
+    """A metadata line: ``concept wave``, ``words "hello", "hi"``."""
+
     key: str
     values: list[str | Number]
 
 
 @dataclass
 class TimingDecl(Node):
+    """``timing ms`` or ``timing beats TEMPO``."""
+
     unit: str  # "ms" | "beats"
     tempo: Number | None = None
 
 
 @dataclass
 class StartPose(Node):
+    """``start { ... }``: where the gesture begins."""
+
     assigns: list[Assign]
 
 
 @dataclass
 class Pose(Node):
+    """``pose DURATION { assignments }``."""
+
     duration: Number
     assigns: list[Assign]
 
@@ -102,6 +121,8 @@ class Rest(Node):
 
 @dataclass
 class StaffEntry(Node):
+    """One symbol of a staff column: ``[@AT] symbol DURATION``."""
+
     symbol: SymbolSyntax
     duration: Number
     at: Number | None = None
@@ -109,12 +130,16 @@ class StaffEntry(Node):
 
 @dataclass
 class StaffColumn(Node):
+    """One column's line of a staff: ``column: entries``."""
+
     column: str
     entries: list[StaffEntry]
 
 
 @dataclass
 class Staff(Node):
+    """``staff { columns }``: columns timed independently."""
+
     columns: list[StaffColumn]
     footer: list[str] = field(default_factory=list)
     opener: str | None = None  # a comment after the opening brace
@@ -122,6 +147,8 @@ class Staff(Node):
 
 @dataclass
 class Block(Node):
+    """``{ items }``: the body of a phrase, repeat, mirror, variation or alternative."""
+
     items: list["BodyItem"]
     footer: list[str] = field(default_factory=list)
     opener: str | None = None  # a comment after the opening brace
@@ -129,27 +156,37 @@ class Block(Node):
 
 @dataclass
 class Play(Node):
+    """``play PHRASE``."""
+
     name: str
 
 
 @dataclass
 class Use(Node):
+    """``use SCORE``."""
+
     name: str
 
 
 @dataclass
 class Repeat(Node):
+    """``repeat COUNT { body }``."""
+
     count: Number
     body: Block
 
 
 @dataclass
 class Mirror(Node):
+    """``mirror { body }``: left and right swapped."""
+
     body: Block
 
 
 @dataclass
 class Variation(Node):
+    """``variation [jitter J%] [amplitude A] { body }``."""
+
     jitter: Number | None  # percent
     amplitude: Number | None
     body: Block
@@ -157,6 +194,8 @@ class Variation(Node):
 
 @dataclass
 class Choose(Node):
+    """``choose { a } or { b } ...``."""
+
     alternatives: list[Block]
 
 
@@ -165,6 +204,8 @@ BodyItem = Union[Pose, Rest, Staff, Play, Use, Repeat, Mirror, Variation, Choose
 
 @dataclass
 class Phrase(Node):
+    """``phrase NAME { body }``: a named body that ``play`` inlines."""
+
     name: str
     body: Block
 
@@ -174,6 +215,8 @@ ScoreItem = Union[Meta, TimingDecl, StartPose, Phrase, BodyItem]
 
 @dataclass
 class Score(Node):
+    """``score NAME { items }``."""
+
     name: str
     items: list[ScoreItem]
     footer: list[str] = field(default_factory=list)
@@ -183,6 +226,8 @@ class Score(Node):
 
 @dataclass
 class Document(Node):
+    """A parsed file: its scores, in order."""
+
     scores: list[Score]
     footer: list[str] = field(default_factory=list)
     filename: str = field(default="<string>", compare=False)

@@ -31,6 +31,8 @@ class Severity(str, Enum):
 
 @dataclass(frozen=True)
 class Diagnostic:
+    """One finding: a permanent code, a severity, a message, where, and a hint."""
+
     code: str
     severity: Severity
     message: str
