@@ -162,8 +162,9 @@ def test_baxter_elbow_is_clear_of_the_torso_pieces(tmp_path, monkeypatch, shared
     """Baxter's `please4` (both forearms `forward low`): the left upper elbow was 18 mm in
     laban's one hull of the torso meshes, 90 mm from the meshes (`shape`, laban's). With the
     torso in convex pieces (init's `geometry = "hull"`, backends/pieces.py) no reason names
-    the torso; the forearms crossing, which the meshes confirm, stay `body`: the run fails
-    for a property of the robot."""
+    the torso; the forearms crossing, which the meshes confirm, in a pose the compiler
+    could not free (ROB-W005, tilts up to 60 deg) are `reach`: the run fails for a
+    property of the robot."""
     from laban.backends.robots.init import init_robot
     from laban.backends.verify import verify_gesture
     from laban.backends.verify.report import ROBOT_PROPERTY as ROBOTS
@@ -177,5 +178,5 @@ def test_baxter_elbow_is_clear_of_the_torso_pieces(tmp_path, monkeypatch, shared
     r = verify_gesture("please4", robot)
     cats = {(x.category, x.links) for x in r.reasons}
     assert not any("torso" in (links or ()) for _c, links in cats), cats
-    assert any(c == "body" and "right_lower_forearm" in (links or ()) for c, links in cats), cats
+    assert any(c == "reach" and "right_lower_forearm" in (links or ()) for c, links in cats), cats
     assert r.failure_kind == ROBOTS
