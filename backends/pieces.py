@@ -51,7 +51,10 @@ from laban.cachedir import cache_root
 
 __all__ = ["decompose", "link_pieces", "pieces_cache_dir", "CELLS", "GAP", "MAX_PIECES", "MIN_HULL_VOLUME", "VERSION"]
 
-VERSION = 1  # of the algorithm and of the cache's format: bump when either changes
+VERSION = 2  # of the algorithm and of the cache's format: bump when either changes
+_ON = 1e-9  # [m] a lattice point this close to a hull's face plane is on it (inside)
+_FLAT = 1e-12  # [m^3] a hull of less volume is flat: no solid
+_VOLUME_QUANTUM = 1e-9  # [m^3] hull volumes are compared in whole cubic millimetres
 CELLS = 32  # lattice points along a link's longest side
 GAP = 0.015  # [m] the gap depth a piece may keep (about CONTACT_TOL: a body this far into a
 #              piece's hull but clear of the meshes is near what the verifier tolerates)
@@ -246,9 +249,11 @@ def _hull(P: np.ndarray):
     if len(P) < 4:
         return None
     try:
-        return ConvexHull(P)
+        h = ConvexHull(P)
     except (QhullError, ValueError):
         return None
+    # flat (coplanar points): qhull fails or not by the last bits of the points; both are no solid
+    return h if h.volume > _FLAT else None
 
 
 def _gap_depth(P: np.ndarray, deep: np.ndarray, deep_d: np.ndarray) -> float:
@@ -267,7 +272,9 @@ def _gap_depth(P: np.ndarray, deep: np.ndarray, deep_d: np.ndarray) -> float:
         return 0.0
     x, d = deep[sel], deep_d[sel]
     eq = hull.equations
-    inside = (x @ eq[:, :3].T + eq[:, 3] <= 0).all(axis=1)
+    # Lattice points often lie on a face's plane exactly (the hull is made of lattice
+    # points too): within _ON they count as inside, so rounding cannot decide.
+    inside = (x @ eq[:, :3].T + eq[:, 3] <= _ON).all(axis=1)
     return float(d[inside].max()) if inside.any() else 0.0
 
 
@@ -322,7 +329,9 @@ def decompose(meshes: Sequence[LinkMesh], cells: int = CELLS, gap: float = GAP,
             for c in sorted(cands):
                 hi1, lo2 = hi.copy(), lo.copy()
                 hi1[k], lo2[k] = c, c
-                v = volume(lo, hi1) + volume(lo2, hi)
+                # whole cubic millimetres: a near tie goes to the first candidate on every
+                # CPU, not to the last bits of qhull's sums
+                v = round((volume(lo, hi1) + volume(lo2, hi)) / _VOLUME_QUANTUM)
                 if best is None or v < best[0]:
                     best = (v, k, c)
         return None if best is None else (best[1], best[2])

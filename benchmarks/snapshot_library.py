@@ -6,8 +6,9 @@
 
 The committed snapshot (tests/fixtures/backends/compiled/) was taken from main at
 07e91d0, before the backend restructuring and the compile-speed work, and is what
-tests/test_backends_library.py compares against, exactly (the same float64 bits, the same
-diagnostics at the same places). Writing a snapshot is this explicit command only; no
+tests/test_backends_library.py compares against (the same float64 values within 1e-9,
+what another CPU's SIMD kernels change in the last bits, and the same diagnostics at the
+same places; `--compare` here is to the bit unless `--tol` is given). Writing a snapshot is this explicit command only; no
 test ever writes one: a change that is meant to change the compiled output rewrites it
 here and says so in its commit."""
 

@@ -2,10 +2,19 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Callable
 
 import pytest
+
+# MuJoCo fixes its GL backend when it is first imported, and some test modules import it
+# before laban does (laban's own imports choose EGL first: simmodel.select_gl). Without
+# this, which backend a rendering test gets would depend on which tests ran before it in
+# the same worker: GLFW, with no display, cannot render.
+os.environ.setdefault("MUJOCO_GL", "egl")
+if os.environ["MUJOCO_GL"] != "glfw":
+    os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])
 
 
 @pytest.fixture(scope="session")

@@ -63,9 +63,17 @@ def test_every_gesture_within_limits(robot, compiled):
         assert t.keyframes and t.times[-1] >= t.keyframes[-1].time - 1e-9
 
 
+# [rad, s] The same compiler on another CPU is not the same bits: OpenBLAS, Eigen and numpy
+# pick their SIMD kernels by the CPU, so sums round differently (the snapshot, taken on an
+# Intel Xeon, and an AMD EPYC differ by at most 1.9e-11 over the library on Pepper and NAO).
+# A change of the compiler's output is 1e-6 rad and more; on one machine the bits hold
+# (`benchmarks/snapshot_library.py --compare`, tolerance 0 by default).
+CPU_TOL = 1e-9
+
+
 @pytest.mark.parametrize("robot", SNAPSHOT_ROBOTS)
 def test_compiled_library_is_the_snapshot(robot, compiled, library_scores):
-    """The same samples (to the bit) and the same diagnostics at the same places as
+    """The same samples (within ``CPU_TOL``) and the same diagnostics at the same places as
     before the change. A missing or unreadable snapshot fails; a gesture of the snapshot
     missing from the library fails; a gesture added since has no snapshot to match."""
     tool = _snapshot_tool()
@@ -74,7 +82,7 @@ def test_compiled_library_is_the_snapshot(robot, compiled, library_scores):
     for s, t in zip(library_scores, compiled(robot)):
         got.update(tool.trajectory_view(s.name, t))
     assert len(ref.files) >= 4 * len(tool.FIELDS) and len(ref.files) % len(tool.FIELDS) == 0, ref.files
-    diffs = tool.differences(ref, got)
+    diffs = tool.differences(ref, got, tol=CPU_TOL)
     assert not diffs, f"{len(diffs)} arrays differ from the snapshot, e.g. " + "; ".join(diffs[:5])
 
 

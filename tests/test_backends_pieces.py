@@ -60,6 +60,32 @@ def test_a_u_shape_is_cut_so_its_notch_is_free():
     assert len(again) == len(pieces) and all(np.array_equal(a, b) for a, b in zip(again, pieces))
 
 
+def test_the_pieces_do_not_hang_on_the_last_bits():
+    """CPUs differ in the last bits of the same float arithmetic (SIMD widths): the cuts are
+    decided on volumes in whole cubic millimetres, lattice points on a hull's face count as
+    inside, and a flat hull (coplanar points, which qhull rejects or not by the last bits)
+    is no piece. So a mesh moved by 1e-13 of its size is cut the same way."""
+    from scipy.spatial import ConvexHull
+
+    mesh = _u_shape()
+    pieces = decompose([mesh])
+    rng = np.random.default_rng(7)
+    for _ in range(3):
+        moved = LinkMesh(mesh.vertices * (1 + 1e-13 * rng.standard_normal(mesh.vertices.shape)), mesh.faces, "u")
+        again = decompose([moved])
+        assert len(again) == len(pieces)
+        for a, b in zip(again, pieces):  # the same solids (qhull may list a point on a face or not)
+            assert np.allclose(a.min(axis=0), b.min(axis=0), atol=1e-9)
+            assert np.allclose(a.max(axis=0), b.max(axis=0), atol=1e-9)
+            assert abs(ConvexHull(a).volume - ConvexHull(b).volume) < 1e-12
+    assert all(ConvexHull(p).volume > 1e-12 for p in pieces)  # no flat piece
+    from laban.backends.pieces import _hull
+
+    square = np.array([[0, 0, 0], [0.1, 0, 0], [0, 0.1, 0], [0.1, 0.1, 0]], float)
+    for z in (0.0, 1e-13, -1e-11):  # qhull rejects the exact square, not the bits beside it
+        assert _hull(square + np.array([[0, 0, 0]] * 3 + [[0, 0, z]])) is None
+
+
 def test_a_convex_mesh_keeps_its_one_hull():
     V, F = _box([0, 0, 0], [0.4, 0.3, 0.2])
     assert decompose([LinkMesh(V, F, "box")]) is None

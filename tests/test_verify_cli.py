@@ -111,6 +111,17 @@ def test_render_without_gl_says_so_in_one_line(tmp_path):
     assert "Traceback" not in r.stderr
 
 
+def test_render_after_mujoco_chose_glfw_says_so(tmp_path):
+    """A program that imported mujoco before laban chose EGL has GLFW, which cannot render
+    without a display: one located error, not MuJoCo aborting the process."""
+    code = ("import os, sys; [os.environ.pop(k, None) for k in ('MUJOCO_GL', 'PYOPENGL_PLATFORM', 'DISPLAY')]; "
+            "import mujoco; from laban.cli import main; "
+            f"sys.exit(main(['render-motion', 'hello', '-o', {str(tmp_path / 'x.png')!r}]))")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 1, r.stderr
+    assert "VER-E201" in r.stderr and "MUJOCO_GL=egl" in r.stderr and "Traceback" not in r.stderr
+
+
 def test_render_bad_suffix(tmp_path, capsys):
     assert main(["render-motion", "hello", "-o", str(tmp_path / "x.bmp")]) == 2
     assert "VER-E202" in capsys.readouterr().err

@@ -132,10 +132,13 @@ def test_a_contact_only_on_laban_hulls_is_not_the_body(tmp_path, monkeypatch):
     torso_lift_link's meshes held arm_left_3_link 154 mm inside it (129 mm before the
     Y_UP fix of the arm meshes), while the meshes themselves are 130 mm apart (verify called
     it `body`, a robot property). The convex pieces (init's `geometry = "hull"`,
-    backends/pieces.py) leave at most 15 mm of it; the mesh check still sees the gap where
-    a piece keeps some, and `shape` is laban's, not the robot's."""
+    backends/pieces.py) leave at most two gaps' worth of it (a piece may keep GAP, 15 mm, of
+    space the meshes leave free, and the arm's own hull as much again: 11 mm measured on an
+    Intel Xeon, 21 mm on an AMD EPYC with the same pieces); the mesh check still sees the gap
+    where a piece keeps some, and `shape` is laban's, not the robot's."""
     import laban.backends.simmodel as simmodel
     from laban.backends.contact import ContactModel, contact_model_for
+    from laban.backends.pieces import GAP
     from laban.backends.robots.init import init_robot
     from laban.backends.verify.meshes import mesh_depth
     from laban.backends.verify.reasons import ROBOT_PROPERTY
@@ -148,7 +151,7 @@ def test_a_contact_only_on_laban_hulls_is_not_the_body(tmp_path, monkeypatch):
     q = np.array([values[j] for j in names])
     pieces = dict(contact_model_for(robot, names).contacts(q))
     pair = ("arm_left_3_link", "torso_lift_link")
-    assert pieces.get(pair, 0.0) < 0.015, pieces
+    assert pieces.get(pair, 0.0) < 2 * GAP, pieces
     monkeypatch.setattr(simmodel, "piece_links", lambda robot, links=None: {})  # one hull per link
     hulls = dict(ContactModel(robot, names, sm=simmodel.build_model(robot)).contacts(q))
     assert hulls.get(pair, 0.0) > 0.1, hulls

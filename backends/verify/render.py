@@ -44,6 +44,13 @@ def _renderer(model, width: int, height: int):
 
     import warnings
 
+    context = getattr(mujoco, "GLContext", None)
+    if getattr(context, "__module__", "") == "mujoco.glfw" and not (
+            os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        # mujoco was imported before MUJOCO_GL was set (select_gl): GLFW with no display
+        # fails deep in MuJoCo, at times by aborting the process
+        raise _no_gl(RuntimeError("mujoco was imported before MUJOCO_GL was set, so it uses GLFW, "
+                                  "which needs a display; set MUJOCO_GL=egl before importing mujoco"))
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # glfw warns before it fails
