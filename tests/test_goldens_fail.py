@@ -105,7 +105,9 @@ def test_backend_golden(tmp_path, monkeypatch):
 
 def test_compiled_library_snapshot(tmp_path, monkeypatch):
     """On four small gestures (the whole library is the suite's own test): the snapshot
-    restricted to them passes; one sample changed by one ulp, or the file missing, fails."""
+    restricted to them passes, and still passes with one sample one ulp off (another CPU's
+    rounding); one sample changed by 1e-7 rad (a tenth of what the compiler must keep), or
+    the file missing, fails."""
     from laban.backends.compile import compile_score
     from laban.backends.robots import get_robot
     from laban.compiler.pipeline import load_score
@@ -129,7 +131,11 @@ def test_compiled_library_snapshot(tmp_path, monkeypatch):
     key = next(k for k in sorted(sub) if k.endswith("/positions"))
     bad = dict(sub)
     bad[key] = sub[key].copy()
-    bad[key].flat[len(bad[key].flat) // 2] = np.nextafter(bad[key].flat[len(bad[key].flat) // 2], np.inf)
+    mid = len(bad[key].flat) // 2
+    bad[key].flat[mid] = np.nextafter(bad[key].flat[mid], np.inf)
+    np.savez(snap / f"{robot}.npz", **bad)
+    assert not _fails(*run)
+    bad[key].flat[mid] = sub[key].flat[mid] + 1e-7
     np.savez(snap / f"{robot}.npz", **bad)
     assert _fails(*run)
     (snap / f"{robot}.npz").unlink()
