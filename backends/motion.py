@@ -112,13 +112,39 @@ def plan_timing(moves: list[Move], end: float, vmax: np.ndarray, amax: AccelLimi
         if not changed:
             break
     cum = np.concatenate([[0.0], np.cumsum(d * scale)])
+    ev_l, cum_l = ev.tolist(), cum.tolist()
 
-    def warp(t: float) -> float:
-        return float(np.interp(t, ev, cum))
+    def warp(t: float) -> float:  # = float(np.interp(t, ev, cum)), see _interp
+        return _interp(float(t), ev_l, cum_l)
 
     for m in moves:
         m.w0, m.w1 = warp(m.t0), warp(m.t1)
     return warp, float(cum[-1])
+
+
+def _interp(x: float, xp: list[float], fp: list[float]) -> float:
+    """``float(np.interp(x, xp, fp))`` for one time ``x`` (``xp`` increasing): numpy's
+    own steps (its ``arr_interp`` for a scalar: the interval by binary search, ``fp`` at a
+    knot, ``slope * (x - xp[j]) + fp[j]`` between, the same IEEE operations in Python
+    floats) without building arrays for one number. The time warp of every retiming is
+    evaluated some 20 000 times per library sweep, each a numpy call on a short list."""
+    if x != x:  # NaN
+        return x
+    if x < xp[0]:
+        return fp[0]
+    n = len(xp)
+    if x > xp[-1]:
+        return fp[-1]
+    j = bisect_right(xp, x) - 1  # xp[j] <= x < xp[j + 1]
+    if j >= n - 1 or xp[j] == x:
+        return fp[j]
+    slope = (fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j])
+    r = slope * (x - xp[j]) + fp[j]
+    if r != r:  # numpy: NaN in one direction, try the other
+        r = slope * (x - xp[j + 1]) + fp[j + 1]
+        if r != r and fp[j] == fp[j + 1]:
+            r = fp[j]
+    return r
 
 
 def _minjerk(u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -183,10 +209,13 @@ def _evaluate(moves: list[Move], q_start: np.ndarray, times: np.ndarray,
     # start time: a later move's hold overwrites an earlier one's).
     plan = []  # (move, columns, a, i0, i1)
     segs = []
+    last = tl[-1] if tl else (float(times[-1]) if n else -math.inf)
     for ms in by_group.values():
         ms.sort(key=_by_w0)
         for m in ms:
             w0, w1 = m.w0, m.w1
+            if w0 - 1e-12 > last and w1 - 1e-12 > last:
+                continue  # after the last time: a = n and no sample inside (it writes nothing)
             a = left(w1 - 1e-12)  # times >= w1 - 1e-12
             i0 = i1 = 0
             if w1 - w0 > 1e-12:

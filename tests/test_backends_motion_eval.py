@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from laban.backends.motion import Move, evaluate
+from laban.backends.motion import Move, _interp, evaluate
 
 
 def test_unsorted_times_match_sorted():
@@ -57,7 +57,26 @@ def test_batched_phases_are_the_same_floats():
              Move("head", np.array([0]), 0.1, 0.9, np.array([0.3]), np.array([-0.2]), w0=0.11, w1=0.93),
              Move("torso", np.array([6, 5]), 0.5, 1.5, rng.normal(size=2), rng.normal(size=2), w0=0.52, w1=1.61)]
     q0 = rng.normal(size=7)
-    for times in (np.sort(rng.uniform(0.0, 1.8, 40)), np.linspace(0.0, 1.8, 300)):
+    # the last two: rows that end before most moves start (those are passed over), and a
+    # last row exactly at an instantaneous move (its hold is written there)
+    for times in (np.sort(rng.uniform(0.0, 1.8, 40)), np.linspace(0.0, 1.8, 300),
+                  np.sort(rng.uniform(0.0, 0.3, 12)), np.array([0.4, 1.3]), np.array([1.3 - 1e-13])):
         Q, V = evaluate(moves, q0, times)
         Qr, Vr = _reference(moves, q0, times)
         assert np.array_equal(Q, Qr) and np.array_equal(V, Vr)
+
+
+def test_interp_is_numpys():
+    """The retimer's warp: _interp(x, xp, fp) is float(np.interp(x, xp, fp)) to the bit, at
+    the knots, between them, outside them, on flat stretches and for NaN."""
+    rng = np.random.default_rng(2)
+    for trial in range(400):
+        xp = np.unique(np.round(rng.uniform(0.0, 5.0, int(rng.integers(2, 25))), 3 if trial % 2 else 9))
+        if len(xp) < 2:
+            continue
+        fp = np.cumsum(np.diff(xp, prepend=0.0) * rng.choice([0.0, 0.7, 1.0, 2.5], len(xp)))
+        xs = [*rng.uniform(-0.5, 5.5, 20).tolist(), *xp.tolist(), float(np.nextafter(xp[1], 0.0)), -1e-300]
+        xl, fl = xp.tolist(), fp.tolist()
+        for x in xs:
+            assert _interp(x, xl, fl) == float(np.interp(x, xp, fp)), (x, xl, fl)
+    assert np.isnan(_interp(float("nan"), [0.0, 1.0], [0.0, 2.0]))
