@@ -143,7 +143,7 @@ class Kinematics:
         return T
 
     def get_q(self) -> np.ndarray:
-        return np.array(self.wrapper.state.q[self.idx])
+        return self.wrapper.state.q[self.idx]  # (fancy indexing: a new array)
 
     # -- frames -------------------------------------------------------------------------
     def torso_rotation(self) -> np.ndarray:
@@ -288,13 +288,16 @@ class Kinematics:
         movable = {j for g in active_groups for j in self.robot.groups.get(g, ())} - set(fixed)
         self._mask_only(movable)
         self._aim_tasks(targets, Rwl, weights)
-        ref = posture if posture is not None else q_seed
-        self.posture.set_joints({j: float(ref[self.index[j]]) for j in movable})
+        ref = np.asarray(posture if posture is not None else q_seed, float).tolist()  # = float(ref[i])
+        index = self.index
+        self.posture.set_joints({j: ref[index[j]] for j in movable})
         q_prev = self.get_q()
-        wts = {c: (weights.get(c, COLUMN_WEIGHTS[c]) if weights else COLUMN_WEIGHTS[c]) for c in targets}
+        # (segment, target, weight) per targeted column, for every cost of this solve
+        terms = [(self.segments[c], np.asarray(t, float),
+                  weights.get(c, COLUMN_WEIGHTS[c]) if weights else COLUMN_WEIGHTS[c]) for c, t in targets.items()]
         Rlw = Rwl.T  # the torso does not move during a solve (its joints are fixed or masked)
-        dynamic = any(self.segments[c].dynamic for c in targets)
-        best_q, best_cost = q_prev, self._cost(targets, wts, Rlw)
+        dynamic = any(sm.dynamic for sm, _, _ in terms)
+        best_q, best_cost = q_prev, self._cost_terms(terms, Rlw)
         state_q = q_prev
         self.last_iterations = 0
         for it in range(iterations):
@@ -309,13 +312,16 @@ class Kinematics:
             self._moved()
             q = self.get_q()
             state_q = q
-            if not np.isfinite(q).all():  # (methods, not np.all/np.max: their dispatch was a tenth of a seed table)
-                break
             step = float(np.abs(q - q_prev).max()) if len(q) else 0.0
+            # a finite step is a finite q (q_prev is finite or the step is not): the
+            # whole-vector check only when the step is not (methods, not np.all/np.max:
+            # their dispatch was a tenth of a seed table)
+            if not math.isfinite(step) and not np.isfinite(q).all():
+                break
             q_prev = q
             if dynamic or step < tol or it == iterations - 1:
                 # rigid carriers: a proper Gauss-Newton step, check the last iterate only
-                cost = self._cost(targets, wts, Rlw)
+                cost = self._cost_terms(terms, Rlw)
                 if cost < best_cost:
                     best_q, best_cost = q, cost
             if step < tol:
@@ -352,9 +358,9 @@ class Kinematics:
         moved). Solving for them would put a NaN in the QP and fail the whole solve (the
         usual case: the head at `forward middle` from its rest pose)."""
         drop = []
-        for col, t in targets.items():
-            group = self.robot.group_of_column(col)
-            if any(c != col and self.robot.group_of_column(c) == group for c in targets):
+        groups = [self.robot.group_of_column(c) for c in targets]
+        for (col, t), group in zip(targets.items(), groups):
+            if groups.count(group) > 1:  # another targeted segment of its group
                 continue
             cur = self._current_axis(self.segments[col])
             tw = Rwl @ np.asarray(t, float)
@@ -363,12 +369,13 @@ class Kinematics:
                 drop.append(col)
         return {c: t for c, t in targets.items() if c not in drop} if drop else targets
 
-    def _cost(self, targets: Mapping[str, np.ndarray], wts: Mapping[str, float], Rlw: np.ndarray) -> float:
+    def _cost_terms(self, terms: list, Rlw: np.ndarray) -> float:
+        """Sum over (segment, target, weight) of weight x (1 - cos): the solve's cost."""
         c = 0.0
-        for col, t in targets.items():
-            v = Rlw @ self._current_axis(self.segments[col])
-            d = float(v @ np.asarray(t, float))
-            c += wts[col] * (1.0 - max(-1.0, min(1.0, d)))
+        axis = self._current_axis
+        for sm, t, w in terms:
+            d = float((Rlw @ axis(sm)) @ t)
+            c += w * (1.0 - max(-1.0, min(1.0, d)))
         return c
 
     def _prepare_tasks(self, targets: Mapping[str, np.ndarray], first: bool) -> None:
