@@ -29,6 +29,12 @@ import placo
 from laban.backends.geometry import angle_deg, cross_norm
 from laban.backends.robots.description import SEGMENT_COLUMNS, Robot
 
+try:  # np.clip is this ufunc behind two Python layers (a few us a call, tens of thousands of calls a table)
+    from numpy._core.umath import clip as _clip
+except ImportError:  # pragma: no cover - numpy < 2
+    _clip = np.clip
+_max_reduce = np.maximum.reduce  # ndarray.max() without its Python dispatch (same ufunc reduce)
+
 __all__ = ["Kinematics", "kinematics_for", "COLUMN_WEIGHTS", "POSTURE_WEIGHT", "UNREACHABLE_FOREARM_WEIGHT"]
 
 COLUMN_WEIGHTS: Mapping[str, float] = {
@@ -92,7 +98,14 @@ class Kinematics:
         # update_kinematics runs. Same calls on the same state: the same floats.
         self._frames: dict[str, np.ndarray] = {}
         self._axes: dict[int, np.ndarray] = {}
+        self._rows: dict[str, list[list[float]]] = {}  # _frames as rows of floats
+        self._xyz: dict[int, tuple[float, float, float]] = {}  # _axes as floats
         self._torso_R: np.ndarray | None = None
+        self._state = self.wrapper.state
+        self._state_key: bytes | None = None  # bytes of the q that set_q last gave the model (None: moved since)
+        self._template = self._q_template()
+        self._plans: dict[tuple, tuple] = {}  # (target columns, fixed) -> (movable joints, with their indices)
+        self._alones: dict[tuple, list[str]] = {}  # target columns -> those alone in their group
         for j in names:
             if j not in self.driven:
                 self.solver.mask_dof(j)
@@ -121,19 +134,31 @@ class Kinematics:
 
     # -- configuration ------------------------------------------------------------------
     def set_q(self, q: np.ndarray) -> None:
-        """Set the actuated joints (model order of ``joint_names``), clamped into limits."""
-        full = self.wrapper.state.q.copy()
-        full[:7] = (0, 0, 0, 0, 0, 0, 1)
-        full[self.idx] = np.clip(q, self.lower, self.upper)
-        self.wrapper.state.q = full
+        """Set the actuated joints (model order of ``joint_names``), clamped into limits.
+        Setting the configuration the model is already in changes nothing (and keeps its
+        frames: a seed-table build sets each solve's answer again to measure it)."""
+        if self._template is not None:  # every position is the floating base's or an actuated joint's
+            full = self._template.copy()
+        else:
+            full = self._state.q.copy()
+            full[:7] = (0, 0, 0, 0, 0, 0, 1)
+        full[self.idx] = _clip(q, self.lower, self.upper)
+        key = full.tobytes()
+        if key == self._state_key:
+            return
+        self._state.q = full
         self.wrapper.update_kinematics()
         self._moved()
+        self._state_key = key
 
     def _moved(self) -> None:
         """The configuration changed: forget its frames."""
         self._frames.clear()
         self._axes.clear()
+        self._rows.clear()
+        self._xyz.clear()
         self._torso_R = None
+        self._state_key = None
 
     def _frame(self, name: str) -> np.ndarray:
         """``get_T_world_frame(name)`` of the current configuration (read-only)."""
@@ -143,7 +168,16 @@ class Kinematics:
         return T
 
     def get_q(self) -> np.ndarray:
-        return self.wrapper.state.q[self.idx]  # (fancy indexing: a new array)
+        return self._state.q[self.idx]  # (fancy indexing copies)
+
+    def _q_template(self) -> np.ndarray | None:
+        """The model's q with the floating base at identity, when its other positions are
+        exactly the actuated joints' (set_q then writes them all); else None."""
+        q = np.array(self._state.q)
+        if len(q) != 7 + len(self.idx) or sorted(self.idx.tolist()) != list(range(7, len(q))):
+            return None
+        q[:7] = (0, 0, 0, 0, 0, 0, 1)
+        return q
 
     # -- frames -------------------------------------------------------------------------
     def torso_rotation(self) -> np.ndarray:
@@ -170,12 +204,35 @@ class Kinematics:
         if sm.facing is not None:
             T = self._frame(sm.carrier)
             v = T[:3, :3] @ sm.facing
+            v = v / math.sqrt(float(v @ v))
         else:
-            a = self._frame(sm.origin)[:3, 3]
-            b = self._frame(sm.end)[:3, 3]
-            v = b - a
-        v = v / math.sqrt(float(v @ v))
+            v = np.array(self._axis_xyz(sm))
         self._axes[id(sm)] = v
+        return v
+
+    def _frame_rows(self, name: str) -> list[list[float]]:
+        """``_frame(name)`` as rows of Python floats (read-only)."""
+        T = self._rows.get(name)
+        if T is None:
+            F = self._frames.get(name)
+            T = self._rows[name] = (F if F is not None else self.wrapper.get_T_world_frame(name)).tolist()
+        return T
+
+    def _axis_xyz(self, sm: _SegmentModel) -> tuple[float, float, float]:
+        """``_current_axis`` as three floats. A point-to-point segment's is computed on Python
+        floats in the order numpy computes it (``b - a``, then ``v / sqrt(v @ v)``: its
+        3-vector dot sums from 0.0, first to last), so the numbers are the same, bit for
+        bit, at a fifth of the cost: the IK loop measures every segment at every step."""
+        v = self._xyz.get(id(sm))
+        if v is None:
+            if sm.facing is not None:
+                v = tuple(self._current_axis(sm).tolist())
+            else:
+                a, b = self._frame_rows(sm.origin), self._frame_rows(sm.end)
+                x, y, z = b[0][3] - a[0][3], b[1][3] - a[1][3], b[2][3] - a[2][3]
+                n = math.sqrt(0.0 + x * x + y * y + z * z)
+                v = (x / n, y / n, z / n)
+            self._xyz[id(sm)] = v
         return v
 
     def _segment_model(self, seg) -> _SegmentModel:
@@ -214,6 +271,13 @@ class Kinematics:
     def _measure_axis(self, sm: _SegmentModel) -> np.ndarray:
         R = self._frame(sm.carrier)[:3, :3]
         return R.T @ self._current_axis(sm)
+
+    def _measure_axis_fast(self, sm: _SegmentModel) -> np.ndarray:
+        """``_measure_axis`` on Python floats: ``R.T @ v`` (R a view into the 4x4 frame)
+        sums each row from 0.0, first to last, as numpy does: the same numbers."""
+        R = self._frame_rows(sm.carrier)
+        a0, a1, a2 = self._axis_xyz(sm)
+        return np.array([0.0 + R[0][k] * a0 + R[1][k] * a1 + R[2][k] * a2 for k in range(3)])
 
     def head_tilt_deg(self) -> float:
         """How far the head is rolled off upright at the current configuration [deg]: the
@@ -280,48 +344,54 @@ class Kinematics:
                posture: np.ndarray | None, iterations: int, tol: float,
                weights: Mapping[str, float] | None) -> np.ndarray:
         self.set_q(q_seed)
-        Rwl = self.torso_rotation()
-        targets = self._drop_settled(targets, Rwl)
+        Rwl = self._torso()  # (read only: torso_rotation() is a copy for callers)
+        tws = {c: _unit(Rwl @ np.asarray(t, float)) for c, t in targets.items()}  # targets, world frame
+        targets = self._drop_settled(targets, tws)
         if not targets:
-            return np.clip(q_seed, self.lower, self.upper)
-        active_groups = {self.robot.group_of_column(c) for c in targets}
-        movable = {j for g in active_groups for j in self.robot.groups.get(g, ())} - set(fixed)
+            return _clip(q_seed, self.lower, self.upper)
+        movable, joint_idx = self._plan(tuple(targets), tuple(fixed))
         self._mask_only(movable)
-        self._aim_tasks(targets, Rwl, weights)
-        ref = np.asarray(posture if posture is not None else q_seed, float).tolist()  # = float(ref[i])
-        index = self.index
-        self.posture.set_joints({j: ref[index[j]] for j in movable})
-        q_prev = self.get_q()
-        # (segment, target, weight) per targeted column, for every cost of this solve
-        terms = [(self.segments[c], np.asarray(t, float),
+        self._aim_tasks(targets, tws, weights)
+        ref = posture if posture is not None else q_seed
+        self.posture.set_joints({j: float(ref[i]) for j, i in joint_idx})
+        terms = [(self.segments[c], tuple(np.asarray(t, float).tolist()),
                   weights.get(c, COLUMN_WEIGHTS[c]) if weights else COLUMN_WEIGHTS[c]) for c, t in targets.items()]
-        Rlw = Rwl.T  # the torso does not move during a solve (its joints are fixed or masked)
-        dynamic = any(sm.dynamic for sm, _, _ in terms)
-        best_q, best_cost = q_prev, self._cost_terms(terms, Rlw)
-        state_q = q_prev
+        # the torso does not move during a solve (its joints are fixed or masked)
+        return _clip(self._iterate(terms, tws, Rwl.T.tolist(), iterations, tol), self.lower, self.upper)
+
+    def _iterate(self, terms: list, tws: Mapping[str, np.ndarray], Rlw: list[list[float]], iterations: int,
+                 tol: float) -> np.ndarray:
+        """The QP steps of a solve (tasks aimed): the best iterate by ``_terms_cost``."""
+        dynamic = [(sm, self.tasks[sm.column]) for sm, _t, _w in terms if sm.dynamic]
+        state, idx, n = self._state, self.idx, len(self.idx)
+        q_prev = state.q[idx]
+        best_q, best_cost = q_prev, self._terms_cost(terms, Rlw)
+        state_q, full, failed = q_prev, None, False
         self.last_iterations = 0
         for it in range(iterations):
             self.last_iterations = it + 1
-            self._prepare_tasks(targets, first=it == 0)
+            for sm, task in dynamic:
+                task.axis_frame = self._measure_axis_fast(sm)
+            if it == 0:
+                self._unsingular(terms, tws)
             try:
                 self.solver.solve(True)
             except RuntimeError:
                 self._moved()  # (the solver may have left the state changed)
+                failed = True
                 break  # infeasible QP: keep the best configuration so far
             self.wrapper.update_kinematics()
             self._moved()
-            q = self.get_q()
+            full = state.q
+            q = full[idx]
             state_q = q
-            step = float(np.abs(q - q_prev).max()) if len(q) else 0.0
-            # a finite step is a finite q (q_prev is finite or the step is not): the
-            # whole-vector check only when the step is not (methods, not np.all/np.max:
-            # their dispatch was a tenth of a seed table)
+            step = float(_max_reduce(np.abs(q - q_prev))) if n else 0.0  # (NaN or inf when q is not finite)
             if not math.isfinite(step) and not np.isfinite(q).all():
                 break
             q_prev = q
             if dynamic or step < tol or it == iterations - 1:
                 # rigid carriers: a proper Gauss-Newton step, check the last iterate only
-                cost = self._cost_terms(terms, Rlw)
+                cost = self._terms_cost(terms, Rlw)
                 if cost < best_cost:
                     best_q, best_cost = q, cost
             if step < tol:
@@ -330,17 +400,28 @@ class Kinematics:
         # only approximate, and a step from an optimum can make things worse.
         if best_q is not state_q:
             self.set_q(best_q)
-        return np.clip(best_q, self.lower, self.upper)
+        elif full is not None and not failed:
+            self._state_key = full.tobytes()  # the model is at best_q (set_q of it again: nothing to do)
+        return best_q
 
-    def _aim_tasks(self, targets: Mapping[str, np.ndarray], Rwl: np.ndarray,
+    def _plan(self, cols: tuple[str, ...], fixed: tuple[str, ...]) -> tuple[frozenset[str], list[tuple[str, int]]]:
+        """The joints a solve for ``cols`` moves (their groups' less ``fixed``), and each with
+        its index (cached: a seed table asks for the same few plans thousands of times)."""
+        hit = self._plans.get((cols, fixed))
+        if hit is None:
+            groups = {self.robot.group_of_column(c) for c in cols}
+            movable = frozenset({j for g in groups for j in self.robot.groups.get(g, ())} - set(fixed))
+            hit = self._plans[(cols, fixed)] = (movable, [(j, self.index[j]) for j in movable])
+        return hit
+
+    def _aim_tasks(self, targets: Mapping[str, np.ndarray], tws: Mapping[str, np.ndarray],
                    weights: Mapping[str, float] | None) -> None:
-        """Point each targeted segment's task at its target (world frame) with its weight;
-        the others get weight 0 and a parked axis."""
+        """Point each targeted segment's task at its target (``tws``: world frame, unit) with
+        its weight; the others get weight 0 and a parked axis."""
         for col, task in self.tasks.items():
             w = (weights.get(col, COLUMN_WEIGHTS[col]) if weights else COLUMN_WEIGHTS[col]) if col in targets else 0.0
             if col in targets:
-                tw = Rwl @ np.asarray(targets[col], float)
-                task.targetAxis_world = tw / math.sqrt(float(tw @ tw))
+                task.targetAxis_world = tws[col]
                 self._parked.discard(col)
             elif col not in self._parked:
                 # A weight-0 task still enters the QP, and an axis exactly on its (stale)
@@ -352,52 +433,62 @@ class Kinematics:
                 task.configure(f"align_{col}", "soft", w)
                 self._weights[col] = w
 
-    def _drop_settled(self, targets: Mapping[str, np.ndarray], Rwl: np.ndarray) -> Mapping[str, np.ndarray]:
+    def _drop_settled(self, targets: Mapping[str, np.ndarray], tws: Mapping[str, np.ndarray]) -> Mapping[str, np.ndarray]:
         """``targets`` without the segments that are already exactly on their target and
         are the only targeted segment of their group: that group holds (its joints are not
         moved). Solving for them would put a NaN in the QP and fail the whole solve (the
         usual case: the head at `forward middle` from its rest pose)."""
         drop = []
-        groups = [self.robot.group_of_column(c) for c in targets]
-        for (col, t), group in zip(targets.items(), groups):
-            if groups.count(group) > 1:  # another targeted segment of its group
-                continue
+        for col in self._alone(tuple(targets)):
             cur = self._current_axis(self.segments[col])
-            tw = Rwl @ np.asarray(t, float)
-            tw = tw / math.sqrt(float(tw @ tw))
+            tw = tws[col]
             if cross_norm(cur, tw) < 1e-7 and float(np.dot(cur, tw)) > 0:
                 drop.append(col)
         return {c: t for c, t in targets.items() if c not in drop} if drop else targets
 
-    def _cost_terms(self, terms: list, Rlw: np.ndarray) -> float:
-        """Sum over (segment, target, weight) of weight x (1 - cos): the solve's cost."""
+    def _alone(self, cols: tuple[str, ...]) -> list[str]:
+        """The columns of ``cols`` that are the only one of their group (cached)."""
+        hit = self._alones.get(cols)
+        if hit is None:
+            g = [self.robot.group_of_column(c) for c in cols]
+            hit = self._alones[cols] = [c for c, gc in zip(cols, g) if g.count(gc) == 1]
+        return hit
+
+    def _cost(self, targets: Mapping[str, np.ndarray], wts: Mapping[str, float], Rlw: np.ndarray) -> float:
+        return self._terms_cost([(self.segments[c], tuple(np.asarray(t, float).tolist()), wts[c])
+                                 for c, t in targets.items()], Rlw.tolist())
+
+    def _terms_cost(self, terms: list, Rlw: list[list[float]]) -> float:
+        """Sum of weight x (1 - cos) over ``terms`` (segment, Laban-frame target as 3 floats,
+        weight): ``v = Rlw @ axis; d = v @ t`` on Python floats, each sum from 0.0, first to
+        last, as numpy computes them for these 3-vectors (Rlw, given as rows, the transpose
+        of a C-ordered 3 x 3)."""
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = Rlw
         c = 0.0
-        axis = self._current_axis
-        for sm, t, w in terms:
-            d = float((Rlw @ axis(sm)) @ t)
+        for sm, (t0, t1, t2), w in terms:
+            a0, a1, a2 = self._axis_xyz(sm)
+            v0 = 0.0 + r00 * a0 + r01 * a1 + r02 * a2
+            v1 = 0.0 + r10 * a0 + r11 * a1 + r12 * a2
+            v2 = 0.0 + r20 * a0 + r21 * a1 + r22 * a2
+            d = 0.0 + v0 * t0 + v1 * t1 + v2 * t2
             c += w * (1.0 - max(-1.0, min(1.0, d)))
         return c
 
-    def _prepare_tasks(self, targets: Mapping[str, np.ndarray], first: bool) -> None:
-        for col in targets:
-            sm = self.segments[col]
-            task = self.tasks[col]
-            if sm.dynamic:
-                task.axis_frame = self._measure_axis(sm)
-            if not first:
-                continue
+    def _unsingular(self, terms: list, tws: Mapping[str, np.ndarray]) -> None:
+        """Before the first step: a target exactly (anti)parallel to its segment makes the
+        task's Jacobian singular (NaN, infeasible QP); nudge it off the singularity (a lone
+        segment already on its target was dropped by _drop_settled)."""
+        for sm, _t, _w in terms:
             cur = self._current_axis(sm)
-            tw = np.asarray(task.targetAxis_world)
+            tw = tws[sm.column]
             if cross_norm(cur, tw) < 1e-7:
-                # exactly (anti)parallel: the task's Jacobian is singular (NaN, infeasible
-                # QP); nudge the target off the singularity (a lone segment already on its
-                # target was dropped by _drop_settled)
+                task = self.tasks[sm.column]
                 perp = np.cross(tw, [0.0, 0.0, 1.0] if abs(tw[2]) < 0.9 else [1.0, 0.0, 0.0])
                 perp /= np.linalg.norm(perp)
                 nudged = tw + 1e-4 * perp if np.dot(cur, tw) > 0 else tw + 1e-2 * perp
                 task.targetAxis_world = nudged / np.linalg.norm(nudged)
 
-    def _mask_only(self, movable: set[str]) -> None:
+    def _mask_only(self, movable: frozenset[str]) -> None:
         key = frozenset(movable)
         if key == self._movable:
             return
@@ -419,6 +510,10 @@ class Kinematics:
             t = np.asarray(t, float)
             out[col] = angle_deg(v, t)
         return out
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / math.sqrt(float(v @ v))
 
 
 _PARKED_AXIS = np.array([0.267261, -0.534522, 0.801784])  # (1, -2, 3) / sqrt(14): off every axis and diagonal

@@ -404,12 +404,30 @@ def link_pieces(meshes: dict[str, list[LinkMesh]], links: Sequence[str]) -> dict
     out = {}
     for name in links:
         ms = meshes.get(name)
-        if not ms:
-            continue
-        hull = _hull(np.concatenate([m.vertices for m in ms]))
-        if hull is None or hull.volume < MIN_HULL_VOLUME:
+        if not ms or not _big(ms):
             continue
         pieces = _cached(ms)
         if pieces:
             out[name] = pieces
     return out
+
+
+def _big(meshes: Sequence[LinkMesh]) -> bool:
+    """Whether the link's hull holds at least ``MIN_HULL_VOLUME``, the answer cached on disk
+    beside the pieces (same key): every model of a robot asked for the hull of each of its
+    mesh links again, about 0.5 s and scipy's import (as much again) per process."""
+    path = pieces_cache_dir() / f"{_cache_key(meshes)}.size"
+    try:
+        return {"big": True, "small": False}[path.read_text()]
+    except (OSError, KeyError, UnicodeDecodeError):
+        pass
+    hull = _hull(np.concatenate([m.vertices for m in meshes]))
+    big = not (hull is None or hull.volume < MIN_HULL_VOLUME)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f"{path.stem}.{os.getpid()}.tmp")
+        tmp.write_text("big" if big else "small")
+        os.replace(tmp, path)
+    except OSError:  # a read-only home: measure again next time
+        pass
+    return big

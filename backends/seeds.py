@@ -310,7 +310,7 @@ def build_seed_table(robot: Robot) -> SeedTable:
     kin = kinematics_for(robot)
     _check_groups_move(kin)
     sides = [side for side in ("right", "left") if f"{side}_arm" in robot.segments]
-    arms = _arms_in_parallel(robot, sides) if len(sides) > 1 and _jobs() > 1 else None
+    arms = _arms_in_parallel(robot, kin, sides) if len(sides) > 1 and _jobs() > 1 else None
     if arms is None:
         arms = {f"{side}_arm": _build_arm(kin, side) for side in sides}
     head = _build_head(kin)
@@ -334,17 +334,21 @@ def _arm_job(path: str, side: str) -> ArmTable:
     return _build_arm(kinematics_for(get_robot(path)), side)
 
 
-def _arms_in_parallel(robot: Robot, sides: list[str]) -> dict[str, ArmTable] | None:
-    """Each arm's table in its own process (they are independent: the same tables as one
-    after the other, in half the wall time on two cores). None when processes cannot be
-    started here (the caller builds them in turn)."""
+def _arms_in_parallel(robot: Robot, kin, sides: list[str]) -> dict[str, ArmTable] | None:
+    """The last arm's table in a process of its own while this one builds the others (they
+    are independent: the same tables as one after the other, in about half the wall time on
+    two cores; one process started, not one per arm, as a start costs a second of CPU:
+    imports, the kinematic and the contact models). None when a process cannot be started
+    here (the caller builds them in turn)."""
     import concurrent.futures as cf
     import multiprocessing as mp
 
     try:
-        with cf.ProcessPoolExecutor(len(sides), mp_context=mp.get_context("spawn")) as ex:
-            futs = {side: ex.submit(_arm_job, str(robot.path), side) for side in sides}
-            return {f"{side}_arm": f.result() for side, f in futs.items()}
+        with cf.ProcessPoolExecutor(1, mp_context=mp.get_context("spawn")) as ex:
+            fut = ex.submit(_arm_job, str(robot.path), sides[-1])
+            arms = {f"{side}_arm": _build_arm(kin, side) for side in sides[:-1]}
+            arms[f"{sides[-1]}_arm"] = fut.result()
+            return {f"{side}_arm": arms[f"{side}_arm"] for side in sides}
     except (OSError, cf.process.BrokenProcessPool, RuntimeError):
         return None
 
