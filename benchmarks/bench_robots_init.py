@@ -4,6 +4,8 @@
     python benchmarks/bench_robots_init.py --quick          # init + seed table + compile only
     python benchmarks/bench_robots_init.py MODEL.urdf ...   # others (paths, or paths under
                                                             # example-robot-data's robots/)
+    python benchmarks/bench_robots_init.py --thirty         # ~30-DOF models (THIRTY_DOF): init +
+                                                            # seed table time only (issue 12)
 
 Per model, with the robot.toml that `laban robots init` wrote (no hand edits): the time
 of `robots init` and of the seed table, how many library gestures compile (exit 0 or 1),
@@ -34,6 +36,12 @@ MODELS = (
     "tiago_description/robots/tiago_dual.urdf",  # two arms over TIAGo's base, torso lift
     "simple_humanoid_description/urdf/simple_humanoid.urdf",  # no head
 )
+THIRTY_DOF = (  # issue 12: `robots init` + seed table of a ~30-DOF model under 30 s here (aim: <= 15 s CPU)
+    "g1_description/urdf/g1_29dof_rev_1_0.urdf",  # Unitree G1, 29 DOF (the bundled g1's model; its shoulder axes re-measured)
+    "human_description/robots/human.urdf",        # 36 DOF, a head
+    "talos_data/robots/talos_reduced.urdf",       # 32 DOF, a head
+)
+THIRTY_CPU_TARGET = 15.0  # [s] init + table, CPU (this process and its children)
 ONE_ARM = (  # fixed-base arms: no head, no torso, one arm on the midline (rule one_arm_midline)
     "kinova_description/robots/kinova.urdf",
     "panda_description/urdf/panda.urdf",
@@ -62,7 +70,7 @@ def _cpu() -> float:
     return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
 
 
-def run_one(urdf: Path, work: Path, verify: bool) -> dict:
+def run_one(urdf: Path, work: Path, verify: bool, compile_library: bool = True) -> dict:
     from laban.backends.compile import compile_score
     from laban.backends.robots import get_robot
     from laban.backends.robots.init import init_robot
@@ -80,6 +88,9 @@ def run_one(urdf: Path, work: Path, verify: bool) -> dict:
     t0, c0 = time.perf_counter(), _cpu()
     build_seed_table(robot)  # the table build alone (compile caches its own; the arms in parallel processes)
     out["seeds_s"], out["seeds_cpu_s"] = time.perf_counter() - t0, _cpu() - c0
+    out["load"] = os.getloadavg()[0]
+    if not compile_library:
+        return out
     ok = located = crashed = 0
     crashes = []
     for name in library().names():
@@ -110,23 +121,32 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="skip verify --all")
     ap.add_argument("--one-arm", action="store_true", help="the one-arm models (ONE_ARM) instead of MODELS; "
                     "target: verify --all >= 80 of 92 on each")
+    ap.add_argument("--thirty", action="store_true", help="the ~30-DOF models (THIRTY_DOF) instead of MODELS, "
+                    "init + seed table only (a fresh cache each: the first model of a robot pays its mesh pieces)")
     args = ap.parse_args(argv)
     from laban.lang.errors import LabanError
 
     with tempfile.TemporaryDirectory() as d:
         os.environ.setdefault("LABAN_CACHE_DIR", str(Path(d) / "cache"))
-        for m in args.models or (ONE_ARM if args.one_arm else MODELS):
+        for k, m in enumerate(args.models or (THIRTY_DOF if args.thirty else ONE_ARM if args.one_arm else MODELS)):
+            if args.thirty:  # each model from a fresh cache, as a user's first `robots init` + compile
+                os.environ["LABAN_CACHE_DIR"] = str(Path(d) / f"cache{k}")
             try:
-                r = run_one(_resolve(m), Path(d), verify=not args.quick)
+                r = run_one(_resolve(m), Path(d), verify=not (args.quick or args.thirty), compile_library=not args.thirty)
             except LabanError as e:  # a model init or the loader refuses (no arm, unreadable): said, then the next
                 print(f"{m}: {str(e).splitlines()[0]}")
                 sys.stdout.flush()
                 continue
-            print(f"{r['robot']}: {r['dof']} DOF, {r['arms']} arm(s); robots init {r['init_s']:.1f} s, seed table "
-                  f"{r['seeds_s']:.1f} s (init + table {r['init_s'] + r['seeds_s']:.1f} s wall, "
-                  f"{r['init_cpu_s'] + r['seeds_cpu_s']:.1f} s CPU; target < 30 s; load average "
-                  f"{os.getloadavg()[0]:.1f}); library: {r['compiled']} "
-                  f"compiled, {r['located_errors']} located errors, {r['crashed']} crashed")
+            cpu = r["init_cpu_s"] + r["seeds_cpu_s"]
+            print(f"{r['robot']}: {r['dof']} DOF, {r['arms']} arm(s); robots init {r['init_s']:.1f} s "
+                  f"({r['init_cpu_s']:.1f} s CPU), seed table {r['seeds_s']:.1f} s ({r['seeds_cpu_s']:.1f} s CPU): "
+                  f"init + table {r['init_s'] + r['seeds_s']:.1f} s wall, {cpu:.1f} s CPU (target < 30 s wall"
+                  + (f"; 30-DOF aim <= {THIRTY_CPU_TARGET:.0f} s CPU: {'met' if cpu <= THIRTY_CPU_TARGET else 'NOT met'}"
+                     if r["dof"] >= 28 else "") + f"; load average {r['load']:.1f})")
+            if "compiled" not in r:
+                sys.stdout.flush()
+                continue
+            print(f"    library: {r['compiled']} compiled, {r['located_errors']} located errors, {r['crashed']} crashed")
             for c in r["crashes"]:
                 print(f"    crash: {c}")
             if "verify" in r:

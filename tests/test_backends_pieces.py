@@ -129,3 +129,31 @@ def test_verifier_and_compiler_collide_the_same_pieces(tmp_path, monkeypatch):
     shared = sim_model_for(robot).model
     assert cm.m.ngeom == shared.ngeom == sm.model.ngeom
     assert np.array_equal(cm.m.mesh_vert, sm.model.mesh_vert) and np.array_equal(cm.m.geom_dataid, sm.model.geom_dataid)
+
+
+def test_the_hull_size_answer_is_cached_beside_the_pieces(tmp_path, monkeypatch):
+    """link_pieces asks each mesh link whether its hull is big enough to cut once per mesh
+    set: the answer (the hull's volume against MIN_HULL_VOLUME) is written to the cache and
+    read back by the next model instead of computing the hull again."""
+    from scipy.spatial import ConvexHull
+
+    from laban.backends import pieces as P
+
+    monkeypatch.setenv("LABAN_CACHE_DIR", str(tmp_path))
+    small = LinkMesh(*_box([0, 0, 0], [0.05, 0.05, 0.05]), "small-box")
+    big = _u_shape()
+    assert ConvexHull(small.vertices).volume < P.MIN_HULL_VOLUME < ConvexHull(big.vertices).volume
+    got = P.link_pieces({"s": [small], "b": [big]}, ["s", "b"])
+    assert set(got) == {"b"} and len(got["b"]) >= 2
+    files = {p.name: p.read_text() for p in P.pieces_cache_dir().glob("*.size")}
+    assert sorted(files.values()) == ["big", "small"]
+    size_small = P.pieces_cache_dir() / f"{P._cache_key([small])}.size"
+    assert size_small.read_text() == "small"
+    npz = size_small.with_suffix(".npz")
+    assert not npz.exists()  # a small link is never decomposed
+    size_small.write_text("big")  # the cache is what the next call believes: now the box is decomposed
+    assert set(P.link_pieces({"s": [small], "b": [big]}, ["s", "b"])) == {"b"}  # (a box's one hull is faithful)
+    assert npz.exists()
+    size_small.write_text("garbage")  # an unreadable answer is measured again
+    assert set(P.link_pieces({"s": [small]}, ["s"])) == set()
+    assert size_small.read_text() == "small"

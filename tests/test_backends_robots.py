@@ -204,3 +204,19 @@ def test_pepper_floors_are_real_minima():
             kin.set_q(q)
             best = min(best, kin.errors_deg({"left_arm": VECTORS[u]})["left_arm"])
         assert best >= arm.upper_floor[u] - 0.3, (str(DIRECTIONS[u]), best, arm.upper_floor[u])
+
+
+def test_a_seed_table_built_across_two_processes_is_the_serial_one():
+    """build_seed_table hands its last arm to one spawned process and builds the others
+    itself: the arms' tables are the ones built arm after arm in one process."""
+    from laban.backends.kinematics import kinematics_for
+    from laban.backends.seeds import _arms_in_parallel, _build_arm
+
+    robot = get_robot(FIXTURES / "yawbot" / "robot.toml")  # two arms: a table in about a second
+    kin = kinematics_for(robot)
+    two = _arms_in_parallel(robot, kin, ["right", "left"])
+    assert two is not None  # (None: no process could be started here, and nothing was compared)
+    one = {f"{side}_arm": _build_arm(kin, side) for side in ("right", "left")}
+    assert list(two) == list(one) == ["right_arm", "left_arm"]
+    assert json.dumps({k: v.to_json() for k, v in two.items()}) == json.dumps({k: v.to_json() for k, v in one.items()})
+    kin.set_q(kin.rest)

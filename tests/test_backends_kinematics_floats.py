@@ -1,0 +1,94 @@
+"""The IK loop's arithmetic on Python floats is numpy's, bit for bit.
+
+``Kinematics`` measures each segment's axis, the dynamic carriers' local axes and the solve
+cost on Python floats (a seed table runs ~250 000 IK steps; numpy's per-call overhead on
+3-vectors was most of a step). That is only right if the floats are the ones the numpy
+expressions give: ``b - a``, ``v / sqrt(v @ v)``, ``R.T @ v`` and ``Rlw @ v``, ``v @ t``.
+These tests compare them on random configurations of a robot with rigid carriers and a
+head axis (Pepper) and one whose upper-arm axis is re-measured every step (Unitree G1), and
+check that setting the configuration the model is already in keeps its frames while any
+other refreshes them."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from laban.backends.kinematics import kinematics_for
+from laban.backends.robots import get_robot
+
+
+def _numpy_axis(kin, sm) -> np.ndarray:
+    w = kin.wrapper
+    if sm.facing is not None:
+        v = w.get_T_world_frame(sm.carrier)[:3, :3] @ sm.facing
+    else:
+        v = w.get_T_world_frame(sm.end)[:3, 3] - w.get_T_world_frame(sm.origin)[:3, 3]
+    return v / math.sqrt(float(v @ v))
+
+
+def _configs(kin, n: int, seed: int):
+    rng = np.random.default_rng(seed)
+    for _ in range(n):
+        yield rng.uniform(kin.lower, kin.upper)
+
+
+@pytest.mark.parametrize("robot", ["pepper", "g1"])
+def test_axes_and_cost_on_floats_are_numpys(robot):
+    kin = kinematics_for(get_robot(robot))
+    rng = np.random.default_rng(7)
+    dynamic = 0
+    for q in _configs(kin, 40, 1):
+        kin.set_q(q)
+        Rwl = kin.torso_rotation()
+        Rlw = Rwl.T
+        terms, want = [], 0.0
+        for col, sm in kin.segments.items():
+            v = _numpy_axis(kin, sm)
+            assert kin._axis_xyz(sm) == tuple(v.tolist()), col
+            assert np.array_equal(kin._current_axis(sm), v), col
+            R = kin.wrapper.get_T_world_frame(sm.carrier)[:3, :3]
+            assert np.array_equal(kin._measure_axis_fast(sm), R.T @ v), col
+            dynamic += sm.dynamic
+            t = rng.normal(size=3)
+            t /= np.linalg.norm(t)
+            w = float(rng.uniform(0.01, 1.0))
+            terms.append((sm, tuple(t.tolist()), w))
+            want += w * (1.0 - max(-1.0, min(1.0, float((Rlw @ v) @ t))))
+        assert kin._terms_cost(terms, Rlw.tolist()) == want
+    assert robot != "g1" or dynamic  # G1's upper arms have no rigid carrier: the fast measure is exercised
+    kin.set_q(kin.rest)
+
+
+def test_setting_the_same_configuration_keeps_the_frames():
+    kin = kinematics_for(get_robot("pepper"))
+    q = next(_configs(kin, 1, 2))
+    kin.set_q(q)
+    T = kin._frame("RElbowRoll")
+    kin.set_q(q.copy())  # the same bits: nothing to update
+    assert kin._frame("RElbowRoll") is T
+    q2 = q.copy()
+    q2[kin.index["RShoulderPitch"]] += 0.1
+    kin.set_q(q2)
+    fresh = kin.wrapper.get_T_world_frame("RElbowRoll")
+    assert kin._frame("RElbowRoll") is not T and np.array_equal(kin._frame("RElbowRoll"), fresh)
+    assert not np.allclose(fresh, T)
+    kin.set_q(kin.rest)
+
+
+@pytest.mark.parametrize("robot", ["pepper", "g1"])
+def test_a_solves_answer_set_again_reads_as_fresh_frames(robot):
+    """A seed table sets each solve's answer again to measure it: the model must then be at
+    that answer (whether the solve left it there or not)."""
+    kin = kinematics_for(get_robot(robot))
+    target = np.array([1.0, 0.0, -1.0]) / math.sqrt(2.0)
+    for q in _configs(kin, 4, 3):
+        q1 = kin.solve(0.5 * (q + kin.rest), {"right_arm": target, "right_forearm": np.array([1.0, 0.0, 0.0])},
+                       iterations=30, tol=1e-6)
+        kin.set_q(q1)
+        assert np.array_equal(kin.get_q(), np.clip(q1, kin.lower, kin.upper))
+        for col, sm in kin.segments.items():
+            assert np.array_equal(kin._current_axis(sm), _numpy_axis(kin, sm)), col
+    kin.set_q(kin.rest)
