@@ -13,7 +13,10 @@ Design notes (see ``docs/backends.md`` and the measurements in ROBOTICS_NOTES):
   infeasible) and a target exactly parallel or antiparallel to the current axis is nudged
   (the task's Jacobian is singular there);
 - the forearm task is weighted below the upper arm (0.05 vs 1): the upper arm symbol is met
-  first, the elbow then does what it can for the forearm.
+  first, the elbow then does what it can for the forearm;
+- the IK loop's own arithmetic on 3-vectors (segment axes, a re-measured local axis, the
+  cost) runs on Python floats in numpy's summation order, the same bits without numpy's
+  per-call overhead (tests/test_backends_kinematics_floats.py; docs/robots.md, issue 12).
 """
 
 from __future__ import annotations
