@@ -36,7 +36,6 @@ try:  # np.clip is this ufunc behind two Python layers (a few us a call, tens of
     from numpy._core.umath import clip as _clip
 except ImportError:  # pragma: no cover - numpy < 2
     _clip = np.clip
-_max_reduce = np.maximum.reduce  # ndarray.max() without its Python dispatch (same ufunc reduce)
 
 __all__ = ["Kinematics", "kinematics_for", "COLUMN_WEIGHTS", "POSTURE_WEIGHT", "UNREACHABLE_FOREARM_WEIGHT"]
 
@@ -278,9 +277,10 @@ class Kinematics:
     def _measure_axis_fast(self, sm: _SegmentModel) -> np.ndarray:
         """``_measure_axis`` on Python floats: ``R.T @ v`` (R a view into the 4x4 frame)
         sums each row from 0.0, first to last, as numpy does: the same numbers."""
-        R = self._frame_rows(sm.carrier)
+        (r00, r01, r02, _), (r10, r11, r12, _), (r20, r21, r22, _), _ = self._frame_rows(sm.carrier)
         a0, a1, a2 = self._axis_xyz(sm)
-        return np.array([0.0 + R[0][k] * a0 + R[1][k] * a1 + R[2][k] * a2 for k in range(3)])
+        return np.array((0.0 + r00 * a0 + r10 * a1 + r20 * a2, 0.0 + r01 * a0 + r11 * a1 + r21 * a2,
+                         0.0 + r02 * a0 + r12 * a1 + r22 * a2))
 
     def head_tilt_deg(self) -> float:
         """How far the head is rolled off upright at the current configuration [deg]: the
@@ -352,7 +352,7 @@ class Kinematics:
         targets = self._drop_settled(targets, tws)
         if not targets:
             return _clip(q_seed, self.lower, self.upper)
-        movable, joint_idx = self._plan(tuple(targets), tuple(fixed))
+        movable, joint_idx, pos = self._plan(tuple(targets), tuple(fixed))
         self._mask_only(movable)
         self._aim_tasks(targets, tws, weights)
         ref = posture if posture is not None else q_seed
@@ -360,16 +360,21 @@ class Kinematics:
         terms = [(self.segments[c], tuple(np.asarray(t, float).tolist()),
                   weights.get(c, COLUMN_WEIGHTS[c]) if weights else COLUMN_WEIGHTS[c]) for c, t in targets.items()]
         # the torso does not move during a solve (its joints are fixed or masked)
-        return _clip(self._iterate(terms, tws, Rwl.T.tolist(), iterations, tol), self.lower, self.upper)
+        return _clip(self._iterate(terms, tws, Rwl.T.tolist(), iterations, tol, pos), self.lower, self.upper)
 
     def _iterate(self, terms: list, tws: Mapping[str, np.ndarray], Rlw: list[list[float]], iterations: int,
-                 tol: float) -> np.ndarray:
-        """The QP steps of a solve (tasks aimed): the best iterate by ``_terms_cost``."""
+                 tol: float, pos: tuple[int, ...]) -> np.ndarray:
+        """The QP steps of a solve (tasks aimed): the best iterate by ``_terms_cost``. A
+        step's size is the largest change of a joint the solve moves (``pos``: their places
+        in the model's q): the masked ones keep their bits (tests/test_backends_kinematics_floats.py)."""
         dynamic = [(sm, self.tasks[sm.column]) for sm, _t, _w in terms if sm.dynamic]
-        state, idx, n = self._state, self.idx, len(self.idx)
-        q_prev = state.q[idx]
-        best_q, best_cost = q_prev, self._terms_cost(terms, Rlw)
-        state_q, full, failed = q_prev, None, False
+        state, idx = self._state, self.idx
+        full = state.q
+        prev = full.tolist()
+        if not math.isfinite(sum(prev)):  # a seed that is not finite: the whole vector's step, as it was
+            pos = tuple(int(i) for i in idx)
+        best_q, best_cost = full[idx], self._terms_cost(terms, Rlw)
+        best_cur, best_it, last_it, failed = None, -1, -1, False
         self.last_iterations = 0
         for it in range(iterations):
             self.last_iterations = it + 1
@@ -386,35 +391,40 @@ class Kinematics:
             self.wrapper.update_kinematics()
             self._moved()
             full = state.q
-            q = full[idx]
-            state_q = q
-            step = float(_max_reduce(np.abs(q - q_prev))) if n else 0.0  # (NaN or inf when q is not finite)
-            if not math.isfinite(step) and not np.isfinite(q).all():
+            cur = full.tolist()
+            step = _step(cur, prev, pos)  # (NaN or inf when q is not finite)
+            last_it = it
+            if not math.isfinite(step) and not np.isfinite(full[idx]).all():
                 break
-            q_prev = q
+            prev = cur
             if dynamic or step < tol or it == iterations - 1:
                 # rigid carriers: a proper Gauss-Newton step, check the last iterate only
                 cost = self._terms_cost(terms, Rlw)
                 if cost < best_cost:
-                    best_q, best_cost = q, cost
+                    best_cur, best_it, best_cost = cur, it, cost  # (state.q may be a view: its floats kept)
             if step < tol:
                 break
+        if best_cur is not None:
+            best_q = np.array(best_cur)[idx]
         # Keep the best iterate: with a re-measured (non-rigid) axis the task's Jacobian is
         # only approximate, and a step from an optimum can make things worse.
-        if best_q is not state_q:
+        if best_it != last_it:
             self.set_q(best_q)
-        elif full is not None and not failed:
-            self._state_key = full.tobytes()  # the model is at best_q (set_q of it again: nothing to do)
+        elif last_it >= 0 and not failed:
+            self._state_key = state.q.tobytes()  # the model is at best_q (set_q of it again: nothing to do)
         return best_q
 
-    def _plan(self, cols: tuple[str, ...], fixed: tuple[str, ...]) -> tuple[frozenset[str], list[tuple[str, int]]]:
-        """The joints a solve for ``cols`` moves (their groups' less ``fixed``), and each with
-        its index (cached: a seed table asks for the same few plans thousands of times)."""
+    def _plan(self, cols: tuple[str, ...], fixed: tuple[str, ...]) -> tuple[frozenset[str], list[tuple[str, int]],
+                                                                            tuple[int, ...]]:
+        """The joints a solve for ``cols`` moves (their groups' less ``fixed``), each with its
+        index, and their places in the model's q (cached: a seed table asks for the same few
+        plans thousands of times)."""
         hit = self._plans.get((cols, fixed))
         if hit is None:
             groups = {self.robot.group_of_column(c) for c in cols}
             movable = frozenset({j for g in groups for j in self.robot.groups.get(g, ())} - set(fixed))
-            hit = self._plans[(cols, fixed)] = (movable, [(j, self.index[j]) for j in movable])
+            ji = [(j, self.index[j]) for j in movable]
+            hit = self._plans[(cols, fixed)] = (movable, ji, tuple(int(self.idx[i]) for _j, i in ji))
         return hit
 
     def _aim_tasks(self, targets: Mapping[str, np.ndarray], tws: Mapping[str, np.ndarray],
@@ -513,6 +523,19 @@ class Kinematics:
             t = np.asarray(t, float)
             out[col] = angle_deg(v, t)
         return out
+
+
+def _step(cur: list[float], prev: list[float], pos: tuple[int, ...]) -> float:
+    """``max |cur - prev|`` over the places ``pos`` (0.0 for none), NaN when one is NaN: what
+    ``np.abs(cur - prev).max()`` gives, on the few joints a solve moves."""
+    step = 0.0
+    for p in pos:
+        d = abs(cur[p] - prev[p])
+        if d > step:
+            step = d
+        elif d != d:
+            return math.nan
+    return step
 
 
 def _unit(v: np.ndarray) -> np.ndarray:

@@ -92,3 +92,39 @@ def test_a_solves_answer_set_again_reads_as_fresh_frames(robot):
         for col, sm in kin.segments.items():
             assert np.array_equal(kin._current_axis(sm), _numpy_axis(kin, sm)), col
     kin.set_q(kin.rest)
+
+
+@pytest.mark.parametrize("robot", ["pepper", "g1"])
+def test_a_solve_leaves_the_joints_it_does_not_move_bit_for_bit(robot):
+    """The loop measures a step on the joints it moves only: the masked ones (other groups,
+    ``fixed``) must come out of placo's QP with the seed's exact bits."""
+    kin = kinematics_for(get_robot(robot))
+    group = kin.robot.groups["right_arm"]
+    target = np.array([0.3, -0.6, -0.7]) / np.linalg.norm([0.3, -0.6, -0.7])
+    solved = 0
+    for q in _configs(kin, 6, 4):
+        seed = np.clip(0.5 * (q + kin.rest), kin.lower, kin.upper)
+        out = kin.solve(seed, {"right_arm": target}, iterations=20, tol=1e-9, fixed=[group[0]])
+        moved = [kin.index[j] for j in group[1:]]
+        still = [i for i in range(len(seed)) if i not in moved]
+        assert out[still].tobytes() == seed[still].tobytes()
+        solved += np.abs(out[moved] - seed[moved]).max() > 1e-3
+    assert solved >= 3  # the solves did move the group's other joints
+    kin.set_q(kin.rest)
+
+
+def test_step_is_numpys_largest_change():
+    from laban.backends.kinematics import _step
+
+    rng = np.random.default_rng(5)
+    for k in range(300):
+        a, b = rng.normal(size=9), rng.normal(size=9)
+        if k % 10 == 1:
+            a[k % 9] = np.nan
+        if k % 10 == 2:
+            b[(k + 3) % 9] = np.inf
+        pos = tuple(range(9))
+        want = float(np.abs(a - b).max())
+        got = _step(a.tolist(), b.tolist(), pos)
+        assert (math.isnan(got) and math.isnan(want)) or got == want
+    assert _step([1.0], [2.0], ()) == 0.0
