@@ -29,7 +29,7 @@ from typing import Iterable, Mapping, Sequence
 import numpy as np
 import placo
 
-from laban.backends.geometry import angle_deg, cross_norm
+from laban.backends.geometry import cross_norm
 from laban.backends.robots.description import SEGMENT_COLUMNS, Robot
 
 try:  # np.clip is this ufunc behind two Python layers (a few us a call, tens of thousands of calls a table)
@@ -453,7 +453,7 @@ class Kinematics:
         usual case: the head at `forward middle` from its rest pose)."""
         drop = []
         for col in self._alone(tuple(targets)):
-            cur = self._current_axis(self.segments[col])
+            cur = self._axis_xyz(self.segments[col])
             tw = tws[col]
             if cross_norm(cur, tw) < 1e-7 and float(np.dot(cur, tw)) > 0:
                 drop.append(col)
@@ -492,7 +492,7 @@ class Kinematics:
         task's Jacobian singular (NaN, infeasible QP); nudge it off the singularity (a lone
         segment already on its target was dropped by _drop_settled)."""
         for sm, _t, _w in terms:
-            cur = self._current_axis(sm)
+            cur = self._axis_xyz(sm)
             tw = tws[sm.column]
             if cross_norm(cur, tw) < 1e-7:
                 task = self.tasks[sm.column]
@@ -517,11 +517,16 @@ class Kinematics:
 
     def errors_deg(self, targets: Mapping[str, Sequence[float]]) -> dict[str, float]:
         """Angle [deg] between each segment's current direction and its Laban-frame target."""
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = self._torso().tolist()
         out = {}
         for col, t in targets.items():
-            v = self.segment_vector(col)
-            t = np.asarray(t, float)
-            out[col] = angle_deg(v, t)
+            # angle_deg(segment_vector(col), t) on floats: the torso's transpose @ the axis,
+            # each sum from 0.0, first to last, as numpy computes it (the same bits)
+            a0, a1, a2 = self._axis_xyz(self.segments[col])
+            v = (0.0 + r00 * a0 + r10 * a1 + r20 * a2, 0.0 + r01 * a0 + r11 * a1 + r21 * a2,
+                 0.0 + r02 * a0 + r12 * a1 + r22 * a2)
+            t0, t1, t2 = np.asarray(t, float).tolist()
+            out[col] = math.degrees(math.atan2(cross_norm(v, (t0, t1, t2)), 0.0 + v[0] * t0 + v[1] * t1 + v[2] * t2))
         return out
 
 

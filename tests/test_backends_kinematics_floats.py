@@ -3,7 +3,8 @@
 ``Kinematics`` measures each segment's axis, the dynamic carriers' local axes and the solve
 cost on Python floats (a seed table runs ~250 000 IK steps; numpy's per-call overhead on
 3-vectors was most of a step). That is only right if the floats are the ones the numpy
-expressions give: ``b - a``, ``v / sqrt(v @ v)``, ``R.T @ v`` and ``Rlw @ v``, ``v @ t``.
+expressions give: ``b - a``, ``v / sqrt(v @ v)``, ``R.T @ v`` and ``Rlw @ v``, ``v @ t``,
+and ``errors_deg`` must be ``angle_deg(segment_vector(c), t)``.
 These tests compare them on random configurations of a robot with rigid carriers and a
 head axis (Pepper) and one whose upper-arm axis is re-measured every step (Unitree G1), and
 check that setting the configuration the model is already in keeps its frames while any
@@ -16,6 +17,7 @@ import math
 import numpy as np
 import pytest
 
+from laban.backends.geometry import angle_deg
 from laban.backends.kinematics import kinematics_for
 from laban.backends.robots import get_robot
 
@@ -58,6 +60,9 @@ def test_axes_and_cost_on_floats_are_numpys(robot):
             terms.append((sm, tuple(t.tolist()), w))
             want += w * (1.0 - max(-1.0, min(1.0, float((Rlw @ v) @ t))))
         assert kin._terms_cost(terms, Rlw.tolist()) == want
+        tgt = {sm.column: np.array(t) for sm, t, _w in terms}
+        want_err = {c: angle_deg(Rwl.T @ _numpy_axis(kin, kin.segments[c]), t) for c, t in tgt.items()}
+        assert kin.errors_deg(tgt) == want_err
     assert robot != "g1" or dynamic  # G1's upper arms have no rigid carrier: the fast measure is exercised
     kin.set_q(kin.rest)
 
