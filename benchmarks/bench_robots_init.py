@@ -40,6 +40,7 @@ THIRTY_DOF = (  # issue 12: `robots init` + seed table of a ~30-DOF model under 
     "g1_description/urdf/g1_29dof_rev_1_0.urdf",  # Unitree G1, 29 DOF (the bundled g1's model; its shoulder axes re-measured)
     "human_description/robots/human.urdf",        # 36 DOF, a head
     "talos_data/robots/talos_reduced.urdf",       # 32 DOF, a head
+    "icub_description/robots/icub.urdf",          # 32 DOF, a 3-joint neck; most arm pairs out of reach (re-solved)
 )
 THIRTY_CPU_TARGET = 15.0  # [s] init + table, CPU (this process and its children)
 ONE_ARM = (  # fixed-base arms: no head, no torso, one arm on the midline (rule one_arm_midline)
