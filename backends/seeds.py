@@ -222,27 +222,35 @@ def _pair_bases(kin, joints: list[str], sols: list[np.ndarray], elbow_starts: li
 
 
 def _solve_pair(kin, tgt: dict, bases: list[np.ndarray], upper_col: str, fore_col: str) -> list[tuple]:
-    """(upper error, forearm error, q) from each base."""
+    """(upper error, forearm error, q) from each base. A base with the same bits as an
+    earlier one (upper-arm solutions that ended on the same joint limits: 5 % of iCub's and
+    TALOS's solves) has that one's answer: a solve is a function of its seed, targets and
+    weights (the model is set to the seed first; the solver keeps nothing between solves)."""
     from laban.backends.kinematics import UNREACHABLE_FOREARM_WEIGHT
 
-    cands = []
-    for s in bases:
-        q = kin.solve(s, tgt, iterations=30, tol=1e-6)
-        kin.set_q(q)
-        e = kin.errors_deg(tgt)
-        cands.append((e[upper_col], e[fore_col], q))
+    cands = _solve_each(kin, tgt, bases, upper_col, fore_col, iterations=30)
     if min(c[1] for c in cands) > kin.robot.reach_threshold_deg:
         # Out of reach: the compiler then weights the forearm down (see
         # UNREACHABLE_FOREARM_WEIGHT); store solutions made the same way.
         low = {fore_col: UNREACHABLE_FOREARM_WEIGHT}
-        again = []
-        for _, _, q0 in cands:
-            q = kin.solve(q0, tgt, iterations=40, tol=1e-6, weights=low)
+        cands = _solve_each(kin, tgt, [q0 for _, _, q0 in cands], upper_col, fore_col, iterations=40, weights=low)
+    return cands
+
+
+def _solve_each(kin, tgt: dict, seeds: list[np.ndarray], upper_col: str, fore_col: str, iterations: int,
+                weights: dict | None = None) -> list[tuple]:
+    """(upper error, forearm error, q) solved from each seed, once per distinct seed."""
+    out, done = [], {}
+    for s in seeds:
+        key = s.tobytes()
+        hit = done.get(key)
+        if hit is None:
+            q = kin.solve(s, tgt, iterations=iterations, tol=1e-6, weights=weights)
             kin.set_q(q)
             e = kin.errors_deg(tgt)
-            again.append((e[upper_col], e[fore_col], q))
-        cands = again
-    return cands
+            hit = done[key] = (e[upper_col], e[fore_col], q)
+        out.append(hit)
+    return out
 
 
 def _build_pairs(kin, side: str, table: ArmTable, upper_sols: list[list[np.ndarray]]) -> None:

@@ -220,3 +220,22 @@ def test_a_seed_table_built_across_two_processes_is_the_serial_one():
     assert list(two) == list(one) == ["right_arm", "left_arm"]
     assert json.dumps({k: v.to_json() for k, v in two.items()}) == json.dumps({k: v.to_json() for k, v in one.items()})
     kin.set_q(kin.rest)
+
+
+def test_a_pair_solved_again_from_the_same_seed_bits_is_the_first_answer():
+    """_solve_each solves each distinct seed once: a repeated seed gets the first answer,
+    and that is what solving it again (after another solve) gives, to the bit."""
+    import numpy as np
+
+    from laban.backends.kinematics import kinematics_for
+    from laban.backends.seeds import VECTORS, _solve_each, ik_starts
+
+    robot = get_robot("pepper")
+    kin = kinematics_for(robot)
+    tgt = {"right_arm": VECTORS[3], "right_forearm": VECTORS[11]}
+    s1, s2 = ik_starts(kin, list(robot.groups["right_arm"]), 2)[1:3]
+    out = _solve_each(kin, tgt, [s1, s2, s1.copy()], "right_arm", "right_forearm", iterations=30)
+    assert out[2] is out[0] and out[1] is not out[0]
+    again = _solve_each(kin, tgt, [s1], "right_arm", "right_forearm", iterations=30)[0]
+    assert again[2].tobytes() == out[0][2].tobytes() and again[:2] == out[0][:2]
+    kin.set_q(kin.rest)
