@@ -206,7 +206,9 @@ def read_mesh_vertices(path: Path) -> np.ndarray:
 
 def _resolve(filename: str, urdf_path: Path, package_roots: dict[str, Path]) -> Path | None:
     if filename.startswith("package://"):
-        pkg, _, rest = filename[len("package://"):].partition("/")
+        # `package:///NAME/...` (an empty authority, as some exporters write: TALOS's
+        # talos_full_v2 for most of its meshes) names the same file as `package://NAME/...`
+        pkg, _, rest = filename[len("package://"):].lstrip("/").partition("/")
         root = package_roots.get(pkg)
         return root / rest if root is not None else None
     if filename.startswith("file://"):

@@ -105,3 +105,17 @@ def test_y_up_collision_mesh_follows_the_links_visual_mesh(tmp_path):
         urdf.write_text(f'<robot name="r"><link name="arm">{vis}{col}</link></robot>')
         ext = np.ptp(link_clouds(urdf, {})["arm"], axis=0)
         assert (int(np.argmax(ext)) == 2) == along_z, (visual, ext)
+
+
+def test_package_uri_with_an_empty_authority(tmp_path):
+    """`package:///NAME/file` (three slashes, as TALOS's talos_full_v2 writes most of its
+    meshes) is the file `package://NAME/file` names: before, 45 of its 47 mesh links had
+    no readable mesh, and `robots init` fell back to capsules (81/92 verified, 7 `shape`;
+    92/92 with the meshes read)."""
+    from laban.backends.capsules import _resolve
+
+    roots = {"pkg": tmp_path}
+    urdf = tmp_path / "robot.urdf"
+    assert _resolve("package://pkg/meshes/a.stl", urdf, roots) == tmp_path / "meshes/a.stl"
+    assert _resolve("package:///pkg/meshes/a.stl", urdf, roots) == tmp_path / "meshes/a.stl"
+    assert _resolve("package://other/a.stl", urdf, roots) is None
