@@ -415,7 +415,8 @@ def _staging_diagnostics(robot: Robot, report: list[StagingReport]) -> list[Diag
             diags.append(Diagnostic(
                 "ROB-W007", Severity.WARNING,
                 f"{m.group} movement passes a pose whose gravity takes {left[2] * 100:.0f} % of {left[1]}'s effort "
-                f"on {robot.name}" + (f" even staged ({name})" if name else "") + "; no staging keeps it holdable",
+                f"on {robot.name}" + (f" even staged ({name})" if name else "") + "; no staging keeps it holdable"
+                + ("; the joint-space path search found no holdable way either" if r.searched else ""),
                 span, extra={"joint": left[1], "effort_share": round(left[2], 3)}))
         depth = r.contact_left if left and left[0] == "effort" else r.excess  # an overload may hide a sweep
         if r.excess > 0 and depth > 0:
@@ -424,7 +425,8 @@ def _staging_diagnostics(robot: Robot, report: list[StagingReport]) -> list[Diag
                 f"{m.group} movement sweeps through the body on {robot.name} "
                 f"(about {depth * MM_PER_M + W007_DEPTH_MM:.0f} mm deep)"
                 + (f" even staged ({name})" if name else "")
-                + ("; no collision-free staging found" if m.group.endswith("arm") else "; no arm can move aside freely"),
+                + ("; no collision-free staging found" if m.group.endswith("arm") else "; no arm can move aside freely")
+                + ("; the joint-space path search found no free way either" if r.searched else ""),
                 span, extra={"depth_m": round(depth, 4)}))
     return diags
 

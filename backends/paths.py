@@ -31,6 +31,10 @@ least deep):
 8. the whole arm moves in the second half of the span (it waits for the other arm), or in
    the first half: two arms crossing each other's way take turns.
 
+When none of these and no searched via point frees a move (it would be ROB-W007), the
+move is staged once more on the final timeline with a joint-space path search allowed
+(``backends.planner``: RRT-connect between the key poses, shortcut, stop-and-go stages).
+
 Each stage is itself a minimum-jerk move with zero velocity and acceleration at both
 ends, inside the original move's time span, so position limits hold by construction and
 the retimer (``motion.plan_timing``) sees the staged moves' real velocity and
@@ -441,6 +445,8 @@ class Staging:
     vmax: np.ndarray
     amax: Any
     dense: bool = False  # the last sweeps: moves sampled every DENSE_DT (what the verifier sees)
+    plan: bool = False  # the path search (planner.py) allowed: only for what the sweeps left unfree
+    unplanned: set | None = None  # ids of the moves it found no free way for (with plan)
 
     def samples(self, m: Move, span: float | None = None) -> int:
         """Configurations checked on ``m`` (or on the ``span`` [s] standing for it):
@@ -498,6 +504,7 @@ class StagingReport:
     why: tuple | None = None
     left: tuple | None = None
     contact_left: float = 0.0  # [m] contact excess left when what is left is an effort (both are reported)
+    searched: bool = False  # the path search (planner.py) found no free way either
 
 
 def _aside_moves(st: Staging, m: Move, moves: list[Move], g: str) -> list[Move]:
@@ -774,6 +781,21 @@ class _MoveStager:
                 best = (e, name, stages)
         return accepted, best
 
+    def planned(self, accepted: _Trial | None) -> _Trial | None:
+        """The last resort (planner.py): a joint-space path search between the move's
+        key poses; its trial if the retimed timeline is free with it, else ``accepted``."""
+        from laban.backends.planner import PLANNED, plan_path
+
+        self.restore()  # the current times: the rest of the body as it stands
+        sub = plan_path(self.m, self.others, self.st.pc, self.st.q_start, self.tl.warp, self.mbase, self.n)
+        trial = self.retimed(PLANNED, sub) if sub else None
+        if trial is not None and trial.excess <= 0:
+            self.st.unplanned.discard(id(self.m))
+            return trial
+        self.st.unplanned.add(id(self.m))
+        self.restore()
+        return accepted
+
     def stage(self, e0: float, k0: int) -> tuple[Timeline, StagingReport, list[Move] | None]:
         """Returns (timeline, report entry, the stages put in or None)."""
         m = self.m
@@ -789,6 +811,8 @@ class _MoveStager:
                     self.restore()
         if accepted is None and best is not None and best[0] < e0 - 1e-4:
             accepted = self.retimed(best[1], self.variant(best[1], best[2]))
+        if self.st.plan and (accepted is None or accepted.excess > 0):  # nothing above frees it: search a path
+            accepted = self.planned(accepted)
         if accepted is None:
             return self.tl, StagingReport(m, None, e0, before, before), None
         tl = accepted.timeline
@@ -883,7 +907,7 @@ class _Settler:
         retry = id(m) in self.report and self.report[id(m)].excess > 0
         if retry:
             self.staged_dense.add(id(m))
-            if (ex.kind or ("",))[0] != "contact":
+            if (ex.kind or ("",))[0] != "contact" and not st.plan:  # the path search looks for holdable ways too
                 return False
             kept = (list(tl.moves), tl.warp, tl.end, self.report[id(m)], put)
         self.first_kind.setdefault(id(m), ex.kind)
@@ -928,6 +952,7 @@ class _Settler:
                 if left and left[0] == "effort":
                     entry = replace(entry, contact_left=max(
                         0.0, _move_excess(self.st, m, self.tl.moves, self.base, put, effort=False)[0].depth))
+                entry = replace(entry, searched=id(m) in (self.st.unplanned or ()))
             out.append(replace(entry, why=self.first_kind.get(id(m)), left=left))
         return out
 
@@ -978,6 +1003,22 @@ def _avoid_collisions(st: Staging, moves: list[Move]) -> tuple[list[Move], Calla
         for _ in range(1 + SETTLE_ROUNDS):
             if not settler.sweep(checked):
                 break
+    _plan_unfreed(settler, checked)
     tl = settler.tl
     tl.warp, tl.end = st.replan(tl.moves)
     return tl.moves, tl.warp, tl.end, settler.final(originals)
+
+
+def _plan_unfreed(settler: _Settler, checked: list[Move]) -> None:
+    """The moves the sweeps left unfree (through the body or past an effort: they would
+    be ROB-W007) are staged once more with the path search (planner.py) allowed, on the
+    dense rows of the timeline as it ends up, until nothing changes. A gesture whose moves
+    all came out free never gets here: its output is the sweeps' own."""
+    left = {id(m) for m in checked if id(m) in settler.report and settler.report[id(m)].excess > 0}
+    if not left:
+        return
+    settler.st = replace(settler.dense_st, plan=True, unplanned=set())
+    settler.staged_dense -= left
+    for _ in range(1 + SETTLE_ROUNDS):
+        if not settler.sweep(checked):
+            break
