@@ -2,9 +2,8 @@
 
 paths.py stages a colliding arm move by rules (the upper arm leads, through the side, ...)
 and by a via-point search; both try one or two intermediate poses near the humanoid
-arm's usual ones. On an arm unlike those (a desk arm whose forearm must rise above its
-own base to pan across it: so101; a wide mobile base under the hands: PR2) none may be
-free although a free way exists. This module searches one: a bidirectional RRT-connect in
+arm's usual ones. On a body unlike a humanoid's (PR2's wide mobile base beside its
+hanging hands) none may be free although a free way exists. This module searches one: a bidirectional RRT-connect in
 the moving group's joints, between the move's two key poses (both free: ROB-W005 is the
 key pose's), with the collision and effort model the verifier uses (the
 :class:`~laban.backends.paths.PathChecker`, against the rest of the body where the other
@@ -31,7 +30,7 @@ import numpy as np
 
 from laban.backends.motion import Move, positions
 
-__all__ = ["plan_path", "PLANNED", "PathSpace"]
+__all__ = ["plan_path", "forget", "PLANNED", "PathSpace"]
 
 PLANNED = "planned path"  # the staging name (ROB-W006's strategy)
 STEP_RAD = 0.4  # [rad] (Euclidean, the group's joints) a tree grows at most this far per step
@@ -41,11 +40,16 @@ MAX_CHECKS = 400_000  # configurations checked at most (x the rows of the rest o
 SHORTCUTS = 60  # random shortcut attempts on the found path
 ENV_ROWS = 6  # times of the move's span where the rest of the body is taken (deduplicated)
 SEED_SALT = 104_729
-MEMO_SIZE = 256  # searches remembered (a compile stages a move again on each sweep: the same inputs, the same answer)
+MEMO_SIZE = 256  # searches remembered per checker (a compile stages a move again on each sweep)
 
-_MEMO: dict[tuple, list[np.ndarray] | None] = {}
 _MISS = object()
 _LOCK = threading.Lock()
+
+
+def forget(pc) -> None:
+    """Drop the searches remembered for the checker ``pc``."""
+    with _LOCK:
+        pc.__dict__.pop("_plans", None)
 
 
 class PathSpace:
@@ -210,17 +214,18 @@ def _remembered(kind: str, sp: PathSpace) -> list[np.ndarray] | None:
     """:func:`_search` of ``sp``, remembered by what decides it (the same inputs, the same
     answer: the search is seeded from the move)."""
     m = sp.m
-    key = (kind, id(sp.pc), m.group, sp.env.tobytes(), sp.lo.tobytes(), sp.hi.tobytes(),
+    key = (kind, m.group, sp.env.tobytes(), sp.lo.tobytes(), sp.hi.tobytes(),
            np.asarray(m.q0, float).tobytes(), np.asarray(m.q1, float).tobytes(),
            tuple(sorted((repr(k), v) for k, v in sp.mbase.items())))
     with _LOCK:
-        hit = _MEMO.get(key, _MISS)
+        memo = sp.pc.__dict__.setdefault("_plans", {})  # lives and dies with the checker (its robot's shapes)
+        hit = memo.get(key, _MISS)
     if hit is _MISS:
         hit = _search(sp)
         with _LOCK:
-            if len(_MEMO) >= MEMO_SIZE:
-                _MEMO.pop(next(iter(_MEMO)))
-            _MEMO[key] = hit
+            if len(memo) >= MEMO_SIZE:
+                memo.pop(next(iter(memo)))
+            memo[key] = hit
     return hit
 
 

@@ -44,7 +44,7 @@ def _dense(moves: list[Move], q_start: np.ndarray) -> np.ndarray:
 def test_the_search_frees_a_colliding_move(pepper_move):
     pc, rest, m, mbase = pepper_move
     assert pc.excess(_dense([m], rest)[1:-1], mbase, m.group).depth > 0.01  # the straight move collides
-    planner._MEMO.clear()
+    planner.forget(pc)
     sub = planner.plan_path(m, [], pc, rest, lambda t: t, mbase, 40)
     assert sub is not None and len(sub) >= 2
     assert all(x.staged == planner.PLANNED and x.group == m.group for x in sub)
@@ -60,7 +60,7 @@ def test_the_search_repeats_exactly(pepper_move):
     pc, rest, m, mbase = pepper_move
     runs = []
     for _ in range(2):
-        planner._MEMO.clear()  # searched again, not remembered
+        planner.forget(pc)  # searched again, not remembered
         runs.append(planner.plan_path(m, [], pc, rest, lambda t: t, mbase, 40))
     a, b = runs
     assert a is not None and len(a) == len(b)
@@ -83,7 +83,7 @@ def test_no_search_when_a_key_pose_collides(pepper_move):
     else:
         pytest.skip("no colliding target on this arm")
     bad.q1 = elbow_in
-    planner._MEMO.clear()
+    planner.forget(pc)
     assert planner.plan_path(bad, [], pc, rest, lambda t: t, pc.base(rest), 40) is None
 
 
@@ -102,6 +102,7 @@ def pr2(tmp_path_factory, shared_pieces):
         return get_robot(rep.path), cache
 
 
+@pytest.mark.slow  # init, two compiles and a simulation of PR2: ~30-50 s on the shared machine
 def test_pr2_move_out_of_the_start_is_planned_free(pr2, monkeypatch):
     """PR2 `surprised`: the arms leave `place low` beside the wide base for `forward low`
     arms; every staged variant and via point swept the wrist 25 mm through the base
@@ -111,14 +112,17 @@ def test_pr2_move_out_of_the_start_is_planned_free(pr2, monkeypatch):
     from laban.backends.trajectory import check_limits
     from laban.backends.verify import verify_gesture
 
+    from laban.backends.kinematics import kinematics_for
+
     robot, cache = pr2
     monkeypatch.setenv("LABAN_CACHE_DIR", str(cache))
-    planner._MEMO.clear()
+    pc = path_checker_for(robot, kinematics_for(robot))
+    planner.forget(pc)
     traj = compile_gesture("surprised", robot)
     assert any(d.code == "ROB-W006" and d.extra.get("strategy") == planner.PLANNED for d in traj.diagnostics)
     assert not [d for d in traj.diagnostics if d.code == "ROB-W007"]
     assert check_limits(traj, robot) == []
-    planner._MEMO.clear()
+    planner.forget(pc)  # searched again, not remembered
     again = compile_gesture("surprised", robot)
     assert np.array_equal(np.asarray(traj.positions), np.asarray(again.positions))
     assert traj.times == again.times
