@@ -31,3 +31,23 @@ def shared_pieces(tmp_path_factory) -> Callable[[Path], None]:
         (cache / "pieces").symlink_to(shared, target_is_directory=True)
 
     return link
+
+
+@pytest.fixture(scope="session")
+def pr2(tmp_path_factory, shared_pieces):
+    """PR2 as `robots init` drafts it (its seed table from tests/fixtures/backends/erd_seeds)
+    and its cache folder: ``robot, cache`` (a test sets ``LABAN_CACHE_DIR`` to ``cache``).
+    One per test worker for every module that uses it: the init costs seconds."""
+    import shutil
+
+    from laban.backends.robots import get_robot
+    from laban.backends.robots.description import example_robot_data_dir
+    from laban.backends.robots.init import init_robot
+
+    cache = tmp_path_factory.mktemp("pr2") / "cache"
+    shutil.copytree(Path(__file__).parent / "fixtures" / "backends" / "erd_seeds", cache / "seeds")
+    shared_pieces(cache)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setenv("LABAN_CACHE_DIR", str(cache))
+        rep = init_robot(example_robot_data_dir() / "pr2_description/urdf/pr2.urdf", cache.parent / "robot")
+        return get_robot(rep.path), cache

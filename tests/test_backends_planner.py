@@ -3,9 +3,6 @@ for an arm move that no staged variant or via point frees."""
 
 from __future__ import annotations
 
-import shutil
-from pathlib import Path
-
 import numpy as np
 import pytest
 
@@ -13,9 +10,6 @@ from laban.backends import planner
 from laban.backends.motion import Move, positions
 from laban.backends.paths import path_checker_for
 from laban.backends.robots import get_robot
-
-ROOT = Path(__file__).resolve().parents[1]
-ERD_SEEDS = ROOT / "tests" / "fixtures" / "backends" / "erd_seeds"
 
 
 @pytest.fixture(scope="module")
@@ -85,21 +79,6 @@ def test_no_search_when_a_key_pose_collides(pepper_move):
     bad.q1 = elbow_in
     planner.forget(pc)
     assert planner.plan_path(bad, [], pc, rest, lambda t: t, pc.base(rest), 40) is None
-
-
-@pytest.fixture(scope="module")
-def pr2(tmp_path_factory, shared_pieces):
-    """PR2 as `robots init` drafts it (its seed table a fixture), and its cache folder."""
-    from laban.backends.robots.description import example_robot_data_dir
-    from laban.backends.robots.init import init_robot
-
-    cache = tmp_path_factory.mktemp("pr2") / "cache"
-    shutil.copytree(ERD_SEEDS, cache / "seeds")
-    shared_pieces(cache)
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("LABAN_CACHE_DIR", str(cache))
-        rep = init_robot(example_robot_data_dir() / "pr2_description/urdf/pr2.urdf", cache.parent / "robot")
-        return get_robot(rep.path), cache
 
 
 @pytest.mark.slow  # init, two compiles and a simulation of PR2: ~30-50 s on the shared machine

@@ -601,20 +601,6 @@ def test_return_to_the_start_retraces_a_free_way(pr2, monkeypatch):
     assert r.passed, [d.message for d in r.diagnostics][:3]
 
 
-@pytest.fixture(scope="module")
-def pr2(tmp_path_factory, shared_pieces):
-    """PR2 as `robots init` drafts it (its seed table a fixture), and its cache folder."""
-    from laban.backends.robots.init import init_robot
-
-    cache = tmp_path_factory.mktemp("pr2") / "cache"
-    shutil.copytree(ERD_SEEDS, cache / "seeds")
-    shared_pieces(cache)
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setenv("LABAN_CACHE_DIR", str(cache))
-        rep = init_robot(erd("pr2_description/urdf/pr2.urdf"), cache.parent / "robot")
-        return get_robot(rep.path), cache
-
-
 def test_a_hull_only_contact_beside_a_contact_the_meshes_confirm_is_the_body(pr2, monkeypatch):
     """PR2 `sorry2`'s `forward low` arms with crossed forearms put a gripper finger 60 mm
     into `base_link` (the meshes agree) and its fingertip 46 mm into laban's hull of it
