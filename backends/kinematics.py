@@ -467,10 +467,6 @@ class Kinematics:
             hit = self._alones[cols] = [c for c, gc in zip(cols, g) if g.count(gc) == 1]
         return hit
 
-    def _cost(self, targets: Mapping[str, np.ndarray], wts: Mapping[str, float], Rlw: np.ndarray) -> float:
-        return self._terms_cost([(self.segments[c], tuple(np.asarray(t, float).tolist()), wts[c])
-                                 for c, t in targets.items()], Rlw.tolist())
-
     def _terms_cost(self, terms: list, Rlw: list[list[float]]) -> float:
         """Sum of weight x (1 - cos) over ``terms`` (segment, Laban-frame target as 3 floats,
         weight): ``v = Rlw @ axis; d = v @ t`` on Python floats, each sum from 0.0, first to

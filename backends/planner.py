@@ -206,15 +206,15 @@ def plan_path(m: Move, others: list[Move], pc, q_start: np.ndarray, warp, mbase:
     if float(np.max(np.abs(m.q1 - m.q0), initial=0.0)) < 1e-9:
         return None
     sp = PathSpace(m, others, pc, q_start, mbase, n)
-    hit = _remembered("within", sp)
+    hit = _remembered(sp)
     return None if hit is None else path_stages(m, hit, warp)
 
 
-def _remembered(kind: str, sp: PathSpace) -> list[np.ndarray] | None:
+def _remembered(sp: PathSpace) -> list[np.ndarray] | None:
     """:func:`_search` of ``sp``, remembered by what decides it (the same inputs, the same
     answer: the search is seeded from the move)."""
     m = sp.m
-    key = (kind, m.group, sp.env.tobytes(), sp.lo.tobytes(), sp.hi.tobytes(),
+    key = (m.group, sp.env.tobytes(), sp.lo.tobytes(), sp.hi.tobytes(),
            np.asarray(m.q0, float).tobytes(), np.asarray(m.q1, float).tobytes(),
            tuple(sorted((repr(k), v) for k, v in sp.mbase.items())))
     with _LOCK:
