@@ -74,6 +74,23 @@ def test_what_urdf_does_not_define_is_a_located_error(tmp_path, body, line, word
     assert f"{bad}:{line}:" in text and all(w in text for w in words), text
 
 
+@pytest.mark.parametrize("name,text,line,words", [
+    # a xacro file read as a URDF would lose every macro's links: the real cause, located
+    ("arm.urdf.xacro", '<robot xmlns:xacro="http://www.ros.org/wiki/xacro" name="x">\n  <link name="a"/>\n'
+     '  <xacro:property name="l" value="0.3"/>\n</robot>\n', 3, ("<xacro:property>", "xacro arm.urdf.xacro > arm.urdf")),
+    ("arm.urdf", '<robot name="x">\n  <link name="a"/>\n  <link name="b"/>\n  <joint name="j" type="fixed">\n'
+     '    <parent link="a"/><child link="b"/><origin xyz="0 0 ${l}"/>\n  </joint>\n</robot>\n', 5,
+     ("${l}", "> arm_expanded.urdf")),  # the hint never names the input as the output
+    ("m.xml", '<mujoco model="m">\n</mujoco>\n', 1, ("<mujoco>", "not MJCF")),
+])
+def test_not_yet_a_urdf_is_a_located_error(tmp_path, name, text, line, words):
+    bad = tmp_path / name
+    bad.write_text(text)
+    with pytest.raises(LabanError) as e:
+        read_tree(bad)
+    assert f"{bad}:{line}:" in str(e.value) and all(w in str(e.value) for w in words), str(e.value)
+
+
 # -- anatomy on models laban does not bundle -----------------------------------------------------
 
 

@@ -172,6 +172,28 @@ def _inertia_check(inertial) -> tuple[bool, str]:
     return True, ""
 
 
+XACRO_NS = "{http://www.ros.org/wiki/xacro}"  # the tag's prefix when read with namespaces
+_FORMAT_HINTS = {
+    "sdf": "laban reads URDF; convert the SDF first (e.g. `gz sdf -p` gives SDF, ROS's `sdformat_urdf` a URDF)",
+    "mujoco": "laban reads URDF, not MJCF; export the robot's URDF (MuJoCo converts URDF to MJCF, not back)",
+}
+
+
+def _reject_xacro(path: Path, root, lines: dict) -> None:
+    """A xacro file (macros, properties, ``${...}`` expressions) is not yet a URDF: the
+    tree read from it would be missing every macro's links and joints, and init would
+    report "no arm" instead of the real cause."""
+    for el in root.iter():
+        tag = el.tag.replace(XACRO_NS, "xacro:") if isinstance(el.tag, str) else ""
+        unexpanded = next((v for v in el.attrib.values() if "${" in v or "$(" in v), None)
+        if tag.startswith("xacro:") or unexpanded is not None:
+            what = f"<{tag}>" if tag.startswith("xacro:") else f"the expression {unexpanded!r}"
+            out = path.name.removesuffix(".xacro") if path.name.endswith(".urdf.xacro") else f"{path.stem}_expanded.urdf"
+            raise _fail(path, lines.get(id(el), 0), f"{what}: this is a xacro file, not yet a URDF",
+                        hint=f"expand it first: `xacro {path.name} > {out}` "
+                             "(ROS's xacro, or `pip install xacro`), then give laban the .urdf")
+
+
 def read_tree(path: str | Path, text: str | None = None) -> UrdfTree:
     """Parse a URDF into a :class:`UrdfTree`; a located ROB-E003 error for a bad file."""
     path = Path(path)
@@ -184,7 +206,8 @@ def read_tree(path: str | Path, text: str | None = None) -> UrdfTree:
     except xml.parsers.expat.ExpatError as e:
         raise _fail(path, e.lineno, f"not valid XML: {xml.parsers.expat.ErrorString(e.code)} (column {e.offset + 1})") from None
     if root.tag != "robot":
-        raise _fail(path, 1, f"the root element is <{root.tag}>, expected <robot>")
+        raise _fail(path, 1, f"the root element is <{root.tag}>, expected <robot>", hint=_FORMAT_HINTS.get(root.tag))
+    _reject_xacro(path, root, lines)
     links: dict[str, Link] = {}
     for ln in root.findall("link"):
         link = _read_link(path, ln, lines.get(id(ln), 0))
