@@ -205,15 +205,16 @@ def read_mesh_vertices(path: Path) -> np.ndarray:
 
 
 def _resolve(filename: str, urdf_path: Path, package_roots: dict[str, Path]) -> Path | None:
+    """The file a mesh URI names: ``package_roots`` first, then the search of
+    :mod:`laban.backends.robots.packages` (ROS_PACKAGE_PATH, the URDF's own package)."""
+    from laban.backends.robots.packages import resolve_uri
+
     if filename.startswith("package://"):
-        # `package:///NAME/...` (an empty authority, as some exporters write: TALOS's
-        # talos_full_v2 for most of its meshes) names the same file as `package://NAME/...`
         pkg, _, rest = filename[len("package://"):].lstrip("/").partition("/")
         root = package_roots.get(pkg)
-        return root / rest if root is not None else None
-    if filename.startswith("file://"):
-        return Path(filename[len("file://"):])
-    return (urdf_path.parent / filename).resolve()
+        if root is not None:
+            return root / rest
+    return resolve_uri(filename, urdf_path)
 
 
 def _fit(link: str, pts: np.ndarray) -> Capsule | None:

@@ -194,6 +194,11 @@ class Robot:
                        sorted(self.groups.items()), sorted(self.rest.items()))).encode())
         h.update(repr(("collision", self.strip_meshes, self.collision_geometry, self.collision_fallback,
                        sorted(self.ignore_contacts), sorted(self.drop_shapes))).encode())
+        from laban.backends.robots.packages import unresolved_meshes
+
+        missing = unresolved_meshes(self.urdf_path)
+        if missing:  # the contact model the table was judged by lacks these (ROS_PACKAGE_PATH unset?)
+            h.update(repr(("missing meshes", missing)).encode())
         self._fp.append(h.hexdigest()[:16])
         return self._fp[0]
 

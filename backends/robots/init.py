@@ -234,7 +234,7 @@ def init_robot(urdf: str | Path, out_dir: str | Path | None = None, *, name: str
         toml.unlink(missing_ok=True)
         raise
     report.guessed = _summary(an, geometry, ignore) + report.guessed
-    report.check = list(an.checks) + [f"{a} and {b} touch at rest ({d * 1000:.0f} mm) but not in most postures: "
+    report.check = _missing_meshes(urdf) + list(an.checks) + [f"{a} and {b} touch at rest ({d * 1000:.0f} mm) but not in most postures: "
                                       "left to the verifier's rest baseline" for a, b, d in touching]
     report.check += effort_checks
     report.check += ["the Laban axes: `forward` is the root's x axis; if the robot faces elsewhere, fix [frames]",
@@ -243,6 +243,21 @@ def init_robot(urdf: str | Path, out_dir: str | Path | None = None, *, name: str
     report.guessed += an.notes
     report.seconds = time.perf_counter() - t0
     return report
+
+
+def _missing_meshes(urdf: Path) -> list[str]:
+    """What init says when collision meshes cannot be read: without them the contact
+    model falls back to primitives or capsules, silently coarser than the robot."""
+    from laban.backends.robots.packages import unresolved_meshes
+
+    missing = unresolved_meshes(urdf)
+    if not missing:
+        return []
+    pkgs = sorted({m[len("package://"):].lstrip("/").partition("/")[0] for m in missing if m.startswith("package://")})
+    where = (f"set ROS_PACKAGE_PATH to the folder that holds {', '.join(f'`{p}`' for p in pkgs)} "
+             "(or keep the URDF inside its package folder)" if pkgs else "check the paths, relative to the URDF")
+    return [f"{len(missing)} collision mesh file(s) not found (e.g. `{missing[0]}`): the collision geometry "
+            f"falls back to primitives or capsules; {where}, then run init again with --force"]
 
 
 def _summary(an: Anatomy, geometry: str, ignore) -> list[str]:

@@ -206,18 +206,16 @@ _PACKAGE = re.compile(r'filename="package://([^"]+)"')
 def robot_urdf(robot: Any, base: str) -> tuple[str, dict[str, Path]]:
     """The URDF with ``package://`` mesh URIs rewritten to ``base/<n>/<file>`` (served by
     the files endpoint), and the map of those served names to files on disk."""
-    from laban.backends.simmodel import package_roots
+    from laban.backends.robots.packages import resolve_uri
 
     text = Path(robot.urdf_path).read_text(encoding="utf-8")
-    roots = package_roots()
     served: dict[str, Path] = {}
 
     def sub(m: re.Match) -> str:
-        pkg, _, rest = m.group(1).partition("/")
-        root = roots.get(pkg)
-        if root is None:
+        rest = m.group(1)
+        path = resolve_uri("package://" + rest, Path(robot.urdf_path))
+        if path is None:
             return m.group(0)
-        path = (Path(root) / pkg / rest) if (Path(root) / pkg).exists() else Path(root) / rest
         key = f"{len(served)}/{Path(rest).name}"
         served[key] = path
         return f'filename="{base}/{key}"'

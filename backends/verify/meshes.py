@@ -32,7 +32,9 @@ class MeshModel:
 
         from laban.backends.robots.description import example_robot_data_dir
 
-        roots = [str(robot.urdf_path.parent)]
+        from laban.backends.robots.packages import search_dirs
+
+        roots = [str(robot.urdf_path.parent), *search_dirs(robot.urdf_path)]
         try:
             erd = example_robot_data_dir()
             roots += [str(erd.parent.parent), str(erd.parent), str(erd)]
