@@ -183,9 +183,100 @@ def _read_obj(path: Path) -> tuple[np.ndarray, np.ndarray]:
     return v, f[((f >= 0) & (f < len(v))).all(axis=1)]
 
 
+_PLY_TYPES = {"char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "i2", "int16": "i2",
+              "ushort": "u2", "uint16": "u2", "int": "i4", "int32": "i4", "uint": "u4", "uint32": "u4",
+              "float": "f4", "float32": "f4", "double": "f8", "float64": "f8"}
+
+
+def _ply_header(data: bytes) -> tuple[str, list[tuple[str, int, list[tuple]]], int]:
+    """(format, [(element, count, [(property, type) or (property, count type, item type)])],
+    offset of the body)."""
+    end = data.index(b"end_header") + len(b"end_header")
+    end += 2 if data[end:end + 2] == b"\r\n" else 1
+    fmt, elements = "ascii", []
+    for line in data[:end].decode("ascii", "replace").splitlines():
+        tok = line.split()
+        if tok[:1] == ["format"]:
+            fmt = tok[1]
+        elif tok[:1] == ["element"]:
+            elements.append((tok[1], int(tok[2]), []))
+        elif tok[:1] == ["property"] and elements:
+            elements[-1][2].append((tok[-1], *tok[2:4]) if tok[1] == "list" else (tok[-1], tok[1]))
+    return fmt, elements, end
+
+
+def _read_ply(path: Path) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (x, y, z) and faces (polygons as fans) of an ASCII or binary PLY file."""
+    data = path.read_bytes()
+    fmt, elements, pos = _ply_header(data)
+    order = ">" if fmt == "binary_big_endian" else "<"
+    rows = data[pos:].split() if fmt == "ascii" else None
+    v, tris = np.zeros((0, 3)), []
+    for name, count, props in elements:
+        fixed = all(len(p) == 2 for p in props)
+        if rows is not None and fixed:
+            n = len(props)
+            block = np.array(rows[:count * n], float).reshape(count, n)
+            rows = rows[count * n:]
+            cols = {p[0]: block[:, k] for k, p in enumerate(props)}
+        elif fixed:
+            dt = np.dtype([(p[0], order + _PLY_TYPES[p[1]]) for p in props])
+            block = np.frombuffer(data, dt, count, pos)
+            pos += dt.itemsize * count
+            cols = {p[0]: block[p[0]].astype(float) for p in props}
+        elif rows is None and len(props) == 1 and _ply_triangles(data, pos, count, props[0], order, tris):
+            cols, pos = {}, pos + count * (np.dtype(_PLY_TYPES[props[0][1]]).itemsize
+                                          + 3 * np.dtype(_PLY_TYPES[props[0][2]]).itemsize)
+        else:  # a list property (faces): row by row
+            cols, pos, rows = {}, *_ply_lists(data, pos, rows, count, props, order, tris if name == "face" else [])
+        if name == "vertex":
+            v = np.stack([cols["x"], cols["y"], cols["z"]], axis=1)
+    f = np.array(tris, int).reshape(-1, 3)
+    return v, f[((f >= 0) & (f < len(v))).all(axis=1)]
+
+
+def _ply_triangles(data: bytes, pos: int, count: int, prop: tuple, order: str, tris: list) -> bool:
+    """The common binary case in one read: every face a triangle (False: not so)."""
+    dt = np.dtype([("n", order + _PLY_TYPES[prop[1]]), ("i", order + _PLY_TYPES[prop[2]], 3)])
+    if len(data) < pos + dt.itemsize * count:
+        return False
+    block = np.frombuffer(data, dt, count, pos)
+    if count and not (block["n"] == 3).all():
+        return False
+    tris += block["i"].astype(int).tolist()
+    return True
+
+
+def _ply_lists(data: bytes, pos: int, rows, count: int, props, order: str, tris: list):
+    """Read ``count`` rows of an element with list properties; the first list is a polygon
+    (fanned into ``tris``). Returns (new offset, remaining ASCII tokens)."""
+    for _ in range(count):
+        lists = []
+        for p in props:
+            if rows is not None:
+                if len(p) == 2:
+                    rows = rows[1:]
+                    continue
+                k = int(rows[0])
+                lists.append([int(x) for x in rows[1:1 + k]])
+                rows = rows[1 + k:]
+                continue
+            if len(p) == 2:
+                pos += np.dtype(_PLY_TYPES[p[1]]).itemsize
+                continue
+            ct, it = np.dtype(order + _PLY_TYPES[p[1]]), np.dtype(order + _PLY_TYPES[p[2]])
+            k = int(np.frombuffer(data, ct, 1, pos)[0])
+            lists.append(np.frombuffer(data, it, k, pos + ct.itemsize).astype(int).tolist())
+            pos += ct.itemsize + it.itemsize * k
+        if lists:
+            idx = lists[0]
+            tris += [(idx[0], idx[j], idx[j + 1]) for j in range(1, len(idx) - 1)]
+    return pos, rows
+
+
 def read_mesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
     """Vertices (n, 3) [mesh units] and triangles (m, 3) (indices into the vertices) of an
-    STL, COLLADA or OBJ file; both empty if unreadable (the triangles alone: no faces)."""
+    STL, COLLADA, OBJ or PLY file; both empty if unreadable (the triangles alone: no faces)."""
     try:
         suf = path.suffix.lower()
         if suf == ".stl":
@@ -194,13 +285,15 @@ def read_mesh(path: Path) -> tuple[np.ndarray, np.ndarray]:
             return _read_dae(path)
         if suf == ".obj":
             return _read_obj(path)
-    except (OSError, ET.ParseError, ValueError, struct.error):
+        if suf == ".ply":
+            return _read_ply(path)
+    except (OSError, ET.ParseError, ValueError, struct.error, KeyError, IndexError):
         pass
     return np.zeros((0, 3)), np.zeros((0, 3), int)
 
 
 def read_mesh_vertices(path: Path) -> np.ndarray:
-    """Vertices (n, 3) [mesh units] of an STL, COLLADA or OBJ file; empty if unreadable."""
+    """Vertices (n, 3) [mesh units] of an STL, COLLADA, OBJ or PLY file; empty if unreadable."""
     return read_mesh(path)[0]
 
 

@@ -102,3 +102,16 @@ def test_init_says_which_meshes_it_could_not_read(tmp_path, monkeypatch):
     rep = init_robot(pkg / "urdf" / "ur5.urdf", tmp_path / "inpkg")
     assert not any("not found" in c for c in rep.check), rep.check
     assert 'geometry = "hull"' in (tmp_path / "inpkg" / "robot.toml").read_text()
+
+
+def test_init_names_mesh_files_it_cannot_read(tmp_path, monkeypatch):
+    from laban.backends.robots.init import _missing_meshes
+
+    monkeypatch.delenv("ROS_PACKAGE_PATH", raising=False)
+    (tmp_path / "a.glb").write_bytes(b"glTF")
+    (tmp_path / "b.stl").write_text(STL)
+    urdf = tmp_path / "r.urdf"
+    urdf.write_text(_urdf("a.glb").replace("</robot>", '  <link name="b"><collision><geometry>'
+                                           '<mesh filename="b.stl"/></geometry></collision></link>\n</robot>'))
+    said = _missing_meshes(urdf)
+    assert len(said) == 1 and "1 collision mesh file(s) could not be read (e.g. `a.glb`" in said[0], said

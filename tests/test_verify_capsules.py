@@ -70,6 +70,36 @@ def test_unreadable_mesh_gives_nothing(tmp_path):
     assert read_mesh_vertices(tmp_path / "missing.dae").shape == (0, 3)
 
 
+PLY_HEAD = ("ply\nformat {fmt} 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
+            "property uchar red\nelement face {nf}\nproperty list uchar int vertex_indices\nend_header\n")
+TETRA = np.array([[0, 0, 0], [0.1, 0, 0], [0, 0.1, 0], [0, 0, 0.1]])
+
+
+@pytest.mark.parametrize("fmt", ["ascii", "binary_little_endian", "binary_big_endian"])
+@pytest.mark.parametrize("faces", [[[0, 1, 2], [0, 1, 3]], [[0, 1, 2], [0, 2, 3, 1]]])  # triangles; a quad too
+def test_ply_vertices_and_faces(tmp_path, fmt, faces):
+    import struct
+
+    from laban.backends.capsules import read_mesh
+
+    head = PLY_HEAD.format(fmt=fmt, nf=len(faces)).encode()
+    if fmt == "ascii":
+        body = "".join(f"{x} {y} {z} 9\n" for x, y, z in TETRA) + "".join(
+            f"{len(f)} {' '.join(map(str, f))}\n" for f in faces)
+        data = head + body.encode()
+    else:
+        o = "<" if fmt == "binary_little_endian" else ">"
+        data = head + b"".join(struct.pack(o + "fffB", *v, 9) for v in TETRA) + b"".join(
+            struct.pack(o + "B" + "i" * len(f), len(f), *f) for f in faces)
+    ply = tmp_path / "m.ply"
+    ply.write_bytes(data)
+    v, f = read_mesh(ply)
+    fans = [(fc[0], fc[k], fc[k + 1]) for fc in faces for k in range(1, len(fc) - 1)]
+    assert np.allclose(v, TETRA, atol=1e-7) and [tuple(t) for t in f.tolist()] == fans
+    ply.write_bytes(data[: len(head) + 5])  # cut short: nothing, not an exception
+    assert read_mesh_vertices(ply).shape == (0, 3)
+
+
 def _y_up_dae(path, pts):
     arr = " ".join(f"{x:.6f}" for x in pts.ravel())
     path.write_text(f"""<?xml version="1.0"?>

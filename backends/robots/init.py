@@ -246,18 +246,27 @@ def init_robot(urdf: str | Path, out_dir: str | Path | None = None, *, name: str
 
 
 def _missing_meshes(urdf: Path) -> list[str]:
-    """What init says when collision meshes cannot be read: without them the contact
-    model falls back to primitives or capsules, silently coarser than the robot."""
-    from laban.backends.robots.packages import unresolved_meshes
+    """What init says when collision meshes cannot be read (no such file, or a format laban
+    does not read): without them the contact model falls back to primitives or capsules,
+    silently coarser than the robot."""
+    from laban.backends.capsules import read_mesh_vertices
+    from laban.backends.robots.packages import mesh_uris
 
-    missing = unresolved_meshes(urdf)
-    if not missing:
-        return []
-    pkgs = sorted({m[len("package://"):].lstrip("/").partition("/")[0] for m in missing if m.startswith("package://")})
-    where = (f"set ROS_PACKAGE_PATH to the folder that holds {', '.join(f'`{p}`' for p in pkgs)} "
-             "(or keep the URDF inside its package folder)" if pkgs else "check the paths, relative to the URDF")
-    return [f"{len(missing)} collision mesh file(s) not found (e.g. `{missing[0]}`): the collision geometry "
-            f"falls back to primitives or capsules; {where}, then run init again with --force"]
+    uris = mesh_uris(urdf)
+    missing = [u for u, p in uris.items() if p is None]
+    unread = [u for u, p in uris.items() if p is not None and not len(read_mesh_vertices(p))]
+    out = []
+    if missing:
+        pkgs = sorted({m[len("package://"):].lstrip("/").partition("/")[0] for m in missing
+                       if m.startswith("package://")})
+        where = (f"set ROS_PACKAGE_PATH to the folder that holds {', '.join(f'`{p}`' for p in pkgs)} "
+                 "(or keep the URDF inside its package folder)" if pkgs else "check the paths, relative to the URDF")
+        out.append(f"{len(missing)} collision mesh file(s) not found (e.g. `{missing[0]}`): the collision geometry "
+                   f"falls back to primitives or capsules; {where}, then run init again with --force")
+    if unread:
+        out.append(f"{len(unread)} collision mesh file(s) could not be read (e.g. `{unread[0]}`; laban reads STL, "
+                   "COLLADA, OBJ and PLY): convert them, or their links fall back to primitives or capsules")
+    return out
 
 
 def _summary(an: Anatomy, geometry: str, ignore) -> list[str]:

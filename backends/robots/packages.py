@@ -24,7 +24,7 @@ import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-__all__ = ["find_package", "resolve_uri", "unresolved_meshes", "search_dirs", "ANCESTOR_LEVELS"]
+__all__ = ["find_package", "resolve_uri", "mesh_uris", "unresolved_meshes", "search_dirs", "ANCESTOR_LEVELS"]
 
 ANCESTOR_LEVELS = 4  # how far above the URDF a package folder is looked for
 _NAME = re.compile(r"<name>\s*([^<\s]+)\s*</name>")
@@ -113,20 +113,24 @@ def resolve_uri(filename: str, urdf_path: Path) -> Path | None:
     return (Path(urdf_path).parent / filename).resolve()
 
 
-def unresolved_meshes(urdf_path: Path, kinds: tuple[str, ...] = ("collision",)) -> list[str]:
-    """The distinct mesh URIs of the URDF's ``kinds`` elements that name no readable file."""
-    out: list[str] = []
+def mesh_uris(urdf_path: Path, kinds: tuple[str, ...] = ("collision",)) -> dict[str, Path | None]:
+    """Each distinct mesh URI of the URDF's ``kinds`` elements -> the readable file it
+    names (None: no such file)."""
+    out: dict[str, Path | None] = {}
     for link in ET.parse(urdf_path).getroot().findall("link"):
         for kind in kinds:
             for el in link.findall(kind):
                 mesh = el.find("geometry/mesh")
-                if mesh is None:
-                    continue
-                uri = mesh.get("filename", "")
-                p = resolve_uri(uri, urdf_path)
-                if (p is None or not p.is_file()) and uri not in out:
-                    out.append(uri)
+                uri = mesh.get("filename", "") if mesh is not None else None
+                if uri is not None and uri not in out:
+                    p = resolve_uri(uri, urdf_path)
+                    out[uri] = p if p is not None and p.is_file() else None
     return out
+
+
+def unresolved_meshes(urdf_path: Path, kinds: tuple[str, ...] = ("collision",)) -> list[str]:
+    """The distinct mesh URIs of the URDF's ``kinds`` elements that name no readable file."""
+    return [uri for uri, p in mesh_uris(urdf_path, kinds).items() if p is None]
 
 
 _PACKAGE_URI = re.compile(r'filename\s*=\s*"package://+([^/"]+)/')
