@@ -646,3 +646,20 @@ def test_a_hull_only_contact_beside_a_contact_the_meshes_confirm_is_the_body(pr2
     assert "shape" not in cats, [str(r) for r in rep.reasons if r.category == "shape"]
     tip = [r for r in rep.reasons if "into laban's convex hull of base_link there" in r.message]
     assert tip and all(r.category == "body" and "the links' own meshes too" in r.message for r in tip)
+
+
+def test_init_names_placeholder_velocity_and_effort_limits(tmp_path):
+    """Exporters write `velocity="0" effort="0"`: init says what the compiler does with them."""
+    from types import SimpleNamespace
+
+    from laban.backends.robots.init import _placeholder_limits
+
+    urdf = tmp_path / "r.urdf"
+    urdf.write_text('<robot name="r">\n  <link name="a"/>\n  <link name="b"/>\n  <link name="c"/>\n'
+                    '  <joint name="j1" type="revolute"><parent link="a"/><child link="b"/>'
+                    '<limit lower="-1" upper="1" effort="0" velocity="0"/></joint>\n'
+                    '  <joint name="j2" type="revolute"><parent link="b"/><child link="c"/>'
+                    '<limit lower="-1" upper="1" effort="5" velocity="2"/></joint>\n</robot>\n')
+    said = _placeholder_limits(SimpleNamespace(tree=read_tree(urdf)))
+    assert len(said) == 2 and "1 joint(s) with no velocity limit" in said[0] and "j1" in said[0]
+    assert "no effort limit" in said[1] and "j2" not in " ".join(said)

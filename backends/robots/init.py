@@ -234,7 +234,7 @@ def init_robot(urdf: str | Path, out_dir: str | Path | None = None, *, name: str
         toml.unlink(missing_ok=True)
         raise
     report.guessed = _summary(an, geometry, ignore) + report.guessed
-    report.check = _missing_meshes(urdf) + list(an.checks) + [f"{a} and {b} touch at rest ({d * 1000:.0f} mm) but not in most postures: "
+    report.check = _missing_meshes(urdf) + _placeholder_limits(an) + list(an.checks) + [f"{a} and {b} touch at rest ({d * 1000:.0f} mm) but not in most postures: "
                                       "left to the verifier's rest baseline" for a, b, d in touching]
     report.check += effort_checks
     report.check += ["the Laban axes: `forward` is the root's x axis; if the robot faces elsewhere, fix [frames]",
@@ -266,6 +266,24 @@ def _missing_meshes(urdf: Path) -> list[str]:
     if unread:
         out.append(f"{len(unread)} collision mesh file(s) could not be read (e.g. `{unread[0]}`; laban reads STL, "
                    "COLLADA, OBJ and PLY): convert them, or their links fall back to primitives or capsules")
+    return out
+
+
+def _placeholder_limits(an: Anatomy) -> list[str]:
+    """Exporters often write ``velocity="0" effort="0"``: the compiler then times those
+    joints by a default speed and checks no effort for them; the user should know."""
+    moving = [j for j in an.tree.joints.values() if j.actuated]
+    no_vel = [j.name for j in moving if not j.velocity > 0]
+    no_eff = [j.name for j in moving if not j.effort > 0]
+    out = []
+    if no_vel:
+        out.append(f"{len(no_vel)} joint(s) with no velocity limit in the URDF (0 or none: {', '.join(no_vel[:4])}"
+                   f"{', ...' if len(no_vel) > 4 else ''}): timed at the default 2 rad/s x velocity_scale; set "
+                   "[joints] velocity = { JOINT = rad/s, default = ... } to the robot's")
+    if no_eff:
+        out.append(f"{len(no_eff)} joint(s) with no effort limit in the URDF ({', '.join(no_eff[:4])}"
+                   f"{', ...' if len(no_eff) > 4 else ''}): no torque check for them (timing, holding, verify); "
+                   "set [joints] effort = { JOINT = N m } to the robot's")
     return out
 
 
