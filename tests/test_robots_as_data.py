@@ -663,3 +663,17 @@ def test_init_names_placeholder_velocity_and_effort_limits(tmp_path):
     said = _placeholder_limits(SimpleNamespace(tree=read_tree(urdf)))
     assert len(said) == 2 and "1 joint(s) with no velocity limit" in said[0] and "j1" in said[0]
     assert "no effort limit" in said[1] and "j2" not in " ".join(said)
+
+
+def test_init_says_an_arm_the_urdf_locks_cannot_move(tmp_path):
+    import re
+
+    from laban.backends.robots.init import init_robot
+
+    locked = tmp_path / "ur5_locked.urdf"
+    locked.write_text(re.sub(r'lower="[-0-9.]+" upper="[-0-9.]+"', 'lower="0" upper="0"',
+                             erd("ur_description/urdf/ur5_robot.urdf").read_text()))
+    with pytest.raises(LabanError) as e:
+        init_robot(locked, tmp_path / "out")
+    assert f"{locked}:" in str(e.value) and "cannot move" in str(e.value) and "empty range" in str(e.value)
+    assert not (tmp_path / "out" / "robot.toml").exists()

@@ -212,6 +212,7 @@ def init_robot(urdf: str | Path, out_dir: str | Path | None = None, *, name: str
                                     f"joints{'; ' + an.hand if an.hand else ''})",
                                     hint="laban needs a chain of at least two revolute joints that ends in a hand; "
                                          "`laban robots inspect` prints the tree"))
+    _reject_locked_arms(urdf, an)
     out.mkdir(parents=True, exist_ok=True)
     ref, erd = _urdf_ref(urdf, out)
     strip = None if erd else (True if _has_meshes(tree) else None)
@@ -269,13 +270,34 @@ def _missing_meshes(urdf: Path) -> list[str]:
     return out
 
 
+def _locked(j) -> bool:
+    return j.type != "continuous" and not j.upper - j.lower > 1e-9
+
+
+def _reject_locked_arms(urdf: Path, an: Anatomy) -> None:
+    """An arm whose joints the URDF gives an empty range (``lower = upper``, exporters'
+    placeholder for "no limit") cannot move: say so, not that its group turns nothing."""
+    for side, arm in sorted(an.arms.items()):
+        locked = [jn for jn in arm.group if _locked(an.tree.joints[jn])]
+        if locked and len(locked) == len(arm.group):
+            j = an.tree.joints[locked[0]]
+            raise LabanError(Diagnostic("ROB-E012", Severity.ERROR,
+                                        f"{urdf}:{j.line}: the {side} arm cannot move: the URDF gives "
+                                        f"{', '.join(locked)} an empty range (lower = upper = {j.lower:g})",
+                                        hint="exporters write lower = upper = 0 for 'no limit': put the joints' "
+                                             "real limits in the URDF"))
+
+
 def _placeholder_limits(an: Anatomy) -> list[str]:
     """Exporters often write ``velocity="0" effort="0"``: the compiler then times those
     joints by a default speed and checks no effort for them; the user should know."""
     moving = [j for j in an.tree.joints.values() if j.actuated]
     no_vel = [j.name for j in moving if not j.velocity > 0]
     no_eff = [j.name for j in moving if not j.effort > 0]
-    out = []
+    locked = [j.name for j in moving if _locked(j)]
+    out = [f"{len(locked)} joint(s) the URDF locks (lower = upper: {', '.join(locked[:4])}"
+           f"{', ...' if len(locked) > 4 else ''}): they never move; if that is an exporter's placeholder, "
+           "put their real limits in the URDF"] if locked else []
     if no_vel:
         out.append(f"{len(no_vel)} joint(s) with no velocity limit in the URDF (0 or none: {', '.join(no_vel[:4])}"
                    f"{', ...' if len(no_vel) > 4 else ''}): timed at the default 2 rad/s x velocity_scale; set "
