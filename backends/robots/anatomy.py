@@ -416,12 +416,6 @@ def _forward_left(tree: UrdfTree, pos: dict, chains: list[Chain], up: np.ndarray
     for c in (c for c in chains if c.kind == "arm"):
         words = [n for n in c.names if not any(w in n.lower() for w in _WORDS["finger"])]  # not a gripper's
         sides.append((c, _side_word(words), float((centroid(c) - root) @ left)))
-    turned = _shoulders_along_forward(pos, sides, up, fwd, left)
-    if turned is not None:
-        fwd, left = turned
-        sides = [(c, w, float((centroid(c) - root) @ left)) for c, w, _ in sides]
-        notes.append(f"the arms named left and right sit along the root's {_axis_name(left)} axis: "
-                     f"forward is the root's {_axis_name(fwd)} axis")
     agree = sum(1 for _, w, g in sides if w and (g > 0) == (w == "left"))
     disagree = sum(1 for _, w, g in sides if w and (g > 0) != (w == "left") and abs(g) > 1e-3)
     if disagree > agree:
@@ -429,28 +423,6 @@ def _forward_left(tree: UrdfTree, pos: dict, chains: list[Chain], up: np.ndarray
         sides = [(c, w, -g) for c, w, g in sides]
         notes.append("the arms' names put left on the root's -y side: forward is the root's -x axis")
     return fwd, left, sides
-
-
-def _axis_name(v: np.ndarray) -> str:
-    k = int(np.argmax(np.abs(v)))
-    return ("-" if v[k] < 0 else "+") + "xyz"[k] if abs(v[k]) > 0.999 else str([round(float(x), 3) for x in v])
-
-
-def _shoulders_along_forward(pos: dict, sides, up: np.ndarray, fwd: np.ndarray,
-                             left: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-    """(forward, left) when one arm named left and one named right have their shoulders
-    spread along the root's forward axis rather than across it (a model drawn facing +-y):
-    left is then the axis from the right shoulder to the left one. None: nothing to turn."""
-    named = {w: c for c, w, _ in sides if w in ("left", "right")}
-    if len(named) != 2 or sum(1 for _, w, _ in sides if w) != 2:
-        return None
-    d = pos[named["left"].joints[0].child] - pos[named["right"].joints[0].child]
-    d = d - up * (d @ up)
-    along, across = float(d @ fwd), float(d @ left)
-    if np.linalg.norm(d) < 0.02 or abs(along) <= 2 * abs(across):
-        return None
-    new_left = fwd * math.copysign(1.0, along)
-    return np.cross(new_left, up), new_left
 
 
 def _choose_arms(tree: UrdfTree, P: dict, sides: list[tuple[Chain, str | None, float]], up: np.ndarray,

@@ -57,12 +57,6 @@ def _urdf_ref(urdf: Path, out_dir: Path) -> tuple[str, bool]:
         return os.path.relpath(urdf.resolve(), out_dir.resolve()), False
 
 
-def _axis_word(v) -> str:
-    """``x``, ``-y``, ...: the root axis nearest ``v``."""
-    k = int(np.argmax(np.abs(v)))
-    return ("-" if v[k] < 0 else "") + "xyz"[k]
-
-
 def _fmt(v) -> str:
     if isinstance(v, bool):
         return "true" if v else "false"
@@ -94,7 +88,7 @@ def draft_toml(an: Anatomy, name: str, urdf_ref: str, *, strip: bool | None, res
     if strip is not None:
         L.append(f"strip_meshes = {_fmt(strip)}")
     L += ["", "[frames]", f"torso = {_fmt(an.torso_frame)}  # where the arms{' and the head' if an.head else ''} attach",
-          f"forward = {_fmt(list(an.axes_torso[0]))}  # CHECK: the root's {_axis_word(an.forward_world)} axis made level",
+          f"forward = {_fmt(list(an.axes_torso[0]))}  # CHECK: the root's x axis made level",
           f"left = {_fmt(list(an.axes_torso[1]))}",
           f"up = {_fmt(list(an.axes_torso[2]))}  # from {an.up_from}"]
     if not np.allclose(an.root_up, (0, 0, 1)):
@@ -244,9 +238,9 @@ def init_robot(urdf: str | Path, out_dir: str | Path | None = None, *, name: str
     report.check = _missing_meshes(urdf) + _placeholder_limits(an) + list(an.checks) + [f"{a} and {b} touch at rest ({d * 1000:.0f} mm) but not in most postures: "
                                       "left to the verifier's rest baseline" for a, b, d in touching]
     report.check += effort_checks
-    axes = (f"the Laban axes: `forward` is the root's {_axis_word(an.forward_world)} axis; if the robot faces "
-            "elsewhere, fix [frames]")
-    report.check += [axes, "the head's `facing` assumes the face looks forward at q = 0"] if an.head else [axes]
+    report.check += ["the Laban axes: `forward` is the root's x axis; if the robot faces elsewhere, fix [frames]",
+                     "the head's `facing` assumes the face looks forward at q = 0"] if an.head else \
+        ["the Laban axes: `forward` is the root's x axis; if the robot faces elsewhere, fix [frames]"]
     report.guessed += an.notes
     report.seconds = time.perf_counter() - t0
     return report
