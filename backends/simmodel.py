@@ -161,6 +161,11 @@ def _load_spec(robot: Robot):
         raise _rejected(robot, e) from None
     spec.compiler.fusestatic = False
     spec.compiler.discardvisual = True
+    # A link without <inertial> is massless (URDF; pinocchio, the compiler's model, reads it
+    # so): MuJoCo's default would give it the mass of its collision shapes at 1000 kg/m^3
+    # (romeo_laas_small's wrists carry a 0.22 m cylinder and a 65 mm sphere as massless
+    # links: 2.3 kg of made-up hand, 165 kg of robot instead of 40.8).
+    spec.compiler.inertiafromgeom = mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_FALSE
     spec.compiler.balanceinertia = True  # romeo/icub inertias violate the triangle inequality
     spec.compiler.boundmass = 1e-4
     spec.compiler.boundinertia = 1e-7

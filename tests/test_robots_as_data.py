@@ -579,6 +579,31 @@ def test_joint_friction_is_compensated_by_the_controller(tmp_path, monkeypatch):
     assert compensated < 0.5 < uncompensated and compensated < uncompensated / 3, (compensated, uncompensated)
 
 
+def test_a_link_without_inertial_is_massless_in_the_simulation(tmp_path):
+    """A URDF link without ``<inertial>`` has no mass (the URDF spec; pinocchio, the
+    compiler's dynamics, reads it so). MuJoCo by default gives such a link the mass of its
+    collision shapes at 1000 kg/m^3: romeo_laas_small's wrists carry a 0.22 m cylinder and
+    a 65 mm sphere as massless links, and its simulated hands weighed 2.7 kg instead of
+    0.44 (165 kg of robot instead of 40.8): 78 gestures failed for `effort` at 0.6 N m
+    wrists the URDF's hands never load past 0.33 N m. Here: Pepper's right wrist with such a
+    sphere (it would weigh 1.15 kg)."""
+    import pinocchio as pin
+
+    from laban.backends.simmodel import build_model
+
+    pad = ('<link name="r_pad"><collision><geometry><sphere radius="0.065"/></geometry></collision></link>\n'
+           '  <joint name="r_pad_fixed" type="fixed"><parent link="r_wrist"/><child link="r_pad"/>'
+           '<origin xyz="0.1 0 0" rpy="0 0 0"/></joint>\n</robot>')
+    robot = get_robot(_pepper_with(tmp_path, "</robot>", pad))
+    sm = build_model(robot)
+    m = sm.model
+    assert "r_pad" in sm.geom_body  # the sphere is a collision shape of the simulation
+    assert m.body("r_pad").mass[0] <= 1e-4 * (1 + 1e-9)  # MuJoCo's mass floor (boundmass), no more
+    urdf_mass = sum(i.mass for i in pin.buildModelFromXML(robot.urdf_text()).inertias)
+    n_bodies = m.nbody - 1
+    assert urdf_mass <= float(m.body_subtreemass[0]) <= urdf_mass + n_bodies * 1e-4 + 1e-9
+
+
 def test_collision_start_key(tmp_path):
     r = get_robot(PEPPER)
     assert r.collision_start == "auto"  # the start pose rule, backends/startpose.py

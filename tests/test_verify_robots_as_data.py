@@ -183,3 +183,45 @@ def test_baxter_elbow_is_clear_of_the_torso_pieces(tmp_path, monkeypatch, shared
     assert not any("torso" in (links or ()) for _c, links in cats), cats
     assert any(c == "reach" and "right_lower_forearm" in (links or ()) for c, links in cats), cats
     assert r.failure_kind == ROBOTS
+
+
+def _erd_or_skip(rel: str) -> Path:
+    """``rel`` in example-robot-data; the test is skipped when the package or the model is absent."""
+    from laban.lang.errors import LabanError
+
+    try:
+        return _erd(rel)
+    except LabanError:
+        pytest.skip("example-robot-data is not installed")
+
+
+def test_romeo_laas_small_rests_hanging_and_holds_what_its_urdf_holds(tmp_path, monkeypatch):
+    """LAAS's Romeo (33 DOF), as `robots init` drafts it. Two laban faults made it 6/92:
+    (1) MuJoCo gave its massless collision-shape links (a 0.22 m cylinder and a 65 mm
+    sphere on each wrist, a pill on the head, ...) the mass of their shapes: 165 kg of
+    robot where the URDF says 40.8, hands of 2.7 kg on 0.6 N m wrists, and `effort` blamed
+    on the robot. (2) Init's rest check counted pairs that overlap by construction (the
+    elbow's capsule inside the upper arm's, the shoulder's inside the torso's) sinking
+    deeper: every hanging candidate failed and the right arm rested forward, elbow up.
+    Now both arms hang, and `beat` (which failed for `effort` with 4.7 s of a saturated
+    wrist) verifies."""
+    import pinocchio as pin
+
+    from laban.backends.robots.init import init_robot
+    from laban.backends.simmodel import sim_model_for
+    from laban.backends.verify import verify_gesture
+
+    urdf = _erd_or_skip("romeo_description/urdf/romeo_laas_small.urdf")
+    cache = tmp_path / "cache"
+    if ERD_SEEDS.is_dir():
+        shutil.copytree(ERD_SEEDS, cache / "seeds")
+    monkeypatch.setenv("LABAN_CACHE_DIR", str(cache))
+    rep = init_robot(urdf, tmp_path / "robot")
+    assert "right arm rest: hanging out, elbow bent" in rep.guessed, rep.guessed
+    assert "left arm rest: hanging out, elbow bent" in rep.guessed, rep.guessed
+    robot = get_robot(rep.path)
+    sm = sim_model_for(robot)
+    urdf_mass = sum(i.mass for i in pin.buildModelFromXML(robot.urdf_text()).inertias)
+    assert abs(float(sm.model.body_subtreemass[0]) - urdf_mass) < 0.01, (sm.model.body_subtreemass[0], urdf_mass)
+    r = verify_gesture("beat", robot)
+    assert r.passed, [d.message for d in r.diagnostics][:3]

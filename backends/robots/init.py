@@ -381,13 +381,19 @@ def _rest_posture(robot, an: Anatomy, rest: dict[str, float]) -> tuple[dict[str,
     con = _Contacts(robot, kin, clearance=REST_CLEARANCE)
     dyn = dynamics_for(robot, kin.joint_names)
     q = kin.rest.copy()
-    base = con.at(q)
+    # pairs that touch in nearly every posture overlap by construction (a shoulder's shape
+    # inside the torso's, an elbow's inside the upper arm's): _structural_pairs ignores them
+    # once the rest is known, and how deep they overlap says nothing of the body's clearance
+    # (romeo_laas_small: every hanging candidate sank such a pair 14-19 mm deeper than at
+    # q = 0, and both arms rested forward)
+    structural = {p for p, share in _sampled_shares(robot, kin, con).items() if share >= STRUCTURAL_SHARE}
+    base = {p: d for p, d in con.at(q).items() if p not in structural}
     notes = []
     for side in ("right", "left"):
         if f"{side}_arm" not in robot.segments:
             continue
         gi = [kin.index[j] for j in robot.groups[f"{side}_arm"]]
-        chosen = _arm_rest(robot, kin, con, dyn, q, base, side)
+        chosen = _arm_rest(robot, kin, con, dyn, q, base, side, structural)
         if chosen is None:
             notes.append(f"{side} arm rest: no candidate pose is free and holdable; the zero pose is kept (CHECK)")
             continue
@@ -423,10 +429,12 @@ def _rest_candidates(side: str) -> list[tuple[str, tuple, tuple]]:
             ("forward, elbow up", (1.0, 0.2 * s, -0.8), (0.6, 0.0, 0.8))]
 
 
-def _arm_rest(robot, kin, con: "_Contacts", dyn, q: np.ndarray, base: dict, side: str) -> tuple[str, np.ndarray] | None:
+def _arm_rest(robot, kin, con: "_Contacts", dyn, q: np.ndarray, base: dict, side: str,
+              structural: "set[tuple[str, str]]" = frozenset()) -> tuple[str, np.ndarray] | None:
     """(label, configuration) of the first candidate rest pose of arm ``side`` that the IK
-    reaches, that keeps REST_CLEARANCE from the body and that the arm holds; else the one
-    with the most clearance when it is nearly enough; else None."""
+    reaches, that keeps REST_CLEARANCE from the body (pairs in ``structural``, overlapping
+    by construction, do not count) and that the arm holds; else the one with the most
+    clearance when it is nearly enough; else None."""
     from laban.backends.seeds import ik_starts
 
     group = robot.groups[f"{side}_arm"]
@@ -449,7 +457,7 @@ def _arm_rest(robot, kin, con: "_Contacts", dyn, q: np.ndarray, base: dict, side
                 continue
             # closer than REST_CLEARANCE to a link it is not that close to at q = 0
             depth = max([dc - max(base.get(p, -REST_CLEARANCE), -REST_CLEARANCE)
-                         for p, dc in con.at(qs).items()] + [0.0])
+                         for p, dc in con.at(qs).items() if p not in structural] + [0.0])
             if err > REST_ARM_ERROR_DEG:
                 if depth <= 0.001 and (nearest is None or err < nearest[0]):
                     nearest = (err, label, qs)
@@ -523,23 +531,30 @@ def _structural_pairs(robot) -> tuple[list[tuple[str, str, str]], list[tuple[str
     at_rest = {p: d for p, d in con.at(kin.rest).items() if d > 0.001}
     if not at_rest:
         return [], []
-    rng = np.random.default_rng(0)
-    idx = [kin.index[j] for j in robot.driven_joints]
-    lo, hi = kin.lower[idx], kin.upper[idx]
-    count = dict.fromkeys(at_rest, 0)
-    for _ in range(N_SAMPLES):
-        q = kin.rest.copy()
-        q[idx] = rng.uniform(lo, hi)
-        now = con.at(q)
-        for p in count:
-            if now.get(p, 0.0) > 0.0:
-                count[p] += 1
+    shares = _sampled_shares(robot, kin, con)
     ignore, touching = [], []
     for p, d in sorted(at_rest.items()):
-        share = count[p] / N_SAMPLES
+        share = shares.get(p, 0.0)
         if share >= STRUCTURAL_SHARE:
             ignore.append((p[0], p[1], f"overlap by construction: touch at rest ({d * 1000:.0f} mm) and in "
                                        f"{share:.0%} of {N_SAMPLES} sampled postures (robots init)"))
         else:
             touching.append((p[0], p[1], d))
     return ignore, touching
+
+
+def _sampled_shares(robot, kin, con: "_Contacts") -> dict[tuple[str, str], float]:
+    """Each pair that touches (depth > 0) in any of N_SAMPLES postures drawn uniformly within
+    the driven joints' limits (seeded): the share of them it touches in. Every driven joint
+    is drawn, so the answer does not depend on the rest of the arms."""
+    rng = np.random.default_rng(0)
+    idx = [kin.index[j] for j in robot.driven_joints]
+    lo, hi = kin.lower[idx], kin.upper[idx]
+    count: dict[tuple[str, str], int] = {}
+    for _ in range(N_SAMPLES):
+        q = kin.rest.copy()
+        q[idx] = rng.uniform(lo, hi)
+        for p, d in con.at(q).items():
+            if d > 0.0:
+                count[p] = count.get(p, 0) + 1
+    return {p: c / N_SAMPLES for p, c in count.items()}
