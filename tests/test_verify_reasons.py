@@ -160,6 +160,44 @@ def test_an_effort_limit_below_the_pose_gravity_torque_is_an_effort_reason():
     assert "counterbalance" not in r.message
 
 
+def test_a_shortfall_only_the_simulations_masses_have_is_laban_not_the_robot():
+    """The verifier's MuJoCo model made heavier than the URDF (what MuJoCo's mass from
+    collision shapes did to romeo_laas_small's massless links): the arm saturates holding
+    the pose, but by the URDF's own masses (pinocchio, the compiler's dynamics) it holds it,
+    so the reason is laban's model, never "the robot as its URDF describes it"."""
+    import mujoco
+
+    sm = build_model(PEPPER)
+    i = sm.joints.index("LShoulderPitch")
+    traj = _trajectory(PEPPER, [(1.0, {"LShoulderPitch": 0.0})], [1.0], end=2.0,
+                       symbol={**SYMBOL, "value": "forward middle"})  # arm forward, horizontal
+    d = mujoco.MjData(sm.model)
+    d.qpos[sm.qpos_adr] = np.asarray(traj.keyframes[-1].positions)[[PEPPER.joints.index(j) for j in sm.joints]]
+    mujoco.mj_forward(sm.model, d)
+    g = abs(float(d.qfrc_gravcomp[sm.dof_adr[i]]))
+    eff = float(sm.effort[i])
+    assert g < 0.9 * eff  # the URDF's arm holds the pose
+    m = sm.model  # the arm's bodies 3x heavier in the simulation only
+    arm = [b for b in range(m.nbody) if any(m.body(a).name == "LShoulder" for a in _ancestors(m, b))]
+    assert arm
+    m.body_mass[arm] *= 3.0
+    mujoco.mj_forward(m, d)
+    assert abs(float(d.qfrc_gravcomp[sm.dof_adr[i]])) > eff  # the simulation's arm cannot
+    rep = verify_trajectory(traj, PEPPER, model=sm)
+    rs = [r for r in rep.reasons if r.joint == "LShoulderPitch"]
+    assert rs and all(r.category == "tracking" and not r.robot_property for r in rs), [str(r) for r in rep.reasons]
+    assert any("disagrees with its URDF" in r.message for r in rs)
+    assert not any("the robot as its URDF describes it cannot hold it" in r.message for r in rep.reasons)
+
+
+def _ancestors(m, b: int) -> list[int]:
+    out = [b]
+    while b:
+        b = int(m.body_parentid[b])
+        out.append(b)
+    return out
+
+
 def test_saturation_while_accelerating_is_tracking_not_effort():
     # a position step: feedback saturates ShoulderRoll, but holding the pose needs less than its effort
     traj = _trajectory(PEPPER, [(0.04, {"LShoulderRoll": 0.9})], [0.04], end=1.0)

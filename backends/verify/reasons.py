@@ -23,10 +23,13 @@ effort      yes             VER-E104 / VER-E101 / simulated VER-E102/E103 / VER-
                             joint (or, for the consequences, a joint of the same group) whose
                             static gravity torque at some commanded sample (``mj_rne`` with
                             zero velocity and acceleration on the verifier's model) exceeds
-                            its URDF effort (``SimModel.effort``): the robot cannot hold the
-                            pose. A VER-E105 where the commanded motion is free, the
-                            simulated one is not and a joint above the links is saturated
-                            (with such a shortfall) around that time: the arm sagged.
+                            its URDF effort (``SimModel.effort``), and does so by the URDF's
+                            own masses too (pinocchio, the compiler's dynamics): the robot
+                            cannot hold the pose. (Where only the simulation's model needs
+                            more, its masses are wrong: ``tracking``, laban's.) A VER-E105
+                            where the commanded motion is free, the simulated one is not and
+                            a joint above the links is saturated (with such a shortfall)
+                            around that time: the arm sagged.
 tracking    no              the commanded motion is fine but the simulated robot did not
                             follow it: controller lag, or saturation while *accelerating*
                             (holding the pose needs less than the effort: a slower motion
@@ -78,6 +81,7 @@ ROBOT_PROPERTY: dict[str, bool] = {"body": True, "effort": True, "reach": True, 
                                    "limits": False, "legibility": False, "compile": False, "shape": False}
 CATEGORIES = tuple(ROBOT_PROPERTY)
 _SAT_BEFORE = 0.1  # [s] a sag starts before the contact it causes
+MODEL_GAP = 0.02  # a gravity torque the URDF's masses put this share below the simulation's is a model gap
 _PAD_STEPS = 2  # collision_dt steps of slack between the simulated window and a key frame
 
 
@@ -144,6 +148,7 @@ class _Evidence:
         self._kf_hits: dict[int, dict] = {}
         self._around: dict[int, tuple | None] = {}
         self.sat = np.abs(sim.tau) >= sm.effort * (1 - 1e-6)
+        self.model_gap: dict[int, tuple[float, float, float]] = {}  # see shortfall
 
     # gravity ---------------------------------------------------------------------------------
     def gravity(self) -> np.ndarray:
@@ -169,13 +174,37 @@ class _Evidence:
 
     def shortfall(self, i: int) -> tuple[float, float] | None:
         """(gravity torque [N m], time [s]) of joint ``i``'s worst commanded sample when it
-        exceeds the joint's effort; else None."""
+        exceeds the joint's effort, on the verifier's model *and* on the URDF as the
+        compiler reads it (pinocchio); else None. Where the two disagree (``model_gap``) the
+        pose is one the URDF's robot holds: the simulation's model is wrong, not the robot."""
         eff = float(self.sm.effort[i])
         if not math.isfinite(eff):
             return None
         g = self.gravity()[:, i]
         k = int(np.argmax(g))
-        return (float(g[k]), float(self.traj.times[k])) if g[k] > eff else None
+        if g[k] <= eff:
+            return None
+        gu = self.urdf_gravity(k, i)
+        if gu <= eff and g[k] - gu > MODEL_GAP * g[k]:
+            self.model_gap[i] = (float(g[k]), gu, float(self.traj.times[k]))
+            return None
+        return float(g[k]), float(self.traj.times[k])
+
+    def urdf_gravity(self, k: int, i: int) -> float:
+        """|static gravity torque| [N m] at driven joint ``i`` in commanded sample ``k`` by the
+        URDF as pinocchio reads it (the compiler's dynamics, ``backends/dynamics.py``)."""
+        from laban.backends.dynamics import dynamics_for
+        from laban.backends.kinematics import kinematics_for
+
+        kin = kinematics_for(self.sm.robot)
+        if self.sm.joints[i] not in kin.index:
+            return math.inf  # nothing to compare: the simulation's number stands
+        dyn = dynamics_for(self.sm.robot, kin.joint_names)
+        q = kin.rest.copy()
+        for c, j in enumerate(self.traj.joints):
+            if j in kin.index:
+                q[kin.index[j]] = float(self.traj.positions[k][c])
+        return abs(float(dyn.gravity(q)[kin.index[self.sm.joints[i]]]))
 
     def saturated(self, i: int, t0: float = -math.inf, t1: float = math.inf) -> bool:
         sel = (self.sim.times >= t0) & (self.sim.times <= t1)
@@ -209,6 +238,15 @@ class _Evidence:
         for i in sat:
             if self.shortfall(i) is not None:
                 return Reason("effort", f"{what}: {self.effort_sentence(i)}", "", joint=self.sm.joints[i])
+        gap = [i for i in sat if i in self.model_gap]
+        if gap:
+            i = gap[0]
+            g, gu, t = self.model_gap[i]
+            return Reason("tracking", f"{what}: {self.sm.joints[i]} saturated at its effort limit "
+                          f"({_nm(self.sm.effort[i])} N m); holding the pose at t={t:.2f} s needs {_nm(g)} N m on "
+                          f"the simulation's model but {_nm(gu)} N m by the URDF's masses: laban's MuJoCo model "
+                          "of the robot disagrees with its URDF (a laban bug, not the robot)", "",
+                          joint=self.sm.joints[i])
         if sat:
             i = sat[0]
             g = float(self.gravity()[:, i].max())
