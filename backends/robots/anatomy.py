@@ -29,7 +29,7 @@ import numpy as np
 
 from laban.backends.robots.urdf_tree import Joint, UrdfTree
 
-__all__ = ["Chain", "ArmGuess", "HeadGuess", "Anatomy", "analyse"]
+__all__ = ["Chain", "ArmGuess", "HeadGuess", "Anatomy", "analyse", "axis_name"]
 
 _WORDS = {
     "arm": ("arm", "shoulder", "elbow", "wrist", "forearm", "upperarm", "lowerarm", "clavicle", "scapula"),
@@ -39,8 +39,12 @@ _WORDS = {
     "finger": ("finger", "thumb", "index", "middle_f", "ring", "little", "pinky", "gripper", "knuckle", "palm",
                "hand_", "claw", "jaw"),
 }
-_LEFT = re.compile(r"(?i:(^|[_\-./ ])(l|lft)([_\-./ ]|$)|left)|^L(?=[A-Z])")
-_RIGHT = re.compile(r"(?i:(^|[_\-./ ])(r|rgt)([_\-./ ]|$)|right)|^R(?=[A-Z])")
+_LIMB = r"(arm|leg|hand|foot)"
+# a side letter glued to a limb word counts too: ARMAR's `arml_sho1_joint`, `legr_knee_joint`
+_LEFT = re.compile(r"(?i:(^|[_\-./ ])(l|lft)([_\-./ ]|$)|left"
+                   rf"|(^|[_\-./ ]){_LIMB}l([_\-./ \d]|$)|(^|[_\-./ ])l{_LIMB}([_\-./ \d]|$))|^L(?=[A-Z])")
+_RIGHT = re.compile(r"(?i:(^|[_\-./ ])(r|rgt)([_\-./ ]|$)|right"
+                    rf"|(^|[_\-./ ]){_LIMB}r([_\-./ \d]|$)|(^|[_\-./ ])r{_LIMB}([_\-./ \d]|$))|^R(?=[A-Z])")
 
 
 def _tokens(names: list[str]) -> str:
@@ -412,6 +416,16 @@ def _forward_left(tree: UrdfTree, pos: dict, chains: list[Chain], up: np.ndarray
     def centroid(c: Chain) -> np.ndarray:
         return np.mean([pos[j.child] for j in c.joints] + [_tip(tree, pos, c.end)], 0)
 
+    lateral = _lateral(chains, centroid, up)
+    if lateral is not None and abs(float(lateral @ fwd)) > 0.9:
+        # the pair of arms (or legs) lies apart along the root's forward guess: the body faces
+        # the root's other level axis (ARMAR-4 faces -y, its arms lie apart along x)
+        left = lateral
+        fwd = np.cross(left, up)
+        if _feet_point(tree, pos, chains, fwd) < 0:
+            fwd, left = -fwd, -left
+        notes.append(f"the {'arms' if sum(c.kind == 'arm' for c in chains) == 2 else 'legs'} lie apart along "
+                     f"the root's {axis_name(left)} axis: forward is the root's {axis_name(fwd)} axis")
     sides: list[tuple[Chain, str | None, float]] = []
     for c in (c for c in chains if c.kind == "arm"):
         words = [n for n in c.names if not any(w in n.lower() for w in _WORDS["finger"])]  # not a gripper's
@@ -421,8 +435,36 @@ def _forward_left(tree: UrdfTree, pos: dict, chains: list[Chain], up: np.ndarray
     if disagree > agree:
         fwd, left = -fwd, -left
         sides = [(c, w, -g) for c, w, g in sides]
-        notes.append("the arms' names put left on the root's -y side: forward is the root's -x axis")
+        notes.append(f"the arms' names put left on the root's {axis_name(left)} side: forward is the root's "
+                     f"{axis_name(fwd)} axis")
     return fwd, left, sides
+
+
+def axis_name(v: np.ndarray) -> str:
+    """'x', '-y', ... for a root axis (the nearest one)."""
+    k = int(np.argmax(np.abs(v)))
+    return ("-" if v[k] < 0 else "") + "xyz"[k]
+
+
+def _lateral(chains: list[Chain], centroid, up: np.ndarray) -> np.ndarray | None:
+    """The level root axis along which the robot's two arms (else its two legs) lie apart,
+    None when there is no such pair or it lies along no axis."""
+    for kind in ("arm", "leg"):
+        pair = [c for c in chains if c.kind == kind]
+        if len(pair) != 2:
+            continue
+        d = centroid(pair[0]) - centroid(pair[1])
+        d = d - up * float(d @ up)
+        if float(np.linalg.norm(d)) < 0.1 * max(min(c.extent for c in pair), 1e-6):
+            continue
+        return _snap(d)
+    return None
+
+
+def _feet_point(tree: UrdfTree, pos: dict, chains: list[Chain], fwd: np.ndarray) -> float:
+    """How far the feet reach along ``fwd`` beyond their ankles (the legs' last joints)
+    [m, summed]: a foot points forward. 0 without legs."""
+    return sum(float((_tip(tree, pos, c.end) - pos[c.end]) @ fwd) for c in chains if c.kind == "leg")
 
 
 def _choose_arms(tree: UrdfTree, P: dict, sides: list[tuple[Chain, str | None, float]], up: np.ndarray,

@@ -206,7 +206,8 @@ class Robot:
         """The URDF, with ``package://`` meshes removed when the description asks (models
         from example-robot-data): placo and MuJoCo then load it in milliseconds."""
         text = self.urdf_path.read_text()
-        text = strip_meshes(text) if self.strip_meshes else text
+        text = strip_meshes(text) if self.strip_meshes else absolute_meshes(text, self.urdf_path.parent)
+        text = strip_degenerate_shapes(text)
         if self.effort:
             text = _override_efforts(text, self.effort)
         if 'type="continuous"' in text or "type='continuous'" in text:
@@ -322,6 +323,46 @@ _MESH_RE = re.compile(r"<(visual|collision)\b[^>]*>.*?</\1>", re.S)
 def strip_meshes(urdf: str) -> str:
     """Remove every visual/collision element that uses a mesh (keeps primitive shapes)."""
     return _MESH_RE.sub(lambda m: "" if "<mesh" in m.group(0) else m.group(0), urdf)
+
+
+_MESH_FILE_RE = re.compile(r"(<mesh\b[^>]*?\bfilename\s*=\s*)([\"'])([^\"']*)\2")
+
+
+def absolute_meshes(urdf: str, folder: Path) -> str:
+    """Mesh file names relative to the URDF's folder (``../meshes/base_link.STL``, as the
+    URDF format means them) made absolute: placo and MuJoCo load the text without knowing
+    where it came from, so a relative name would be read from the working directory."""
+    def fix(m: re.Match) -> str:
+        name = m.group(3)
+        if not name or "://" in name or Path(name).is_absolute():
+            return m.group(0)
+        return f"{m.group(1)}{m.group(2)}{(folder / name).resolve()}{m.group(2)}"
+    return _MESH_FILE_RE.sub(fix, urdf) if "<mesh" in urdf else urdf
+
+
+_PRIMITIVE_RE = re.compile(r"<(box|sphere|cylinder|capsule)\b([^>]*)>")
+_SIZE_RE = re.compile(r"\b(size|radius|length)\s*=\s*[\"']([^\"']*)[\"']")
+
+
+def degenerate_shape(element: str) -> bool:
+    """Whether a visual/collision element's primitive has a size of zero or less
+    (ARMAR-4's `<sphere radius="0.00"/>` placeholders): it is no shape, and MuJoCo refuses
+    the whole model for it ("size 0 must be positive in geom")."""
+    m = _PRIMITIVE_RE.search(element)
+    if m is None:
+        return False
+    for _key, value in _SIZE_RE.findall(m.group(2)):
+        try:
+            if any(float(v) <= 0 for v in value.split()):
+                return True
+        except ValueError:
+            return False
+    return False
+
+
+def strip_degenerate_shapes(urdf: str) -> str:
+    """Remove every visual/collision element whose primitive has a zero size."""
+    return _MESH_RE.sub(lambda m: "" if degenerate_shape(m.group(0)) else m.group(0), urdf)
 
 
 def example_robot_data_dir() -> Path:

@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from laban.backends.robots.anatomy import Anatomy, analyse
+from laban.backends.robots.anatomy import Anatomy, analyse, axis_name
 from laban.backends.robots.description import example_robot_data_dir, load_robot
 from laban.backends.robots.urdf_tree import UrdfTree, read_tree
 from laban.lang.errors import Diagnostic, LabanError, Severity
@@ -88,7 +88,8 @@ def draft_toml(an: Anatomy, name: str, urdf_ref: str, *, strip: bool | None, res
     if strip is not None:
         L.append(f"strip_meshes = {_fmt(strip)}")
     L += ["", "[frames]", f"torso = {_fmt(an.torso_frame)}  # where the arms{' and the head' if an.head else ''} attach",
-          f"forward = {_fmt(list(an.axes_torso[0]))}  # CHECK: the root's x axis made level",
+          f"forward = {_fmt(list(an.axes_torso[0]))}  # CHECK: the root's {axis_name(an.forward_world)} axis "
+          "made level",
           f"left = {_fmt(list(an.axes_torso[1]))}",
           f"up = {_fmt(list(an.axes_torso[2]))}  # from {an.up_from}"]
     if not np.allclose(an.root_up, (0, 0, 1)):
@@ -166,6 +167,9 @@ def _joints(an: Anatomy, rest: dict[str, float], effort: list[str] = ()) -> list
     return L
 
 
+_MESH_TAG = re.compile(r"<mesh\b")
+
+
 def _has_meshes(t: UrdfTree) -> bool:
     return any("mesh" in ln.shapes for ln in t.links.values())
 
@@ -215,7 +219,8 @@ def init_robot(urdf: str | Path, out_dir: str | Path | None = None, *, name: str
     _reject_locked_arms(urdf, an)
     out.mkdir(parents=True, exist_ok=True)
     ref, erd = _urdf_ref(urdf, out)
-    strip = None if erd else (True if _has_meshes(tree) else None)
+    # visual meshes too: placo loads them (and fails on a file it cannot find), laban never draws them
+    strip = None if erd else (True if _has_meshes(tree) or _MESH_TAG.search(urdf.read_text()) else None)
     geometry = _geometry(tree, urdf)
     rest = _trunk_rest(an)
     toml.write_text(draft_toml(an, name, ref, strip=strip, rest=rest, ignore=[], geometry=geometry))
@@ -238,9 +243,9 @@ def init_robot(urdf: str | Path, out_dir: str | Path | None = None, *, name: str
     report.check = _missing_meshes(urdf) + _placeholder_limits(an) + list(an.checks) + [f"{a} and {b} touch at rest ({d * 1000:.0f} mm) but not in most postures: "
                                       "left to the verifier's rest baseline" for a, b, d in touching]
     report.check += effort_checks
-    report.check += ["the Laban axes: `forward` is the root's x axis; if the robot faces elsewhere, fix [frames]",
-                     "the head's `facing` assumes the face looks forward at q = 0"] if an.head else \
-        ["the Laban axes: `forward` is the root's x axis; if the robot faces elsewhere, fix [frames]"]
+    axes = (f"the Laban axes: `forward` is the root's {axis_name(an.forward_world)} axis; if the robot faces "
+            "elsewhere, fix [frames]")
+    report.check += [axes, "the head's `facing` assumes the face looks forward at q = 0"] if an.head else [axes]
     report.guessed += an.notes
     report.seconds = time.perf_counter() - t0
     return report

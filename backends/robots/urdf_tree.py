@@ -18,7 +18,7 @@ from typing import Mapping
 
 import numpy as np
 
-from laban.backends.robots.description import joint_limits
+from laban.backends.robots.description import degenerate_shape, joint_limits
 from laban.lang.errors import Diagnostic, LabanError, Severity
 
 __all__ = ["Link", "Joint", "UrdfTree", "read_tree", "rpy_matrix"]
@@ -67,13 +67,19 @@ def rpy_matrix(rpy) -> np.ndarray:
                      [-sp, cp * sr, cp * cr]])
 
 
-def _vec(s: str | None, default: tuple[float, float, float]) -> tuple[float, float, float]:
+def _vec(s: str | None, default: tuple[float, float, float], what: str = "") -> tuple[float, float, float]:
     if not s:
         return default
     parts = s.split()
-    if len(parts) != 3:
-        raise ValueError(f"expected 3 numbers, got {s!r}")
-    return (float(parts[0]), float(parts[1]), float(parts[2]))
+    try:
+        if len(parts) != 3:
+            raise ValueError
+        return (float(parts[0]), float(parts[1]), float(parts[2]))
+    except ValueError:
+        # URDF vectors are three numbers separated by spaces; pinocchio and MuJoCo refuse
+        # anything else (a comma: ARMAR-6's `rpy="1.5707963, 1.3089969 1.5707963"`)
+        raise ValueError(f"{what + ' ' if what else ''}{s!r} is not three numbers separated by spaces"
+                         " (pinocchio and MuJoCo read no other form)") from None
 
 
 def _axis_rot(axis: np.ndarray, a: float) -> np.ndarray:
@@ -246,8 +252,8 @@ def _read_link(path: Path, ln, line: int) -> Link:
                 raise _fail(path, line, f"link {name!r}: <{kind}> geometry <{geo[0].tag}> is not one of URDF's "
                             f"({', '.join(GEOMETRY_TYPES)}); the model cannot be loaded",
                             hint="replace it by a cylinder or a mesh (a capsule is a simulator's extension)")
-            if kind == "collision":
-                shapes.append(geo[0].tag)
+            if kind == "collision" and not degenerate_shape(ET.tostring(geo[0], encoding="unicode")):
+                shapes.append(geo[0].tag)  # a zero-size primitive is no shape (the loaders drop it)
     ok, note = _inertia_check(inertial)
     return Link(name, float(m.get("value", "0")) if m is not None else 0.0, tuple(shapes), ok, note)
 
@@ -270,9 +276,9 @@ def _read_joint(path: Path, j, line: int, links: dict[str, Link]) -> Joint:
             raise _fail(path, line, f"joint {name!r} names link {ln!r}, which the model does not define")
     org, ax, lim, mim = j.find("origin"), j.find("axis"), j.find("limit"), j.find("mimic")
     try:
-        xyz = _vec(org.get("xyz") if org is not None else None, (0.0, 0.0, 0.0))
-        rpy = _vec(org.get("rpy") if org is not None else None, (0.0, 0.0, 0.0))
-        axis = _vec(ax.get("xyz") if ax is not None else None, (1.0, 0.0, 0.0))
+        xyz = _vec(org.get("xyz") if org is not None else None, (0.0, 0.0, 0.0), "<origin xyz>")
+        rpy = _vec(org.get("rpy") if org is not None else None, (0.0, 0.0, 0.0), "<origin rpy>")
+        axis = _vec(ax.get("xyz") if ax is not None else None, (1.0, 0.0, 0.0), "<axis xyz>")
         lo, hi, vel, eff = joint_limits(typ, lim)
     except ValueError as e:
         raise _fail(path, line, f"joint {name!r}: {e}") from None
