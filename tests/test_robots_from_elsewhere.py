@@ -157,3 +157,53 @@ def test_init_strips_visual_only_meshes(tmp_path):
     urdf.write_text(text)
     rep = init_robot(urdf, tmp_path / "out")
     assert "strip_meshes = true" in rep.path.read_text()
+
+
+def test_a_planar_base_joint_is_welded():
+    """Reachback's `base_joint` (planar, a mobile base's): placo gave it coordinates that no
+    limit described, and every compile ended in `KeyError: 'base_joint'`, exit 3."""
+    from laban.backends.robots.description import weld_base_joints
+
+    text = ('<robot name="b"><!-- <joint name="free" type="floating"/> -->'
+            '<joint name="base_joint" type="planar"><parent link="a"/><child link="b"/></joint>'
+            "<joint name='f' type='floating'><parent link='b'/><child link='c'/></joint></robot>")
+    out = weld_base_joints(text)
+    assert 'name="base_joint" type="fixed"' in out and "name='f' type='fixed'" in out
+    only_comment = '<robot><!-- <joint name="free" type="floating"/> --><link name="a"/></robot>'
+    assert weld_base_joints(only_comment) == only_comment  # G1's commented floating base stays as it is
+
+
+def test_an_arm_ending_in_a_hand_on_a_small_robot(tmp_path):
+    """OrcaBot (two OpenArm arms with ORCA hands on a 0.78 m body): each arm chain ends at
+    the wrist, where five fingers branch; the hand (14 cm) is more than 0.15 of the robot's
+    size, so the chain was a trunk, not an arm (ROB-E012, no arm). Finger names below the
+    branch now make it terminal; the wrist joint named `..hand_.._Carpals` is the arm's."""
+    body = _link("base")
+    for side, y in (("left", 0.15), ("right", -0.15)):
+        parent = "base"
+        for k, (off, ax) in enumerate([(f"0 {y} 0.7", "0 1 0"), ("0 0 0", "1 0 0"), ("0 0 -0.06", "0 0 1"),
+                                       ("0 0 -0.16", "0 1 0"), ("0 0 -0.1", "0 0 1")], 1):
+            body += _link(f"{side}_link{k}") + _joint(f"{side}_joint{k}", parent, f"{side}_link{k}", off, ax)
+            parent = f"{side}_link{k}"
+        wrist = f"orcahand_{side}_Carpals"
+        body += _link(wrist) + _joint(f"orcahand_{side}_Carpals_to_tower", parent, wrist, "0 0 -0.15", "1 0 0")
+        for f, fy in (("index", 0.02), ("middle", 0.0), ("ring", -0.02)):
+            a, b = f"orcahand_{side}_{f}_finger_pp", f"orcahand_{side}_{f}_FingerTip"
+            body += _link(a) + _joint(f"{a}_j", wrist, a, f"0 {fy} -0.06", "0 1 0")
+            body += _link(b) + _joint(f"{b}_j", a, b, "0 0 -0.08", "0 1 0")
+    urdf = tmp_path / "bench.urdf"
+    urdf.write_text(f'<robot name="bench">\n{body}</robot>\n')
+    an = analyse(read_tree(urdf))
+    assert set(an.arms) == {"left", "right"}
+    assert an.arms["left"].forearm[1] == "orcahand_left_Carpals"  # the forearm ends at the wrist
+
+
+def test_a_xacro_file_is_a_located_error(tmp_path):
+    """roboplan's fr3.urdf is a xacro macro file: it read as 1 link, 0 joints, and init said
+    `no arm found`."""
+    f = tmp_path / "fr3.urdf"
+    f.write_text('<?xml version="1.0"?>\n<robot xmlns:xacro="http://www.ros.org/wiki/xacro" name="fr3">\n'
+                 '  <link name="world"/>\n  <xacro:include filename="fr3.xacro"/>\n</robot>\n')
+    with pytest.raises(LabanError) as e:
+        read_tree(f)
+    assert f"{f}:4:" in str(e.value) and "xacro" in str(e.value)

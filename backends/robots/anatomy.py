@@ -163,8 +163,16 @@ def _chains(tree: UrdfTree, pos: dict[str, np.ndarray]) -> list[Chain]:
             # a chain ending in a hand (fingers, gripper) is terminal too
             sub = [pos[ln] for ln in tree.subtree_links(c.end)]
             reach = max(float(np.linalg.norm(p - pos[c.end])) for p in sub)
-            c.terminal = reach < 0.3 * max(c.extent, 1e-6) and reach < 0.15 * size
+            # (on a small robot, a bench with two arms, a hand is more than 0.15 of its size:
+            # OrcaBot's 14 cm hands on a 0.78 m body; its links' names say fingers)
+            c.terminal = reach < 0.3 * max(c.extent, 1e-6) and (reach < 0.15 * size or _fingers_below(tree, c.end))
     return out
+
+
+def _fingers_below(tree: UrdfTree, link: str) -> bool:
+    """Whether ``link``'s subtree is named as a hand's (finger words on its links)."""
+    names = " ".join(ln.lower() for ln in tree.subtree_links(link) if ln != link)
+    return any(w in names for w in _WORDS["finger"] if w not in ("gripper", "hand_"))
 
 
 def _size(pos: dict[str, np.ndarray]) -> float:
@@ -520,11 +528,17 @@ def _common_ancestor(tree: UrdfTree, links: list[str]) -> str:
     return common
 
 
+_WRIST_BONE = re.compile(r"(?<!meta)carpal")
+"""The wrist's bones (the ORCA hand's `orcahand_left_L-Carpals` joint is the wrist, though
+its name has `hand_`); a metacarpal is a finger's."""
+
+
 def _arm(tree: UrdfTree, P: dict, c: Chain, side: str, up: np.ndarray) -> ArmGuess | None:
     js = [j for j in c.joints if j.type in ("revolute", "continuous")]
     for k, j in enumerate(js):  # a gripper or fingers at the end of the chain are not the arm
         words = _tokens([j.name, j.child])
-        if any(w in words for w in _WORDS["finger"]) and not any(w in words for w in _WORDS["arm"]):
+        if (any(w in words for w in _WORDS["finger"]) and not any(w in words for w in _WORDS["arm"])
+                and not _WRIST_BONE.search(words)):
             js = js[:k]
             break
     if len(js) < 2:

@@ -212,6 +212,7 @@ class Robot:
             text = _override_efforts(text, self.effort)
         if 'type="continuous"' in text or "type='continuous'" in text:
             text = _continuous_as_revolute(text)
+        text = weld_base_joints(text)
         if self.urdf_fixes:
             text = _fix_inertias(text)
         return text
@@ -247,6 +248,20 @@ def _override_efforts(urdf: str, effort: Mapping[str, float]) -> str:
 
 
 _CONT_RE = re.compile(r"<joint\b[^>]*?\btype\s*=\s*[\"']continuous[\"'][^>]*>.*?</joint>", re.S)
+
+
+_COMMENT_RE = re.compile(r"<!--.*?-->", re.S)
+_BASE_JOINT_RE = re.compile(r"(<joint\b[^>]*?\btype\s*=\s*[\"'])(planar|floating)([\"'])")
+"""A planar or floating joint (a mobile base's, Reachback's `base_joint`) is welded: laban
+drives no base, and the IK and limits know only one-angle joints."""
+
+
+def weld_base_joints(urdf: str) -> str:
+    """Planar and floating joints made fixed (the text is unchanged when it has none
+    outside comments)."""
+    if ("planar" in urdf or "floating" in urdf) and _BASE_JOINT_RE.search(_COMMENT_RE.sub("", urdf)):
+        return _BASE_JOINT_RE.sub(r"\1fixed\3", urdf)
+    return urdf
 
 
 def _continuous_as_revolute(urdf: str) -> str:
