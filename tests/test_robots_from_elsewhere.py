@@ -207,3 +207,15 @@ def test_a_xacro_file_is_a_located_error(tmp_path):
     with pytest.raises(LabanError) as e:
         read_tree(f)
     assert f"{f}:4:" in str(e.value) and "xacro" in str(e.value)
+
+
+def test_a_limit_whose_lower_is_above_its_upper_is_a_located_error(tmp_path):
+    """NICO's l_arm_x (gaikpy's URDF): lower 0.314, upper -1.57. robots init ended in numpy's
+    `high - low < 0` (exit 3) while building the verifier's gains."""
+    f = tmp_path / "nico.urdf"
+    f.write_text('<robot name="n">\n<link name="a"/>\n<link name="b"/>\n'
+                 '<joint name="l_arm_x" type="revolute"><parent link="a"/><child link="b"/><axis xyz="1 0 0"/>'
+                 '<limit lower="0.314" upper="-1.57" effort="1" velocity="1"/></joint>\n</robot>\n')
+    with pytest.raises(LabanError) as e:
+        read_tree(f)
+    assert f"{f}:4:" in str(e.value) and "lower 0.314 is above upper -1.57" in str(e.value)

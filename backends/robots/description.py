@@ -472,6 +472,11 @@ def joint_limits(joint_type: str | None, limit) -> tuple[float, float, float, fl
     None); a continuous joint turns all the way round. Raises ValueError on a bad number."""
     get = (lambda key: float(limit.get(key, "0"))) if limit is not None else (lambda key: 0.0)
     lo, hi = (-math.pi, math.pi) if joint_type == "continuous" else (get("lower"), get("upper"))
+    if lo > hi and joint_type in ("revolute", "prismatic"):
+        # NICO's l_arm_x (gaikpy's URDF): 0.314 to -1.57; pybullet reads lower > upper as no
+        # limit, the IK and the verifier would read an empty range
+        raise ValueError(f"<limit> lower {lo:g} is above upper {hi:g}: no range the joint can take "
+                         "(swap them, or give the range the joint has)")
     return lo, hi, get("velocity"), get("effort")
 
 
