@@ -702,3 +702,22 @@ def test_init_says_an_arm_the_urdf_locks_cannot_move(tmp_path):
         init_robot(locked, tmp_path / "out")
     assert f"{locked}:" in str(e.value) and "cannot move" in str(e.value) and "empty range" in str(e.value)
     assert not (tmp_path / "out" / "robot.toml").exists()
+
+
+@pytest.mark.parametrize("yaw,forward", [(1.5707963, [0.0, 1.0, 0.0]), (-1.5707963, [0.0, -1.0, 0.0]),
+                                         (3.14159265, [-1.0, 0.0, 0.0])])
+def test_anatomy_a_model_drawn_facing_another_axis(tmp_path, yaw, forward):
+    """A model whose root frame is turned (drawn facing +-y or -x): the arms' names and their
+    shoulders say which way it faces, not the root's x axis."""
+    import re
+
+    src = erd("simple_humanoid_description/urdf/simple_humanoid.urdf")
+    root = read_tree(src).root
+    turned = tmp_path / "turned.urdf"
+    turned.write_text(re.sub(r"(<robot[^>]*>)", r'\1<link name="turned_root"/><joint name="turn" type="fixed">'
+                             f'<parent link="turned_root"/><child link="{root}"/><origin rpy="0 0 {yaw}"/></joint>',
+                             src.read_text(), count=1))
+    an = analyse(read_tree(turned))
+    assert np.allclose(an.forward_world, forward, atol=1e-6), an.forward_world
+    assert set(an.arms) == {"left", "right"}
+    assert np.allclose(analyse(read_tree(src)).forward_world, [1.0, 0.0, 0.0])
