@@ -219,3 +219,21 @@ def test_a_limit_whose_lower_is_above_its_upper_is_a_located_error(tmp_path):
     with pytest.raises(LabanError) as e:
         read_tree(f)
     assert f"{f}:4:" in str(e.value) and "lower 0.314 is above upper -1.57" in str(e.value)
+
+
+def test_a_joint_no_group_moves_falls_with_the_arm_that_carries_it():
+    """pib (every URDF effort 1 N m): the shoulders cannot hold the arms, and the wrists, in
+    no group, whipped past their velocity limit as the arms fell; verify looked for the
+    cause among the wrist's own group only and called the gestures `tracking` (laban's).
+    The joints that carry a joint count as its group: the shoulder's effort is the reason."""
+    from laban.backends.robots import get_robot
+    from laban.backends.simmodel import build_model
+    from laban.backends.verify.reasons import _Evidence
+
+    sm = build_model(get_robot("pepper"))
+    ev = object.__new__(_Evidence)
+    ev.sm = sm
+    got = {sm.joints[i] for i in ev.group_joints(["LWristYaw"])}
+    assert {"LWristYaw", "LShoulderPitch", "LShoulderRoll", "LElbowYaw", "LElbowRoll"} <= got
+    assert not any(j.startswith("R") for j in got)  # not the other arm
+    assert {sm.joints[i] for i in ev.group_joints(["RElbowRoll"])} >= set(get_robot("pepper").groups["right_arm"])

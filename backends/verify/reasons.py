@@ -224,12 +224,30 @@ class _Evidence:
                 f"set [joints] effort = {{ {j} = ... }} in robot.toml)")
 
     def group_joints(self, joints: Iterable[str]) -> list[int]:
-        """Indices of ``joints`` and of every driven joint in the same robot group."""
+        """Indices of ``joints``, of every driven joint in the same robot group and of the
+        driven joints that carry them (a wrist no group moves falls with the arm it is on:
+        pib's wrist_left, 1 N m, whipped past its velocity limit when the shoulder above it
+        could not hold the arm, and was called `tracking`)."""
         names = set(joints)
         for js in self.sm.robot.groups.values():
             if names & set(js):
                 names |= set(js)
+        names |= {self.sm.joints[k] for j in list(names) if j in self.sm.joints
+                  for k in self._carriers(self.sm.joints.index(j))}
         return [i for i, j in enumerate(self.sm.joints) if j in names]
+
+    def _carriers(self, i: int) -> list[int]:
+        """Driven joints on the bodies above driven joint ``i``'s body (nearest first)."""
+        m = self.sm.model
+        by_body: dict[int, list[int]] = {}
+        for k, j in enumerate(self.sm.joints):
+            by_body.setdefault(int(m.joint(j).bodyid[0]), []).append(k)
+        out: list[int] = []
+        b = int(m.body_parentid[int(m.joint(self.sm.joints[i]).bodyid[0])])
+        while b > 0:
+            out += by_body.get(b, [])
+            b = int(m.body_parentid[b])
+        return out
 
     def dynamic_cause(self, idx: list[int], t0: float, t1: float, what: str) -> Reason | None:
         """Saturation of one of ``idx`` in [t0, t1]: effort when it has a static
