@@ -481,6 +481,24 @@ def _arm_rest(robot, kin, con: "_Contacts", dyn, q: np.ndarray, base: dict, side
     return None
 
 
+def _held_out(kin, robot, side: str) -> tuple[np.ndarray, str] | None:
+    """The arm held straight out, level: forward, else forward and out, else out to its
+    side (pib's arms, whose shoulders turn forward only to their limits, reach no
+    straight-forward pose within 20 deg, and init said nothing of their 1 N m efforts):
+    (joint vector, which pose), None when the arm reaches none."""
+    s = 1.0 if side == "left" else -1.0
+    for pose, d in (("forward", (1.0, 0.0, 0.0)), ("forward and out", (0.7071, 0.7071 * s, 0.0)),
+                    ("out to the side", (0.0, s, 0.0))):
+        tgt = {f"{side}_arm": np.array(d)}
+        if f"{side}_forearm" in robot.segments:
+            tgt[f"{side}_forearm"] = np.array(d)
+        q = kin.solve(kin.rest.copy(), tgt, iterations=80, tol=1e-7)
+        kin.set_q(q)
+        if kin.errors_deg(tgt)[f"{side}_arm"] <= 20.0:
+            return q, pose
+    return None
+
+
 def _effort_shortfalls(robot) -> tuple[list[str], list[str]]:
     """Arm joints whose URDF effort cannot hold the arm straight out forward against
     gravity (the pose of the library's pointing gestures): (commented robot.toml lines
@@ -498,13 +516,10 @@ def _effort_shortfalls(robot) -> tuple[list[str], list[str]]:
     for side in ("right", "left"):
         if f"{side}_arm" not in robot.segments:
             continue
-        tgt = {f"{side}_arm": np.array([1.0, 0.0, 0.0])}
-        if f"{side}_forearm" in robot.segments:
-            tgt[f"{side}_forearm"] = np.array([1.0, 0.0, 0.0])
-        q = kin.solve(kin.rest.copy(), tgt, iterations=80, tol=1e-7)
-        kin.set_q(q)
-        if kin.errors_deg(tgt)[f"{side}_arm"] > 20.0:
+        found = _held_out(kin, robot, side)
+        if found is None:
             continue
+        q, pose = found
         share = dyn.effort_shares(q)
         g = dyn.gravity(q)
         group = set(robot.groups[f"{side}_arm"])
@@ -513,13 +528,13 @@ def _effort_shortfalls(robot) -> tuple[list[str], list[str]]:
             if j in group and share[k] > 1.0:
                 need, have = abs(float(g[i])), float(dyn.effort[i])
                 needs[j] = round(need * 1.25, 1)
-                checks.append(f"{j}: holding the {side} arm straight forward needs {need:.3g} N m against gravity, "
+                checks.append(f"{j}: holding the {side} arm straight {pose} needs {need:.3g} N m against gravity, "
                               f"the URDF's effort limit is {have:.3g} N m: if the robot holds it (a spring "
                               "counterbalance the URDF does not model), set [joints] effort (a commented line "
                               "is in robot.toml); else verify fails those gestures for effort")
     kin.set_q(kin.rest)
     if needs:
-        lines = ["CHECK: the URDF's efforts cannot hold the arm straight forward (see the init report); if the robot "
+        lines = ["CHECK: the URDF's efforts cannot hold the arm straight out (see the init report); if the robot "
                  "can (a counterbalance), say what it holds:",
                  "effort = { " + ", ".join(f"{_key(j)} = {v}" for j, v in needs.items()) + " }  # [N m], 1.25 x the "
                  "gravity torque of that pose"]
