@@ -237,3 +237,18 @@ def test_a_joint_no_group_moves_falls_with_the_arm_that_carries_it():
     assert {"LWristYaw", "LShoulderPitch", "LShoulderRoll", "LElbowYaw", "LElbowRoll"} <= got
     assert not any(j.startswith("R") for j in got)  # not the other arm
     assert {sm.joints[i] for i in ev.group_joints(["RElbowRoll"])} >= set(get_robot("pepper").groups["right_arm"])
+
+
+def test_a_revolute_joint_without_a_limit_is_a_located_error(tmp_path):
+    """The URDF format requires <limit> on a revolute or prismatic joint, and urdfdom (the
+    reader under placo and pinocchio) refuses the model without it: `robots init` ended in
+    `ValueError: The XML stream does not contain a valid URDF model`, exit 3."""
+    f = tmp_path / "nolimit.urdf"
+    f.write_text('<robot name="n">\n<link name="a"/>\n<link name="b"/>\n'
+                 '<joint name="elbow" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 1 0"/>'
+                 '</joint>\n</robot>\n')
+    with pytest.raises(LabanError) as e:
+        read_tree(f)
+    assert f"{f}:4:" in str(e.value) and "'elbow'" in str(e.value) and "<limit" in str(e.value)
+    f.write_text(f.read_text().replace('type="revolute"', 'type="continuous"'))
+    assert read_tree(f).joints["elbow"].upper > 3.1  # a continuous joint needs none

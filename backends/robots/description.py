@@ -470,6 +470,11 @@ def _read_urdf(path: Path) -> _UrdfInfo:
 def joint_limits(joint_type: str | None, limit) -> tuple[float, float, float, float]:
     """(lower, upper, velocity, effort) of a URDF joint from its ``<limit>`` element (or
     None); a continuous joint turns all the way round. Raises ValueError on a bad number."""
+    if limit is None and joint_type in ("revolute", "prismatic"):
+        # the URDF format requires it; urdfdom (placo's and pinocchio's reader) refuses the
+        # whole model ("joint xml is not initialized correctly"), an internal error before
+        raise ValueError(f"a {joint_type} joint needs a <limit lower=... upper=... effort=... velocity=.../> "
+                         "(or type=\"continuous\" for one that turns all the way round)")
     get = (lambda key: float(limit.get(key, "0"))) if limit is not None else (lambda key: 0.0)
     lo, hi = (-math.pi, math.pi) if joint_type == "continuous" else (get("lower"), get("upper"))
     if lo > hi and joint_type in ("revolute", "prismatic"):
