@@ -41,6 +41,7 @@ from laban.backends.dynamics import TorqueAwareAccel, TorqueLimit, dynamics_for
 from laban.backends.kinematics import Kinematics, kinematics_for
 from laban.backends.motion import PEAK_ACC, PEAK_VEL, Move, positions, sample
 from laban.backends.paths import StagingReport, avoid_collisions
+from laban.backends import rekey
 from laban.backends.reach import Reach
 from laban.backends.rewrite import RewriteContext, SymbolRecord, apply_rules
 from laban.backends.robots import Robot, get_robot
@@ -119,6 +120,8 @@ class Backend:
     """The start pose freed of contact beyond the rest pose's (True) or its contact the
     gesture's baseline (False); None: as the robot's ``[collision] start`` says, ``auto``
     read as tolerated (:func:`compile_score` applies the rule, startpose.py)."""
+    rekeyed: tuple = ()
+    """Key poses chosen again so that a free way reaches them (rekey.Rekey; rekey.py)."""
 
     @classmethod
     def of(cls, robot: Robot, rate: float = DEFAULT_RATE) -> "Backend":
@@ -275,6 +278,10 @@ def solve_stage(b: Backend, tg: Targeted) -> tuple[Solved, list[Diagnostic]]:
     for k, plan in enumerate(tg.plans):
         seeds = {side: s[k] for side, s in arm_seeds.items()}
         pose, d = solve_pose(robot, kin, b.table, plan, seeds, poses, q_prev, span, start_checked=checked)
+        for rk in b.rekeyed:
+            if rk.index == k:
+                pose, more = rekey.apply(b, rk, pose, span)
+                d = d + more
         poses.append(pose)
         diags += d
         q_prev = pose.q
@@ -589,7 +596,15 @@ def _stages_with_start_rule(b: Backend, score: ir.Score) -> tuple[Sampled, list[
     rule = b.robot.collision_start
     n = next(k for k, (name, _) in enumerate(STAGES) if name == "solve key poses")
     targeted, diags = run_stages(b, score, STAGES[:n])
-    first, d1 = run_stages(replace(b, start_checked=rule == "checked"), targeted, STAGES[n:-1])
+
+    def run(bb: Backend) -> tuple[Sampled, list[Diagnostic]]:
+        return run_stages(bb, targeted, STAGES[n:-1])
+
+    def rekeyed(bb: Backend) -> tuple[Sampled, list[Diagnostic]]:  # key poses no free way reaches, chosen again
+        s, d = run(bb)
+        return rekey.improve(bb, s, d, run)[1:]
+
+    first, d1 = rekeyed(replace(b, start_checked=rule == "checked"))
     if rule != "auto" or not startpose.may_retry(b.robot, b.kin, first.staged.retimed.moves.solved.q_start, d1):
         return first, diags + d1
 
@@ -598,7 +613,7 @@ def _stages_with_start_rule(b: Backend, score: ir.Score) -> tuple[Sampled, list[
 
     o1 = outcome(first, d1)
     if o1.contacts:
-        other, d2 = run_stages(replace(b, start_checked=True), targeted, STAGES[n:-1])
+        other, d2 = rekeyed(replace(b, start_checked=True))
         if startpose.prefer_checked(o1, outcome(other, d2)):
             return other, diags + d2
     return first, diags + d1

@@ -30,7 +30,7 @@ import numpy as np
 
 from laban.backends.motion import Move, positions
 
-__all__ = ["plan_path", "forget", "PLANNED", "PathSpace"]
+__all__ = ["plan_path", "forget", "PLANNED", "PathSpace", "connected"]
 
 PLANNED = "planned path"  # the staging name (ROB-W006's strategy)
 STEP_RAD = 0.4  # [rad] (Euclidean, the group's joints) a tree grows at most this far per step
@@ -70,6 +70,18 @@ class PathSpace:
         self.lo = np.where(np.isfinite(lo), lo, np.minimum(m.q0, m.q1) - span)
         self.hi = np.where(np.isfinite(hi), hi, np.maximum(m.q0, m.q1) + span)
         self.checks = 0
+
+    @classmethod
+    def between(cls, m: Move, env: np.ndarray, pc, mbase: dict) -> "PathSpace":
+        """The free space of ``m``'s group with the rest of the body at the rows ``env``
+        (full configurations, compiler order) instead of where a timeline has it."""
+        sp = cls.__new__(cls)
+        sp.m, sp.pc, sp.mbase, sp.env, sp.checks = m, pc, mbase, np.asarray(env, float), 0
+        lo, hi = pc.lower[m.idx].astype(float), pc.upper[m.idx].astype(float)
+        span = np.abs(m.q1 - m.q0) + math.pi
+        sp.lo = np.where(np.isfinite(lo), lo, np.minimum(m.q0, m.q1) - span)
+        sp.hi = np.where(np.isfinite(hi), hi, np.maximum(m.q0, m.q1) + span)
+        return sp
 
     @property
     def spent(self) -> bool:
@@ -143,12 +155,12 @@ def _connect(sp: PathSpace, tree: _Tree, q: np.ndarray) -> tuple[str, int]:
             return status, k
 
 
-def rrt_connect(sp: PathSpace, rng: np.random.Generator) -> list[np.ndarray] | None:
-    """Waypoints from ``m.q0`` to ``m.q1`` through free space, or None within the budget."""
+def rrt_connect(sp: PathSpace, rng: np.random.Generator, iters: int = MAX_ITERS) -> list[np.ndarray] | None:
+    """Waypoints from ``m.q0`` to ``m.q1`` through free space, or None within ``iters`` rounds."""
     m = sp.m
     start, goal = _Tree(m.q0), _Tree(m.q1)
     a, b = start, goal
-    for _ in range(MAX_ITERS):
+    for _ in range(iters):
         if sp.spent:
             return None
         q = rng.uniform(sp.lo, sp.hi)
@@ -243,3 +255,14 @@ def _search(sp: PathSpace) -> list[np.ndarray] | None:
         return None
     return [np.clip(p, sp.lo, sp.hi) for p in path]
 
+
+def connected(sp: PathSpace, iters: int) -> bool:
+    """Whether a free way joins ``sp``'s move's two ends (both free, then the straight
+    segment or an RRT-connect of ``iters`` rounds, seeded from the move): the question
+    a key pose re-chosen for the path search asks (rekey.py), bounded by counts."""
+    m = sp.m
+    if not sp.free(np.array([m.q0, m.q1])):
+        return False
+    if sp.segment_free(m.q0, m.q1):
+        return True
+    return rrt_connect(sp, np.random.default_rng(_seed(m)), iters) is not None
