@@ -137,7 +137,8 @@ def _candidates(b, pc, base: dict, pose, group: str, idx: np.ndarray, q_from: np
 
 def _setting(b, sampled, m: Move):
     """(the index of ``m``'s end key pose, the path checker, the start's baseline, the
-    body at ``m``'s two ends on the compile's timeline, ``m``'s group at its ends)."""
+    body at ``m``'s two ends on the compile's timeline with ``m``'s group at its ends),
+    or None (no such key pose, no contact model)."""
     from laban.backends.paths import path_checker_for
 
     st = sampled.staged
@@ -165,16 +166,22 @@ def _reached(pc, base: dict, env: np.ndarray, m: Move, vals: np.ndarray) -> bool
 def choose(b, sampled, m: Move) -> Rekey | None:
     """Another key pose at the end of the arm move ``m`` (of the compile ``sampled``) that
     a free way joins to the move's start (the rest of the body where the timeline has it
-    at the move's two ends), the least off its symbols of those tried; or None."""
+    at the move's two ends), the least off its symbols of those tried; or None. Between two
+    key poses free themselves (beyond the start's contact) the pose may move up to NEAR_DEG
+    off its symbols (the sweep is the path's: nothing else frees it); when one of them
+    collides (ROB-W005), only as far as the robot's ``collision_tilt_deg`` lets a key pose
+    be freed (a pose the robot cannot take is its own: PR2 `sorry2`'s crossed forearms)."""
     got = _setting(b, sampled, m)
     if got is None:
         return None
     k, pc, base, env = got
+    # a key pose that collides itself (ROB-W005) may move as far as its own freeing may (keyposes.py)
+    most = NEAR_DEG if pc.excess(env, base, m.group).depth <= 0 else b.robot.collision_tilt_deg
     unreached_at = [m.q1.copy()]
     tests = 0
     poses = sampled.staged.retimed.moves.solved.poses
-    for _extra, vals, moved in _candidates(b, pc, base, poses[k], m.group, m.idx, m.q0, env[1]):
-        if tests >= TESTS:
+    for extra, vals, moved in _candidates(b, pc, base, poses[k], m.group, m.idx, m.q0, env[1]):
+        if tests >= TESTS or extra > most + EXTRA_DEG:
             break
         if any(_joined(pc, env[1], m, u, vals, base) for u in unreached_at):
             continue  # in a region already found unreachable
