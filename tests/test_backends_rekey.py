@@ -95,9 +95,9 @@ def _sweeps(t) -> list[str]:
     # arm lies across the torso from the hanging one
     ("simple_humanoid_description/urdf/simple_humanoid_classical.urdf", "robot_d"),
     # the IK's pose for the forearm `right_forward high` sits in a pocket of the free space
-    pytest.param("so_arm_description/urdf/so101.urdf", "deictic_me_rotate_l",
-                 marks=pytest.mark.slow),  # ~16 s at a load of 8 (SO-101's hulls; the humanoid's ~10 s)
-])
+    # (its key pose collides itself, ROB-W005: chosen again only within collision_tilt_deg)
+    ("so_arm_description/urdf/so101.urdf", "deictic_me_rotate_l"),
+])  # 4-6 s each at a load of 3, 10-16 s at 8
 def test_a_key_pose_no_way_reaches_is_chosen_again(model, gesture, tmp_path, monkeypatch):
     from laban.backends.compile import compile_score
     from laban.compiler.pipeline import load_score
@@ -111,6 +111,8 @@ def test_a_key_pose_no_way_reaches_is_chosen_again(model, gesture, tmp_path, mon
     assert not _sweeps(t), _sweeps(t)
     said = [d for d in t.diagnostics if d.code == "ROB-W008" and "so that a free way reaches it" in d.message]
     assert said
+    if any(d.code == "ROB-W005" for d in before.diagnostics):
+        assert all(d.extra["extra_deg"] <= robot.collision_tilt_deg + rekey.EXTRA_DEG for d in said)
     cols = {d.extra["column"] for d in said}
     blocked = {e["column"] for e in t.fidelity["per_symbol"] if e["status"] == "blocked"}
     assert cols & blocked or all(e["status"] == "unreachable" for e in t.fidelity["per_symbol"]
