@@ -9,19 +9,21 @@ the body, so every raised right arm lies across the torso from the hanging one; 
 SO-101 a key pose with two joints at their limits sits in a pocket of the free space.
 That is the key pose's choice, not the path's.
 
-So, after a compile, an arm move the path search left sweeping through the body (it
-would be ``ROB-W007``) gets its *end* key pose chosen again: the IK's other solutions of
-the same targets (seeded from the move's start, from the seed table's entries for the
-symbols, from quasi-random starts), then the segments' targets moved to the nearest
-other directions (up to NEAR_DEG away), each kept only if it is itself free and
-holdable. In order of the direction error they add, each is asked whether a free way
-joins it to the move's start (:func:`~laban.backends.planner.connected`); a candidate a
-free straight segment joins to one already found unreachable is in that region too and
-is not asked. The first that is reached is compiled again in place of the key pose; the
-compile is kept only when fewer moves are left unfree. A column it moved off its symbol
-is ``ROB-W008`` (fidelity status ``blocked``). Everything is bounded by counts
-(REKEY_ROUNDS compiles, TESTS searches of TEST_ITERS rounds): a compile repeats bit for
-bit. A gesture whose moves all came out free never gets here.
+So, after a compile, an arm move the path search left sweeping through the body deeper
+than the verifier allows (it would be ``ROB-W007``) gets its *end* key pose chosen
+again: the IK's other solutions of the same targets (seeded from the move's start, from
+the seed table's entries for the symbols, from quasi-random starts), then the segments'
+targets moved to the nearest other directions (up to NEAR_DEG away), each kept only if
+it is itself free and holdable. In order of the direction error they add, each is asked
+whether a free way joins it to the move's start
+(:func:`~laban.backends.planner.connected`); a candidate a free straight segment joins
+to one already found unreachable is in that region too and is not asked. The first that
+is reached is compiled again in place of the key pose; the compile is kept only when
+fewer moves are left unfree (a key pose that collides itself, ROB-W005, moves only
+within the robot's ``collision_tilt_deg``). A column it moved off its symbol is
+``ROB-W008`` (fidelity status ``blocked``). Everything is bounded by counts (REKEY_ROUNDS compiles, TESTS
+searches of TEST_ITERS rounds): a compile repeats bit for bit. A gesture whose moves all
+came out free never gets here.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from laban.backends.contact import CONTACT_TOL, DEPTH_TOL
 from laban.backends.geometry import angle_deg
 from laban.backends.kinematics import KEY_POSE_ITERATIONS, KEY_POSE_TOL
 from laban.backends.motion import Move, positions
@@ -47,6 +50,7 @@ NEAR_DEG = 90.0  # [deg] the other directions a segment's target may move to
 RESEEDS = 6  # quasi-random IK starts of the arm
 SAME_RAD = 0.05  # [rad] candidates closer than this (each joint) are one
 EXTRA_DEG = 0.5  # [deg] a column whose error grew more than this is reported (ROB-W008)
+MIN_EXCESS = CONTACT_TOL - DEPTH_TOL  # [m] a sweep beyond the compiler's tolerance by this fails verify
 
 
 @dataclass(frozen=True)
@@ -62,8 +66,10 @@ class Rekey:
 
 
 def unreached(report: list) -> list:
-    """The staging report's arm moves left sweeping through the body, in time order."""
-    out = [r for r in report if r.excess > 0 and r.move.group.endswith("_arm")
+    """The staging report's arm moves left sweeping through the body deeper than the
+    verifier allows (MIN_EXCESS past the compiler's tolerance), in time order. A shallower
+    sweep keeps its ROB-W007 and its key poses: no symbol is worth trading for it."""
+    out = [r for r in report if r.excess > MIN_EXCESS and r.move.group.endswith("_arm")
            and ((r.left is not None and r.left[0] == "contact") or r.contact_left > 0)]
     return sorted(out, key=lambda r: (r.move.t1, r.move.group))
 

@@ -65,6 +65,7 @@ def test_unreached_is_the_arm_sweeps_in_time_order():
     idx = np.arange(3)
     mk = lambda g, t1: Move(g, idx, t1 - 1.0, t1, np.zeros(3), np.ones(3))  # noqa: E731
     rs = [StagingReport(mk("right_arm", 3.0), None, 0.02, 1.0, 1.0, left=("contact", ("a", "b"))),
+          StagingReport(mk("right_arm", 2.5), None, 0.002, 1.0, 1.0, left=("contact", ("a", "b"))),  # verify allows it
           StagingReport(mk("left_arm", 2.0), None, 0.02, 1.0, 1.0, left=("effort", "j", 1.2), contact_left=0.01),
           StagingReport(mk("right_arm", 1.0), None, 0.02, 1.0, 1.0, left=("effort", "j", 1.2)),  # an effort only
           StagingReport(mk("torso", 1.5), None, 0.02, 1.0, 1.0, left=("contact", ("a", "b"))),  # not an arm
