@@ -140,6 +140,17 @@ def _axis_angle_quat(axis: np.ndarray, angle: float) -> np.ndarray:
     return np.array([math.cos(angle / 2), *(axis * s)])
 
 
+def _unit(v) -> np.ndarray:
+    v = np.asarray(v, float)
+    return v / (np.linalg.norm(v) or 1.0)
+
+
+def _rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``v`` rotated by the unit quaternion ``q`` (w, x, y, z)."""
+    q = q / (np.linalg.norm(q) or 1.0)
+    return _quat_mul(_quat_mul(q, np.array([0.0, *v])), q * np.array([1.0, -1.0, -1.0, -1.0]))[1:]
+
+
 def _body_parent(b) -> Any:
     p = b.parent
     return p if p is not None and p.name != "world" else None
@@ -188,6 +199,8 @@ def _freeze(spec, robot: Robot, keep: set[str]) -> list[str]:
         body = j.parent
         if abs(rest) > 1e-12 and j.type == mujoco.mjtJoint.mjJNT_HINGE:
             body.quat = _quat_mul(np.asarray(body.quat, float), _axis_angle_quat(j.axis, rest))
+        elif abs(rest) > 1e-12 and j.type == mujoco.mjtJoint.mjJNT_SLIDE:  # a held lift: at its rest, as the IK has it
+            body.pos = np.asarray(body.pos, float) + _rotate(np.asarray(body.quat, float), _unit(j.axis) * rest)
         frozen.append(j.name)
         spec.delete(j)
     return frozen

@@ -721,3 +721,90 @@ def test_anatomy_a_model_drawn_facing_another_axis(tmp_path, yaw, forward):
     assert np.allclose(an.forward_world, forward, atol=1e-6), an.forward_world
     assert set(an.arms) == {"left", "right"}
     assert np.allclose(analyse(read_tree(src)).forward_world, [1.0, 0.0, 0.0])
+
+
+def test_a_held_prismatic_joint_is_at_its_rest_in_the_simulation(tmp_path):
+    """A prismatic joint no group drives (a torso lift, Stretch's lift and telescoping arm)
+    is frozen in the simulation at its rest, like a revolute one: MuJoCo welded it at 0
+    while the compiler's IK had it at the rest, so Stretch's verifier saw its wrist 0.55 m
+    lower than the compiler did, on the base's wheel. Here: a pad on a prismatic joint under
+    Pepper's right wrist, held at 0.08 m."""
+    import mujoco
+
+    from laban.backends.kinematics import kinematics_for
+    from laban.backends.simmodel import build_model
+
+    pad = ('<link name="r_pad"><inertial><mass value="0.01"/><origin xyz="0 0 0"/>'
+           '<inertia ixx="1e-6" ixy="0" ixz="0" iyy="1e-6" iyz="0" izz="1e-6"/></inertial></link>\n'
+           '  <joint name="r_pad_slide" type="prismatic"><parent link="r_wrist"/><child link="r_pad"/>'
+           '<origin xyz="0.02 0 0" rpy="0.3 0.5 0.2"/><axis xyz="0 1 1"/>'
+           '<limit lower="0" upper="0.1" effort="10" velocity="1"/></joint>\n</robot>')
+    toml = _pepper_with(tmp_path, "</robot>", pad)
+    toml.write_text(toml.read_text().replace("[joints.rest]\n", "[joints.rest]\nr_pad_slide = 0.08\n"))
+    robot = get_robot(toml)
+    assert "r_pad_slide" not in robot.driven_joints
+    sm = build_model(robot)
+    d = mujoco.MjData(sm.model)
+    d.qpos[sm.qpos_adr] = [robot.rest.get(j, 0.0) for j in sm.joints]
+    mujoco.mj_kinematics(sm.model, d)
+    kin = kinematics_for(robot)
+    kin.set_q(kin.rest)
+    want = kin._frame("r_pad")[:3, 3]
+    assert "r_pad_slide" in sm.frozen
+    assert np.linalg.norm(d.body("r_pad").xpos - want) < 1e-6, (d.body("r_pad").xpos, want)
+
+
+_STRETCH_LIKE = """<?xml version="1.0"?>
+<robot name="lifter">
+  <link name="base_link"><inertial><mass value="10"/><origin xyz="0 0 0.1"/>
+    <inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="0.1"/></inertial>
+    <collision><origin xyz="0 0 0.1"/><geometry><box size="0.3 0.3 0.2"/></geometry></collision></link>
+  <link name="mast"><inertial><mass value="1"/><origin xyz="0 0 0.5"/>
+    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+  <joint name="mast_fixed" type="fixed"><parent link="base_link"/><child link="mast"/><origin xyz="0 0 0.2"/></joint>
+  <link name="head_pan_link"/><link name="head_tilt_link"/>
+  <joint name="head_pan" type="revolute"><parent link="mast"/><child link="head_pan_link"/>
+    <origin xyz="0 0 1.0"/><axis xyz="0 0 1"/><limit lower="-1.5" upper="1.5" effort="5" velocity="2"/></joint>
+  <joint name="head_tilt" type="revolute"><parent link="head_pan_link"/><child link="head_tilt_link"/>
+    <origin xyz="0.03 0 0.05"/><axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="5" velocity="2"/></joint>
+  <link name="lift_link"/><link name="arm_link"/><link name="wrist_yaw_link"/><link name="wrist_pitch_link"/>
+  <link name="wrist_roll_link"/><link name="gripper_body"/>
+  <link name="finger_left"/><link name="finger_right"/><link name="tip_left"/><link name="tip_right"/>
+  <joint name="joint_lift" type="prismatic"><parent link="mast"/><child link="lift_link"/>
+    <origin xyz="0.05 0 0"/><axis xyz="0 0 1"/><limit lower="0" upper="1.0" effort="100" velocity="0.3"/></joint>
+  <joint name="joint_arm" type="prismatic"><parent link="lift_link"/><child link="arm_link"/>
+    <origin xyz="0 -0.1 0"/><axis xyz="0 -1 0"/><limit lower="0" upper="0.5" effort="100" velocity="0.3"/></joint>
+  <joint name="joint_wrist_yaw" type="revolute"><parent link="arm_link"/><child link="wrist_yaw_link"/>
+    <origin xyz="0.08 0 -0.03"/><axis xyz="0 0 1"/><limit lower="-1.7" upper="4" effort="10" velocity="2"/></joint>
+  <joint name="joint_wrist_pitch" type="revolute"><parent link="wrist_yaw_link"/><child link="wrist_pitch_link"/>
+    <origin xyz="-0.02 0 -0.03"/><axis xyz="-1 0 0"/><limit lower="-1.5" upper="0.5" effort="10" velocity="2"/></joint>
+  <joint name="joint_wrist_roll" type="revolute"><parent link="wrist_pitch_link"/><child link="wrist_roll_link"/>
+    <origin xyz="0.02 -0.02 -0.024"/><axis xyz="0 -1 0"/><limit lower="-3" upper="3" effort="10" velocity="2"/></joint>
+  <joint name="gripper_fixed" type="fixed"><parent link="wrist_roll_link"/><child link="gripper_body"/>
+    <origin xyz="0 -0.03 0"/></joint>
+  <joint name="joint_gripper_finger_left" type="revolute"><parent link="gripper_body"/><child link="finger_left"/>
+    <origin xyz="0.02 -0.04 0"/><axis xyz="0 0 1"/><limit lower="0" upper="0" effort="0" velocity="0"/></joint>
+  <joint name="joint_gripper_finger_right" type="revolute"><parent link="gripper_body"/><child link="finger_right"/>
+    <origin xyz="-0.02 -0.04 0"/><axis xyz="0 0 1"/><limit lower="0" upper="0" effort="0" velocity="0"/></joint>
+  <joint name="tip_left_fixed" type="fixed"><parent link="finger_left"/><child link="tip_left"/><origin xyz="0 -0.19 0"/></joint>
+  <joint name="tip_right_fixed" type="fixed"><parent link="finger_right"/><child link="tip_right"/><origin xyz="0 -0.19 0"/></joint>
+</robot>
+"""
+
+
+def test_a_long_gripper_ends_an_arm_and_its_lift_rests_mid_range(tmp_path):
+    """Stretch (hello-robot-stretch-urdf, SE3): a lift and a telescoping arm (prismatic)
+    carry a 3-DOF wrist whose gripper reaches 0.23 m past it, more than the 30 % of the
+    chain's length under which a subtree was a hand: the chain was not terminal, so no arm
+    was found (ROB-E012). A subtree whose every actuated joint is a finger's (by its words,
+    or locked) is a hand. The arm's prismatic joints its group does not drive rest
+    mid-range, as a torso lift does (at 0 Stretch's wrist sits on its base)."""
+    from laban.backends.robots.init import _trunk_rest
+
+    urdf = tmp_path / "lifter.urdf"
+    urdf.write_text(_STRETCH_LIKE)
+    an = analyse(read_tree(urdf))
+    assert set(an.arms) == {"right"}
+    arm = an.arms["right"]
+    assert "joint_wrist_yaw" in arm.group and not any("finger" in j for j in arm.output)
+    assert _trunk_rest(an) == {"joint_lift": 0.5, "joint_arm": 0.25}

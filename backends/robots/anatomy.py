@@ -164,8 +164,10 @@ def _chains(tree: UrdfTree, pos: dict[str, np.ndarray]) -> list[Chain]:
             sub = [pos[ln] for ln in tree.subtree_links(c.end)]
             reach = max(float(np.linalg.norm(p - pos[c.end])) for p in sub)
             # (on a small robot, a bench with two arms, a hand is more than 0.15 of its size:
-            # OrcaBot's 14 cm hands on a 0.78 m body; its links' names say fingers)
-            c.terminal = reach < 0.3 * max(c.extent, 1e-6) and (reach < 0.15 * size or _fingers_below(tree, c.end))
+            # OrcaBot's 14 cm hands on a 0.78 m body; its links' names say fingers), and a
+            # gripper is a hand however long its fingers (Stretch's reach 0.23 m past its wrist)
+            c.terminal = (reach < 0.3 * max(c.extent, 1e-6) and (reach < 0.15 * size or _fingers_below(tree, c.end))
+                          or _hand_below(tree, c.end))
     return out
 
 
@@ -173,6 +175,15 @@ def _fingers_below(tree: UrdfTree, link: str) -> bool:
     """Whether ``link``'s subtree is named as a hand's (finger words on its links)."""
     names = " ".join(ln.lower() for ln in tree.subtree_links(link) if ln != link)
     return any(w in names for w in _WORDS["finger"] if w not in ("gripper", "hand_"))
+
+
+def _hand_below(tree: UrdfTree, link: str) -> bool:
+    """Every actuated joint below ``link`` is a finger's by its words (or cannot move): a
+    gripper, however long its fingers (Stretch's reach 0.23 m past its wrist)."""
+    js = [j for ln in tree.subtree_links(link) for j in tree.children.get(ln, ()) if j.actuated]
+    words = _WORDS["finger"]
+    return bool(js) and all(j.upper <= j.lower or any(w in _tokens([j.name, j.child]) for w in words)
+                            for j in js)
 
 
 def _size(pos: dict[str, np.ndarray]) -> float:

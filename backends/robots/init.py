@@ -335,9 +335,13 @@ def _summary(an: Anatomy, geometry: str, ignore) -> list[str]:
 
 
 def _trunk_rest(an: Anatomy) -> dict[str, float]:
-    """Prismatic trunk joints (a torso lift) at mid-range; others at 0 (clamped later)."""
+    """Prismatic trunk joints (a torso lift) at mid-range, and so the prismatic joints of an
+    arm's chain that its group does not move (Stretch's lift and telescoping arm: at 0 the
+    wrist sits on the base); others at 0 (clamped later)."""
+    held = [j.name for a in an.arms.values() for j in a.chain.joints
+            if j.type == "prismatic" and j.name not in a.output]
     rest = {}
-    for jn in an.trunk_joints:
+    for jn in [*an.trunk_joints, *held]:
         j = an.tree.joints[jn]
         if j.type == "prismatic":
             rest[jn] = 0.5 * (j.lower + j.upper)
