@@ -418,7 +418,9 @@ def _collision_mesh_files(link: ET.Element, urdf_path: Path, package_roots: dict
 def link_clouds(urdf_path: Path, package_roots: dict[str, Path]) -> dict[str, np.ndarray]:
     """Vertices (n, 3) [m] of each link's readable collision meshes, in the link frame
     (a Y_UP COLLADA file turned or not: :func:`_placed`)."""
-    root = ET.parse(urdf_path).getroot()
+    from laban.backends.robots.urdfxml import parse_urdf
+
+    root = parse_urdf(urdf_path)
     out: dict[str, np.ndarray] = {}
     cache: dict[Path, np.ndarray] = {}
     for link in root.findall("link"):
@@ -460,7 +462,9 @@ def link_meshes(urdf_path: Path, package_roots: dict[str, Path]) -> dict[str, li
     same vertices as :func:`link_clouds`, mesh by mesh)."""
     import hashlib
 
-    root = ET.parse(urdf_path).getroot()
+    from laban.backends.robots.urdfxml import parse_urdf
+
+    root = parse_urdf(urdf_path)
     out: dict[str, list[LinkMesh]] = {}
     files: dict[Path, tuple[np.ndarray, np.ndarray, str]] = {}
     cache: dict[Path, np.ndarray] = {}  # the visual meshes' vertices

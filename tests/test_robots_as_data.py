@@ -808,3 +808,26 @@ def test_a_long_gripper_ends_an_arm_and_its_lift_rests_mid_range(tmp_path):
     arm = an.arms["right"]
     assert "joint_wrist_yaw" in arm.group and not any("finger" in j for j in arm.output)
     assert _trunk_rest(an) == {"joint_lift": 0.5, "joint_arm": 0.25}
+
+
+def test_an_undeclared_namespace_prefix_is_read_as_urdfdom_reads_it(tmp_path):
+    """airo-models' UR5e writes ``<limit drake:acceleration="2.5" .../>`` without declaring
+    ``xmlns:drake``: urdfdom and MuJoCo (tinyxml2) read it, ElementTree refused it
+    ("unbound prefix", ROB-E003 from `robots init`). laban declares such prefixes first."""
+    import xml.etree.ElementTree as ET
+
+    from laban.backends.robots.packages import mesh_uris
+    from laban.backends.robots.urdfxml import declare_prefixes
+
+    toml = _pepper_with(tmp_path, '<joint name="RShoulderPitch" type="revolute">',
+                        '<joint name="RShoulderPitch" type="revolute"><drake:note value="x"/>')
+    urdf = tmp_path / "pepper.urdf"
+    urdf.write_text(urdf.read_text().replace('<limit ', '<limit drake:acceleration="2.5" ', 1))
+    with pytest.raises(ET.ParseError):
+        ET.parse(urdf)
+    assert declare_prefixes("<robot/>") == "<robot/>"
+    assert 'xmlns:drake=' in declare_prefixes(urdf.read_text())
+    robot = load_robot(toml)
+    assert "RShoulderPitch" in robot.groups["right_arm"]
+    assert isinstance(mesh_uris(urdf), dict)
+    assert read_tree(urdf).joints["RShoulderPitch"].upper > 0

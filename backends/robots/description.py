@@ -456,8 +456,10 @@ class _UrdfInfo:
 def _read_urdf(path: Path) -> _UrdfInfo:
     import xml.etree.ElementTree as ET
 
+    from laban.backends.robots.urdfxml import parse_urdf
+
     try:
-        root = ET.parse(path).getroot()
+        root = parse_urdf(path)
     except (OSError, ET.ParseError) as e:
         raise LabanError(_err("ROB-E003", f"cannot read the robot model {path}: {e}")) from None
     try:

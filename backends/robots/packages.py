@@ -21,8 +21,9 @@ from __future__ import annotations
 import functools
 import os
 import re
-import xml.etree.ElementTree as ET
 from pathlib import Path
+
+from laban.backends.robots.urdfxml import parse_urdf
 
 __all__ = ["find_package", "resolve_uri", "mesh_uris", "unresolved_meshes", "search_dirs", "ANCESTOR_LEVELS"]
 
@@ -117,7 +118,7 @@ def mesh_uris(urdf_path: Path, kinds: tuple[str, ...] = ("collision",)) -> dict[
     """Each distinct mesh URI of the URDF's ``kinds`` elements -> the readable file it
     names (None: no such file)."""
     out: dict[str, Path | None] = {}
-    for link in ET.parse(urdf_path).getroot().findall("link"):
+    for link in parse_urdf(urdf_path).findall("link"):
         for kind in kinds:
             for el in link.findall(kind):
                 mesh = el.find("geometry/mesh")
