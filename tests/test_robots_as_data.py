@@ -831,3 +831,19 @@ def test_an_undeclared_namespace_prefix_is_read_as_urdfdom_reads_it(tmp_path):
     assert "RShoulderPitch" in robot.groups["right_arm"]
     assert isinstance(mesh_uris(urdf), dict)
     assert read_tree(urdf).joints["RShoulderPitch"].upper > 0
+
+
+def test_a_lift_is_not_named_the_joint_that_turns_a_midline_arm(tmp_path):
+    """Stretch 4 (hello-robot-stretch4-urdf, no head): its lone arm is on the midline by its
+    wrist's yaw; init's note said 'its base joint lift_joint turns it about the vertical',
+    a prismatic lift, which turns nothing."""
+    text = _STRETCH_LIKE.replace('<link name="head_pan_link"/><link name="head_tilt_link"/>', "")
+    for name in ("head_pan", "head_tilt"):
+        start = text.index(f'<joint name="{name}"')
+        text = text[:start] + text[text.index("</joint>", start) + len("</joint>"):]
+    urdf = tmp_path / "lifter.urdf"
+    urdf.write_text(text)
+    an = analyse(read_tree(urdf))
+    assert an.head is None and an.midline
+    note = next(n for n in an.notes if "midline" in n)
+    assert "joint_wrist_yaw turns it" in note and "joint_lift" not in note

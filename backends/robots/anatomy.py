@@ -307,7 +307,8 @@ def _midline_arm(chosen: dict[str, ArmGuess], notes: list[str]) -> dict[str, Arm
     """A lone arm on the midline has no side: it performs the right arm's columns (a
     convention; the left arm's symbols come to it as written, rule one_arm_midline)."""
     (side, arm), = chosen.items()
-    notes.append(f"one arm on the body's midline (its base joint {arm.chain.joints[0].name} turns it about the "
+    j0 = next(j for j in arm.chain.joints if j.type in ("revolute", "continuous"))  # not a lift (Stretch 4's)
+    notes.append(f"one arm on the body's midline (its base joint {j0.name} turns it about the "
                  "vertical, to either side): it performs the right arm's columns, and the left arm's when free, "
                  "as written (rule one_arm_midline)" + (f"; its pose at q = 0 leans {side}" if side != "right" else ""))
     arm.side, arm.side_from = "right", "midline"
