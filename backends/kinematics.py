@@ -64,13 +64,29 @@ class _SegmentModel:
     facing: np.ndarray | None
 
 
+def _load_wrapper(robot: Robot) -> "placo.RobotWrapper":
+    """placo's model of ``robot``'s URDF text. Loaded from text, a relative mesh path
+    resolves nowhere: a located error (exit 2), not placo's ValueError (exit 3)."""
+    try:
+        return placo.RobotWrapper("", placo.Flags.ignore_collisions, robot.urdf_text())
+    except ValueError as e:
+        if "could not be found" not in str(e):
+            raise
+        from laban.lang.errors import Diagnostic, LabanError, Severity
+
+        raise LabanError(Diagnostic("ROB-E003", Severity.ERROR, f"{robot.urdf_path}: {e}",
+                                    hint="set `strip_meshes = true` in robot.toml (laban loads the URDF's text, "
+                                         "where a relative mesh path resolves nowhere), or make the paths "
+                                         "absolute or package://")) from None
+
+
 class Kinematics:
     """placo robot + solver for one :class:`Robot`; not thread-safe: use
     :func:`kinematics_for`, which keeps one per thread."""
 
     def __init__(self, robot: Robot):
         self.robot = robot
-        self.wrapper = placo.RobotWrapper("", placo.Flags.ignore_collisions, robot.urdf_text())
+        self.wrapper = _load_wrapper(robot)
         self.model = self.wrapper.model
         names = list(self.wrapper.joint_names())
         self.joint_names = names

@@ -847,3 +847,27 @@ def test_a_lift_is_not_named_the_joint_that_turns_a_midline_arm(tmp_path):
     assert an.head is None and an.midline
     note = next(n for n in an.notes if "midline" in n)
     assert "joint_wrist_yaw turns it" in note and "joint_lift" not in note
+
+
+def test_a_relative_visual_mesh_is_stripped_or_a_located_error(tmp_path):
+    """airo-models' UR3e: primitive collision shapes and relative ``visual/*.obj`` meshes.
+    init wrote no ``strip_meshes`` (it looked at collision meshes only), and placo, loading
+    the URDF's text, crashed (ValueError 'Mesh visual/... could not be found', exit 3).
+    init now strips when the URDF has any mesh, and a robot.toml that does not is a
+    located ROB-E003."""
+    from laban.backends.kinematics import Kinematics
+    from laban.backends.robots.init import init_robot
+
+    vis = '<visual><geometry><mesh filename="visual/wrist.obj"/></geometry></visual>'
+    urdf = tmp_path / "lifter.urdf"
+    urdf.write_text(_STRETCH_LIKE.replace('<link name="wrist_roll_link"/>',
+                                          f'<link name="wrist_roll_link">{vis}</link>'))
+    (tmp_path / "visual").mkdir()
+    (tmp_path / "visual" / "wrist.obj").write_text("v 0 0 0\nv 0.01 0 0\nv 0 0.01 0\nf 1 2 3\n")
+    rep = init_robot(urdf, tmp_path / "lifter")
+    assert "strip_meshes = true" in rep.path.read_text()
+    bad = rep.path.read_text().replace("strip_meshes = true", "strip_meshes = false")
+    rep.path.write_text(bad)
+    with pytest.raises(LabanError) as e:
+        Kinematics(load_robot(rep.path))
+    assert e.value.diagnostics[0].code == "ROB-E003" and "strip_meshes = true" in str(e.value)

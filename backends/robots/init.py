@@ -219,7 +219,8 @@ def init_robot(urdf: str | Path, out_dir: str | Path | None = None, *, name: str
     _reject_locked_arms(urdf, an)
     out.mkdir(parents=True, exist_ok=True)
     ref, erd = _urdf_ref(urdf, out)
-    # visual meshes too: placo loads them (and fails on a file it cannot find), laban never draws them
+    # any mesh, visual ones too: placo and the simulation load the URDF's text, where a relative
+    # mesh path resolves nowhere (Fourier GR1T2, airo-models' UR3e); laban never draws them
     strip = None if erd else (True if _has_meshes(tree) or _MESH_TAG.search(urdf.read_text()) else None)
     geometry = _geometry(tree, urdf)
     rest = _trunk_rest(an)
