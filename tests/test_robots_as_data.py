@@ -647,11 +647,14 @@ def test_a_hull_only_contact_beside_a_contact_the_meshes_confirm_is_the_body(pr2
     """PR2 `sorry2`'s `forward low` arms with crossed forearms put a gripper finger 60 mm
     into `base_link` (the meshes agree) and its fingertip 46 mm into laban's hull of it
     where the meshes are 2-6 mm in: the pose fails on the body whatever the hull of the
-    fingertip does, so that contact is `body` too, not laban's `shape`."""
+    fingertip does, so that contact is `body` too, not laban's `shape`. The torso lift at
+    its lowest (0): the pose was measured when the simulation welded the held lift there
+    whatever its rest (at init's mid-range rest the fingers stay above the base)."""
     from laban.backends.trajectory import Keyframe, Trajectory
     from laban.backends.verify import verify_trajectory
 
     robot, cache = pr2
+    robot = replace(robot, rest={**robot.rest, "torso_lift_joint": 0.0})
     monkeypatch.setenv("LABAN_CACHE_DIR", str(cache))
     pose = {"head_tilt_joint": 0.7854, "l_shoulder_pan_joint": 0.0, "r_shoulder_pan_joint": 0.0, "l_shoulder_lift_joint": 0.7854, "l_upper_arm_roll_joint": 2.1864,
             "l_elbow_flex_joint": -1.0472, "l_forearm_roll_joint": -0.6854, "r_shoulder_lift_joint": 0.7854,
