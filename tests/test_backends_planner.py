@@ -86,7 +86,11 @@ def test_pr2_move_out_of_the_start_is_planned_free(pr2, monkeypatch):
     """PR2 `surprised`: the arms leave `place low` beside the wide base for `forward low`
     arms; every staged variant and via point swept the wrist 25 mm through the base
     (ROB-W007, verify: `path`). The path search finds a free way; the trajectory stays in
-    its limits, compiles again to the same bits, and the verifier finds no collision."""
+    its limits, compiles again to the same bits, and the verifier finds no collision. The
+    torso lift at its lowest (0): the sweep was measured when the simulation welded the held
+    lift there whatever its rest; at init's mid-range rest the hands hang above the base."""
+    from dataclasses import replace
+
     from laban.backends.compile import compile_gesture
     from laban.backends.trajectory import check_limits
     from laban.backends.verify import verify_gesture
@@ -94,6 +98,7 @@ def test_pr2_move_out_of_the_start_is_planned_free(pr2, monkeypatch):
     from laban.backends.kinematics import kinematics_for
 
     robot, cache = pr2
+    robot = replace(robot, rest={**robot.rest, "torso_lift_joint": 0.0})
     monkeypatch.setenv("LABAN_CACHE_DIR", str(cache))
     pc = path_checker_for(robot, kinematics_for(robot))
     planner.forget(pc)

@@ -33,5 +33,12 @@ def declare_prefixes(text: str) -> str:
 
 
 def parse_urdf(path: str | Path) -> ET.Element:
-    """The root element of the URDF at ``path`` (OSError, ET.ParseError as ET.parse)."""
-    return ET.fromstring(declare_prefixes(Path(path).read_text()))
+    """The root element of the URDF at ``path`` (OSError, ET.ParseError as ET.parse). A
+    file ElementTree reads is read as before (its declared encoding too); only one it
+    refuses for an unbound prefix is read again with the prefixes declared."""
+    try:
+        return ET.parse(path).getroot()
+    except ET.ParseError as e:
+        if "unbound prefix" not in str(e):
+            raise
+    return ET.fromstring(declare_prefixes(Path(path).read_bytes().decode("utf-8", errors="replace")))
