@@ -70,11 +70,14 @@ def _load_wrapper(robot: Robot) -> "placo.RobotWrapper":
     try:
         return placo.RobotWrapper("", placo.Flags.ignore_collisions, robot.urdf_text())
     except ValueError as e:
-        if "could not be found" not in str(e):
+        text = str(e)
+        if not any(m in text for m in ("could not be found", "Could not load resource", "Unable to open file")):
             raise
         from laban.lang.errors import Diagnostic, LabanError, Severity
 
-        raise LabanError(Diagnostic("ROB-E003", Severity.ERROR, f"{robot.urdf_path}: {e}",
+        said = next((ln.split("message:", 1)[1].strip() for ln in text.splitlines() if "message:" in ln),
+                    text.strip().splitlines()[-1] if text.strip() else "a mesh could not be loaded")
+        raise LabanError(Diagnostic("ROB-E003", Severity.ERROR, f"{robot.urdf_path}: {said}",
                                     hint="set `strip_meshes = true` in robot.toml (laban loads the URDF's text, "
                                          "where a relative mesh path resolves nowhere), or make the paths "
                                          "absolute or package://")) from None

@@ -239,3 +239,18 @@ def test_a_pair_solved_again_from_the_same_seed_bits_is_the_first_answer():
     again = _solve_each(kin, tgt, [s1], "right_arm", "right_forearm", iterations=30)[0]
     assert again[2].tobytes() == out[0][2].tobytes() and again[:2] == out[0][:2]
     kin.set_q(kin.rest)
+
+
+def test_a_replaced_robot_has_its_own_fingerprint():
+    """dataclasses.replace() copied the fingerprint cache's list, so a robot replaced with
+    another rest kept the first one's fingerprint (and its seed table) once either had
+    computed it: an order-dependent PR2 test showed it."""
+    from dataclasses import replace
+
+    from laban.backends.robots import get_robot
+
+    pepper = get_robot("pepper")
+    before = pepper.fingerprint()
+    moved = replace(pepper, rest={**pepper.rest, "LElbowRoll": -0.5})
+    assert moved.fingerprint() != before and pepper.fingerprint() == before
+    assert replace(pepper).fingerprint() == before

@@ -856,8 +856,8 @@ def test_a_relative_visual_mesh_is_stripped_or_a_located_error(tmp_path):
     """airo-models' UR3e: primitive collision shapes and relative ``visual/*.obj`` meshes.
     init wrote no ``strip_meshes`` (it looked at collision meshes only), and placo, loading
     the URDF's text, crashed (ValueError 'Mesh visual/... could not be found', exit 3).
-    init now strips when the URDF has any mesh, and a robot.toml that does not is a
-    located ROB-E003."""
+    init now strips when the URDF has any mesh; a robot.toml that does not gets the meshes by
+    their absolute names, and one that names a missing file is a located ROB-E003."""
     from laban.backends.kinematics import Kinematics
     from laban.backends.robots.init import init_robot
 
@@ -871,6 +871,8 @@ def test_a_relative_visual_mesh_is_stripped_or_a_located_error(tmp_path):
     assert "strip_meshes = true" in rep.path.read_text()
     bad = rep.path.read_text().replace("strip_meshes = true", "strip_meshes = false")
     rep.path.write_text(bad)
+    Kinematics(load_robot(rep.path))  # kept, the relative mesh is given to placo by its absolute name
+    (tmp_path / "visual" / "wrist.obj").unlink()  # and one that is nowhere is a located error
     with pytest.raises(LabanError) as e:
         Kinematics(load_robot(rep.path))
     assert e.value.diagnostics[0].code == "ROB-E003" and "strip_meshes = true" in str(e.value)

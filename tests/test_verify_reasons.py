@@ -153,7 +153,7 @@ def test_an_effort_limit_below_the_pose_gravity_torque_is_an_effort_reason():
     # the untouched model: the same trajectory passes (the reason is the lowered limit)
     assert verify_trajectory(traj, PEPPER).passed
     # a limit robot.toml set is named as robot.toml's, with no advice to set it
-    told = dataclasses.replace(PEPPER, effort={"LShoulderPitch": low}, _fp=[])
+    told = dataclasses.replace(PEPPER, effort={"LShoulderPitch": low})
     rep = verify_trajectory(traj, told, model=build_model(told))
     r = next(r for r in rep.reasons if r.code == "VER-E104")
     assert r.category == "effort" and f"robot.toml's [joints] effort gives it is {low:.3g} N m" in r.message

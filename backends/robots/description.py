@@ -160,7 +160,7 @@ class Robot:
     """Effort limits [N m or N] that replace the URDF's (``[joints] effort``)."""
     urdf_fixes: tuple[str, ...] = ()
     """What ``urdf_text`` repairs in the model (inertias MuJoCo would reject), for the report."""
-    _fp: list = field(default_factory=list, compare=False, repr=False)  # fingerprint cache
+    _fp: list = field(default_factory=list, init=False, compare=False, repr=False)  # fingerprint cache (not shared by replace())
 
     # -- derived, cheap -------------------------------------------------------------
     @property
