@@ -121,10 +121,12 @@ def test_a_move_through_the_body_between_free_key_poses_is_a_path_reason():
     assert rep.failure_kind == "laban"
 
 
-def test_an_effort_limit_below_the_pose_gravity_torque_is_an_effort_reason():
+def _left_arm_forward():
+    """Pepper's simulation model, LShoulderPitch's index in it, a trajectory holding the left
+    arm forward and horizontal, MuJoCo's data in that pose, and the gravity torque [N m] at
+    that shoulder there."""
     import mujoco
 
-    # a test-local model: LShoulderPitch's effort below what holding the arm forward needs
     sm = build_model(PEPPER)
     i = sm.joints.index("LShoulderPitch")
     traj = _trajectory(PEPPER, [(1.0, {"LShoulderPitch": 0.0})], [1.0], end=2.0,
@@ -132,7 +134,12 @@ def test_an_effort_limit_below_the_pose_gravity_torque_is_an_effort_reason():
     d = mujoco.MjData(sm.model)
     d.qpos[sm.qpos_adr] = np.asarray(traj.keyframes[-1].positions)[[PEPPER.joints.index(j) for j in sm.joints]]
     mujoco.mj_forward(sm.model, d)
-    g = abs(float(d.qfrc_gravcomp[sm.dof_adr[i]]))
+    return sm, i, traj, d, abs(float(d.qfrc_gravcomp[sm.dof_adr[i]]))
+
+
+def test_an_effort_limit_below_the_pose_gravity_torque_is_an_effort_reason():
+    # a test-local model: LShoulderPitch's effort below what holding the arm forward needs
+    sm, i, traj, d, g = _left_arm_forward()
     assert g > 0.5  # the arm's weight at the shoulder [N m]
     low = 0.6 * g
     sm.effort[i] = low
@@ -167,14 +174,7 @@ def test_a_shortfall_only_the_simulations_masses_have_is_laban_not_the_robot():
     so the reason is laban's model, never "the robot as its URDF describes it"."""
     import mujoco
 
-    sm = build_model(PEPPER)
-    i = sm.joints.index("LShoulderPitch")
-    traj = _trajectory(PEPPER, [(1.0, {"LShoulderPitch": 0.0})], [1.0], end=2.0,
-                       symbol={**SYMBOL, "value": "forward middle"})  # arm forward, horizontal
-    d = mujoco.MjData(sm.model)
-    d.qpos[sm.qpos_adr] = np.asarray(traj.keyframes[-1].positions)[[PEPPER.joints.index(j) for j in sm.joints]]
-    mujoco.mj_forward(sm.model, d)
-    g = abs(float(d.qfrc_gravcomp[sm.dof_adr[i]]))
+    sm, i, traj, d, g = _left_arm_forward()
     eff = float(sm.effort[i])
     assert g < 0.9 * eff  # the URDF's arm holds the pose
     m = sm.model  # the arm's bodies 3x heavier in the simulation only
