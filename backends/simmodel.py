@@ -223,14 +223,12 @@ def _shoulder_width(robot: Robot, kin) -> float:
 
 
 def package_roots() -> dict[str, Path]:
-    """Where ``package://NAME/...`` URIs of the bundled URDFs resolve: {NAME: folder}
-    (empty when example-robot-data is not installed)."""
-    from laban.backends.robots.description import example_robot_data_dir
+    """Where ``package://`` URIs of the bundled URDFs resolve: {NAME: folder} (empty when
+    example-robot-data is not installed; every other package: robots/packages.py)."""
+    from laban.backends.robots.packages import example_robot_data_root
 
-    try:
-        return {"example-robot-data": example_robot_data_dir().parent}
-    except Exception:
-        return {}
+    root = example_robot_data_root()
+    return {} if root is None else {"example-robot-data": root}
 
 
 def _mesh_hulls(spec, robot: Robot, n_mass_bodies: int, max_points: int = 2000, min_share: float = 0.5,

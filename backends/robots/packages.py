@@ -25,7 +25,7 @@ from pathlib import Path
 
 from laban.backends.robots.urdfxml import parse_urdf
 
-__all__ = ["find_package", "resolve_uri", "mesh_uris", "unresolved_meshes", "search_dirs", "ANCESTOR_LEVELS"]
+__all__ = ["example_robot_data_root", "find_package", "resolve_uri", "mesh_uris", "unresolved_meshes", "search_dirs", "ANCESTOR_LEVELS"]
 
 ANCESTOR_LEVELS = 4  # how far above the URDF a package folder is looked for
 _NAME = re.compile(r"<name>\s*([^<\s]+)\s*</name>")
@@ -66,9 +66,8 @@ def _below(top: Path, name: str, depth: int) -> Path | None:
     return None
 
 
-def _example_robot_data(name: str) -> Path | None:
-    if name != "example-robot-data":
-        return None
+def example_robot_data_root() -> Path | None:
+    """The folder ``package://example-robot-data/`` names (None: not installed)."""
     try:
         from laban.backends.robots.description import example_robot_data_dir
 
@@ -79,7 +78,7 @@ def _example_robot_data(name: str) -> Path | None:
 
 @functools.lru_cache(maxsize=256)
 def _find(name: str, urdf_dir: str, ros_package_path: str) -> Path | None:
-    hit = _example_robot_data(name)
+    hit = example_robot_data_root() if name == "example-robot-data" else None
     if hit is not None:
         return hit
     for top in filter(None, ros_package_path.split(os.pathsep)):
