@@ -62,7 +62,8 @@ class Served:
         each (``compile``: hello4 on Pepper, which the service's compile store has from the
         earlier start; ``fresh``: hello4 at a seed never asked, which waits for the compile
         process; ``gesture``) and whether /healthz said the engine was still loading when
-        the compile was answered (``loading``: 1 or 0)."""
+        the compile was answered (``loading``: 1 or 0); ``compile_refused``: when the
+        compile poller's last ask that was not answered 200 went out (0 if none)."""
         env = {k: v for k, v in os.environ.items() if k != "LABAN_TOKEN"}
         t0 = time.monotonic()
         # Both streams (uvicorn's access lines go to stdout) to a file: a pipe nobody reads until
@@ -72,6 +73,7 @@ class Served:
                                       "--token-file", str(self.token_file), "--timeout", "1", "--body-timeout", "1",
                                       "--access-log"], env=env, stdout=self._err, stderr=subprocess.STDOUT)
         marks: dict[str, float] = {}
+        refused: dict[str, float] = {}  # when the last ask that was not answered 200 went out
         failures: list[str] = []
         fresh_seed = secrets.randbelow(2**31 - 1) + 1
 
@@ -79,9 +81,11 @@ class Served:
             """Until ``path`` answers 200; meanwhile only ``busy`` (a 503 with its code) or no answer."""
             try:
                 while time.monotonic() - t0 < 120 and self.proc.poll() is None:
+                    sent = time.monotonic() - t0
                     try:
                         code, headers, got = _post(self, path, body, timeout=10)
                     except OSError:  # not listening yet
+                        refused[name] = sent
                         time.sleep(0.02)
                         continue
                     if code == 200:
@@ -91,6 +95,7 @@ class Served:
                             health = json.loads(urllib.request.urlopen(self.url + "/healthz", timeout=30).read())  # informational
                             marks["loading"] = float(health["engine"] == "loading")
                         return
+                    refused[name] = sent
                     assert code == busy[0] and (busy[1] is None or got["error"]["code"] == busy[1]), (code, got)
                     assert headers["retry-after"], headers
                     time.sleep(0.05)
@@ -106,6 +111,7 @@ class Served:
         for t in pollers:
             t.join(130)
         assert not failures and {"compile", "fresh", "gesture"} <= set(marks), (failures, marks, self._log())
+        marks["compile_refused"] = refused.get("compile", 0.0)
         return marks
 
     def _log(self) -> str:
@@ -309,7 +315,10 @@ def test_server_killed_and_restarted_under_32_edge_clients(served):
             t.join(30)
     assert not errors, errors[:5]  # no utterance lost
     assert code == 200 and body["concept"], (code, body)
-    assert marks["compile"] <= marks["gesture"]  # compiles do not wait for the gesture engine
+    # Compiles do not wait for the gesture engine: no compile ask was refused (or unheard)
+    # once a gesture had been answered. (Not `compile <= gesture`: when both come in the
+    # same instant, which of the two racing pollers hears back first is the scheduler's.)
+    assert marks["compile_refused"] < marks["gesture"], marks
     by_phase = {ph: [src for _, p2, src, _ in done if p2 == ph] for ph in ("up", "down", "restarted")}
     assert by_phase["up"].count("server") > 0
     assert by_phase["down"] and set(by_phase["down"]) <= {"local", "server"} and "local" in by_phase["down"]
