@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 
@@ -65,6 +66,31 @@ class FreedPose:
     why: dict[str, str] = field(default_factory=dict)  # {column: reason} for the moved columns
 
 
+_GROUPS: "dict[tuple[int, tuple[str, ...]], tuple[Robot, object, list, dict]]" = {}
+
+
+def _joint_groups(robot: Robot, names: list[str], dyn) -> tuple[list, "Callable[[str], np.ndarray]"]:
+    """Per joint (``names`` order) its group, and per group the mask of the effort-limited
+    joints (``dyn.usable_idx`` order) it has: what depends on the robot alone, built once
+    per robot instead of once per key pose."""
+    key = (id(robot), tuple(names))
+    hit = _GROUPS.get(key)
+    if hit is None or hit[0] is not robot or hit[1] is not dyn:
+        joint_group = {j: g for g, js in robot.groups.items() for j in js}
+        per_joint = [joint_group.get(j) for j in names]
+        hit = (robot, dyn, per_joint, {})
+        _GROUPS[key] = hit
+    per_joint, masks = hit[2], hit[3]
+
+    def mask(group: str) -> np.ndarray:
+        m = masks.get(group)
+        if m is None:
+            m = masks[group] = np.array([per_joint[i] == group for i in dyn.usable_idx], dtype=bool)
+        return m
+
+    return per_joint, mask
+
+
 class _PoseCheck:
     """What is wrong with a configuration: contact deeper than the baseline allows [m]
     and gravity torque beyond HOLD_SHARE of a joint's effort [share of the effort]."""
@@ -78,8 +104,7 @@ class _PoseCheck:
         self.base = self.pc.base(q_base) if self.pc is not None else {}
         self.dyn = dynamics_for(robot, kin.joint_names)
         self.names = kin.joint_names
-        joint_group = {j: g for g, js in robot.groups.items() for j in js}
-        self.joint_group = [joint_group.get(j) for j in kin.joint_names]
+        self.joint_group, self.group_mask = _joint_groups(robot, kin.joint_names, self.dyn)
         self.usable = self.dyn.usable_idx
 
     def collision(self, q: np.ndarray, group: str | None = None) -> float:
@@ -94,7 +119,7 @@ class _PoseCheck:
             return 0.0
         sh = self.dyn.effort_shares(q) - HOLD_SHARE
         if group is not None:
-            sh = sh[[self.joint_group[i] == group for i in self.usable]]
+            sh = sh[self.group_mask(group)]
         return max(float(np.max(sh, initial=0.0)), 0.0)
 
     def badness(self, q: np.ndarray, group: str | None = None) -> float:
@@ -276,15 +301,17 @@ class _Search:
             tg[c] = d
             alt = self.solve(self.q, tg, self.q)
             bad = self.check.badness(alt)
-            err = self.errors(alt)
-            within = self._within(err, a)
-            dist = float(np.sum((alt - self.q_prev) ** 2))
-            if bad <= 0.0 and within:
-                works.append((dist, alt, err - self.err0))
+            # the direction errors only where they decide something (a pose that works
+            # or fixes its group): the same answers, without measuring every failed tilt
+            err = self.errors(alt) if bad <= 0.0 else None
+            if err is not None and self._within(err, a):
+                works.append((float(np.sum((alt - self.q_prev) ** 2)), alt, err - self.err0))
                 continue
             bad_group = self.check.badness(alt, group)
-            if bad_group <= 0.0 and within:
-                fixes[group].append((dist, alt))
+            if bad_group <= 0.0:
+                err = self.errors(alt) if err is None else err
+                if self._within(err, a):
+                    fixes[group].append((float(np.sum((alt - self.q_prev) ** 2)), alt))
             key = (bad_group, bad)
             if best is None or key < best[0]:
                 best = (key, d)
