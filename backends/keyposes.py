@@ -41,6 +41,7 @@ import numpy as np
 from laban.backends.contact import DEPTH_TOL, excess
 from laban.backends.dynamics import HOLD_SHARE, M_PER_SHARE, dynamics_for
 from laban.backends.geometry import cross3
+from laban.backends.memo import Memo
 from laban.backends.kinematics import KEY_POSE_ITERATIONS, KEY_POSE_TOL, Kinematics
 from laban.backends.robots import Robot
 from laban.backends.seeds import SeedTable, angle_deg, ik_starts, nearest_index
@@ -173,6 +174,18 @@ def free_key_pose(robot: Robot, kin: Kinematics, table: SeedTable, targets: dict
     return FreedPose(q)
 
 
+_SOLVE_MEMO_SIZE = 4096  # candidate solves remembered per kinematic model (the library: ~700)
+_SOLVE_MEMOS: "dict[int, tuple[Kinematics, Memo]]" = {}
+
+
+def _solve_memo(kin: Kinematics) -> Memo:
+    hit = _SOLVE_MEMOS.get(id(kin))
+    if hit is None or hit[0] is not kin:
+        hit = (kin, Memo("freeing solves", _SOLVE_MEMO_SIZE))
+        _SOLVE_MEMOS[id(kin)] = hit
+    return hit[1]
+
+
 class _Search:
     """The search of :func:`free_key_pose` for one key pose ``q``."""
 
@@ -188,8 +201,20 @@ class _Search:
         return np.array([angle_deg(self.kin.segment_vector(c), self.targets[c]) for c in self.cols])
 
     def solve(self, seed: np.ndarray, targets: dict[str, np.ndarray], posture: np.ndarray) -> np.ndarray:
-        return self.kin.solve(seed, targets, fixed=self.fixed, posture=posture, iterations=KEY_POSE_ITERATIONS,
-                              tol=KEY_POSE_TOL, weights=self.weights)
+        """The IK solve of a candidate, remembered per kinematic model on everything it reads
+        (a key pose freed again from another pose seeds the table's alternatives the same
+        way: ``hungry`` solved 12 of its 156 candidates twice). A hit leaves the model where
+        it was: every caller sets the configuration it measures."""
+        key = (seed.tobytes(), tuple((c, np.asarray(t, float).tobytes()) for c, t in targets.items()),
+               posture.tobytes(), tuple(self.fixed), None if self.weights is None else tuple(self.weights.items()))
+        memo = _solve_memo(self.kin)
+        alt = memo.get(key)
+        if alt is None:
+            alt = self.kin.solve(seed, targets, fixed=self.fixed, posture=posture, iterations=KEY_POSE_ITERATIONS,
+                                 tol=KEY_POSE_TOL, weights=self.weights)
+            memo.put(key, alt.copy())
+            return alt
+        return alt.copy()
 
     def freed(self, alt: np.ndarray, extra: np.ndarray) -> FreedPose:
         moved = _moved(self.cols, extra)

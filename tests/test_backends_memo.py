@@ -57,3 +57,25 @@ def test_same_output_with_memos_empty_or_warm(robot_name):
                 assert np.array_equal(x, y) and np.array_equal(x, z)
             else:
                 assert x == y == z
+
+
+def test_freeing_solves_remembered_give_the_same_key_poses(monkeypatch):
+    """`hungry` on Pepper frees a key pose again from another pose and seeds the table's
+    alternatives the same way: the remembered candidate solves give the same bits as
+    solving every candidate."""
+    from laban.backends import keyposes
+    from laban.backends.compile import compile_score
+    from laban.backends.memo import Memo
+    from laban.backends.robots import get_robot
+    from laban.compiler.pipeline import load_score
+
+    robot, score = get_robot("pepper"), load_score("hungry")
+    clear_all()
+    before = stats().get("freeing solves", (0, 0))[0]
+    remembered = _arrays(compile_score(score, robot))
+    assert stats()["freeing solves"][0] > before  # some candidate was solved twice
+    clear_all()
+    monkeypatch.setattr(keyposes, "_solve_memo", lambda kin: Memo("freeing solves (off)", 0))  # holds nothing
+    solved = _arrays(compile_score(score, robot))
+    for x, y in zip(remembered, solved):
+        assert np.array_equal(x, y) if isinstance(x, np.ndarray) else x == y
