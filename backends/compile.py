@@ -393,7 +393,8 @@ def _accel_limits(robot: Robot, kin: Kinematics, moves: list[Move], q_start: np.
         return grid[min(max(int(round(t / step)), 0), last)]
 
     def bodies_at(ts: np.ndarray) -> np.ndarray:  # = body_at of each (rint rounds half to even, as round)
-        return grid[np.clip(np.rint(ts / step).astype(int), 0, last)]
+        k = np.rint(ts / step).astype(int)
+        return grid[np.minimum(np.maximum(k, 0, out=k), last, out=k)]  # = np.clip, without its wrappers
 
     return TorqueAwareAccel(dynamics_for(robot, kin.joint_names), base, body_at, bodies_at=bodies_at)
 

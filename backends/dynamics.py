@@ -285,6 +285,13 @@ class TorqueAwareAccel:
         self.safety = safety
         self.hold_floor = hold_floor
         self._cache: dict[tuple, tuple[np.ndarray, TorqueLimit | None]] = {}
+        self._base_key = self.base.tobytes()
+        # per effort-limited joint: its effort, effort - friction and the hold floor's
+        # torque (the same floats _torque's expressions gave per move); None: every column
+        cols = dyn.usable_idx
+        eff = dyn.effort[cols]
+        self._cols = None if np.array_equal(cols, np.arange(len(dyn.effort))) else cols
+        self._eff, self._eff_free, self._hold = eff, eff - dyn.friction[cols], hold_floor * eff
 
     def _key(self, m: Move) -> tuple:
         return (tuple(int(i) for i in m.idx), round(m.t0, 6), round(m.t1, 6),
@@ -309,7 +316,7 @@ class TorqueAwareAccel:
         # The answer is a function of these inputs alone: remembered across moves and
         # compiles (gestures repeat moves between the same poses with the body still).
         key = (idx.tobytes(), np.asarray(m.q0, float).tobytes(), dq.tobytes(), bodies.tobytes(),
-               self.base.tobytes(), self.safety, self.hold_floor)
+               self._base_key, self.safety, self.hold_floor)
         hit = dyn.torque_memo.get(key)
         if hit is None:
             hit = self._torque(idx, dq, bodies)
@@ -322,23 +329,23 @@ class TorqueAwareAccel:
         G, H = dyn.phases_gravity_and_motion(bodies, idx, _PHASE_DS[:, None] * dq, _PHASE_DDS[:, None] * dq)
         # H: inertial + velocity-product torque of the move over T = 1 s (both scale as
         # 1/T^2). Gravity helps (opposite signs) or takes from (same signs) what is left.
-        cols = dyn.usable_idx
-        eff = dyn.effort[cols]
-        Gu, Hu = G[:, cols], H[:, cols]
-        room = self.safety * (eff - dyn.friction[cols] - np.sign(Hu) * Gu)
+        cols, eff = self._cols, self._eff
+        Gu, Hu = (G, H) if cols is None else (G[:, cols], H[:, cols])
+        room = self.safety * (self._eff_free - np.sign(Hu) * Gu)
         aH = np.abs(Hu)
-        aH[(eff - np.abs(Gu) <= self.hold_floor * eff) | (room <= 0)] = 0.0
+        aH[(eff - np.abs(Gu) <= self._hold) | (room <= 0)] = 0.0
         t2 = aH / np.maximum(room, 1e-12)  # T^2 the torque at each joint needs
-        flat = int(np.argmax(t2))
+        flat = int(t2.argmax())
         T2 = float(t2.flat[flat])
         if T2 <= 1e-12:
             return self.base, None
-        p, c = divmod(flat, len(cols))
-        k = int(cols[c])
-        a = PEAK_ACC * np.abs(dq) / T2  # every joint of the move at T: its peak acceleration
+        p, c = divmod(flat, len(eff))
+        k = c if cols is None else int(cols[c])
+        adq, base = np.abs(dq), self.base[idx]
+        a = PEAK_ACC * adq / T2  # every joint of the move at T: its peak acceleration
         out = self.base.copy()
-        out[idx] = np.where(np.abs(dq) > 1e-12, np.minimum(self.base[idx], a), self.base[idx])
-        if not np.any(out[idx] < self.base[idx]):
+        out[idx] = lowered = np.where(adq > 1e-12, np.minimum(base, a), base)
+        if not (lowered < base).any():
             return out, None
         return out, TorqueLimit(k, math.sqrt(T2), float(dyn.effort[k]), float(abs(G[p, k])))
 
