@@ -24,7 +24,8 @@ solutions per inputs). So that a repeat never times a remembered compile, every 
 emptied before each timed compile of the ``cold`` table (nothing remembered but the
 robot's models) and once at the start of each round of the ``sweep`` table (the library
 compiled once in its order: a gesture benefits from what the gestures before it
-computed, as in a long-running process). The work table counts both ways.
+computed, as in a long-running process: each gesture's *first* compile in a warm process,
+never a repeat). The work table counts both ways; the targets line is printed for both.
 """
 
 from __future__ import annotations
@@ -192,10 +193,13 @@ def main() -> int:
             if args.rounds > 1:
                 print(f"{'':<11} {'':>7} " + " ".join(f"{v:7.2f}" for v in best_round) + f"   {label}, best round")
         if rn in ("pepper", "nao"):
-            cold_cpu = [statistics.median(col) for col in zip(*stats)][3:]
-            print(f"{'':<11} targets (issue 17): median <= 5, p95 <= 20, max <= 50 ms; cold CPU "
-                  f"{cold_cpu[0]:.1f} / {cold_cpu[1]:.1f} / {cold_cpu[2]:.1f} ms: "
-                  + ("met" if cold_cpu[0] <= 5 and cold_cpu[1] <= 20 and cold_cpu[2] <= 50 else "NOT met"))
+            # cold: nothing remembered from other gestures; sweep: each gesture's first
+            # compile in a warm process (the library once, in order)
+            for label, st in (("cold", stats), ("sweep", sweeps)):
+                cpu = [statistics.median(col) for col in zip(*st)][3:]
+                print(f"{'':<11} targets (issue 17): median <= 5, p95 <= 20, max <= 50 ms; {label} CPU "
+                      f"{cpu[0]:.1f} / {cpu[1]:.1f} / {cpu[2]:.1f} ms: "
+                      + ("met" if cpu[0] <= 5 and cpu[1] <= 20 and cpu[2] <= 50 else "NOT met"))
         work_rows.append((rn + " cold", _count_work(robot, scores, compile_score, cold=True)))
         work_rows.append((rn + " sweep", _count_work(robot, scores, compile_score, cold=False)))
         if args.no_fidelity:
