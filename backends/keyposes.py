@@ -251,7 +251,8 @@ class _Search:
                 seed = q.copy()
                 seed[idx] = np.where(np.isnan(c), q[idx], c)
                 alt = self.solve(seed, self.targets, seed)
-                if np.all(self.errors(alt) <= self.err0 + KEY_POSE_EXTRA_DEG) and self.check.badness(alt) <= 0.0:
+                # (free first: most alternatives touch too, and then their errors do not matter)
+                if self.check.badness(alt) <= 0.0 and np.all(self.errors(alt) <= self.err0 + KEY_POSE_EXTRA_DEG):
                     return FreedPose(alt)
         return None
 
