@@ -67,14 +67,14 @@ class FreedPose:
     why: dict[str, str] = field(default_factory=dict)  # {column: reason} for the moved columns
 
 
-_GROUPS: "dict[tuple[int, tuple[str, ...]], tuple[Robot, object, list, dict]]" = {}
+_GROUPS: "dict[tuple[int, tuple[str, ...], int], tuple[Robot, object, list, dict]]" = {}
 
 
 def _joint_groups(robot: Robot, names: list[str], dyn) -> tuple[list, "Callable[[str], np.ndarray]"]:
     """Per joint (``names`` order) its group, and per group the mask of the effort-limited
     joints (``dyn.usable_idx`` order) it has: what depends on the robot alone, built once
     per robot instead of once per key pose."""
-    key = (id(robot), tuple(names))
+    key = (id(robot), tuple(names), id(dyn))  # (dynamics_for: one per robot and thread)
     hit = _GROUPS.get(key)
     if hit is None or hit[0] is not robot or hit[1] is not dyn:
         joint_group = {j: g for g, js in robot.groups.items() for j in js}
