@@ -450,8 +450,11 @@ def _forward_left(tree: UrdfTree, pos: dict, chains: list[Chain], up: np.ndarray
     for c in (c for c in chains if c.kind == "arm"):
         words = [n for n in c.names if not any(w in n.lower() for w in _WORDS["finger"])]  # not a gripper's
         sides.append((c, _side_word(words), float((centroid(c) - root) @ left)))
-    agree = sum(1 for _, w, g in sides if w and (g > 0) == (w == "left"))
-    disagree = sum(1 for _, w, g in sides if w and (g > 0) != (w == "left") and abs(g) > 1e-3)
+    # which side an arm's name says is judged where the arm attaches, not by where it reaches
+    # at q = 0: Sawyer's one arm, `right_j0` on the pedestal's axis, reaches out over +y
+    at = {id(c): float((pos[c.joints[0].child] - root) @ left) for c, _, _ in sides}
+    agree = sum(1 for c, w, _ in sides if w and (at[id(c)] > 0) == (w == "left") and abs(at[id(c)]) > 1e-3)
+    disagree = sum(1 for c, w, _ in sides if w and (at[id(c)] > 0) != (w == "left") and abs(at[id(c)]) > 1e-3)
     if disagree > agree:
         fwd, left = -fwd, -left
         sides = [(c, w, -g) for c, w, g in sides]
@@ -568,13 +571,20 @@ def _arm(tree: UrdfTree, P: dict, c: Chain, side: str, up: np.ndarray) -> ArmGue
         """Gap k is a (non-negligible) continuation along d."""
         return gaps[k] > 0.05 * scale and float((pts[k + 1] - pts[k]) @ d) > 0.95 * gaps[k]
 
+    def rolls(k: int, d: np.ndarray, g: int) -> bool:
+        """Joint k turns about d (a roll) and gap g goes on along d or along k's own axis: a
+        roll joint set between two gaps that lean either side of its axis (GENE.01's upper-arm
+        yaw: 16 deg off the gap above it, 13 deg off the one below, 21 deg between the two)."""
+        c = float(axes[k] @ d)
+        return abs(c) > 0.95 and (along(g, d) or along(g, math.copysign(1.0, c) * axes[k]))
+
     def span(i: int) -> tuple[int, int]:
         """Gap i (joint i -> i+1) extended across roll joints (axis along it) onto collinear gaps."""
         d = (pts[i + 1] - pts[i]) / gaps[i]
         a, b = i, i + 1
-        while a > 0 and abs(float(axes[a] @ d)) > 0.95 and along(a - 1, d):
+        while a > 0 and rolls(a, d, a - 1):
             a -= 1
-        while b < n - 1 and abs(float(axes[b] @ d)) > 0.95 and along(b, d):
+        while b < n - 1 and rolls(b, d, b):
             b += 1
         return a, b
 

@@ -19,6 +19,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Collection, Mapping
 
+from laban.backends.robots.mobilebase import base_joints
+from laban.backends.robots.urdfxml import declare_prefixes
 from laban.lang import columns as ir  # the column -> group map
 from laban.lang.errors import Diagnostic, LabanError, Severity
 
@@ -257,11 +259,30 @@ drives no base, and the IK and limits know only one-angle joints."""
 
 
 def weld_base_joints(urdf: str) -> str:
-    """Planar and floating joints made fixed (the text is unchanged when it has none
-    outside comments)."""
+    """Planar and floating joints made fixed, and a mobile base drawn as joints
+    (``mobilebase.base_joints``): the text is unchanged when it has none outside comments."""
     if ("planar" in urdf or "floating" in urdf) and _BASE_JOINT_RE.search(_COMMENT_RE.sub("", urdf)):
-        return _BASE_JOINT_RE.sub(r"\1fixed\3", urdf)
+        urdf = _BASE_JOINT_RE.sub(r"\1fixed\3", urdf)
+    if "prismatic" in urdf:
+        import xml.etree.ElementTree as ET
+
+        try:
+            names = base_joints(ET.fromstring(declare_prefixes(urdf)))
+        except ET.ParseError:
+            names = frozenset()
+        if names:
+            urdf = _JOINT_TAG_RE.sub(lambda m: _retype_fixed(m.group(0), names), urdf)
     return urdf
+
+
+_JOINT_TAG_RE = re.compile(r"<joint\b[^>]*>")
+
+
+def _retype_fixed(tag: str, names: Collection[str]) -> str:
+    m = re.search(r"\bname\s*=\s*[\"']([^\"']+)[\"']", tag)
+    if m is None or m.group(1) not in names:
+        return tag
+    return re.sub(r"(\btype\s*=\s*[\"'])[^\"']*([\"'])", r"\1fixed\2", tag, count=1)
 
 
 def _continuous_as_revolute(urdf: str) -> str:
@@ -477,6 +498,12 @@ def joint_limits(joint_type: str | None, limit) -> tuple[float, float, float, fl
         # whole model ("joint xml is not initialized correctly"), an internal error before
         raise ValueError(f"a {joint_type} joint needs a <limit lower=... upper=... effort=... velocity=.../> "
                          "(or type=\"continuous\" for one that turns all the way round)")
+    missing = [k for k in ("effort", "velocity") if limit is not None and limit.get(k) is None]
+    if missing and joint_type in ("revolute", "prismatic", "continuous"):
+        # urdfdom requires both ("joint limit: no effort"), an internal error before
+        # (ManiSkill's mobile Panda: its arms' joints are fine, a base joint is not)
+        raise ValueError(f"<limit> has no {' and no '.join(missing)}=..., which URDF requires (urdfdom refuses "
+                         f"the model); give {'them' if len(missing) > 1 else 'it'}, 0 if unknown")
     get = (lambda key: float(limit.get(key, "0"))) if limit is not None else (lambda key: 0.0)
     lo, hi = (-math.pi, math.pi) if joint_type == "continuous" else (get("lower"), get("upper"))
     if lo > hi and joint_type in ("revolute", "prismatic"):
@@ -493,6 +520,7 @@ def _urdf_info(path: Path, root) -> _UrdfInfo:
     mimic: dict[str, tuple[str, float, float]] = {}
     frames = {ln.get("name", "") for ln in root.findall("link")}
     parent: dict[str, str] = {}
+    base = base_joints(root)  # welded (``weld_base_joints``): no joint of the model
     for j in root.findall("joint"):
         name = j.get("name", "")
         frames.add(name)
@@ -501,7 +529,7 @@ def _urdf_info(path: Path, root) -> _UrdfInfo:
             parent[ce.get("link", "")] = name
             parent[name] = pe.get("link", "")
         typ = j.get("type")
-        if typ not in ("revolute", "continuous", "prismatic"):
+        if typ not in ("revolute", "continuous", "prismatic") or name in base:
             continue
         lo, hi, vel, _effort = joint_limits(typ, j.find("limit"))
         joints.append(name)

@@ -19,6 +19,7 @@ from typing import Mapping
 import numpy as np
 
 from laban.backends.robots.description import degenerate_shape, joint_limits
+from laban.backends.robots.mobilebase import base_joints
 from laban.lang.errors import Diagnostic, LabanError, Severity
 
 __all__ = ["Link", "Joint", "UrdfTree", "read_tree", "rpy_matrix"]
@@ -219,8 +220,9 @@ def read_tree(path: str | Path, text: str | None = None) -> UrdfTree:
         link = _read_link(path, ln, lines.get(id(ln), 0))
         links[link.name] = link
     joints: dict[str, Joint] = {}
+    base = base_joints(root)  # a mobile base drawn as joints: welded, as the loaders get it
     for j in root.findall("joint"):
-        joint = _read_joint(path, j, lines.get(id(j), 0), links)
+        joint = _read_joint(path, j, lines.get(id(j), 0), links, welded=j.get("name") in base)
         joints[joint.name] = joint
     children: dict[str, list[Joint]] = {}
     parent_joint: dict[str, Joint] = {}
@@ -258,8 +260,8 @@ def _read_link(path: Path, ln, line: int) -> Link:
     return Link(name, float(m.get("value", "0")) if m is not None else 0.0, tuple(shapes), ok, note)
 
 
-def _read_joint(path: Path, j, line: int, links: dict[str, Link]) -> Joint:
-    name, typ = j.get("name"), j.get("type", "")
+def _read_joint(path: Path, j, line: int, links: dict[str, Link], welded: bool = False) -> Joint:
+    name, typ = j.get("name"), ("fixed" if welded else j.get("type", ""))
     if not name:
         raise _fail(path, line, "a <joint> without a name")
     if typ not in JOINT_TYPES:
