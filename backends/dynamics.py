@@ -122,6 +122,9 @@ class Dynamics:
         fr = np.zeros(n)
         fr[self._mapped] = np.asarray(self.model.friction, float)[self._vm]
         self.friction = np.where([j in actuated for j in self.joint_names], fr, 0.0)
+        # the viscous damping the verifier puts on each driven joint, which its controller
+        # feeds forward through the same clipped actuator (b qdot_ref, docs/verify.md)
+        self.damping = np.where(arm > 0, DEFAULT_CONTROLLER.damping_per_kg * self.mass, 0.0)
         self._arm = arm
         self.actuated = np.array([j in actuated and self._mapped[k] for k, j in enumerate(self.joint_names)])
         self.usable = self.actuated & np.isfinite(eff)  # joints whose torque is limited
@@ -292,6 +295,7 @@ class TorqueAwareAccel:
         eff = dyn.effort[cols]
         self._cols = None if np.array_equal(cols, np.arange(len(dyn.effort))) else cols
         self._eff, self._eff_free, self._hold = eff, eff - dyn.friction[cols], hold_floor * eff
+        self._damping = dyn.damping[cols]
 
     def _key(self, m: Move) -> tuple:
         return (tuple(int(i) for i in m.idx), round(m.t0, 6), round(m.t1, 6),
@@ -333,8 +337,12 @@ class TorqueAwareAccel:
         Gu, Hu = (G, H) if cols is None else (G[:, cols], H[:, cols])
         room = self.safety * (self._eff_free - np.sign(Hu) * Gu)
         aH = np.abs(Hu)
-        aH[(eff - np.abs(Gu) <= self._hold) | (room <= 0)] = 0.0
+        hopeless = (eff - np.abs(Gu) <= self._hold) | (room <= 0)
+        aH[hopeless] = 0.0
         t2 = aH / np.maximum(room, 1e-12)  # T^2 the torque at each joint needs
+        bV = np.abs(_PHASE_DS[:, None] * _scatter(dq, idx, dyn.usable_idx)) * self._damping
+        bV[hopeless] = 0.0
+        self._damped(t2, aH, room, bV)
         flat = int(t2.argmax())
         T2 = float(t2.flat[flat])
         if T2 <= 1e-12:
@@ -348,6 +356,23 @@ class TorqueAwareAccel:
         if not (lowered < base).any():
             return out, None
         return out, TorqueLimit(k, math.sqrt(T2), float(dyn.effort[k]), float(abs(G[p, k])))
+
+    def _damped(self, t2: np.ndarray, aH: np.ndarray, room: np.ndarray, bV: np.ndarray) -> None:
+        """Stretch ``t2`` (in place) where the verifier's joint damping, ``bV / T`` at the
+        move's velocity (``bV``: over T = 1 s), would take the actuator past its whole
+        effort at the duration the inertia alone needs: there T is the one at which inertia
+        and damping together fit the room, ``aH / T^2 + bV / T = room``. Below that, the
+        headroom SAFETY leaves absorbs it (the bundled robots' trajectories: unchanged).
+        ManiSkill's Fetch (a 0.32 N m head pan on a 110 kg robot: 0.22 N m s/rad) saturated
+        on fast head turns."""
+        T = np.sqrt(t2)
+        over = (bV > 0) & (bV > (room / self.safety - room) * T)
+        if not over.any():
+            return
+        a, b, r = aH[over], bV[over], room[over]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x = np.where(a > 1e-12, (np.sqrt(b * b + 4 * a * r) - b) / (2 * a), r / b)  # 1 / T
+        t2[over] = np.maximum(t2[over], 1.0 / x ** 2)
 
     def _get(self, m: Move) -> tuple[np.ndarray, TorqueLimit | None]:
         key = self._key(m)
@@ -367,6 +392,13 @@ class TorqueAwareAccel:
 
 
 _CACHE: dict[tuple[int, int], tuple[Robot, Dynamics]] = {}
+
+
+def _scatter(dq: np.ndarray, idx: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    """The move's ``dq`` (on its joints ``idx``) on the columns ``cols`` (0 elsewhere)."""
+    full = np.zeros(int(max(idx.max(initial=-1), cols.max(initial=-1))) + 1)
+    full[idx] = dq
+    return full[cols]
 
 
 def dynamics_for(robot: Robot, joint_names: Sequence[str]) -> Dynamics:

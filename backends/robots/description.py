@@ -271,18 +271,15 @@ def weld_base_joints(urdf: str) -> str:
         except ET.ParseError:
             names = frozenset()
         if names:
-            urdf = _JOINT_TAG_RE.sub(lambda m: _retype_fixed(m.group(0), names), urdf)
+            urdf = _JOINT_RE.sub(lambda m: _welded(m.group(0)) if m.group(1) in names else m.group(0), urdf)
     return urdf
 
 
-_JOINT_TAG_RE = re.compile(r"<joint\b[^>]*>")
-
-
-def _retype_fixed(tag: str, names: Collection[str]) -> str:
-    m = re.search(r"\bname\s*=\s*[\"']([^\"']+)[\"']", tag)
-    if m is None or m.group(1) not in names:
-        return tag
-    return re.sub(r"(\btype\s*=\s*[\"'])[^\"']*([\"'])", r"\1fixed\2", tag, count=1)
+def _welded(joint: str) -> str:
+    """A ``<joint>`` element made fixed, without its ``<limit>`` (urdfdom parses a fixed
+    joint's limit too, and refuses one without effort: ManiSkill's base joints)."""
+    joint = re.sub(r"(<joint\b[^>]*?\btype\s*=\s*[\"'])[^\"']*([\"'])", r"\1fixed\2", joint, count=1)
+    return re.sub(r"<limit\b[^>]*?(/>|>.*?</limit>)", "", joint, flags=re.S)
 
 
 def _continuous_as_revolute(urdf: str) -> str:
@@ -499,9 +496,9 @@ def joint_limits(joint_type: str | None, limit) -> tuple[float, float, float, fl
         raise ValueError(f"a {joint_type} joint needs a <limit lower=... upper=... effort=... velocity=.../> "
                          "(or type=\"continuous\" for one that turns all the way round)")
     missing = [k for k in ("effort", "velocity") if limit is not None and limit.get(k) is None]
-    if missing and joint_type in ("revolute", "prismatic", "continuous"):
-        # urdfdom requires both ("joint limit: no effort"), an internal error before
-        # (ManiSkill's mobile Panda: its arms' joints are fine, a base joint is not)
+    if missing:
+        # urdfdom requires both on any joint's <limit> ("joint limit: no effort"), an
+        # internal error before (ManiSkill's mobile Panda: its lift)
         raise ValueError(f"<limit> has no {' and no '.join(missing)}=..., which URDF requires (urdfdom refuses "
                          f"the model); give {'them' if len(missing) > 1 else 'it'}, 0 if unknown")
     get = (lambda key: float(limit.get(key, "0"))) if limit is not None else (lambda key: 0.0)

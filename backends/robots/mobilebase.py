@@ -47,8 +47,8 @@ def _unit(v: list[float]) -> list[float]:
 def base_joints(root: ET.Element) -> frozenset[str]:
     """The joints of a mobile base drawn as joints: from the root link down through links
     with no shape, each with one child joint, a run of two or three actuated joints, at
-    least one of them prismatic and at most one revolute, their axes at right angles to
-    each other (x, y and the heading). Empty when the model has no such run: a torso lift
+    least one of them prismatic, the slides at right angles to the other joints, the turns
+    about one axis (x, y and the heading). Empty when the model has no such run: a torso lift
     or a gantry joins links that have shapes."""
     links = {ln.get("name", ""): ln for ln in root.findall("link")}
     below: dict[str, list[ET.Element]] = {}
@@ -87,8 +87,12 @@ def base_joints(root: ET.Element) -> frozenset[str]:
 
 
 def _extends(run: list, typ: str, axis: list[float]) -> bool:
-    """A joint goes on a base's run: three at most, one turning, at right angles to the rest."""
-    turning = typ != "prismatic"
-    if len(run) >= 3 or (turning and any(t != "prismatic" for _, t, _ in run)):
+    """A joint goes on a base's run: three at most, each slide at right angles to the other
+    joints, the turns about one axis (rtb-data's Frankie: turn, slide forward, turn)."""
+    if len(run) >= 3:
         return False
-    return all(abs(sum(x * y for x, y in zip(axis, a))) < 0.1 for _, _, a in run)
+    for _, t, a in run:
+        c = abs(sum(x * y for x, y in zip(axis, a)))
+        if (c < 0.99) if (typ != "prismatic" and t != "prismatic") else (c > 0.1):
+            return False
+    return True

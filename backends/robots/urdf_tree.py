@@ -281,7 +281,7 @@ def _read_joint(path: Path, j, line: int, links: dict[str, Link], welded: bool =
         xyz = _vec(org.get("xyz") if org is not None else None, (0.0, 0.0, 0.0), "<origin xyz>")
         rpy = _vec(org.get("rpy") if org is not None else None, (0.0, 0.0, 0.0), "<origin rpy>")
         axis = _vec(ax.get("xyz") if ax is not None else None, (1.0, 0.0, 0.0), "<axis xyz>")
-        lo, hi, vel, eff = joint_limits(typ, lim)
+        lo, hi, vel, eff = joint_limits(typ, None if welded else lim)
     except ValueError as e:
         raise _fail(path, line, f"joint {name!r}: {e}") from None
     n = math.sqrt(sum(a * a for a in axis))
