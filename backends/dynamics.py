@@ -22,7 +22,8 @@ actuated joint (also those that do not move: a torso pitch holding the trunk whi
 torso yaws), with the rest of the body where the score has it then. Gravity's sign counts: decelerating an arm that rises
 into a horizontal pose is *helped* by gravity, so the room is
 ``SAFETY * (effort - friction - sign(h) g)`` (the URDF's dry friction: the verifier's
-controller pushes through it); the shortest T that fits every joint and phase gives
+controller pushes through it; its joint damping, where at that T it would take the actuator
+past its whole effort: ``TorqueAwareAccel._damped``); the shortest T that fits every joint and phase gives
 each moving joint its acceleration limit ``PEAK_ACC |dq| / T^2`` (min with the
 description's). For a single joint this is ``SAFETY * (effort - |g|) / M_jj``. Joints that
 cannot hold the pose at all (effort - |gravity| <= 1 % of the effort) are left to the
