@@ -193,3 +193,15 @@ def test_a_move_is_timed_for_the_verifiers_joint_damping_on_a_weak_joint(tmp_pat
     t_inertia = math.sqrt(inertia * max(abs(_PHASE_DDS)) * dq / (SAFETY * effort))  # what it planned before
     assert max(b * abs(d) * dq / t_inertia + inertia * abs(dd) * dq / t_inertia ** 2
                for d, dd in zip(_PHASE_DS, _PHASE_DDS)) > effort  # which saturated the actuator
+
+
+def test_verify_all_with_a_robot_toml_that_is_not_there_is_one_error(tmp_path, capsys):
+    """`laban verify --all --robot DIR/robot.toml` after an init that refused the model
+    (ManiSkill's Koch arm: no effort in its limits) reported 92 failures labelled laban
+    (`compile: ROB-E001`), exit 1; it is the robot.toml's one located error, exit 2."""
+    from laban.cli import main
+
+    missing = tmp_path / "koch" / "robot.toml"
+    assert main(["verify", "--all", "--robot", str(missing), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "ROB-E001" in err and str(missing) in err and err.count("ROB-E001") == 1

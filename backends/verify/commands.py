@@ -69,7 +69,7 @@ def _print_diags(rep) -> None:
 
 
 def cmd_verify(args: argparse.Namespace) -> int:
-    from laban.backends.robots import list_robots
+    from laban.backends.robots import get_robot, list_robots
 
     if args.all_robots and args.robot:
         raise _usage("--robot and --all-robots exclude each other")
@@ -86,6 +86,8 @@ def cmd_verify(args: argparse.Namespace) -> int:
         from laban.stdlib_gestures import library
 
         robots = list_robots() if args.all_robots else [args.robot or "pepper"]
+        for r in robots:  # a robot.toml that is missing or wrong: its one error, exit 2 (not 92 `compile`)
+            get_robot(r)
         reports = verify_many(library().names(), robots, progress=_Progress(), seed=args.seed)
         if args.json:  # JSON on stdout, the table for people on stderr
             print(json.dumps([r.to_json(detail=args.detail) for r in reports], indent=1))
