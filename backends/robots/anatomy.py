@@ -74,6 +74,7 @@ class Chain:
     terminal: bool = True
     kind: str = "other"
     extent: float = 0.0
+    by_height: bool = False  # a wordless limb, taken as an arm or a leg from its height
 
     @property
     def names(self) -> list[str]:
@@ -207,12 +208,13 @@ def _classify(c: Chain, size: float) -> str:
         return "trunk" if not c.terminal else "other"
     if score["wheel"] and score["wheel"] >= max(score["arm"], score["head"]):
         return "wheel"
-    if all(j.type == "continuous" for j in c.joints) and len(c.joints) <= 2:
-        return "wheel"
+    if all(j.type == "continuous" for j in c.joints) and len(c.joints) <= 2 and not score["head"]:
+        return "wheel"  # (by its joints only: a wordless head written continuous is found in _pick_head)
     if c.extent < 0.06 * size:
         if score["head"] > 0 and nrev <= 4:
             return "head"
-        return "finger"
+        # no words: a head if it is above the arms at the torso, else a finger (_pick_head)
+        return "head?" if nrev <= 3 and not score["finger"] else "finger"
     if score["finger"] > max(score["arm"], score["leg"], score["head"]) and c.extent < 0.2 * size:
         return "finger"
     if score["leg"] > score["arm"]:
@@ -254,8 +256,8 @@ def analyse(tree: UrdfTree) -> Anatomy:
     up, up_from = _fixed_base_up(tree, P, chains) or _guess_up(tree, pos, chains)
     _limbs_by_height(tree, pos, chains, up, notes)
     hand = _fingers_of_a_hand(chains, notes)
-    heads = _pick_head(pos, chains, up, notes)
-    fwd, left, sides = _forward_left(tree, pos, chains, up, notes)
+    heads = _pick_head(tree, pos, chains, up, notes)
+    fwd, left, sides = _forward_left(tree, pos, chains, up, notes, heads)
     chosen = _choose_arms(tree, P, sides, up, notes)
     head = _head(tree, P, heads[0], up, left) if heads else None
     # -- torso frame: where the arms (and the head) hang ----------------------------------
@@ -333,8 +335,29 @@ def _fixed_base_up(tree: UrdfTree, P: dict, chains: list[Chain]) -> tuple[np.nda
     ax = P[j0.child][:3, :3] @ np.asarray(j0.axis)
     if abs(float(ax[2])) > 0.9:
         return np.array([0.0, 0.0, 1.0]), f"z: a lone arm on a fixed base, its base joint {j0.name} turns about z"
+    stands = _stands_along(P, tree.root, c, j0, ax)
+    if stands is not None:
+        return stands, (f"{axis_name(stands)}: a lone arm on a fixed base, its base joint {j0.name} turns about "
+                        "that root axis and the arm rises along it (CHECK: the root frame is not z-up)")
     return np.array([0.0, 0.0, 1.0]), (f"z (REP 103): a lone arm on a fixed base; its first joint {j0.name} does not "
                                        "turn about z (CHECK: a model that is not z-up needs root_up)")
+
+
+def _stands_along(P: dict, root: str, c: Chain, j0: Joint, ax: np.ndarray) -> np.ndarray | None:
+    """The base joint's axis (snapped to a root axis, signed towards the arm) when the arm
+    rises along it from the root (the base joint above the root, else the next joint above
+    the base joint): an arm on a turntable whose root frame is not z-up (a y-up export).
+    None otherwise (a shoulder roll at the root: TALOS's lone arm)."""
+    a = _snap(ax)
+    first = P[j0.child][:3, 3]
+    steps = [first - P[root][:3, 3]] + [P[j.child][:3, 3] - first for j in c.joints[c.joints.index(j0) + 1:]]
+    for d in steps:
+        n = float(np.linalg.norm(d))
+        if n > 0.01:
+            if a is None or abs(float(d @ a)) < 0.9 * n:
+                return None
+            return a * math.copysign(1.0, float(d @ a))
+    return None
 
 
 def _base(pos: dict, c: Chain) -> np.ndarray:
@@ -355,6 +378,13 @@ def _guess_up(tree: UrdfTree, pos: dict, chains: list[Chain]) -> tuple[np.ndarra
     if heads and arms:
         v += np.mean([_base(pos, c) for c in heads], 0) - np.mean([_base(pos, c) for c in arms], 0)
     up = _snap(v) if (arms or legs) else None
+    limbs = [c for c in chains if c.kind == "limb"]
+    if up is None and not (arms or legs) and len(limbs) >= 3:
+        # no words at all (``joint_1``...): a body with legs stands on them, and at q = 0 its
+        # limbs hang (legs always, arms mostly; arms held out sideways cancel): up is against
+        up = _snap(-sum((_tip(tree, pos, c.end) - _base(pos, c) for c in limbs), np.zeros(3)))
+        if up is not None:
+            return up, f"the {len(limbs)} limbs (no body-part words) hang against it at q = 0"
     if up is None:
         return np.array([0.0, 0.0, 1.0]), "default (z, REP 103: nothing in the tree says otherwise)"
     return up, "the arms' roots, the legs' ends and the head"
@@ -368,14 +398,25 @@ def _limbs_by_height(tree: UrdfTree, pos: dict, chains: list[Chain], up: np.ndar
     h = {k: float(p @ up) for k, p in pos.items()}
     mid = 0.5 * (max(h.values()) + min(h.values()))
     lo, hi = min(h.values()), max(h.values())
+    top = max(float(_base(pos, c) @ up) for c in limbs)
     for c in limbs:
         b, tip = float(_base(pos, c) @ up), float(_tip(tree, pos, c.end) @ up)
-        # a leg hangs from below the middle down to the floor; anything else is an arm
-        leg = b < mid and tip < b and tip <= lo + 0.15 * (hi - lo)
-        c.kind = "leg" if leg else "arm"
+        # a leg hangs down to the floor from below the middle; or a long way from below other
+        # limbs (a humanoid's hips are above the middle of its link origins: its legs are long;
+        # arms hanging from a post to the floor start as high as each other); else an arm. A
+        # lone limb is an arm (legs come in pairs; a lone arm on a stand hangs too).
+        paired = len(limbs) + sum(1 for o in chains if o.kind == "leg") >= 2
+        below = b < top - 0.1 * (hi - lo)
+        leg = paired and tip < b and tip <= lo + 0.15 * (hi - lo) and (
+            b < mid or below and b - tip > LEG_DROP * (hi - lo))
+        c.kind, c.by_height = ("leg" if leg else "arm"), True
         notes.append(f"chain {c.joints[0].name}..{c.joints[-1].name}: no body-part words, taken as "
                      f"{'an arm' if c.kind == 'arm' else 'a leg'} from its height")
 
+
+LEG_DROP = 0.4
+"""A wordless limb that reaches the floor from this share of the body's height above it is a
+leg (an arm hanging at q = 0 ends near the hips)."""
 
 HAND_FINGERS = 3
 """A link from which this many like arm-shaped chains branch is a palm: they are fingers
@@ -386,8 +427,8 @@ def _fingers_of_a_hand(chains: list[Chain], notes: list[str]) -> str | None:
     """Arm-shaped chains that are the fingers of a hand (three or more of a like length from
     one link) become fingers; returns what was found, for the report."""
     by_start: dict[str, list[Chain]] = {}
-    for c in chains:
-        if c.kind == "arm":
+    for c in chains:  # (wordless fingers hanging at q = 0 may have been taken for legs)
+        if c.kind == "arm" or c.kind == "leg" and c.by_height:
             by_start.setdefault(c.start, []).append(c)
     found = None
     for start, cs in by_start.items():
@@ -400,13 +441,13 @@ def _fingers_of_a_hand(chains: list[Chain], notes: list[str]) -> str | None:
     return found
 
 
-def _pick_head(pos: dict, chains: list[Chain], up: np.ndarray, notes: list[str]) -> list[Chain]:
+def _pick_head(tree: UrdfTree, pos: dict, chains: list[Chain], up: np.ndarray, notes: list[str]) -> list[Chain]:
     """The head chain (at most one): the highest head-like chain above the arms."""
     arms = [c for c in chains if c.kind == "arm"]
     heads = [c for c in chains if c.kind == "head"]
-    if not heads:
-        cand = [c for c in chains if c.kind == "head?"]
-        if cand and arms:
+    if not heads and arms:
+        cand = _head_candidates(tree, pos, chains, arms, up)
+        if cand:
             top = max(cand, key=lambda c: float(_base(pos, c) @ up))
             if float(_base(pos, top) @ up) > max(float(_base(pos, a) @ up) for a in arms):
                 top.kind = "head"
@@ -422,8 +463,40 @@ def _pick_head(pos: dict, chains: list[Chain], up: np.ndarray, notes: list[str])
     return heads
 
 
+HEAD_JOINTS = 4
+"""A wordless head has at most this many joints (romeo's neck yaw, pitch, head pitch, roll)."""
+
+
+def _head_candidates(tree: UrdfTree, pos: dict, chains: list[Chain], arms: list[Chain],
+                     up: np.ndarray) -> list[Chain]:
+    """Chains that could be a head without head words: short (``head?``), or of at most
+    HEAD_JOINTS joints and shorter than the arms, ending above where they start, and not
+    on an arm (a finger of a raised hand)."""
+    on_arm = {ln for a in arms for ln in tree.subtree_links(a.joints[0].child)}
+    shortest = min(a.extent for a in arms)
+
+    def nrev(c: Chain) -> int:
+        return sum(1 for j in c.joints if j.type in ("revolute", "continuous"))
+
+    out = []
+    for c in chains:
+        if c.start in on_arm or not c.terminal or _fingers_named(c):
+            continue
+        by_type = c.kind == "wheel" and not any(w in _tokens(c.names) for w in _WORDS["wheel"])
+        if c.kind == "head?" or (c.kind in ("other", "finger") or by_type) and (1 <= nrev(c) <= HEAD_JOINTS
+                                                                 and c.extent < 0.75 * shortest
+                                                                 and float((pos[c.end] - _base(pos, c)) @ up) >= 0):
+            out.append(c)
+    return out
+
+
+def _fingers_named(c: Chain) -> bool:
+    text = _tokens(c.names)
+    return any(w in text for w in _WORDS["finger"])
+
+
 def _forward_left(tree: UrdfTree, pos: dict, chains: list[Chain], up: np.ndarray,
-                  notes: list[str]) -> tuple[np.ndarray, np.ndarray, list[tuple[Chain, str | None, float]]]:
+                  notes: list[str], heads: list[Chain] = ()) -> tuple[np.ndarray, np.ndarray, list[tuple[Chain, str | None, float]]]:
     """(forward, left, per arm chain (chain, side word, offset along left)): forward is the
     root's x made level, flipped when the arms' names say left is the other way."""
     fwd = np.array([1.0, 0.0, 0.0]) - up * up[0]
@@ -437,7 +510,8 @@ def _forward_left(tree: UrdfTree, pos: dict, chains: list[Chain], up: np.ndarray
         return np.mean([pos[j.child] for j in c.joints] + [_tip(tree, pos, c.end)], 0)
 
     lateral = _lateral(chains, centroid, up)
-    if lateral is not None and abs(float(lateral @ fwd)) > 0.9:
+    turned = lateral is not None and abs(float(lateral @ fwd)) > 0.9
+    if turned:
         # the pair of arms (or legs) lies apart along the root's forward guess: the body faces
         # the root's other level axis (ARMAR-4 faces -y, its arms lie apart along x)
         left = lateral
@@ -460,7 +534,45 @@ def _forward_left(tree: UrdfTree, pos: dict, chains: list[Chain], up: np.ndarray
         sides = [(c, w, -g) for c, w, g in sides]
         notes.append(f"the arms' names put left on the root's {axis_name(left)} side: forward is the root's "
                      f"{axis_name(fwd)} axis")
+    elif not turned and not any(w for _, w, _ in sides):
+        face, what = _facing(tree, pos, chains, heads, fwd, up)
+        if face is not None and float(face @ fwd) < 0.9:
+            fwd, left = face, np.cross(up, face)
+            sides = [(c, w, float((centroid(c) - root) @ left)) for c, w, _ in sides]
+            notes.append(f"no side words on the arms; {what} point along the root's {axis_name(fwd)} axis: "
+                         "forward is that axis")
     return fwd, left, sides
+
+
+FACE_SHARE = 0.7
+"""A head's sensor frames say where it faces when their level offset from the head's last
+joint lies within acos(FACE_SHARE) of the forward guess (and is a centimetre or more)."""
+
+
+def _facing(tree: UrdfTree, pos: dict, chains: list[Chain], heads: list[Chain], fwd: np.ndarray,
+            up: np.ndarray) -> tuple[np.ndarray | None, str]:
+    """Geometric evidence of which way the body faces, for a model whose arms have no side
+    words: (a level root axis, what said it), None when nothing does. The feet point
+    forward; else a head's frames (cameras, a screen) sit in its face, ahead of its joints."""
+    legs = [c for c in chains if c.kind == "leg"]
+    toes = sum((_tip(tree, pos, c.end) - pos[c.end] for c in legs), np.zeros(3))
+    for v, what in ((toes, "the feet"), (_face(tree, pos, heads), "the head's frames (its face)")):
+        v = v - up * float(v @ up)
+        if float(np.linalg.norm(v)) > 0.01:
+            d = _snap(v)
+            if d is not None and float(np.linalg.norm(v @ d)) > FACE_SHARE * float(np.linalg.norm(v)):
+                return d, what
+    return None, ""
+
+
+def _face(tree: UrdfTree, pos: dict, heads: list[Chain]) -> np.ndarray:
+    """The mean offset of the head's frames below its last joint (its sensors' frames), 0
+    without any."""
+    for c in heads:
+        offs = [pos[ln] - pos[c.end] for ln in tree.subtree_links(c.end) if ln != c.end]
+        if offs:
+            return np.mean(offs, 0)
+    return np.zeros(3)
 
 
 def axis_name(v: np.ndarray) -> str:

@@ -218,11 +218,15 @@ def read_tree(path: str | Path, text: str | None = None) -> UrdfTree:
     links: dict[str, Link] = {}
     for ln in root.findall("link"):
         link = _read_link(path, ln, lines.get(id(ln), 0))
+        if link.name in links:  # else "0 root links", or a tree missing a branch
+            raise _fail(path, lines.get(id(ln), 0), f"link {link.name!r} is defined twice")
         links[link.name] = link
     joints: dict[str, Joint] = {}
     base = base_joints(root)  # a mobile base drawn as joints: welded, as the loaders get it
     for j in root.findall("joint"):
         joint = _read_joint(path, j, lines.get(id(j), 0), links, welded=j.get("name") in base)
+        if joint.name in joints:
+            raise _fail(path, joint.line, f"joint {joint.name!r} is defined twice")
         joints[joint.name] = joint
     children: dict[str, list[Joint]] = {}
     parent_joint: dict[str, Joint] = {}
@@ -232,6 +236,8 @@ def read_tree(path: str | Path, text: str | None = None) -> UrdfTree:
                         f"({parent_joint[j.child].name!r} and {j.name!r})")
         parent_joint[j.child] = j
         children.setdefault(j.parent, []).append(j)
+    if not links:
+        raise _fail(path, 1, "the model defines no <link>")
     roots = [ln for ln in links if ln not in parent_joint]
     if len(roots) != 1:
         raise _fail(path, 0, f"the model must be one tree: {len(roots)} root links ({', '.join(roots[:5])})")

@@ -1,0 +1,104 @@
+"""`robots init` reads the same robot written another way (benchmarks/mutate_urdf.py).
+
+Each case mutates a model init handles today in a way that keeps the robot physically the
+same (neutral names, another side convention, extra frames, axes written negative, joint
+frames rotated, the root rotated, a world link) and asks that the anatomy guessed is the
+original's: arms and sides, upper arm and forearm (by where their frames are), groups,
+head, torso yaw joint, the Laban axes in the original root's frame. Anatomy only (no
+placo): each case is a fraction of a second.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+
+from laban.lang.errors import LabanError
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _harness():
+    spec = importlib.util.spec_from_file_location("mutate_urdf", ROOT / "benchmarks" / "mutate_urdf.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules["mutate_urdf"] = mod  # (its dataclasses look their module up)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+mu = _harness()
+
+CASES = [
+    # wordless: legs are told from arms by height (the hips of a humanoid are above the
+    # middle of its link origins), up from the limbs hanging
+    ("g1", "neutral"), ("human_description/robots/human.urdf", "neutral"),
+    ("simple_humanoid_description/urdf/simple_humanoid.urdf", "neutral"),
+    # wordless and facing its root's -x: the feet say so
+    ("icub", "neutral"),
+    # wordless heads: a 1-joint pan (baxter), a 4-joint neck (romeo), a zero-length pan/tilt (pepper)
+    ("baxter_description/urdf/baxter.urdf", "neutral"), ("romeo", "neutral"),
+    ("pr2_description/urdf/pr2.urdf", "neutral"), ("talos", "neutral"),
+    # side conventions
+    ("nao", "sides_lft"), ("g1", "sides_LArm"), ("talos", "sides_arm1"), ("icub", "sides_german"),
+    ("baxter_description/urdf/baxter.urdf", "sides__L"),
+    # structure
+    ("g1", "shuffled"), ("talos", "sensor_frames"), ("nao", "dummy_links"), ("pepper", "negative_axes"),
+    ("talos", "rotated_frames"), ("human_description/robots/human.urdf", "rotated_frames"),
+    ("pepper", "root_y_up"), ("g1", "root_x_up"), ("nao", "root_facing_minus_x"),
+    ("romeo", "world_link"), ("talos", "floating_root"), ("tiago_description/robots/tiago.urdf", "planar_root"),
+    # one arm, no side words, facing elsewhere: the head's camera frames are its face
+    ("tiago_description/robots/tiago.urdf", "root_facing_minus_x"),
+    ("tiago_description/robots/tiago.urdf", "root_facing_y"),
+    ("tiago_description/robots/tiago.urdf", "neutral"),
+    # a fixed-base arm exported y-up: its base joint turns about the root's y and it rises along it
+    ("kinova_description/robots/kinova.urdf", "root_y_up"),
+    # fewer limbs
+    ("talos", "no_head"), ("tiago_description/robots/tiago.urdf", "no_torso_joint"),
+]
+
+
+@pytest.mark.parametrize("model, mutation", CASES, ids=[f"{Path(m).stem}-{x}" for m, x in CASES])
+def test_init_guesses_the_same_anatomy(model, mutation):
+    s0, s1, m = mu.compare(mu.resolve(model), mutation)
+    assert mu.differences({**s0, **m.expect}, s1) == {}
+
+
+def test_mutations_change_the_text():
+    """The mutations do mutate (a harness that changes nothing would pass every case)."""
+    path = mu.resolve("talos")
+    x0 = ET.tostring(mu.load(path), encoding="unicode")
+    for name in ("neutral", "sides_lft", "shuffled", "sensor_frames", "dummy_links", "negative_axes",
+                 "rotated_frames", "root_y_up", "world_link"):
+        assert ET.tostring(mu.mutate(path, name).xml, encoding="unicode") != x0, name
+    s0, s1, _ = mu.compare(path, "neutral")
+    assert s0["left_group"][0] == "arm_left_1_joint" and s1 == s0  # names mapped back to the original's
+
+
+def test_a_head_written_continuous_is_a_head():
+    """Two continuous joints are a wheel by their type only when no word says head."""
+    s0, s1, _ = mu.compare(mu.resolve("talos"), "continuous_all")
+    assert s1["head"] == s0["head"] and s1["head"] is not None
+
+
+def test_a_lone_wordless_arm_is_an_arm():
+    """One wordless limb hanging to the bottom of the model is an arm (legs come in pairs)."""
+    s0, s1, _ = mu.compare(mu.resolve("talos_data/robots/talos_left_arm.urdf"), "neutral")
+    assert s1.get("left_arm") == s0["left_arm"]
+
+
+def test_a_name_defined_twice_is_a_located_error(tmp_path):
+    from laban.backends.robots.urdf_tree import read_tree
+
+    p = tmp_path / "twice.urdf"
+    p.write_text('<robot name="r">\n<link name="a"/>\n<link name="b"/>\n<link name="a"/>\n'
+                 '<joint name="j" type="fixed"><parent link="a"/><child link="b"/></joint>\n</robot>\n')
+    with pytest.raises(LabanError) as e:
+        read_tree(p)
+    assert f"{p}:4: link 'a' is defined twice" in str(e.value)
+    p.write_text('<robot name="r"/>\n')
+    with pytest.raises(LabanError, match="defines no <link>"):
+        read_tree(p)
