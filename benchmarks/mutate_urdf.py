@@ -20,7 +20,7 @@ The mutations are plain functions of an ElementTree (tests import them).
 from __future__ import annotations
 
 import argparse
-import copy
+import json
 import math
 import re
 import sys
@@ -510,12 +510,62 @@ def compare(path: Path, name: str, seed: int = 0) -> tuple[dict, dict, Mutated]:
     return signature(t0, a0), signature(t1, a1, m), m
 
 
+def toml_signature(toml: Path, m: Mutated | None = None, vectors: bool = True) -> dict:
+    """A robot.toml that ``robots init`` wrote, in the original's names (rest values of
+    flipped joints negated): frames, segments, groups, torso, output, rest, ignored pairs.
+    ``vectors``: also the [frames] axes and the head's facing (they are in link frames, which
+    a mutation that rotates joint frames changes)."""
+    import tomllib
+    d = tomllib.loads(toml.read_text())
+    names = m.names if m else {}
+    flipped = m.flipped if m else set()
+
+    def n(x):
+        return names.get(x, x)
+
+    out = {"rewrite": tuple(d.get("rewrite", ())), "torso": n(d["frames"]["torso"])}
+    if vectors:
+        out.update({k: tuple(d["frames"][k]) for k in ("forward", "left", "up")})
+        out["root_up"] = tuple(d["frames"].get("root_up", (0.0, 0.0, 1.0)))
+    for k, v in sorted(d.get("segments", {}).items()):
+        out[f"segment {k}"] = (n(v.get("frame", "")), n(v.get("from", "")), n(v.get("to", "")),
+                               tuple(v.get("facing", ())) if vectors else ())
+    for k, v in sorted(d.get("groups", {}).items()):
+        out[f"group {k}"] = tuple(n(j) for j in v)
+    t = d.get("torso", {})
+    out["torso yaw"] = (n(t.get("yaw_joint", "")), t.get("yaw_sign", 1.0) * (-1 if t.get("yaw_joint") in flipped else 1))
+    out["output"] = tuple(n(j) for j in d["joints"]["output"])
+    out["rest"] = tuple(sorted((n(j), round(-v if j in flipped else v, 3)) for j, v in d["joints"].get("rest", {}).items()))
+    out["ignore"] = tuple(sorted(tuple(sorted((n(a), n(b)))) for a, b, *_ in d.get("collision", {}).get("ignore", ())))
+    out["geometry"] = d.get("collision", {}).get("geometry")
+    return out
+
+
+def compare_init(path: Path, name: str, out: Path, seed: int = 0) -> tuple[dict, dict]:
+    """``robots init`` on the model and on its mutation (written to ``out``): the two
+    robot.toml signatures (see :func:`toml_signature`)."""
+    from laban.backends.robots.init import init_robot
+    out.mkdir(parents=True, exist_ok=True)
+    m = mutate(path, name, seed)
+    stem = path.stem
+    mpath = out / f"{stem}-{name}.urdf"
+    mpath.write_text(ET.tostring(m.xml, encoding="unicode"))
+    orig = out / f"{stem}-original.urdf"  # the original as load() writes it (absolute meshes)
+    orig.write_text(ET.tostring(load(path), encoding="unicode"))
+    r0 = init_robot(orig, out / f"{stem}-original", force=True)
+    r1 = init_robot(mpath, out / f"{stem}-{name}", force=True)
+    vectors = name not in ("rotated_frames",) and not name.startswith("root_")
+    return toml_signature(r0.path, vectors=vectors), toml_signature(r1.path, m, vectors=vectors)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("models", nargs="*", default=list(MODELS))
     ap.add_argument("-m", "--mutation", action="append", choices=sorted(MUTATIONS))
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--write", type=Path, help="write each mutated URDF here (MODEL-MUTATION.urdf)")
+    ap.add_argument("--init", type=Path, metavar="DIR", help="also run `robots init` on the original and the "
+                    "mutated model (written to DIR) and compare the two robot.toml (rest, groups, ignored pairs)")
     ap.add_argument("--dump", type=Path, help="write the originals' signatures here (to diff two versions of laban)")
     args = ap.parse_args(argv)
     bad = 0
@@ -533,6 +583,8 @@ def main(argv: list[str] | None = None) -> int:
                 args.write.mkdir(parents=True, exist_ok=True)
                 stem = Path(model).stem if Path(model).suffix else model
                 (args.write / f"{stem}-{name}.urdf").write_text(ET.tostring(m.xml, encoding="unicode"))
+                (args.write / f"{stem}-{name}.names.json").write_text(json.dumps(
+                    {"names": m.names, "flipped": sorted(m.flipped), "root_rot": m.root_rot.tolist()}, indent=1))
             if args.dump is not None:
                 dumped.setdefault(model, repr(s0))
             diff = differences({**s0, **m.expect}, s1)
@@ -541,6 +593,13 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{model:14.14} {name:22} {'same' if not diff else 'DIFFERS' + (' (' + m.changes + ')' if m.changes else '')}")
             for k, (a, b) in diff.items():
                 print(f"      {k}: {a}\n   -> {b}")
+            if args.init is not None and not m.changes:
+                t0, t1 = compare_init(path, name, args.init, args.seed)
+                tdiff = differences(t0, t1)
+                bad += bool(tdiff)
+                print(f"{'':14} {'':22} robot.toml {'same' if not tdiff else 'DIFFERS'}")
+                for k, (a, b) in tdiff.items():
+                    print(f"      {k}: {a}\n   -> {b}")
     if args.dump is not None:
         args.dump.write_text("\n".join(f"{k}: {v}" for k, v in dumped.items()) + "\n")
     return min(bad, 125)

@@ -102,3 +102,13 @@ def test_a_name_defined_twice_is_a_located_error(tmp_path):
     p.write_text('<robot name="r"/>\n')
     with pytest.raises(LabanError, match="defines no <link>"):
         read_tree(p)
+
+
+def test_wordless_nao_is_not_a_hand():
+    """NAO's four wordless limbs and its head branch from its torso: not a hand's fingers
+    (a palm carries nothing else). Its forearm then ends at the wordless gripper joint on the
+    forearm's axis (the same direction; the wrist roll joins the group): known, left as is."""
+    s0, s1, _ = mu.compare(mu.resolve("nao"), "neutral")
+    assert {k: s1.get(k) for k in ("up", "forward", "left_arm", "right_arm", "head")} == \
+        {k: s0[k] for k in ("up", "forward", "left_arm", "right_arm", "head")}
+    assert s1["left_group"][:4] == s0["left_group"] and s1["right_forearm"][0] == s0["right_forearm"][0]

@@ -425,13 +425,18 @@ HAND_FINGERS = 3
 
 def _fingers_of_a_hand(chains: list[Chain], notes: list[str]) -> str | None:
     """Arm-shaped chains that are the fingers of a hand (three or more of a like length from
-    one link) become fingers; returns what was found, for the report."""
+    one link) become fingers; returns what was found, for the report. Wordless fingers
+    hanging at q = 0 may have been taken for legs: they count when nothing else branches
+    from that link (a palm carries only fingers; NAO's wordless legs and arms branch from
+    its torso too, and so does its head)."""
     by_start: dict[str, list[Chain]] = {}
-    for c in chains:  # (wordless fingers hanging at q = 0 may have been taken for legs)
+    for c in chains:
         if c.kind == "arm" or c.kind == "leg" and c.by_height:
             by_start.setdefault(c.start, []).append(c)
     found = None
     for start, cs in by_start.items():
+        if any(c.kind == "leg" for c in cs) and any(c.start == start and c not in cs for c in chains):
+            cs = [c for c in cs if c.kind == "arm"]
         ext = [c.extent for c in cs]
         if len(cs) >= HAND_FINGERS and max(ext) <= 1.5 * min(ext):
             for c in cs:
