@@ -108,10 +108,17 @@ def load(path: Path) -> ET.Element:
     for el in list(x):
         if el.tag not in ("link", "joint", "material"):
             x.remove(el)
+    from laban.backends.capsules import _resolve
+    from laban.backends.simmodel import package_roots
+    roots = package_roots()
     for m in x.iter("mesh"):
         fn = m.get("filename", "")
         if fn and "://" not in fn and not fn.startswith("/"):
             m.set("filename", str((path.parent / fn).resolve()))
+        elif fn.startswith("package://"):  # (the copy is written outside the package)
+            found = _resolve(fn, path, roots)
+            if found is not None and found.is_file():
+                m.set("filename", str(found.resolve()))
     return x
 
 
@@ -383,6 +390,98 @@ def continuous_all(x: ET.Element, rng) -> Mutated:
     return Mutated(x, changes="every joint unlimited")
 
 
+def _write_stl(path: Path, v: np.ndarray, f: np.ndarray) -> None:
+    import struct
+    tri = v[f]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+    with path.open("wb") as fh:
+        fh.write(b"\0" * 80 + struct.pack("<I", len(f)))
+        for k in range(len(f)):
+            fh.write(struct.pack("<12fH", *n[k], *tri[k].ravel(), 0))
+
+
+def meshes_in_mm(x: ET.Element, rng) -> Mutated:
+    """Every mesh rewritten as a binary STL in millimetres, its ``scale`` multiplied by 0.001
+    (a CAD export): the same shapes."""
+    import tempfile
+    from laban.backends.capsules import read_mesh
+    out = Path(tempfile.mkdtemp(prefix="laban_mm_"))
+    done: dict[str, str] = {}
+    for k, m in enumerate(x.iter("mesh")):
+        fn = m.get("filename", "")
+        if fn not in done:
+            v, f = read_mesh(Path(fn))
+            if not len(f):
+                continue
+            dst = out / f"mesh_{k}.stl"
+            _write_stl(dst, v * 1000.0, f)
+            done[fn] = str(dst)
+        m.set("filename", done[fn])
+        sc = _v(m.get("scale"), (1, 1, 1)) * 0.001
+        m.set("scale", _s(sc))
+    return Mutated(x)
+
+
+def mimic_fingers(x: ET.Element, rng) -> Mutated:
+    """The joints of each hand's fingers (chains init takes for fingers) written as mimic
+    joints of the first one: a gripper driven by one motor."""
+    an = _anatomy(x)
+    js = {j.get("name"): j for j in _joints(x)}
+    hands: dict[str, list[str]] = {}
+    for c in an.chains:
+        if c.kind == "finger":
+            hands.setdefault(c.start, []).extend(j.name for j in c.joints)
+    for side, a in an.arms.items():  # the joints past the arm's own (a gripper on its chain)
+        wrist = an.tree.joints[a.output[-1]].child
+        hands.setdefault(side, []).extend(j.name for j in an.tree.subtree_joints(wrist) if j.actuated)
+    for joints in hands.values():
+        for j in joints[1:]:
+            if js[j].find("mimic") is None:
+                ET.SubElement(js[j], "mimic", joint=joints[0], multiplier="1.0", offset="0")
+    return Mutated(x)
+
+
+def wrists_welded(x: ET.Element, rng) -> Mutated:
+    """Every arm joint after the elbow welded (fixed): a 4-DOF arm (or fewer) whose forearm
+    no longer turns at the wrist. The upper arm, and where the forearm starts, stay."""
+    an = _anatomy(x)
+    js = {j.get("name"): j for j in _joints(x)}
+    for a in an.arms.values():
+        if a.forearm is None:
+            continue
+        start = next(k for k, j in enumerate(a.chain.joints) if j.child == a.forearm[0])
+        for j in a.chain.joints[start + 1:]:
+            js[j.name].set("type", "fixed")
+    return Mutated(x, changes="wrists welded", expect={"ignore_groups": True})
+
+
+def upper_arm_split(x: ET.Element, rng) -> Mutated:
+    """A roll joint added half-way along each upper arm (an 8-DOF arm of a 7-DOF one): the
+    upper arm's frames stay where they are; the group gains the roll joint."""
+    an = _anatomy(x)
+    js = {j.get("name"): j for j in _joints(x)}
+    for side, a in an.arms.items():
+        elbow = next(j for j in a.chain.joints if j.child == a.upper[1])
+        el = js[elbow.name]
+        o = _origin(el)
+        off = _v(o.get("xyz"))
+        if float(np.linalg.norm(off)) < 1e-3:
+            continue
+        mid = f"{side}_upper_arm_roll_link"
+        ln = ET.SubElement(x, "link", name=mid)
+        del ln
+        j = ET.SubElement(x, "joint", name=f"{side}_upper_arm_roll", type="revolute")
+        ET.SubElement(j, "parent", link=el.find("parent").get("link"))
+        ET.SubElement(j, "child", link=mid)
+        ET.SubElement(j, "origin", xyz=_s(off / 2), rpy="0 0 0")
+        ET.SubElement(j, "axis", xyz=_s(off / np.linalg.norm(off)))
+        ET.SubElement(j, "limit", lower="-1.5", upper="1.5", effort="10", velocity="2")
+        el.find("parent").set("link", mid)
+        o.set("xyz", _s(off / 2))
+    return Mutated(x, changes="a roll joint in each upper arm", expect={"ignore_groups": True})
+
+
 def _anatomy(x: ET.Element):
     from laban.backends.robots.anatomy import analyse
     from laban.backends.robots.urdf_tree import read_tree
@@ -425,7 +524,8 @@ def no_torso_joint(x: ET.Element, rng) -> Mutated:
 MUTATIONS = {f.__name__: f for f in (
     neutral, *(sides(c) for c in CONVENTIONS), shuffled, sensor_frames, dummy_links, negative_axes,
     rotated_frames, *(root_rotation(k) for k in ("y_up", "x_up", "facing_minus_x", "facing_y")),
-    world_link, floating_root, planar_root, continuous, continuous_all, no_head, no_torso_joint)}
+    world_link, floating_root, planar_root, continuous, continuous_all, no_head, no_torso_joint, meshes_in_mm,
+    mimic_fingers, wrists_welded, upper_arm_split)}
 
 
 # -- the anatomy signature ----------------------------------------------------------------
@@ -470,6 +570,20 @@ def _same(a, b, tol: float = 2e-3) -> bool:
 def differences(s0: dict, s1: dict) -> dict:
     """The keys whose values differ (numbers within 2 mm / 0.002)."""
     return {k: (s0.get(k), s1.get(k)) for k in sorted(set(s0) | set(s1)) if not _same(s0.get(k), s1.get(k))}
+
+
+def _expected(s0: dict, s1: dict, m: Mutated) -> tuple[dict, dict]:
+    """The two signatures to compare: the original's with what the mutation changes, the
+    groups (and where a forearm ends) left out when it changes the arms' joints."""
+    e = dict(m.expect)
+    if e.pop("ignore_groups", False):
+        s0, s1 = dict(s0), dict(s1)
+        for s in (s0, s1):
+            for k in [k for k in s if k.endswith("_group")]:
+                del s[k]
+            for k in [k for k in s if k.endswith("_forearm") and s[k]]:
+                s[k] = s[k][0]
+    return {**s0, **e}, s1
 
 
 def resolve(model: str) -> Path:
@@ -587,14 +701,19 @@ def main(argv: list[str] | None = None) -> int:
                     {"names": m.names, "flipped": sorted(m.flipped), "root_rot": m.root_rot.tolist()}, indent=1))
             if args.dump is not None:
                 dumped.setdefault(model, repr(s0))
-            diff = differences({**s0, **m.expect}, s1)
+            diff = differences(*_expected(s0, s1, m))
             if diff and (not m.changes or m.expect):
                 bad += 1
             print(f"{model:14.14} {name:22} {'same' if not diff else 'DIFFERS' + (' (' + m.changes + ')' if m.changes else '')}")
             for k, (a, b) in diff.items():
                 print(f"      {k}: {a}\n   -> {b}")
             if args.init is not None and not m.changes:
-                t0, t1 = compare_init(path, name, args.init, args.seed)
+                try:
+                    t0, t1 = compare_init(path, name, args.init, args.seed)
+                except Exception as e:  # noqa: BLE001 - a row of the table
+                    print(f"{'':14} {'':22} robot.toml ERROR {type(e).__name__}: {str(e)[:300]}")
+                    bad += 1
+                    continue
                 tdiff = differences(t0, t1)
                 bad += bool(tdiff)
                 print(f"{'':14} {'':22} robot.toml {'same' if not tdiff else 'DIFFERS'}")

@@ -56,15 +56,19 @@ CASES = [
     ("tiago_description/robots/tiago.urdf", "neutral"),
     # a fixed-base arm exported y-up: its base joint turns about the root's y and it rises along it
     ("kinova_description/robots/kinova.urdf", "root_y_up"),
-    # fewer limbs
+    # fewer limbs, fewer or more arm joints (the upper arm stays, and where the forearm starts)
     ("talos", "no_head"), ("tiago_description/robots/tiago.urdf", "no_torso_joint"),
+    ("g1", "wrists_welded"), ("talos", "wrists_welded"), ("pr2_description/urdf/pr2.urdf", "wrists_welded"),
+    ("baxter_description/urdf/baxter.urdf", "upper_arm_split"), ("g1", "upper_arm_split"),
+    # a gripper driven by one motor
+    ("tiago_description/robots/tiago.urdf", "mimic_fingers"),
 ]
 
 
 @pytest.mark.parametrize("model, mutation", CASES, ids=[f"{Path(m).stem}-{x}" for m, x in CASES])
 def test_init_guesses_the_same_anatomy(model, mutation):
     s0, s1, m = mu.compare(mu.resolve(model), mutation)
-    assert mu.differences({**s0, **m.expect}, s1) == {}
+    assert mu.differences(*mu._expected(s0, s1, m)) == {}
 
 
 def test_mutations_change_the_text():
@@ -72,8 +76,11 @@ def test_mutations_change_the_text():
     path = mu.resolve("talos")
     x0 = ET.tostring(mu.load(path), encoding="unicode")
     for name in ("neutral", "sides_lft", "shuffled", "sensor_frames", "dummy_links", "negative_axes",
-                 "rotated_frames", "root_y_up", "world_link"):
+                 "rotated_frames", "root_y_up", "world_link", "wrists_welded", "upper_arm_split"):
         assert ET.tostring(mu.mutate(path, name).xml, encoding="unicode") != x0, name
+    tiago = mu.resolve("tiago_description/robots/tiago.urdf")
+    assert ET.tostring(mu.mutate(tiago, "mimic_fingers").xml, encoding="unicode").count("<mimic") > \
+        ET.tostring(mu.load(tiago), encoding="unicode").count("<mimic")
     s0, s1, _ = mu.compare(path, "neutral")
     assert s0["left_group"][0] == "arm_left_1_joint" and s1 == s0  # names mapped back to the original's
 
@@ -112,3 +119,21 @@ def test_wordless_nao_is_not_a_hand():
     assert {k: s1.get(k) for k in ("up", "forward", "left_arm", "right_arm", "head")} == \
         {k: s0[k] for k in ("up", "forward", "left_arm", "right_arm", "head")}
     assert s1["left_group"][:4] == s0["left_group"] and s1["right_forearm"][0] == s0["right_forearm"][0]
+
+
+def test_init_writes_orthogonal_axes_for_a_turned_torso_frame(tmp_path, monkeypatch):
+    """TIAGo with its joint frames rotated (children compensated): the torso frame is turned
+    off the body's axes and the [frames] axes rounded to 4 decimals were not orthogonal
+    within the loader's 1e-6 (ROB-E002 on init's own draft). They are written with 9 then."""
+    from laban.backends.robots.description import load_robot
+    from laban.backends.robots.init import init_robot
+
+    monkeypatch.setenv("LABAN_CACHE_DIR", str(tmp_path / "cache"))
+    path = mu.resolve("tiago_description/robots/tiago.urdf")
+    m = mu.mutate(path, "rotated_frames")
+    urdf = tmp_path / "tiago_rotated.urdf"
+    urdf.write_text(ET.tostring(m.xml, encoding="unicode"))
+    report = init_robot(urdf, tmp_path / "out")
+    robot = load_robot(report.path)
+    assert set(robot.segments) >= {"right_arm", "right_forearm", "head"}
+    assert "forward = [1.0, 0.0, 0.0]" not in report.path.read_text()  # the torso frame is turned

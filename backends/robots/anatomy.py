@@ -264,7 +264,7 @@ def analyse(tree: UrdfTree) -> Anatomy:
     roots = [a.chain.start for a in chosen.values()] + ([head.chain.start] if head else [])
     torso = _common_ancestor(tree, roots) if roots else tree.root
     R = P[torso][:3, :3]
-    axes = tuple(tuple(float(round(x, 6)) for x in _clean(R.T @ a)) for a in (fwd, left, up))
+    axes = tuple(tuple(float(round(x, 9)) for x in _clean(R.T @ a)) for a in (fwd, left, up))
     trunk = [j for j in tree.chain(torso) if j.actuated]
     yaw, sign = _torso_yaw(P, trunk, up)
     if not chosen:
@@ -713,6 +713,10 @@ def _arm(tree: UrdfTree, P: dict, c: Chain, side: str, up: np.ndarray) -> ArmGue
         _, (a, b), (fa, fb) = max(pairs)
         if length[(fa, fb)] < 0.25 * length[(a, b)]:
             pairs = []
+        elif _jointless_forearm(P, pts, axes, tip_link, length, (a, b), (fa, fb)):
+            # no joint at the wrist (a 4-DOF arm): the last span is the upper arm, the forearm
+            # runs from the elbow to the hand's tip (the shoulder's offsets were no upper arm)
+            pairs, spans = [], [(fa, fb)]
     if pairs:
         upper = (js[a].child, js[b].child)
         forearm = (js[fa].child, js[fb].child)
@@ -732,6 +736,21 @@ def _arm(tree: UrdfTree, P: dict, c: Chain, side: str, up: np.ndarray) -> ArmGue
             group = [j.name for j in js[:b]]
     output = [j.name for j in js]
     return ArmGuess(side, c, upper, forearm, group, output)
+
+
+def _jointless_forearm(P: dict, pts: list, axes: list, tip_link: str, length: dict, u: tuple[int, int],
+                       f: tuple[int, int]) -> bool:
+    """Whether the pair (upper ``u``, forearm ``f``) is really (shoulder offset, upper arm) of
+    an arm with no joint after its elbow: no joint lies beyond ``f``'s end (1 cm or more),
+    a joint there bends the arm, and the hand's tip lies farther beyond it than ``u`` is long
+    (the pair (``f``, elbow to tip) is the longer; G1's and TALOS's arms with their wrists
+    welded: a 4 cm and a 15 cm shoulder offset were the upper arm)."""
+    end = pts[f[1]]
+    if any(float(np.linalg.norm(p - end)) > 0.01 for p in pts[f[1]:]):
+        return False
+    ud = (end - pts[f[0]]) / max(length[f], 1e-9)
+    d = float(np.linalg.norm(P[tip_link][:3, 3] - end))
+    return d > length[u] and any(abs(float(a @ ud)) < 0.7 for a in axes[f[1]:])
 
 
 def _head(tree: UrdfTree, P: dict, c: Chain, up: np.ndarray, left: np.ndarray) -> HeadGuess:

@@ -72,6 +72,17 @@ def _fmt(v) -> str:
     raise TypeError(type(v))
 
 
+def _fmt_axis(v, axes) -> str:
+    """An axis of [frames]: 4 decimals, or 9 when 4 would leave the three axes further from
+    orthogonal than the loader accepts (a torso frame turned off the body's axes: a URDF
+    whose joint frames are rotated and their children compensated)."""
+    r4 = [[round(x, 4) for x in a] for a in axes]
+    dots = [sum(x * y for x, y in zip(r4[i], r4[j])) for i, j in ((0, 1), (0, 2), (1, 2))]
+    if max(abs(d) for d in dots) <= 1e-7:
+        return _fmt(list(v))
+    return "[" + ", ".join(repr(round(float(x), 9) + 0.0) for x in v) + "]"
+
+
 def _key(k: str) -> str:
     return k if re.fullmatch(r"[A-Za-z0-9_\-]+", k) else _fmt(k)
 
@@ -87,11 +98,11 @@ def draft_toml(an: Anatomy, name: str, urdf_ref: str, *, strip: bool | None, res
          f"rewrite = {_fmt(_rules(an))}"]
     if strip is not None:
         L.append(f"strip_meshes = {_fmt(strip)}")
+    fwd, left, up = (_fmt_axis(a, an.axes_torso) for a in an.axes_torso)
     L += ["", "[frames]", f"torso = {_fmt(an.torso_frame)}  # where the arms{' and the head' if an.head else ''} attach",
-          f"forward = {_fmt(list(an.axes_torso[0]))}  # CHECK: the root's {axis_name(an.forward_world)} axis "
-          "made level",
-          f"left = {_fmt(list(an.axes_torso[1]))}",
-          f"up = {_fmt(list(an.axes_torso[2]))}  # from {an.up_from}"]
+          f"forward = {fwd}  # CHECK: the root's {axis_name(an.forward_world)} axis made level",
+          f"left = {left}",
+          f"up = {up}  # from {an.up_from}"]
     if not np.allclose(an.root_up, (0, 0, 1)):
         L.append(f"root_up = {_fmt(list(an.root_up))}  # the root frame is not z-up: gravity acts along minus this")
     L += _segments_groups(an)
