@@ -332,12 +332,12 @@ def _generate_capsules(spec, robot: Robot, kin, width: float, only: "set[str] | 
             g.name = f"fallback_{b.name}"
             continue
         kids = [c for c in bodies if c.parent is not None and c.parent.name == b.name]
+        pull = 1.5 * r_limb
+        # a child too near for a capsule (a sensor or tool frame on a hand) leaves the link a leaf
+        kids = [c for c in kids if float(np.linalg.norm(np.asarray(c.pos, float))) >= 2 * pull + 0.2 * r_limb]
         for c in kids:
             p = np.asarray(c.pos, float)
             L = float(np.linalg.norm(p))
-            pull = 1.5 * r_limb
-            if L < 2 * pull + 0.2 * r_limb:
-                continue
             u = p / L
             g = b.add_geom()
             g.type = mujoco.mjtGeom.mjGEOM_CAPSULE

@@ -137,3 +137,22 @@ def test_init_writes_orthogonal_axes_for_a_turned_torso_frame(tmp_path, monkeypa
     robot = load_robot(report.path)
     assert set(robot.segments) >= {"right_arm", "right_forearm", "head"}
     assert "forward = [1.0, 0.0, 0.0]" not in report.path.read_text()  # the torso frame is turned
+
+
+def test_a_sensor_frame_on_a_hand_keeps_its_fallback_sphere(tmp_path, monkeypatch):
+    """The `human` model has no collision shapes (capsules along the tree). A fixed sensor
+    frame 1 cm from its hand made the hand a link with a child, too near for a capsule, and it
+    lost its sphere: the hand touched nothing (init then drafted another rest)."""
+    from laban.backends.robots.description import load_robot
+    from laban.backends.robots.init import init_robot
+    from laban.backends.simmodel import build_model
+
+    monkeypatch.setenv("LABAN_CACHE_DIR", str(tmp_path / "cache"))
+    x = mu.load(mu.resolve("human_description/robots/human.urdf"))
+    mu._add_link(x, "left_hand_imu", "left_hand", (0.01, 0.0, 0.0))
+    urdf = tmp_path / "human_imu.urdf"
+    urdf.write_text(ET.tostring(x, encoding="unicode"))
+    robot = load_robot(init_robot(urdf, tmp_path / "out").path)
+    m = build_model(robot).model
+    geoms = {m.geom(g).name for g in range(m.ngeom)}
+    assert {"cap_left_hand", "cap_right_hand"} <= geoms
