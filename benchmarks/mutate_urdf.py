@@ -236,6 +236,20 @@ def sensor_frames(x: ET.Element, rng) -> Mutated:
     return Mutated(x)
 
 
+def tool_frames(x: ET.Element, rng) -> Mutated:
+    """A massless ``tool0`` frame 10 cm beyond each arm's last link, along its forearm (an
+    end-effector frame for a planner): nothing physical."""
+    an = _anatomy(x)
+    P = an.tree.poses()
+    for side, a in an.arms.items():
+        last = an.tree.joints[a.output[-1]].child
+        f = a.forearm or a.upper
+        d = P[f[1]][:3, 3] - P[f[0]][:3, 3]
+        d = P[last][:3, :3].T @ (d / max(float(np.linalg.norm(d)), 1e-9))
+        _add_link(x, f"{side}_tool0", last, 0.1 * d)
+    return Mutated(x)
+
+
 def dummy_links(x: ET.Element, rng) -> Mutated:
     """Every actuated joint split into a fixed joint (its origin) to a massless dummy link
     and the joint itself at the dummy's origin."""
@@ -522,7 +536,7 @@ def no_torso_joint(x: ET.Element, rng) -> Mutated:
 
 
 MUTATIONS = {f.__name__: f for f in (
-    neutral, *(sides(c) for c in CONVENTIONS), shuffled, sensor_frames, dummy_links, negative_axes,
+    neutral, *(sides(c) for c in CONVENTIONS), shuffled, sensor_frames, tool_frames, dummy_links, negative_axes,
     rotated_frames, *(root_rotation(k) for k in ("y_up", "x_up", "facing_minus_x", "facing_y")),
     world_link, floating_root, planar_root, continuous, continuous_all, no_head, no_torso_joint, meshes_in_mm,
     mimic_fingers, wrists_welded, upper_arm_split)}
@@ -672,6 +686,10 @@ def compare_init(path: Path, name: str, out: Path, seed: int = 0) -> tuple[dict,
     return toml_signature(r0.path, vectors=vectors), toml_signature(r1.path, m, vectors=vectors)
 
 
+def _label(model: str) -> str:
+    return Path(model).stem if Path(model).suffix else model
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("models", nargs="*", default=list(MODELS))
@@ -690,7 +708,7 @@ def main(argv: list[str] | None = None) -> int:
             try:
                 s0, s1, m = compare(path, name, args.seed)
             except Exception as e:  # noqa: BLE001 - a row of the table, not the end of it
-                print(f"{model:14.14} {name:22} ERROR {type(e).__name__}: {str(e)[:200]}")
+                print(f"{_label(model):14.14} {name:22} ERROR {type(e).__name__}: {str(e)[:200]}")
                 bad += 1
                 continue
             if args.write:
@@ -704,7 +722,7 @@ def main(argv: list[str] | None = None) -> int:
             diff = differences(*_expected(s0, s1, m))
             if diff and (not m.changes or m.expect):
                 bad += 1
-            print(f"{model:14.14} {name:22} {'same' if not diff else 'DIFFERS' + (' (' + m.changes + ')' if m.changes else '')}")
+            print(f"{_label(model):14.14} {name:22} {'same' if not diff else 'DIFFERS' + (' (' + m.changes + ')' if m.changes else '')}")
             for k, (a, b) in diff.items():
                 print(f"      {k}: {a}\n   -> {b}")
             if args.init is not None and not m.changes:

@@ -42,6 +42,8 @@ CASES = [
     # wordless heads: a 1-joint pan (baxter), a 4-joint neck (romeo), a zero-length pan/tilt (pepper)
     ("baxter_description/urdf/baxter.urdf", "neutral"), ("romeo", "neutral"),
     ("pr2_description/urdf/pr2.urdf", "neutral"), ("talos", "neutral"),
+    # wordless legs and an arm on one body (a quadruped with an arm): not a hand's fingers
+    ("b1_description/urdf/b1-z1.urdf", "neutral"),
     # side conventions
     ("nao", "sides_lft"), ("g1", "sides_LArm"), ("talos", "sides_arm1"), ("icub", "sides_german"),
     ("baxter_description/urdf/baxter.urdf", "sides__L"),
@@ -156,3 +158,11 @@ def test_a_sensor_frame_on_a_hand_keeps_its_fallback_sphere(tmp_path, monkeypatc
     m = build_model(robot).model
     geoms = {m.geom(g).name for g in range(m.ngeom)}
     assert {"cap_left_hand", "cap_right_hand"} <= geoms
+
+
+def test_a_wordless_hand_is_still_a_hand():
+    """The Allegro hand's fingers point up from its palm at q = 0: "hanging against up" would
+    make it upside down (-z), which no model is; it stays a hand (no arm, ROB-E012 in init)."""
+    tree, an = mu.analyse_text(ET.tostring(mu.load(mu.resolve(
+        "allegro_hand_description/urdf/allegro_left_hand.urdf")), encoding="unicode"), Path("allegro.urdf"))
+    assert not an.arms and an.hand and list(an.root_up) == [0.0, 0.0, 1.0]

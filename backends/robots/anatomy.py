@@ -74,7 +74,6 @@ class Chain:
     terminal: bool = True
     kind: str = "other"
     extent: float = 0.0
-    by_height: bool = False  # a wordless limb, taken as an arm or a leg from its height
 
     @property
     def names(self) -> list[str]:
@@ -382,9 +381,11 @@ def _guess_up(tree: UrdfTree, pos: dict, chains: list[Chain]) -> tuple[np.ndarra
     if up is None and not (arms or legs) and len(limbs) >= 3:
         # no words at all (``joint_1``...): a body with legs stands on them, and at q = 0 its
         # limbs hang (legs always, arms mostly; arms held out sideways cancel): up is against
-        up = _snap(-sum((_tip(tree, pos, c.end) - _base(pos, c) for c in limbs), np.zeros(3)))
-        if up is not None:
-            return up, f"the {len(limbs)} limbs (no body-part words) hang against it at q = 0"
+        # (never the root's -z: no model is drawn upside down, but a hand's wordless fingers
+        # point up from its palm at q = 0: the Allegro hand)
+        hang = _snap(-sum((_tip(tree, pos, c.end) - _base(pos, c) for c in limbs), np.zeros(3)))
+        if hang is not None and hang[2] > -0.5:
+            return hang, f"the {len(limbs)} limbs (no body-part words) hang against it at q = 0"
     if up is None:
         return np.array([0.0, 0.0, 1.0]), "default (z, REP 103: nothing in the tree says otherwise)"
     return up, "the arms' roots, the legs' ends and the head"
@@ -409,7 +410,7 @@ def _limbs_by_height(tree: UrdfTree, pos: dict, chains: list[Chain], up: np.ndar
         below = b < top - 0.1 * (hi - lo)
         leg = paired and tip < b and tip <= lo + 0.15 * (hi - lo) and (
             b < mid or below and b - tip > LEG_DROP * (hi - lo))
-        c.kind, c.by_height = ("leg" if leg else "arm"), True
+        c.kind = "leg" if leg else "arm"
         notes.append(f"chain {c.joints[0].name}..{c.joints[-1].name}: no body-part words, taken as "
                      f"{'an arm' if c.kind == 'arm' else 'a leg'} from its height")
 
@@ -425,18 +426,13 @@ HAND_FINGERS = 3
 
 def _fingers_of_a_hand(chains: list[Chain], notes: list[str]) -> str | None:
     """Arm-shaped chains that are the fingers of a hand (three or more of a like length from
-    one link) become fingers; returns what was found, for the report. Wordless fingers
-    hanging at q = 0 may have been taken for legs: they count when nothing else branches
-    from that link (a palm carries only fingers; NAO's wordless legs and arms branch from
-    its torso too, and so does its head)."""
+    one link) become fingers; returns what was found, for the report."""
     by_start: dict[str, list[Chain]] = {}
     for c in chains:
-        if c.kind == "arm" or c.kind == "leg" and c.by_height:
+        if c.kind == "arm":
             by_start.setdefault(c.start, []).append(c)
     found = None
     for start, cs in by_start.items():
-        if any(c.kind == "leg" for c in cs) and any(c.start == start and c not in cs for c in chains):
-            cs = [c for c in cs if c.kind == "arm"]
         ext = [c.extent for c in cs]
         if len(cs) >= HAND_FINGERS and max(ext) <= 1.5 * min(ext):
             for c in cs:
