@@ -737,12 +737,12 @@ def _arm(tree: UrdfTree, P: dict, c: Chain, side: str, up: np.ndarray) -> ArmGue
 def _jointless_forearm(P: dict, pts: list, axes: list, tip_link: str, length: dict, u: tuple[int, int],
                        f: tuple[int, int]) -> bool:
     """Whether the pair (upper ``u``, forearm ``f``) is really (shoulder offset, upper arm) of
-    an arm with no joint after its elbow: no joint lies beyond ``f``'s end (1 cm or more),
+    an arm with no joint after its elbow: no joint lies beyond ``f``'s end (by a tenth of ``f``),
     a joint there bends the arm, and the hand's tip lies farther beyond it than ``u`` is long
     (the pair (``f``, elbow to tip) is the longer; G1's and TALOS's arms with their wrists
     welded: a 4 cm and a 15 cm shoulder offset were the upper arm)."""
     end = pts[f[1]]
-    if any(float(np.linalg.norm(p - end)) > 0.01 for p in pts[f[1]:]):
+    if any(float(np.linalg.norm(p - end)) > max(0.01, 0.1 * length[f]) for p in pts[f[1]:]):
         return False
     ud = (end - pts[f[0]]) / max(length[f], 1e-9)
     d = float(np.linalg.norm(P[tip_link][:3, 3] - end))
