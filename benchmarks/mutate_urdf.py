@@ -438,14 +438,11 @@ def meshes_in_mm(x: ET.Element, rng) -> Mutated:
 
 
 def mimic_fingers(x: ET.Element, rng) -> Mutated:
-    """The joints of each hand's fingers (chains init takes for fingers) written as mimic
-    joints of the first one: a gripper driven by one motor."""
+    """The actuated joints past each arm's last joint (its hand's) written as mimic joints of
+    the first one: a gripper driven by one motor."""
     an = _anatomy(x)
     js = {j.get("name"): j for j in _joints(x)}
     hands: dict[str, list[str]] = {}
-    for c in an.chains:
-        if c.kind == "finger":
-            hands.setdefault(c.start, []).extend(j.name for j in c.joints)
     for side, a in an.arms.items():  # the joints past the arm's own (a gripper on its chain)
         wrist = an.tree.joints[a.output[-1]].child
         hands.setdefault(side, []).extend(j.name for j in an.tree.subtree_joints(wrist) if j.actuated)

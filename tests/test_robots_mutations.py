@@ -166,3 +166,37 @@ def test_a_wordless_hand_is_still_a_hand():
     tree, an = mu.analyse_text(ET.tostring(mu.load(mu.resolve(
         "allegro_hand_description/urdf/allegro_left_hand.urdf")), encoding="unicode"), Path("allegro.urdf"))
     assert not an.arms and an.hand and list(an.root_up) == [0.0, 0.0, 1.0]
+
+
+@pytest.mark.parametrize("edit, words", [
+    (('<origin xyz="0 0 -0.2"/>', '<origin xyz="nan 0 -0.2"/>'), "'nan 0 -0.2' is not three finite numbers"),
+    (('lower="-1"', 'lower="-inf"'), "<limit lower='-inf'> is not a finite number"),
+    (('<mass value="1"/>', '<mass value="-1"/>'), "<mass value='-1'> is not a mass"),
+    (('<mass value="1"/>', '<mass value="heavy"/>'), "a number of its <inertial> is not a number"),
+])
+def test_an_invalid_mutation_is_one_located_error(tmp_path, edit, words):
+    """What a mutation can break in a URDF ends in one located ROB-E003 (exit 2 from the CLI),
+    not a nan pose, a crash in urdfdom or a model that loads with a negative mass."""
+    from laban.backends.robots.urdf_tree import read_tree
+
+    body = ('<robot name="r">\n<link name="a"><inertial><mass value="1"/>'
+            '<inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>\n<link name="b"/>\n'
+            '<joint name="j" type="revolute"><parent link="a"/><child link="b"/><origin xyz="0 0 -0.2"/>'
+            '<axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>\n</robot>\n')
+    p = tmp_path / "bad.urdf"
+    p.write_text(body.replace(*edit))
+    with pytest.raises(LabanError) as e:
+        read_tree(p)
+    assert words in str(e.value) and f"{p}:" in str(e.value)
+
+
+def test_mimic_joints_in_a_cycle_are_a_located_error(tmp_path):
+    from laban.backends.robots.urdf_tree import read_tree
+
+    joints = "".join(f'<joint name="j{k}" type="revolute"><parent link="l{k}"/><child link="l{k + 1}"/>'
+                     f'<mimic joint="j{(k + 1) % 2}"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>\n'
+                     for k in range(2))
+    p = tmp_path / "cycle.urdf"
+    p.write_text(f'<robot name="r">\n<link name="l0"/><link name="l1"/><link name="l2"/>\n{joints}</robot>\n')
+    with pytest.raises(LabanError, match=r"cycle \(j0 -> j1 -> j0\)"):
+        read_tree(p)

@@ -501,7 +501,13 @@ def joint_limits(joint_type: str | None, limit) -> tuple[float, float, float, fl
         # internal error before (ManiSkill's mobile Panda: its lift)
         raise ValueError(f"<limit> has no {' and no '.join(missing)}=..., which URDF requires (urdfdom refuses "
                          f"the model); give {'them' if len(missing) > 1 else 'it'}, 0 if unknown")
-    get = (lambda key: float(limit.get(key, "0"))) if limit is not None else (lambda key: 0.0)
+
+    def get(key: str) -> float:
+        v = float(limit.get(key, "0")) if limit is not None else 0.0
+        if not math.isfinite(v):  # urdfdom refuses the model (an internal error before)
+            raise ValueError(f"<limit {key}={limit.get(key)!r}> is not a finite number")
+        return v
+
     lo, hi = (-math.pi, math.pi) if joint_type == "continuous" else (get("lower"), get("upper"))
     if lo > hi and joint_type in ("revolute", "prismatic"):
         # NICO's l_arm_x (gaikpy's URDF): 0.314 to -1.57; pybullet reads lower > upper as no

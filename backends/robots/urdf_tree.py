@@ -75,12 +75,15 @@ def _vec(s: str | None, default: tuple[float, float, float], what: str = "") -> 
     try:
         if len(parts) != 3:
             raise ValueError
-        return (float(parts[0]), float(parts[1]), float(parts[2]))
+        v = (float(parts[0]), float(parts[1]), float(parts[2]))
     except ValueError:
         # URDF vectors are three numbers separated by spaces; pinocchio and MuJoCo refuse
         # anything else (a comma: ARMAR-6's `rpy="1.5707963, 1.3089969 1.5707963"`)
         raise ValueError(f"{what + ' ' if what else ''}{s!r} is not three numbers separated by spaces"
                          " (pinocchio and MuJoCo read no other form)") from None
+    if not all(math.isfinite(x) for x in v):  # nan / inf: every pose below it would be nan
+        raise ValueError(f"{what + ' ' if what else ''}{s!r} is not three finite numbers")
+    return v
 
 
 def _axis_rot(axis: np.ndarray, a: float) -> np.ndarray:
@@ -228,6 +231,7 @@ def read_tree(path: str | Path, text: str | None = None) -> UrdfTree:
         if joint.name in joints:
             raise _fail(path, joint.line, f"joint {joint.name!r} is defined twice")
         joints[joint.name] = joint
+    _check_mimics(path, joints)
     children: dict[str, list[Joint]] = {}
     parent_joint: dict[str, Joint] = {}
     for j in joints.values():
@@ -242,6 +246,20 @@ def read_tree(path: str | Path, text: str | None = None) -> UrdfTree:
     if len(roots) != 1:
         raise _fail(path, 0, f"the model must be one tree: {len(roots)} root links ({', '.join(roots[:5])})")
     return UrdfTree(path, root.get("name", path.stem), links, joints, roots[0], children, parent_joint)
+
+
+def _check_mimics(path: Path, joints: dict[str, Joint]) -> None:
+    """Mimic joints form no cycle. (A mimic of a joint the model does not define is read as
+    the loaders read it, a joint laban does not drive: alex_psyonic_hands' fingers mimic
+    `index_q1` where the model has `Left_index_q1`.)"""
+    for j in joints.values():
+        seen, k = [j.name], j
+        while k.mimic is not None and k.mimic in joints:
+            k = joints[k.mimic]
+            if k.name in seen:
+                raise _fail(path, j.line, f"joint {j.name!r}: mimic joints follow each other in a cycle "
+                            f"({' -> '.join(seen + [k.name])})", hint="one joint of the cycle must be driven")
+            seen.append(k.name)
 
 
 def _read_link(path: Path, ln, line: int) -> Link:
@@ -262,8 +280,14 @@ def _read_link(path: Path, ln, line: int) -> Link:
                             hint="replace it by a cylinder or a mesh (a capsule is a simulator's extension)")
             if kind == "collision" and not degenerate_shape(ET.tostring(geo[0], encoding="unicode")):
                 shapes.append(geo[0].tag)  # a zero-size primitive is no shape (the loaders drop it)
-    ok, note = _inertia_check(inertial)
-    return Link(name, float(m.get("value", "0")) if m is not None else 0.0, tuple(shapes), ok, note)
+    try:
+        mass = float(m.get("value", "0")) if m is not None else 0.0
+        ok, note = _inertia_check(inertial)
+    except ValueError:
+        raise _fail(path, line, f"link {name!r}: a number of its <inertial> is not a number") from None
+    if not mass >= 0 or not math.isfinite(mass):  # (nan too) gravity would pull it up, or nowhere
+        raise _fail(path, line, f"link {name!r}: <mass value={m.get('value')!r}> is not a mass (a finite number >= 0)")
+    return Link(name, mass, tuple(shapes), ok, note)
 
 
 def _read_joint(path: Path, j, line: int, links: dict[str, Link], welded: bool = False) -> Joint:
