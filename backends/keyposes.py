@@ -96,12 +96,12 @@ class _PoseCheck:
     """What is wrong with a configuration: contact deeper than the baseline allows [m]
     and gravity torque beyond HOLD_SHARE of a joint's effort [share of the effort]."""
 
-    def __init__(self, robot: Robot, kin: Kinematics, q_base: np.ndarray, contacts: bool):
+    def __init__(self, robot: Robot, kin: Kinematics, q_base: np.ndarray):
         from laban.backends.paths import path_checker_for
 
         self.robot = robot
         self.tol = DEPTH_TOL
-        self.pc = path_checker_for(robot, kin) if contacts else None
+        self.pc = path_checker_for(robot, kin)
         self.base = self.pc.base(q_base) if self.pc is not None else {}
         self.dyn = dynamics_for(robot, kin.joint_names)
         self.names = kin.joint_names
@@ -158,12 +158,13 @@ class _PoseCheck:
 
 def free_key_pose(robot: Robot, kin: Kinematics, table: SeedTable, targets: dict[str, np.ndarray],
                   q: np.ndarray, q_prev: np.ndarray, fixed: list[str], weights,
-                  q_base: np.ndarray, *, contacts: bool = True) -> FreedPose:
+                  q_base: np.ndarray) -> FreedPose:
     """The key pose ``q`` (solved for ``targets``), or the nearest one that neither
     self-collides beyond the contact ``q_base`` already has nor needs more than
-    HOLD_SHARE of a joint's effort to hold (see the module's docstring). ``contacts=False``:
-    only the effort counts (the gesture's start pose, whose contact is tolerated)."""
-    check = _PoseCheck(robot, kin, q_base, contacts)
+    HOLD_SHARE of a joint's effort to hold (see the module's docstring). The gesture's
+    start pose, whose contact is tolerated, is its own ``q_base``: only its effort is
+    freed, and no deeper into the body than it is."""
+    check = _PoseCheck(robot, kin, q_base)
     if check.badness(q) <= 0.0:
         return FreedPose(q)
     search = _Search(robot, kin, table, targets, q, q_prev, fixed, weights, check)

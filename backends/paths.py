@@ -12,7 +12,7 @@ the URDF's primitive shapes, or one convex hull per link for the example-robot-d
 models; 2-6 microseconds per configuration), on the *whole* timed trajectory (other
 groups move meanwhile), at a coarse sampling of the move. When the move collides, it
 tries staged versions of it, in this order, and keeps the first that is free (or the
-least deep):
+least deep: the least contact, then the least excess, :func:`_better`):
 
 1. the upper arm leads: shoulder joints during the first 60 % of the move, the joints
    that move the forearm (elbow, elbow yaw, shoulder yaw about the upper arm) during the
@@ -717,12 +717,22 @@ def via_search(m: Move, others: list[Move], pc: PathChecker, q_start: np.ndarray
 
 @dataclass
 class _Trial:
-    """A staged variant retimed: its stages, the whole timeline with them, its excess."""
+    """A staged variant retimed: its stages, the whole timeline with them, its excess
+    and its rank (:meth:`_MoveStager.rank`)."""
 
     name: str
     sub: list[Move]
     timeline: Timeline
     excess: float
+    rank: tuple[float, float] = (0.0, 0.0)
+
+
+def _better(a: tuple[float, float], b: tuple[float, float], tol: float = 0.0) -> bool:
+    """Rank ``a`` comes before ``b`` (:meth:`_MoveStager.rank`: contact first, then the
+    whole excess) by more than ``tol``."""
+    if abs(a[0] - b[0]) > tol:
+        return a[0] < b[0]
+    return a[1] < b[1] - tol
 
 
 class _MoveStager:
@@ -737,8 +747,22 @@ class _MoveStager:
         """The timeline with ``sub`` in place of ``m``, retimed; excess over the stages' span."""
         trial = self.others + sub
         t_warp, t_end = self.st.replan(trial)
-        e = self.st.pc.excess(self.st.rows(trial, *_window(sub), self.n), self.mbase, self.m.group).depth
-        return _Trial(name, sub, Timeline(trial, t_warp, t_end), e)
+        Q = self.st.rows(trial, *_window(sub), self.n)
+        e = self.st.pc.excess(Q, self.mbase, self.m.group).depth
+        return _Trial(name, sub, Timeline(trial, t_warp, t_end), e, self.rank(Q, e))
+
+    def rank(self, Q: np.ndarray, e: float) -> tuple[float, float]:
+        """How a staging that is not free ranks (rows ``Q``, whole excess ``e``): (its
+        contact excess [m], 0 when none; ``e``), compared in that order (:func:`_better`).
+        An effort the arm cannot hold is the robot's, a sweep through the body laban's: a
+        staging that lowers an overload no staging frees by sweeping a hand through the
+        body is not better (pib, 1 N m shoulders: `forearm first` takes the overload from
+        150 to 79 mm and puts a fingertip 32 mm into the trunk; the straight move has no
+        contact). Without the effort check the two are one number: (e, e)."""
+        pc = self.st.pc
+        if not pc.torque_active:
+            return (e, e)
+        return (max(0.0, pc.excess(Q, self.mbase, self.m.group, effort=False).depth), e)
 
     def restore(self) -> None:
         self.tl.warp, self.tl.end = self.st.replan(self.tl.moves)
@@ -749,9 +773,9 @@ class _MoveStager:
 
     def fixed(self, k0: int) -> tuple[_Trial | None, tuple | None]:
         """The STRATEGIES in turn: (the free variant that lengthens the gesture least of
-        the first FREE_VARIANTS free ones, or None; the least deep (excess, name, stages))."""
+        the first FREE_VARIANTS free ones, or None; the least deep (rank, name, stages))."""
         m, pc = self.m, self.st.pc
-        best = None  # (excess, name, stages)
+        best = None  # (rank, name, stages)
         accepted: _Trial | None = None
         n_free = 0
         overlay = _Overlay(self.others, m.group, self.st.q_start, sample_times(m.w0, m.w1, self.n))
@@ -766,7 +790,9 @@ class _MoveStager:
             rows = sample_times(m.w0, m.w1, self.n)  # the same rows as the check
             Q = overlay(sub) if overlay.rows.tolist() == rows.tolist() else \
                 positions(self.others + sub, self.st.q_start, rows)
-            e = pc.excess(Q, self.mbase, m.group, stop=best[0] if best else np.inf, first=k0).depth
+            # the whole excess of each (its rank's second part) when the effort is checked
+            stop = best[0][1] if best and not pc.torque_active else np.inf
+            e = pc.excess(Q, self.mbase, m.group, stop=stop, first=k0).depth
             if e <= 0:
                 trial = self.retimed(name, sub)
                 if trial.excess <= 0:
@@ -777,8 +803,9 @@ class _MoveStager:
                         break
                 self.restore()  # restore the current times
                 continue
-            if best is None or e < best[0]:
-                best = (e, name, stages)
+            r = self.rank(Q, e)
+            if best is None or _better(r, best[0]):
+                best = (r, name, stages)
         return accepted, best
 
     def planned(self, accepted: _Trial | None) -> _Trial | None:
@@ -796,25 +823,32 @@ class _MoveStager:
         self.restore()
         return accepted
 
-    def stage(self, e0: float, k0: int) -> tuple[Timeline, StagingReport, list[Move] | None]:
-        """Returns (timeline, report entry, the stages put in or None)."""
+    def screen_rank(self, sub: list[Move], e: float) -> tuple[float, float]:
+        """:meth:`rank` of the stages ``sub`` (excess ``e``) on the current timeline's rows."""
+        if not self.st.pc.torque_active:
+            return (e, e)
+        return self.rank(positions(self.others + sub, self.st.q_start, sample_times(self.m.w0, self.m.w1, self.n)), e)
+
+    def stage(self, r0: tuple[float, float], k0: int) -> tuple[Timeline, StagingReport, list[Move] | None]:
+        """Returns (timeline, report entry, the stages put in or None); ``r0``: the move's
+        rank as it stands (:meth:`rank`), ``k0``: its worst row."""
         m = self.m
         before = m.w1 - m.w0
         accepted, best = self.fixed(k0)
         if accepted is None:  # no fixed staging is free: search a via point; keep it if free or the least deep
             via = via_search(m, self.others, self.st.pc, self.st.q_start, self.tl.warp, self.mbase, self.n)
-            if via is not None and (via[0] <= 0 or best is None or via[0] < best[0]):
+            if via is not None and (via[0] <= 0 or best is None or _better(self.screen_rank(via[1], via[0]), best[0])):
                 trial = self.retimed("via point", via[1])
-                if trial.excess <= 0 or best is None or trial.excess < best[0]:
+                if trial.excess <= 0 or best is None or _better(trial.rank, best[0]):
                     accepted = trial
                 else:
                     self.restore()
-        if accepted is None and best is not None and best[0] < e0 - 1e-4:
+        if accepted is None and best is not None and _better(best[0], r0, 1e-4):
             accepted = self.retimed(best[1], self.variant(best[1], best[2]))
         if self.st.plan and (accepted is None or accepted.excess > 0):  # nothing above frees it: search a path
             accepted = self.planned(accepted)
         if accepted is None:
-            return self.tl, StagingReport(m, None, e0, before, before), None
+            return self.tl, StagingReport(m, None, r0[1], before, before), None
         tl = accepted.timeline
         tl.warp, tl.end = self.st.replan(tl.moves)  # the trials after it moved the times
         w0, w1 = _window(accepted.sub)
@@ -822,12 +856,14 @@ class _MoveStager:
         return tl, StagingReport(m, accepted.name, e, before, w1 - w0), accepted.sub
 
 
-def _stage_move(st: Staging, m: Move, tl: Timeline, mbase: dict, e0: float,
+def _stage_move(st: Staging, m: Move, tl: Timeline, mbase: dict, r0: tuple[float, float],
                 k0: int) -> tuple[Timeline, StagingReport, list[Move] | None]:
-    """Staged variants of one colliding move ``m`` (an item of ``tl.moves``): the
-    timeline kept, the report entry and the moves put in (None if nothing)."""
+    """Staged variants of one colliding move ``m`` (an item of ``tl.moves``; ``r0``: its
+    rank, :meth:`_MoveStager.rank`): the timeline kept, the report entry and the moves
+    put in (None if nothing)."""
     if m.group in st.pc.split:
-        return _MoveStager(st, m, tl, mbase).stage(e0, k0)
+        return _MoveStager(st, m, tl, mbase).stage(r0, k0)
+    e0 = r0[1]
     before = m.w1 - m.w0
     staged = _arms_aside(st, m, tl, mbase, st.samples(m))
     if staged is not None:
@@ -900,6 +936,7 @@ class _Settler:
         ex, mbase = _move_excess(st, m, tl.moves, self.base, put if arm else None)
         if ex.depth <= 0:
             return False
+        rank = self.rank(m, tl.moves, put if arm else None, ex.depth)
         # A move the coarse rows left sweeping through the body is staged once more on the
         # dense rows: between coarse samples (a hand moves centimetres between them) a via
         # point can look free and not be (Baxter `go`: 0 mm there, 15 mm on the trajectory).
@@ -919,12 +956,15 @@ class _Settler:
             ex2, mbase = _move_excess(st, m, tl.moves, self.base)
             if ex2.depth <= 0:
                 return True
-            # retried: a staging must beat the one we had (its depth on these rows)
-            ex = ex2 if not retry else replace(ex2, depth=ex.depth)
-        self.tl, entry, put2 = _stage_move(st, m, tl, mbase, ex.depth, ex.row)
+            # retried: a staging must beat the one we had (its depth and rank on these rows)
+            if retry:
+                ex = replace(ex2, depth=ex.depth)
+            else:
+                ex, rank = ex2, self.rank(m, tl.moves, None, ex2.depth)
+        self.tl, entry, put2 = _stage_move(st, m, tl, mbase, rank, ex.row)
         if st.dense:
             self.staged_dense.add(id(m))
-        if retry and entry.excess >= ex.depth - 1e-9:
+        if retry and not _better(self.rank(m, self.tl.moves, put2, entry.excess), rank, 1e-9):
             # no better on the dense rows: the staging we had stays
             self.tl.moves, self.tl.warp, self.tl.end = kept[0], kept[1], kept[2]
             self.report[id(m)] = kept[3]
@@ -935,6 +975,13 @@ class _Settler:
         if put2:
             self.added[id(m)] = put2
         return True
+
+    def rank(self, m: Move, moves: list[Move], subs: list[Move] | None, e: float) -> tuple[float, float]:
+        """:meth:`_MoveStager.rank` of ``m`` (or the stages ``subs`` standing for it) on
+        the timeline ``moves``, whose excess is ``e``."""
+        if not self.st.pc.torque_active:
+            return (e, e)
+        return (max(0.0, _move_excess(self.st, m, moves, self.base, subs, effort=False)[0].depth), e)
 
     def final(self, originals: list[Move]) -> list[StagingReport]:
         """The report entries, with what is left measured again on the final timeline."""

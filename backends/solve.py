@@ -309,7 +309,11 @@ def solve_pose(robot: Robot, kin: Kinematics, table: SeedTable, plan: PoseTarget
     start = not previous and kp.time <= START_EPS
     check = bool(plan.arriving or start)
     # the start pose: its contact tolerated (it is the gesture's baseline), not an effort it
-    # cannot hold; or, `[collision] start = "checked"`, judged against the rest pose like
+    # cannot hold, and a pose freed of that effort goes no deeper into the body than the
+    # written start does (the contact tolerated is the score's, not laban's: PR2
+    # `initialize`, its forearms tilted 60 deg inward for the shoulders' effort, started
+    # with the grippers 49 mm into each other and swept their fingers through each other
+    # leaving it); or, `[collision] start = "checked"`, judged against the rest pose like
     # every key pose (the robot comes from rest). The later poses: against the start's.
     if start_checked is None:
         start_checked = robot.collision_start == "checked"
@@ -324,7 +328,7 @@ def solve_pose(robot: Robot, kin: Kinematics, table: SeedTable, plan: PoseTarget
         fp = None
         if check:
             fp = free_key_pose(robot, kin, table, plan.targets, ik.q, q_prev, ik.fixed, ik.weights,
-                               ik.q if q_base is None else q_base, contacts=not start or start_checked)
+                               ik.q if q_base is None else q_base)
         memo.put(key, (ik.q.copy(), None if fp is None else FreedPose(fp.q.copy(), dict(fp.moved), dict(fp.why)),
                        fp is not None and fp.q is ik.q))
     else:
