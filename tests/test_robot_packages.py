@@ -115,3 +115,25 @@ def test_init_names_mesh_files_it_cannot_read(tmp_path, monkeypatch):
                                            '<mesh filename="b.stl"/></geometry></collision></link>\n</robot>'))
     said = _missing_meshes(urdf)
     assert len(said) == 1 and "1 collision mesh file(s) could not be read (e.g. `a.glb`" in said[0], said
+
+
+def test_a_relative_file_uri_is_relative_to_the_urdf(tmp_path, monkeypatch):
+    """gym-ignition-models' iCub writes ``file://meshes/simmechanics/x.stl`` (Gazebo-style):
+    it was read from the working directory, so init found none of its 37 meshes and fell
+    back to capsules; the text placo and MuJoCo load must name the same file."""
+    from laban.backends.robots.description import absolute_meshes
+
+    monkeypatch.delenv("ROS_PACKAGE_PATH", raising=False)
+    monkeypatch.chdir(tmp_path.parent)
+    (tmp_path / "meshes").mkdir()
+    (tmp_path / "meshes" / "a.stl").write_text(STL)
+    urdf = tmp_path / "r.urdf"
+    urdf.write_text(_urdf("file://meshes/a.stl"))
+    assert resolve_uri("file://meshes/a.stl", urdf) == tmp_path / "meshes" / "a.stl"
+    assert resolve_uri(f"file://{tmp_path}/meshes/a.stl", urdf) == tmp_path / "meshes" / "a.stl"
+    assert unresolved_meshes(urdf) == []
+    assert set(link_clouds(urdf, {})) == {"a"}
+    text = absolute_meshes(urdf.read_text(), tmp_path)
+    assert f'filename="{tmp_path / "meshes" / "a.stl"}"' in text, text
+    absolute = _urdf(f"file://{tmp_path}/meshes/a.stl")
+    assert absolute_meshes(absolute, tmp_path) == absolute  # an absolute file:// stays as written

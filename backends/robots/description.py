@@ -367,6 +367,8 @@ def absolute_meshes(urdf: str, folder: Path) -> str:
     where it came from, so a relative name would be read from the working directory."""
     def fix(m: re.Match) -> str:
         name = m.group(3)
+        if name.startswith("file://") and not Path(name[len("file://"):]).is_absolute():
+            name = name[len("file://"):]  # Gazebo-style `file://meshes/x.stl`: relative too
         if not name or "://" in name or Path(name).is_absolute():
             return m.group(0)
         return f"{m.group(1)}{m.group(2)}{(folder / name).resolve()}{m.group(2)}"

@@ -25,7 +25,7 @@ from pathlib import Path
 
 from laban.backends.robots.urdfxml import parse_urdf
 
-__all__ = ["example_robot_data_root", "find_package", "resolve_uri", "mesh_uris", "unresolved_meshes", "search_dirs", "ANCESTOR_LEVELS"]
+__all__ = ["example_robot_data_root", "find_package", "resolve_uri", "file_uri_path", "mesh_uris", "unresolved_meshes", "search_dirs", "ANCESTOR_LEVELS"]
 
 ANCESTOR_LEVELS = 4  # how far above the URDF a package folder is looked for
 _NAME = re.compile(r"<name>\s*([^<\s]+)\s*</name>")
@@ -109,8 +109,16 @@ def resolve_uri(filename: str, urdf_path: Path) -> Path | None:
         root = find_package(pkg, urdf_path)
         return root / rest if root is not None else None
     if filename.startswith("file://"):
-        return Path(filename[len("file://"):])
+        return file_uri_path(filename[len("file://"):], urdf_path)
     return (Path(urdf_path).parent / filename).resolve()
+
+
+def file_uri_path(rest: str, urdf_path: Path) -> Path:
+    """The file ``file://REST`` names: ``file:///abs/x.stl`` is ``/abs/x.stl``; a relative
+    ``file://meshes/x.stl`` (Gazebo-style exports, e.g. gym-ignition's iCub) is relative to the
+    URDF's folder, as a bare relative name is, not to the working directory."""
+    p = Path(rest)
+    return p if p.is_absolute() else (Path(urdf_path).parent / p).resolve()
 
 
 def mesh_uris(urdf_path: Path, kinds: tuple[str, ...] = ("collision",)) -> dict[str, Path | None]:
