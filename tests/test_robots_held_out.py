@@ -205,3 +205,27 @@ def test_verify_all_with_a_robot_toml_that_is_not_there_is_one_error(tmp_path, c
     assert main(["verify", "--all", "--robot", str(missing), "--quiet"]) == 2
     err = capsys.readouterr().err
     assert "ROB-E001" in err and str(missing) in err and err.count("ROB-E001") == 1
+
+
+def test_a_post_only_its_base_yaw_spins_is_not_the_upper_arm(tmp_path):
+    """pybullet-fleet's rail and mobile arms (docs/robots.md, round 3): a yaw joint at the
+    base, a 0.30 m column straight up to the first pitch, then 0.25 and 0.15 m links, all in
+    line at q = 0. init took the column (which no joint of the arm can point) for the upper
+    arm and wrote a robot.toml that `load_robot` refused (ROB-E002: none of the group's
+    joints turns segment 'right_arm'), exit 2 for a workable arm."""
+    from laban.backends.robots.description import load_robot
+    from laban.backends.robots.init import draft_toml
+
+    box = '<collision><geometry><box size="0.3 0.3 0.1"/></geometry></collision>'
+    body = f'<link name="platform">{_INERTIAL}{box}</link>\n'
+    body += _chain("", "platform", [("yaw", "0.1 0 0.05", "0 0 1"), ("pitch", "0 0 0.30", "1 0 0"),
+                                    ("elbow", "0 0 0.25", "1 0 0"), ("roll", "0 0 0.15", "0 0 1")])
+    urdf = tmp_path / "m.urdf"
+    urdf.write_text(f'<robot name="post_arm">\n{body}</robot>\n')
+    an = analyse(read_tree(urdf))
+    arm = an.arms["right"]
+    assert arm.upper == ("pitch_link", "elbow_link") and arm.forearm == ("elbow_link", "roll_link"), arm
+    assert arm.group == ["yaw", "pitch", "elbow"]
+    toml = tmp_path / "robot.toml"
+    toml.write_text(draft_toml(an, "p", str(urdf), strip=None, rest={}, ignore=[], geometry="urdf"))
+    assert list(load_robot(toml).groups["right_arm"]) == ["yaw", "pitch", "elbow"]

@@ -701,7 +701,16 @@ def _arm(tree: UrdfTree, P: dict, c: Chain, side: str, up: np.ndarray) -> ArmGue
             b += 1
         return a, b
 
-    spans = sorted({span(i) for i in range(n - 1) if gaps[i] > 0.05 * scale})
+    def pointable(sp: tuple[int, int]) -> bool:
+        """Some joint at or before the span's start turns about an axis off its line: a post
+        that only its base yaw spins (pybullet-fleet's rail and mobile arms: the yaw joint, then
+        a 0.30 m column up to the first pitch) is a pedestal, not an upper arm; taken as one,
+        the robot.toml init wrote was refused (ROB-E002, no group joint turns it)."""
+        d = pts[sp[1]] - pts[sp[0]]
+        d = d / max(float(np.linalg.norm(d)), 1e-12)
+        return any(abs(float(axes[k] @ d)) < 0.95 for k in range(sp[0] + 1))
+
+    spans = sorted({sp for sp in (span(i) for i in range(n - 1) if gaps[i] > 0.05 * scale) if pointable(sp)})
     length = {sp: float(np.linalg.norm(pts[sp[1]] - pts[sp[0]])) for sp in spans}
     pairs = [(length[u] + length[f], u, f) for u in spans for f in spans if f[0] >= u[1]]
     forearm = None
