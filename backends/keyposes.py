@@ -41,7 +41,7 @@ import numpy as np
 from laban.backends.contact import DEPTH_TOL, excess
 from laban.backends.dynamics import HOLD_SHARE, M_PER_SHARE, dynamics_for
 from laban.backends.geometry import cross3
-from laban.backends.memo import Memo
+from laban.backends.memo import MemoPerOwner
 from laban.backends.kinematics import KEY_POSE_ITERATIONS, KEY_POSE_TOL, Kinematics
 from laban.backends.robots import Robot
 from laban.backends.seeds import SeedTable, angle_deg, ik_starts, nearest_index
@@ -175,16 +175,8 @@ def free_key_pose(robot: Robot, kin: Kinematics, table: SeedTable, targets: dict
     return FreedPose(q)
 
 
-_SOLVE_MEMO_SIZE = 4096  # candidate solves remembered per kinematic model (the library: ~700)
-_SOLVE_MEMOS: "dict[int, tuple[Kinematics, Memo]]" = {}
-
-
-def _solve_memo(kin: Kinematics) -> Memo:
-    hit = _SOLVE_MEMOS.get(id(kin))
-    if hit is None or hit[0] is not kin:
-        hit = (kin, Memo("freeing solves", _SOLVE_MEMO_SIZE))
-        _SOLVE_MEMOS[id(kin)] = hit
-    return hit[1]
+# candidate solves remembered per kinematic model (the library: ~700)
+_solve_memo = MemoPerOwner("freeing solves", 4096)
 
 
 class _Search:

@@ -18,7 +18,7 @@ import weakref
 from collections import OrderedDict
 from typing import Any, Hashable
 
-__all__ = ["Memo", "clear_all", "stats"]
+__all__ = ["Memo", "MemoPerOwner", "clear_all", "stats"]
 
 _ALL: "weakref.WeakSet[Memo]" = weakref.WeakSet()
 _LOCK = threading.Lock()
@@ -56,6 +56,23 @@ class Memo:
 
     def __len__(self) -> int:
         return len(self._d)
+
+
+class MemoPerOwner:
+    """One :class:`Memo` per owner object (a kinematic model: what it remembers is only
+    true of that model), found by identity; a new object at a recycled ``id`` gets a new
+    memo."""
+
+    def __init__(self, name: str, maxsize: int):
+        self.name, self.maxsize = name, maxsize
+        self._by_id: dict[int, tuple[Any, Memo]] = {}
+
+    def __call__(self, owner: Any) -> Memo:
+        hit = self._by_id.get(id(owner))
+        if hit is None or hit[0] is not owner:
+            hit = (owner, Memo(self.name, self.maxsize))
+            self._by_id[id(owner)] = hit
+        return hit[1]
 
 
 def clear_all() -> None:

@@ -20,7 +20,7 @@ import numpy as np
 
 from laban.backends.geometry import rot_z
 from laban.backends.keyposes import FreedPose, free_key_pose
-from laban.backends.memo import Memo
+from laban.backends.memo import MemoPerOwner
 from laban.backends.kinematics import KEY_POSE_ITERATIONS, KEY_POSE_TOL, UNREACHABLE_FOREARM_WEIGHT, Kinematics
 from laban.backends.reach import Reach
 from laban.backends.rewrite import split_turn
@@ -185,16 +185,8 @@ def plan_arm(kin: Kinematics, table: SeedTable, side: str,
     return [None if v is None else (idx, v) for v in path]
 
 
-_POSE_MEMO_SIZE = 4096  # key-pose solutions remembered per kinematic model (a library needs ~1000)
-_POSE_MEMOS: "dict[int, tuple[Kinematics, Memo]]" = {}
-
-
-def _pose_memo(kin: Kinematics) -> Memo:
-    hit = _POSE_MEMOS.get(id(kin))
-    if hit is None or hit[0] is not kin:
-        hit = (kin, Memo("key poses", _POSE_MEMO_SIZE))
-        _POSE_MEMOS[id(kin)] = hit
-    return hit[1]
+# key-pose solutions remembered per kinematic model (a library needs ~1000)
+_pose_memo = MemoPerOwner("key poses", 4096)
 
 
 def _arr_key(a: np.ndarray | None) -> bytes | None:

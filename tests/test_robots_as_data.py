@@ -64,6 +64,10 @@ def test_bad_urdf_is_a_located_error(tmp_path):
      '    <parent link="a"/><child link="b"/>\n  </joint>\n', 4, ("'ball'", "'spherical'", "three revolute")),
     ('  <link name="a">\n    <collision><geometry><capsule radius="0.1" length="0.2"/></geometry></collision>\n'
      '  </link>\n', 2, ("'a'", "<capsule>", "cylinder")),
+    # a name defined twice (else "0 root links", or a tree missing a branch); no link at all
+    ('<link name="a"/>\n<link name="b"/>\n<link name="a"/>\n'
+     '<joint name="j" type="fixed"><parent link="a"/><child link="b"/></joint>\n', 4, ("link 'a' is defined twice",)),
+    ('', 1, ("defines no <link>",)),
 ])
 def test_what_urdf_does_not_define_is_a_located_error(tmp_path, body, line, words):
     bad = tmp_path / "ext.urdf"

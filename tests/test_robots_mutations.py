@@ -99,20 +99,6 @@ def test_a_lone_wordless_arm_is_an_arm():
     assert s1.get("left_arm") == s0["left_arm"]
 
 
-def test_a_name_defined_twice_is_a_located_error(tmp_path):
-    from laban.backends.robots.urdf_tree import read_tree
-
-    p = tmp_path / "twice.urdf"
-    p.write_text('<robot name="r">\n<link name="a"/>\n<link name="b"/>\n<link name="a"/>\n'
-                 '<joint name="j" type="fixed"><parent link="a"/><child link="b"/></joint>\n</robot>\n')
-    with pytest.raises(LabanError) as e:
-        read_tree(p)
-    assert f"{p}:4: link 'a' is defined twice" in str(e.value)
-    p.write_text('<robot name="r"/>\n')
-    with pytest.raises(LabanError, match="defines no <link>"):
-        read_tree(p)
-
-
 def test_wordless_nao_is_not_a_hand():
     """NAO's four wordless limbs and its head branch from its torso: not a hand's fingers
     (a palm carries nothing else). Its forearm then ends at the wordless gripper joint on the
