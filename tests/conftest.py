@@ -51,3 +51,20 @@ def pr2(tmp_path_factory, shared_pieces):
         mp.setenv("LABAN_CACHE_DIR", str(cache))
         rep = init_robot(example_robot_data_dir() / "pr2_description/urdf/pr2.urdf", cache.parent / "robot")
         return get_robot(rep.path), cache
+
+
+@pytest.fixture
+def urdf_error(tmp_path) -> Callable[[str, str], tuple[Path, str]]:
+    """``urdf_error(name, text)``: write ``text`` to ``tmp_path / name``, read it as a URDF
+    tree and return (path, the error's text); fails the test if it reads without error."""
+    from laban.backends.robots.urdf_tree import read_tree
+    from laban.lang.errors import LabanError
+
+    def read(name: str, text: str) -> tuple[Path, str]:
+        f = tmp_path / name
+        f.write_text(text)
+        with pytest.raises(LabanError) as e:
+            read_tree(f)
+        return f, str(e.value)
+
+    return read

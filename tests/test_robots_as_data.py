@@ -45,17 +45,12 @@ def _edit(tmp_path: Path, src: Path, old: str, new: str) -> Path:
 # -- the URDF reader -------------------------------------------------------------------------
 
 
-def test_bad_urdf_is_a_located_error(tmp_path):
-    bad = tmp_path / "bad.urdf"
-    bad.write_text('<robot name="x">\n  <link name="a"/>\n  <joint name="j" type="revolute">\n'
-                   '    <parent link="a"/><child link="nowhere"/>\n  </joint>\n</robot>\n')
-    with pytest.raises(LabanError) as e:
-        read_tree(bad)
-    assert f"{bad}:3:" in str(e.value) and "nowhere" in str(e.value)
-    bad.write_text('<robot name="x">\n  <link name="a">\n</robot>\n')
-    with pytest.raises(LabanError) as e:
-        read_tree(bad)
-    assert f"{bad}:3:" in str(e.value) and "not valid XML" in str(e.value)
+def test_bad_urdf_is_a_located_error(urdf_error):
+    bad, err = urdf_error("bad.urdf", '<robot name="x">\n  <link name="a"/>\n  <joint name="j" type="revolute">\n'
+                          '    <parent link="a"/><child link="nowhere"/>\n  </joint>\n</robot>\n')
+    assert f"{bad}:3:" in err and "nowhere" in err
+    bad, err = urdf_error("bad.urdf", '<robot name="x">\n  <link name="a">\n</robot>\n')
+    assert f"{bad}:3:" in err and "not valid XML" in err
 
 
 @pytest.mark.parametrize("body,line,words", [

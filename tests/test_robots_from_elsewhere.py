@@ -198,27 +198,21 @@ def test_an_arm_ending_in_a_hand_on_a_small_robot(tmp_path):
     assert an.arms["left"].forearm[1] == "orcahand_left_Carpals"  # the forearm ends at the wrist
 
 
-def test_a_xacro_file_is_a_located_error(tmp_path):
+def test_a_xacro_file_is_a_located_error(urdf_error):
     """roboplan's fr3.urdf is a xacro macro file: it read as 1 link, 0 joints, and init said
     `no arm found`."""
-    f = tmp_path / "fr3.urdf"
-    f.write_text('<?xml version="1.0"?>\n<robot xmlns:xacro="http://www.ros.org/wiki/xacro" name="fr3">\n'
-                 '  <link name="world"/>\n  <xacro:include filename="fr3.xacro"/>\n</robot>\n')
-    with pytest.raises(LabanError) as e:
-        read_tree(f)
-    assert f"{f}:4:" in str(e.value) and "xacro" in str(e.value)
+    f, err = urdf_error("fr3.urdf", '<?xml version="1.0"?>\n<robot xmlns:xacro="http://www.ros.org/wiki/xacro" '
+                        'name="fr3">\n  <link name="world"/>\n  <xacro:include filename="fr3.xacro"/>\n</robot>\n')
+    assert f"{f}:4:" in err and "xacro" in err
 
 
-def test_a_limit_whose_lower_is_above_its_upper_is_a_located_error(tmp_path):
+def test_a_limit_whose_lower_is_above_its_upper_is_a_located_error(urdf_error):
     """NICO's l_arm_x (gaikpy's URDF): lower 0.314, upper -1.57. robots init ended in numpy's
     `high - low < 0` (exit 3) while building the verifier's gains."""
-    f = tmp_path / "nico.urdf"
-    f.write_text('<robot name="n">\n<link name="a"/>\n<link name="b"/>\n'
-                 '<joint name="l_arm_x" type="revolute"><parent link="a"/><child link="b"/><axis xyz="1 0 0"/>'
-                 '<limit lower="0.314" upper="-1.57" effort="1" velocity="1"/></joint>\n</robot>\n')
-    with pytest.raises(LabanError) as e:
-        read_tree(f)
-    assert f"{f}:4:" in str(e.value) and "lower 0.314 is above upper -1.57" in str(e.value)
+    f, err = urdf_error("nico.urdf", '<robot name="n">\n<link name="a"/>\n<link name="b"/>\n'
+                        '<joint name="l_arm_x" type="revolute"><parent link="a"/><child link="b"/><axis xyz="1 0 0"/>'
+                        '<limit lower="0.314" upper="-1.57" effort="1" velocity="1"/></joint>\n</robot>\n')
+    assert f"{f}:4:" in err and "lower 0.314 is above upper -1.57" in err
 
 
 def test_a_joint_no_group_moves_falls_with_the_arm_that_carries_it():
@@ -239,16 +233,13 @@ def test_a_joint_no_group_moves_falls_with_the_arm_that_carries_it():
     assert {sm.joints[i] for i in ev.group_joints(["RElbowRoll"])} >= set(get_robot("pepper").groups["right_arm"])
 
 
-def test_a_revolute_joint_without_a_limit_is_a_located_error(tmp_path):
+def test_a_revolute_joint_without_a_limit_is_a_located_error(urdf_error):
     """The URDF format requires <limit> on a revolute or prismatic joint, and urdfdom (the
     reader under placo and pinocchio) refuses the model without it: `robots init` ended in
     `ValueError: The XML stream does not contain a valid URDF model`, exit 3."""
-    f = tmp_path / "nolimit.urdf"
-    f.write_text('<robot name="n">\n<link name="a"/>\n<link name="b"/>\n'
-                 '<joint name="elbow" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 1 0"/>'
-                 '</joint>\n</robot>\n')
-    with pytest.raises(LabanError) as e:
-        read_tree(f)
-    assert f"{f}:4:" in str(e.value) and "'elbow'" in str(e.value) and "<limit" in str(e.value)
+    f, err = urdf_error("nolimit.urdf", '<robot name="n">\n<link name="a"/>\n<link name="b"/>\n'
+                        '<joint name="elbow" type="revolute"><parent link="a"/><child link="b"/><axis xyz="0 1 0"/>'
+                        '</joint>\n</robot>\n')
+    assert f"{f}:4:" in err and "'elbow'" in err and "<limit" in err
     f.write_text(f.read_text().replace('type="revolute"', 'type="continuous"'))
     assert read_tree(f).joints["elbow"].upper > 3.1  # a continuous joint needs none
