@@ -23,6 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
+from laban.backends.robots.urdf_tree import rpy_matrix
+
 __all__ = ["Capsule", "LinkMesh", "fit_capsules", "link_clouds", "link_meshes", "read_mesh", "read_mesh_vertices"]
 
 
@@ -34,13 +36,6 @@ class Capsule:
     p0: tuple[float, float, float]
     p1: tuple[float, float, float]
     radius: float
-
-
-def _rpy(r: float, p: float, y: float) -> np.ndarray:
-    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
 
 
 def _read_stl(path: Path) -> tuple[np.ndarray, np.ndarray]:
@@ -378,7 +373,7 @@ def _visual_cloud(link, urdf_path: Path, package_roots: dict[str, Path], cache: 
             cache[p] = read_mesh_vertices(p)
         if len(cache[p]):
             sc, xyz, rpy = _element_frame(vis)
-            clouds.append((cache[p] * sc) @ _rpy(*rpy).T + xyz)
+            clouds.append((cache[p] * sc) @ rpy_matrix(rpy).T + xyz)
     return np.concatenate(clouds) if clouds else None
 
 
@@ -393,12 +388,12 @@ def _placed(link, col, v: np.ndarray, p: Path, urdf_path: Path, package_roots: d
     sideways; coal, which the mesh second opinion uses, reads them as they are).
     ``visual``: a one-element list caching the link's visual cloud (empty: not read yet)."""
     sc, xyz, rpy = _element_frame(col)
-    placed = (v * sc) @ _rpy(*rpy).T + xyz
+    placed = (v * sc) @ rpy_matrix(rpy).T + xyz
     if _y_up(p):
         if not visual:
             visual.append(_visual_cloud(link, urdf_path, package_roots, cache))
         if visual[0] is not None:
-            as_is = ((v @ _Y_TO_Z) * sc) @ _rpy(*rpy).T + xyz  # undo the turn
+            as_is = ((v @ _Y_TO_Z) * sc) @ rpy_matrix(rpy).T + xyz  # undo the turn
             if _box_overlap(as_is, visual[0]) > _box_overlap(placed, visual[0]) + 0.2:
                 placed = as_is
     return placed

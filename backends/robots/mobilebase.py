@@ -12,8 +12,9 @@ written for reads.
 
 from __future__ import annotations
 
-import math
 import xml.etree.ElementTree as ET
+
+import numpy as np
 
 __all__ = ["base_joints"]
 
@@ -28,28 +29,14 @@ def _vec(s: str | None, default: tuple[float, float, float]) -> tuple[float, flo
         return default
 
 
-def _rpy(r: float, p: float, y: float) -> list[list[float]]:
-    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
-    return [[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr]]
-
-
-def _mul(a: list[list[float]], b: list[list[float]]) -> list[list[float]]:
-    return [[sum(a[i][k] * b[k][j] for k in range(3)) for j in range(3)] for i in range(3)]
-
-
-def _unit(v: list[float]) -> list[float]:
-    n = math.sqrt(sum(x * x for x in v)) or 1.0
-    return [x / n for x in v]
-
-
 def base_joints(root: ET.Element) -> frozenset[str]:
     """The joints of a mobile base drawn as joints: from the root link down through links
     with no shape, each with one child joint, a run of two or three actuated joints, at
     least one of them prismatic, the slides at right angles to the other joints, the turns
     about one axis (x, y and the heading). Empty when the model has no such run: a torso lift
     or a gantry joins links that have shapes."""
+    from laban.backends.robots.urdf_tree import rpy_matrix  # not at the top: urdf_tree imports this module
+
     links = {ln.get("name", ""): ln for ln in root.findall("link")}
     below: dict[str, list[ET.Element]] = {}
     children = set()
@@ -62,19 +49,20 @@ def base_joints(root: ET.Element) -> frozenset[str]:
     roots = [n for n in links if n not in children]
     if len(roots) != 1:
         return frozenset()
-    link, rot, run = roots[0], _rpy(0, 0, 0), []
+    link, rot, run = roots[0], np.eye(3), []
     while link in links and links[link].find("visual") is None and links[link].find("collision") is None:
         kids = below.get(link, [])
         if len(kids) != 1 or kids[0].find("mimic") is not None:
             break
         j = kids[0]
         org = j.find("origin")
-        rot = _mul(rot, _rpy(*_vec(org.get("rpy") if org is not None else None, (0.0, 0.0, 0.0))))
+        rot = rot @ rpy_matrix(_vec(org.get("rpy") if org is not None else None, (0.0, 0.0, 0.0)))
         typ = j.get("type", "")
         if typ in _ACTUATED:
             ax = j.find("axis")
             a = _vec(ax.get("xyz") if ax is not None else None, (1.0, 0.0, 0.0))
-            a = _unit([sum(rot[i][k] * a[k] for k in range(3)) for i in range(3)])
+            a = rot @ np.asarray(a)
+            a = a / (np.linalg.norm(a) or 1.0)
             if not _extends(run, typ, a):
                 break  # a lift on the base (ManiSkill's mobile Panda) is the robot's
             run.append((j.get("name", ""), typ, a))
@@ -86,13 +74,13 @@ def base_joints(root: ET.Element) -> frozenset[str]:
     return frozenset(n for n, _, _ in run)
 
 
-def _extends(run: list, typ: str, axis: list[float]) -> bool:
+def _extends(run: list, typ: str, axis: np.ndarray) -> bool:
     """A joint goes on a base's run: three at most, each slide at right angles to the other
     joints, the turns about one axis (rtb-data's Frankie: turn, slide forward, turn)."""
     if len(run) >= 3:
         return False
     for _, t, a in run:
-        c = abs(sum(x * y for x, y in zip(axis, a)))
+        c = abs(float(axis @ a))
         if (c < 0.99) if (typ != "prismatic" and t != "prismatic") else (c > 0.1):
             return False
     return True
