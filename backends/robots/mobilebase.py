@@ -13,8 +13,10 @@ written for reads.
 from __future__ import annotations
 
 import xml.etree.ElementTree as ET
+from typing import TYPE_CHECKING
 
-import numpy as np
+if TYPE_CHECKING:
+    import numpy as np
 
 __all__ = ["base_joints"]
 
@@ -35,6 +37,8 @@ def base_joints(root: ET.Element) -> frozenset[str]:
     least one of them prismatic, the slides at right angles to the other joints, the turns
     about one axis (x, y and the heading). Empty when the model has no such run: a torso lift
     or a gantry joins links that have shapes."""
+    import numpy as np  # not at the top: importing laban.backends.robots loads no numpy
+
     from laban.backends.robots.urdf_tree import rpy_matrix  # not at the top: urdf_tree imports this module
 
     links = {ln.get("name", ""): ln for ln in root.findall("link")}
