@@ -42,7 +42,7 @@ from laban.backends.kinematics import Kinematics, kinematics_for
 from laban.backends.motion import PEAK_ACC, PEAK_VEL, Move, positions, sample
 from laban.backends.paths import StagingReport, avoid_collisions
 from laban.backends import rekey
-from laban.backends.reach import Reach
+from laban.backends.reach import Reach, reach_for
 from laban.backends.rewrite import RewriteContext, SymbolRecord, apply_rules
 from laban.backends.robots import Robot, get_robot
 from laban.backends.seeds import SeedTable, seed_table
@@ -106,6 +106,46 @@ def _retime(score: ir.Score, target_duration: float) -> ir.Score:
 # -- the stages' values ----------------------------------------------------------------------
 
 
+def _read_only(a: np.ndarray) -> np.ndarray:
+    a.flags.writeable = False  # shared by every compile for the robot: a write would be a bug
+    return a
+
+
+@dataclass(frozen=True)
+class RobotArrays:
+    """What the stages read of the robot as index and limit arrays, made once per robot
+    and model (:meth:`Backend.of`) instead of once per compile; read-only."""
+
+    vmax: np.ndarray
+    """[rad/s] the description's velocity limits, model order."""
+    amax: np.ndarray
+    """[rad/s^2] the description's acceleration limits, model order."""
+    out_idx: np.ndarray
+    """The model index of each output joint (``robot.joints`` order)."""
+    groups: dict[str, np.ndarray]
+    """The model indices of each joint group's joints (groups with joints)."""
+
+    @classmethod
+    def of(cls, robot: Robot, kin: Kinematics) -> "RobotArrays":
+        names = kin.joint_names
+        return cls(_read_only(np.array([robot.limits[j].velocity for j in names])),
+                   _read_only(np.array([robot.limits[j].acceleration for j in names])),
+                   _read_only(np.array([kin.index[j] for j in robot.joints], dtype=int)),
+                   {g: _read_only(np.array([kin.index[j] for j in joints])) for g, joints in robot.groups.items() if joints})
+
+
+_ARRAYS: dict[tuple[int, int], tuple[Robot, Kinematics, RobotArrays]] = {}
+
+
+def _robot_arrays(robot: Robot, kin: Kinematics) -> RobotArrays:
+    key = (id(robot), id(kin))
+    hit = _ARRAYS.get(key)
+    if hit is None or hit[0] is not robot or hit[1] is not kin:
+        hit = (robot, kin, RobotArrays.of(robot, kin))
+        _ARRAYS[key] = hit  # holding the objects keeps their ids unique
+    return hit[2]
+
+
 @dataclass(frozen=True)
 class Backend:
     """What every stage of one compile reads: the robot, its kinematic model, seed table
@@ -122,12 +162,18 @@ class Backend:
     read as tolerated (:func:`compile_score` applies the rule, startpose.py)."""
     rekeyed: tuple = ()
     """Key poses chosen again so that a free way reaches them (rekey.Rekey; rekey.py)."""
+    arrays: RobotArrays | None = None
+    """The robot's index and limit arrays (None: made from ``robot`` and ``kin``)."""
+
+    def __post_init__(self) -> None:
+        if self.arrays is None:
+            object.__setattr__(self, "arrays", _robot_arrays(self.robot, self.kin))
 
     @classmethod
     def of(cls, robot: Robot, rate: float = DEFAULT_RATE) -> "Backend":
         table = seed_table(robot)
         kin = kinematics_for(robot)
-        return cls(robot, kin, table, Reach(robot, table, kin), rate)
+        return cls(robot, kin, table, reach_for(robot, table, kin), rate, arrays=_robot_arrays(robot, kin))
 
 
 @dataclass(frozen=True)
@@ -366,10 +412,9 @@ def moves_stage(b: Backend, s: Solved) -> tuple[Moves, list[Diagnostic]]:
     for g, cols in ir.GROUP_COLUMNS.items():
         if g == "head" and any_turn_head:
             cols = (*cols, "torso")
-        joints = b.robot.groups.get(g, ())
-        if not joints:
+        idx = b.arrays.groups.get(g)
+        if idx is None:  # (no joints)
             continue
-        idx = np.array([b.kin.index[j] for j in joints])
         moves += _group_moves(g, idx, cols, s.timed.timed, s.poses, s.q_start)
     score = s.timed.rewritten.score
     # dropped columns keep their time
@@ -377,12 +422,14 @@ def moves_stage(b: Backend, s: Solved) -> tuple[Moves, list[Diagnostic]]:
     return Moves(s, moves, end), []
 
 
-def _accel_limits(robot: Robot, kin: Kinematics, moves: list[Move], q_start: np.ndarray) -> TorqueAwareAccel:
-    """The retimer's acceleration limits: the description's, lowered per move where the
-    actuators' torque beyond gravity cannot accelerate the inertia it carries
-    (backends.dynamics). The rest of the body is where the score has it at the move's
-    times (positions at score time do not depend on the retiming)."""
-    base = np.array([robot.limits[j].acceleration for j in kin.joint_names])
+def _accel_limits(robot: Robot, kin: Kinematics, moves: list[Move], q_start: np.ndarray,
+                  base: np.ndarray | None = None) -> TorqueAwareAccel:
+    """The retimer's acceleration limits: the description's (``base``, model order),
+    lowered per move where the actuators' torque beyond gravity cannot accelerate the
+    inertia it carries (backends.dynamics). The rest of the body is where the score has it
+    at the move's times (positions at score time do not depend on the retiming)."""
+    if base is None:
+        base = np.array([robot.limits[j].acceleration for j in kin.joint_names])
     unwarped = [replace(m, w0=m.t0, w1=m.t1) for m in moves]
     end = max((m.t1 for m in moves), default=0.0)
     step = max(ACCEL_GRID_MIN_S, end / ACCEL_GRID_STEPS)  # [s] of score time; one vectorized evaluation
@@ -400,8 +447,8 @@ def _accel_limits(robot: Robot, kin: Kinematics, moves: list[Move], q_start: np.
 
 
 def retime_stage(b: Backend, mv: Moves) -> tuple[Retimed, list[Diagnostic]]:
-    vmax = np.array([b.robot.limits[j].velocity for j in b.kin.joint_names])
-    return Retimed(mv, vmax, _accel_limits(b.robot, b.kin, mv.moves, mv.solved.q_start)), []
+    ra = b.arrays
+    return Retimed(mv, ra.vmax, _accel_limits(b.robot, b.kin, mv.moves, mv.solved.q_start, ra.amax)), []
 
 
 def _staging_diagnostics(robot: Robot, report: list[StagingReport]) -> list[Diagnostic]:
@@ -503,16 +550,16 @@ def sample_stage(b: Backend, st: Staged) -> tuple[Sampled, list[Diagnostic]]:
     solved = st.retimed.moves.solved
     q_start, poses = solved.q_start, solved.poses
     times, Q, V = sample(st.moves, q_start, st.end, b.rate)
-    out_idx = [b.kin.index[j] for j in b.robot.joints]
+    out_idx = b.arrays.out_idx
     kf_times = np.array([st.warp(p.time) for p in poses])
-    kf_q = positions(st.moves, q_start, kf_times)
+    kf_q = positions(st.moves, q_start, kf_times)[:, out_idx].tolist()  # (tolist: the same floats as float())
     keyframes = []
-    for p, t_kf, q_kf in zip(poses, kf_times, kf_q):
+    for p, t_kf, q_kf in zip(poses, kf_times.tolist(), kf_q):
         syms = tuple({"column": c, "value": str(s.value), "line": s.span.line if s.span else None,
                       "col": s.span.col if s.span else None} for c, s in p.arriving.items())
-        keyframes.append(Keyframe(float(t_kf), tuple(float(x) for x in q_kf[out_idx]), syms))
+        keyframes.append(Keyframe(t_kf, tuple(q_kf), syms))
     if not keyframes or keyframes[0].time > START_EPS:
-        keyframes.insert(0, Keyframe(0.0, tuple(float(x) for x in q_start[out_idx]), ()))
+        keyframes.insert(0, Keyframe(0.0, tuple(q_start[out_idx].tolist()), ()))
     return Sampled(st, times, Q[:, out_idx], V[:, out_idx], keyframes), []
 
 
@@ -522,9 +569,10 @@ def report_stage(b: Backend, sm: Sampled) -> tuple[Trajectory, list[Diagnostic]]
     solved = st.retimed.moves.solved
     rw = solved.timed.rewritten
     fidelity = fidelity_report(b.robot, b.reach, rw.records, rw.score, solved.poses, st.warp)
+    # the samples as the arrays: made lists when first read (trajectory._Samples)
     traj = Trajectory(
-        robot=b.robot.name, gesture=rw.score.name, joints=list(b.robot.joints), times=sm.times.tolist(),
-        positions=sm.positions.tolist(), velocities=sm.velocities.tolist(), keyframes=sm.keyframes,
+        robot=b.robot.name, gesture=rw.score.name, joints=list(b.robot.joints), times=sm.times,
+        positions=sm.positions, velocities=sm.velocities, keyframes=sm.keyframes,
         diagnostics=[], fidelity=fidelity, rate=b.rate,
     )
     return traj, []
@@ -626,7 +674,7 @@ def compile_score(score: ir.Score, robot: Robot, *, rate: float = DEFAULT_RATE) 
     sampled, diags = _stages_with_start_rule(b, score)
     traj, more = run_stages(b, sampled, STAGES[-1:])  # report
     traj.diagnostics = diags + more
-    # the limit gate on the sampled arrays the trajectory's lists were made of (the same
-    # floats; converting the lists back cost more than the rest of the check)
-    assert_within_limits(traj, robot, arrays=(sampled.times, sampled.positions, sampled.velocities))
+    # the limit gate, on the sampled arrays the trajectory holds (its lists, when read, are
+    # made of them: the same floats)
+    assert_within_limits(traj, robot)
     return traj

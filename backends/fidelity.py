@@ -22,6 +22,21 @@ STATUSES = ("ok", "hold", "dropped", "unreachable", "blocked")
 _REWRITTEN_UNREACHABLE = ("ROB-N002", "ROB-N003")  # head axes the robot does not have
 
 
+_NEAREST: dict[bytes, int] = {}  # nearest_index by the vector's bytes (targets are mostly the 26 directions)
+
+
+def _nearest(v: np.ndarray) -> int:
+    """``nearest_index(v)``, remembered."""
+    v = np.asarray(v, float)
+    key = v.tobytes()
+    i = _NEAREST.get(key)
+    if i is None:
+        i = nearest_index(v)
+        if len(_NEAREST) < 4096:
+            _NEAREST[key] = i
+    return i
+
+
 def _achieved(robot: Robot, reach: Reach, rec: SymbolRecord, pose: SolvedPose | None, entry: dict) -> None:
     """Fill ``entry``'s error, floor and status from the key pose the symbol arrives at."""
     s, col = rec.symbol, rec.column
@@ -37,14 +52,16 @@ def _achieved(robot: Robot, reach: Reach, rec: SymbolRecord, pose: SolvedPose | 
             if up in pose.achieved:
                 entry["error_deg"] = round(angle_deg(pose.achieved[up], s.value.vector()), 3)
     elif pose is not None and col in pose.achieved:
-        asked = rec.value if rec.performed_by is not None and isinstance(rec.value, Direction) else s.value
-        want = pose.intended.get(col, np.asarray(asked.vector(), float))
+        want = pose.intended.get(col)
+        if want is None:
+            asked = rec.value if rec.performed_by is not None and isinstance(rec.value, Direction) else s.value
+            want = np.asarray(asked.vector(), float)
         err = angle_deg(pose.achieved[col], want)
         upper = None
         if col.endswith("forearm"):
             up = col.replace("forearm", "arm")
-            upper = nearest_index(pose.targets[up]) if up in pose.targets else None
-        floor = reach.floor(col, nearest_index(want), upper)
+            upper = _nearest(pose.targets[up]) if up in pose.targets else None
+        floor = reach.floor(col, _nearest(want), upper)
         entry["error_deg"] = round(err, 3)
         entry["floor_deg"] = None if floor is None else round(floor, 3)
         if floor is not None and floor > robot.reach_threshold_deg:
@@ -82,11 +99,11 @@ def fidelity_report(robot: Robot, reach: Reach, records: dict[tuple[str, int], S
     by_time = {round(p.time, 9): p for p in poses}
     per = []
     tm = score.timing
-    for (col, i), rec in sorted(records.items(), key=lambda kv: (tm.to_seconds(kv[1].symbol.end), kv[0])):
+    ends = sorted(((tm.to_seconds(rec.symbol.end), key), rec) for key, rec in records.items()
+                  if isinstance(rec.symbol.value, Direction))  # (keys are unique: records never compared)
+    for (end, (col, i)), rec in ends:
         s = rec.symbol
-        if not isinstance(s.value, Direction):
-            continue
-        t = round(tm.to_seconds(s.end), 9)
+        t = round(end, 9)
         entry: dict[str, Any] = {
             "column": col, "direction": str(s.value), "performed": str(rec.value) if rec.value is not None else None,
             "time": round(warp(t), 6),

@@ -13,7 +13,7 @@ from laban.backends.seeds import DIR_INDEX, DIRECTIONS, VECTORS, SeedTable, near
 from laban.compiler.ir import group_of_column
 from laban.lang.directions import Direction, geodesic_angle
 
-__all__ = ["Reach"]
+__all__ = ["Reach", "reach_for"]
 
 UPPER_ARMS = ("right_arm", "left_arm")
 
@@ -26,6 +26,7 @@ class Reach:
         self.thr = robot.reach_threshold_deg
         kin.set_q(kin.rest)
         self.rest_upper = {c: nearest_index(kin.segment_vector(c)) for c in UPPER_ARMS if c in kin.segments}
+        self._nearest: dict[tuple, tuple[Direction, float, float]] = {}  # (a function of the table alone)
 
     def floors(self, col: str, upper: int | None) -> np.ndarray | None:
         """The floor [deg] of every direction for column ``col`` (a forearm's: with its
@@ -46,6 +47,13 @@ class Reach:
 
     def nearest(self, col: str, d: Direction, upper: Direction | None) -> tuple[Direction, float, float]:
         """(the reachable direction nearest ``d``, floor of ``d``, floor of it)."""
+        key = (col, d, upper)
+        hit = self._nearest.get(key)
+        if hit is None:
+            hit = self._nearest[key] = self._find_nearest(col, d, upper)  # at most 27 x 27 per column
+        return hit
+
+    def _find_nearest(self, col: str, d: Direction, upper: Direction | None) -> tuple[Direction, float, float]:
         u = DIR_INDEX[upper] if upper is not None else None
         f = self.floors(col, u)
         if f is None:
@@ -58,3 +66,18 @@ class Reach:
             return d, float(f[i]), float(f[i])
         j = min(ok, key=lambda j: (round(geodesic_angle(VECTORS[i], VECTORS[j]), 6), f[j]))
         return DIRECTIONS[j], float(f[i]), float(f[j])
+
+
+_CACHE: dict[tuple[int, int, int], tuple[Robot, SeedTable, Kinematics, Reach]] = {}
+
+
+def reach_for(robot: Robot, table: SeedTable, kin: Kinematics) -> Reach:
+    """The :class:`Reach` of these objects, made once: it reads only the robot, its seed
+    table and its model's rest pose, which do not change (every compile used to make its
+    own, and with it a forward kinematics pass at the rest pose)."""
+    key = (id(robot), id(table), id(kin))
+    hit = _CACHE.get(key)
+    if hit is None or hit[0] is not robot or hit[1] is not table or hit[2] is not kin:
+        hit = (robot, table, kin, Reach(robot, table, kin))
+        _CACHE[key] = hit  # holding the objects keeps their ids unique
+    return hit[3]

@@ -38,6 +38,45 @@ class Keyframe:
                 "symbols": list(self.symbols)}
 
 
+class _Samples:
+    """The descriptor of :class:`Trajectory`'s ``times``, ``positions`` and ``velocities``:
+    always read as lists of floats, but the compiler may set the float64 numpy array it
+    computed instead; the list is made from it (``tolist()``: the same floats) on the first
+    read and replaces it. Converting ~150 x 17 samples twice was the report stage's
+    largest cost, and many compiles are never read as lists: the edge runtime times and
+    checks the arrays (:meth:`Trajectory.sample_arrays`), as does the limit gate."""
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.name = name
+
+    def __get__(self, obj: Any, owner: type | None = None) -> Any:
+        if obj is None:
+            raise AttributeError(self.name)  # (for dataclasses: the field has no default)
+        v = obj.__dict__[self.name]
+        if not isinstance(v, list) and hasattr(v, "tolist"):
+            v = obj.__dict__[self.name] = v.tolist()
+        return v
+
+    def __set__(self, obj: Any, value: Any) -> None:
+        obj.__dict__[self.name] = value
+
+
+_SAMPLES = ("times", "positions", "velocities")
+
+
+def _stored(traj: Any, name: str) -> Any:
+    """``traj.<name>`` as stored: the list, or the array not yet read as one."""
+    d = getattr(traj, "__dict__", None)
+    return d[name] if d is not None and name in d else getattr(traj, name)
+
+
+def _unread(traj: Any) -> tuple[Any, Any, Any] | None:
+    """``traj``'s samples as the arrays they were set as, when none was read as a list yet
+    (a list once made may have been changed in place: then None)."""
+    vals = tuple(_stored(traj, k) for k in _SAMPLES)
+    return vals if all(not isinstance(v, list) and hasattr(v, "tolist") for v in vals) else None
+
+
 @dataclass
 class Trajectory:
     """Joint trajectory of one gesture on one robot.
@@ -58,9 +97,25 @@ class Trajectory:
     fidelity: dict = field(default_factory=dict)
     rate: float = 50.0
 
+    times = _Samples()  # (the fields above, stored as lists or as the compiler's arrays)
+    positions = _Samples()
+    velocities = _Samples()
+
     @property
     def duration(self) -> float:
         return self.times[-1] if self.times else 0.0
+
+    def sample_arrays(self) -> tuple[Any, Any, Any]:
+        """(times [n], positions [n, joints], velocities [n, joints]) as float64 numpy
+        arrays: the compiler's own when the lists were never read (shared: do not modify
+        them), else converted from the lists."""
+        got = _unread(self)
+        if got is not None:
+            return got
+        import numpy as np
+
+        return (np.asarray(self.times, float), np.asarray(self.positions, float),
+                np.asarray(self.velocities, float))
 
     # -- output formats -----------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
@@ -187,12 +242,17 @@ def check_limits(traj: Trajectory, robot: Any, *, max_report: int = 20,
 
     ``robot`` is a :class:`laban.backends.robots.Robot` or a robot name. ``arrays``:
     (times, positions, velocities) as float64 numpy arrays whose ``tolist()`` the
-    trajectory's lists are (the compiler's own, checked without converting the lists
-    back: the same floats)."""
+    trajectory's lists are (checked without converting the lists back: the same floats);
+    by default the arrays the trajectory was made of when its lists were never read
+    (:class:`_Samples`)."""
     if isinstance(robot, str):
         from laban.backends.robots import get_robot
 
         robot = get_robot(robot)
+    import numpy as np  # vectorised: ~50x faster than a Python loop over samples
+
+    if arrays is None:
+        arrays = _unread(traj)  # the compiler's arrays, never read as lists
     out: list[LimitViolation] = []
     n = len(traj.joints)
     for j in traj.joints:
@@ -201,17 +261,18 @@ def check_limits(traj: Trajectory, robot: Any, *, max_report: int = 20,
     if out:
         return out
     lims = [robot.limits[j] for j in traj.joints]
-    if len(traj.positions) != len(traj.times) or len(traj.velocities) != len(traj.times):
-        return [LimitViolation("shape", "times, positions and velocities differ in length", 0.0, 0.0, 0.0)]
-    import numpy as np  # vectorised: ~50x faster than a Python loop over samples
 
+    n_t, n_p, n_v = (len(_stored(traj, k)) for k in _SAMPLES)
+    if n_p != n_t or n_v != n_t:
+        return [LimitViolation("shape", "times, positions and velocities differ in length", 0.0, 0.0, 0.0)]
     if arrays is not None:
         T, P, V = arrays
-        if T.shape != (len(traj.times),) or P.shape != (len(T), n) or V.shape != P.shape:
+        if T.shape != (n_t,) or P.shape != (len(T), n) or V.shape != P.shape:
             arrays = None  # not the trajectory's own: check its lists
     T = np.asarray(traj.times, dtype=float) if arrays is None else T
-    if len(T) > 1 and not np.all(np.diff(T) > 0):
-        i = int(np.argmin(np.diff(T) > 0)) + 1
+    # T[1:] > T[:-1] is np.diff(T) > 0 (IEEE: a - b > 0 exactly when a > b, gradual underflow)
+    if len(T) > 1 and not (rising := T[1:] > T[:-1]).all():
+        i = int(np.argmin(rising)) + 1
         return [LimitViolation("time", f"times not increasing at index {i}", float(T[i]), float(T[i]), float(T[i - 1]))]
     if arrays is None:
         try:
@@ -224,7 +285,10 @@ def check_limits(traj: Trajectory, robot: Any, *, max_report: int = 20,
     vm = np.array([lim.velocity for lim in lims]) * (1 + VELOCITY_TOL) + 1e-9
     bad_p = ~(np.isfinite(P) & (P >= lo) & (P <= hi))
     bad_v = ~(np.isfinite(V) & (np.abs(V) <= vm))
-    for i, j in zip(*np.nonzero(bad_p | bad_v)):
+    bad = bad_p | bad_v
+    if not bad.any():  # (the usual answer: np.nonzero of a 2-D mask costs more than the rest)
+        return out
+    for i, j in zip(*np.nonzero(bad)):
         if bad_p[i, j]:
             p = float(P[i, j])
             out.append(LimitViolation("position", traj.joints[j], float(T[i]), p,

@@ -270,6 +270,25 @@ def test_check_limits_catches_violations(traj):
     assert check_limits(bad, robot, arrays=(np.array(bad.times), *arrays[1:]))[0].kind == "time"
 
 
+def test_samples_set_as_arrays_read_as_lists(traj):
+    """A trajectory made of arrays (the compiler's) reads as the lists their tolist() makes;
+    the limit gate checks the arrays while no list was read, and the lists once one was
+    (a list changed in place is what gets checked)."""
+    robot = get_robot("pepper")
+    T, P, V = (np.array(x, dtype=float) for x in (traj.times, traj.positions, traj.velocities))
+    j = traj.joints.index("HeadPitch")
+    P[3, j] = 2.0
+    t = Trajectory(traj.robot, traj.gesture, list(traj.joints), T, P, V, traj.keyframes, [], {}, traj.rate)
+    assert t.sample_arrays()[1] is P  # not converted
+    assert [(v.kind, v.joint) for v in check_limits(t, robot)] == [("position", "HeadPitch")]
+    assert type(t.positions) is list and t.positions == P.tolist() and type(t.positions[3][j]) is float
+    assert t.__dict__["positions"] is t.positions  # made once
+    t.positions[3][j] = traj.positions[3][j]
+    assert check_limits(t, robot) == []  # the list as changed, not the array it was made of
+    assert t.sample_arrays()[1] is not P and t.sample_arrays()[1][3, j] == traj.positions[3][j]
+    assert Trajectory.from_dict(json.loads(t.to_json())).to_json() == t.to_json()
+
+
 def test_unknown_robot_in_compile():
     with pytest.raises(LabanError) as e:
         compile_gesture(score(), "robbie")

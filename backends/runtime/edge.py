@@ -199,7 +199,7 @@ class EdgeRuntime:
         self._beat: str | None = None
         self.cache: LRUCache[CompiledGesture] = LRUCache(cache_size)
         self._scores: LRUCache[tuple[Any, str]] = LRUCache(max(cache_size, 128))
-        self._strokes: LRUCache[float] = LRUCache(max(cache_size, 128))
+        self._strokes: LRUCache[tuple] = LRUCache(max(cache_size, 128))  # stroke_pose by score hash
         self._lock = threading.RLock()  # the engine's history and the IK solver are not thread-safe
         self._gesturer = None
         self.client = None
@@ -265,21 +265,21 @@ class EdgeRuntime:
     def compiled(self, score: Any, h: str) -> tuple[CompiledGesture, bool]:
         """The compiled gesture for ``score`` from the cache, or compiled now. (value, hit)"""
         key = (h, self.robot.name, self.variation_seed, self.rate)
-        return self.cache.get_or_make(key, lambda: self._compile(score))
+        return self.cache.get_or_make(key, lambda: self._compile(score, h))
 
     RETIME_STEP = 0.05  # [s] granularity of retimed compiles (so they cache)
 
-    def _compile(self, score: Any, base: Any = None) -> CompiledGesture:
-        import numpy as np
-
+    def _compile(self, score: Any, h: str, base: Any = None) -> CompiledGesture:
+        """``score`` compiled; ``base``: the score of hash ``h`` it was retimed from (else
+        ``score`` is that score)."""
         from laban.backends.compile import compile_score
 
         t0 = time.perf_counter()
         with self._lock:
             traj = compile_score(score, self.robot, rate=self.rate)
-        T, Q, V = (np.asarray(traj.times, float), np.asarray(traj.positions, float), np.asarray(traj.velocities, float))
+        T, Q, V = traj.sample_arrays()  # the compiler's arrays (its lists are never made here)
         k_min, j = min_scale(T, V, self._vmax, self._amax)
-        idx, t_pose, _, arriving = stroke_pose(base if base is not None else score)
+        idx, t_pose, _, arriving = self._stroke_pose(base if base is not None else score, h)
         if base is not None and base.duration:  # the stroke pose's time in the retimed score
             t_pose *= score.timing.to_seconds(score.duration) / base.timing.to_seconds(base.duration)
         kf = stroke_keyframe(traj, idx, t_pose, arriving, score.timing.to_seconds(score.duration))
@@ -472,7 +472,12 @@ class EdgeRuntime:
 
     def score_stroke(self, score: Any, h: str) -> float:
         """Time [s] of the stroke (key pose of greatest extent) in the score's own timing."""
-        return self._strokes.get_or_make(h, lambda: stroke_pose(score)[1])[0]
+        return self._stroke_pose(score, h)[1]
+
+    def _stroke_pose(self, score: Any, h: str) -> tuple:
+        """:func:`.timing.stroke_pose` of ``score`` (of hash ``h``), remembered: a miss
+        asks for it twice (to time the score, then to find it in the compiled gesture)."""
+        return self._strokes.get_or_make(h, lambda: stroke_pose(score))[0]
 
     def _trigger(self, sel: dict, marks: list[WordMark], diags: list[Diagnostic]) -> int | None:
         if not marks:
@@ -546,7 +551,7 @@ class EdgeRuntime:
         step = self.RETIME_STEP
         d = max(step, round(duration / step) * step)
         key = (h, self.robot.name, self.variation_seed, self.rate, round(d, 6))
-        return self.cache.get_or_make(key, lambda: self._compile(retime(score, d), base=score))
+        return self.cache.get_or_make(key, lambda: self._compile(retime(score, d), h, base=score))
 
     def _checked(self, traj: Any, score: Any, diags: list[Diagnostic]) -> Any:
         from laban.backends.trajectory import check_limits

@@ -12,10 +12,11 @@ by ``1/k^2``, so the fastest scale a robot allows is known exactly from the traj
 
 from __future__ import annotations
 
+import copy
 import functools
 import math
 import re
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any, Iterable, Sequence
 
 from laban.backends.motion import LIMIT_MARGIN
@@ -220,7 +221,9 @@ def scale_trajectory(traj: Any, k: float, *, T=None, Q=None, V=None) -> Any:
     if not (k > 0 and math.isfinite(k)):
         raise ValueError(f"time scale must be > 0, got {k}")
     if abs(k - 1.0) < 1e-9:
-        return replace(traj, diagnostics=list(traj.diagnostics))  # a copy: callers add diagnostics
+        out = copy.copy(traj)  # = replace(traj, ...) without reading its samples as lists
+        out.diagnostics = list(traj.diagnostics)  # a copy: callers add diagnostics
+        return out
     return warp_trajectory(traj, (0.0, traj.duration), (k,), T=T, Q=Q, V=V)
 
 
@@ -241,9 +244,9 @@ def warp_trajectory(traj: Any, breaks: Sequence[float], scales: Sequence[float],
     ks = np.asarray(scales, float)
     if len(breaks) != len(ks) + 1 or not np.all(np.isfinite(ks)) or np.any(ks <= 0):
         raise ValueError(f"bad warp: breaks {list(breaks)}, scales {list(scales)}")
-    T = np.asarray(traj.times, float) if T is None else T
-    Q = np.asarray(traj.positions, float) if Q is None else Q
-    V = np.asarray(traj.velocities, float) if V is None else V
+    if T is None or Q is None or V is None:
+        arrays = traj.sample_arrays()
+        T, Q, V = (arrays[i] if x is None else x for i, x in enumerate((T, Q, V)))
     src = np.asarray(breaks, float)
     dst = np.concatenate([[0.0], np.cumsum(np.diff(src) * ks)])  # segment starts on the new clock
     rate = traj.rate
@@ -282,5 +285,6 @@ def warp_trajectory(traj: Any, breaks: Sequence[float], scales: Sequence[float],
         return float(dst[j] + (t - src[j]) * ks[j])
 
     kfs = [Keyframe(warp(kf.time), kf.positions, kf.symbols) for kf in traj.keyframes]
-    return Trajectory(traj.robot, traj.gesture, list(traj.joints), t_new.tolist(), Qn.tolist(), Vn.tolist(), kfs,
+    # the samples as the arrays (made lists when first read: trajectory._Samples)
+    return Trajectory(traj.robot, traj.gesture, list(traj.joints), t_new, Qn, Vn, kfs,
                       list(traj.diagnostics), dict(traj.fidelity), rate)
