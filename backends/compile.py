@@ -29,6 +29,7 @@ A trajectory exceeding a position or velocity limit never leaves this module:
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -422,6 +423,14 @@ def moves_stage(b: Backend, s: Solved) -> tuple[Moves, list[Diagnostic]]:
     return Moves(s, moves, end), []
 
 
+def _unwarped(m: Move) -> Move:
+    """``replace(m, w0=m.t0, w1=m.t1)`` (Move has no __post_init__: a copy of its fields
+    is the same object) for a fifth of dataclasses.replace's cost."""
+    u = copy.copy(m)
+    u.w0, u.w1 = m.t0, m.t1
+    return u
+
+
 def _accel_limits(robot: Robot, kin: Kinematics, moves: list[Move], q_start: np.ndarray,
                   base: np.ndarray | None = None) -> TorqueAwareAccel:
     """The retimer's acceleration limits: the description's (``base``, model order),
@@ -430,7 +439,7 @@ def _accel_limits(robot: Robot, kin: Kinematics, moves: list[Move], q_start: np.
     at the move's times (positions at score time do not depend on the retiming)."""
     if base is None:
         base = np.array([robot.limits[j].acceleration for j in kin.joint_names])
-    unwarped = [replace(m, w0=m.t0, w1=m.t1) for m in moves]
+    unwarped = [_unwarped(m) for m in moves]
     end = max((m.t1 for m in moves), default=0.0)
     step = max(ACCEL_GRID_MIN_S, end / ACCEL_GRID_STEPS)  # [s] of score time; one vectorized evaluation
     grid = positions(unwarped, q_start, np.arange(int(end / step) + 2) * step)
