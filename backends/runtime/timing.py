@@ -16,6 +16,7 @@ import copy
 import functools
 import math
 import re
+from bisect import bisect_right
 from dataclasses import dataclass
 from typing import Any, Iterable, Sequence
 
@@ -255,10 +256,11 @@ def warp_trajectory(traj: Any, breaks: Sequence[float], scales: Sequence[float],
     t_new = np.arange(n) / rate
     if end - t_new[-1] > 1e-6:
         t_new = np.append(t_new, end)
-    seg = np.clip(np.searchsorted(dst, t_new, side="right") - 1, 0, len(ks) - 1)
+    # (np.minimum(np.maximum(..)) is np.clip for these bounds, without clip's ~10 us of wrappers)
+    seg = np.minimum(np.maximum(np.searchsorted(dst, t_new, side="right") - 1, 0), len(ks) - 1)
     t_src = np.minimum(src[seg] + (t_new - dst[seg]) / ks[seg], T[-1])
     kk = ks[seg][:, None]
-    i = np.clip(np.searchsorted(T, t_src, side="right") - 1, 0, max(len(T) - 2, 0))
+    i = np.minimum(np.maximum(np.searchsorted(T, t_src, side="right") - 1, 0), max(len(T) - 2, 0))
     if len(T) < 2:
         Qn, Vn = np.repeat(Q[:1], len(t_new), axis=0), np.zeros((len(t_new), Q.shape[1]))
     else:
@@ -272,7 +274,7 @@ def warp_trajectory(traj: Any, breaks: Sequence[float], scales: Sequence[float],
         # Minimum-jerk moves are monotone between samples: clamping to the neighbouring
         # samples removes the Hermite overshoot, so positions never leave the samples'
         # range (and hence the limits the compiler checked them against).
-        Qn = np.clip(Qn, np.minimum(q0, q1), np.maximum(q0, q1))
+        Qn = np.minimum(np.maximum(Qn, np.minimum(q0, q1)), np.maximum(q0, q1))
         # a hold stays exactly a hold (no interpolation noise where nothing moves)
         still = (np.abs(v0) < 1e-12) & (np.abs(v1) < 1e-12) & (np.abs(q1 - q0) < 1e-12)
         Qn = np.where(still, q0, Qn)
@@ -280,9 +282,11 @@ def warp_trajectory(traj: Any, breaks: Sequence[float], scales: Sequence[float],
         Vn[0] = V[0] / ks[0]
         Qn[-1], Vn[-1] = Q[-1], V[-1] / ks[-1]
 
-    def warp(t: float) -> float:
-        j = int(np.clip(np.searchsorted(src, t, side="right") - 1, 0, len(ks) - 1))
-        return float(dst[j] + (t - src[j]) * ks[j])
+    src_l, dst_l, ks_l = src.tolist(), dst.tolist(), ks.tolist()
+
+    def warp(t: float) -> float:  # (bisect on the same floats as np.searchsorted; the same IEEE operations)
+        j = min(max(bisect_right(src_l, t) - 1, 0), len(ks_l) - 1)
+        return float(dst_l[j] + (t - src_l[j]) * ks_l[j])
 
     kfs = [Keyframe(warp(kf.time), kf.positions, kf.symbols) for kf in traj.keyframes]
     # the samples as the arrays (made lists when first read: trajectory._Samples)
