@@ -29,9 +29,8 @@ A trajectory exceeding a position or velocity limit never leaves this module:
 
 from __future__ import annotations
 
-import copy
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any, Callable
 
@@ -423,10 +422,16 @@ def moves_stage(b: Backend, s: Solved) -> tuple[Moves, list[Diagnostic]]:
     return Moves(s, moves, end), []
 
 
+_MOVE_FIELDS = tuple(f.name for f in fields(Move))
+
+
 def _unwarped(m: Move) -> Move:
-    """``replace(m, w0=m.t0, w1=m.t1)`` (Move has no __post_init__: a copy of its fields
-    is the same object) for a fifth of dataclasses.replace's cost."""
-    u = copy.copy(m)
+    """``replace(m, w0=m.t0, w1=m.t1)`` for a fifth of dataclasses.replace's cost: a new
+    Move of the same fields (Move has no __post_init__; motion's caches in a move's
+    ``__dict__`` are not copied, as replace would not)."""
+    u = object.__new__(Move)
+    d = m.__dict__
+    u.__dict__.update({f: d[f] for f in _MOVE_FIELDS})
     u.w0, u.w1 = m.t0, m.t1
     return u
 
