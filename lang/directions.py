@@ -107,18 +107,33 @@ class Direction:
         h, lvl = text.split()
         return cls(Horizontal(h), Level(lvl))
 
+    # The answers below are remembered in the instance's __dict__ (beside the fields, which
+    # equality, hashing, ordering and repr alone read): the parser makes each of the 27
+    # symbols once, and the compiler asks them some hundred times a gesture (each lookup
+    # by the symbol, as before, hashed two enum members in Python). They are the same in
+    # every process (no hash is kept): a pickled symbol carries them safely.
+
     @property
     def is_defined(self) -> bool:
         """False only for ``place middle``, which has no vector."""
-        return not (self.horizontal is Horizontal.PLACE and self.level is Level.MIDDLE)
+        try:
+            return self.__dict__["_defined"]
+        except KeyError:
+            v = self.__dict__["_defined"] = not (self.horizontal is Horizontal.PLACE and self.level is Level.MIDDLE)
+            return v
 
     def vector(self) -> tuple[float, float, float] | None:
         """Unit vector in the Laban frame (x forward, y left, z up); None for place middle."""
         try:
-            return _VECTORS[self]  # 27 symbols: computed once each (key poses ask thousands of times)
+            return self.__dict__["_vector"]
+        except KeyError:
+            pass
+        try:
+            v = _VECTORS[self]  # 27 symbols: computed once each (key poses ask thousands of times)
         except KeyError:
             v = _VECTORS[self] = self._vector()
-            return v
+        self.__dict__["_vector"] = v
+        return v
 
     def _vector(self) -> tuple[float, float, float] | None:
         if self.horizontal is Horizontal.PLACE:
@@ -155,7 +170,11 @@ class Direction:
         return tuple(out)
 
     def __str__(self) -> str:
-        return f"{self.horizontal.value} {self.level.value}"
+        try:
+            return self.__dict__["_str"]
+        except KeyError:
+            v = self.__dict__["_str"] = f"{self.horizontal.value} {self.level.value}"
+            return v
 
 
 _VECTORS: dict[Direction, tuple[float, float, float] | None] = {}
