@@ -261,7 +261,6 @@ def check_limits(traj: Trajectory, robot: Any, *, max_report: int = 20,
     if out:
         return out
     lims = [robot.limits[j] for j in traj.joints]
-
     n_t, n_p, n_v = (len(_stored(traj, k)) for k in _SAMPLES)
     if n_p != n_t or n_v != n_t:
         return [LimitViolation("shape", "times, positions and velocities differ in length", 0.0, 0.0, 0.0)]
@@ -280,21 +279,30 @@ def check_limits(traj: Trajectory, robot: Any, *, max_report: int = 20,
             V = np.asarray(traj.velocities, dtype=float).reshape(len(T), n)
         except ValueError:
             return [LimitViolation("shape", "a row has the wrong number of joints", 0.0, 0.0, 0.0)]
+    return _beyond(traj.joints, lims, T, P, V, max_report)
+
+
+def _beyond(joints: list[str], lims: list[Any], T: Any, P: Any, V: Any, max_report: int) -> list[LimitViolation]:
+    """The samples of ``P`` and ``V`` (rows at times ``T``) beyond the limits ``lims`` of
+    ``joints``, at most ``max_report`` of them."""
+    import numpy as np
+
     lo = np.array([lim.lower for lim in lims]) - POSITION_TOL
     hi = np.array([lim.upper for lim in lims]) + POSITION_TOL
     vm = np.array([lim.velocity for lim in lims]) * (1 + VELOCITY_TOL) + 1e-9
     bad_p = ~(np.isfinite(P) & (P >= lo) & (P <= hi))
     bad_v = ~(np.isfinite(V) & (np.abs(V) <= vm))
     bad = bad_p | bad_v
+    out: list[LimitViolation] = []
     if not bad.any():  # (the usual answer: np.nonzero of a 2-D mask costs more than the rest)
         return out
     for i, j in zip(*np.nonzero(bad)):
         if bad_p[i, j]:
             p = float(P[i, j])
-            out.append(LimitViolation("position", traj.joints[j], float(T[i]), p,
+            out.append(LimitViolation("position", joints[j], float(T[i]), p,
                                       lims[j].lower if p < lims[j].lower else lims[j].upper))
         if bad_v[i, j]:
-            out.append(LimitViolation("velocity", traj.joints[j], float(T[i]), float(V[i, j]), lims[j].velocity))
+            out.append(LimitViolation("velocity", joints[j], float(T[i]), float(V[i, j]), lims[j].velocity))
         if len(out) >= max_report:
             break
     return out

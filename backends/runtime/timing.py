@@ -18,7 +18,7 @@ import math
 import re
 from bisect import bisect_right
 from dataclasses import dataclass
-from typing import Any, Iterable, Sequence
+from typing import Any, Callable, Iterable, Sequence
 
 from laban.backends.motion import LIMIT_MARGIN
 
@@ -228,6 +228,18 @@ def scale_trajectory(traj: Any, k: float, *, T=None, Q=None, V=None) -> Any:
     return warp_trajectory(traj, (0.0, traj.duration), (k,), T=T, Q=Q, V=V)
 
 
+def _time_warp(src: list[float], dst: list[float], ks: list[float]) -> Callable[[float], float]:
+    """Source time -> warped time: segment ``j`` starts at ``src[j]``, played ``ks[j]``
+    times slower from ``dst[j]`` (bisect on the same floats as ``np.searchsorted`` of the
+    arrays, and the same IEEE operations as their numpy scalars)."""
+
+    def warp(t: float) -> float:
+        j = min(max(bisect_right(src, t) - 1, 0), len(ks) - 1)
+        return float(dst[j] + (t - src[j]) * ks[j])
+
+    return warp
+
+
 def warp_trajectory(traj: Any, breaks: Sequence[float], scales: Sequence[float], *, T=None, Q=None, V=None) -> Any:
     """``traj`` with its time stretched piecewise: the source interval ``breaks[i] ..
     breaks[i+1]`` [s] played ``scales[i]`` times slower, resampled at the trajectory's rate.
@@ -282,12 +294,7 @@ def warp_trajectory(traj: Any, breaks: Sequence[float], scales: Sequence[float],
         Vn[0] = V[0] / ks[0]
         Qn[-1], Vn[-1] = Q[-1], V[-1] / ks[-1]
 
-    src_l, dst_l, ks_l = src.tolist(), dst.tolist(), ks.tolist()
-
-    def warp(t: float) -> float:  # (bisect on the same floats as np.searchsorted; the same IEEE operations)
-        j = min(max(bisect_right(src_l, t) - 1, 0), len(ks_l) - 1)
-        return float(dst_l[j] + (t - src_l[j]) * ks_l[j])
-
+    warp = _time_warp(src.tolist(), dst.tolist(), ks.tolist())
     kfs = [Keyframe(warp(kf.time), kf.positions, kf.symbols) for kf in traj.keyframes]
     # the samples as the arrays (made lists when first read: trajectory._Samples)
     return Trajectory(traj.robot, traj.gesture, list(traj.joints), t_new, Qn, Vn, kfs,
