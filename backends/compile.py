@@ -30,6 +30,7 @@ A trajectory exceeding a position or velocity limit never leaves this module:
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Any, Callable
@@ -385,6 +386,7 @@ def _group_moves(g: str, idx: np.ndarray, cols: tuple[str, ...], timed: ir.Timed
     """Group ``g``'s moves: one to each key pose where one of its columns' symbols
     arrives (or where it was freed), from the start of the earliest of those symbols."""
     syms = sorted((s for c in cols for s in timed.columns.get(c, ())), key=lambda s: s.end)
+    ends = [s.end for s in syms]  # increasing: the symbols ending in (a, b] are syms[bisect(a):bisect(b)]
     moves: list[Move] = []
     t_prev, q_prev = 0.0, q_start[idx]
     for p in poses:
@@ -392,7 +394,7 @@ def _group_moves(g: str, idx: np.ndarray, cols: tuple[str, ...], timed: ir.Timed
             continue
         if not any(c in cols for c in p.arriving) and g not in p.freed:
             continue
-        ending = [s for s in syms if t_prev + 1e-9 < s.end <= p.time + 1e-9]
+        ending = syms[bisect_right(ends, t_prev + 1e-9):bisect_right(ends, p.time + 1e-9)]
         t0 = max(t_prev, min((s.start for s in ending), default=t_prev))
         t1 = p.time
         if t1 - t0 < INSTANT_S:  # an instantaneous symbol: give it a sliver the retimer can stretch
