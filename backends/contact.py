@@ -150,30 +150,6 @@ class ContactModel:
         for b in range(m.nbody):
             anc = set(body_joints(m, b))
             self.body_groups[m.body(b).name] = {g for g, js in gj.items() if js & anc}
-        self._bounds: Any = False  # built on first use (bounds.py); None: no pre-test for this model
-
-    def _set(self, q: np.ndarray) -> None:
-        """The data's driven qpos entries set to configuration ``q``."""
-        if self._gather is None:
-            self.d.qpos[self.qpos_adr] = q[self.q_idx]
-        else:
-            self._qpos[:] = q[self._gather]
-
-    def clear(self, Q: np.ndarray, group: str | None) -> "np.ndarray | None":
-        """Per configuration of ``Q`` (rows): True when no body pair that ``group`` moves
-        (any pair for None) can touch there, by the conservative bounding capsules of
-        :mod:`~laban.backends.bounds`: :meth:`contacts` could then report for those pairs
-        nothing deeper than rounding (< 1e-6 m). None when the model has no pre-test."""
-        b = self._bounds
-        if b is False:
-            from laban.backends.bounds import bounds_for_model
-
-            b = self._bounds = bounds_for_model(self.m, self.qpos_adr, self.q_idx, self.geom_body, self.body_groups)
-        if b is None:
-            return None
-        self._set(Q[0])
-        self._mj.mj_kinematics(self.m, self.d)
-        return b.clear(Q, group, self.d.xpos, self.d.xmat)
 
     def contacts(self, q: np.ndarray, min_depth: float = 0.0) -> list[Contact]:
         """Every contact penetrating deeper than ``min_depth`` [m] in configuration ``q``

@@ -63,7 +63,6 @@ from typing import Any, Callable
 import numpy as np
 
 from laban.backends.memo import Memo
-from laban.backends.bounds import MIN_ROWS
 from laban.backends.contact import DEPTH_TOL, ContactModel, contact_model_for, raise_baseline
 from laban.backends.dynamics import M_PER_SHARE
 from laban.backends.motion import Move, plan_timing, positions
@@ -224,13 +223,12 @@ class PathChecker:
         counting only contacts that involve a body moved by ``group`` (None: any), where
         it is and what it was (:class:`Excess`). Stops early once it reaches ``stop``; row
         ``first`` is checked first."""
+        order = range(len(Q)) if first is None else [first, *(k for k in range(len(Q)) if k != first)]
         # A contact's excess is depth - DEPTH_TOL - base(pair) <= depth - DEPTH_TOL when no
         # baseline is negative (depths are > 0): a configuration whose deepest contact is
         # within DEPTH_TOL of the worst so far cannot change it (the same floats: x - b <= x
         # for b >= 0), so only its deepest depth is compared (most rows of most moves).
         skip = all(v >= 0.0 for v in base.values())
-        torque = self.torque_active and effort
-        order, clear = self._order(Q, group, first, skip and stop > 0.0, torque)
         # the inner loop of the compiler: _entry and contact.excess inlined (the same
         # arithmetic), whether a pair counts for ``group`` remembered per checker
         get, miss, base_get = self._memo.get, self._miss, base.get
@@ -238,17 +236,15 @@ class PathChecker:
         if counted is None:
             counted = self._counted[group] = {}
         moves_with = self.contact.moves_with
+        torque = self.torque_active and effort
         w_depth, w_row, w_kind = 0.0, -1, None
         for k in order:
             q = Q[k]
-            if clear is not None and clear[k]:
-                contacts, top = (), -math.inf  # the pre-test's proof: nothing that counts (see _order)
-            else:
-                key = q.tobytes()
-                hit = get(key)
-                if hit is None:
-                    hit = miss(q, key)
-                contacts, top = hit
+            key = q.tobytes()
+            hit = get(key)
+            if hit is None:
+                hit = miss(q, key)
+            contacts, top = hit
             if not (skip and top - DEPTH_TOL <= w_depth):
                 for pair, dc in contacts:
                     e = dc - DEPTH_TOL - base_get(pair, 0.0)  # = contact.excess(dc, pair, base, DEPTH_TOL)
@@ -265,28 +261,6 @@ class PathChecker:
             if w_depth >= stop:
                 break
         return Excess(w_depth, w_row, w_kind)
-
-    def _order(self, Q: np.ndarray, group: str | None, first: int | None, pretest: bool,
-               torque: bool) -> tuple[Any, "np.ndarray | None"]:
-        """The rows :meth:`excess` visits, in its order (row ``first`` first), and per row
-        whether the exact query may be skipped (None: none may).
-
-        With ``pretest`` (no negative baseline, ``stop`` > 0) and enough rows, the rows
-        :meth:`ContactModel.clear` proves clear for ``group`` are skipped: each pair that
-        counts there has its geoms apart, so the exact query could report for it only a
-        contact of rounding size (< 1e-6 m), whose excess depth - DEPTH_TOL - base <= depth
-        - DEPTH_TOL < 0 <= the worst so far: it could not change the answer. Without the
-        effort check such rows are not visited at all (a row visited or not changes
-        neither the worst nor ``stop``'s test, which only the worst decides)."""
-        n = len(Q)
-        order: Any = range(n) if first is None else [first, *(k for k in range(n) if k != first)]
-        clear = self.contact.clear(Q, group) if pretest and n >= MIN_ROWS else None
-        if clear is None or torque:
-            return order, clear
-        left = np.nonzero(~clear)[0].tolist()
-        if first is not None and not clear[first]:
-            left = [first, *(k for k in left if k != first)]
-        return left, None
 
     def _worst_effort(self, q: np.ndarray, k: int, base: dict, group: str | None, worst: Excess) -> Excess:
         for j, sh in enumerate(self.shares(q)):
