@@ -140,11 +140,14 @@ class ContactModel:
         # view kept: MjData's arrays do not move) instead of a gather and a scatter
         adr = [int(a) for a in self.qpos_adr]
         self._qpos = self.d.qpos
-        self._gather = None
+        self._gather: "np.ndarray | slice | None" = None
         if sorted(adr) == list(range(m.nq)):
             perm = np.empty(m.nq, int)
             perm[adr] = self.q_idx
-            self._gather = perm
+            # qpos in a run of the configuration's columns (Pepper: all of them, in order):
+            # a slice, a view, instead of a gather (the same floats)
+            run = bool(np.array_equal(perm, np.arange(perm[0], perm[0] + m.nq))) if m.nq else False
+            self._gather = slice(int(perm[0]), int(perm[0]) + m.nq) if run else perm
         gj = {g: set(js) for g, js in robot.groups.items()}
         self.body_groups: dict[str, set[str]] = {}
         for b in range(m.nbody):
