@@ -83,43 +83,83 @@ def _required_duration(m: Move, vmax: np.ndarray, amax: AccelLimits) -> tuple[fl
 
 
 def plan_timing(moves: list[Move], end: float, vmax: np.ndarray, amax: AccelLimits) -> tuple[callable, float]:
-    """Compute warped times (``w0``/``w1``) for every move; returns (warp function, new end)."""
-    events = sorted({0.0, end, *(m.t0 for m in moves), *(m.t1 for m in moves)})
-    ev = np.array(events)
-    d = np.diff(ev)
-    scale = np.ones(len(d))
-    ranges = []
-    reqs = []
+    """Compute warped times (``w0``/``w1``) for every move; returns (warp function, new end).
+
+    The event times cut the score into intervals; a move too fast for its joints stretches
+    the intervals it spans (their ``scale``) until it has its required duration, move after
+    move, until no move needs more (at most 60 rounds). Staging retimes every trial timeline
+    (~300 times per library sweep on a dozen moves each), so the rounds run on Python floats:
+    the same IEEE operations numpy did on the same values (``np.diff``, the products, a
+    range's sum as ``np.sum`` forms it: :func:`_np_sum`, the sequential ``np.cumsum``),
+    without a numpy call per move and round."""
+    events = sorted({0.0, float(end), *(float(m.t0) for m in moves), *(float(m.t1) for m in moves)})
+    d = [y - x for x, y in zip(events, events[1:])]  # = np.diff(events)
+    scale = [1.0] * len(d)
+    plan = []
     for m in moves:
-        a = int(np.searchsorted(ev, m.t0 - 1e-12))
-        b = int(np.searchsorted(ev, m.t1 - 1e-12))
-        ranges.append((a, b))
+        a = bisect_left(events, m.t0 - 1e-12)  # = np.searchsorted(ev, m.t0 - 1e-12)
+        b = bisect_left(events, m.t1 - 1e-12)
         req, j = required_duration(m, vmax, amax)
-        reqs.append(req)
         m.limit_joint = j
+        if b > a:  # a move spanning no interval is never stretched
+            plan.append((m, a, b, req))
+    # (the events are distinct and sorted, so every interval d > 0 and a range's base
+    # duration sum(d[a:b]) > 0: the old "base <= 0" guard never fired)
     for _ in range(60):
         changed = False
-        for m, (a, b), req in zip(moves, ranges, reqs):
-            have = float(np.sum(d[a:b] * scale[a:b]))
-            if req > have * (1 + 1e-12) and b > a:
-                base = float(np.sum(d[a:b]))
-                if base <= 0:
-                    continue
+        for m, a, b, req in plan:
+            have = _np_sum([x * y for x, y in zip(d[a:b], scale[a:b])])
+            if req > have * (1 + 1e-12):
                 if m.slowed_from is None:
                     m.slowed_from = have
-                scale[a:b] *= req / have * (1 + 1e-9)
+                f = req / have * (1 + 1e-9)
+                scale[a:b] = [x * f for x in scale[a:b]]
                 changed = True
         if not changed:
             break
-    cum = np.concatenate([[0.0], np.cumsum(d * scale)])
-    ev_l, cum_l = ev.tolist(), cum.tolist()
+    cum_l = [0.0]
+    c = 0.0
+    for x, y in zip(d, scale):  # = np.cumsum(d * scale), which adds in order (0.0 + x = x: x > 0)
+        c += x * y
+        cum_l.append(c)
+    ev_l = events
 
     def warp(t: float) -> float:  # = float(np.interp(t, ev, cum)), see _interp
         return _interp(float(t), ev_l, cum_l)
 
     for m in moves:
         m.w0, m.w1 = warp(m.t0), warp(m.t1)
-    return warp, float(cum[-1])
+    return warp, cum_l[-1]
+
+
+def _np_sum(x: list[float]) -> float:
+    """``float(np.sum(np.array(x)))`` for float64 values: numpy adds to its identity 0.0
+    the pairwise sum of the values (``pairwise_sum`` in numpy's loops_utils: in order below
+    8 values, eight running sums up to 128, halves beyond). Checked against np.sum on
+    random arrays in tests/test_motion.py."""
+    return 0.0 + _pairwise(x, 0, len(x))
+
+
+def _pairwise(x: list[float], lo: int, n: int) -> float:
+    if n < 8:
+        res = -0.0
+        for i in range(lo, lo + n):
+            res += x[i]
+        return res
+    if n <= 128:
+        r = x[lo:lo + 8]
+        i = 8
+        while i < n - n % 8:
+            for k in range(8):
+                r[k] += x[lo + i + k]
+            i += 8
+        res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
+        for i in range(i, n):
+            res += x[lo + i]
+        return res
+    n2 = n // 2
+    n2 -= n2 % 8
+    return _pairwise(x, lo, n2) + _pairwise(x, lo + n2, n - n2)
 
 
 def _interp(x: float, xp: list[float], fp: list[float]) -> float:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from laban.backends.motion import Move, _interp, evaluate
+from laban.backends.motion import Move, _interp, _np_sum, evaluate, plan_timing, required_duration
 
 
 def test_unsorted_times_match_sorted():
@@ -80,3 +80,76 @@ def test_interp_is_numpys():
         for x in xs:
             assert _interp(x, xl, fl) == float(np.interp(x, xp, fp)), (x, xl, fl)
     assert np.isnan(_interp(float("nan"), [0.0, 1.0], [0.0, 2.0]))
+
+
+def test_np_sum_is_numpys():
+    """_np_sum(x) is float(np.sum(np.array(x))) to the bit: lengths below 8 (in order), up to
+    128 (eight running sums) and beyond (halves), values over 16 orders of magnitude."""
+    rng = np.random.default_rng(3)
+    for trial in range(3000):
+        n = int(rng.integers(0, 20 if trial % 2 else 300))
+        x = rng.standard_normal(n) * 10.0 ** rng.integers(-8, 8, n)
+        if trial % 3 == 0:
+            x = np.abs(x)
+        assert _np_sum(x.tolist()) == float(np.sum(x)), x
+    assert str(_np_sum([])) == str(float(np.sum(np.zeros(0))))
+
+
+def _plan_reference(moves, end, vmax, amax):
+    """plan_timing as it was written on numpy arrays (before its rounds ran on floats)."""
+    events = sorted({0.0, end, *(m.t0 for m in moves), *(m.t1 for m in moves)})
+    ev = np.array(events)
+    d = np.diff(ev)
+    scale = np.ones(len(d))
+    ranges, reqs = [], []
+    for m in moves:
+        ranges.append((int(np.searchsorted(ev, m.t0 - 1e-12)), int(np.searchsorted(ev, m.t1 - 1e-12))))
+        req, j = required_duration(m, vmax, amax)
+        reqs.append(req)
+        m.limit_joint = j
+    for _ in range(60):
+        changed = False
+        for m, (a, b), req in zip(moves, ranges, reqs):
+            have = float(np.sum(d[a:b] * scale[a:b]))
+            if req > have * (1 + 1e-12) and b > a:
+                if float(np.sum(d[a:b])) <= 0:
+                    continue
+                if m.slowed_from is None:
+                    m.slowed_from = have
+                scale[a:b] *= req / have * (1 + 1e-9)
+                changed = True
+        if not changed:
+            break
+    cum = np.concatenate([[0.0], np.cumsum(d * scale)])
+    for m in moves:
+        m.w0, m.w1 = float(np.interp(m.t0, ev, cum)), float(np.interp(m.t1, ev, cum))
+    return float(cum[-1]), (ev, cum)
+
+
+def test_plan_timing_is_the_numpy_rounds():
+    """Random timelines of overlapping moves (many slowed, some instantaneous, on a grid so
+    that event times coincide): the same warped times, slowed_from, limit joints and end,
+    to the bit, as the rounds on numpy arrays."""
+    rng = np.random.default_rng(4)
+    vmax, amax = np.full(3, 1.5), np.full(3, 4.0)
+    slowed = 0
+    for trial in range(300):
+        spec = []
+        for _ in range(int(rng.integers(1, 14))):
+            t0 = float(np.round(rng.uniform(0.0, 3.0), 1 if trial % 2 else 6))
+            t1 = t0 + float(np.round(rng.choice([0.0, rng.uniform(0.05, 1.5)]), 2))
+            idx = np.sort(rng.choice(3, int(rng.integers(1, 4)), replace=False))
+            spec.append((idx, t0, t1, rng.uniform(-2, 2, len(idx)), rng.uniform(-2, 2, len(idx))))
+        end = max(t1 for _, _, t1, _, _ in spec) + float(rng.choice([0.0, 0.3]))
+        a = [Move("g", i, t0, t1, q0, q1) for i, t0, t1, q0, q1 in spec]
+        b = [Move("g", i, t0, t1, q0, q1) for i, t0, t1, q0, q1 in spec]
+        warp, e = plan_timing(a, end, vmax, amax)
+        e_ref, ref = _plan_reference(b, end, vmax, amax)
+        assert e == e_ref
+        slowed += any(x.slowed_from is not None for x in a)
+        for x, y in zip(a, b):
+            assert (x.w0, x.w1, x.slowed_from, x.limit_joint) == (y.w0, y.w1, y.slowed_from, y.limit_joint)
+        ev, cum = ref
+        assert [warp(t) for t in np.linspace(-0.2, end + 0.2, 23).tolist()] == [
+            float(np.interp(t, ev, cum)) for t in np.linspace(-0.2, end + 0.2, 23).tolist()]
+    assert slowed > 150  # the rounds were exercised
