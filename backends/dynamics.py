@@ -196,36 +196,48 @@ class Dynamics:
         to[idx] += self._arm[idx] * qdd
         return go, to
 
-    def phases_gravity_and_motion(self, bodies: np.ndarray, idx: np.ndarray, QD: np.ndarray,
-                                  QDD: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def phases_gravity_and_motion(self, bodies: np.ndarray, idx: np.ndarray | None, QD: np.ndarray | None,
+                                  QDD: np.ndarray | None, parts: list | None = None) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`gravity_and_motion` at each row of ``bodies`` (one configuration per
         phase; ``QD``/``QDD``: the moving joints' velocities and accelerations, one row per
-        phase): (G, H), one row per phase. The same calls on the same values, without the
-        per-call set-up (the torque model's inner loop: its Python around pinocchio was
-        four fifths of its time)."""
+        phase): (G, H), one row per phase. ``parts``: several moves at once, ``[(idx, QD,
+        QDD), ...]``, each on the next ``len(QD)`` rows of ``bodies`` (then ``idx``, ``QD``,
+        ``QDD`` are not used). The same calls on the same values, without the per-call
+        set-up (the torque model's inner loop: its Python around pinocchio was four fifths
+        of its time)."""
+        parts = [(idx, QD, QDD)] if parts is None else parts
         n = len(bodies)
         if not self._identity:
             G = np.empty((n, len(self.joint_names)))
             H = np.empty_like(G)
-            for p in range(n):
-                G[p], H[p] = self.gravity_and_motion(bodies[p].copy(), idx, QD[p], QDD[p])
+            p = 0
+            for ix, qd, qdd in parts:
+                for r in range(len(qd)):
+                    G[p], H[p] = self.gravity_and_motion(bodies[p].copy(), ix, qd[r], qdd[r])
+                    p += 1
             return G, H
         model, data = self.model, self.data
         gravity, rnea = pin.computeGeneralizedGravity, pin.rnea
-        v, a = self._v, self._a
-        vi = self._vi[idx]
-        v[:] = 0.0
-        a[:] = 0.0
+        # every phase's joint velocities and accelerations (0 where still): the rows the
+        # scratch vectors held phase by phase
+        V = np.zeros((n, model.nv))
+        A = np.zeros((n, model.nv))
+        spans = []
+        p = 0
+        for ix, qd, qdd in parts:
+            spans.append((slice(p, p + len(qd)), ix, qdd))
+            V[p:p + len(qd), self._vi[ix]] = qd
+            A[p:p + len(qd), self._vi[ix]] = qdd
+            p += len(qd)
         G = np.empty((n, model.nv))
         H = np.empty_like(G)
         for p in range(n):
             q = bodies[p]
-            v[vi] = QD[p]
-            a[vi] = QDD[p]
             G[p] = gravity(model, data, q)
-            H[p] = rnea(model, data, q, v, a)
+            H[p] = rnea(model, data, q, V[p], A[p])
         H -= G  # = rnea(...) - g, phase by phase
-        H[:, idx] += self._arm[idx] * QDD  # the armature, as gravity_and_motion adds it
+        for rows, ix, qdd in spans:
+            H[rows, ix] += self._arm[ix] * qdd  # the armature, as gravity_and_motion adds it
         return G, H
 
     def torques(self, q: np.ndarray, idx: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
@@ -299,39 +311,83 @@ class TorqueAwareAccel:
         self._damping = dyn.damping[cols]
 
     def _key(self, m: Move) -> tuple:
-        return (tuple(int(i) for i in m.idx), round(m.t0, 6), round(m.t1, 6),
-                np.round(m.q0, 5).tobytes(), np.round(m.q1, 5).tobytes())
+        # remembered on the move (for the arrays and times it has: moves are not edited)
+        hit = m.__dict__.get("_tkey")
+        if hit is not None and hit[0] is m.idx and hit[1] is m.q0 and hit[2] is m.q1 and hit[3] == (m.t0, m.t1):
+            return hit[4]
+        key = (tuple(int(i) for i in m.idx), round(m.t0, 6), round(m.t1, 6),
+               np.round(m.q0, 5).tobytes(), np.round(m.q1, 5).tobytes())
+        m.__dict__["_tkey"] = (m.idx, m.q0, m.q1, (m.t0, m.t1), key)
+        return key
 
-    def _compute(self, m: Move) -> tuple[np.ndarray, TorqueLimit | None]:
-        idx = np.asarray(m.idx, int)
-        dq = np.asarray(m.q1, float) - np.asarray(m.q0, float)
-        if not len(dq) or float(np.abs(dq).max()) < 1e-12:
-            return self.base, None
-        dyn = self.dyn
-        if not len(dyn.usable_idx):  # no effort in the URDF: nothing to check
-            return self.base, None
-        ts = m.t0 + _PHASE_U * (m.t1 - m.t0)  # the same floats as t0 + u * (t1 - t0) phase by phase
+    def prepare(self, moves: Sequence[Move]) -> None:
+        """Work out at once the answers ``self(m)`` will give, in this order, for the moves
+        the retimer is about to ask about (``motion.plan_timing``): the first move of each
+        cache key sets its answer, as one call after the other would; the rest of the body
+        at all their phases in one call, the torque model of all in one batch."""
+        todo: dict[tuple, Move] = {}
+        for m in moves:
+            key = self._key(m)
+            if key not in self._cache and key not in todo:
+                todo[key] = m
+        if todo:
+            for key, hit in zip(todo, self._compute_many(list(todo.values()))):
+                self._cache[key] = hit
+
+    def _bodies(self, ts: np.ndarray) -> np.ndarray:
         if self.bodies_at is not None:
-            bodies = self.bodies_at(ts)
-        else:
-            bodies = np.empty((len(_PHASES), len(self.base)))
-            for p, t in enumerate(ts.tolist()):
-                bodies[p] = self.body_at(t)
-        bodies[:, idx] = m.q0 + _PHASE_S[:, None] * dq
-        # The answer is a function of these inputs alone: remembered across moves and
-        # compiles (gestures repeat moves between the same poses with the body still).
-        key = (idx.tobytes(), np.asarray(m.q0, float).tobytes(), dq.tobytes(), bodies.tobytes(),
-               self._base_key, self.safety, self.hold_floor)
-        hit = dyn.torque_memo.get(key)
-        if hit is None:
-            hit = self._torque(idx, dq, bodies)
-            dyn.torque_memo.put(key, hit)
-        return hit
+            return self.bodies_at(ts)
+        bodies = np.empty((len(ts), len(self.base)))
+        for p, t in enumerate(ts.tolist()):
+            bodies[p] = self.body_at(t)
+        return bodies
 
-    def _torque(self, idx: np.ndarray, dq: np.ndarray, bodies: np.ndarray) -> tuple[np.ndarray, TorqueLimit | None]:
-        dyn = self.dyn
-        # row p: ds * dq and dds * dq of phase p (the same products as phase by phase)
-        G, H = dyn.phases_gravity_and_motion(bodies, idx, _PHASE_DS[:, None] * dq, _PHASE_DDS[:, None] * dq)
+    def _compute_many(self, ms: list[Move]) -> list[tuple[np.ndarray, TorqueLimit | None]]:
+        """The answer for each move; a function of (joints, q0, dq, the body at its phases)
+        alone, so remembered across moves and compiles in ``dyn.torque_memo`` (gestures
+        repeat moves between the same poses with the body still)."""
+        dyn, P = self.dyn, len(_PHASES)
+        out: list = [(self.base, None)] * len(ms)
+        live = []  # (position, joints, q0, dq) of the moves that move
+        for k, m in enumerate(ms):
+            q0 = np.asarray(m.q0, float)
+            dq = np.asarray(m.q1, float) - q0
+            if len(dq) and not float(np.abs(dq).max()) < 1e-12 and len(dyn.usable_idx):
+                live.append((k, np.asarray(m.idx, int), q0, dq))
+        if not live:
+            return out
+        # t0 + u * (t1 - t0), phase by phase: the same floats as move by move
+        t0 = np.array([ms[k].t0 for k, *_ in live])[:, None]
+        span = np.array([ms[k].t1 - ms[k].t0 for k, *_ in live])[:, None]
+        bodies = self._bodies((t0 + _PHASE_U * span).ravel())
+        todo: dict[bytes, list] = {}  # memo key -> [rows of bodies, joints, dq, positions]
+        for j, (k, idx, q0, dq) in enumerate(live):
+            B = bodies[j * P:(j + 1) * P]
+            B[:, idx] = ms[k].q0 + _PHASE_S[:, None] * dq
+            key = (idx.tobytes(), q0.tobytes(), dq.tobytes(), B.tobytes(), self._base_key, self.safety,
+                   self.hold_floor)
+            hit = dyn.torque_memo.get(key) if key not in todo else None
+            if hit is not None:
+                out[k] = hit
+            else:
+                todo.setdefault(key, [B, idx, dq, []])[3].append(k)
+        if todo:
+            items = list(todo.values())
+            for (key, (_, _, _, ks)), hit in zip(todo.items(), self._torque_many(items)):
+                dyn.torque_memo.put(key, hit)
+                for k in ks:
+                    out[k] = hit
+        return out
+
+    def _torque_many(self, items: list) -> list[tuple[np.ndarray, TorqueLimit | None]]:
+        """The torque model of each ``(bodies, joints, dq, _)``: one pinocchio pass over all
+        their phases, the room and durations element by element over all (the same
+        operations on the same floats as move by move), the answer move by move."""
+        dyn, P = self.dyn, len(_PHASES)
+        bodies = items[0][0] if len(items) == 1 else np.concatenate([x[0] for x in items])
+        # row p of each move: ds * dq and dds * dq of phase p (the same products as phase by phase)
+        parts = [(idx, _PHASE_DS[:, None] * dq, _PHASE_DDS[:, None] * dq) for _, idx, dq, _ in items]
+        G, H = dyn.phases_gravity_and_motion(bodies, None, None, None, parts=parts)
         # H: inertial + velocity-product torque of the move over T = 1 s (both scale as
         # 1/T^2). Gravity helps (opposite signs) or takes from (same signs) what is left.
         cols, eff = self._cols, self._eff
@@ -341,22 +397,29 @@ class TorqueAwareAccel:
         hopeless = (eff - np.abs(Gu) <= self._hold) | (room <= 0)
         aH[hopeless] = 0.0
         t2 = aH / np.maximum(room, 1e-12)  # T^2 the torque at each joint needs
-        bV = np.abs(_PHASE_DS[:, None] * _scatter(dq, idx, dyn.usable_idx)) * self._damping
+        ds = np.concatenate([_PHASE_DS[:, None] * _scatter(dq, idx, dyn.usable_idx) for _, idx, dq, _ in items])
+        bV = np.abs(ds) * self._damping
         bV[hopeless] = 0.0
         self._damped(t2, aH, room, bV)
-        flat = int(t2.argmax())
-        T2 = float(t2.flat[flat])
+        t2 = t2.reshape(len(items), P * len(eff))
+        flats = t2.argmax(axis=1).tolist()  # per move: the first largest, as its own argmax
+        return [self._answer(idx, dq, float(t2[j, f]), f, G[j * P:(j + 1) * P])
+                for j, ((_, idx, dq, _), f) in enumerate(zip(items, flats))]
+
+    def _answer(self, idx: np.ndarray, dq: np.ndarray, T2: float, flat: int,
+                G: np.ndarray) -> tuple[np.ndarray, TorqueLimit | None]:
+        """The limits of a move whose joints need T^2 = ``T2`` (at phase and column ``flat``)."""
         if T2 <= 1e-12:
             return self.base, None
-        p, c = divmod(flat, len(eff))
-        k = c if cols is None else int(cols[c])
+        p, c = divmod(flat, len(self._eff))
+        k = c if self._cols is None else int(self._cols[c])
         adq, base = np.abs(dq), self.base[idx]
         a = PEAK_ACC * adq / T2  # every joint of the move at T: its peak acceleration
         out = self.base.copy()
         out[idx] = lowered = np.where(adq > 1e-12, np.minimum(base, a), base)
         if not (lowered < base).any():
             return out, None
-        return out, TorqueLimit(k, math.sqrt(T2), float(dyn.effort[k]), float(abs(G[p, k])))
+        return out, TorqueLimit(k, math.sqrt(T2), float(self.dyn.effort[k]), float(abs(G[p, k])))
 
     def _damped(self, t2: np.ndarray, aH: np.ndarray, room: np.ndarray, bV: np.ndarray) -> None:
         """Stretch ``t2`` (in place) where the verifier's joint damping, ``bV / T`` at the
@@ -379,7 +442,7 @@ class TorqueAwareAccel:
         key = self._key(m)
         hit = self._cache.get(key)
         if hit is None:
-            hit = self._compute(m)
+            hit = self._compute_many([m])[0]
             self._cache[key] = hit
         return hit
 

@@ -95,6 +95,10 @@ def plan_timing(moves: list[Move], end: float, vmax: np.ndarray, amax: AccelLimi
     events = sorted({0.0, float(end), *(float(m.t0) for m in moves), *(float(m.t1) for m in moves)})
     d = [y - x for x, y in zip(events, events[1:])]  # = np.diff(events)
     scale = [1.0] * len(d)
+    prepare = getattr(amax, "prepare", None)  # the torque model works out its answers in one batch
+    if prepare is not None:
+        key = (id(vmax), id(amax))
+        prepare([m for m in moves if _asks(m, key)])
     plan = []
     for m in moves:
         a = bisect_left(events, m.t0 - 1e-12)  # = np.searchsorted(ev, m.t0 - 1e-12)
@@ -130,6 +134,16 @@ def plan_timing(moves: list[Move], end: float, vmax: np.ndarray, amax: AccelLimi
     for m in moves:
         m.w0, m.w1 = warp(m.t0), warp(m.t1)
     return warp, cum_l[-1]
+
+
+def _asks(m: Move, key: tuple) -> bool:
+    """Whether ``required_duration(m, vmax, amax)`` (``key``: their ids) will call ``amax(m)``:
+    not remembered on the move, and the move moves (as :func:`_required_duration` tests)."""
+    hit = m.__dict__.get("_req")
+    if hit is not None and hit[0] == key:
+        return False
+    dq = np.abs(m.q1 - m.q0)
+    return bool(len(dq)) and not float(dq.max()) < 1e-12
 
 
 def _np_sum(x: list[float]) -> float:

@@ -158,3 +158,40 @@ def test_phases_batch_is_gravity_and_motion_phase_by_phase():
         assert np.array_equal(G[p], g) and np.array_equal(H[p], h)
     for a, b in rng.normal(size=(200, 2, 3)):
         assert np.array_equal(cross3(a, b), np.cross(a, b))
+
+
+def test_prepared_batch_is_one_move_at_a_time():
+    """TorqueAwareAccel.prepare (the retimer asks for a timeline's moves at once) gives every
+    move the same limits and torque limit, to the bit, as asking move after move: moves of
+    each arm and the head, a still one, a repeated one, bodies varying along the score."""
+    robot = get_robot("pepper")
+    kin = kinematics_for(robot)
+    dyn = dynamics_for(robot, kin.joint_names)
+    base = np.array([robot.limits[j].acceleration for j in kin.joint_names])
+    rng = np.random.default_rng(5)
+    grid = np.clip(kin.rest + rng.normal(0.0, 0.4, (40, len(kin.rest))), kin.lower, kin.upper)
+
+    def body_at(t):
+        return grid[min(int(t * 10), 39)]
+
+    moves = []
+    for k in range(24):
+        g = ("left_arm", "right_arm", "head")[k % 3]
+        idx = np.array([kin.index[j] for j in robot.groups[g]])
+        q0 = np.clip(kin.rest[idx] + rng.normal(0.0, 0.5, len(idx)), kin.lower[idx], kin.upper[idx])
+        q1 = q0.copy() if k == 5 else np.clip(q0 + rng.normal(0.0, 1.2, len(idx)), kin.lower[idx], kin.upper[idx])
+        t0 = float(rng.uniform(0.0, 3.0))
+        moves.append(Move(g, idx, t0, t0 + float(rng.uniform(0.1, 0.9)), q0, q1))
+    moves.append(Move(moves[3].group, moves[3].idx, moves[3].t0, moves[3].t1, moves[3].q0.copy(), moves[3].q1.copy()))
+    dyn.torque_memo.clear()
+    one = TorqueAwareAccel(dyn, base, body_at)
+    ref = [(one(m).tobytes(), one.limit(m) and vars_of(one.limit(m))) for m in moves]
+    dyn.torque_memo.clear()
+    batch = TorqueAwareAccel(dyn, base, body_at)
+    batch.prepare(moves)
+    got = [(batch(m).tobytes(), batch.limit(m) and vars_of(batch.limit(m))) for m in moves]
+    assert got == ref and sum(r[1] is not None for r in ref) >= 3
+
+
+def vars_of(lim):
+    return (lim.joint, lim.duration, lim.effort, lim.gravity)
