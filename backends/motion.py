@@ -238,7 +238,7 @@ def _evaluate(moves: list[Move], q_start: np.ndarray, times: np.ndarray,
     Q[:] = q_start  # = np.tile(q_start, (n, 1)), without tile's Python overhead
     V = np.zeros_like(Q) if velocities else None
     tl = times.tolist() if n <= 64 else None
-    if n > 1 and not (all(a <= b for a, b in zip(tl, tl[1:])) if tl is not None else np.all(times[1:] >= times[:-1])):
+    if n > 1 and not (_ascending(tl) if tl is not None else np.all(times[1:] >= times[:-1])):
         order = np.argsort(times, kind="stable")  # evaluate sorted, then undo the sort
         Qs, Vs = _evaluate(moves, q_start, times[order], velocities)
         Q[order] = Qs
@@ -284,6 +284,8 @@ def _evaluate(moves: list[Move], q_start: np.ndarray, times: np.ndarray,
         if len(segs) == 1:
             i0, i1, w0, T = segs[0]
             u = (times[i0:i1] - w0) / T
+        elif tl is not None:  # (t - w0) / T in Python floats: the same IEEE operations
+            u = np.array([(t - w0) / T for i0, i1, w0, T in segs for t in tl[i0:i1]])
         else:
             lens = [i1 - i0 for i0, i1, _, _ in segs]
             tt = np.concatenate([times[i0:i1] for i0, i1, _, _ in segs])
@@ -299,13 +301,33 @@ def _evaluate(moves: list[Move], q_start: np.ndarray, times: np.ndarray,
         if i1 <= i0:
             continue
         k = off + i1 - i0
-        s = s_all[off:k]
-        dq = m.q1 - m.q0
-        Q[i0:i1, cols] = m.q0 + s[:, None] * dq  # = np.outer(s, dq): the same products
+        dq = _dq(m)
+        Q[i0:i1, cols] = m.q0 + s_all[off:k, None] * dq  # = np.outer(s, dq): the same products
         if velocities:
             V[i0:i1, cols] = (ds_all[off:k] / (m.w1 - m.w0))[:, None] * dq
         off = k
     return Q, V
+
+
+def _ascending(tl: list[float]) -> bool:
+    """``all(a <= b for a, b in zip(tl, tl[1:]))``: a sorted list is its own sort (a stable
+    sort keeps it), and without NaN (a NaN makes the sum NaN) the converse holds; with
+    infinities of both signs or NaN, the pairwise test itself."""
+    if tl != sorted(tl):
+        return False
+    total = sum(tl)
+    return total == total or all(a <= b for a, b in zip(tl, tl[1:]))
+
+
+def _dq(m: Move) -> np.ndarray:
+    """``m.q1 - m.q0``, remembered on the move for the arrays it has (moves are not
+    edited in place: new positions are new arrays)."""
+    hit = m.__dict__.get("_dq")
+    if hit is not None and hit[0] is m.q0 and hit[1] is m.q1:
+        return hit[2]
+    dq = m.q1 - m.q0
+    m.__dict__["_dq"] = (m.q0, m.q1, dq)
+    return dq
 
 
 def _columns(m: Move):

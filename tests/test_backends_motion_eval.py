@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from laban.backends.motion import Move, _interp, _np_sum, evaluate, plan_timing, required_duration
+from laban.backends.motion import Move, _ascending, _interp, _np_sum, evaluate, plan_timing, required_duration
 
 
 def test_unsorted_times_match_sorted():
@@ -153,3 +153,16 @@ def test_plan_timing_is_the_numpy_rounds():
         assert [warp(t) for t in np.linspace(-0.2, end + 0.2, 23).tolist()] == [
             float(np.interp(t, ev, cum)) for t in np.linspace(-0.2, end + 0.2, 23).tolist()]
     assert slowed > 150  # the rounds were exercised
+
+
+def test_ascending_is_the_pairwise_test():
+    """_ascending(tl) == all(a <= b for consecutive a, b): sorted, unsorted, ties, -0.0,
+    infinities and NaN anywhere."""
+    rng = np.random.default_rng(6)
+    pool = [0.0, -0.0, 1.0, 2.0, float("inf"), float("-inf"), float("nan"), 0.5]
+    for trial in range(4000):
+        n = int(rng.integers(0, 7))
+        tl = [pool[int(i)] for i in rng.integers(0, len(pool), n)]
+        if trial % 2:
+            tl.sort(key=lambda x: (x != x, x))
+        assert _ascending(tl) == all(a <= b for a, b in zip(tl, tl[1:])), tl
