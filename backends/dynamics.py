@@ -130,6 +130,7 @@ class Dynamics:
         self.actuated = np.array([j in actuated and self._mapped[k] for k, j in enumerate(self.joint_names)])
         self.usable = self.actuated & np.isfinite(eff)  # joints whose torque is limited
         self.usable_idx = np.flatnonzero(self.usable)
+        self._usable_effort = eff[self.usable_idx]
         self.torque_memo = Memo("torque model", TORQUE_MEMO_SIZE)  # see TorqueAwareAccel._compute
         self._shares = Memo("gravity shares", SHARES_MEMO_SIZE)  # configuration -> effort_shares (read-only)
 
@@ -150,10 +151,15 @@ class Dynamics:
         above 1 the joint cannot hold the pose. Remembered per configuration (an LRU kept
         across compiles: the key-pose check asks again for the poses it already judged, and
         gestures share key poses)."""
-        key = np.asarray(q, float).tobytes()
+        q = np.asarray(q, float)
+        key = q.tobytes()
         hit = self._shares.get(key)
         if hit is None:
-            hit = np.abs(self.gravity(q)[self.usable_idx]) / self.effort[self.usable_idx]
+            if self._identity and q.shape == (self.model.nq,):  # gravity(q) is pinocchio's g itself
+                g = pin.computeGeneralizedGravity(self.model, self.data, q)[self.usable_idx]
+            else:
+                g = self.gravity(q)[self.usable_idx]
+            hit = np.abs(g) / self._usable_effort
             hit.flags.writeable = False
             self._shares.put(key, hit)
         return hit
@@ -315,8 +321,7 @@ class TorqueAwareAccel:
         hit = m.__dict__.get("_tkey")
         if hit is not None and hit[0] is m.idx and hit[1] is m.q0 and hit[2] is m.q1 and hit[3] == (m.t0, m.t1):
             return hit[4]
-        key = (tuple(int(i) for i in m.idx), round(m.t0, 6), round(m.t1, 6),
-               np.round(m.q0, 5).tobytes(), np.round(m.q1, 5).tobytes())
+        key = (tuple(int(i) for i in m.idx), round(m.t0, 6), round(m.t1, 6), _rounded(m.q0), _rounded(m.q1))
         m.__dict__["_tkey"] = (m.idx, m.q0, m.q1, (m.t0, m.t1), key)
         return key
 
@@ -456,6 +461,11 @@ class TorqueAwareAccel:
 
 
 _CACHE: dict[tuple[int, int], tuple[Robot, Dynamics]] = {}
+
+
+def _rounded(q) -> bytes:
+    """``np.round(q, 5).tobytes()`` (np.round is the array's own ``round``, behind a wrapper)."""
+    return q.round(5).tobytes() if type(q) is np.ndarray else np.round(q, 5).tobytes()
 
 
 def _scatter(dq: np.ndarray, idx: np.ndarray, cols: np.ndarray) -> np.ndarray:
