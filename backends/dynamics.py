@@ -97,8 +97,7 @@ class Dynamics:
         # compiler order == pinocchio order (every joint known): no copies in the inner loop
         self._identity = (self.model.nq == self.model.nv == n and np.array_equal(self._qi, np.arange(n))
                           and np.array_equal(self._vi, np.arange(n)))
-        self._v = np.zeros(self.model.nv)
-        self._a = np.zeros(self.model.nv)
+        self._v, self._a = np.zeros(self.model.nv), np.zeros(self.model.nv)
         self.q_fixed = pin.neutral(self.model)  # joints the compiler does not know stay here
         for j, v in robot.rest.items():
             jid = self.model.getJointId(j)
@@ -130,8 +129,8 @@ class Dynamics:
         self.actuated = np.array([j in actuated and self._mapped[k] for k, j in enumerate(self.joint_names)])
         self.usable = self.actuated & np.isfinite(eff)  # joints whose torque is limited
         self.usable_idx = np.flatnonzero(self.usable)
-        self._usable_effort = eff[self.usable_idx]
-        self.torque_memo = Memo("torque model", TORQUE_MEMO_SIZE)  # see TorqueAwareAccel._compute
+        self._usable_effort = eff[self.usable_idx]  # (effort_shares' denominator)
+        self.torque_memo = Memo("torque model", TORQUE_MEMO_SIZE)  # see TorqueAwareAccel._compute_many
         self._shares = Memo("gravity shares", SHARES_MEMO_SIZE)  # configuration -> effort_shares (read-only)
 
     def _full(self, q: np.ndarray) -> np.ndarray:
