@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 
@@ -67,29 +66,37 @@ class FreedPose:
     why: dict[str, str] = field(default_factory=dict)  # {column: reason} for the moved columns
 
 
-_GROUPS: "dict[tuple[int, tuple[str, ...], int], tuple[Robot, object, list, dict]]" = {}
+_GROUPS: "dict[tuple[int, tuple[str, ...], int], tuple[Robot, object, list, list]]" = {}
 
 
-def _joint_groups(robot: Robot, names: list[str], dyn) -> tuple[list, "Callable[[str], np.ndarray]"]:
-    """Per joint (``names`` order) its group, and per group the mask of the effort-limited
-    joints (``dyn.usable_idx`` order) it has: what depends on the robot alone, built once
-    per robot instead of once per key pose."""
+def _joint_groups(robot: Robot, names: list[str], dyn) -> tuple[list, list]:
+    """Per joint (``names`` order) its group, and the group of each effort-limited joint
+    (``dyn.usable_idx`` order): what depends on the robot alone, built once per robot
+    instead of once per key pose."""
     key = (id(robot), tuple(names), id(dyn))  # (dynamics_for: one per robot and thread)
     hit = _GROUPS.get(key)
     if hit is None or hit[0] is not robot or hit[1] is not dyn:
         joint_group = {j: g for g, js in robot.groups.items() for j in js}
         per_joint = [joint_group.get(j) for j in names]
-        hit = (robot, dyn, per_joint, {})
+        hit = (robot, dyn, per_joint, [per_joint[i] for i in dyn.usable_idx])
         _GROUPS[key] = hit
-    per_joint, masks = hit[2], hit[3]
+    return hit[2], hit[3]
 
-    def mask(group: str) -> np.ndarray:
-        m = masks.get(group)
-        if m is None:
-            m = masks[group] = np.array([per_joint[i] == group for i in dyn.usable_idx], dtype=bool)
-        return m
 
-    return per_joint, mask
+# the contact baseline of a key pose's check per base configuration (every key pose of a
+# gesture is judged against its start's): read-only dicts, per path checker
+_bases = MemoPerOwner("key-pose baselines", 256)
+
+
+def _baseline(pc, q_base: np.ndarray) -> dict:
+    """``pc.base(q_base)``, remembered on the configuration's bytes (callers only read it)."""
+    memo = _bases(pc)
+    key = np.asarray(q_base, float).tobytes()
+    hit = memo.get(key)
+    if hit is None:
+        hit = pc.base(q_base)
+        memo.put(key, hit)
+    return hit
 
 
 class _PoseCheck:
@@ -102,29 +109,62 @@ class _PoseCheck:
         self.robot = robot
         self.tol = DEPTH_TOL
         self.pc = path_checker_for(robot, kin)
-        self.base = self.pc.base(q_base) if self.pc is not None else {}
+        self.base = _baseline(self.pc, q_base) if self.pc is not None else {}
         self.dyn = dynamics_for(robot, kin.joint_names)
         self.names = kin.joint_names
-        self.joint_group, self.group_mask = _joint_groups(robot, kin.joint_names, self.dyn)
+        self.joint_group, self.usable_groups = _joint_groups(robot, kin.joint_names, self.dyn)
         self.usable = self.dyn.usable_idx
 
     def collision(self, q: np.ndarray, group: str | None = None) -> float:
+        """The deepest excess over ``q``'s contacts (of pairs ``group`` moves), else 0.0:
+        ``max([excesses] + [0.0])``, as a running maximum (the same float)."""
         if self.pc is None:
             return 0.0
-        cm = self.pc.contact
-        return max([excess(dc, pair, self.base, self.tol) for pair, dc in self.pc.contacts(q)
-                    if cm.moves_with(pair, group)] + [0.0])
+        cm, base, tol = self.pc.contact, self.base, self.tol
+        c = 0.0
+        for pair, dc in self.pc.contacts(q):
+            if group is None or cm.moves_with(pair, group):
+                e = excess(dc, pair, base, tol)
+                if e > c:
+                    c = e
+        return c
 
     def overload(self, q: np.ndarray, group: str | None = None) -> float:
+        """The largest gravity share beyond HOLD_SHARE (of ``group``'s joints), else 0.0:
+        ``max(np.max(shares - HOLD_SHARE, initial=0.0), 0.0)`` on floats (the same float)."""
         if not len(self.usable):
             return 0.0
-        sh = self.dyn.effort_shares(q) - HOLD_SHARE
-        if group is not None:
-            sh = sh[self.group_mask(group)]
-        return max(float(np.max(sh, initial=0.0)), 0.0)
+        o = 0.0
+        for sh, g in zip(self.dyn.effort_shares(q).tolist(), self.usable_groups):
+            if group is None or g == group:
+                d = sh - HOLD_SHARE
+                if d > o:
+                    o = d
+        return o
 
     def badness(self, q: np.ndarray, group: str | None = None) -> float:
         return max(self.collision(q, group) / M_PER_SHARE, self.overload(q, group))
+
+    def badness_of(self, q: np.ndarray, group: str) -> tuple[float, float]:
+        """``(badness(q, group), badness(q))`` in one pass over ``q``'s contacts and
+        gravity shares (the same floats: running maxima of the same differences)."""
+        cg = cw = og = ow = 0.0
+        if self.pc is not None:
+            cm, base, tol = self.pc.contact, self.base, self.tol
+            for pair, dc in self.pc.contacts(q):
+                e = excess(dc, pair, base, tol)
+                if e > cw:
+                    cw = e
+                if e > cg and cm.moves_with(pair, group):
+                    cg = e
+        if len(self.usable):
+            for sh, g in zip(self.dyn.effort_shares(q).tolist(), self.usable_groups):
+                d = sh - HOLD_SHARE
+                if d > ow:
+                    ow = d
+                if d > og and g == group:
+                    og = d
+        return max(cg / M_PER_SHARE, og), max(cw / M_PER_SHARE, ow)
 
     def involved(self, q: np.ndarray) -> set[str]:
         """Groups with a link in a contact, or an overloaded joint."""
@@ -190,8 +230,11 @@ class _Search:
         self.err0 = self.errors(q)
 
     def errors(self, qq: np.ndarray) -> np.ndarray:
+        """Each column's direction error [deg] at ``qq``: ``angle_deg(segment_vector(c),
+        target)``, on floats (Kinematics.errors_deg: the same bits,
+        tests/test_backends_kinematics_floats.py)."""
         self.kin.set_q(qq)
-        return np.array([angle_deg(self.kin.segment_vector(c), self.targets[c]) for c in self.cols])
+        return np.array(list(self.kin.errors_deg(self.targets).values()))
 
     def solve(self, seed: np.ndarray, targets: dict[str, np.ndarray], posture: np.ndarray) -> np.ndarray:
         """The IK solve of a candidate, remembered per kinematic model on everything it reads
@@ -319,14 +362,13 @@ class _Search:
             tg = dict(self.solved)
             tg[c] = d
             alt = self.solve(self.q, tg, self.q)
-            bad = self.check.badness(alt)
+            bad_group, bad = self.check.badness_of(alt, group)
             # the direction errors only where they decide something (a pose that works
             # or fixes its group): the same answers, without measuring every failed tilt
             err = self.errors(alt) if bad <= 0.0 else None
             if err is not None and self._within(err, a):
                 works.append((float(np.sum((alt - self.q_prev) ** 2)), alt, err - self.err0))
                 continue
-            bad_group = self.check.badness(alt, group)
             if bad_group <= 0.0:
                 err = self.errors(alt) if err is None else err
                 if self._within(err, a):

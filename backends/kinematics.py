@@ -30,6 +30,7 @@ import numpy as np
 import placo
 
 from laban.backends.geometry import cross_norm
+from laban.backends.memo import Memo
 from laban.backends.robots.description import SEGMENT_COLUMNS, Robot
 
 try:  # np.clip is this ufunc behind two Python layers (a few us a call, tens of thousands of calls a table)
@@ -127,6 +128,8 @@ class Kinematics:
         self._template = self._q_template()
         self._plans: dict[tuple, tuple] = {}  # (target columns, fixed) -> (movable joints, with their indices)
         self._alones: dict[tuple, list[str]] = {}  # target columns -> those alone in their group
+        self._posture_key: tuple | None = None  # what the posture task was last set to (_set_posture)
+        self._aims = Memo("world targets", 8192)  # (torso rotation, target) bytes -> _world_targets' entry
         for j in names:
             if j not in self.driven:
                 self.solver.mask_dof(j)
@@ -367,21 +370,54 @@ class Kinematics:
                weights: Mapping[str, float] | None) -> np.ndarray:
         self.set_q(q_seed)
         Rwl = self._torso()  # (read only: torso_rotation() is a copy for callers)
-        tws = {c: _unit(Rwl @ np.asarray(t, float)) for c, t in targets.items()}  # targets, world frame
-        targets = self._drop_settled(targets, tws)
+        aims = self._world_targets(Rwl, targets)  # {column: (world unit vector, its floats, Laban floats)}
+        tws = {c: a[0] for c, a in aims.items()}  # targets, world frame
+        targets = self._drop_settled(targets, aims)
         if not targets:
             return _clip(q_seed, self.lower, self.upper)
         movable, joint_idx, pos = self._plan(tuple(targets), tuple(fixed))
         self._mask_only(movable)
         self._aim_tasks(targets, tws, weights)
-        ref = posture if posture is not None else q_seed
-        self.posture.set_joints({j: float(ref[i]) for j, i in joint_idx})
-        terms = [(self.segments[c], tuple(np.asarray(t, float).tolist()),
-                  weights.get(c, COLUMN_WEIGHTS[c]) if weights else COLUMN_WEIGHTS[c]) for c, t in targets.items()]
+        self._set_posture(posture if posture is not None else q_seed, joint_idx)
+        terms = [(self.segments[c], aims[c][2], weights.get(c, COLUMN_WEIGHTS[c]) if weights else COLUMN_WEIGHTS[c])
+                 for c in targets]
         # the torso does not move during a solve (its joints are fixed or masked)
-        return _clip(self._iterate(terms, tws, Rwl.T.tolist(), iterations, tol, pos), self.lower, self.upper)
+        return _clip(self._iterate(terms, aims, Rwl.T.tolist(), iterations, tol, pos), self.lower, self.upper)
 
-    def _iterate(self, terms: list, tws: Mapping[str, np.ndarray], Rlw: list[list[float]], iterations: int,
+    def _set_posture(self, ref: np.ndarray, joint_idx: list[tuple[str, int]]) -> None:
+        """The posture task's reference: ``ref``'s values of the joints ``joint_idx``. The
+        same joints and values as the last time are the task as it is (set_joints is
+        idempotent): not set again (placo looks each joint up by name; the candidates of a
+        key pose's freeing share one posture)."""
+        ref = np.asarray(ref, float)
+        key = (id(joint_idx), ref.tobytes())
+        if key == self._posture_key:
+            return
+        r = ref.tolist()  # (the same floats as float(ref[i]))
+        self.posture.set_joints({j: r[i] for j, i in joint_idx})
+        self._posture_key = key
+
+    def _world_targets(self, Rwl: np.ndarray, targets: Mapping[str, np.ndarray]) -> dict[str, tuple]:
+        """Per target column: its unit vector in the world frame (``_unit(Rwl @ t)``, read-only),
+        that vector's floats and the target's own floats. Remembered on the bytes of the torso
+        rotation and of the target (and its stride: the same numpy call on the same input
+        gives the same floats): a library asks for a few hundred distinct ones, ~1000 times."""
+        memo = self._aims
+        rkey = Rwl.tobytes()
+        out = {}
+        for c, t in targets.items():
+            ta = np.asarray(t, float)
+            key = (rkey, ta.tobytes(), ta.strides)
+            hit = memo.get(key)
+            if hit is None:
+                tw = _unit(Rwl @ ta)
+                tw.flags.writeable = False
+                hit = (tw, tuple(tw.tolist()), tuple(ta.tolist()))
+                memo.put(key, hit)
+            out[c] = hit
+        return out
+
+    def _iterate(self, terms: list, aims: Mapping[str, tuple], Rlw: list[list[float]], iterations: int,
                  tol: float, pos: tuple[int, ...]) -> np.ndarray:
         """The QP steps of a solve (tasks aimed): the best iterate by ``_terms_cost``. A
         step's size is the largest change of a joint the solve moves (``pos``: their places
@@ -400,7 +436,7 @@ class Kinematics:
             for sm, task in dynamic:
                 task.axis_frame = self._measure_axis_fast(sm)
             if it == 0:
-                self._unsingular(terms, tws)
+                self._unsingular(terms, aims)
             try:
                 self.solver.solve(True)
             except RuntimeError:
@@ -465,16 +501,18 @@ class Kinematics:
                 task.configure(f"align_{col}", "soft", w)
                 self._weights[col] = w
 
-    def _drop_settled(self, targets: Mapping[str, np.ndarray], tws: Mapping[str, np.ndarray]) -> Mapping[str, np.ndarray]:
+    def _drop_settled(self, targets: Mapping[str, np.ndarray], aims: Mapping[str, tuple]) -> Mapping[str, np.ndarray]:
         """``targets`` without the segments that are already exactly on their target and
         are the only targeted segment of their group: that group holds (its joints are not
         moved). Solving for them would put a NaN in the QP and fail the whole solve (the
-        usual case: the head at `forward middle` from its rest pose)."""
+        usual case: the head at `forward middle` from its rest pose). (The dot's sign on
+        floats: where the cross product is below 1e-7 the unit vectors' dot is +-1, far
+        from the rounding that could flip it.)"""
         drop = []
         for col in self._alone(tuple(targets)):
             cur = self._axis_xyz(self.segments[col])
-            tw = tws[col]
-            if cross_norm(cur, tw) < 1e-7 and float(np.dot(cur, tw)) > 0:
+            tw = aims[col][1]
+            if cross_norm(cur, tw) < 1e-7 and cur[0] * tw[0] + cur[1] * tw[1] + cur[2] * tw[2] > 0:
                 drop.append(col)
         return {c: t for c, t in targets.items() if c not in drop} if drop else targets
 
@@ -502,14 +540,15 @@ class Kinematics:
             c += w * (1.0 - max(-1.0, min(1.0, d)))
         return c
 
-    def _unsingular(self, terms: list, tws: Mapping[str, np.ndarray]) -> None:
+    def _unsingular(self, terms: list, aims: Mapping[str, tuple]) -> None:
         """Before the first step: a target exactly (anti)parallel to its segment makes the
         task's Jacobian singular (NaN, infeasible QP); nudge it off the singularity (a lone
         segment already on its target was dropped by _drop_settled)."""
         for sm, _t, _w in terms:
             cur = self._axis_xyz(sm)
-            tw = tws[sm.column]
-            if cross_norm(cur, tw) < 1e-7:
+            tw_, tw_xyz, _ = aims[sm.column]
+            if cross_norm(cur, tw_xyz) < 1e-7:
+                tw = np.array(tw_)
                 task = self.tasks[sm.column]
                 perp = np.cross(tw, [0.0, 0.0, 1.0] if abs(tw[2]) < 0.9 else [1.0, 0.0, 0.0])
                 perp /= np.linalg.norm(perp)

@@ -433,9 +433,22 @@ def seed_table(robot: Robot, *, build: bool = True) -> SeedTable:
     return t
 
 
+# (bytes, strides) of a vector -> its nearest_index: a plain dict (its get and set are atomic:
+# threads share it), emptied when it grows past 8192
+_NEAREST: dict[tuple, int] = {}
+
+
 def nearest_index(v: "np.ndarray | tuple[float, float, float]") -> int:
-    """Index of the discrete direction closest to a unit vector."""
-    return int(np.argmax(VECTORS @ np.asarray(v, float)))
+    """Index of the discrete direction closest to a unit vector. Remembered on the vector's
+    bytes and strides (the same numpy call on the same input: the same answer)."""
+    a = np.asarray(v, float)
+    key = (a.tobytes(), a.strides)
+    hit = _NEAREST.get(key)
+    if hit is None:
+        if len(_NEAREST) > 8192:
+            _NEAREST.clear()
+        hit = _NEAREST[key] = int(np.argmax(VECTORS @ a))
+    return hit
 
 
 def main(argv: list[str] | None = None) -> int:

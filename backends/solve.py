@@ -263,8 +263,9 @@ def _ik(robot: Robot, kin: Kinematics, table: SeedTable, plan: PoseTargets, seed
 def _tilt_diagnostics(robot: Robot, kin: Kinematics, plan: PoseTargets, freed: FreedPose, q_first: np.ndarray,
                       start: bool, span: Any) -> list[Diagnostic]:
     """ROB-W008 for each column the freed pose left off its direction."""
-    kin.set_q(q_first)
-    untilted = {col: DIRECTIONS[nearest_index(kin.segment_vector(col))] for col in freed.moved}
+    if freed.moved:  # (else nothing to measure at q_first: the model's frames are a function of q alone)
+        kin.set_q(q_first)
+        untilted = {col: DIRECTIONS[nearest_index(kin.segment_vector(col))] for col in freed.moved}
     kin.set_q(freed.q)  # building the path checker moves the model: measure the pose we keep
     kp, arriving = plan.key_pose, plan.arriving
     out = []
