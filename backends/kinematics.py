@@ -128,6 +128,7 @@ class Kinematics:
         self._template = self._q_template()
         self._plans: dict[tuple, tuple] = {}  # (target columns, fixed) -> (movable joints, with their indices)
         self._alones: dict[tuple, list[str]] = {}  # target columns -> those alone in their group
+        self._configs = Memo("kinematic frames", 16)  # q bytes -> its frames and axes (_recall)
         self._posture_key: tuple | None = None  # what the posture task was last set to (_set_posture)
         self._aims = Memo("world targets", 8192)  # (torso rotation, target) bytes -> _world_targets' entry
         for j in names:
@@ -172,15 +173,32 @@ class Kinematics:
             return
         self._state.q = full
         self.wrapper.update_kinematics()
-        self._moved()
+        self._recall(key)
+
+    def _recall(self, key: bytes) -> None:
+        """The model is now at the configuration whose q has the bytes ``key``: its frames
+        and axes as they were read the last times it was there (a function of the
+        configuration alone: the same arrays; a freeing seeds each of its candidates at the
+        same pose), else none read yet, remembered from now on."""
+        hit = self._configs.get(key)
+        if hit is None:
+            self._moved()
+            self._configs.put(key, (self._frames, self._axes, self._rows, self._xyz))
+        else:
+            self._frames, self._axes, self._rows, self._xyz = hit
+            self._torso_R = None
+        self._state_key = key
+
+    def _recall_here(self, key: bytes) -> None:
+        """The model is at the configuration of ``key`` with the frames read so far: remember them."""
+        if self._configs.get(key) is None:
+            self._configs.put(key, (self._frames, self._axes, self._rows, self._xyz))
         self._state_key = key
 
     def _moved(self) -> None:
-        """The configuration changed: forget its frames."""
-        self._frames.clear()
-        self._axes.clear()
-        self._rows.clear()
-        self._xyz.clear()
+        """The configuration changed: forget its frames (new containers: those of a
+        configuration _recall remembers are kept there)."""
+        self._frames, self._axes, self._rows, self._xyz = {}, {}, {}, {}
         self._torso_R = None
         self._state_key = None
 
@@ -466,7 +484,7 @@ class Kinematics:
         if best_it != last_it:
             self.set_q(best_q)
         elif last_it >= 0 and not failed:
-            self._state_key = state.q.tobytes()  # the model is at best_q (set_q of it again: nothing to do)
+            self._recall_here(state.q.tobytes())  # the model is at best_q (set_q of it again: nothing to do)
         return best_q
 
     def _plan(self, cols: tuple[str, ...], fixed: tuple[str, ...]) -> tuple[frozenset[str], list[tuple[str, int]],
