@@ -66,19 +66,19 @@ class FreedPose:
     why: dict[str, str] = field(default_factory=dict)  # {column: reason} for the moved columns
 
 
-_GROUPS: "dict[tuple[int, tuple[str, ...], int], tuple[Robot, object, list, list]]" = {}
+_GROUPS: "dict[tuple[int, int, int], tuple[Robot, object, list, list, list, list]]" = {}
 
 
 def _joint_groups(robot: Robot, names: list[str], dyn) -> tuple[list, list]:
     """Per joint (``names`` order) its group, and the group of each effort-limited joint
     (``dyn.usable_idx`` order): what depends on the robot alone, built once per robot
     instead of once per key pose."""
-    key = (id(robot), tuple(names), id(dyn))  # (dynamics_for: one per robot and thread)
+    key = (id(robot), id(names), id(dyn))  # (dynamics_for: one per robot and thread; names: the model's list)
     hit = _GROUPS.get(key)
-    if hit is None or hit[0] is not robot or hit[1] is not dyn:
+    if hit is None or hit[0] is not robot or hit[1] is not dyn or hit[4] is not names or hit[5] != names:
         joint_group = {j: g for g, js in robot.groups.items() for j in js}
         per_joint = [joint_group.get(j) for j in names]
-        hit = (robot, dyn, per_joint, [per_joint[i] for i in dyn.usable_idx])
+        hit = (robot, dyn, per_joint, [per_joint[i] for i in dyn.usable_idx], names, list(names))
         _GROUPS[key] = hit
     return hit[2], hit[3]
 

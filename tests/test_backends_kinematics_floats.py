@@ -133,3 +133,23 @@ def test_step_is_numpys_largest_change():
         got = _step(a.tolist(), b.tolist(), pos)
         assert (math.isnan(got) and math.isnan(want)) or got == want
     assert _step([1.0], [2.0], ()) == 0.0
+
+
+@pytest.mark.parametrize("robot", ["pepper", "g1"])
+def test_a_configuration_come_back_to_reads_as_fresh_frames(robot):
+    """set_q to a configuration the model was at a few moves ago gets the frames and axes
+    read there (Kinematics._recall): they must be what reading them afresh gives."""
+    kin = kinematics_for(get_robot(robot))
+    qs = list(_configs(kin, 5, 6))
+    for q in qs:  # read every segment's axis at each configuration, remembered
+        kin.set_q(q)
+        for sm in kin.segments.values():
+            kin._current_axis(sm)
+    for q in reversed(qs):  # back to each: recalled, and equal to a fresh read
+        kin.set_q(q)
+        assert np.array_equal(kin.torso_rotation(), kin.wrapper.get_T_world_frame(kin.robot.torso_frame)[:3, :3]
+                              @ kin.R_tl)
+        for col, sm in kin.segments.items():
+            assert np.array_equal(kin._current_axis(sm), _numpy_axis(kin, sm)), col
+            assert kin._axis_xyz(sm) == tuple(_numpy_axis(kin, sm).tolist()), col
+    kin.set_q(kin.rest)
