@@ -13,6 +13,7 @@ that was *kept*.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -128,24 +129,22 @@ def _reachable_holds(reach: Reach, kp: ir.KeyPose, targets: dict[str, np.ndarray
 # -- the arm plan ---------------------------------------------------------------------------
 
 
-def _arm_layers(table: SeedTable, side: str, targets_seq: list[dict[str, np.ndarray]]) -> list[list[np.ndarray] | None]:
-    """Per key pose, the table's candidate solutions of the arm (None: no target)."""
+def _arm_layers(table: SeedTable, side: str, targets_seq: list[dict[str, np.ndarray]]) -> list[list[list[float]] | None]:
+    """Per key pose, the table's candidate solutions of the arm as lists of floats (new
+    lists: the table's are shared), NaN for the joints that keep their value (None: no
+    target)."""
     up, fo = f"{side}_arm", f"{side}_forearm"
     arm = table.arms[up]
-    layers: list[list[np.ndarray] | None] = []
+    layers: list[list[list[float]] | None] = []
     for tg in targets_seq:
         if up not in tg:
             layers.append(None)
             continue
         u = nearest_index(tg[up])
         if fo in tg and arm.pair_err is not None:
-            cands = [np.asarray(c, float) for c in (arm.pair_q.get((u, nearest_index(tg[fo]))) or arm.upper[u])]
-        else:
-            cands = []
-            for c in arm.upper[u]:
-                c = np.asarray(c, float).copy()
-                c[2:] = np.nan  # the forearm has no target: it keeps its bend
-                cands.append(c)
+            cands = [[float(x) for x in c] for c in (arm.pair_q.get((u, nearest_index(tg[fo]))) or arm.upper[u])]
+        else:  # the forearm has no target: it keeps its bend
+            cands = [[float(x) for x in c[:2]] + [math.nan] * (len(c) - 2) for c in arm.upper[u]]
         layers.append(cands or None)
     return layers
 
@@ -164,15 +163,25 @@ def plan_arm(kin: Kinematics, table: SeedTable, side: str,
     if arm is None:
         return [None] * len(targets_seq)
     idx = [kin.index[j] for j in arm.joints]
-    vmax = np.array([kin.robot.limits[j].velocity for j in arm.joints])
-    # Viterbi over layers; states carry their resolved joint values (NaN filled on the path).
-    states: list[tuple[float, np.ndarray, list]] = [(0.0, kin.rest[idx].copy(), [])]
-    for layer in _arm_layers(table, side, targets_seq):
+    vmax = [float(kin.robot.limits[j].velocity) for j in arm.joints]
+    layers = _arm_layers(table, side, targets_seq)
+    if all(0.0 < w < math.inf for w in vmax):
+        path = _viterbi(kin.rest[idx].tolist(), vmax, layers)
+    else:  # (a velocity numpy divides by into inf or NaN, where Python raises)
+        path = _viterbi_arrays(kin.rest[idx].copy(), np.array(vmax), layers)
+    return [None if v is None else (idx, np.array(v, float)) for v in path]
+
+
+def _viterbi_arrays(rest: np.ndarray, vmax: np.ndarray, layers: list) -> list:
+    """plan_arm's pass on numpy arrays, one (candidate, state) pair at a time (what
+    :func:`_viterbi` computes on floats)."""
+    states: list[tuple[float, np.ndarray, list]] = [(0.0, rest, [])]
+    for layer in layers:
         if layer is None:
             states = [(c, v, path + [None]) for c, v, path in states]
             continue
         new_states = []
-        for cand in layer:
+        for cand in map(np.asarray, layer):
             best = None
             for cost, vals, path in states:
                 resolved = np.where(np.isnan(cand), vals, cand)
@@ -181,8 +190,42 @@ def plan_arm(kin: Kinematics, table: SeedTable, side: str,
                     best = (total, resolved, path + [resolved])
             new_states.append(best)
         states = new_states
-    _, _, path = min(states, key=lambda s: s[0])
-    return [None if v is None else (idx, v) for v in path]
+    return min(states, key=lambda s: s[0])[2]
+
+
+def _viterbi(rest: list[float], vmax: list[float], layers: list[list[list[float]] | None]) -> list[list[float] | None]:
+    """plan_arm's pass on Python floats: states carry their resolved joint values (NaN
+    filled from the state), a candidate keeps the first state of least total, the path is
+    read back from the last layer's first least state. Per element the arithmetic of the
+    numpy form it replaced (``where(isnan(c), v, c)``, ``max(abs(r - v) / vmax)``, ``cost +
+    that``: IEEE operations, the same floats; tests/test_backends_solve_exact.py)."""
+    costs, states = [0.0], [rest]
+    back: list[tuple[list[int], list[list[float]]] | None] = []
+    for layer in layers:
+        if layer is None:
+            back.append(None)
+            continue
+        n_costs, n_states, n_from = [], [], []
+        for cand in layer:
+            best, best_total, best_r = -1, 0.0, rest
+            for s, (cost, vals) in enumerate(zip(costs, states)):
+                r = [v if c != c else c for c, v in zip(cand, vals)]
+                total = cost + max(abs(x - v) / w for x, v, w in zip(r, vals, vmax))
+                if best < 0 or total < best_total:
+                    best, best_total, best_r = s, total, r
+            n_costs.append(best_total)
+            n_states.append(best_r)
+            n_from.append(best)
+        costs, states = n_costs, n_states
+        back.append((n_from, n_states))
+    s = min(range(len(costs)), key=costs.__getitem__)
+    path: list[list[float] | None] = [None] * len(back)
+    for k in range(len(back) - 1, -1, -1):
+        step = back[k]
+        if step is not None:
+            path[k] = step[1][s]
+            s = step[0][s]
+    return path
 
 
 # key-pose solutions remembered per kinematic model (a library needs ~1000)

@@ -6,6 +6,8 @@ configurations of robots with contact shapes and effort-limited joints."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -48,3 +50,40 @@ def test_pose_check_maxima_are_the_numpy_forms(robot):
     assert seen_contact  # random poses do collide: the contact branch is exercised
     assert robot != "talos" or seen_load  # TALOS's weak shoulders: the effort branch too
     kin.set_q(kin.rest)
+
+
+def test_plan_arms_float_pass_is_the_numpy_pass():
+    """solve._viterbi (Python floats) against solve._viterbi_arrays (the numpy pass it
+    replaced) on random layers with ties, NaN joints and layers without a target."""
+    from laban.backends.solve import _viterbi, _viterbi_arrays
+
+    robot = get_robot("pepper")
+    kin = kinematics_for(robot)
+    joints = robot.groups["right_arm"]
+    idx = [kin.index[j] for j in joints]
+    vmax = [float(robot.limits[j].velocity) for j in joints]
+    rng = np.random.default_rng(3)
+    ties = 0
+    for trial in range(200):
+        layers = []
+        for _ in range(int(rng.integers(1, 9))):
+            if rng.random() < 0.2:
+                layers.append(None)
+                continue
+            base = rng.uniform(kin.lower[idx], kin.upper[idx]).tolist()
+            layer = []
+            for _ in range(int(rng.integers(1, 5))):
+                c = list(base) if rng.random() < 0.3 else rng.uniform(kin.lower[idx], kin.upper[idx]).tolist()
+                if rng.random() < 0.4:
+                    c[2:] = [math.nan] * (len(c) - 2)  # the forearm keeps its bend
+                ties += c in layer
+                layer.append(c)
+            layers.append(layer)
+        got = _viterbi(kin.rest[idx].tolist(), vmax, layers)
+        want = _viterbi_arrays(kin.rest[idx].copy(), np.array(vmax), layers)
+        assert len(got) == len(want)
+        for g, w in zip(got, want):
+            assert (g is None) == (w is None)
+            if g is not None:
+                assert np.array(g, float).tobytes() == np.asarray(w, float).tobytes(), trial
+    assert ties  # equal candidates: the first state of least total is kept by both
