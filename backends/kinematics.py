@@ -113,24 +113,9 @@ class Kinematics:
         self._weights: dict[str, float] = {}
         self._parked: set[str] = set()  # untargeted tasks aimed at _PARKED_AXIS
         self.last_iterations = 0
-        # What the current configuration's kinematics give, computed once per configuration
-        # (a solve and its checks ask for the same frames again and again: the torso's for
-        # every segment, the elbow as the upper arm's end and the forearm's origin, each
-        # target's axis three times at the start of a solve); emptied by _moved() whenever
-        # update_kinematics runs. Same calls on the same state: the same floats.
-        self._frames: dict[str, np.ndarray] = {}
-        self._axes: dict[int, np.ndarray] = {}
-        self._rows: dict[str, list[list[float]]] = {}  # _frames as rows of floats
-        self._xyz: dict[int, tuple[float, float, float]] = {}  # _axes as floats
-        self._torso_R: np.ndarray | None = None
         self._state = self.wrapper.state
-        self._state_key: bytes | None = None  # bytes of the q that set_q last gave the model (None: moved since)
         self._template = self._q_template()
-        self._plans: dict[tuple, tuple] = {}  # (target columns, fixed) -> (movable joints, with their indices)
-        self._alones: dict[tuple, list[str]] = {}  # target columns -> those alone in their group
-        self._configs = Memo("kinematic frames", 16)  # q bytes -> its frames and axes (_recall)
-        self._posture_key: tuple | None = None  # what the posture task was last set to (_set_posture)
-        self._aims = Memo("world targets", 8192)  # (torso rotation, target) bytes -> _world_targets' entry
+        self._init_caches()
         for j in names:
             if j not in self.driven:
                 self.solver.mask_dof(j)
@@ -156,6 +141,26 @@ class Kinematics:
         if head is not None and head.facing is not None:
             R = self.wrapper.get_T_world_frame(head.carrier)[:3, :3]
             self._head_left = R.T @ (self.torso_rotation() @ np.array([0.0, 1.0, 0.0]))
+
+    def _init_caches(self) -> None:
+        """The solver's caches, empty."""
+        # What the current configuration's kinematics give, computed once per configuration
+        # (a solve and its checks ask for the same frames again and again: the torso's for
+        # every segment, the elbow as the upper arm's end and the forearm's origin, each
+        # target's axis three times at the start of a solve); renewed by _moved() whenever
+        # update_kinematics runs (or those of a configuration come back to: _recall). Same
+        # calls on the same state: the same floats.
+        self._frames: dict[str, np.ndarray] = {}
+        self._axes: dict[int, np.ndarray] = {}
+        self._rows: dict[str, list[list[float]]] = {}  # _frames as rows of floats
+        self._xyz: dict[int, tuple[float, float, float]] = {}  # _axes as floats
+        self._torso_R: np.ndarray | None = None
+        self._state_key: bytes | None = None  # bytes of the q that set_q last gave the model (None: moved since)
+        self._plans: dict[tuple, tuple] = {}  # (target columns, fixed) -> (movable joints, with their indices)
+        self._alones: dict[tuple, list[str]] = {}  # target columns -> those alone in their group
+        self._configs = Memo("kinematic frames", 16)  # q bytes -> its frames and axes (_recall)
+        self._posture_key: tuple | None = None  # what the posture task was last set to (_set_posture)
+        self._aims = Memo("world targets", 8192)  # (torso rotation, target) bytes -> _world_targets' entry
 
     # -- configuration ------------------------------------------------------------------
     def set_q(self, q: np.ndarray) -> None:
