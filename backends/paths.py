@@ -567,18 +567,19 @@ def _arms_via(st: Staging, m: Move, tl: Timeline, mbase: dict, n: int, holding: 
 
 
 def _move_excess(st: Staging, m: Move, moves: list[Move], base: dict,
-                 subs: list[Move] | None = None, effort: bool = True) -> tuple[Excess, dict]:
+                 subs: list[Move] | None = None, effort: bool = True, stop: float = np.inf) -> tuple[Excess, dict]:
     """Excess penetration [m] on the current timeline over ``m``'s warped span (or the
     span of the stages ``subs`` standing for it), counting contacts of ``m``'s group (any,
     for a torso move), beyond what the span's two end poses already have (a key pose that
-    collides, ROB-W005, is the key pose's); and that baseline."""
+    collides, ROB-W005, is the key pose's); and that baseline. ``stop``: as
+    :meth:`PathChecker.excess`'s."""
     w0, w1 = _window(subs) if subs else (m.w0, m.w1)
     n = st.samples(m, w1 - w0)
     Q = positions(moves, st.q_start, np.concatenate([[w0], sample_times(w0, w1, n), [w1]]))
     mbase = dict(base)
     for q in (Q[0], Q[-1]):
         st.pc.add_baseline(mbase, q)
-    return st.pc.excess(Q[1:-1], mbase, m.group if m.group in st.pc.split else None, effort=effort), mbase
+    return st.pc.excess(Q[1:-1], mbase, m.group if m.group in st.pc.split else None, stop=stop, effort=effort), mbase
 
 
 class _Overlay:
@@ -715,6 +716,48 @@ def via_search(m: Move, others: list[Move], pc: PathChecker, q_start: np.ndarray
     return best[0], via_stages(m, best[2], warp)
 
 
+FIRST_EXCESS = math.ulp(0.0)  # a ``stop`` that ends a check at its first row with an excess (any excess >= it)
+
+
+def _spread(n: int) -> list[int]:
+    """0 .. n-1 coarse to fine: the rows whose index + 1 has the most trailing zero
+    bits first (n = 40: 31, 15, 7, 23, 39, 3, 11, ...), so a stretch of colliding rows
+    is met after a few rows wherever it lies."""
+    return sorted(range(n), key=lambda k: (-((k + 1) & -(k + 1)), k))
+
+
+class _Probe:
+    """Whether the rows of one move's variants are free (:meth:`_MoveStager.fixed`),
+    looking first where an excess is likely: the move's worst row, then the rows where
+    the variants before found theirs (the most recent first: stagings of one move often
+    collide at the same phase), then the others coarse to fine. Only "is any row's
+    excess above 0" is asked, so the order does not change the answer, only how many
+    rows are queried before it is known."""
+
+    def __init__(self, n: int, k0: int):
+        self.n = n
+        self.hot: list[int] = [k0] if 0 <= k0 < n else []
+        self.spread = _spread(n)
+
+    def order(self) -> list[int]:
+        hot = set(self.hot)
+        return self.hot + [k for k in self.spread if k not in hot]
+
+    def excess(self, pc: PathChecker, Q: np.ndarray, mbase: dict, group: str | None) -> float:
+        """0 when every row of ``Q`` is free, else the excess of the first row found with
+        one (> 0; not the largest)."""
+        if len(Q) != self.n:
+            return pc.excess(Q, mbase, group, stop=FIRST_EXCESS).depth
+        order = self.order()
+        ex = pc.excess(Q[order], mbase, group, stop=FIRST_EXCESS)
+        if ex.depth > 0:
+            k = order[ex.row]
+            if k in self.hot:
+                self.hot.remove(k)
+            self.hot.insert(0, k)
+        return ex.depth
+
+
 @dataclass
 class _Trial:
     """A staged variant retimed: its stages, the whole timeline with them, its excess
@@ -743,13 +786,20 @@ class _MoveStager:
         self.n = st.samples(m)
         self.others = [x for x in tl.moves if x is not m]
 
-    def retimed(self, name: str, sub: list[Move]) -> _Trial:
-        """The timeline with ``sub`` in place of ``m``, retimed; excess over the stages' span."""
+    def retimed(self, name: str, sub: list[Move], probe: "_Probe | None" = None) -> _Trial:
+        """The timeline with ``sub`` in place of ``m``, retimed; excess over the stages' span.
+        With ``probe`` only whether it is free is decided (:meth:`fixed` keeps no other):
+        the rows in the probe's order up to the first with an excess, which is then the
+        trial's (> 0, not the largest) and its rank is not measured; a free trial's rank
+        is (0, 0) either way (no row has an excess, so none has a contact one)."""
         trial = self.others + sub
         t_warp, t_end = self.st.replan(trial)
         Q = self.st.rows(trial, *_window(sub), self.n)
-        e = self.st.pc.excess(Q, self.mbase, self.m.group).depth
-        return _Trial(name, sub, Timeline(trial, t_warp, t_end), e, self.rank(Q, e))
+        if probe is None:
+            e = self.st.pc.excess(Q, self.mbase, self.m.group).depth
+            return _Trial(name, sub, Timeline(trial, t_warp, t_end), e, self.rank(Q, e))
+        e = probe.excess(self.st.pc, Q, self.mbase, self.m.group)
+        return _Trial(name, sub, Timeline(trial, t_warp, t_end), e, (0.0, e) if e <= 0 else (math.inf, e))
 
     def rank(self, Q: np.ndarray, e: float) -> tuple[float, float]:
         """How a staging that is not free ranks (rows ``Q``, whole excess ``e``): (its
@@ -773,40 +823,68 @@ class _MoveStager:
 
     def fixed(self, k0: int) -> tuple[_Trial | None, tuple | None]:
         """The STRATEGIES in turn: (the free variant that lengthens the gesture least of
-        the first FREE_VARIANTS free ones, or None; the least deep (rank, name, stages))."""
-        m, pc = self.m, self.st.pc
-        best = None  # (rank, name, stages)
+        the first FREE_VARIANTS free ones, or None; the least deep (rank, name, stages)
+        when none is accepted, else None).
+
+        Each variant is screened on the current timeline (its stages inside the move's
+        warped span, the move's own rows); only one free there is retimed and checked
+        again. Which variants are free, and so which are retimed and which is accepted,
+        does not depend on how deep the colliding ones are: a screen stops at its first
+        row with an excess (:class:`_Probe`). How deep they are is measured afterwards
+        and only when no variant is accepted (:meth:`least_deep`: the same rows, the same
+        order, the same bound as when it was measured during the screen)."""
+        m = self.m
         accepted: _Trial | None = None
         n_free = 0
+        colliding: list[tuple[str, tuple, np.ndarray]] = []  # (name, stages, rows) in order
         overlay = _Overlay(self.others, m.group, self.st.q_start, sample_times(m.w0, m.w1, self.n))
+        probe = _Probe(self.n, k0)
         for name, stages in STRATEGIES:
             sub = self.variant(name, stages)
             if not sub:
                 continue
-            # screen the variant on the current timeline (the stages inside the move's
-            # warped span); only a variant that passes is retimed and checked again
-            for x in sub:
-                x.w0, x.w1 = self.tl.warp(x.t0), self.tl.warp(x.t1)
-            rows = sample_times(m.w0, m.w1, self.n)  # the same rows as the check
-            Q = overlay(sub) if overlay.rows.tolist() == rows.tolist() else \
-                positions(self.others + sub, self.st.q_start, rows)
+            Q = self.screen_rows(overlay, sub)
+            if probe.excess(self.st.pc, Q, self.mbase, m.group) > 0:
+                colliding.append((name, stages, Q))
+                continue
+            trial = self.retimed(name, sub, probe)
+            if trial.excess <= 0:
+                if accepted is None or trial.timeline.end < accepted.timeline.end - 1e-9:
+                    accepted = trial
+                n_free += 1
+                if trial.timeline.end <= self.tl.end + 1e-9 or n_free >= FREE_VARIANTS:
+                    break
+            self.restore()  # restore the current times
+        if accepted is not None:
+            return accepted, None
+        return None, self.least_deep(colliding, k0)
+
+    def screen_rows(self, overlay: "_Overlay", sub: list[Move]) -> np.ndarray:
+        """The rows of the stages ``sub`` (their times set inside the move's warped span)
+        on the current timeline: the move's own rows (the same as its check)."""
+        m = self.m
+        for x in sub:
+            x.w0, x.w1 = self.tl.warp(x.t0), self.tl.warp(x.t1)
+        rows = sample_times(m.w0, m.w1, self.n)
+        return overlay(sub) if overlay.rows.tolist() == rows.tolist() else \
+            positions(self.others + sub, self.st.q_start, rows)
+
+    def least_deep(self, colliding: list[tuple[str, tuple, np.ndarray]], k0: int) -> tuple | None:
+        """(rank, name, stages) of the least deep of the variants that collide (their
+        screen rows ``colliding``, in STRATEGIES order): each measured with the bound of
+        the best before it (a variant that reaches it cannot be better), the first of
+        equal ones kept. The times are the current timeline's, as during the screen
+        (every retimed trial was restored, none being free)."""
+        pc = self.st.pc
+        best = None
+        for name, stages, Q in colliding:
             # the whole excess of each (its rank's second part) when the effort is checked
             stop = best[0][1] if best and not pc.torque_active else np.inf
-            e = pc.excess(Q, self.mbase, m.group, stop=stop, first=k0).depth
-            if e <= 0:
-                trial = self.retimed(name, sub)
-                if trial.excess <= 0:
-                    if accepted is None or trial.timeline.end < accepted.timeline.end - 1e-9:
-                        accepted = trial
-                    n_free += 1
-                    if trial.timeline.end <= self.tl.end + 1e-9 or n_free >= FREE_VARIANTS:
-                        break
-                self.restore()  # restore the current times
-                continue
+            e = pc.excess(Q, self.mbase, self.m.group, stop=stop, first=k0).depth
             r = self.rank(Q, e)
             if best is None or _better(r, best[0]):
                 best = (r, name, stages)
-        return accepted, best
+        return best
 
     def planned(self, accepted: _Trial | None) -> _Trial | None:
         """The last resort (planner.py): a joint-space path search between the move's
@@ -930,7 +1008,8 @@ class _Settler:
             # have seen is one the dense sweeps do not stage either.
             # Until the first move that collides there: staging it will change the
             # timeline, and with it every dense row (then the coarse rows are cheaper).
-            if _move_excess(self.dense_st, m, tl.moves, self.base)[0].depth <= 0:
+            # (only whether it is free is asked: the check ends at its first row with an excess)
+            if _move_excess(self.dense_st, m, tl.moves, self.base, stop=FIRST_EXCESS)[0].depth <= 0:
                 return False
             self.dense_first = self.dense_clean = False
         ex, mbase = _move_excess(st, m, tl.moves, self.base, put if arm else None)
