@@ -55,6 +55,7 @@ compiler's own model) is a shoulder joint; the others move the forearm.
 
 from __future__ import annotations
 
+import bisect
 import math
 import threading
 from dataclasses import dataclass, replace
@@ -447,6 +448,7 @@ class Staging:
     dense: bool = False  # the last sweeps: moves sampled every DENSE_DT (what the verifier sees)
     plan: bool = False  # the path search (planner.py) allowed: only for what the sweeps left unfree
     unplanned: set | None = None  # ids of the moves it found no free way for (with plan)
+    span_rows: "_SweepRows | None" = None  # the sweeps' rows, evaluated together (see there)
 
     def samples(self, m: Move, span: float | None = None) -> int:
         """Configurations checked on ``m`` (or on the ``span`` [s] standing for it):
@@ -575,11 +577,65 @@ def _move_excess(st: Staging, m: Move, moves: list[Move], base: dict,
     :meth:`PathChecker.excess`'s."""
     w0, w1 = _window(subs) if subs else (m.w0, m.w1)
     n = st.samples(m, w1 - w0)
-    Q = positions(moves, st.q_start, np.concatenate([[w0], sample_times(w0, w1, n), [w1]]))
+    rows = st.span_rows
+    Q = positions(moves, st.q_start, _span_times(w0, w1, n)) if rows is None else rows.get(st, moves, w0, w1, n)
     mbase = dict(base)
     for q in (Q[0], Q[-1]):
         st.pc.add_baseline(mbase, q)
     return st.pc.excess(Q[1:-1], mbase, m.group if m.group in st.pc.split else None, stop=stop, effort=effort), mbase
+
+
+def _span_times(w0: float, w1: float, n: int) -> np.ndarray:
+    """The times :func:`_move_excess` looks at: the span's two ends and ``n`` inside."""
+    return np.concatenate([[w0], sample_times(w0, w1, n), [w1]])
+
+
+def _span_key(w0: float, w1: float, n: int) -> tuple[str, str, int]:
+    return (float(w0).hex(), float(w1).hex(), n)  # exact (and -0.0 is not 0.0)
+
+
+class _SweepRows:
+    """The configurations :func:`_move_excess` checks, for the moves of the sweeps
+    (:class:`_Settler`), evaluated together: asked for one move's span on a state of the
+    timeline, one :func:`positions` call gives it and the spans of the moves the sweep
+    checks next (``ahead``), which a sweep that stages nothing asks for on the same
+    state. A timeline of 15-60 moves costs about as much per call (its moves' index
+    searches and writes) for 30 rows as for 300; the sweeps made ~700 calls over the
+    Pepper library, most on an unchanged timeline.
+
+    The rows are the same bits as a call of their own: positions() finds each time's
+    interval by binary search (bisect or searchsorted, the same index) and evaluates
+    each time with the same element-wise float operations whatever the other times
+    are. A state is the list of moves (kept alive with it, so their ids stay theirs)
+    with their warped times; any change starts a new one."""
+
+    def __init__(self, q_start: np.ndarray):
+        self.q_start = q_start
+        self.state: tuple[list[Move], list[tuple[float, float]]] | None = None
+        self.rows: dict[tuple[str, str, int], np.ndarray] = {}
+        self.ahead: Callable[[Staging], list[tuple[float, float, int]]] = lambda st: []
+
+    def get(self, st: Staging, moves: list[Move], w0: float, w1: float, n: int) -> np.ndarray:
+        """``positions(moves, q_start, _span_times(w0, w1, n))``."""
+        ws = [(x.w0, x.w1) for x in moves]
+        old = self.state
+        if old is None or len(old[0]) != len(moves) or any(a is not b for a, b in zip(old[0], moves)) or old[1] != ws:
+            self.state, self.rows = (list(moves), ws), {}
+        key = _span_key(w0, w1, n)
+        hit = self.rows.get(key)
+        if hit is None:
+            spans = {key: (w0, w1, n)}
+            for s in self.ahead(st):
+                k = _span_key(*s)
+                if k not in self.rows:
+                    spans.setdefault(k, s)
+            Q = positions(moves, self.q_start, np.concatenate([_span_times(*s) for s in spans.values()]))
+            i = 0
+            for k, s in spans.items():
+                self.rows[k] = Q[i:i + s[2] + 2]
+                i += s[2] + 2
+            hit = self.rows[key]
+        return hit
 
 
 class _Overlay:
@@ -660,6 +716,33 @@ def via_stages(m: Move, v: np.ndarray, warp) -> list[Move]:
     return sub
 
 
+def _via_score(pc: PathChecker, rows: Callable[[], np.ndarray], mbase: dict, group: str, d: float, bound: float,
+               top: list[tuple[float, float]]) -> float:
+    """The excess of a via-point candidate (detour ``d``, its ``rows``) as the search
+    keeps it, measured only as far as it can matter. A round keeps its VIA_ELITE least
+    (max(excess, 0), detour) keys (the elite, the best among them); ``top``: those of
+    the candidates before. A candidate whose key cannot come before the elite's last
+    (ties keep the earlier) is not in the elite at the end either, so its value is
+    never looked at: it is measured up to where that is proven (an excess reaching the
+    last's, or beyond it when its detour is smaller), or not at all (the elite free and
+    its detour no smaller: inf). Every candidate that can enter it is measured as ever
+    (``bound``: the search's, the best excess of the rounds before), so the elite, the
+    best and the search's answer are the same."""
+    stop = bound
+    if len(top) >= VIA_ELITE:
+        last_e, last_d = top[VIA_ELITE - 1]
+        if last_e <= 0.0:
+            if d >= last_d:
+                return math.inf
+            stop = FIRST_EXCESS
+        else:
+            stop = min(bound, last_e if d >= last_d else math.nextafter(last_e, math.inf))
+    e = pc.excess(rows(), mbase, group, stop=stop).depth
+    bisect.insort(top, (max(e, 0.0), d))
+    del top[VIA_ELITE:]
+    return e
+
+
 def via_search(m: Move, others: list[Move], pc: PathChecker, q_start: np.ndarray, warp, mbase: dict,
                n: int) -> tuple[float, list[Move]] | None:
     """The last resort for an arm move no fixed staging frees: a via point for all of the
@@ -689,10 +772,12 @@ def via_search(m: Move, others: list[Move], pc: PathChecker, q_start: np.ndarray
             cands = list(starts) if rnd == 0 else []
             cands += [np.clip(mean + sigma * rng.standard_normal(len(m.idx)), lo, hi) for _ in range(VIA_SAMPLES)]
             scored = []
+            top: list[tuple[float, float]] = []  # the VIA_ELITE least keys of the round so far
             for v in cands:
-                Q = overlay(via_stages(m, v, warp))
-                e = pc.excess(Q, mbase, m.group, stop=best[0] if best and best[0] > 0 else np.inf).depth
-                scored.append((e, float(np.linalg.norm(v - mid)), v))
+                d = float(np.linalg.norm(v - mid))
+                e = _via_score(pc, lambda: overlay(via_stages(m, v, warp)), mbase, m.group, d,
+                               best[0] if best and best[0] > 0 else np.inf, top)
+                scored.append((e, d, v))
             scored.sort(key=lambda x: (max(x[0], 0.0), x[1]))
             if best is None or (max(scored[0][0], 0.0), scored[0][1]) < (max(best[0], 0.0), best[1]):
                 best = scored[0]
@@ -930,8 +1015,9 @@ class _MoveStager:
         tl = accepted.timeline
         tl.warp, tl.end = self.st.replan(tl.moves)  # the trials after it moved the times
         w0, w1 = _window(accepted.sub)
-        e = self.st.pc.excess(self.st.rows(tl.moves, w0, w1, self.n), self.mbase, m.group).depth  # after retiming
-        return tl, StagingReport(m, accepted.name, e, before, w1 - w0), accepted.sub
+        # its excess after retiming: the trial's own (the same moves planned again give the
+        # same times, so the same rows; a free trial's is 0.0 however it was checked)
+        return tl, StagingReport(m, accepted.name, accepted.excess, before, w1 - w0), accepted.sub
 
 
 def _stage_move(st: Staging, m: Move, tl: Timeline, mbase: dict, r0: tuple[float, float],
@@ -984,18 +1070,36 @@ class _Settler:
         self.added: dict[int, list[Move]] = {}
         self.dense_first = True  # the first sweep checks each move on its dense rows first
         self.dense_clean = True  # ... and found every one free there
+        self.next: list[Move] = []  # the moves the sweep checks after the one it is at
+        if st.span_rows is not None:
+            st.span_rows.ahead = self.spans_ahead
 
     def sweep(self, checked: list[Move]) -> bool:
         """One pass over the checked moves; True if any was (re-)staged."""
         changed = False
-        for m in checked:
-            if id(m) in self.report and self.report[id(m)].excess > 0 and \
-                    (not self.st.dense or id(m) in self.staged_dense):
-                continue  # no free variant was found for it on these rows: nothing new to try
+        todo = [m for m in checked if not self.settled(m)]  # (only checking m changes whether it is)
+        for i, m in enumerate(todo):
             if self.base is None:
                 self.base = self.st.pc.base(self.st.q_start)
+            self.next = todo[i + 1:]
             changed |= self._check(m)
+        self.next = []
         return changed
+
+    def settled(self, m: Move) -> bool:
+        """No free variant was found for ``m`` on these rows: nothing new to try."""
+        return id(m) in self.report and self.report[id(m)].excess > 0 and \
+            (not self.st.dense or id(m) in self.staged_dense)
+
+    def spans_ahead(self, st: Staging) -> list[tuple[float, float, int]]:
+        """The spans (w0, w1, rows) :func:`_move_excess` will check, in ``st``'s sampling,
+        for the moves the sweep checks next, as the timeline stands (:class:`_SweepRows`)."""
+        out = []
+        for x in self.next:
+            put = self.added.get(id(x)) if x.group in st.pc.split else None
+            w0, w1 = _window(put) if put else (x.w0, x.w1)
+            out.append((w0, w1, st.samples(x, w1 - w0)))
+        return out
 
     def _check(self, m: Move) -> bool:
         st, tl = self.st, self.tl
@@ -1100,7 +1204,8 @@ def avoid_collisions(robot: Robot, kin, moves: list[Move], q_start: np.ndarray, 
         return (moves, *_replan(moves, end, vmax, amax), [])
     _PLANS.memo = {}
     try:
-        return _avoid_collisions(Staging(robot, kin, pc, q_start, end, vmax, amax), moves)
+        return _avoid_collisions(Staging(robot, kin, pc, q_start, end, vmax, amax, span_rows=_SweepRows(q_start)),
+                                 moves)
     finally:
         _PLANS.memo = None
 
