@@ -963,6 +963,11 @@ class _MoveStager:
         pc = self.st.pc
         best = None
         for name, stages, Q in colliding:
+            if best is not None and pc.torque_active:
+                r = self.rank_below(Q, best[0], k0)
+                if r is not None:
+                    best = (r, name, stages)
+                continue
             # the whole excess of each (its rank's second part) when the effort is checked
             stop = best[0][1] if best and not pc.torque_active else np.inf
             e = pc.excess(Q, self.mbase, self.m.group, stop=stop, first=k0).depth
@@ -970,6 +975,21 @@ class _MoveStager:
             if best is None or _better(r, best[0]):
                 best = (r, name, stages)
         return best
+
+    def rank_below(self, Q: np.ndarray, b: tuple[float, float], k0: int) -> tuple[float, float] | None:
+        """:meth:`rank` of the rows ``Q`` when it comes before ``b`` (:func:`_better`),
+        else None, with the effort checked: the contact part first, measured only until
+        it is beyond ``b``'s (then it cannot come before), the whole excess only when the
+        contact parts tie, until it reaches ``b``'s, or when it is needed (it comes
+        before: measured whole, as :meth:`rank` has it)."""
+        pc = self.st.pc
+        c = pc.excess(Q, self.mbase, self.m.group, effort=False,
+                      stop=math.nextafter(b[0], math.inf) if b[0] > 0 else FIRST_EXCESS).depth
+        a0 = max(0.0, c)
+        if a0 > b[0]:  # (a stopped check's excess is beyond b[0] already; one that ran is whole)
+            return None
+        e = pc.excess(Q, self.mbase, self.m.group, stop=b[1] if a0 == b[0] else np.inf, first=k0).depth
+        return (a0, e) if a0 < b[0] or e < b[1] else None
 
     def planned(self, accepted: _Trial | None) -> _Trial | None:
         """The last resort (planner.py): a joint-space path search between the move's

@@ -22,6 +22,7 @@ The search is seeded from the move (its joints and end poses) and bounded by cou
 
 from __future__ import annotations
 
+import functools
 import math
 import threading
 import zlib
@@ -88,8 +89,15 @@ class PathSpace:
         return self.checks >= MAX_CHECKS
 
     def free(self, qs: np.ndarray) -> bool:
-        """Whether every configuration of ``qs`` (rows of the group's joints) is free."""
+        """Whether every configuration of ``qs`` (rows of the group's joints) is free.
+
+        The rows are looked at last first, then coarse to fine (:func:`_probe_order`): a
+        segment that runs into the body is found so after a few of them (the far end of a
+        tree's step is where it is new). Free or not does not depend on the order (the
+        check stops at its first row with an excess), nor does the budget (``checks``
+        counts the rows built)."""
         r = len(self.env)
+        qs = qs[_probe_order(len(qs))]
         Q = np.repeat(self.env[None, :, :], len(qs), axis=0).reshape(len(qs) * r, -1)
         Q[:, self.m.idx] = np.repeat(qs, r, axis=0)
         self.checks += len(Q)
@@ -100,6 +108,14 @@ class PathSpace:
         k = max(1, math.ceil(float(np.max(np.abs(b - a))) / CHECK_RAD))
         f = (np.arange(1, k + 1) / k)[:, None]
         return self.free(a + f * (b - a))
+
+
+@functools.lru_cache(maxsize=512)
+def _probe_order(k: int) -> np.ndarray:
+    """0 .. k-1: the last, then the others whose index + 1 has the most trailing zero
+    bits first (coarse to fine)."""
+    rest = sorted(range(k - 1), key=lambda i: (-((i + 1) & -(i + 1)), i))
+    return np.array([k - 1, *rest] if k else [], dtype=int)
 
 
 def _seed(m: Move) -> int:
