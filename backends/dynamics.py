@@ -202,14 +202,16 @@ class Dynamics:
         return go, to
 
     def phases_gravity_and_motion(self, bodies: np.ndarray, idx: np.ndarray | None, QD: np.ndarray | None,
-                                  QDD: np.ndarray | None, parts: list | None = None) -> tuple[np.ndarray, np.ndarray]:
+                                  QDD: np.ndarray | None, parts: list | None = None,
+                                  rows: list | None = None) -> tuple[np.ndarray, np.ndarray]:
         """:meth:`gravity_and_motion` at each row of ``bodies`` (one configuration per
         phase; ``QD``/``QDD``: the moving joints' velocities and accelerations, one row per
         phase): (G, H), one row per phase. ``parts``: several moves at once, ``[(idx, QD,
         QDD), ...]``, each on the next ``len(QD)`` rows of ``bodies`` (then ``idx``, ``QD``,
         ``QDD`` are not used). The same calls on the same values, without the per-call
         set-up (the torque model's inner loop: its Python around pinocchio was four fifths
-        of its time)."""
+        of its time). ``rows``: a list to which the phases' joint velocity rows (pinocchio
+        order, 0 where still) are appended, when that is the compiler's order."""
         parts = [(idx, QD, QDD)] if parts is None else parts
         n = len(bodies)
         if not self._identity:
@@ -221,12 +223,17 @@ class Dynamics:
                     G[p], H[p] = self.gravity_and_motion(bodies[p].copy(), ix, qd[r], qdd[r])
                     p += 1
             return G, H
-        model, data = self.model, self.data
-        gravity, rnea = pin.computeGeneralizedGravity, pin.rnea
-        # every phase's joint velocities and accelerations (0 where still): the rows the
-        # scratch vectors held phase by phase
-        V = np.zeros((n, model.nv))
-        A = np.zeros((n, model.nv))
+        V, A, spans = self._phase_rows(parts, n)
+        if rows is not None:
+            rows.append(V)
+        return self._passes(bodies, V, A, spans)
+
+    def _phase_rows(self, parts: list, n: int) -> tuple[np.ndarray, np.ndarray, list]:
+        """Every phase's joint velocities and accelerations (pinocchio order, 0 where still):
+        the rows the scratch vectors held phase by phase; and each part's (rows, joints, QDD)."""
+        nv = self.model.nv
+        V = np.zeros((n, nv))
+        A = np.zeros((n, nv))
         spans = []
         p = 0
         for ix, qd, qdd in parts:
@@ -234,6 +241,14 @@ class Dynamics:
             V[p:p + len(qd), self._vi[ix]] = qd
             A[p:p + len(qd), self._vi[ix]] = qdd
             p += len(qd)
+        return V, A, spans
+
+    def _passes(self, bodies: np.ndarray, V: np.ndarray, A: np.ndarray, spans: list) -> tuple[np.ndarray, np.ndarray]:
+        """(G, H) of :meth:`phases_gravity_and_motion` from the rows of :meth:`_phase_rows`
+        (compiler order == pinocchio order)."""
+        model, data = self.model, self.data
+        gravity, rnea = pin.computeGeneralizedGravity, pin.rnea
+        n = len(bodies)
         G = np.empty((n, model.nv))
         H = np.empty_like(G)
         for p in range(n):
@@ -307,6 +322,7 @@ class TorqueAwareAccel:
         self.hold_floor = hold_floor
         self._cache: dict[tuple, tuple[np.ndarray, TorqueLimit | None]] = {}
         self._base_key = self.base.tobytes()
+        self._base_list = self.base.tolist()
         # per effort-limited joint: its effort, effort - friction and the hold floor's
         # torque (the same floats _torque's expressions gave per move); None: every column
         cols = dyn.usable_idx
@@ -391,7 +407,9 @@ class TorqueAwareAccel:
         bodies = items[0][0] if len(items) == 1 else np.concatenate([x[0] for x in items])
         # row p of each move: ds * dq and dds * dq of phase p (the same products as phase by phase)
         parts = [(idx, _PHASE_DS[:, None] * dq, _PHASE_DDS[:, None] * dq) for _, idx, dq, _ in items]
-        G, H = dyn.phases_gravity_and_motion(bodies, None, None, None, parts=parts)
+        rows: list = []  # the velocity rows, when in the compiler's columns: ds * dq of the move, 0 elsewhere
+        G, H = dyn.phases_gravity_and_motion(bodies, None, None, None, parts=parts, rows=rows)
+        V = rows[0] if rows else None
         # H: inertial + velocity-product torque of the move over T = 1 s (both scale as
         # 1/T^2). Gravity helps (opposite signs) or takes from (same signs) what is left.
         cols, eff = self._cols, self._eff
@@ -401,7 +419,10 @@ class TorqueAwareAccel:
         hopeless = (eff - np.abs(Gu) <= self._hold) | (room <= 0)
         aH[hopeless] = 0.0
         t2 = aH / np.maximum(room, 1e-12)  # T^2 the torque at each joint needs
-        ds = np.concatenate([_PHASE_DS[:, None] * _scatter(dq, idx, dyn.usable_idx) for _, idx, dq, _ in items])
+        if V is not None:  # = the scattered ds * dq below: the same products, +0.0 off the move's joints
+            ds = V if cols is None else V[:, cols]
+        else:
+            ds = np.concatenate([_PHASE_DS[:, None] * _scatter(dq, idx, dyn.usable_idx) for _, idx, dq, _ in items])
         bV = np.abs(ds) * self._damping
         bV[hopeless] = 0.0
         self._damped(t2, aH, room, bV)
@@ -417,11 +438,19 @@ class TorqueAwareAccel:
             return self.base, None
         p, c = divmod(flat, len(self._eff))
         k = c if self._cols is None else int(self._cols[c])
-        adq, base = np.abs(dq), self.base[idx]
-        a = PEAK_ACC * adq / T2  # every joint of the move at T: its peak acceleration
+        # every moving joint of the move at T: its peak acceleration PEAK_ACC |dq| / T^2 where
+        # below the description's (np.minimum's choice); element by element in Python floats,
+        # the same IEEE products and quotients as the arrays' (a move has a handful of joints)
         out = self.base.copy()
-        out[idx] = lowered = np.where(adq > 1e-12, np.minimum(base, a), base)
-        if not (lowered < base).any():
+        base, lowered = self._base_list, False
+        for i, d in zip(idx.tolist(), dq.tolist()):
+            ad = abs(d)
+            if ad > 1e-12:
+                a = PEAK_ACC * ad / T2
+                if a < base[i]:
+                    out[i] = a
+                    lowered = True
+        if not lowered:
             return out, None
         return out, TorqueLimit(k, math.sqrt(T2), float(self.dyn.effort[k]), float(abs(G[p, k])))
 
@@ -438,8 +467,13 @@ class TorqueAwareAccel:
         if not over.any():
             return
         a, b, r = aH[over], bV[over], room[over]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            x = np.where(a > 1e-12, (np.sqrt(b * b + 4 * a * r) - b) / (2 * a), r / b)  # 1 / T
+        # 1 / T: np.where(a > 1e-12, (sqrt(b^2 + 4 a r) - b) / (2 a), r / b), each branch
+        # only where it is chosen (the same element-wise operations; b > 0 where over)
+        x = r / b
+        quad = a > 1e-12
+        if quad.any():
+            a, b, r = a[quad], b[quad], r[quad]
+            x[quad] = (np.sqrt(b * b + 4 * a * r) - b) / (2 * a)
         t2[over] = np.maximum(t2[over], 1.0 / x ** 2)
 
     def _get(self, m: Move) -> tuple[np.ndarray, TorqueLimit | None]:

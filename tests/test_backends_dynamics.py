@@ -195,3 +195,79 @@ def test_prepared_batch_is_one_move_at_a_time():
 
 def vars_of(lim):
     return (lim.joint, lim.duration, lim.effort, lim.gravity)
+
+
+def _reference_answer(acc, dyn, idx, dq, B):
+    """The torque model of one move as it was written on arrays (numpy's np.where under
+    errstate for the damped 1 / T, the scattered ds * dq, np.minimum for the limits): what
+    TorqueAwareAccel's Python-float and masked forms must give to the bit."""
+    from laban.backends.dynamics import _PHASE_DDS, _PHASE_DS, _scatter
+
+    G = np.empty((len(B), len(dyn.joint_names)))
+    H = np.empty_like(G)
+    for p in range(len(B)):
+        G[p], H[p] = dyn.gravity_and_motion(B[p].copy(), idx, _PHASE_DS[p] * dq, _PHASE_DDS[p] * dq)
+    cols = dyn.usable_idx
+    eff = dyn.effort[cols]
+    Gu, Hu = G[:, cols], H[:, cols]
+    room = acc.safety * (eff - dyn.friction[cols] - np.sign(Hu) * Gu)
+    aH = np.abs(Hu)
+    hopeless = (eff - np.abs(Gu) <= acc.hold_floor * eff) | (room <= 0)
+    aH[hopeless] = 0.0
+    t2 = aH / np.maximum(room, 1e-12)
+    bV = np.abs(_PHASE_DS[:, None] * _scatter(dq, idx, cols)) * dyn.damping[cols]
+    bV[hopeless] = 0.0
+    over = (bV > 0) & (bV > (room / acc.safety - room) * np.sqrt(t2))
+    if over.any():
+        a, b, r = aH[over], bV[over], room[over]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            x = np.where(a > 1e-12, (np.sqrt(b * b + 4 * a * r) - b) / (2 * a), r / b)
+        t2[over] = np.maximum(t2[over], 1.0 / x ** 2)
+    T2 = float(t2.max())
+    if T2 <= 1e-12:
+        return acc.base, False
+    adq, base = np.abs(dq), acc.base[idx]
+    out = acc.base.copy()
+    out[idx] = lowered = np.where(adq > 1e-12, np.minimum(base, PEAK_ACC * adq / T2), base)
+    return out, bool((lowered < base).any())
+
+
+@pytest.mark.parametrize("name", ["pepper", "talos"])
+def test_the_torque_model_is_its_array_form(name):
+    """TorqueAwareAccel's answers (Python floats for the limits, the damped branch computed
+    only where chosen, ds * dq read from the phases' velocity rows) equal the array form
+    they replace, to the bit: random moves of every arm and the head, damped or not
+    (a heavy damping makes the damped branch fire; a zero one leaves it out)."""
+    from laban.backends.dynamics import _PHASE_S, _PHASE_U
+
+    robot = get_robot(name)
+    kin = kinematics_for(robot)
+    dyn = dynamics_for(robot, kin.joint_names)
+    base = np.array([robot.limits[j].acceleration for j in kin.joint_names])
+    rng = np.random.default_rng(11)
+    grid = np.clip(kin.rest + rng.normal(0.0, 0.4, (40, len(kin.rest))), kin.lower, kin.upper)
+    saved = dyn.damping
+    try:
+        lowered = 0
+        for scale in (1.0, 0.0, 50.0):
+            dyn.damping = saved * scale
+            dyn.torque_memo.clear()
+            acc = TorqueAwareAccel(dyn, base, lambda t: grid[min(int(t * 10), 39)])
+            for k in range(30):
+                g = ("left_arm", "right_arm", "head")[k % 3]
+                idx = np.array([kin.index[j] for j in robot.groups[g]])
+                q0 = np.clip(kin.rest[idx] + rng.normal(0.0, 0.5, len(idx)), kin.lower[idx], kin.upper[idx])
+                q1 = np.clip(q0 + rng.normal(0.0, 1.2, len(idx)), kin.lower[idx], kin.upper[idx])
+                if k % 7 == 0:
+                    q1[0] = q0[0]  # a joint of the move that stays
+                t0 = float(rng.uniform(0.0, 3.0))
+                m = Move(g, idx, t0, t0 + float(rng.uniform(0.1, 0.9)), q0, q1)
+                B = np.array([grid[min(int(t * 10), 39)] for t in (t0 + _PHASE_U * (m.t1 - m.t0))])
+                B[:, idx] = q0 + _PHASE_S[:, None] * (q1 - q0)
+                ref, low = _reference_answer(acc, dyn, idx, q1 - q0, B)
+                assert acc(m).tobytes() == ref.tobytes() and (acc.limit(m) is not None) == low
+                lowered += low
+        assert lowered >= 10
+    finally:
+        dyn.damping = saved
+        dyn.torque_memo.clear()
