@@ -239,9 +239,12 @@ class Kinematics:
 
     def segment_vector(self, column: str) -> np.ndarray:
         """Current direction of a segment, unit vector in the Laban frame."""
-        sm = self.segments[column]
-        v = self._current_axis(sm)
-        return self._torso().T @ v
+        # ``self._torso().T @ v`` on floats: each sum from 0.0, first to last, as numpy
+        # computes it for these 3-vectors (the same bits, tests/test_backends_kinematics_floats.py)
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = self._torso().tolist()
+        a0, a1, a2 = self._axis_xyz(self.segments[column])
+        return np.array((0.0 + r00 * a0 + r10 * a1 + r20 * a2, 0.0 + r01 * a0 + r11 * a1 + r21 * a2,
+                         0.0 + r02 * a0 + r12 * a1 + r22 * a2))
 
     def _current_axis(self, sm: _SegmentModel) -> np.ndarray:
         """The segment's unit axis in the world frame, at the current configuration (read-only)."""

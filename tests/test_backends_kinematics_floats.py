@@ -51,6 +51,7 @@ def test_axes_and_cost_on_floats_are_numpys(robot):
             v = _numpy_axis(kin, sm)
             assert kin._axis_xyz(sm) == tuple(v.tolist()), col
             assert np.array_equal(kin._current_axis(sm), v), col
+            assert kin.segment_vector(col).tobytes() == (Rwl.T @ v).tobytes(), col
             R = kin.wrapper.get_T_world_frame(sm.carrier)[:3, :3]
             assert np.array_equal(kin._measure_axis_fast(sm), R.T @ v), col
             dynamic += sm.dynamic

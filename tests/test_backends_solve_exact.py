@@ -87,3 +87,34 @@ def test_plan_arms_float_pass_is_the_numpy_pass():
             if g is not None:
                 assert np.array(g, float).tobytes() == np.asarray(w, float).tobytes(), trial
     assert ties  # equal candidates: the first state of least total is kept by both
+
+
+@pytest.mark.parametrize("robot", ["pepper", "icub"])
+def test_head_seed_on_floats_is_the_numpy_choice(robot):
+    """solve._seed_head picks, on floats, the head candidate the numpy form picked:
+    ``min(cands, key=lambda c: float(np.sum((np.asarray(c) - prev) ** 2)))``, for every
+    head direction of the table, from random previous poses and from a candidate itself
+    (ties: the first of equals)."""
+    from laban.backends.seeds import VECTORS, seed_table
+    from laban.backends.solve import _seed_head
+
+    rob = get_robot(robot)
+    kin = kinematics_for(rob)
+    table = seed_table(rob)
+    idx = [kin.index[j] for j in table.head.joints]
+    rng = np.random.default_rng(5)
+    checked = 0
+    for d, cands in enumerate(table.head.q):
+        if not cands:
+            continue
+        for trial in range(6):
+            q_prev = rng.uniform(kin.lower, kin.upper)
+            if trial == 0:
+                q_prev[idx] = cands[-1]
+            prev = q_prev[idx]
+            want = min(cands, key=lambda c: float(np.sum((np.asarray(c) - prev) ** 2)))
+            q_seed = q_prev.copy()
+            _seed_head(kin, table, {"head": VECTORS[d]}, q_seed, q_prev)
+            assert q_seed[idx].tobytes() == np.asarray(want, float).tobytes(), (d, trial)
+            checked += 1
+    assert checked > 50
