@@ -112,6 +112,7 @@ class Kinematics:
         self._movable: frozenset[str] | None = None
         self._weights: dict[str, float] = {}
         self._parked: set[str] = set()  # untargeted tasks aimed at _PARKED_AXIS
+        self._aimed: dict[str, np.ndarray] = {}  # column -> the read-only world target its task holds
         self.last_iterations = 0
         self._state = self.wrapper.state
         self._template = self._q_template()
@@ -492,7 +493,9 @@ class Kinematics:
         if best_it != last_it:
             self.set_q(best_q)
         elif last_it >= 0 and not failed:
-            self._recall_here(state.q.tobytes())  # the model is at best_q (set_q of it again: nothing to do)
+            # the model is at best_q (set_q of it again: nothing to do); ``full`` is the state's q
+            # read after that last step (nothing has moved the model since)
+            self._recall_here(full.tobytes())
         return best_q
 
     def _plan(self, cols: tuple[str, ...], fixed: tuple[str, ...]) -> tuple[frozenset[str], list[tuple[str, int]],
@@ -515,9 +518,15 @@ class Kinematics:
         for col, task in self.tasks.items():
             w = (weights.get(col, COLUMN_WEIGHTS[col]) if weights else COLUMN_WEIGHTS[col]) if col in targets else 0.0
             if col in targets:
-                task.targetAxis_world = tws[col]
+                tw = tws[col]
+                # the task holds this very (read-only) array's values already: setting them
+                # again changes nothing (a freeing's candidates share all targets but one)
+                if self._aimed.get(col) is not tw:
+                    task.targetAxis_world = tw
+                    self._aimed[col] = tw
                 self._parked.discard(col)
             elif col not in self._parked:
+                self._aimed.pop(col, None)
                 # A weight-0 task still enters the QP, and an axis exactly on its (stale)
                 # target has a NaN error (0 x NaN is NaN): park it on a direction no
                 # segment points at exactly.
@@ -580,6 +589,7 @@ class Kinematics:
                 perp /= np.linalg.norm(perp)
                 nudged = tw + 1e-4 * perp if np.dot(cur, tw) > 0 else tw + 1e-2 * perp
                 task.targetAxis_world = nudged / np.linalg.norm(nudged)
+                self._aimed.pop(sm.column, None)
 
     def _mask_only(self, movable: frozenset[str]) -> None:
         key = frozenset(movable)

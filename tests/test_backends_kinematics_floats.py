@@ -154,3 +154,42 @@ def test_a_configuration_come_back_to_reads_as_fresh_frames(robot):
             assert np.array_equal(kin._current_axis(sm), _numpy_axis(kin, sm)), col
             assert kin._axis_xyz(sm) == tuple(_numpy_axis(kin, sm).tolist()), col
     kin.set_q(kin.rest)
+
+
+@pytest.mark.parametrize("robot", ["pepper", "nao"])
+def test_tasks_not_aimed_again_solve_as_when_aimed_every_time(robot):
+    """A task already holding a target's (read-only) world vector is not set to it again
+    (Kinematics._aimed): a run of solves sharing targets, some exactly on the segment
+    (nudged off the singularity, which forgets the aim), gives the answers it gives when
+    every targeted task is set before each solve (the form it replaced)."""
+    from laban.backends.memo import clear_all
+
+    kin = kinematics_for(get_robot(robot))
+    rng = np.random.default_rng(11)
+    cols = [c for c in ("right_arm", "right_forearm", "left_arm", "head") if c in kin.segments]
+    base = {}
+    for c in cols:
+        t = rng.normal(size=3)
+        base[c] = t / np.linalg.norm(t)
+    kin.set_q(kin.rest)
+    on_axis = {"right_arm": kin.segment_vector("right_arm")}  # exactly on the segment: nudged
+    runs = []
+    for k in range(12):
+        tg = dict(base)
+        c = cols[k % len(cols)]
+        t = base[c] + rng.normal(scale=0.3, size=3)
+        tg[c] = t / np.linalg.norm(t)
+        runs.append({**tg, **on_axis} if k % 4 < 2 else tg)  # on the segment from rest, then from elsewhere
+    seeds = [kin.rest.copy() if k % 4 == 0 else rng.uniform(kin.lower, kin.upper) for k in range(len(runs))]
+    answers = []
+    for forget in (False, True):
+        clear_all()
+        kin._aimed.clear()
+        got = []
+        for seed, tg in zip(seeds, runs):
+            if forget:
+                kin._aimed.clear()  # every targeted task set again, as before
+            got.append(kin.solve(seed, tg, iterations=8, tol=1e-5).tobytes())
+        answers.append(got)
+    assert answers[0] == answers[1]
+    kin.set_q(kin.rest)
