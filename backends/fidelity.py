@@ -22,21 +22,6 @@ STATUSES = ("ok", "hold", "dropped", "unreachable", "blocked")
 _REWRITTEN_UNREACHABLE = ("ROB-N002", "ROB-N003")  # head axes the robot does not have
 
 
-_NEAREST: dict[bytes, int] = {}  # nearest_index by the vector's bytes (targets are mostly the 26 directions)
-
-
-def _nearest(v: np.ndarray) -> int:
-    """``nearest_index(v)``, remembered."""
-    v = np.asarray(v, float)
-    key = v.tobytes()
-    i = _NEAREST.get(key)
-    if i is None:
-        i = nearest_index(v)
-        if len(_NEAREST) < 4096:
-            _NEAREST[key] = i
-    return i
-
-
 def _achieved(robot: Robot, reach: Reach, rec: SymbolRecord, pose: SolvedPose | None, entry: dict) -> None:
     """Fill ``entry``'s error, floor and status from the key pose the symbol arrives at."""
     s, col = rec.symbol, rec.column
@@ -60,8 +45,8 @@ def _achieved(robot: Robot, reach: Reach, rec: SymbolRecord, pose: SolvedPose | 
         upper = None
         if col.endswith("forearm"):
             up = col.replace("forearm", "arm")
-            upper = _nearest(pose.targets[up]) if up in pose.targets else None
-        floor = reach.floor(col, _nearest(want), upper)
+            upper = nearest_index(pose.targets[up]) if up in pose.targets else None
+        floor = reach.floor(col, nearest_index(want), upper)
         entry["error_deg"] = round(err, 3)
         entry["floor_deg"] = None if floor is None else round(floor, 3)
         if floor is not None and floor > robot.reach_threshold_deg:
