@@ -27,7 +27,7 @@ from typing import Callable, Union
 
 import numpy as np
 
-__all__ = ["Move", "plan_timing", "required_duration", "sample", "evaluate", "positions", "PEAK_VEL", "PEAK_ACC",
+__all__ = ["Move", "np_sum", "plan_timing", "required_duration", "sample", "evaluate", "positions", "PEAK_VEL", "PEAK_ACC",
            "LIMIT_MARGIN", "AccelLimits"]
 
 PEAK_VEL = 1.875
@@ -90,7 +90,7 @@ def plan_timing(moves: list[Move], end: float, vmax: np.ndarray, amax: AccelLimi
     move, until no move needs more (at most 60 rounds). Staging retimes every trial timeline
     (~300 times per library sweep on a dozen moves each), so the rounds run on Python floats:
     the same IEEE operations numpy did on the same values (``np.diff``, the products, a
-    range's sum as ``np.sum`` forms it: :func:`_np_sum`, the sequential ``np.cumsum``),
+    range's sum as ``np.sum`` forms it: :func:`np_sum`, the sequential ``np.cumsum``),
     without a numpy call per move and round."""
     events = sorted({0.0, float(end), *(float(m.t0) for m in moves), *(float(m.t1) for m in moves)})
     d = [y - x for x, y in zip(events, events[1:])]  # = np.diff(events)
@@ -112,7 +112,7 @@ def plan_timing(moves: list[Move], end: float, vmax: np.ndarray, amax: AccelLimi
     for _ in range(60):
         changed = False
         for m, a, b, req in plan:
-            have = _np_sum([x * y for x, y in zip(d[a:b], scale[a:b])])
+            have = np_sum([x * y for x, y in zip(d[a:b], scale[a:b])])
             if req > have * (1 + 1e-12):
                 if m.slowed_from is None:
                     m.slowed_from = have
@@ -146,7 +146,7 @@ def _asks(m: Move, key: tuple) -> bool:
     return bool(len(dq)) and not float(dq.max()) < 1e-12
 
 
-def _np_sum(x: list[float]) -> float:
+def np_sum(x: list[float]) -> float:
     """``float(np.sum(np.array(x)))`` for float64 values: numpy adds to its identity 0.0
     the pairwise sum of the values (``pairwise_sum`` in numpy's loops_utils: in order below
     8 values, eight running sums up to 128, halves beyond). Checked against np.sum on

@@ -22,7 +22,7 @@ import numpy as np
 from laban.backends.geometry import rot_z
 from laban.backends.keyposes import FreedPose, free_key_pose
 from laban.backends.memo import MemoPerOwner
-from laban.backends.motion import _np_sum
+from laban.backends.motion import np_sum
 from laban.backends.kinematics import KEY_POSE_ITERATIONS, KEY_POSE_TOL, UNREACHABLE_FOREARM_WEIGHT, Kinematics
 from laban.backends.reach import Reach
 from laban.backends.rewrite import split_turn
@@ -257,8 +257,8 @@ def _seed_head(kin: Kinematics, table: SeedTable, targets: dict[str, np.ndarray]
             prev = q_prev[idx].tolist()
             # the candidate of least float(np.sum((np.asarray(c) - prev) ** 2)), the first
             # of equals, on floats: the same differences and squares, summed in np.sum's order
-            # (motion._np_sum; tests/test_backends_solve_exact.py)
-            q_seed[idx] = min(cands, key=lambda c: _np_sum([(float(x) - p) * (float(x) - p) for x, p in zip(c, prev)]))
+            # (motion.np_sum; tests/test_backends_solve_exact.py)
+            q_seed[idx] = min(cands, key=lambda c: np_sum([(float(x) - p) * (float(x) - p) for x, p in zip(c, prev)]))
 
 
 def _forearm_weights(robot: Robot, table: SeedTable, targets: dict[str, np.ndarray]) -> dict[str, float] | None:

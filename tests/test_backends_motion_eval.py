@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from laban.backends.motion import Move, _ascending, _interp, _np_sum, evaluate, plan_timing, required_duration
+from laban.backends.motion import Move, _ascending, _interp, np_sum, evaluate, plan_timing, required_duration
 
 
 def test_unsorted_times_match_sorted():
@@ -83,7 +83,7 @@ def test_interp_is_numpys():
 
 
 def test_np_sum_is_numpys():
-    """_np_sum(x) is float(np.sum(np.array(x))) to the bit: lengths below 8 (in order), up to
+    """np_sum(x) is float(np.sum(np.array(x))) to the bit: lengths below 8 (in order), up to
     128 (eight running sums) and beyond (halves), values over 16 orders of magnitude."""
     rng = np.random.default_rng(3)
     for trial in range(3000):
@@ -91,8 +91,8 @@ def test_np_sum_is_numpys():
         x = rng.standard_normal(n) * 10.0 ** rng.integers(-8, 8, n)
         if trial % 3 == 0:
             x = np.abs(x)
-        assert _np_sum(x.tolist()) == float(np.sum(x)), x
-    assert str(_np_sum([])) == str(float(np.sum(np.zeros(0))))
+        assert np_sum(x.tolist()) == float(np.sum(x)), x
+    assert str(np_sum([])) == str(float(np.sum(np.zeros(0))))
 
 
 def _plan_reference(moves, end, vmax, amax):
