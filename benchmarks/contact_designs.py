@@ -34,7 +34,6 @@ exact query's cost on every row.
 from __future__ import annotations
 
 import argparse
-import copy
 import time
 from typing import Any, Callable
 
@@ -98,7 +97,8 @@ def _batch_figures(cm: Any, Q: np.ndarray, exact_any: np.ndarray) -> str:
 
     b = mjbatch.Batch(cm.m, nsim=len(Q), nthread=1)
     qpos, ncon = b.bind("qpos"), b.bind("ncon")
-    rows = Q[:, cm._gather] if cm._gather is not None else Q[:, cm.q_idx]
+    rows = np.tile(cm.m.qpos0, (len(Q), 1))  # the configurations in MuJoCo's qpos
+    rows[:, cm.qpos_adr] = Q[:, cm.q_idx]
     pos = int(mujoco.mjtStage.mjSTAGE_POS.value)
     out = []
     for chunk in (8, 40, len(Q)):
@@ -112,14 +112,13 @@ def _batch_figures(cm: Any, Q: np.ndarray, exact_any: np.ndarray) -> str:
     return f"batch us/row (chunks 8 / 40 / all): {' / '.join(out)}; ncon > 0 agrees with the exact query: {agree}"
 
 
-def _margin_model(cm: Any, margin: float) -> Any:
-    import mujoco
+def _margin_model(robot: Any, joint_names: list[str], margin: float) -> Any:
+    """A contact model of its own MuJoCo model copy, whose geoms touch up to ``margin`` apart
+    (the margin is a model parameter: the model's data is the same size)."""
+    from laban.backends.contact import ContactModel
 
-    mm = copy.copy(cm)
-    mm.m = copy.copy(cm.m)
+    mm = ContactModel(robot, joint_names)
     mm.m.geom_margin[:] = margin
-    mm.d = mujoco.MjData(mm.m)
-    mm._qpos = mm.d.qpos
     return mm
 
 
@@ -130,8 +129,9 @@ def _deepest(contacts) -> dict:
     return out
 
 
-def _margin_figures(cm: Any, Q: np.ndarray, margin: float) -> str:
-    mm = _margin_model(cm, margin)
+def _margin_figures(robot: Any, pc: Any, Q: np.ndarray, margin: float) -> str:
+    cm = pc.contact
+    mm = _margin_model(robot, pc.joint_names, margin)
     us = _per_row_us(lambda: [mm.contacts(q, min_depth=-1.0) for q in Q], len(Q))
     worst = 0.0
     for q in Q:
@@ -212,7 +212,7 @@ def main() -> None:
               f"({exact_any.mean() * 100:.0f} % of them with a contact)")
         print("  " + _batch_figures(cm, Q, exact_any))
         for margin in MARGINS:
-            print("  " + _margin_figures(cm, Q, margin))
+            print("  " + _margin_figures(robot, pc, Q, margin))
         for slack, what in ((0.0, "exact model"), (MARGINS[-1], f"margin model, {MARGINS[-1] * 100:.0f} cm")):
             skipped, looked = certified_share(pc, calls, slack)
             print(f"  certified free ({what}): {skipped} of {looked} rows the checks look at "
